@@ -1,0 +1,17 @@
+# Scene "empty": flat floor, no target, no obstacle (standing and walking tests).
+mujoco_sim:
+  ros__parameters:
+    scene_name: empty          # scene identifier (-)
+    robot:
+      x: 0.0                   # initial base x in the world (m)
+      y: 0.0                   # initial base y in the world (m)
+      yaw: 0.0                 # initial trunk yaw (rad)
+    fixed_camera:
+      x: 1.0                   # fixed top camera position x (m)
+      y: 0.0                   # fixed top camera position y (m)
+      z: 3.0                   # fixed top camera height (m), looking straight down
+      yaw: 0.0                 # world direction of the image top (rad)
+      fovy: 60.0               # vertical field of view (deg)
+      width: 640               # image width (px)
+      height: 480              # image height (px)
+    obstacle_names: []         # names of the obstacles described under "obstacles" (-)

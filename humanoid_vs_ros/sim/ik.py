@@ -1,0 +1,225 @@
+"""Whole-body IK of the NAO model: analytic leg IK, coupled HipYawPitch, CoM correction.
+
+Why analytic rather than a QP IK (``mink``): each NAO leg has exactly six joints whose three hip axes
+intersect at one point, so for a given torso pose each foot pose has a closed-form solution (a few
+atan2/acos, microseconds, no iteration, no local minimum, no extra dependency) -- fast enough to run
+at the control rate inside the simulation loop. What the closed form does not give is handled by
+two small scalar loops:
+
+  * Coupled HipYawPitch (one motor on NAO): each leg's closed form yields its own HipYawPitch angle;
+    they agree only for one trunk yaw. The trunk yaw is therefore solved (secant iterations on
+    ``q_L - q_R = 0``) starting from the requested trunk yaw. Decision: the requested
+    ``WalkingSample.trunk_yaw`` is only the initial guess; the achieved value is reported. Trunk roll
+    and pitch are kept zero (upright trunk).
+  * CoM: the trunk position is iterated so that the model CoM (computed by MuJoCo's kinematics on
+    the real masses) equals the reference CoM: ``p_torso += c_ref - c_model(p_torso)``, warm-started
+    from the previous call's torso-to-CoM offset, so one or two iterations suffice at 100 Hz.
+
+Leg chain (torso frame, URDF axes): hip point H, HipYawPitch about (0, 1/sqrt2, -+1/sqrt2), HipRoll x,
+HipPitch y, thigh -L1 z, KneePitch y, tibia -L2 z, AnklePitch y, AnkleRoll x, sole -Lf z. Writing the
+HipYawPitch rotation as Rx(+-pi/4) Rz(-+q0) Rx(-+pi/4) turns the hip into a yaw-roll-pitch triple, so the
+solution is: ankle roll, knee and ankle pitch from the hip position seen from the ankle, then the
+hip angles from a ZXY Euler decomposition.
+"""
+
+from dataclasses import dataclass
+import math
+
+import mujoco
+import numpy as np
+
+from humanoid_vs_ros import nao
+from humanoid_vs_ros.sim import model as robot_model
+
+L1 = nao.THIGH_LENGTH
+L2 = nao.TIBIA_LENGTH
+LF = nao.FOOT_HEIGHT
+MAX_REACH = 0.999 * (L1 + L2)
+MIN_REACH = 0.3 * (L1 + L2)
+_C45 = math.cos(math.pi / 4)
+
+
+def rot_x(a: float) -> np.ndarray:
+    """Rotation about x, shape (3, 3)."""
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def rot_y(a: float) -> np.ndarray:
+    """Rotation about y, shape (3, 3)."""
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def rot_z(a: float) -> np.ndarray:
+    """Rotation about z, shape (3, 3)."""
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def leg_ik(side: str, R_torso_sole: np.ndarray, p_torso_sole: np.ndarray) -> tuple:
+    """Closed-form IK of one leg.
+
+    Args:
+        side: 'left' or 'right'.
+        R_torso_sole: sole orientation in the torso frame, shape (3, 3).
+        p_torso_sole: sole-frame origin in the torso frame, shape (3,) (m).
+
+    Returns:
+        (q, reach_clipped): q = [HipYawPitch, HipRoll, HipPitch, KneePitch, AnklePitch, AnkleRoll]
+        (rad, unclipped by joint limits), and whether the hip-ankle distance had to be clipped to
+        the reachable range (the foot is then as close as possible along the hip-ankle line).
+    """
+    sgn = 1.0 if side == 'left' else -1.0
+    H = np.array([0.0, sgn * nao.HIP_OFFSET_Y, nao.HIP_OFFSET_Z])
+    p_ankle = p_torso_sole + R_torso_sole[:, 2] * LF
+    r = R_torso_sole.T @ (H - p_ankle)
+    dist = math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
+    clipped = not (MIN_REACH <= dist <= MAX_REACH)
+    if clipped:
+        r = r * (min(max(dist, MIN_REACH), MAX_REACH) / max(dist, 1e-9))
+        dist = min(max(dist, MIN_REACH), MAX_REACH)
+    cos_k = (dist * dist - L1 * L1 - L2 * L2) / (2.0 * L1 * L2)
+    q3 = math.acos(max(-1.0, min(1.0, cos_k)))
+    q5 = math.atan2(r[1], r[2])
+    s_z = math.sqrt(r[1] * r[1] + r[2] * r[2])
+    q4 = math.atan2(L2 * math.sin(q3), L1 + L2 * math.cos(q3)) - q3 - math.atan2(r[0], s_z)
+    M = R_torso_sole @ rot_x(-q5) @ rot_y(-(q3 + q4))
+    N = rot_x(-sgn * math.pi / 4) @ M
+    alpha = math.atan2(-N[0, 1], N[1, 1])
+    beta = math.asin(max(-1.0, min(1.0, N[2, 1])))
+    gamma = math.atan2(-N[2, 0], N[2, 2])
+    q = np.array([-sgn * alpha, beta + sgn * math.pi / 4, gamma, q3, q4, q5])
+    return q, clipped
+
+
+def sole_pose_world(pose4: np.ndarray) -> tuple:
+    """Return (R_world_sole, p_world_sole) of a ``[x, y, z, yaw]`` sole pose (flat foot)."""
+    return rot_z(float(pose4[3])), np.asarray(pose4[:3], dtype=float)
+
+
+@dataclass(frozen=True)
+class IKResult:
+    """Whole-body IK solution.
+
+    Attributes:
+        q: joint angles in :data:`humanoid_vs_ros.sim.model.ALL_JOINTS` order (rad), clipped to
+            the joint limits, shape (14,).
+        p_world_torso: torso position (m), shape (3,). yaw: achieved trunk yaw (rad).
+        com_error: |c_ref - c_model| after the CoM loop (m).
+        clipped: names of joints whose IK angle was outside the limits (clipped).
+        reach_clipped: legs ('left'/'right') whose target was out of reach.
+    """
+
+    q: np.ndarray
+    p_world_torso: np.ndarray
+    yaw: float
+    com_error: float
+    clipped: tuple
+    reach_clipped: tuple
+
+
+class WholeBodyIK:
+    """Feet sole poses + CoM + trunk yaw -> joint angles and torso pose (see module docstring)."""
+
+    def __init__(self, model: mujoco.MjModel, head=(0.0, 0.0), com_iters: int = 4,
+                 com_tol: float = 2e-4):
+        """Bind to ``model`` (a private MjData is used for CoM evaluation).
+
+        ``head`` = (HeadYaw, HeadPitch) used for the CoM evaluation (rad).
+        """
+        self.model = model
+        self.data = mujoco.MjData(model)
+        self.head = tuple(head)
+        self.com_iters = int(com_iters)
+        self.com_tol = float(com_tol)
+        self._torso = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, 'torso')
+        self._root_q = model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT,
+                                                           'root')]
+        self._qadr = np.array([model.jnt_qposadr[mujoco.mj_name2id(
+            model, mujoco.mjtObj.mjOBJ_JOINT, n)] for n in robot_model.ALL_JOINTS])
+        lim = np.array([robot_model.joint_limits(n)[:2] for n in robot_model.ALL_JOINTS])
+        self.lower, self.upper = lim[:, 0], lim[:, 1]
+        bodies = [b for b in range(model.nbody) if self._is_robot(b)]
+        self._bodies = np.array(bodies)
+        self._mass = model.body_mass[self._bodies]
+        self._mass_total = float(self._mass.sum())
+        self._offset = None  # torso position minus CoM, world frame
+
+    def _is_robot(self, b: int) -> bool:
+        """True if body ``b`` belongs to the robot subtree."""
+        while b > 0:
+            if b == self._torso:
+                return True
+            b = self.model.body_parentid[b]
+        return False
+
+    def legs(self, yaw: float, p_world_torso: np.ndarray, left: tuple, right: tuple) -> tuple:
+        """Solve both legs for a torso pose; return (qL, qR, reach_clipped list)."""
+        R_wt = rot_z(yaw)
+        out, reach = [], []
+        for side, (R_ws, p_ws) in (('left', left), ('right', right)):
+            q, c = leg_ik(side, R_wt.T @ R_ws, R_wt.T @ (p_ws - p_world_torso))
+            out.append(q)
+            if c:
+                reach.append(side)
+        return out[0], out[1], reach
+
+    def coupled_legs(self, yaw0: float, p_world_torso: np.ndarray, left: tuple,
+                     right: tuple) -> tuple:
+        """Solve the trunk yaw for equal HipYawPitch angles; return (yaw, qL, qR, reach)."""
+        y0 = yaw0
+        qL, qR, reach = self.legs(y0, p_world_torso, left, right)
+        f0 = qL[0] - qR[0]
+        if abs(f0) < 1e-7:
+            return y0, qL, qR, reach
+        y1 = y0 - f0 / 2.8
+        for _ in range(6):
+            qL, qR, reach = self.legs(y1, p_world_torso, left, right)
+            f1 = qL[0] - qR[0]
+            if abs(f1) < 1e-7 or f1 == f0:
+                break
+            y0, y1, f0 = y1, y1 - f1 * (y1 - y0) / (f1 - f0), f1
+        return y1, qL, qR, reach
+
+    def com_of(self, yaw: float, p_world_torso: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """Return the model CoM (world, shape (3,)) for a torso pose and joint angles (14,)."""
+        d = self.data
+        d.qpos[self._root_q:self._root_q + 3] = p_world_torso
+        d.qpos[self._root_q + 3:self._root_q + 7] = (math.cos(yaw / 2), 0.0, 0.0,
+                                                     math.sin(yaw / 2))
+        d.qpos[self._qadr] = q
+        mujoco.mj_kinematics(self.model, d)
+        return self._mass @ d.xipos[self._bodies] / self._mass_total
+
+    def solve(self, com_ref: np.ndarray, left_pose4: np.ndarray, right_pose4: np.ndarray,
+              trunk_yaw: float) -> IKResult:
+        """Whole-body IK for a CoM reference (3,), sole poses ``[x, y, z, yaw]`` and trunk yaw."""
+        com_ref = np.asarray(com_ref, dtype=float)
+        left, right = sole_pose_world(left_pose4), sole_pose_world(right_pose4)
+        if self._offset is None:
+            self._offset = np.array([0.0, 0.0, 0.055])
+        p_t = com_ref + self._offset
+        yaw = float(trunk_yaw)
+        err = np.inf
+        for _ in range(max(1, self.com_iters)):
+            yaw, qL, qR, reach = self.coupled_legs(yaw, p_t, left, right)
+            q = np.concatenate([qL, qR, self.head])
+            q = np.clip(q, self.lower, self.upper)
+            c = self.com_of(yaw, p_t, q)
+            e = com_ref - c
+            err = float(np.linalg.norm(e))
+            if err < self.com_tol:
+                break
+            p_t = p_t + e
+        if err >= self.com_tol:
+            yaw, qL, qR, reach = self.coupled_legs(yaw, p_t, left, right)
+            q = np.concatenate([qL, qR, self.head])
+            q = np.clip(q, self.lower, self.upper)
+            err = float(np.linalg.norm(com_ref - self.com_of(yaw, p_t, q)))
+        raw = np.concatenate([qL, qR, self.head])
+        bad = (raw < self.lower - 1e-9) | (raw > self.upper + 1e-9)
+        clipped = tuple(n for n, b in zip(robot_model.ALL_JOINTS, bad) if b)
+        self._offset = p_t - com_ref
+        return IKResult(q=q, p_world_torso=p_t, yaw=yaw, com_error=err, clipped=clipped,
+                        reach_clipped=tuple(reach))

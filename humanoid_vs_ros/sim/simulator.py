@@ -1,0 +1,225 @@
+"""The simulation facade: a scene with the NAO model, its state, sensors and ground truth.
+
+Rendering is headless (set ``MUJOCO_GL=egl`` before importing mujoco; this module sets it when it is
+unset). Shadows and reflections are off (see :mod:`.scene`).
+"""
+
+import math
+import os
+
+os.environ.setdefault('MUJOCO_GL', 'egl')
+
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+
+from humanoid_vs_ros import nao  # noqa: E402
+from humanoid_vs_ros.errors import InvalidInputError  # noqa: E402
+from humanoid_vs_ros.sim import ik as wbik  # noqa: E402
+from humanoid_vs_ros.sim import model as robot_model  # noqa: E402
+from humanoid_vs_ros.sim import scene as scene_mod  # noqa: E402
+from humanoid_vs_ros.sim import sensors  # noqa: E402
+
+STAND_COM_HEIGHT = nao.WALK_COM_HEIGHT
+STAND_HALF_SPACING = 0.05
+
+
+class NaoSim:
+    """A NAO in a scene: physics stepping, rendering, contact sensing and ground truth.
+
+    ``scene`` is a scene name (``config/scenes/<name>.yaml``), a YAML path or a
+    :class:`~humanoid_vs_ros.sim.scene.SceneConfig`; unknown names raise listing valid names.
+    """
+
+    def __init__(self, scene='empty', robot: robot_model.RobotParams = None,
+                 depth_range: tuple = nao.DEPTH_RANGE):
+        """Build and compile the scene, then put the robot in its standing posture."""
+        self.scene = scene if isinstance(scene, scene_mod.SceneConfig) else \
+            scene_mod.load_scene(scene)
+        self.robot = robot or robot_model.RobotParams()
+        self.model = scene_mod.build_model(self.scene, self.robot)
+        self.data = mujoco.MjData(self.model)
+        self.depth_range = (float(depth_range[0]), float(depth_range[1]))
+        m = self.model
+        self.torso_id = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, 'torso')
+        self.root_qadr = m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, 'root')]
+        self.root_vadr = m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, 'root')]
+        self.joint_qadr = np.array([m.jnt_qposadr[mujoco.mj_name2id(
+            m, mujoco.mjtObj.mjOBJ_JOINT, n)] for n in robot_model.ALL_JOINTS])
+        self.joint_vadr = np.array([m.jnt_dofadr[mujoco.mj_name2id(
+            m, mujoco.mjtObj.mjOBJ_JOINT, n)] for n in robot_model.ALL_JOINTS])
+        self.act_index = np.array([robot_model.ALL_JOINTS.index(n)
+                                   for n in robot_model.ACTUATED_JOINTS])
+        self.contacts = sensors.ContactReader(m, robot_model.FOOT_GEOMS, robot_model.SOLE_SITES)
+        self.ik = wbik.WholeBodyIK(m)
+        self._renderers = {}
+        self._robot_bodies = self.ik._bodies
+        self.reset()
+
+    # ------------------------------------------------------------------ state
+    @property
+    def time(self) -> float:
+        """Simulation time (s)."""
+        return float(self.data.time)
+
+    @property
+    def timestep(self) -> float:
+        """Physics timestep (s)."""
+        return float(self.model.opt.timestep)
+
+    def cameras(self) -> tuple:
+        """Return the names of all cameras."""
+        return tuple(self.model.camera(i).name for i in range(self.model.ncam))
+
+    def stand_pose(self) -> tuple:
+        """Return (com (3,), left (4,), right (4,), yaw) of the initial standing posture."""
+        x, y, yaw = self.scene.robot_x, self.scene.robot_y, self.scene.robot_yaw
+        c, s = math.cos(yaw), math.sin(yaw)
+        left = np.array([x - s * STAND_HALF_SPACING, y + c * STAND_HALF_SPACING, 0.0, yaw])
+        right = np.array([x + s * STAND_HALF_SPACING, y - c * STAND_HALF_SPACING, 0.0, yaw])
+        com = np.array([x, y, STAND_COM_HEIGHT])
+        return com, left, right, yaw
+
+    def reset(self) -> None:
+        """Reset time and put the robot in its standing posture (feet on the floor, servos on)."""
+        mujoco.mj_resetData(self.model, self.data)
+        com, left, right, yaw = self.stand_pose()
+        self.ik._offset = None
+        sol = self.ik.solve(com, left, right, yaw)
+        self.set_kinematic(sol.p_world_torso, sol.yaw, sol.q)
+        self.set_joint_targets(sol.q)
+
+    def set_kinematic(self, p_world_torso: np.ndarray, yaw: float, q: np.ndarray) -> None:
+        """Set the base pose and joints directly (zero velocities) and recompute the state."""
+        d = self.data
+        d.qpos[self.root_qadr:self.root_qadr + 3] = p_world_torso
+        d.qpos[self.root_qadr + 3:self.root_qadr + 7] = (math.cos(yaw / 2), 0, 0,
+                                                         math.sin(yaw / 2))
+        d.qpos[self.joint_qadr] = q
+        d.qvel[:] = 0.0
+        mujoco.mj_forward(self.model, d)
+
+    def set_joint_targets(self, q: np.ndarray) -> None:
+        """Set the servo targets from joint angles (14,) in ALL_JOINTS order (must be finite)."""
+        q = np.asarray(q, dtype=float)
+        if q.shape != (len(robot_model.ALL_JOINTS),) or not np.all(np.isfinite(q)):
+            raise InvalidInputError(f'joint targets must be finite, shape (14,), got {q!r}')
+        self.data.ctrl[:] = q[self.act_index]
+
+    def joint_positions(self) -> np.ndarray:
+        """Return the measured joint angles (14,) in ALL_JOINTS order (rad)."""
+        return self.data.qpos[self.joint_qadr].copy()
+
+    def step(self, n: int = 1) -> None:
+        """Advance the physics by ``n`` timesteps."""
+        mujoco.mj_step(self.model, self.data, nstep=int(n))
+
+    # ----------------------------------------------------------- ground truth
+    def torso_pose(self) -> np.ndarray:
+        """Return T_world_torso (4, 4)."""
+        T = np.eye(4)
+        T[:3, :3] = self.data.xmat[self.torso_id].reshape(3, 3)
+        T[:3, 3] = self.data.xpos[self.torso_id]
+        return T
+
+    def base_pose2d(self) -> np.ndarray:
+        """Return the base (x, y, yaw): torso position on the ground and trunk yaw."""
+        T = self.torso_pose()
+        return np.array([T[0, 3], T[1, 3], math.atan2(T[1, 0], T[0, 0])])
+
+    def torso_tilt(self) -> float:
+        """Return the angle between the torso z axis and the vertical (rad)."""
+        return float(math.acos(max(-1.0, min(1.0, self.data.xmat[self.torso_id][8]))))
+
+    def com(self) -> np.ndarray:
+        """Return the robot's centre of mass in the world (3,)."""
+        return self.data.subtree_com[self.torso_id].copy()
+
+    def camera_pose(self, name: str) -> np.ndarray:
+        """Return T_world_optical (4, 4) of a named camera."""
+        return sensors.camera_pose(self.model, self.data, name)
+
+    def intrinsics(self, name: str = robot_model.CAMERA_TOP) -> np.ndarray:
+        """Return K (3, 3) of a named camera."""
+        return sensors.camera_intrinsics(self.model, name)
+
+    def obstacle_poses(self) -> dict:
+        """Return {name: T_world_obstacle (4, 4)} (obstacle frame at its centre)."""
+        out = {}
+        for o in self.scene.obstacles:
+            b = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, f'obstacle_{o.name}')
+            T = np.eye(4)
+            T[:3, :3] = self.data.xmat[b].reshape(3, 3)
+            T[:3, 3] = self.data.xpos[b]
+            out[o.name] = T
+        return out
+
+    def pattern_points_world(self) -> np.ndarray:
+        """Return the eye-to-hand dot centres in the world, shape (rows*cols, 3), row-major."""
+        if self.scene.pattern is None:
+            raise InvalidInputError(f'scene {self.scene.name!r} has no dot pattern')
+        T = self.torso_pose()
+        local = self.scene.pattern.dots_in_plate() + np.array(robot_model.PATTERN_IN_TORSO)
+        return local @ T[:3, :3].T + T[:3, 3]
+
+    def poster_corners_world(self) -> np.ndarray:
+        """Return the poster image corners (top-left, top-right, bottom-right, bottom-left) (4, 3)."""
+        p = self.scene.poster
+        if p is None:
+            raise InvalidInputError(f'scene {self.scene.name!r} has no poster')
+        c, R = p.frame()
+        hw, hh = p.width / 2, p.height / 2
+        return np.array([c + R @ (sx * hw, sy * hh, 0.0)
+                         for sx, sy in ((-1, 1), (1, 1), (1, -1), (-1, -1))])
+
+    # ---------------------------------------------------------------- contact
+    def foot_forces(self) -> dict:
+        """Return {'left': FootForces, 'right': FootForces}."""
+        return self.contacts.read(self.data)
+
+    def cop(self) -> np.ndarray:
+        """Return the overall measured CoP (2,) (NaN when airborne)."""
+        return sensors.total_cop(self.foot_forces())
+
+    def fsr(self) -> np.ndarray:
+        """Return the eight FSR readings (N): left then right, each in sensors.FSR_NAMES order."""
+        f = self.foot_forces()
+        return np.concatenate([f['left'].fsr, f['right'].fsr])
+
+    def sole_pose(self, side: str) -> np.ndarray:
+        """Return the measured sole pose ``[x, y, z, yaw]`` of 'left' or 'right'."""
+        sid = self.contacts.site[side]
+        R = self.data.site_xmat[sid].reshape(3, 3)
+        p = self.data.site_xpos[sid]
+        return np.array([p[0], p[1], p[2], math.atan2(R[1, 0], R[0, 0])])
+
+    # -------------------------------------------------------------- rendering
+    def _renderer(self, name: str, depth: bool) -> mujoco.Renderer:
+        """Return a cached renderer sized for camera ``name``."""
+        cid = sensors.camera_id(self.model, name)
+        w, h = (int(v) for v in self.model.cam_resolution[cid])
+        key = (w, h, depth)
+        r = self._renderers.get(key)
+        if r is None:
+            r = mujoco.Renderer(self.model, height=h, width=w)
+            if depth:
+                r.enable_depth_rendering()
+            self._renderers[key] = r
+        return r
+
+    def render_rgb(self, name: str = robot_model.CAMERA_TOP) -> np.ndarray:
+        """Render camera ``name``: RGB uint8, shape (H, W, 3), row 0 at the image top."""
+        r = self._renderer(name, False)
+        r.update_scene(self.data, camera=name)
+        return r.render().copy()
+
+    def render_depth(self, name: str = robot_model.CAMERA_DEPTH) -> np.ndarray:
+        """Render depth of camera ``name``: float32 metres along the optical axis, NaN = no return."""
+        r = self._renderer(name, True)
+        r.update_scene(self.data, camera=name)
+        return sensors.depth_to_metres(r.render(), *self.depth_range)
+
+    def close(self) -> None:
+        """Release the renderers."""
+        for r in self._renderers.values():
+            r.close()
+        self._renderers.clear()
