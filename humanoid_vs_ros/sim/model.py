@@ -59,7 +59,7 @@ class RobotParams:
         depth_pitch: downward pitch of the RGB-D camera in the head frame (rad).
     """
 
-    kp: float = 80.0
+    kp: float = 400.0
     kv: float = 1.0
     effort_scale: float = 2.0
     armature: float = 0.01
