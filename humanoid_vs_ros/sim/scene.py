@@ -194,9 +194,15 @@ class SceneConfig:
     pattern: PatternConfig = None
     fixed_camera: FixedCameraConfig = field(default_factory=FixedCameraConfig)
     obstacles: tuple = ()
+    markers: tuple = ()
 
     def __post_init__(self):
-        """Validate the initial pose and obstacle names."""
+        """Validate the initial pose, obstacle names and markers ((x, y, z, radius) spheres)."""
+        for i, mk in enumerate(self.markers):
+            if len(mk) != 4:
+                raise InvalidParameterError(f'markers[{i}] must be (x, y, z, radius), got {mk}')
+            for v in mk:
+                _finite(f'markers[{i}]', v)
         for k in ('robot_x', 'robot_y', 'robot_yaw'):
             _finite(k, getattr(self, k))
         names = [o.name for o in self.obstacles]
@@ -286,7 +292,8 @@ def build_mjcf(scene: SceneConfig, robot: robot_model.RobotParams) -> tuple:
     assets = {}
     asset_xml = ['<texture name="grid" type="2d" builtin="checker" rgb1="0.55 0.55 0.5" '
                  'rgb2="0.45 0.45 0.42" width="512" height="512"/>',
-                 '<material name="floor" texture="grid" texrepeat="8 8" texuniform="true"/>']
+                 '<material name="floor" texture="grid" texrepeat="8 8" texuniform="true"/>',
+                 '<material name="marker" rgba="1 0 0 1" emission="1" specular="0"/>']
     world = []
     if scene.poster is not None:
         p = scene.poster
@@ -326,6 +333,9 @@ def build_mjcf(scene: SceneConfig, robot: robot_model.RobotParams) -> tuple:
         world.append(f'<body name="obstacle_{o.name}" pos="{v(pos)}" euler="0 0 {o.yaw}">'
                      f'<geom name="obstacle_{o.name}" type="{o.shape}" size="{v(size)}" '
                      f'rgba="0.8 0.4 0.1 1" contype="0" conaffinity="1"/></body>')
+    for i, (mx, my, mz, mr) in enumerate(scene.markers):
+        world.append(f'<geom name="marker{i}" type="sphere" size="{mr}" pos="{v((mx, my, mz))}" '
+                     f'material="marker" contype="0" conaffinity="0"/>')
     fc = scene.fixed_camera
     cy, sy = math.cos(fc.yaw), math.sin(fc.yaw)
     # Looking down: camera -z = world -z; image up (camera y) = (cos yaw, sin yaw, 0).
