@@ -1,0 +1,166 @@
+"""NAO model, analytic IK, scenes and bad-input handling of the simulation."""
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from humanoid_vs_ros import nao
+from humanoid_vs_ros.errors import InvalidParameterError
+from humanoid_vs_ros.sim import ik
+from humanoid_vs_ros.sim import model as rm
+from humanoid_vs_ros.sim import scene as sc
+from humanoid_vs_ros.sim.executor import WalkingExecutor
+from humanoid_vs_ros.sim.simulator import NaoSim
+from humanoid_vs_ros.walking_types import Support, WalkingSample
+
+
+@pytest.fixture(scope='module')
+def sim():
+    """A standing robot in the empty scene."""
+    return NaoSim('empty')
+
+
+def test_mass_and_limits_follow_nao_reference(sim):
+    """Robot mass = sum of the URDF link masses; joint ranges = the URDF limits."""
+    m = sim.model
+    expected = sum(v * (2 if k in nao.PAIRED else 1) for k, v in nao.MASSES.items())
+    assert m.body_subtreemass[sim.torso_id] == pytest.approx(expected, rel=1e-9)
+    for name in rm.ALL_JOINTS:
+        j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
+        lo, hi = m.jnt_range[j]
+        suffix = name[1:]
+        if suffix in nao.LEG_JOINT_LIMITS_LEFT:
+            ref = nao.LEG_JOINT_LIMITS_LEFT[suffix][:2]
+            if name[0] == 'R' and 'Roll' in suffix:
+                ref = (-ref[1], -ref[0])
+            assert (lo, hi) == pytest.approx(ref)
+    assert m.opt.timestep == pytest.approx(0.002)
+
+
+def test_leg_ik_inverts_mujoco_forward_kinematics(sim):
+    """Random leg angles -> MuJoCo sole pose -> closed-form IK returns the same angles."""
+    m = mujoco.MjModel.from_xml_string(*sc.build_mjcf(sc.SceneConfig(), rm.RobotParams()))
+    d = mujoco.MjData(m)
+    rng = np.random.default_rng(3)
+    adr = [m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)]
+           for n in rm.ALL_JOINTS]
+    for _ in range(20):
+        q = np.zeros(14)
+        q[:6] = rng.uniform([-0.6, -0.3, -1.0, 0.1, -0.8, -0.3], [0.5, 0.5, 0.4, 1.8, 0.8, 0.5])
+        q[6:12] = rng.uniform([-0.6, -0.5, -1.0, 0.1, -0.8, -0.5], [0.5, 0.3, 0.4, 1.8, 0.8, 0.3])
+        d.qpos[:7] = (0.1, -0.2, 0.3, 1, 0, 0, 0)
+        d.qpos[adr] = q
+        mujoco.mj_kinematics(m, d)
+        for side, sl in (('left', slice(0, 6)), ('right', slice(6, 12))):
+            sid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, rm.SOLE_SITES[side])
+            qs, clipped = ik.leg_ik(side, d.site_xmat[sid].reshape(3, 3),
+                                    d.site_xpos[sid] - d.qpos[:3])
+            assert not clipped
+            np.testing.assert_allclose(qs, q[sl], atol=1e-9)
+
+
+def test_whole_body_ik_coupled_hip_and_com(sim):
+    """Turned feet: equal HipYawPitch, exact sole poses and CoM (checked by MuJoCo FK)."""
+    w = ik.WholeBodyIK(sim.model)
+    com = np.array([0.02, 0.01, 0.255])
+    left, right = np.array([0.03, 0.06, 0.0, 0.25]), np.array([0.0, -0.05, 0.01, -0.1])
+    sol = w.solve(com, left, right, 0.0)
+    assert sol.q[0] == pytest.approx(sol.q[6], abs=1e-6)
+    probe = NaoSim('empty')
+    probe.set_kinematic(sol.p_world_torso, sol.yaw, sol.q)
+    np.testing.assert_allclose(probe.com(), com, atol=5e-4)
+    for side, ref in (('left', left), ('right', right)):
+        got = probe.sole_pose(side)
+        np.testing.assert_allclose(got[:3], ref[:3], atol=2e-5)
+        assert got[3] == pytest.approx(ref[3], abs=2e-5)
+
+
+def test_hip_yaw_pitch_is_coupled_in_physics():
+    """Only LHipYawPitch is actuated; the equality constraint makes RHipYawPitch follow."""
+    s = NaoSim('empty')
+    assert 'RHipYawPitch' not in rm.ACTUATED_JOINTS
+    q = s.joint_positions()
+    q[0] = -0.15
+    s.set_joint_targets(q)
+    s.step(500)
+    got = s.joint_positions()
+    assert got[0] == pytest.approx(-0.15, abs=0.03)
+    assert got[6] == pytest.approx(got[0], abs=0.01)
+
+
+def test_unknown_scene_lists_valid_names():
+    """An unknown scene name fails at start-up and lists the valid names."""
+    with pytest.raises(InvalidParameterError) as exc:
+        NaoSim('no_such_scene')
+    for name in ('empty', 'eye_in_hand', 'eye_to_hand'):
+        assert name in str(exc.value)
+    assert set(sc.list_scenes()) >= {'empty', 'eye_in_hand', 'eye_to_hand'}
+
+
+def test_scene_files_load_with_their_content():
+    """Shipped scenes load; the eye-in-hand tube is the paper's 0.44 m tube 0.9 m ahead."""
+    s = sc.load_scene('eye_in_hand')
+    tube = s.obstacles[0]
+    assert tube.shape == 'cylinder' and tube.height() == pytest.approx(0.44)
+    assert tube.x == pytest.approx(0.9)
+    sim = NaoSim(s)
+    T = sim.obstacle_poses()['tube']
+    assert T[2, 3] == pytest.approx(0.22)
+    assert sc.load_scene('eye_to_hand').pattern is not None
+
+
+def test_bad_parameters_are_rejected():
+    """Out-of-range parameters raise InvalidParameterError naming the parameter."""
+    with pytest.raises(InvalidParameterError, match='kp'):
+        rm.RobotParams(kp=-1.0)
+    with pytest.raises(InvalidParameterError, match='shape'):
+        sc.ObstacleConfig('x', 'cone', 0.0, 0.0, (0.1, 0.1))
+    with pytest.raises(InvalidParameterError, match='mode'):
+        WalkingExecutor(NaoSim('empty'), 'teleport')
+
+
+def _sample(sim, **kw):
+    """A standing WalkingSample of ``sim``, with fields overridden by ``kw``."""
+    com, left, right, yaw = sim.stand_pose()
+    fields = dict(t=0.0, com_pos=com, com_vel=np.zeros(3), com_acc=np.zeros(3), zmp=com[:2],
+                  left_foot=left, right_foot=right, trunk_yaw=yaw, support=Support.DOUBLE)
+    fields.update(kw)
+    return WalkingSample(**fields)
+
+
+def test_nan_sample_is_rejected_and_posture_held():
+    """A NaN sample is rejected (status, no exception) and the targets do not change."""
+    s = NaoSim('empty')
+    ex = WalkingExecutor(s)
+    ex.step(_sample(s))
+    before = s.data.ctrl.copy()
+    com = s.stand_pose()[0].copy()
+    com[0] = np.nan
+    st = ex.step(_sample(s, com_pos=com))
+    assert st.rejected and not st.ok and 'com_pos' in st.message
+    np.testing.assert_array_equal(s.data.ctrl, before)
+    st = ex.apply_joint_targets(np.full(14, np.nan))
+    assert st.rejected
+    np.testing.assert_array_equal(s.data.ctrl, before)
+    assert np.all(np.isfinite(s.data.qpos))
+    assert ex.step('not a sample').rejected
+
+
+def test_out_of_limit_targets_are_clipped_and_reported():
+    """Joint targets beyond the limits are clipped to them and named in the status."""
+    s = NaoSim('empty')
+    ex = WalkingExecutor(s)
+    q = s.joint_positions()
+    q[3] = 3.0  # LKneePitch upper limit 2.11255
+    st = ex.apply_joint_targets(q)
+    assert st.ok and st.clipped == ('LKneePitch',)
+    assert ex.targets[3] == pytest.approx(nao.LEG_JOINT_LIMITS_LEFT['KneePitch'][1])
+    com = s.stand_pose()[0].copy()
+    com[2] = 0.5  # unreachable: legs too short
+    st = ex.step(_sample(s, com_pos=com))
+    assert st.ok and st.reach_clipped == ('left', 'right')
+    st = ex.set_head(3.0, 0.0)
+    assert st.clipped == ('HeadYaw',) and ex.head[0] == pytest.approx(nao.HEAD_YAW_LIMITS[1])
+    assert math.isfinite(s.torso_pose()[2, 3])
