@@ -1,0 +1,77 @@
+"""Visual servo control laws: exponential (7)/(14), TBG (24), frame transforms (3)/(19), WPG input (4).
+
+Sign convention of the paper (§3): the upper sign of "-/+" holds eye-in-hand, the lower eye-to-hand.
+:class:`Configuration` carries it as ``sign`` (-1 eye-in-hand, +1 eye-to-hand), so every law is
+nu = sign * gain * L_hat^-1 e and, with e_dot = -sign * L nu ((6) or (13)), the closed loop is
+e_dot = -gain L L_hat^-1 e (25) in both configurations.
+"""
+
+from enum import Enum
+
+import numpy as np
+
+from humanoid_vs_ros import tbg
+from humanoid_vs_ros.errors import DegenerateGeometryError, InvalidInputError, InvalidParameterError
+from humanoid_vs_ros.spatial import as_matrix, skew
+
+
+class Configuration(str, Enum):
+    """Camera configuration of Fig. 1."""
+
+    EYE_IN_HAND = 'eye_in_hand'
+    EYE_TO_HAND = 'eye_to_hand'
+
+    @property
+    def sign(self) -> float:
+        """Return -1 for eye-in-hand (upper sign of -/+), +1 for eye-to-hand (lower sign)."""
+        return -1.0 if self is Configuration.EYE_IN_HAND else 1.0
+
+
+def _solve(L_hat, e) -> np.ndarray:
+    L_hat = as_matrix(L_hat, (6, 6), 'L_hat')
+    e = as_matrix(e, (6,), 'e')
+    if np.linalg.cond(L_hat) > 1e12:
+        raise DegenerateGeometryError('interaction matrix estimate L_hat is singular')
+    return np.linalg.solve(L_hat, e)
+
+
+def exponential_law(e, L_hat, lam: float, config: Configuration) -> np.ndarray:
+    """Return nu = -/+ lam L_hat^-1 e (6,): eq. (7) eye-in-hand, eq. (14) eye-to-hand (the baseline)."""
+    if not lam > 0:
+        raise InvalidParameterError(f'lam must be > 0 (1/s), got {lam}')
+    return Configuration(config).sign * lam * _solve(L_hat, e)
+
+
+def tbg_law(e, L_hat, t: float, params: tbg.TBGParams, config: Configuration) -> np.ndarray:
+    """Return nu = -/+ lambda(t) L_hat^-1 e (6,) of eq. (24), lambda(t) the TBG gain (22)."""
+    if not np.isfinite(t):
+        raise InvalidInputError(f't must be finite, got {t}')
+    return Configuration(config).sign * float(tbg.gain(t, params)) * _solve(L_hat, e)
+
+
+def spatial_motion_transform(R, t) -> np.ndarray:
+    """Return the 6x6 transform [[R^T, -R^T [t]x], [0, R^T]] of eqs. (3) and (19).
+
+    (R, t) is the pose of the destination frame F expressed in the source frame C (X_C = R X_F + t).
+    The matrix maps a twist given in C (linear velocity of the point at C's origin) to the same
+    rigid-body twist expressed in F (linear velocity of F's origin): it is Ad of (R, t)^-1.
+    Eq. (19): C the fixed camera, F the robot. Eq. (3): C the head camera, F the robot frame m, with
+    (R, t) = pose of m in the camera frame (constant while the head is fixed on the body).
+    """
+    R = as_matrix(R, (3, 3), 'R')
+    t = as_matrix(t, (3,), 't')
+    T = np.zeros((6, 6))
+    T[:3, :3] = R.T
+    T[:3, 3:] = -R.T @ skew(t)
+    T[3:, 3:] = R.T
+    return T
+
+
+def wpg_input(nu_m) -> np.ndarray:
+    """Return the walking-generator input (v_x, v_y, w_z) (3,) selected from nu_m by eq. (4).
+
+    ``nu_m`` is the robot-frame twist (x forward, y left, z up), e.g. ``spatial_motion_transform @
+    nu_c``. The other three components cannot be realised by walking on flat ground and are dropped.
+    """
+    nu_m = as_matrix(nu_m, (6,), 'nu_m')
+    return nu_m[[0, 1, 5]].copy()

@@ -1,0 +1,182 @@
+"""Euclidean homography: estimation from matched pixels, normalisation by K, decomposition (§2.3.1).
+
+Convention (eq. (10)): a homography ``H`` maps normalized points of a frame A to a frame B,
+m_B ~ H m_A, with H = R + (t / d) n^T where X_B = R X_A + t for every 3D point, ``n`` is the plane's
+unit normal expressed in A and ``d`` > 0 the plane's distance from A's origin (n^T X_A = d on the plane).
+This is also the convention of ``cv2.decomposeHomographyMat``. For the servo, A is the current view
+and B the target view (see :mod:`humanoid_vs_ros.task_functions`); the tracker's pixel homography
+maps the target image to the current one and is inverted there.
+"""
+
+from dataclasses import dataclass
+from typing import Optional
+
+import cv2
+import numpy as np
+
+from humanoid_vs_ros.errors import DegenerateGeometryError, InvalidInputError
+from humanoid_vs_ros.spatial import as_matrix
+
+_MIN_SINGULAR = 1e-9
+
+
+def check_intrinsics(K) -> np.ndarray:
+    """Return K (3, 3) as float after checking it is a finite, invertible pinhole matrix."""
+    K = as_matrix(K, (3, 3), 'K')
+    if not (K[0, 0] > 0 and K[1, 1] > 0):
+        raise InvalidInputError(f'K must have positive focal lengths, got fx={K[0, 0]}, fy={K[1, 1]}')
+    if not np.allclose(K[2], [0.0, 0.0, 1.0]) or K[1, 0] != 0.0:
+        raise InvalidInputError(f'K must be upper triangular with last row [0, 0, 1], got {K.tolist()}')
+    return K
+
+
+def pixel_to_normalized(p_px, K) -> np.ndarray:
+    """Return homogeneous normalized points (N, 3) = K^-1 [u, v, 1] for pixels ``p_px`` (N, 2)."""
+    K = check_intrinsics(K)
+    p = np.asarray(p_px, dtype=float)
+    if p.ndim != 2 or p.shape[1] != 2:
+        raise InvalidInputError(f'points must have shape (N, 2), got {p.shape}')
+    if not np.all(np.isfinite(p)):
+        raise InvalidInputError('points contain NaN or inf')
+    ph = np.column_stack([p, np.ones(len(p))])
+    return np.linalg.solve(K, ph.T).T
+
+
+def scale_euclidean(H) -> np.ndarray:
+    """Return H scaled to a Euclidean homography: middle singular value 1 and det(H) > 0.
+
+    For H = R + t n^T / d the middle singular value is 1 (Malis and Vargas, 2007); det(H) > 0 holds
+    when the plane is in front of both cameras, which fixes the sign.
+    """
+    H = as_matrix(H, (3, 3), 'H')
+    s = np.linalg.svd(H, compute_uv=False)
+    if s[2] < _MIN_SINGULAR * max(s[0], 1.0) or s[1] <= 0.0:
+        raise DegenerateGeometryError(f'homography is singular (singular values {s.tolist()})')
+    H = H / s[1]
+    return -H if np.linalg.det(H) < 0 else H
+
+
+def normalize_homography(G_px, K) -> np.ndarray:
+    """Return the Euclidean homography H = K^-1 G K (scaled) of a pixel homography ``G_px`` (3, 3)."""
+    K = check_intrinsics(K)
+    G = as_matrix(G_px, (3, 3), 'G_px')
+    return scale_euclidean(np.linalg.solve(K, G @ K))
+
+
+def invert_homography(H) -> np.ndarray:
+    """Return the inverse homography (the map from B to A), scaled Euclidean."""
+    H = scale_euclidean(H)
+    return scale_euclidean(np.linalg.inv(H))
+
+
+def homography_from_pose(R, t, n, d: float) -> np.ndarray:
+    """Return H = R + (t / d) n^T of eq. (10) (3, 3), for X_B = R X_A + t and plane n^T X_A = d."""
+    R = as_matrix(R, (3, 3), 'R')
+    t = as_matrix(t, (3,), 't')
+    n = as_matrix(n, (3,), 'n')
+    if not d > 0:
+        raise InvalidInputError(f'plane distance d must be > 0, got {d}')
+    return R + np.outer(t, n) / d
+
+
+@dataclass(frozen=True)
+class HomographyEstimate:
+    """Result of :func:`estimate_homography`.
+
+    Attributes:
+        H: Euclidean homography of normalized points (3, 3), A -> B.
+        G_px: pixel homography (3, 3), A -> B (p_B ~ G p_A).
+        inliers: boolean mask (N,) of RANSAC inliers.
+        rms_px: reprojection RMS over the inliers (px).
+    """
+
+    H: np.ndarray
+    G_px: np.ndarray
+    inliers: np.ndarray
+    rms_px: float
+
+
+def estimate_homography(p_a_px, p_b_px, K, threshold_px: float = 2.0,
+                        method: int = cv2.RANSAC) -> HomographyEstimate:
+    """Estimate the homography from matched pixels ``p_a_px`` -> ``p_b_px`` (N, 2), N >= 4.
+
+    Robust estimation with ``cv2.findHomography`` (``method``: cv2.RANSAC or a cv2.USAC_* flag), then
+    normalisation by K. Raises InvalidInputError for NaN/inf or bad shapes or K, and
+    DegenerateGeometryError for fewer than 4 correspondences or when no homography is found.
+    """
+    K = check_intrinsics(K)
+    a = np.asarray(p_a_px, dtype=float)
+    b = np.asarray(p_b_px, dtype=float)
+    for name, p in (('p_a_px', a), ('p_b_px', b)):
+        if p.ndim != 2 or p.shape[1] != 2:
+            raise InvalidInputError(f'{name} must have shape (N, 2), got {p.shape}')
+        if not np.all(np.isfinite(p)):
+            raise InvalidInputError(f'{name} contains NaN or inf')
+    if len(a) != len(b):
+        raise InvalidInputError(f'p_a_px and p_b_px differ in length: {len(a)} vs {len(b)}')
+    if len(a) < 4:
+        raise DegenerateGeometryError(f'a homography needs >= 4 correspondences, got {len(a)}')
+    G, mask = cv2.findHomography(a, b, method, threshold_px)
+    if G is None or not np.all(np.isfinite(G)):
+        raise DegenerateGeometryError('no homography found (degenerate or collinear points)')
+    inliers = mask.ravel().astype(bool)
+    proj = cv2.perspectiveTransform(a[inliers].reshape(-1, 1, 2), G).reshape(-1, 2)
+    rms = float(np.sqrt(np.mean(np.sum((proj - b[inliers]) ** 2, axis=1)))) if inliers.any() else np.inf
+    return HomographyEstimate(H=normalize_homography(G, K), G_px=G / G[2, 2], inliers=inliers,
+                              rms_px=rms)
+
+
+@dataclass(frozen=True)
+class HomographyDecomposition:
+    """One solution (R, t/d, n) of H = R + (t/d) n^T (conventions of this module).
+
+    ``rotation_only`` is True when H is a pure rotation (t = 0, n undefined and returned as zeros).
+    """
+
+    R: np.ndarray
+    t_over_d: np.ndarray
+    n: np.ndarray
+    rotation_only: bool = False
+
+
+def homography_decompositions(H, points_a=None) -> list:
+    """Return every admissible decomposition of a Euclidean homography (list of HomographyDecomposition).
+
+    ``cv2.decomposeHomographyMat`` returns up to four solutions in (n, t), (-n, -t) pairs. We keep
+    those with the plane in front of camera A: n_z > 0 and, if normalized ``points_a`` (N, 3) are
+    given, n^T m > 0 for all of them (at most two remain in general). A pure rotation (OpenCV then
+    returns a single solution with n = 0) gives one solution with t = 0 and ``rotation_only=True``.
+    """
+    H = scale_euclidean(H)
+    count, Rs, ts, ns = cv2.decomposeHomographyMat(H, np.eye(3))
+    sols = [(np.asarray(R), np.asarray(t).ravel(), np.asarray(n).ravel())
+            for R, t, n in zip(Rs[:count], ts[:count], ns[:count])]
+    if count == 1 or all(np.linalg.norm(t) < 1e-9 for _, t, _ in sols):
+        return [HomographyDecomposition(R=sols[0][0], t_over_d=np.zeros(3), n=np.zeros(3),
+                                        rotation_only=True)]
+    pts = None if points_a is None else np.asarray(points_a, dtype=float).reshape(-1, 3)
+    admissible = [HomographyDecomposition(R=R, t_over_d=t, n=n) for R, t, n in sols
+                  if n[2] > 0 and (pts is None or np.all(pts @ n > 0))]
+    if not admissible:
+        raise DegenerateGeometryError('no decomposition has the plane in front of the camera')
+    return admissible
+
+
+def decompose_homography(H, normal_prior=(0.0, 0.0, 1.0), previous: Optional[
+        HomographyDecomposition] = None, points_a=None) -> HomographyDecomposition:
+    """Decompose a Euclidean homography into the physically admissible (R, t/d, n), §2.3.1.
+
+    Among :func:`homography_decompositions` choose, as the paper does, the normal closest to
+    ``normal_prior`` (frame A; the default (0, 0, 1) is the paper's "largest n_z" rule, right when the
+    plane roughly faces camera A), or, when ``previous`` is given, the solution closest to it
+    (continuity between frames). The rule cannot be right for every geometry: two solutions are
+    geometrically valid (Malis and Vargas, 2007), so pass a better prior when one is known.
+    """
+    prior = as_matrix(normal_prior, (3,), 'normal_prior')
+    sols = homography_decompositions(H, points_a)
+    if len(sols) == 1:
+        return sols[0]
+    if previous is not None and not previous.rotation_only:
+        return min(sols, key=lambda s: np.linalg.norm(s.n - previous.n)
+                   + np.linalg.norm(s.R - previous.R))
+    return max(sols, key=lambda s: float(s.n @ prior))
