@@ -8,11 +8,13 @@ either the paper's switching between (24) and (38) ("switching"), or the smooth 
 Decisions where the paper is silent:
 * Switching: (38) while e_o <= 0, (24) otherwise, exactly as §4 states.
 * Smooth: h_t ramps from its current value to 1 over ``transition_duration`` with the TBG shape (23)
-  from the instant e_o <= 0 first holds. The obstacle error is used one-sided, min(e_o, 0), so the
-  avoidance task never pulls the robot toward the obstacle; once the robot is outside the circle and
-  the visual law alone would increase the distance (J_o nu_visual >= 0), h_t ramps back to 0 over the
-  same duration, where (39) equals the visual law again (no jump either way). If the obstacle is lost
-  while h_t > 0 the last known obstacle task is used for the ramp down.
+  from the instant the robot is inside the circle (e_o <= 0) while the visual law alone would bring it
+  closer (J_o nu_visual < 0). The obstacle error is used one-sided, min(e_o, 0), so the avoidance task
+  never pulls the robot toward the obstacle. As soon as either condition fails (outside the circle,
+  or the visual law itself now leads away), h_t ramps back to 0 over the same duration, where (39)
+  equals the visual law again: no jump either way, and no robot parked on the circle, which a
+  two-sided e_o would do. If the obstacle is lost while h_t > 0 the last known obstacle task is used
+  for the ramp down.
 """
 
 from dataclasses import dataclass, field, replace
@@ -120,11 +122,8 @@ class Arbiter:
         elif p.obstacle_mode is ObstacleMode.SMOOTH:
             if task is not None:
                 self._last_task = task
-                moving_away = float((task.J_o @ nu_vis)[0]) >= 0.0
-                if task.e_o <= 0:
-                    self._ramp_to(t, 1.0)
-                elif moving_away:
-                    self._ramp_to(t, 0.0)
+                approaching = float((task.J_o @ nu_vis)[0]) < 0.0
+                self._ramp_to(t, 1.0 if (task.e_o <= 0 and approaching) else 0.0)
             else:
                 self._ramp_to(t, 0.0)
             h_t = self.h_t(t)

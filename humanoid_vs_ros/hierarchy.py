@@ -126,7 +126,11 @@ def transition_matrix_m(task: ObstacleTask, L_s, L_hat, lambda_o: float, lambda_
     """Return M (7, 7) of eq. (52) with V_dot = -e'^T M e', for checking the proof of Theorem 1.
 
     M = [[lambda_o h_t, +/- lambda_v (1 - h_t) J_o L_hat^+], [0, lambda_v L_s L_hat^-1]], upper sign
-    eye-in-hand. It is the closed-loop matrix of e' = (e_o, e) under (39) when (48) holds.
+    eye-in-hand, as printed. Its first row (M_a, M_b of (51)) is exact for every h_t and the whole
+    matrix is exact at h_t = 0. For h_t > 0 identity (48) does not hold (rank 5 against rank 6): with
+    L_hat = L_s = I the true closed loop has M_c = +/- lambda_o h_t J_o^T and
+    M_d = lambda_v (I - h_t J_o^T J_o) (the visual error along J_o yields to the obstacle task).
+    ``test_hierarchy.py`` checks both statements against the law itself.
     """
     L_s = as_matrix(L_s, (6, 6), 'L_s')
     L_hat = as_matrix(L_hat, (6, 6), 'L_hat')

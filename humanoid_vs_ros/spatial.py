@@ -52,8 +52,10 @@ def is_rotation(R, tol: float = 1e-6) -> bool:
 def l_theta_u(theta_u) -> np.ndarray:
     """Return L_theta_u (3, 3): d(theta u)/dt = L_theta_u w for R_dot = R [w]x.
 
-    Chaumette and Hutchinson (2006): L = I - theta/2 [u]x + (1 - sinc(theta)/sinc^2(theta/2)) [u]x^2,
-    with sinc(x) = sin(x)/x. It satisfies L^-1 theta u = theta u (used by eq. (9)).
+    L = I + theta/2 [u]x + (1 - sinc(theta)/sinc^2(theta/2)) [u]x^2 with sinc(x) = sin(x)/x: the form
+    of Chaumette and Hutchinson (2006) for a rotation differentiated on the right (body angular
+    velocity w); for R_dot = [w]x R the middle sign flips. L^-1 theta u = theta u (used by eq. (9)).
+    The sign is pinned by a finite-difference test.
     """
     theta_u = np.asarray(theta_u, dtype=float)
     theta = float(np.linalg.norm(theta_u))
@@ -62,7 +64,7 @@ def l_theta_u(theta_u) -> np.ndarray:
     u = skew(theta_u / theta)
     sinc = np.sinc(theta / np.pi)
     sinc_half = np.sinc(theta / (2.0 * np.pi))
-    return np.eye(3) - 0.5 * theta * u + (1.0 - sinc / sinc_half ** 2) * (u @ u)
+    return np.eye(3) + 0.5 * theta * u + (1.0 - sinc / sinc_half ** 2) * (u @ u)
 
 
 def pose_matrix(R, t) -> np.ndarray:

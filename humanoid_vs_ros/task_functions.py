@@ -108,3 +108,17 @@ def ibvs_interaction_at_goal(n_over_d, m_star) -> np.ndarray:
     nd = as_matrix(n_over_d, (3,), 'n_over_d')
     m_star = as_matrix(m_star, (3,), 'm_star')
     return ibvs_interaction_matrix(np.eye(3), nd, m_star)
+
+
+def eye_to_hand_robot_pose(R_bar, t_bar, R_des, t_des) -> tuple:
+    """Return the current robot pose (R, t) in the fixed camera frame C from (R_bar, t_bar), eq. (18).
+
+    ``(R_des, t_des)`` = (R*, t*) is the desired robot (pattern) pose in C. With our displacement
+    convention X_des = R_bar X_cur + t_bar, the paper's (18) ("current pose = displacement composed
+    with the desired pose") reads R = R_bar^T R*, t = R_bar^T (t* - t_bar).
+    """
+    R_bar = as_matrix(R_bar, (3, 3), 'R_bar')
+    t_bar = as_matrix(t_bar, (3,), 't_bar')
+    R_des = as_matrix(R_des, (3, 3), 'R_des')
+    t_des = as_matrix(t_des, (3,), 't_des')
+    return R_bar.T @ R_des, R_bar.T @ (t_des - t_bar)

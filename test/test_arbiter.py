@@ -1,0 +1,65 @@
+# Copyright 2026 humanoid_vs_ros maintainers. BSD-3-Clause.
+"""Arbiter: a planar closed loop around an obstacle, switching (24)<->(38) against smooth (39)."""
+
+import numpy as np
+import pytest
+
+from humanoid_vs_ros import tbg
+from humanoid_vs_ros.arbiter import Arbiter, ArbiterParams, ObstacleMode, VisualLaw
+from humanoid_vs_ros.control_laws import Configuration
+from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
+
+GOAL = np.array([2.0, 0.0])
+OBSTACLE = np.array([1.0, 0.06])
+
+
+def _run(mode, tf=20.0, dt=0.01, law=VisualLaw.TBG):
+    """Holonomic robot with fixed heading; e = robot position error, so J_v = I (e_dot = nu)."""
+    params = ArbiterParams(configuration=Configuration.EYE_IN_HAND, visual_law=law,
+                           tbg=tbg.TBGParams(0.0, tf, 0.001, 0.01), obstacle_mode=mode,
+                           security_distance=0.3, lambda_o=0.7, transition_duration=3.0,
+                           lambda_exponential=0.3)
+    arb = Arbiter(params)
+    p = np.zeros(2)
+    cmds, dists, h_ts = [], [], []
+    for k in range(int((tf + 2.0) / dt)):
+        e = np.r_[p - GOAL, 0.0, 0.0, 0.0, 0.0]
+        out = arb.step(k * dt, e, np.eye(6), OBSTACLE - p)
+        cmds.append(out.cmd)
+        h_ts.append(out.h_t)
+        p = p + out.cmd[:2] * dt
+        dists.append(np.linalg.norm(p - OBSTACLE))
+    return np.array(cmds), np.array(dists), p, np.array(h_ts)
+
+
+def test_switching_and_smooth_avoid_the_obstacle_and_converge():
+    jumps = {}
+    for mode in (ObstacleMode.SWITCHING, ObstacleMode.SMOOTH):
+        cmds, dists, p_end, h_ts = _run(mode)
+        assert np.linalg.norm(p_end - GOAL) < 0.01, mode
+        jumps[mode] = np.max(np.linalg.norm(np.diff(cmds, axis=0), axis=1))
+        # Switching ejects the robot at the circle; the smooth ramp lets it in further (§5.2.1).
+        assert dists.min() > (0.28 if mode is ObstacleMode.SWITCHING else 0.1), mode
+    cmds, dists, _, h_ts = _run(ObstacleMode.NONE)
+    assert dists.min() < 0.1  # without avoidance the straight path grazes the obstacle
+    # The smooth transition removes the jump of the switching law at activation.
+    assert jumps[ObstacleMode.SMOOTH] < 0.5 * jumps[ObstacleMode.SWITCHING]
+    _, _, _, h_ts = _run(ObstacleMode.SMOOTH)
+    assert h_ts.max() > 0.9 and h_ts[-1] == 0.0  # ramped up, then back down after passing
+
+
+def test_exponential_baseline_runs_through_the_same_arbiter():
+    cmds, _, p_end, _ = _run(ObstacleMode.SMOOTH, law=VisualLaw.EXPONENTIAL)
+    assert np.linalg.norm(p_end - GOAL) < 0.1
+    # The exponential law starts with its largest command (the discontinuity TBG avoids, §3).
+    assert np.linalg.norm(cmds[0]) == pytest.approx(0.3 * np.linalg.norm(GOAL), rel=1e-6)
+
+
+def test_arbiter_rejects_bad_input_and_parameters():
+    arb = Arbiter(ArbiterParams())
+    with pytest.raises(InvalidInputError):
+        arb.step(0.0, np.full(6, np.nan), np.eye(6), None)
+    with pytest.raises(InvalidParameterError, match='lambda_o'):
+        ArbiterParams(lambda_o=-1.0)
+    with pytest.raises(ValueError):
+        ArbiterParams(obstacle_mode='sometimes')
