@@ -1,32 +1,34 @@
-"""The TBG-hierarchy arbiter: which law drives the robot at each control tick (§3-§4).
+"""
+The TBG-hierarchy arbiter: which law drives the robot at each control tick (§3-§4).
 
-Laws: the TBG law (24) or the exponential baseline (7)/(14) for the visual task alone; with an obstacle,
-either the paper's switching between (24) and (38) ("switching"), or the smooth transition (39)-(40)
-("smooth"), or no obstacle handling ("none"). Everything is expressed for the robot twist nu_m (see
-:mod:`humanoid_vs_ros.hierarchy`), and the walking-generator input follows from eq. (4).
+Laws: the TBG law (24) or the exponential baseline (7)/(14) for the visual task alone; with an
+obstacle, either the paper's switching between (24) and (38) ("switching"), or the smooth
+transition (39)-(40) ("smooth"), or no obstacle handling ("none"). Everything is expressed for the
+robot twist nu_m (see :mod:`humanoid_vs_ros.hierarchy`), and the walking-generator input follows
+from eq. (4).
 
 Decisions where the paper is silent:
 * Switching: (38) while e_o <= 0, (24) otherwise, exactly as §4 states.
-* Smooth: h_t ramps from its current value to 1 over ``transition_duration`` with the TBG shape (23)
-  from the instant the robot is inside the circle (e_o <= 0) while the visual law alone would bring it
-  closer (J_o nu_visual < 0). The obstacle error is used one-sided, min(e_o, 0), so the avoidance task
-  never pulls the robot toward the obstacle. As soon as either condition fails (outside the circle,
-  or the visual law itself now leads away), h_t ramps back to 0 over the same duration, where (39)
+* Smooth: h_t ramps from its current value to 1 over ``transition_duration`` with the TBG shape
+  (23) from the instant the robot is inside the circle (e_o <= 0) while the visual law alone would
+  bring it closer (J_o nu_visual < 0). The obstacle error is used one-sided, min(e_o, 0), so the
+  avoidance task never pulls the robot toward the obstacle. As soon as either condition fails
+  (outside the circle, or the visual law itself now leads away), h_t ramps back to 0 over the same
+  duration, where (39)
   equals the visual law again: no jump either way, and no robot parked on the circle, which a
-  two-sided e_o would do. If the obstacle is lost while h_t > 0 the last known obstacle task is used
-  for the ramp down.
+  two-sided e_o would do. If the obstacle is lost while h_t > 0 the last known obstacle task is
+  used for the ramp down.
 """
 
 from dataclasses import dataclass, field, replace
 from enum import Enum
 from typing import Optional
 
-import numpy as np
-
 from humanoid_vs_ros import hierarchy
 from humanoid_vs_ros import tbg as tbg_mod
 from humanoid_vs_ros.control_laws import Configuration
 from humanoid_vs_ros.errors import InvalidParameterError
+import numpy as np
 
 
 class VisualLaw(str, Enum):
@@ -90,7 +92,7 @@ class Arbiter:
         self._last_task: Optional[hierarchy.ObstacleTask] = None
 
     def h_t(self, t: float) -> float:
-        """Return the current transition value h_t(t) in [0, 1]."""
+        """Return the current transition value (h_t of eq. (40)) at t, in [0, 1]."""
         t0, h0, target = self._ramp
         shape = tbg_mod.TBGParams(t0=t0, tf=t0 + self.params.transition_duration)
         return float(h0 + (target - h0) * tbg_mod.h(t, shape))
@@ -107,7 +109,11 @@ class Arbiter:
         return p.lambda_exponential
 
     def step(self, t: float, e, J_v, p_obstacle=None) -> ArbiterOutput:
-        """Return the command at time t for task error e (6,), J_v (6, 6), obstacle (2,) or None."""
+        """
+        Return the command at time t for task error e (6,), J_v (6, 6), obstacle (2,) or None.
+
+        Raises InvalidInputError for NaN/inf inputs (callers stop the robot).
+        """
         p = self.params
         cfg = p.configuration
         lam = self.lambda_v(t)

@@ -1,4 +1,5 @@
-"""``hvs-bench``: benchmarks of the hot paths (timings live here, never in tests).
+"""
+``hvs-bench``: benchmarks of the hot paths (timings live here, never in tests).
 
 Each sub-command is a module ``humanoid_vs_ros.bench_<name>`` exposing ``main(argv) -> int``.
 """
@@ -27,7 +28,8 @@ def main(argv=None) -> int:
     except ModuleNotFoundError as exc:
         if exc.name != f'humanoid_vs_ros.bench_{args.name}':
             raise
-        print(f'hvs-bench: benchmark {args.name!r} is not available in this build', file=sys.stderr)
+        print(f'hvs-bench: benchmark {args.name!r} is not available in this build',
+              file=sys.stderr)
         return 2
     return int(module.main(argv[1:]) or 0)
 

@@ -1,18 +1,19 @@
-"""Visual servo control laws: exponential (7)/(14), TBG (24), frame transforms (3)/(19), WPG input (4).
+"""
+Visual servo control laws: exponential (7)/(14), TBG (24), transforms (3)/(19), WPG input (4).
 
-Sign convention of the paper (§3): the upper sign of "-/+" holds eye-in-hand, the lower eye-to-hand.
-:class:`Configuration` carries it as ``sign`` (-1 eye-in-hand, +1 eye-to-hand), so every law is
-nu = sign * gain * L_hat^-1 e and, with e_dot = -sign * L nu ((6) or (13)), the closed loop is
-e_dot = -gain L L_hat^-1 e (25) in both configurations.
+Sign convention of the paper (§3): the upper sign of "-/+" holds eye-in-hand, the lower
+eye-to-hand. :class:`Configuration` carries it as ``sign`` (-1 eye-in-hand, +1 eye-to-hand), so
+every law is nu = sign * gain * L_hat^-1 e and, with e_dot = -sign * L nu ((6) or (13)), the closed
+loop is e_dot = -gain L L_hat^-1 e (25) in both configurations.
 """
 
 from enum import Enum
 
-import numpy as np
-
 from humanoid_vs_ros import tbg
-from humanoid_vs_ros.errors import DegenerateGeometryError, InvalidInputError, InvalidParameterError
+from humanoid_vs_ros.errors import (DegenerateGeometryError, InvalidInputError,
+                                    InvalidParameterError)
 from humanoid_vs_ros.spatial import as_matrix, skew
+import numpy as np
 
 
 class Configuration(str, Enum):
@@ -36,7 +37,7 @@ def _solve(L_hat, e) -> np.ndarray:
 
 
 def exponential_law(e, L_hat, lam: float, config: Configuration) -> np.ndarray:
-    """Return nu = -/+ lam L_hat^-1 e (6,): eq. (7) eye-in-hand, eq. (14) eye-to-hand (the baseline)."""
+    """Return nu = -/+ lam L_hat^-1 e (6,): eq. (7) eye-in-hand, (14) eye-to-hand (baseline)."""
     if not lam > 0:
         raise InvalidParameterError(f'lam must be > 0 (1/s), got {lam}')
     return Configuration(config).sign * lam * _solve(L_hat, e)
@@ -50,13 +51,14 @@ def tbg_law(e, L_hat, t: float, params: tbg.TBGParams, config: Configuration) ->
 
 
 def spatial_motion_transform(R, t) -> np.ndarray:
-    """Return the 6x6 transform [[R^T, -R^T [t]x], [0, R^T]] of eqs. (3) and (19).
+    """
+    Return the 6x6 transform [[R^T, -R^T [t]x], [0, R^T]] of eqs. (3) and (19).
 
-    (R, t) is the pose of the destination frame F expressed in the source frame C (X_C = R X_F + t).
-    The matrix maps a twist given in C (linear velocity of the point at C's origin) to the same
+    (R, t) is the pose of the destination frame F expressed in the source frame C (X_C = R X_F +
+    t). The matrix maps a twist given in C (linear velocity of the point at C's origin) to the same
     rigid-body twist expressed in F (linear velocity of F's origin): it is Ad of (R, t)^-1.
-    Eq. (19): C the fixed camera, F the robot. Eq. (3): C the head camera, F the robot frame m, with
-    (R, t) = pose of m in the camera frame (constant while the head is fixed on the body).
+    Eq. (19): C the fixed camera, F the robot. Eq. (3): C the head camera, F the robot frame m,
+    with (R, t) = pose of m in the camera frame (constant while the head is fixed on the body).
     """
     R = as_matrix(R, (3, 3), 'R')
     t = as_matrix(t, (3,), 't')
@@ -68,10 +70,12 @@ def spatial_motion_transform(R, t) -> np.ndarray:
 
 
 def wpg_input(nu_m) -> np.ndarray:
-    """Return the walking-generator input (v_x, v_y, w_z) (3,) selected from nu_m by eq. (4).
+    """
+    Return the walking-generator input (v_x, v_y, w_z) (3,) selected from nu_m by eq. (4).
 
     ``nu_m`` is the robot-frame twist (x forward, y left, z up), e.g. ``spatial_motion_transform @
-    nu_c``. The other three components cannot be realised by walking on flat ground and are dropped.
+    nu_c``. The other three components cannot be realised by walking on flat ground and are
+    dropped.
     """
     nu_m = as_matrix(nu_m, (6,), 'nu_m')
     return nu_m[[0, 1, 5]].copy()

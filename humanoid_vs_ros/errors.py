@@ -1,4 +1,5 @@
-"""Exception types raised at the core's boundaries.
+"""
+Exception types raised at the core's boundaries.
 
 Every invalid input to the core raises one of these (all are ``ValueError`` subclasses, so a caller
 that only knows ``ValueError`` still catches them); the message names the offending argument.

@@ -1,34 +1,36 @@
-"""Obstacle avoidance as the higher-priority task: eqs. (32)-(40) of §4.
+"""
+Obstacle avoidance as the higher-priority task: eqs. (32)-(40) of §4.
 
 Frame of both tasks (the paper says "a common reference frame ... e.g. F*" and takes
 J_o = (g_o 0_1x4), which is only right when the first two components of the twist are the
-ground-plane translation). We express both tasks in the robot frame m (x forward, y left, z up, origin
-on the ground between the feet, as in eq. (4)): the decision variable is the robot twist
+ground-plane translation). We express both tasks in the robot frame m (x forward, y left, z up,
+origin on the ground between the feet, as in eq. (4)): the decision variable is the robot twist
 nu_m = [v_x, v_y, v_z, w_x, w_y, w_z], whose first two components ARE the ground-plane translation,
-so (36) holds exactly. The visual task enters with J_v = L_hat M, where M maps nu_m to the twist the
-visual task is written in (the inverse of eq. (3) eye-in-hand, of (19) and the pattern mount
+so (36) holds exactly. The visual task enters with J_v = L_hat M, where M maps nu_m to the twist
+the visual task is written in (the inverse of eq. (3) eye-in-hand, of (19) and the pattern mount
 eye-to-hand); see :func:`visual_jacobian`.
 
-The robot is the origin of m, so x_r = 0 and the obstacle position x_o (2,) of (33) is measured in m.
-A rotation of m leaves the robot-obstacle distance unchanged, which is why J_o has zeros for w.
+The robot is the origin of m, so x_r = 0 and the obstacle position x_o (2,) of (33) is measured in
+m. A rotation of m leaves the robot-obstacle distance unchanged, which is why J_o has zeros for w.
 """
 
 from dataclasses import dataclass
 
-import numpy as np
-
 from humanoid_vs_ros.control_laws import Configuration
-from humanoid_vs_ros.errors import DegenerateGeometryError, InvalidInputError, InvalidParameterError
+from humanoid_vs_ros.errors import (DegenerateGeometryError, InvalidInputError,
+                                    InvalidParameterError)
 from humanoid_vs_ros.spatial import as_matrix
+import numpy as np
 
 _RCOND = 1e-10
 
 
 @dataclass(frozen=True)
 class ObstacleTask:
-    """The obstacle task of eqs. (32)-(37).
+    """
+    The obstacle task of eqs. (32)-(37).
 
-    Attributes:
+    Fields:
         distance: x_o = ||x_r - x_o|| (33) (m).
         e_o: x_o - d_s (32) (m); the task is active when e_o <= 0.
         g_o: gradient (x_r - x_o)^T / x_o (34), shape (2,).
@@ -44,7 +46,8 @@ class ObstacleTask:
 
 
 def obstacle_task(p_obstacle, d_s: float, p_robot=(0.0, 0.0)) -> ObstacleTask:
-    """Build the obstacle task from the obstacle position ``p_obstacle`` (2,) in the robot frame (m).
+    """
+    Build the obstacle task from the obstacle position ``p_obstacle`` (2,), robot frame (m).
 
     ``d_s`` is the security distance (m). Raises DegenerateGeometryError if robot and obstacle
     coincide (the gradient (34) is undefined there).
@@ -65,9 +68,11 @@ def obstacle_task(p_obstacle, d_s: float, p_robot=(0.0, 0.0)) -> ObstacleTask:
 
 
 def visual_jacobian(L_hat, M) -> np.ndarray:
-    """Return J_v = L_hat M (6, 6): the visual task's Jacobian w.r.t. the robot twist nu_m.
+    """
+    Return J_v = L_hat M (6, 6): the visual task's Jacobian w.r.t. the robot twist nu_m.
 
-    ``M`` (6, 6) maps nu_m to the twist in which the task's kinematics are written (see module doc).
+    ``M`` (6, 6) maps nu_m to the twist in which the task's kinematics are written (see module
+    doc).
     """
     return as_matrix(L_hat, (6, 6), 'L_hat') @ as_matrix(M, (6, 6), 'M')
 
@@ -90,10 +95,11 @@ def visual_law(e, J_v, lambda_v: float, config: Configuration) -> np.ndarray:
 
 def hierarchical_law(e, J_v, task: ObstacleTask, lambda_o: float, lambda_v: float,
                      config: Configuration) -> np.ndarray:
-    """Return nu = nu_o + nu_v|o (6,) of eq. (38).
+    """
+    Return nu = nu_o + nu_v|o (6,) of eq. (38).
 
-    nu_o = -lambda_o J_o^+ e_o; nu_v|o = (J_v Q_o)^+ (-/+ lambda_v e - J_v nu_o). Because the range of
-    (J_v Q_o)^+ lies in the null space of J_o, J_o nu = -lambda_o e_o exactly.
+    nu_o = -lambda_o J_o^+ e_o; nu_v|o = (J_v Q_o)^+ (-/+ lambda_v e - J_v nu_o). Because the range
+    of (J_v Q_o)^+ lies in the null space of J_o, J_o nu = -lambda_o e_o exactly.
     """
     e, J_v = _check(e, J_v, lambda_o, lambda_v)
     J_o_pinv = task.J_o.T  # (J_o J_o^T)^-1 = 1 since ||g_o|| = 1, eq. (49)
@@ -104,10 +110,11 @@ def hierarchical_law(e, J_v, task: ObstacleTask, lambda_o: float, lambda_v: floa
 
 def smooth_transition_law(e, J_v, task: ObstacleTask, lambda_o: float, lambda_v: float,
                           h_t: float, config: Configuration) -> np.ndarray:
-    """Return nu' = nu'_o + nu'_v|o (6,) of eq. (39) with the intermediate value (40).
+    """
+    Return nu' = nu'_o + nu'_v|o (6,) of eq. (39) with the intermediate value (40).
 
-    e'_o_dot = -lambda_o h_t e_o -/+ (1 - h_t) J_o J_v^+ lambda_v e. At h_t = 0 this is the visual law
-    alone (continuity at activation); at h_t = 1 it is eq. (38).
+    e'_o_dot = -lambda_o h_t e_o -/+ (1 - h_t) J_o J_v^+ lambda_v e. At h_t = 0 this is the visual
+    law alone (continuity at activation); at h_t = 1 it is eq. (38).
     """
     e, J_v = _check(e, J_v, lambda_o, lambda_v)
     if not (np.isfinite(h_t) and 0.0 <= h_t <= 1.0):
@@ -123,12 +130,13 @@ def smooth_transition_law(e, J_v, task: ObstacleTask, lambda_o: float, lambda_v:
 
 def transition_matrix_m(task: ObstacleTask, L_s, L_hat, lambda_o: float, lambda_v: float,
                         h_t: float, config: Configuration) -> np.ndarray:
-    """Return M (7, 7) of eq. (52) with V_dot = -e'^T M e', for checking the proof of Theorem 1.
+    """
+    Return M (7, 7) of eq. (52) with V_dot = -e'^T M e', for checking the proof of Theorem 1.
 
-    M = [[lambda_o h_t, +/- lambda_v (1 - h_t) J_o L_hat^+], [0, lambda_v L_s L_hat^-1]], upper sign
-    eye-in-hand, as printed. Its first row (M_a, M_b of (51)) is exact for every h_t and the whole
-    matrix is exact at h_t = 0. For h_t > 0 identity (48) does not hold (rank 5 against rank 6): with
-    L_hat = L_s = I the true closed loop has M_c = +/- lambda_o h_t J_o^T and
+    M = [[lambda_o h_t, +/- lambda_v (1 - h_t) J_o L_hat^+], [0, lambda_v L_s L_hat^-1]], upper
+    sign eye-in-hand, as printed. Its first row (M_a, M_b of (51)) is exact for every h_t and the
+    whole matrix is exact at h_t = 0. For h_t > 0 identity (48) does not hold (rank 5 against rank
+    6): with L_hat = L_s = I the true closed loop has M_c = +/- lambda_o h_t J_o^T and
     M_d = lambda_v (I - h_t J_o^T J_o) (the visual error along J_o yields to the obstacle task).
     ``test_hierarchy.py`` checks both statements against the law itself.
     """

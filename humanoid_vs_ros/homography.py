@@ -1,21 +1,21 @@
-"""Euclidean homography: estimation from matched pixels, normalisation by K, decomposition (§2.3.1).
+"""
+Euclidean homography: estimation from pixels, normalisation by K, decomposition (§2.3.1).
 
 Convention (eq. (10)): a homography ``H`` maps normalized points of a frame A to a frame B,
-m_B ~ H m_A, with H = R + (t / d) n^T where X_B = R X_A + t for every 3D point, ``n`` is the plane's
-unit normal expressed in A and ``d`` > 0 the plane's distance from A's origin (n^T X_A = d on the plane).
-This is also the convention of ``cv2.decomposeHomographyMat``. For the servo, A is the current view
-and B the target view (see :mod:`humanoid_vs_ros.task_functions`); the tracker's pixel homography
-maps the target image to the current one and is inverted there.
+m_B ~ H m_A, with H = R + (t / d) n^T where X_B = R X_A + t for every 3D point, ``n`` is the
+plane's unit normal expressed in A and ``d`` > 0 the plane's distance from A's origin (n^T X_A = d
+on the plane). This is also the convention of ``cv2.decomposeHomographyMat``. For the servo, A is
+the current view and B the target view (see :mod:`humanoid_vs_ros.task_functions`); the tracker's
+pixel homography maps the target image to the current one and is inverted there.
 """
 
 from dataclasses import dataclass
 from typing import Optional
 
 import cv2
-import numpy as np
-
 from humanoid_vs_ros.errors import DegenerateGeometryError, InvalidInputError
 from humanoid_vs_ros.spatial import as_matrix
+import numpy as np
 
 _MIN_SINGULAR = 1e-9
 
@@ -24,9 +24,11 @@ def check_intrinsics(K) -> np.ndarray:
     """Return K (3, 3) as float after checking it is a finite, invertible pinhole matrix."""
     K = as_matrix(K, (3, 3), 'K')
     if not (K[0, 0] > 0 and K[1, 1] > 0):
-        raise InvalidInputError(f'K must have positive focal lengths, got fx={K[0, 0]}, fy={K[1, 1]}')
+        raise InvalidInputError(
+            f'K must have positive focal lengths, got fx={K[0, 0]}, fy={K[1, 1]}')
     if not np.allclose(K[2], [0.0, 0.0, 1.0]) or K[1, 0] != 0.0:
-        raise InvalidInputError(f'K must be upper triangular with last row [0, 0, 1], got {K.tolist()}')
+        raise InvalidInputError(
+            f'K must be upper triangular with last row [0, 0, 1], got {K.tolist()}')
     return K
 
 
@@ -43,7 +45,8 @@ def pixel_to_normalized(p_px, K) -> np.ndarray:
 
 
 def scale_euclidean(H) -> np.ndarray:
-    """Return H scaled to a Euclidean homography: middle singular value 1 and det(H) > 0.
+    """
+    Return H scaled to a Euclidean homography: middle singular value 1 and det(H) > 0.
 
     For H = R + t n^T / d the middle singular value is 1 (Malis and Vargas, 2007); det(H) > 0 holds
     when the plane is in front of both cameras, which fixes the sign.
@@ -57,7 +60,7 @@ def scale_euclidean(H) -> np.ndarray:
 
 
 def normalize_homography(G_px, K) -> np.ndarray:
-    """Return the Euclidean homography H = K^-1 G K (scaled) of a pixel homography ``G_px`` (3, 3)."""
+    """Return the Euclidean homography H = K^-1 G K (scaled) of a pixel homography (3, 3)."""
     K = check_intrinsics(K)
     G = as_matrix(G_px, (3, 3), 'G_px')
     return scale_euclidean(np.linalg.solve(K, G @ K))
@@ -81,9 +84,10 @@ def homography_from_pose(R, t, n, d: float) -> np.ndarray:
 
 @dataclass(frozen=True)
 class HomographyEstimate:
-    """Result of :func:`estimate_homography`.
+    """
+    Result of :func:`estimate_homography`.
 
-    Attributes:
+    Fields:
         H: Euclidean homography of normalized points (3, 3), A -> B.
         G_px: pixel homography (3, 3), A -> B (p_B ~ G p_A).
         inliers: boolean mask (N,) of RANSAC inliers.
@@ -98,10 +102,11 @@ class HomographyEstimate:
 
 def estimate_homography(p_a_px, p_b_px, K, threshold_px: float = 2.0,
                         method: int = cv2.RANSAC) -> HomographyEstimate:
-    """Estimate the homography from matched pixels ``p_a_px`` -> ``p_b_px`` (N, 2), N >= 4.
+    """
+    Estimate the homography from matched pixels ``p_a_px`` -> ``p_b_px`` (N, 2), N >= 4.
 
-    Robust estimation with ``cv2.findHomography`` (``method``: cv2.RANSAC or a cv2.USAC_* flag), then
-    normalisation by K. Raises InvalidInputError for NaN/inf or bad shapes or K, and
+    Robust estimation with ``cv2.findHomography`` (``method``: cv2.RANSAC or a cv2.USAC_* flag),
+    then normalisation by K. Raises InvalidInputError for NaN/inf or bad shapes or K, and
     DegenerateGeometryError for fewer than 4 correspondences or when no homography is found.
     """
     K = check_intrinsics(K)
@@ -121,14 +126,16 @@ def estimate_homography(p_a_px, p_b_px, K, threshold_px: float = 2.0,
         raise DegenerateGeometryError('no homography found (degenerate or collinear points)')
     inliers = mask.ravel().astype(bool)
     proj = cv2.perspectiveTransform(a[inliers].reshape(-1, 1, 2), G).reshape(-1, 2)
-    rms = float(np.sqrt(np.mean(np.sum((proj - b[inliers]) ** 2, axis=1)))) if inliers.any() else np.inf
+    residual = np.sum((proj - b[inliers]) ** 2, axis=1)
+    rms = float(np.sqrt(np.mean(residual))) if inliers.any() else float('inf')
     return HomographyEstimate(H=normalize_homography(G, K), G_px=G / G[2, 2], inliers=inliers,
                               rms_px=rms)
 
 
 @dataclass(frozen=True)
 class HomographyDecomposition:
-    """One solution (R, t/d, n) of H = R + (t/d) n^T (conventions of this module).
+    """
+    One solution (R, t/d, n) of H = R + (t/d) n^T (conventions of this module).
 
     ``rotation_only`` is True when H is a pure rotation (t = 0, n undefined and returned as zeros).
     """
@@ -140,7 +147,8 @@ class HomographyDecomposition:
 
 
 def homography_decompositions(H, points_a=None) -> list:
-    """Return every admissible decomposition of a Euclidean homography (list of HomographyDecomposition).
+    """
+    Return every admissible decomposition (list of HomographyDecomposition) of H.
 
     ``cv2.decomposeHomographyMat`` returns up to four solutions in (n, t), (-n, -t) pairs. We keep
     those with the plane in front of camera A: n_z > 0 and, if normalized ``points_a`` (N, 3) are
@@ -164,11 +172,12 @@ def homography_decompositions(H, points_a=None) -> list:
 
 def decompose_homography(H, normal_prior=(0.0, 0.0, 1.0), previous: Optional[
         HomographyDecomposition] = None, points_a=None) -> HomographyDecomposition:
-    """Decompose a Euclidean homography into the physically admissible (R, t/d, n), §2.3.1.
+    """
+    Decompose a Euclidean homography into the physically admissible (R, t/d, n), §2.3.1.
 
     Among :func:`homography_decompositions` choose, as the paper does, the normal closest to
-    ``normal_prior`` (frame A; the default (0, 0, 1) is the paper's "largest n_z" rule, right when the
-    plane roughly faces camera A), or, when ``previous`` is given, the solution closest to it
+    ``normal_prior`` (frame A; the default (0, 0, 1) is the paper's "largest n_z" rule, right when
+    the plane roughly faces camera A), or, when ``previous`` is given, the solution closest to it
     (continuity between frames). The rule cannot be right for every geometry: two solutions are
     geometrically valid (Malis and Vargas, 2007), so pass a better prior when one is known.
     """

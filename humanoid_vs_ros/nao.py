@@ -1,4 +1,5 @@
-"""NAO V5 numbers shared by the walking generator, the simulation and the controllers.
+"""
+NAO V5 numbers shared by the walking generator, the simulation and the controllers.
 
 Source: the ``nao_description`` URDF/xacro of the ros-naoqi ``nao_robot`` repository (BSD licence,
 University of Freiburg), as summarised in ``shared/reference/nao.md``. Metres, radians, kilograms,
@@ -79,7 +80,7 @@ STEP_TURN_LIMIT = 0.5
 
 
 def foot_outline(side: str) -> tuple:
-    """Return (x_min, x_max, y_min, y_max) of the ``'left'`` or ``'right'`` foot in its sole frame."""
+    """Return (x_min, x_max, y_min, y_max) of the 'left' or 'right' foot in its sole frame."""
     x0, x1, y0, y1 = FOOT_OUTLINE_LEFT
     if side == 'left':
         return (x0, x1, y0, y1)

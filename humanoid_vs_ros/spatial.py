@@ -1,13 +1,13 @@
-"""Small SO(3)/SE(3) helpers: skew matrices, angle-axis, L_theta_u, twist transforms.
+"""
+Small SO(3)/SE(3) helpers: skew matrices, angle-axis, L_theta_u, twist transforms.
 
 Twists are 6-vectors [v; w] (linear first), as in the paper's nu = [v; w].
 Rotations use scipy.spatial.transform for the angle-axis (Rodrigues) conversions.
 """
 
+from humanoid_vs_ros.errors import InvalidInputError
 import numpy as np
 from scipy.spatial.transform import Rotation
-
-from humanoid_vs_ros.errors import InvalidInputError
 
 
 def as_matrix(a, shape: tuple, name: str) -> np.ndarray:
@@ -27,13 +27,13 @@ def skew(w) -> np.ndarray:
 
 
 def vex(m) -> np.ndarray:
-    """Return w (3,) from a skew-symmetric part: vex(m) = w when m = [w]x."""
+    """Return the vector w (3,) whose skew matrix [w]x is the antisymmetric part of m."""
     m = np.asarray(m, dtype=float)
     return 0.5 * np.array([m[2, 1] - m[1, 2], m[0, 2] - m[2, 0], m[1, 0] - m[0, 1]])
 
 
 def rotation_to_theta_u(R) -> np.ndarray:
-    """Return the angle-axis vector theta*u (3,) of rotation matrix R (Rodrigues), theta in [0, pi]."""
+    """Return the angle-axis vector theta*u (3,) of rotation R (Rodrigues), theta in [0, pi]."""
     return Rotation.from_matrix(np.asarray(R, dtype=float)).as_rotvec()
 
 
@@ -50,12 +50,13 @@ def is_rotation(R, tol: float = 1e-6) -> bool:
 
 
 def l_theta_u(theta_u) -> np.ndarray:
-    """Return L_theta_u (3, 3): d(theta u)/dt = L_theta_u w for R_dot = R [w]x.
+    """
+    Return L_theta_u (3, 3): d(theta u)/dt = L_theta_u w for R_dot = R [w]x.
 
-    L = I + theta/2 [u]x + (1 - sinc(theta)/sinc^2(theta/2)) [u]x^2 with sinc(x) = sin(x)/x: the form
-    of Chaumette and Hutchinson (2006) for a rotation differentiated on the right (body angular
-    velocity w); for R_dot = [w]x R the middle sign flips. L^-1 theta u = theta u (used by eq. (9)).
-    The sign is pinned by a finite-difference test.
+    L = I + theta/2 [u]x + (1 - sinc(theta)/sinc^2(theta/2)) [u]x^2 with sinc(x) = sin(x)/x: the
+    form of Chaumette and Hutchinson (2006) for a rotation differentiated on the right (body
+    angular velocity w); for R_dot = [w]x R the middle sign flips. L^-1 theta u = theta u (used by
+    eq. (9)). The sign is pinned by a finite-difference test.
     """
     theta_u = np.asarray(theta_u, dtype=float)
     theta = float(np.linalg.norm(theta_u))
@@ -93,7 +94,8 @@ def se3_exp(twist) -> np.ndarray:
 
 
 def adjoint(T) -> np.ndarray:
-    """Return Ad_T (6, 6) mapping a twist expressed in frame b to frame a, for T = T_a_b.
+    """
+    Return Ad_T (6, 6) mapping a twist expressed in frame b to frame a, for T = T_a_b.
 
     Ad_T = [[R, [t]x R], [0, R]] for twists ordered [v; w].
     """

@@ -1,13 +1,14 @@
-"""Time-base generator (TBG): the terminal attractor that fixes the convergence time (§3).
+"""
+Time-base generator (TBG): the terminal attractor that fixes the convergence time (§3).
 
-``h(t)`` is eq. (23), ``h_dot(t)`` its derivative and ``gain(t)`` the TBG gain lambda(t) of eq. (22).
-With lambda(t) in the law (24) the decoupled error obeys e_dot = -lambda(t) e (25), whose solution is
-the closed form (31), :func:`closed_form_error`: e(t_f) = e(t0) exp(-lambda0 (tf - t0)) delta/(1+delta)
-whatever e(t0).
+``h(t)`` is eq. (23), ``h_dot(t)`` its derivative and ``gain(t)`` the TBG gain lambda(t) of eq.
+(22). With lambda(t) in the law (24) the decoupled error obeys e_dot = -lambda(t) e (25), whose
+solution is the closed form (31), :func:`closed_form_error`: e(t_f) = e(t0) exp(-lambda0 (tf - t0))
+delta/(1+delta) whatever e(t0).
 
 Outside [t0, tf] (the paper defines h only inside it) we decide:
-  * t < t0: h = 0, h_dot = 0, lambda = lambda0 (the task is held by the small floor gain; a controller
-    normally starts the TBG at activation, t0 = activation time);
+  * t < t0: h = 0, h_dot = 0, lambda = lambda0 (the task is held by the small floor gain; a
+    controller normally starts the TBG at activation, t0 = activation time);
   * t > tf: h = 1, h_dot = 0, lambda = lambda0 (the paper's "0/delta" case, §3).
 h and h_dot are continuous at t0 and tf (h_dot(t0) = h_dot(tf) = 0), so lambda is continuous too.
 """
@@ -15,19 +16,20 @@ h and h_dot are continuous at t0 and tf (h_dot(t0) = h_dot(tf) = 0), so lambda i
 from dataclasses import dataclass
 import math
 
-import numpy as np
-
 from humanoid_vs_ros.errors import InvalidParameterError
+import numpy as np
 
 
 @dataclass(frozen=True)
 class TBGParams:
-    """Parameters of the TBG gain, eq. (22)-(23).
+    """
+    Parameters of the TBG gain, eq. (22)-(23).
 
-    Attributes:
+    Fields:
         t0: start of the transition (s).
         tf: convergence time (s), tf > t0.
-        delta: 0 < delta < 0.1 (dimensionless); the residual error fraction at tf is delta/(1+delta).
+        delta: 0 < delta < 0.1 (dimensionless); the residual error fraction at tf is
+        delta/(1+delta).
         lambda0: floor gain lambda0 > 0 (1/s).
     """
 
@@ -54,7 +56,7 @@ def _phase(t, p: TBGParams):
 
 
 def h(t, p: TBGParams):
-    """Return h(t) of eq. (23); scalar or array like ``t``; 0 before t0, 1 after tf."""
+    """Return the TBG profile of eq. (23), scalar or array like ``t``; 0 before t0, 1 after tf."""
     return 0.5 * (1.0 - np.cos(np.pi * _phase(t, p)))
 
 
@@ -72,7 +74,8 @@ def gain(t, p: TBGParams):
 
 
 def closed_form_error(t, e0, p: TBGParams):
-    """Return e(t) of eq. (31) for e_dot = -lambda(t) e started at e(t0) = e0 (any shape).
+    """
+    Return e(t) of eq. (31) for e_dot = -lambda(t) e started at e(t0) = e0 (any shape).
 
     Valid for t >= t0: e(t) = e0 exp(-lambda0 (t - t0)) (1 - h(t) / (1 + delta)).
     """

@@ -1,8 +1,9 @@
-"""Procedural images shared by the simulated scenes and the vision tests.
+"""
+Procedural images shared by the simulated scenes and the vision tests.
 
 Nothing is downloaded: the target poster and the eye-to-hand dot pattern are generated here,
-deterministically from a seed, so the simulation's wall texture and the tracker's reference image come
-from the same function.
+deterministically from a seed, so the simulation's wall texture and the tracker's reference image
+come from the same function.
 """
 
 import cv2
@@ -10,11 +11,12 @@ import numpy as np
 
 
 def poster(width: int = 1024, height: int = 768, seed: int = 7) -> np.ndarray:
-    """Return a richly textured RGB poster, shape (height, width, 3), dtype uint8.
+    """
+    Return a richly textured RGB poster, shape (height, width, 3), dtype uint8.
 
-    Random filled polygons, ellipses and lines of many sizes and colours over a smooth background give
-    corners at every scale (good for Shi-Tomasi and SIFT) and no repetitive structure (unambiguous
-    matching). The same ``seed`` always gives the same image.
+    Random filled polygons, ellipses and lines of many sizes and colours over a smooth background
+    give corners at every scale (good for Shi-Tomasi and SIFT) and no repetitive structure
+    (unambiguous matching). The same ``seed`` always gives the same image.
     """
     if width < 64 or height < 64:
         raise ValueError(f'poster size must be at least 64 x 64, got {width} x {height}')
@@ -41,14 +43,16 @@ def poster(width: int = 1024, height: int = 768, seed: int = 7) -> np.ndarray:
             axes = (max(2, size), max(2, int(size * rng.uniform(0.3, 1.0))))
             cv2.ellipse(img, (cx, cy), axes, float(rng.uniform(0, 180)), 0, 360, color, -1)
         else:
-            x2, y2 = cx + int(rng.integers(-size, size + 1)), cy + int(rng.integers(-size, size + 1))
+            x2 = cx + int(rng.integers(-size, size + 1))
+            y2 = cy + int(rng.integers(-size, size + 1))
             cv2.line(img, (cx, cy), (x2, y2), color, int(rng.integers(1, 6)))
     return img
 
 
 def dot_pattern(rows: int = 3, cols: int = 4, pitch_px: int = 60, radius_px: int = 14,
                 margin_px: int = 40) -> np.ndarray:
-    """Return a black-on-white dot grid, RGB uint8, shape (2 m + (rows-1) p, 2 m + (cols-1) p, 3).
+    """
+    Return a black-on-white dot grid, RGB uint8, shape (2 m + (rows-1) p, 2 m + (cols-1) p, 3).
 
     ``m`` = ``margin_px`` and ``p`` = ``pitch_px``. Dot (i, j) is centred at pixel
     (u, v) = (m + j p, m + i p). Used for the eye-to-hand pattern mounted on the robot.

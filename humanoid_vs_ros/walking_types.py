@@ -1,4 +1,5 @@
-"""Data exchanged between the walking pattern generator and the whole-body execution (sim/IK).
+"""
+Data exchanged between the walking pattern generator and the whole-body execution (sim/IK).
 
 Frames and conventions are those of :mod:`humanoid_vs_ros.nao` (world z up; foot poses are sole
 frames). This module only defines containers; it has no behaviour.
@@ -20,9 +21,11 @@ class Support(str, Enum):
 
 @dataclass(frozen=True)
 class Footstep:
-    """A planned or committed footstep (sole frame on the ground, world frame).
+    """
+    A planned or committed footstep (sole frame on the ground, world frame).
 
-    ``x, y`` in m, ``yaw`` in rad, ``t_land`` the planned landing time in s, ``side`` 'left'/'right'.
+    ``x, y`` in m, ``yaw`` in rad, ``t_land`` the planned landing time in s, ``side``
+    'left'/'right'.
     """
 
     side: str
@@ -34,14 +37,16 @@ class Footstep:
 
 @dataclass(frozen=True)
 class WalkingSample:
-    """The walking generator's reference at one control instant (>= 100 Hz).
+    """
+    The walking generator's reference at one control instant (>= 100 Hz).
 
-    Attributes (world frame, SI units):
+    Fields (world frame, SI units):
         t: time (s).
         com_pos, com_vel, com_acc: CoM position / velocity / acceleration, shape (3,)
             (z is the constant LIPM height, its derivatives zero).
         zmp: planned ZMP on the ground, shape (2,).
-        left_foot, right_foot: sole-frame poses ``[x, y, z, yaw]``, shape (4,); z > 0 while swinging.
+        left_foot, right_foot: sole-frame poses ``[x, y, z, yaw]``, shape (4,); z > 0 while
+        swinging.
         trunk_yaw: trunk (base) yaw (rad).
         support: current contact phase.
         footsteps: the next planned footsteps (previewed, not yet landed), in landing order.

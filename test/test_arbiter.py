@@ -1,13 +1,12 @@
 # Copyright 2026 humanoid_vs_ros maintainers. BSD-3-Clause.
 """Arbiter: a planar closed loop around an obstacle, switching (24)<->(38) against smooth (39)."""
 
-import numpy as np
-import pytest
-
 from humanoid_vs_ros import tbg
 from humanoid_vs_ros.arbiter import Arbiter, ArbiterParams, ObstacleMode, VisualLaw
 from humanoid_vs_ros.control_laws import Configuration
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
+import numpy as np
+import pytest
 
 GOAL = np.array([2.0, 0.0])
 OBSTACLE = np.array([1.0, 0.06])

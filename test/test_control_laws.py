@@ -1,15 +1,14 @@
 # Copyright 2026 humanoid_vs_ros maintainers. BSD-3-Clause.
 """Control laws (7), (14), (24) in closed loop, and the twist transforms (3), (19) and (4)."""
 
-import numpy as np
-import pytest
-
 from humanoid_vs_ros import tbg
 from humanoid_vs_ros.control_laws import (Configuration, exponential_law, spatial_motion_transform,
                                           tbg_law, wpg_input)
 from humanoid_vs_ros.errors import DegenerateGeometryError, InvalidInputError
 from humanoid_vs_ros.spatial import pose_matrix, se3_exp, theta_u_to_rotation
 from humanoid_vs_ros.task_functions import pbvs_error, pbvs_interaction_matrix
+import numpy as np
+import pytest
 
 
 def _se3_log_small(T):
@@ -63,12 +62,15 @@ def _closed_loop_pbvs(config, law, T0, t_end, dt=1e-3):
         nu = law(t, e, L)
         if config is Configuration.EYE_IN_HAND:
             Th = T @ se3_exp(nu * dt / 2)
-            nu = law(t + dt / 2, pbvs_error(Th[:3, :3], Th[:3, 3]), pbvs_interaction_matrix(Th[:3, :3]))
+            nu = law(t + dt / 2, pbvs_error(Th[:3, :3], Th[:3, 3]),
+                     pbvs_interaction_matrix(Th[:3, :3]))
             T = T @ se3_exp(nu * dt)
         else:
-            # T is the displacement T_bar = T_des T_cur^-1; the robot moves by the spatial twist nu.
+            # T is the displacement T_bar = T_des T_cur^-1; the robot moves by the spatial twist
+            # nu.
             Th = T @ se3_exp(-nu * dt / 2)
-            nu = law(t + dt / 2, pbvs_error(Th[:3, :3], Th[:3, 3]), pbvs_interaction_matrix(Th[:3, :3]))
+            nu = law(t + dt / 2, pbvs_error(Th[:3, :3], Th[:3, 3]),
+                     pbvs_interaction_matrix(Th[:3, :3]))
             T = T @ se3_exp(-nu * dt)
     return np.array(errs)
 

@@ -1,12 +1,11 @@
 # Copyright 2026 humanoid_vs_ros maintainers. BSD-3-Clause.
 """Obstacle hierarchy (32)-(40) and the proof's identities (47)-(52), checked numerically."""
 
-import numpy as np
-import pytest
-
 from humanoid_vs_ros import hierarchy as hi
 from humanoid_vs_ros.control_laws import Configuration
 from humanoid_vs_ros.errors import DegenerateGeometryError, InvalidParameterError
+import numpy as np
+import pytest
 
 
 def _random_case(rng):
@@ -41,7 +40,8 @@ def test_hierarchical_law_eq38_priority_and_null_space(config):
         nu_o = -0.7 * task.J_o.T[:, 0] * task.e_o
         assert (task.J_o @ (nu - nu_o))[0] == pytest.approx(0.0, abs=1e-12)
         # The visual task is met as well as the primary task allows: least-squares residual
-        # of J_v nu = -/+ lambda e over the null space of J_o (compare with lstsq on a basis of it).
+        # of J_v nu = -/+ lambda e over the null space of J_o (compare with lstsq on a basis of
+        # it).
         basis = np.linalg.svd(task.Q_o)[0][:, :5]
         target = config.sign * 0.4 * e - J_v @ nu_o
         z = np.linalg.lstsq(J_v @ basis, target, rcond=None)[0]
@@ -64,7 +64,8 @@ def test_identities_47_49_50():
 
 
 def test_identity_48_holds_only_in_the_null_space():
-    """(48) as printed, L_s (L_hat Q_o)^+ = L_s L_hat^-1, cannot hold (rank 5 vs rank 6).
+    """
+    (48) as printed, L_s (L_hat Q_o)^+ = L_s L_hat^-1, cannot hold (rank 5 vs rank 6).
 
     What does hold, for L_hat orthogonal up to scale (e.g. the identity of eq. (12)), is
     (L_hat Q_o)^+ = Q_o L_hat^-1, i.e. (48) restricted to the null space of J_o.
@@ -81,7 +82,7 @@ def test_identity_48_holds_only_in_the_null_space():
 
 
 def _closed_loop_matrix(task, L_s, J_v, h_t, config, lambda_o=0.7, lambda_v=0.3):
-    """A (7, 7) with e'_dot = A e' under eq. (39), built column by column from the law itself."""
+    """Return A (7, 7) with e'_dot = A e' under eq. (39), column by column from the law itself."""
     A = np.zeros((7, 7))
     for k in range(7):
         ep = np.zeros(7)
@@ -95,13 +96,14 @@ def _closed_loop_matrix(task, L_s, J_v, h_t, config, lambda_o=0.7, lambda_v=0.3)
 
 @pytest.mark.parametrize('config', list(Configuration))
 def test_matrix_m_eq52(config):
-    """V_dot = -e'^T M e' (44): the first row of M (M_a, M_b of (51)) holds for every h_t.
+    """
+    V_dot = -e'^T M e' (44): the first row of M (M_a, M_b of (51)) holds for every h_t.
 
-    The whole of (52) holds at h_t = 0. For h_t > 0 the true closed loop (with L_hat = L_s = I, where
-    the paper's identities are most favourable) has M_c = +/- lambda_o h_t J_o^T and
+    The whole of (52) holds at h_t = 0. For h_t > 0 the true closed loop (with L_hat = L_s = I,
+    where the paper's identities are most favourable) has M_c = +/- lambda_o h_t J_o^T and
     M_d = lambda_v (I - h_t J_o^T J_o): the visual error along J_o is traded for the obstacle task,
-    which the paper's M_c = 0 omits. The obstacle error still decays (M_a > 0) and, once h_t returns
-    to 0, (52) holds again.
+    which the paper's M_c = 0 omits. The obstacle error still decays (M_a > 0) and, once h_t
+    returns to 0, (52) holds again.
     """
     rng = np.random.default_rng(4)
     _, _, task = _random_case(rng)

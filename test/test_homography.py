@@ -2,15 +2,14 @@
 """Homography eq. (10): estimation, normalisation and decomposition against known geometry."""
 
 import cv2
-import numpy as np
-import pytest
-
 from humanoid_vs_ros.errors import DegenerateGeometryError, InvalidInputError
 from humanoid_vs_ros.homography import (decompose_homography, estimate_homography,
                                         homography_decompositions, homography_from_pose,
-                                        normalize_homography, pixel_to_normalized,
+                                        normalize_homography,
                                         scale_euclidean)
 from humanoid_vs_ros.spatial import rotation_to_theta_u, theta_u_to_rotation
+import numpy as np
+import pytest
 
 K_NAO = np.array([[556.0, 0.0, 320.0], [0.0, 556.0, 240.0], [0.0, 0.0, 1.0]])
 
@@ -98,7 +97,8 @@ def test_normalize_recovers_euclidean_homography_from_pixels():
 
 
 def test_noisy_estimate_through_find_homography():
-    """50 points, 0.5 px noise, plane 0.5-3 m away.
+    """
+    50 points, 0.5 px noise, plane 0.5-3 m away.
 
     Stated tolerance (worst of 30 random scenes): 2.5 deg on R, 0.05 on t/d, 8 deg on n (the
     normal is the least observable part when t/d is small).

@@ -1,14 +1,12 @@
 # Copyright 2026 humanoid_vs_ros maintainers. BSD-3-Clause.
-"""Task functions (8), (11), (16), (20) and their interaction matrices, by finite differences.
+"""
+Task functions (8), (11), (16), (20) and their interaction matrices, by finite differences.
 
 The task homography is computed here independently of eq. (10): from projected 3D points of the
 plane with a DLT, then the pose is moved with an exact SE(3)
 exponential. The finite difference of e must match +L nu (eye-in-hand, eq. (6)) or -L nu
 (eye-to-hand, eq. (13)), which pins the signs of both configurations.
 """
-
-import numpy as np
-import pytest
 
 from humanoid_vs_ros.homography import (decompose_homography, homography_from_pose,
                                         scale_euclidean)
@@ -17,6 +15,8 @@ from humanoid_vs_ros.task_functions import (eye_to_hand_robot_pose, ibvs_error,
                                             ibvs_interaction_at_goal, ibvs_interaction_matrix,
                                             metric_translation, pbvs_error,
                                             pbvs_interaction_matrix)
+import numpy as np
+import pytest
 
 # Target plane (a poster) in the target camera frame F*: z = 1.5 m, facing the camera.
 N_STAR = np.array([0.0, 0.0, 1.0])
@@ -37,7 +37,7 @@ def _dlt_homography(X_from, X_to):
 
 
 def _eye_in_hand_task_h(T_star_cur):
-    """Current -> target homography from the points seen in both views (T_star_cur: pose of F in F*)."""
+    """Return the current -> target homography from the plane points (T_star_cur: F in F*)."""
     X_cur = (PLANE_PTS_STAR - T_star_cur[:3, 3]) @ T_star_cur[:3, :3]
     return _dlt_homography(X_cur, PLANE_PTS_STAR)
 
@@ -85,7 +85,7 @@ def test_pbvs_eye_in_hand_finite_difference(seed):
 
 
 def _eye_to_hand_setup(rng):
-    """Fixed camera C looking down at a pattern on the robot; desired and current robot poses."""
+    """Return a pattern, desired and current robot poses seen by a fixed camera C looking down."""
     pattern = np.array([[x, y, 0.0] for x in (-0.1, 0.0, 0.1) for y in (-0.07, 0.0, 0.07)])
     T_c_des = pose_matrix(theta_u_to_rotation([np.pi, 0, 0]), [0.0, 0.0, 2.0])
     T_c_cur = pose_matrix(theta_u_to_rotation([0, 0, rng.normal() * 0.4]) @ T_c_des[:3, :3],

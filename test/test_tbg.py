@@ -1,11 +1,10 @@
 # Copyright 2026 humanoid_vs_ros maintainers. BSD-3-Clause.
 """TBG eqs. (22), (23), (25), (31): checked against RK4 integration and finite differences."""
 
-import numpy as np
-import pytest
-
 from humanoid_vs_ros import tbg
 from humanoid_vs_ros.errors import InvalidParameterError
+import numpy as np
+import pytest
 
 
 def _rk4(f, y0, t_grid):
