@@ -2,10 +2,6 @@
 
 import math
 
-import mujoco
-import numpy as np
-import pytest
-
 from humanoid_vs_ros import nao
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.sim import ik
@@ -14,11 +10,14 @@ from humanoid_vs_ros.sim import scene as sc
 from humanoid_vs_ros.sim.executor import WalkingExecutor
 from humanoid_vs_ros.sim.simulator import NaoSim
 from humanoid_vs_ros.walking_types import Support, WalkingSample
+import mujoco
+import numpy as np
+import pytest
 
 
 @pytest.fixture(scope='module')
 def sim():
-    """A standing robot in the empty scene."""
+    """Return a standing robot in the empty scene."""
     return NaoSim('empty')
 
 
@@ -122,10 +121,11 @@ def test_bad_parameters_are_rejected():
 
 
 def _sample(sim, **kw):
-    """A standing WalkingSample of ``sim``, with fields overridden by ``kw``."""
+    """Return a standing WalkingSample of ``sim``, fields overridden by ``kw``."""
     com, left, right, yaw = sim.stand_pose()
-    fields = dict(t=0.0, com_pos=com, com_vel=np.zeros(3), com_acc=np.zeros(3), zmp=com[:2],
-                  left_foot=left, right_foot=right, trunk_yaw=yaw, support=Support.DOUBLE)
+    fields = {'t': 0.0, 'com_pos': com, 'com_vel': np.zeros(3), 'com_acc': np.zeros(3),
+              'zmp': com[:2], 'left_foot': left, 'right_foot': right, 'trunk_yaw': yaw,
+              'support': Support.DOUBLE}
     fields.update(kw)
     return WalkingSample(**fields)
 

@@ -2,18 +2,17 @@
 
 import math
 
-import numpy as np
-import pytest
-
 from humanoid_vs_ros import nao
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.sim import scripted_walk as sw
 from humanoid_vs_ros.walking_types import Support
+import numpy as np
+import pytest
 
 
 @pytest.fixture(scope='module')
 def walk():
-    """A plan with forward, lateral and turning segments."""
+    """Return a plan with forward, lateral and turning segments."""
     g = sw.GaitParams()
     return sw.ScriptedWalk(sw.footsteps_from_velocity(
         [(3.0, 0.1, 0.0, 0.0), (2.0, 0.0, -0.05, 0.0), (3.0, 0.0, 0.0, 0.3)], g), g)

@@ -1,20 +1,16 @@
-"""Sensors of the simulated NAO: camera K, depth, texture orientation, CoP and FSR when standing."""
+"""Sensors of the simulated NAO: camera K, depth, texture orientation, standing CoP and FSR."""
 
 import math
-import os
 
 import cv2
+from humanoid_vs_ros import nao
+from humanoid_vs_ros import texture
+from humanoid_vs_ros.errors import InvalidInputError
+from humanoid_vs_ros.sim import scene as sc
+from humanoid_vs_ros.sim import sensors
+from humanoid_vs_ros.sim.simulator import NaoSim
 import numpy as np
 import pytest
-
-os.environ.setdefault('MUJOCO_GL', 'egl')
-
-from humanoid_vs_ros import nao  # noqa: E402
-from humanoid_vs_ros import texture  # noqa: E402
-from humanoid_vs_ros.errors import InvalidInputError  # noqa: E402
-from humanoid_vs_ros.sim import scene as sc  # noqa: E402
-from humanoid_vs_ros.sim import sensors  # noqa: E402
-from humanoid_vs_ros.sim.simulator import NaoSim  # noqa: E402
 
 
 def _red_centroids(img, n):
@@ -67,7 +63,7 @@ def test_optical_frame_convention():
 
 
 def test_depth_of_wall_matches_ray_plane_intersection():
-    """Depth of a poster face at 1.5 m equals the analytic ray/plane depth within 1 cm per pixel."""
+    """Depth of a poster face at 1.5 m equals the ray/plane depth within 1 cm per pixel."""
     wall_x = 1.5
     scene = sc.SceneConfig(poster=sc.PosterConfig(x=wall_x, z=0.5, width=1.5, height=1.0))
     sim = NaoSim(scene)
@@ -99,7 +95,7 @@ def test_depth_outside_range_is_nan():
 
 
 def test_poster_texture_orientation_matches_reference_image():
-    """The head camera sees texture.poster() un-mirrored: warping by the corner homography matches."""
+    """The head camera sees texture.poster() un-mirrored (corner-homography warp matches)."""
     scene = sc.SceneConfig(poster=sc.PosterConfig(x=1.6, z=0.48, width=0.8, height=0.6))
     sim = NaoSim(scene)
     img = sim.render_rgb('CameraTop')

@@ -2,14 +2,13 @@
 
 import math
 
-import numpy as np
-import pytest
-
 from humanoid_vs_ros import nao
 from humanoid_vs_ros.sim import scripted_walk as sw
 from humanoid_vs_ros.sim.executor import WalkingExecutor
 from humanoid_vs_ros.sim.simulator import NaoSim
 from humanoid_vs_ros.walking_types import Support
+import numpy as np
+import pytest
 
 
 def _sole_corners(pose4, side, margin=0.0):
@@ -22,7 +21,7 @@ def _sole_corners(pose4, side, margin=0.0):
 
 
 def _inside_hull(p, pts):
-    """True if 2D point p is inside the convex hull of pts (N, 2)."""
+    """Return True if 2D point p is inside the convex hull of pts (N, 2)."""
     from scipy.spatial import ConvexHull
     hull = ConvexHull(pts)
     return bool(np.all(hull.equations[:, :2] @ p + hull.equations[:, 2] <= 1e-9))
@@ -55,12 +54,12 @@ def _run(segments, stand, mode='dynamic'):
                                  for side in loaded if feet[side].force > 1.0] or
                                 [_sole_corners(sim.sole_pose('left'), 'left')])
                 cop_out += not _inside_hull(cop, pts)
-    return dict(walk=walk, sim=sim, start=start, end=sim.base_pose2d(), min_h=min_h,
-                max_tilt=max_tilt, cop_out=cop_out, n_cop=n_cop)
+    return {'walk': walk, 'sim': sim, 'start': start, 'end': sim.base_pose2d(), 'min_h': min_h,
+            'max_tilt': max_tilt, 'cop_out': cop_out, 'n_cop': n_cop}
 
 
 def _check(r):
-    """Common assertions: no fall, displacement within 10 % of plan, CoP in support polygon."""
+    """Assert no fall, displacement within 10 % of plan, CoP in the support polygon."""
     assert r['min_h'] > 0.27, 'torso dropped: fall'
     assert r['max_tilt'] < 0.2, 'torso tilted: fall'
     plan = r['walk'].planned_base_displacement()

@@ -1,4 +1,5 @@
-"""Walking execution: WalkingSample -> whole-body IK -> joint targets, dynamic or kinematic.
+"""
+Walking execution: WalkingSample -> whole-body IK -> joint targets, dynamic or kinematic.
 
 One :meth:`WalkingExecutor.step` per control period (default 100 Hz): the sample's CoM, sole poses
 and trunk yaw go through :class:`~humanoid_vs_ros.sim.ik.WholeBodyIK`; the joint targets are
@@ -17,11 +18,10 @@ from dataclasses import dataclass
 from enum import Enum
 import math
 
-import numpy as np
-
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.sim import model as robot_model
 from humanoid_vs_ros.walking_types import WalkingSample
+import numpy as np
 
 
 class Mode(str, Enum):
@@ -33,9 +33,10 @@ class Mode(str, Enum):
 
 @dataclass(frozen=True)
 class ExecStatus:
-    """Outcome of one control step.
+    """
+    Outcome of one control step.
 
-    Attributes:
+    Fields:
         ok: targets from this sample were applied (possibly clipped).
         rejected: the sample was rejected (non-finite or mis-shaped); last targets held.
         clipped: joints whose target was clipped to its limits. reach_clipped: legs out of reach.

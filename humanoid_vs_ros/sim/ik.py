@@ -1,35 +1,35 @@
-"""Whole-body IK of the NAO model: analytic leg IK, coupled HipYawPitch, CoM correction.
+"""
+Whole-body IK of the NAO model: analytic leg IK, coupled HipYawPitch, CoM correction.
 
-Why analytic rather than a QP IK (``mink``): each NAO leg has exactly six joints whose three hip axes
-intersect at one point, so for a given torso pose each foot pose has a closed-form solution (a few
-atan2/acos, microseconds, no iteration, no local minimum, no extra dependency) -- fast enough to run
-at the control rate inside the simulation loop. What the closed form does not give is handled by
-two small scalar loops:
+Why analytic rather than a QP IK (``mink``): each NAO leg has exactly six joints whose three
+hip axes intersect at one point, so for a given torso pose each foot pose has a closed-form
+solution (a few atan2/acos, microseconds, no iteration, no local minimum, no extra dependency),
+fast enough to run at the control rate inside the simulation loop. What the closed form does not
+give is handled by two small scalar loops:
 
-  * Coupled HipYawPitch (one motor on NAO): each leg's closed form yields its own HipYawPitch angle;
-    they agree only for one trunk yaw. The trunk yaw is therefore solved (secant iterations on
-    ``q_L - q_R = 0``) starting from the requested trunk yaw. Decision: the requested
-    ``WalkingSample.trunk_yaw`` is only the initial guess; the achieved value is reported. Trunk roll
-    and pitch are kept zero (upright trunk).
-  * CoM: the trunk position is iterated so that the model CoM (computed by MuJoCo's kinematics on
-    the real masses) equals the reference CoM: ``p_torso += c_ref - c_model(p_torso)``, warm-started
-    from the previous call's torso-to-CoM offset, so one or two iterations suffice at 100 Hz.
+  * Coupled HipYawPitch (one motor on NAO): each leg's closed form yields its own HipYawPitch
+    angle; they agree only for one trunk yaw. The trunk yaw is therefore solved (secant
+    iterations on ``q_L - q_R = 0``) starting from the requested trunk yaw. Decision: the
+    requested ``WalkingSample.trunk_yaw`` is only the initial guess; the achieved value is
+    reported. Trunk roll and pitch are kept zero (upright trunk).
+  * CoM: the trunk position is iterated so that the model CoM (MuJoCo's kinematics on the real
+    masses) equals the reference CoM: ``p_torso += c_ref - c_model(p_torso)``, warm-started from
+    the previous call's torso-to-CoM offset, so one or two iterations suffice at 100 Hz.
 
-Leg chain (torso frame, URDF axes): hip point H, HipYawPitch about (0, 1/sqrt2, -+1/sqrt2), HipRoll x,
-HipPitch y, thigh -L1 z, KneePitch y, tibia -L2 z, AnklePitch y, AnkleRoll x, sole -Lf z. Writing the
-HipYawPitch rotation as Rx(+-pi/4) Rz(-+q0) Rx(-+pi/4) turns the hip into a yaw-roll-pitch triple, so the
-solution is: ankle roll, knee and ankle pitch from the hip position seen from the ankle, then the
-hip angles from a ZXY Euler decomposition.
+Leg chain (torso frame, URDF axes): hip point H, HipYawPitch about (0, 1/sqrt2, -+1/sqrt2),
+HipRoll x, HipPitch y, thigh -L1 z, KneePitch y, tibia -L2 z, AnklePitch y, AnkleRoll x, sole
+-Lf z. Writing the HipYawPitch rotation as Rx(+-pi/4) Rz(-+q0) Rx(-+pi/4) turns the hip into a
+yaw-roll-pitch triple, so the solution is: ankle roll, knee and ankle pitch from the hip position
+seen from the ankle, then the hip angles from a ZXY Euler decomposition.
 """
 
 from dataclasses import dataclass
 import math
 
-import mujoco
-import numpy as np
-
 from humanoid_vs_ros import nao
 from humanoid_vs_ros.sim import model as robot_model
+import mujoco
+import numpy as np
 
 L1 = nao.THIGH_LENGTH
 L2 = nao.TIBIA_LENGTH
@@ -58,14 +58,15 @@ def rot_z(a: float) -> np.ndarray:
 
 
 def leg_ik(side: str, R_torso_sole: np.ndarray, p_torso_sole: np.ndarray) -> tuple:
-    """Closed-form IK of one leg.
+    """
+    Closed-form IK of one leg.
 
-    Args:
+    Inputs:
         side: 'left' or 'right'.
         R_torso_sole: sole orientation in the torso frame, shape (3, 3).
         p_torso_sole: sole-frame origin in the torso frame, shape (3,) (m).
 
-    Returns:
+    Result:
         (q, reach_clipped): q = [HipYawPitch, HipRoll, HipPitch, KneePitch, AnklePitch, AnkleRoll]
         (rad, unclipped by joint limits), and whether the hip-ankle distance had to be clipped to
         the reachable range (the foot is then as close as possible along the hip-ankle line).
@@ -100,9 +101,10 @@ def sole_pose_world(pose4: np.ndarray) -> tuple:
 
 @dataclass(frozen=True)
 class IKResult:
-    """Whole-body IK solution.
+    """
+    Whole-body IK solution.
 
-    Attributes:
+    Fields:
         q: joint angles in :data:`humanoid_vs_ros.sim.model.ALL_JOINTS` order (rad), clipped to
             the joint limits, shape (14,).
         p_world_torso: torso position (m), shape (3,). yaw: achieved trunk yaw (rad).
@@ -124,7 +126,8 @@ class WholeBodyIK:
 
     def __init__(self, model: mujoco.MjModel, head=(0.0, 0.0), com_iters: int = 4,
                  com_tol: float = 2e-4):
-        """Bind to ``model`` (a private MjData is used for CoM evaluation).
+        """
+        Bind to ``model`` (a private MjData is used for CoM evaluation).
 
         ``head`` = (HeadYaw, HeadPitch) used for the CoM evaluation (rad).
         """
@@ -147,7 +150,7 @@ class WholeBodyIK:
         self._offset = None  # torso position minus CoM, world frame
 
     def _is_robot(self, b: int) -> bool:
-        """True if body ``b`` belongs to the robot subtree."""
+        """Return True if body ``b`` belongs to the robot subtree."""
         while b > 0:
             if b == self._torso:
                 return True

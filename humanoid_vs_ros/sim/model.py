@@ -1,4 +1,5 @@
-"""MJCF of a NAO-dimensioned humanoid, generated in Python from primitive shapes.
+"""
+MJCF of a NAO-dimensioned humanoid, generated in Python from primitive shapes.
 
 Dimensions, masses and joint limits are those of the ``nao_description`` URDF/xacro of the
 ros-naoqi ``nao_robot`` repository (BSD licence, University of Freiburg), via
@@ -46,9 +47,10 @@ SOLE_THICKNESS = 0.02
 
 @dataclass(frozen=True)
 class RobotParams:
-    """Actuation and contact parameters of the simulated robot.
+    """
+    Actuation and contact parameters of the simulated robot.
 
-    Attributes:
+    Fields:
         kp: position-servo stiffness of every actuated joint (N m / rad).
         kv: position-servo damping (N m s / rad).
         effort_scale: force limit = URDF effort times this factor (-).
@@ -73,7 +75,8 @@ class RobotParams:
         checks = {
             'kp': (self.kp, 1.0, 1e4), 'kv': (self.kv, 0.0, 1e3),
             'effort_scale': (self.effort_scale, 0.1, 20.0), 'armature': (self.armature, 0.0, 1.0),
-            'damping': (self.damping, 0.0, 100.0), 'foot_friction': (self.foot_friction, 0.05, 5.0),
+            'damping': (self.damping, 0.0, 100.0),
+            'foot_friction': (self.foot_friction, 0.05, 5.0),
             'contact_timeconst': (self.contact_timeconst, 0.001, 0.1),
             'depth_pitch': (self.depth_pitch, -0.8, 0.8),
         }
@@ -128,7 +131,7 @@ def _leg(side: str, params: RobotParams) -> str:
         f'<site name="{low}_fsr_{k}" pos="{_v((fx, sgn * fy, -nao.FOOT_HEIGHT))}" size="0.004" '
         f'rgba="1 0 0 1" group="4"/>' for k, (fx, fy) in nao.FSR_LEFT.items())
     tr = params.contact_timeconst
-    return f'''
+    return f"""
     <body name="{low}_pelvis" pos="{_v((0, sgn * nao.HIP_OFFSET_Y, nao.HIP_OFFSET_Z))}">
       {joint('HipYawPitch', axis_hyp)}
       <geom class="link" type="sphere" size="0.015" mass="{m['pelvis']}"/>
@@ -159,7 +162,7 @@ def _leg(side: str, params: RobotParams) -> str:
           </body>
         </body>
       </body>
-    </body>'''
+    </body>"""
 
 
 def _arm(side: str) -> str:
@@ -170,19 +173,20 @@ def _arm(side: str) -> str:
     sx, sy, sz = nao.SHOULDER_OFFSET
     upper = m['bicep'] + m['elbow']
     lower = m['forearm'] + m['hand']
-    return f'''
+    return f"""
     <body name="{low}_arm" pos="{_v((sx, sgn * sy, sz))}">
       <geom class="link" type="sphere" size="0.03" mass="{m['shoulder']}"/>
       <geom class="link" type="capsule" size="0.025" mass="{upper}"
             fromto="{_v((0, sgn * 0.012, -0.02, 0, sgn * 0.02, -0.105))}"/>
       <geom class="link" type="capsule" size="0.022" mass="{lower}"
             fromto="{_v((0.005, sgn * 0.02, -0.11, 0.06, sgn * 0.02, -0.16))}"/>
-    </body>'''
+    </body>"""
 
 
 def robot_body(params: RobotParams, pattern_material: str = '',
                pattern_half_size: tuple = (0.08, 0.06)) -> str:
-    """Return the MJCF ``<body name="torso">`` tree (to be placed in ``<worldbody>``).
+    """
+    Return the MJCF ``<body name="torso">`` tree (to be placed in ``<worldbody>``).
 
     ``pattern_material``: material name of the eye-to-hand dot pattern; when given, a thin
     plate with that material (textured face up, local +z) is mounted rigidly on the torso
@@ -199,7 +203,7 @@ def robot_body(params: RobotParams, pattern_material: str = '',
                    f'<geom class="visual" type="capsule" size="0.006" '
                    f'fromto="-0.05 0 0.08 -0.05 0 {PATTERN_IN_TORSO[2] - 0.003}" '
                    f'rgba="0.5 0.5 0.5 1"/>')
-    return f'''
+    return f"""
   <body name="torso" pos="0 0 0.33">
     <freejoint name="root"/>
     <site name="torso" size="0.01" group="4"/>
@@ -229,7 +233,7 @@ def robot_body(params: RobotParams, pattern_material: str = '',
     {_arm('right')}
     {_leg('left', params)}
     {_leg('right', params)}
-  </body>'''
+  </body>"""
 
 
 PATTERN_IN_TORSO = (-0.05, 0.0, 0.30)
@@ -237,7 +241,7 @@ PATTERN_IN_TORSO = (-0.05, 0.0, 0.30)
 
 def robot_defaults() -> str:
     """Return the MJCF ``<default>`` classes used by the robot."""
-    return '''
+    return """
   <default>
     <default class="link">
       <geom contype="1" conaffinity="0" condim="3" rgba="0.85 0.85 0.88 1"/>
@@ -245,7 +249,7 @@ def robot_defaults() -> str:
     <default class="visual">
       <geom contype="0" conaffinity="0" mass="0" group="1"/>
     </default>
-  </default>'''
+  </default>"""
 
 
 def robot_actuators(params: RobotParams) -> str:
@@ -257,11 +261,11 @@ def robot_actuators(params: RobotParams) -> str:
         lines.append(f'<position name="{name}" joint="{name}" kp="{params.kp}" kv="{params.kv}" '
                      f'ctrlrange="{_v((lo, hi))}" forcerange="{_v((-f, f))}"/>')
     act = '\n    '.join(lines)
-    return f'''
+    return f"""
   <actuator>
     {act}
   </actuator>
   <equality>
     <joint name="hip_yaw_pitch_coupling" joint1="RHipYawPitch" joint2="LHipYawPitch"
            polycoef="0 1 0 0 0" solref="0.004 1"/>
-  </equality>'''
+  </equality>"""

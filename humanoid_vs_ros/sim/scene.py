@@ -1,4 +1,5 @@
-"""Configurable scenes (``config/scenes/<name>.yaml``) and the full MJCF they build.
+"""
+Configurable scenes (``config/scenes/<name>.yaml``) and the full MJCF they build.
 
 A scene file uses the ROS 2 parameter layout (``mujoco_sim: ros__parameters: {...}``) with nested
 dictionaries only, so that the same file can be handed to the bridge node. It describes the robot's
@@ -20,13 +21,12 @@ import math
 import os
 
 import cv2
-import mujoco
-import numpy as np
-import yaml
-
 from humanoid_vs_ros import texture
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.sim import model as robot_model
+import mujoco
+import numpy as np
+import yaml
 
 FIXED_CAMERA = 'FixedTop'
 NODE_NAME = 'mujoco_sim'
@@ -86,7 +86,7 @@ class PosterConfig:
             _finite(f'poster.{k}', getattr(self, k))
 
     def frame(self) -> tuple:
-        """Return (centre (3,), R_world_poster (3,3)): columns are image-right, image-up, normal."""
+        """Return (centre (3,), R_world_poster (3,3)); columns: image right, image up, normal."""
         n = np.array([math.cos(self.yaw), math.sin(self.yaw), 0.0])
         right = np.cross(-n, [0.0, 0.0, 1.0])
         up = np.cross(n, right)
@@ -119,7 +119,10 @@ class PatternConfig:
         return (w * self.metres_per_px / 2, h * self.metres_per_px / 2)
 
     def dots_in_plate(self) -> np.ndarray:
-        """Return dot centres in the plate frame (top face centre), shape (rows*cols, 3), row-major.
+        """
+        Return dot centres in the plate frame (top face centre), shape (rows*cols, 3).
+
+        Row-major order.
 
         Pixel index c maps to x = -hx + (c + 0.5) s (the texture spans the face edge to edge).
         """
@@ -135,7 +138,7 @@ class PatternConfig:
 
 @dataclass(frozen=True)
 class ObstacleConfig:
-    """A static obstacle standing on the floor: 'cylinder' size (radius, height) or 'box' (lx, ly, lz)."""
+    """A static obstacle on the floor: 'cylinder' size (radius, height), 'box' (lx, ly, lz)."""
 
     name: str
     shape: str
@@ -158,7 +161,7 @@ class ObstacleConfig:
             _finite(f'obstacles.{self.name}.{k}', getattr(self, k))
 
     def height(self) -> float:
-        """Return the obstacle height (m)."""
+        """Return how tall the obstacle is, in m."""
         return float(self.size[-1])
 
 
@@ -221,7 +224,8 @@ def _section(params: dict, key: str, cls, **fixed):
     valid = set(cls.__dataclass_fields__)
     unknown = set(sub) - valid
     if unknown:
-        raise InvalidParameterError(f'{key}: unknown keys {sorted(unknown)}; valid: {sorted(valid)}')
+        raise InvalidParameterError(
+            f'{key}: unknown keys {sorted(unknown)}; valid: {sorted(valid)}')
     return cls(**sub, **fixed)
 
 
@@ -247,7 +251,8 @@ def scene_from_dict(params: dict, name: str = 'custom') -> SceneConfig:
 
 
 def load_scene(name_or_path: str) -> SceneConfig:
-    """Load a scene by name (``config/scenes/<name>.yaml``) or by file path.
+    """
+    Load a scene by name (``config/scenes/<name>.yaml``) or by file path.
 
     Raises InvalidParameterError listing the valid names when the scene does not exist.
     """
@@ -343,7 +348,7 @@ def build_mjcf(scene: SceneConfig, robot: robot_model.RobotParams) -> tuple:
                  f'xyaxes="{v((sy, -cy, 0, cy, sy, 0))}" fovy="{fc.fovy}" '
                  f'resolution="{int(fc.width)} {int(fc.height)}"/>')
     body = robot_model.robot_body(robot, pattern_mat, pattern_half)
-    xml = f'''<mujoco model="nao_{scene.name}">
+    xml = f"""<mujoco model="nao_{scene.name}">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="0.002" integrator="implicitfast" cone="pyramidal"/>
   <statistic extent="2" center="1 0 0.3"/>
@@ -366,7 +371,7 @@ def build_mjcf(scene: SceneConfig, robot: robot_model.RobotParams) -> tuple:
     {body}
   </worldbody>
   {robot_model.robot_actuators(robot)}
-</mujoco>'''
+</mujoco>"""
     return xml, assets
 
 

@@ -1,4 +1,5 @@
-"""A small scripted walking reference (footsteps -> WalkingSample) for the simulation tests.
+"""
+A small scripted walking reference (footsteps -> WalkingSample) for the simulation tests.
 
 Not the project's walking pattern generator: a fixed footstep sequence from piecewise-constant
 velocity segments, a ZMP reference that stays on the stance sole during single support and moves
@@ -12,19 +13,19 @@ from the discrete Riccati equation), so the CoM reference is dynamically consist
 from dataclasses import dataclass
 import math
 
-import numpy as np
-import scipy.linalg
-
 from humanoid_vs_ros import nao
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.walking_types import Footstep, Support, WalkingSample
+import numpy as np
+import scipy.linalg
 
 
 @dataclass(frozen=True)
 class GaitParams:
-    """Timing and geometry of the scripted gait.
+    """
+    Timing and geometry of the scripted gait.
 
-    Attributes:
+    Fields:
         dt: sample period (s). t_single / t_double: single / double support durations (s).
         com_height: constant CoM height (m). half_spacing: nominal lateral sole offset from the
         base (m). step_height: swing-foot apex height (m). zmp_offset_x: ZMP position ahead of the
@@ -46,7 +47,8 @@ class GaitParams:
     def __post_init__(self):
         """Validate ranges."""
         checks = {'dt': (self.dt, 1e-3, 0.05), 't_single': (self.t_single, 0.1, 2.0),
-                  't_double': (self.t_double, 0.02, 2.0), 'com_height': (self.com_height, 0.1, 0.4),
+                  't_double': (self.t_double, 0.02, 2.0),
+                  'com_height': (self.com_height, 0.1, 0.4),
                   'half_spacing': (self.half_spacing, 0.044, 0.08),
                   'step_height': (self.step_height, 0.0, 0.08),
                   'zmp_offset_x': (self.zmp_offset_x, -0.04, 0.1),
@@ -70,7 +72,8 @@ def _compose(pose: np.ndarray, dx: float, dy: float, dyaw: float) -> np.ndarray:
 
 def footsteps_from_velocity(segments, gait: GaitParams = GaitParams(),
                             start=(0.0, 0.0, 0.0)) -> list:
-    """Return the footstep list [(side, x, y, yaw)] for velocity segments.
+    """
+    Return the footstep list [(side, x, y, yaw)] for velocity segments.
 
     ``segments``: iterable of (duration s, vx m/s, vy m/s, wz rad/s) in the base frame.
     The swing side alternates (the first step is taken by the foot on the side of the first
@@ -115,7 +118,8 @@ def footsteps_from_velocity(segments, gait: GaitParams = GaitParams(),
 
 
 def preview_gains(gait: GaitParams) -> tuple:
-    """Return (A, B, C, K, F) of the cart-table ZMP preview controller (Kajita 2003).
+    """
+    Return (A, B, C, K, F) of the cart-table ZMP preview controller (Kajita 2003).
 
     State [c, c_dot, c_ddot], jerk input, output ZMP ``C x``; cost sum 1 (p - p_ref)^2 + 1e-7 u^2.
     Control: ``u_k = -K x_k + sum_j F[j] p_ref[k + 1 + j]``.
@@ -147,7 +151,7 @@ class ScriptedWalk:
     """Offline WalkingSample sequence for a footstep list (see module docstring)."""
 
     def __init__(self, steps: list, gait: GaitParams = GaitParams(), start=(0.0, 0.0, 0.0)):
-        """Plan the ZMP, CoM and feet for ``steps`` [(side, x, y, yaw)] from standing at ``start``."""
+        """Plan ZMP, CoM and feet for ``steps`` [(side, x, y, yaw)] from standing at ``start``."""
         self.gait = g = gait
         base = np.array(start, dtype=float)
         feet = {'left': _compose(base, 0.0, g.half_spacing, 0.0),
@@ -232,7 +236,7 @@ class ScriptedWalk:
         return out
 
     def __len__(self) -> int:
-        """Number of samples."""
+        """Return the number of samples."""
         return len(self.t)
 
     def sample(self, k: int) -> WalkingSample:

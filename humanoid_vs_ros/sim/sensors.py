@@ -1,4 +1,5 @@
-"""Simulated sensors: camera intrinsics and poses, RGB/depth rendering, foot CoP and FSR readings.
+"""
+Simulated sensors: camera intrinsics and poses, RGB/depth rendering, foot CoP and FSR readings.
 
 Camera conventions: MuJoCo cameras look along their -z with y up; the optical frame used by the
 package (x right, y down, z forward) is ``R_world_optical = R_world_cam @ diag(1, -1, -1)``. MuJoCo
@@ -8,9 +9,9 @@ principal point is the image centre, so (OpenCV pixel convention, pixel (0, 0) c
 (:func:`intrinsics_from_fovy`; checked against rendered markers in the tests).
 
 Depth: metres along the optical axis (z in the optical frame). Decision: pixels with no return
-(depth outside ``[min_range, max_range]``, e.g. the sky or closer than the sensor's minimum) are NaN,
-as REP 118 prescribes for floating-point depth images; the ROS bridge may convert them to 0 for
-16UC1.
+(depth outside ``[min_range, max_range]``, e.g. the sky or closer than the sensor's minimum) are
+NaN, as REP 118 prescribes for floating-point depth images; the ROS bridge may convert them to 0
+for 16UC1.
 
 CoP: the contact forces of each sole (``mj_contactForce``, rotated to the world) give the foot's
 normal force ``F = sum f_z`` and CoP ``sum f_z p / F``; the overall CoP combines both feet.
@@ -25,11 +26,10 @@ sum equal to ``F`` (the cell lifted off).
 from dataclasses import dataclass
 import math
 
-import mujoco
-import numpy as np
-
 from humanoid_vs_ros import nao
 from humanoid_vs_ros.errors import InvalidInputError
+import mujoco
+import numpy as np
 
 R_CAM_OPTICAL = np.diag([1.0, -1.0, -1.0])
 FSR_NAMES = tuple(nao.FSR_LEFT)
@@ -79,9 +79,10 @@ def project(K: np.ndarray, T_world_optical: np.ndarray, p_world: np.ndarray) -> 
 
 @dataclass(frozen=True)
 class FootForces:
-    """Contact reading of one foot (world frame).
+    """
+    Contact reading of one foot (world frame).
 
-    Attributes:
+    Fields:
         force: total normal (vertical) force (N). cop: CoP on the ground (x, y) (m), NaN if
         force == 0. fsr: the four FSR readings (N) in :data:`FSR_NAMES` order, shape (4,).
         n_contacts: number of active contacts.

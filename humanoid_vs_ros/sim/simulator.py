@@ -1,30 +1,28 @@
-"""The simulation facade: a scene with the NAO model, its state, sensors and ground truth.
+"""
+The simulation facade: a scene with the NAO model, its state, sensors and ground truth.
 
-Rendering is headless (set ``MUJOCO_GL=egl`` before importing mujoco; this module sets it when it is
-unset). Shadows and reflections are off (see :mod:`.scene`).
+Rendering is headless (``MUJOCO_GL=egl``, set by the package ``__init__`` when unset). Shadows and
+reflections are off (see :mod:`.scene`).
 """
 
 import math
-import os
 
-os.environ.setdefault('MUJOCO_GL', 'egl')
-
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
-
-from humanoid_vs_ros import nao  # noqa: E402
-from humanoid_vs_ros.errors import InvalidInputError  # noqa: E402
-from humanoid_vs_ros.sim import ik as wbik  # noqa: E402
-from humanoid_vs_ros.sim import model as robot_model  # noqa: E402
-from humanoid_vs_ros.sim import scene as scene_mod  # noqa: E402
-from humanoid_vs_ros.sim import sensors  # noqa: E402
+from humanoid_vs_ros import nao
+from humanoid_vs_ros.errors import InvalidInputError
+from humanoid_vs_ros.sim import ik as wbik
+from humanoid_vs_ros.sim import model as robot_model
+from humanoid_vs_ros.sim import scene as scene_mod
+from humanoid_vs_ros.sim import sensors
+import mujoco
+import numpy as np
 
 STAND_COM_HEIGHT = nao.WALK_COM_HEIGHT
 STAND_HALF_SPACING = 0.05
 
 
 class NaoSim:
-    """A NAO in a scene: physics stepping, rendering, contact sensing and ground truth.
+    """
+    A NAO in a scene: physics stepping, rendering, contact sensing and ground truth.
 
     ``scene`` is a scene name (``config/scenes/<name>.yaml``), a YAML path or a
     :class:`~humanoid_vs_ros.sim.scene.SceneConfig`; unknown names raise listing valid names.
@@ -58,12 +56,12 @@ class NaoSim:
     # ------------------------------------------------------------------ state
     @property
     def time(self) -> float:
-        """Simulation time (s)."""
+        """Return the simulation clock, in s."""
         return float(self.data.time)
 
     @property
     def timestep(self) -> float:
-        """Physics timestep (s)."""
+        """Return the physics step length, in s."""
         return float(self.model.opt.timestep)
 
     def cameras(self) -> tuple:
@@ -162,7 +160,7 @@ class NaoSim:
         return local @ T[:3, :3].T + T[:3, 3]
 
     def poster_corners_world(self) -> np.ndarray:
-        """Return the poster image corners (top-left, top-right, bottom-right, bottom-left) (4, 3)."""
+        """Return the poster image corners (4, 3): top-left, top-right, bottom-right, -left."""
         p = self.scene.poster
         if p is None:
             raise InvalidInputError(f'scene {self.scene.name!r} has no poster')
@@ -213,7 +211,7 @@ class NaoSim:
         return r.render().copy()
 
     def render_depth(self, name: str = robot_model.CAMERA_DEPTH) -> np.ndarray:
-        """Render depth of camera ``name``: float32 metres along the optical axis, NaN = no return."""
+        """Render depth of camera ``name``: float32 m along the optical axis, NaN = no return."""
         r = self._renderer(name, True)
         r.update_scene(self.data, camera=name)
         return sensors.depth_to_metres(r.render(), *self.depth_range)
