@@ -2,6 +2,7 @@
 mujoco_sim:
   ros__parameters:
     scene_name: empty          # scene identifier (-)
+    floor_texture: false       # checkered floor texture (costs ~3 ms per 640x480 frame) (-)
     robot:
       x: 0.0                   # initial base x in the world (m)
       y: 0.0                   # initial base y in the world (m)

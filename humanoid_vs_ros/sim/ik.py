@@ -72,24 +72,40 @@ def leg_ik(side: str, R_torso_sole: np.ndarray, p_torso_sole: np.ndarray) -> tup
         the reachable range (the foot is then as close as possible along the hip-ankle line).
     """
     sgn = 1.0 if side == 'left' else -1.0
-    H = np.array([0.0, sgn * nao.HIP_OFFSET_Y, nao.HIP_OFFSET_Z])
-    p_ankle = p_torso_sole + R_torso_sole[:, 2] * LF
-    r = R_torso_sole.T @ (H - p_ankle)
+    R = np.asarray(R_torso_sole, dtype=float).tolist()
+    p = np.asarray(p_torso_sole, dtype=float).tolist()
+    # Hip minus ankle, torso frame, then seen from the sole frame: r = R^T (H - p_ankle).
+    d = (-p[0] - R[0][2] * LF, sgn * nao.HIP_OFFSET_Y - p[1] - R[1][2] * LF,
+         nao.HIP_OFFSET_Z - p[2] - R[2][2] * LF)
+    r = [R[0][j] * d[0] + R[1][j] * d[1] + R[2][j] * d[2] for j in range(3)]
     dist = math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
     clipped = not (MIN_REACH <= dist <= MAX_REACH)
     if clipped:
-        r = r * (min(max(dist, MIN_REACH), MAX_REACH) / max(dist, 1e-9))
-        dist = min(max(dist, MIN_REACH), MAX_REACH)
+        new = min(max(dist, MIN_REACH), MAX_REACH)
+        r = [v * new / max(dist, 1e-9) for v in r]
+        dist = new
     cos_k = (dist * dist - L1 * L1 - L2 * L2) / (2.0 * L1 * L2)
     q3 = math.acos(max(-1.0, min(1.0, cos_k)))
     q5 = math.atan2(r[1], r[2])
     s_z = math.sqrt(r[1] * r[1] + r[2] * r[2])
     q4 = math.atan2(L2 * math.sin(q3), L1 + L2 * math.cos(q3)) - q3 - math.atan2(r[0], s_z)
-    M = R_torso_sole @ rot_x(-q5) @ rot_y(-(q3 + q4))
-    N = rot_x(-sgn * math.pi / 4) @ M
-    alpha = math.atan2(-N[0, 1], N[1, 1])
-    beta = math.asin(max(-1.0, min(1.0, N[2, 1])))
-    gamma = math.atan2(-N[2, 0], N[2, 2])
+    # M = R Rx(-q5) Ry(-(q3 + q4)); N = Rx(-sgn pi/4) M = Rz(a) Rx(b) Ry(g) (ZXY Euler).
+    c5, s5 = math.cos(q5), math.sin(q5)
+    b = q3 + q4
+    cb, sb = math.cos(b), math.sin(b)
+    # Rx(-q5) Ry(-b) = [[cb, 0, -sb], [s5 sb, c5, s5 cb], [c5 sb, -s5, c5 cb]]
+    E = ((cb, 0.0, -sb), (s5 * sb, c5, s5 * cb), (c5 * sb, -s5, c5 * cb))
+    M = [[R[i][0] * E[0][j] + R[i][1] * E[1][j] + R[i][2] * E[2][j] for j in range(3)]
+         for i in range(3)]
+    c4, s4 = _C45, -sgn * _C45  # cos / sin of -sgn pi/4
+    n01 = M[0][1]
+    n11 = c4 * M[1][1] - s4 * M[2][1]
+    n21 = s4 * M[1][1] + c4 * M[2][1]
+    n20 = s4 * M[1][0] + c4 * M[2][0]
+    n22 = s4 * M[1][2] + c4 * M[2][2]
+    alpha = math.atan2(-n01, n11)
+    beta = math.asin(max(-1.0, min(1.0, n21)))
+    gamma = math.atan2(-n20, n22)
     q = np.array([-sgn * alpha, beta + sgn * math.pi / 4, gamma, q3, q4, q5])
     return q, clipped
 
@@ -125,7 +141,7 @@ class WholeBodyIK:
     """Feet sole poses + CoM + trunk yaw -> joint angles and torso pose (see module docstring)."""
 
     def __init__(self, model: mujoco.MjModel, head=(0.0, 0.0), com_iters: int = 4,
-                 com_tol: float = 2e-4):
+                 com_tol: float = 5e-4):
         """
         Bind to ``model`` (a private MjData is used for CoM evaluation).
 
@@ -148,6 +164,8 @@ class WholeBodyIK:
         self._mass = model.body_mass[self._bodies]
         self._mass_total = float(self._mass.sum())
         self._offset = None  # torso position minus CoM, world frame
+        self._yaw_offset = 0.0  # achieved minus requested trunk yaw (warm start)
+        self.yaw_tol = 1e-6  # HipYawPitch mismatch tolerance (rad)
 
     def _is_robot(self, b: int) -> bool:
         """Return True if body ``b`` belongs to the robot subtree."""
@@ -174,13 +192,13 @@ class WholeBodyIK:
         y0 = yaw0
         qL, qR, reach = self.legs(y0, p_world_torso, left, right)
         f0 = qL[0] - qR[0]
-        if abs(f0) < 1e-7:
+        if abs(f0) < self.yaw_tol:
             return y0, qL, qR, reach
         y1 = y0 - f0 / 2.8
         for _ in range(6):
             qL, qR, reach = self.legs(y1, p_world_torso, left, right)
             f1 = qL[0] - qR[0]
-            if abs(f1) < 1e-7 or f1 == f0:
+            if abs(f1) < self.yaw_tol or f1 == f0:
                 break
             y0, y1, f0 = y1, y1 - f1 * (y1 - y0) / (f1 - f0), f1
         return y1, qL, qR, reach
@@ -203,7 +221,7 @@ class WholeBodyIK:
         if self._offset is None:
             self._offset = np.array([0.0, 0.0, 0.055])
         p_t = com_ref + self._offset
-        yaw = float(trunk_yaw)
+        yaw = float(trunk_yaw) + self._yaw_offset
         err = np.inf
         for _ in range(max(1, self.com_iters)):
             yaw, qL, qR, reach = self.coupled_legs(yaw, p_t, left, right)
@@ -224,5 +242,6 @@ class WholeBodyIK:
         bad = (raw < self.lower - 1e-9) | (raw > self.upper + 1e-9)
         clipped = tuple(n for n, b in zip(robot_model.ALL_JOINTS, bad) if b)
         self._offset = p_t - com_ref
+        self._yaw_offset = float(np.clip(yaw - float(trunk_yaw), -0.3, 0.3))
         return IKResult(q=q, p_world_torso=p_t, yaw=yaw, com_error=err, clipped=clipped,
                         reach_clipped=tuple(reach))

@@ -187,7 +187,12 @@ class FixedCameraConfig:
 
 @dataclass(frozen=True)
 class SceneConfig:
-    """A full scene; ``poster``/``pattern``/``fixed_camera`` None when absent."""
+    """
+    A full scene; ``poster``/``pattern`` None when absent.
+
+    ``floor_texture``: checkered floor (costs about 3 ms per 640 x 480 frame on a CPU renderer;
+    plain grey by default). ``markers``: red emissive spheres (x, y, z, radius) for camera tests.
+    """
 
     name: str = 'custom'
     robot_x: float = 0.0
@@ -198,6 +203,7 @@ class SceneConfig:
     fixed_camera: FixedCameraConfig = field(default_factory=FixedCameraConfig)
     obstacles: tuple = ()
     markers: tuple = ()
+    floor_texture: bool = False
 
     def __post_init__(self):
         """Validate the initial pose, obstacle names and markers ((x, y, z, radius) spheres)."""
@@ -247,7 +253,8 @@ def scene_from_dict(params: dict, name: str = 'custom') -> SceneConfig:
                        poster=_section(params, 'poster', PosterConfig),
                        pattern=_section(params, 'pattern', PatternConfig),
                        fixed_camera=cam if cam is not None else FixedCameraConfig(),
-                       obstacles=tuple(obstacles))
+                       obstacles=tuple(obstacles),
+                       floor_texture=bool(params.get('floor_texture', False)))
 
 
 def load_scene(name_or_path: str) -> SceneConfig:
@@ -348,6 +355,7 @@ def build_mjcf(scene: SceneConfig, robot: robot_model.RobotParams) -> tuple:
                  f'xyaxes="{v((sy, -cy, 0, cy, sy, 0))}" fovy="{fc.fovy}" '
                  f'resolution="{int(fc.width)} {int(fc.height)}"/>')
     body = robot_model.robot_body(robot, pattern_mat, pattern_half)
+    floor_mat = 'material="floor"' if scene.floor_texture else 'rgba="0.5 0.5 0.48 1"'
     xml = f"""<mujoco model="nao_{scene.name}">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="0.002" integrator="implicitfast" cone="pyramidal"/>
@@ -365,7 +373,7 @@ def build_mjcf(scene: SceneConfig, robot: robot_model.RobotParams) -> tuple:
   <worldbody>
     <light name="sun" directional="true" castshadow="false" pos="0 0 5" dir="0.3 0.2 -1"
            diffuse="0.5 0.5 0.5"/>
-    <geom name="floor" type="plane" size="0 0 0.05" material="floor" contype="0"
+    <geom name="floor" type="plane" size="0 0 0.05" {floor_mat} contype="0"
           conaffinity="1" condim="3" friction="1 0.005 0.0001"/>
     {chr(10).join(world)}
     {body}

@@ -82,6 +82,7 @@ class NaoSim:
         mujoco.mj_resetData(self.model, self.data)
         com, left, right, yaw = self.stand_pose()
         self.ik._offset = None
+        self.ik._yaw_offset = 0.0
         sol = self.ik.solve(com, left, right, yaw)
         self.set_kinematic(sol.p_world_torso, sol.yaw, sol.q)
         self.set_joint_targets(sol.q)
@@ -191,33 +192,45 @@ class NaoSim:
         return np.array([p[0], p[1], p[2], math.atan2(R[1, 0], R[0, 0])])
 
     # -------------------------------------------------------------- rendering
-    def _renderer(self, name: str, depth: bool) -> mujoco.Renderer:
-        """Return a cached renderer sized for camera ``name``."""
+    def _renderer(self, name: str, depth: bool) -> tuple:
+        """Return a cached (renderer, output buffer) sized for camera ``name``."""
         cid = sensors.camera_id(self.model, name)
         w, h = (int(v) for v in self.model.cam_resolution[cid])
         key = (w, h, depth)
         r = self._renderers.get(key)
         if r is None:
-            r = mujoco.Renderer(self.model, height=h, width=w)
+            rend = mujoco.Renderer(self.model, height=h, width=w)
             if depth:
-                r.enable_depth_rendering()
-            self._renderers[key] = r
+                rend.enable_depth_rendering()
+                buf = np.empty((h, w), np.float32)
+            else:
+                buf = np.empty((h, w, 3), np.uint8)
+            r = self._renderers[key] = (rend, buf)
         return r
+
+    def warmup(self, names=(robot_model.CAMERA_TOP,), depth_names=(robot_model.CAMERA_DEPTH,)):
+        """Create the renderers (GL context, texture upload: ~0.3 s each) ahead of a timed loop."""
+        for n in names:
+            self.render_rgb(n)
+        for n in depth_names:
+            self.render_depth(n)
 
     def render_rgb(self, name: str = robot_model.CAMERA_TOP) -> np.ndarray:
         """Render camera ``name``: RGB uint8, shape (H, W, 3), row 0 at the image top."""
-        r = self._renderer(name, False)
+        r, buf = self._renderer(name, False)
         r.update_scene(self.data, camera=name)
-        return r.render().copy()
+        return r.render(out=buf).copy()
 
     def render_depth(self, name: str = robot_model.CAMERA_DEPTH) -> np.ndarray:
         """Render depth of camera ``name``: float32 m along the optical axis, NaN = no return."""
-        r = self._renderer(name, True)
+        r, buf = self._renderer(name, True)
         r.update_scene(self.data, camera=name)
-        return sensors.depth_to_metres(r.render(), *self.depth_range)
+        # Depth needs no lighting or texturing: the segmentation flag skips them (same z-buffer).
+        r.scene.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = 1
+        return sensors.depth_to_metres(r.render(out=buf), *self.depth_range)
 
     def close(self) -> None:
         """Release the renderers."""
-        for r in self._renderers.values():
+        for r, _ in self._renderers.values():
             r.close()
         self._renderers.clear()
