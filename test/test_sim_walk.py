@@ -27,9 +27,9 @@ def _inside_hull(p, pts):
     return bool(np.all(hull.equations[:, :2] @ p + hull.equations[:, 2] <= 1e-9))
 
 
-def _run(segments, stand, mode='dynamic'):
+def _run(segments, stand, mode='dynamic', gait=None):
     """Run the scripted plan; return a dict of measurements."""
-    gait = sw.GaitParams(t_start=stand)
+    gait = sw.GaitParams(t_start=stand, **(gait or {}))
     walk = sw.ScriptedWalk(sw.footsteps_from_velocity(segments, gait), gait)
     sim = NaoSim('empty')
     ex = WalkingExecutor(sim, mode)
@@ -62,7 +62,14 @@ def _check(r):
     """Assert no fall, displacement within 10 % of plan, CoP in the support polygon."""
     assert r['min_h'] > 0.27, 'torso dropped: fall'
     assert r['max_tilt'] < 0.2, 'torso tilted: fall'
-    plan = r['walk'].planned_base_displacement()
+    # The base is measured at the torso; the plan gives the feet midpoint. The torso's offset from
+    # the midpoint at the start, carried along with the planned yaw, gives the planned torso path.
+    walk = r['walk']
+    plan = walk.planned_base_displacement()
+    mid0 = (walk.initial_feet['left'] + walk.initial_feet['right'])[:2] / 2
+    off = r['start'][:2] - mid0
+    c, s = math.cos(plan[2]), math.sin(plan[2])
+    plan[:2] += np.array([[c, -s], [s, c]]) @ off - off
     got = r['end'] - r['start']
     got[2] = math.atan2(math.sin(got[2]), math.cos(got[2]))
     assert np.linalg.norm(got[:2] - plan[:2]) <= 0.1 * np.linalg.norm(plan[:2]) + 1e-9
@@ -83,6 +90,18 @@ def test_dynamic_walk_full_scenario():
     turn = math.pi / 2
     r = _run([(20.0, 0.1, 0.0, 0.0), (10.0, 0.0, 0.05, 0.0), (8.0, 0.0, 0.0, turn / 8.0)],
              stand=5.0)
+    _check(r)
+
+
+@pytest.mark.parametrize('segments, gait', [
+    ([(6.0, 0.16, 0.0, 0.0)], {}),
+    ([(4.0, 0.0, -0.08, 0.0)], {}),
+    ([(4.0, -0.05, 0.0, -0.4)], {}),
+    ([(4.0, 0.1, 0.03, 0.1)], {'t_single': 0.3, 't_double': 0.1, 'com_height': 0.25}),
+])
+def test_dynamic_walk_other_speeds_and_gaits(segments, gait):
+    """Faster, right, backward-turning and quicker/lower gaits also stay up and on plan."""
+    r = _run(segments, stand=0.5, gait=gait)
     _check(r)
 
 

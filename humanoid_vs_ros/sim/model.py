@@ -15,6 +15,12 @@ Model decisions:
     masses are kept so that the CoM is NAO's).
   * Actuators: MuJoCo position servos (kp, kv), force-limited at the URDF effort times
     ``effort_scale``, control range = joint range (targets are clipped by the executor first).
+    Gains (measured with the scripted walk, 2 ms step): kp = 80 holds the robot standing (knee
+    error 0.012 rad) but lets the swing leg sag ~7 mm and the robot falls within 3 s of walking;
+    kp = 400 N m/rad with kv = 4 N m s/rad walks the full test scenario, and kp anywhere in
+    250 ... 600 still does (damping matters more than stiffness: kv = 1 fails at kp = 300 and
+    600). NAO's real servos are stiff, geared position loops, so a stiff servo is the faithful
+    choice. ``effort_scale`` = 2 leaves margin; the scenario also walks with the URDF efforts.
   * Feet: one box sole per foot with NAO's 157 x 88 mm outline (a box on a plane gives its four
     corner contacts). Four sites mark the FSR positions (see :mod:`.sensors` for the readings).
   * Only the soles collide with the floor in normal walking; the other robot geoms collide with
@@ -62,7 +68,7 @@ class RobotParams:
     """
 
     kp: float = 400.0
-    kv: float = 1.0
+    kv: float = 4.0
     effort_scale: float = 2.0
     armature: float = 0.01
     damping: float = 0.1

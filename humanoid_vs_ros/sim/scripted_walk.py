@@ -78,8 +78,9 @@ def footsteps_from_velocity(segments, gait: GaitParams = GaitParams(),
     ``segments``: iterable of (duration s, vx m/s, vy m/s, wz rad/s) in the base frame.
     The swing side alternates (the first step is taken by the foot on the side of the first
     lateral or turning motion, left otherwise); each landing pose is the base pose at the end of
-    the step plus the nominal lateral offset, with the lateral spacing to the stance foot kept at
-    least ``2 half_spacing``. Two final steps bring the feet side by side.
+    the step plus the nominal lateral offset, clamped relative to the stance foot to NAO's step
+    limits (lateral spacing between ``2 half_spacing`` and 0.16 m, forward -0.04 ... 0.08 m, turn
+    +-0.5 rad; the plan then lags the command). Two final steps bring the feet side by side.
     """
     T = gait.t_single + gait.t_double
     base = np.array(start, dtype=float)
@@ -97,8 +98,12 @@ def footsteps_from_velocity(segments, gait: GaitParams = GaitParams(),
         c, s = math.cos(stance[2]), math.sin(stance[2])
         dx, dy = target[0] - stance[0], target[1] - stance[1]
         lx, ly = c * dx + s * dy, -s * dx + c * dy
-        ly = sgn * max(sgn * ly, 2 * gait.half_spacing)
-        p = np.array([stance[0] + c * lx - s * ly, stance[1] + s * lx + c * ly, target[2]])
+        ly = sgn * min(max(sgn * ly, 2 * gait.half_spacing), nao.STEP_LATERAL_SPACING[1])
+        lx = min(max(lx, nao.STEP_FORWARD_LIMITS[0]), nao.STEP_FORWARD_LIMITS[1])
+        dyaw = _wrap(target[2] - stance[2])
+        dyaw = min(max(dyaw, -nao.STEP_TURN_LIMIT), nao.STEP_TURN_LIMIT)
+        p = np.array([stance[0] + c * lx - s * ly, stance[1] + s * lx + c * ly,
+                      stance[2] + dyaw])
         feet[side_] = p
         steps.append((side_, float(p[0]), float(p[1]), float(p[2])))
 
