@@ -3,7 +3,7 @@
 import math
 
 from humanoid_vs_ros import nao
-from humanoid_vs_ros.errors import InvalidParameterError
+from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
 from humanoid_vs_ros.sim import ik
 from humanoid_vs_ros.sim import model as rm
 from humanoid_vs_ros.sim import scene as sc
@@ -164,3 +164,42 @@ def test_out_of_limit_targets_are_clipped_and_reported():
     st = ex.set_head(3.0, 0.0)
     assert st.clipped == ('HeadYaw',) and ex.head[0] == pytest.approx(nao.HEAD_YAW_LIMITS[1])
     assert math.isfinite(s.torso_pose()[2, 3])
+
+
+def test_unknown_camera_fails_at_start_up():
+    """Cameras named at construction are checked then, with the valid names listed."""
+    with pytest.raises(InvalidInputError, match='FixedTop'):
+        NaoSim('empty', cameras=('CameraTop', 'CameraBack'))
+
+
+def test_reset_to_a_walking_sample():
+    """reset(sample) starts from the sample's soles and CoM (no jump at the first step)."""
+    s = NaoSim('empty')
+    com, left, right, yaw = s.stand_pose()
+    left = left + np.array([0.02, 0.01, 0.0, 0.1])
+    s.reset(_sample(s, left_foot=left, com_pos=com + np.array([0.01, 0.0, -0.01])))
+    np.testing.assert_allclose(s.sole_pose('left'), left, atol=1e-6)
+    np.testing.assert_allclose(s.com(), com + np.array([0.01, 0.0, -0.01]), atol=6e-4)
+    assert s.time == 0.0
+
+
+def test_state_accessors_are_consistent_with_finite_differences():
+    """Torso twist and joint velocities match finite differences of the poses while walking."""
+    from humanoid_vs_ros.sim import scripted_walk as sw
+    s = NaoSim('empty')
+    ex = WalkingExecutor(s)
+    walk = sw.ScriptedWalk(sw.footsteps_from_velocity([(1.0, 0.1, 0.0, 0.3)]), sw.GaitParams())
+    for k, smp in enumerate(walk.samples()):
+        ex.step(smp)
+        if k == 120:
+            break
+    dt = s.timestep
+    p0, q0, R0 = s.torso_pose()[:3, 3], s.joint_positions(), s.torso_pose()[:3, :3]
+    s.step(1)
+    p1, q1, R1 = s.torso_pose()[:3, 3], s.joint_positions(), s.torso_pose()[:3, :3]
+    tw, qd = s.torso_twist(), s.joint_velocities()  # semi-implicit Euler: q1 = q0 + dt v1
+    np.testing.assert_allclose((p1 - p0) / dt, tw[:3], atol=1e-3)
+    W = (R1 @ R0.T - np.eye(3)) / dt
+    np.testing.assert_allclose([W[2, 1], W[0, 2], W[1, 0]], tw[3:], atol=2e-3)
+    np.testing.assert_allclose((q1 - q0) / dt, qd, atol=1e-6)
+    assert np.all(np.abs(s.joint_efforts()) <= 2 * 3.348 + 1e-6)

@@ -120,3 +120,20 @@ def test_kinematic_mode_feet_and_com_follow_reference_exactly():
             np.testing.assert_allclose(got[:3], ref[:3], atol=1e-9)
             assert abs(math.remainder(got[3] - ref[3], 2 * math.pi)) < 1e-9
     assert sim.time == pytest.approx(len(walk) * 0.01)
+
+
+def test_statically_impossible_plan_makes_the_robot_fall():
+    """Lifting a foot while the CoM stays between the feet tips the robot over (real dynamics)."""
+    import dataclasses
+    gait = sw.GaitParams(t_start=0.5, t_single=0.8)
+    walk = sw.ScriptedWalk(sw.footsteps_from_velocity([(4.0, 0.0, 0.0, 0.0)], gait), gait)
+    sim = NaoSim('empty')
+    ex = WalkingExecutor(sim)
+    com0 = sim.stand_pose()[0]
+    fell = False
+    for s in walk.samples():
+        ex.step(dataclasses.replace(s, com_pos=com0))
+        if sim.torso_tilt() > 0.5 or sim.torso_pose()[2, 3] < 0.2:
+            fell = True
+            break
+    assert fell

@@ -29,8 +29,16 @@ class NaoSim:
     """
 
     def __init__(self, scene='empty', robot: robot_model.RobotParams = None,
-                 depth_range: tuple = nao.DEPTH_RANGE):
-        """Build and compile the scene, then put the robot in its standing posture."""
+                 depth_range: tuple = nao.DEPTH_RANGE, cameras: tuple = ()):
+        """
+        Build and compile the scene, then put the robot in its standing posture.
+
+        ``depth_range``: (min, max) range of the depth sensor (m). ``cameras``: camera names the
+        caller will use; checked here so that a wrong name fails at start-up (listing the valid
+        names) rather than at the first frame.
+        """
+        if not (0.0 < float(depth_range[0]) < float(depth_range[1])):
+            raise InvalidInputError(f'depth_range must satisfy 0 < min < max, got {depth_range}')
         self.scene = scene if isinstance(scene, scene_mod.SceneConfig) else \
             scene_mod.load_scene(scene)
         self.robot = robot or robot_model.RobotParams()
@@ -51,6 +59,8 @@ class NaoSim:
         self.ik = wbik.WholeBodyIK(m)
         self._renderers = {}
         self._robot_bodies = self.ik._bodies
+        for name in cameras:
+            sensors.camera_id(m, name)
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -77,10 +87,24 @@ class NaoSim:
         com = np.array([x, y, STAND_COM_HEIGHT])
         return com, left, right, yaw
 
-    def reset(self) -> None:
-        """Reset time and put the robot in its standing posture (feet on the floor, servos on)."""
+    def reset(self, sample=None) -> None:
+        """
+        Reset time and put the robot in a standing posture (feet on the floor, servos on).
+
+        Without ``sample`` the posture is :meth:`stand_pose` at the scene's initial pose; with a
+        :class:`~humanoid_vs_ros.walking_types.WalkingSample` (e.g. the walking generator's first
+        one) it is that sample's CoM, soles and trunk yaw, so that execution starts without a jump.
+        """
         mujoco.mj_resetData(self.model, self.data)
-        com, left, right, yaw = self.stand_pose()
+        if sample is None:
+            com, left, right, yaw = self.stand_pose()
+        else:
+            com, left, right = (np.asarray(v, dtype=float) for v in
+                                (sample.com_pos, sample.left_foot, sample.right_foot))
+            yaw = float(sample.trunk_yaw)
+            if not (np.all(np.isfinite(com)) and np.all(np.isfinite(left)) and
+                    np.all(np.isfinite(right)) and math.isfinite(yaw)):
+                raise InvalidInputError('reset sample must be finite')
         self.ik._offset = None
         self.ik._yaw_offset = 0.0
         sol = self.ik.solve(com, left, right, yaw)
@@ -108,9 +132,35 @@ class NaoSim:
         """Return the measured joint angles (14,) in ALL_JOINTS order (rad)."""
         return self.data.qpos[self.joint_qadr].copy()
 
+    def joint_velocities(self) -> np.ndarray:
+        """Return the measured joint velocities (14,) in ALL_JOINTS order (rad/s)."""
+        return self.data.qvel[self.joint_vadr].copy()
+
+    def joint_efforts(self) -> np.ndarray:
+        """Return the servo torques (14,) in ALL_JOINTS order (N m; RHipYawPitch: constraint)."""
+        tau = np.zeros(len(robot_model.ALL_JOINTS))
+        tau[self.act_index] = self.data.actuator_force
+        tau[6] = self.data.qfrc_constraint[self.joint_vadr[6]]
+        return tau
+
+    def torso_twist(self) -> np.ndarray:
+        """Return the torso twist [v; w] (6,) in the world frame (m/s, rad/s)."""
+        v = self.data.qvel[self.root_vadr:self.root_vadr + 6]
+        R = self.data.xmat[self.torso_id].reshape(3, 3)  # free-joint angular velocity is local
+        return np.concatenate([v[:3], R @ v[3:6]])
+
     def step(self, n: int = 1) -> None:
-        """Advance the physics by ``n`` timesteps."""
+        """
+        Advance the physics by ``n`` timesteps.
+
+        ``mj_step`` leaves body, site and camera poses at the pre-integration state; they are
+        recomputed here (kinematics, CoM, cameras: a few microseconds) so that ground truth and
+        rendered images match the current ``qpos``. Contact forces are those of the last step.
+        """
         mujoco.mj_step(self.model, self.data, nstep=int(n))
+        mujoco.mj_kinematics(self.model, self.data)
+        mujoco.mj_comPos(self.model, self.data)
+        mujoco.mj_camlight(self.model, self.data)
 
     # ----------------------------------------------------------- ground truth
     def torso_pose(self) -> np.ndarray:
