@@ -125,7 +125,7 @@ def test_kinematic_mode_feet_and_com_follow_reference_exactly():
 def test_statically_impossible_plan_makes_the_robot_fall():
     """Lifting a foot while the CoM stays between the feet tips the robot over (real dynamics)."""
     import dataclasses
-    gait = sw.GaitParams(t_start=0.5, t_single=0.8)
+    gait = sw.GaitParams(t_start=0.5, t_single=1.2, step_height=0.06)
     walk = sw.ScriptedWalk(sw.footsteps_from_velocity([(4.0, 0.0, 0.0, 0.0)], gait), gait)
     sim = NaoSim('empty')
     ex = WalkingExecutor(sim)

@@ -17,10 +17,14 @@ Model decisions:
     ``effort_scale``, control range = joint range (targets are clipped by the executor first).
     Gains (measured with the scripted walk, 2 ms step): kp = 80 holds the robot standing (knee
     error 0.012 rad) but lets the swing leg sag ~7 mm and the robot falls within 3 s of walking;
-    kp = 400 N m/rad with kv = 4 N m s/rad walks the full test scenario, and kp anywhere in
-    250 ... 600 still does (damping matters more than stiffness: kv = 1 fails at kp = 300 and
-    600). NAO's real servos are stiff, geared position loops, so a stiff servo is the faithful
-    choice. ``effort_scale`` = 2 leaves margin; the scenario also walks with the URDF efforts.
+    kp = 400 N m/rad with kv = 8 N m s/rad walks the full test scenario and every variant tried
+    (0.16 m/s forward, 0.08 m/s sideways, 0.4 rad/s turns, 0.3-0.8 s single support, CoM height
+    0.25-0.27 m, ZMP 3 cm behind to 4 cm ahead of the ankle); the full scenario also walks for kp
+    in 150 ... 600. Damping matters more than stiffness: with kv = 1 it falls at kp = 300 and
+    600, and a ZMP 3 cm behind the ankle tips it over with kv = 4 (the whole robot rocks on a
+    sole corner). NAO's real servos are stiff, geared position loops, so a stiff, well-damped
+    servo is the faithful choice. ``effort_scale`` = 2 leaves margin; the scenario also walks
+    with the URDF efforts.
   * Feet: one box sole per foot with NAO's 157 x 88 mm outline (a box on a plane gives its four
     corner contacts). Four sites mark the FSR positions (see :mod:`.sensors` for the readings).
   * Only the soles collide with the floor in normal walking; the other robot geoms collide with
@@ -68,7 +72,7 @@ class RobotParams:
     """
 
     kp: float = 400.0
-    kv: float = 4.0
+    kv: float = 8.0
     effort_scale: float = 2.0
     armature: float = 0.01
     damping: float = 0.1
