@@ -9,4 +9,8 @@ dynamic or kinematic) and :mod:`.scripted_walk` (a small ZMP-preview reference f
 
 import os
 
+# Headless rendering through EGL (Mesa llvmpipe on a CPU-only machine). One llvmpipe thread: on
+# the shared 2-core machine it renders 640 x 480 in ~8 ms against ~12 ms with two contending
+# threads (hvs-bench sim). Both must be set before mujoco / Mesa are loaded; callers may override.
 os.environ.setdefault('MUJOCO_GL', 'egl')
+os.environ.setdefault('LP_NUM_THREADS', '1')
