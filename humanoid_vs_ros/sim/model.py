@@ -29,8 +29,10 @@ Model decisions:
     corner contacts). Four sites mark the FSR positions (see :mod:`.sensors` for the readings).
   * Only the soles collide with the floor in normal walking; the other robot geoms collide with
     the floor and obstacles (a fall or a bump is physical) but never with each other.
-  * Sensors: ``CameraTop`` (NAO's top camera pose, 640 x 480, 47.6 deg vertical FOV) and
-    ``CameraDepth`` (an Xtion-like RGB-D on top of the head, 45 deg vertical FOV).
+  * Sensors: ``CameraTop`` (NAO's top camera pose, 640 x 480, 47.6 deg vertical FOV),
+    ``CameraBottom`` (NAO's bottom camera pose, same optics) and ``CameraDepth`` (an Xtion-like
+    RGB-D on top of the head, 320 x 240, 45 deg vertical FOV, pitched down ``depth_pitch`` so
+    that the floor is seen from about 0.7 m and obstacles up to the 3.5 m range).
 """
 
 from dataclasses import dataclass
@@ -51,6 +53,7 @@ FOOT_BODIES = {'left': 'l_ankle', 'right': 'r_ankle'}
 SOLE_SITES = {'left': 'l_sole', 'right': 'r_sole'}
 CAMERA_TOP = 'CameraTop'
 CAMERA_DEPTH = 'CameraDepth'
+CAMERA_BOTTOM = 'CameraBottom'
 DEPTH_CAMERA_IN_HEAD = (0.02, 0.0, 0.128)
 SOLE_THICKNESS = 0.02
 
@@ -232,6 +235,10 @@ def robot_body(params: RobotParams, pattern_material: str = '',
         <geom class="visual" type="box" size="0.015 0.06 0.012" pos="-0.005 0 0.128"
               rgba="0.1 0.1 0.1 1"/>
         <camera name="{CAMERA_TOP}" pos="{top}" xyaxes="{_camera_xyaxes(nao.TOP_CAMERA_PITCH)}"
+                fovy="{math.degrees(nao.TOP_CAMERA_VFOV):.6g}"
+                resolution="{nao.TOP_CAMERA_WIDTH} {nao.TOP_CAMERA_HEIGHT}"/>
+        <camera name="{CAMERA_BOTTOM}" pos="{_v(nao.BOTTOM_CAMERA_IN_HEAD)}"
+                xyaxes="{_camera_xyaxes(nao.BOTTOM_CAMERA_PITCH)}"
                 fovy="{math.degrees(nao.TOP_CAMERA_VFOV):.6g}"
                 resolution="{nao.TOP_CAMERA_WIDTH} {nao.TOP_CAMERA_HEIGHT}"/>
         <camera name="{CAMERA_DEPTH}" pos="{_v(DEPTH_CAMERA_IN_HEAD)}"

@@ -211,7 +211,12 @@ class NaoSim:
         return local @ T[:3, :3].T + T[:3, 3]
 
     def poster_corners_world(self) -> np.ndarray:
-        """Return the poster image corners (4, 3): top-left, top-right, bottom-right, -left."""
+        """
+        Return the poster image corners in the world (4, 3): TL, TR, BR, BL.
+
+        These are the outer corners of the image, i.e. OpenCV pixel coordinates (-0.5, -0.5),
+        (W - 0.5, -0.5), (W - 0.5, H - 0.5), (-0.5, H - 0.5) of ``texture.poster(seed=...)``.
+        """
         p = self.scene.poster
         if p is None:
             raise InvalidInputError(f'scene {self.scene.name!r} has no poster')
