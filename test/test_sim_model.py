@@ -203,3 +203,23 @@ def test_state_accessors_are_consistent_with_finite_differences():
     np.testing.assert_allclose([W[2, 1], W[0, 2], W[1, 0]], tw[3:], atol=2e-3)
     np.testing.assert_allclose((q1 - q0) / dt, qd, atol=1e-6)
     assert np.all(np.abs(s.joint_efforts()) <= 2 * 3.348 + 1e-6)
+
+
+def test_scene_from_flat_ros_parameter_names_equals_file_loader():
+    """Flattened (dotted) parameters of a scene file give the same scene as the file loader."""
+    import os
+    import yaml
+    path = os.path.join(sc.scene_dirs()[0], 'eye_in_hand.yaml')
+    with open(path, encoding='utf-8') as f:
+        params = yaml.safe_load(f)['mujoco_sim']['ros__parameters']
+
+    def flat(d, prefix=''):
+        out = {}
+        for k, v in d.items():
+            if isinstance(v, dict):
+                out.update(flat(v, prefix + k + '.'))
+            else:
+                out[prefix + k] = v
+        return out
+
+    assert sc.scene_from_flat(flat(params), 'eye_in_hand') == sc.load_scene('eye_in_hand')

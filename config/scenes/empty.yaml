@@ -15,4 +15,4 @@ mujoco_sim:
       fovy: 60.0               # vertical field of view (deg)
       width: 640               # image width (px)
       height: 480              # image height (px)
-    obstacle_names: []         # names of the obstacles described under "obstacles" (-)
+    # no obstacles: obstacle_names omitted (an empty list has no type in a ROS 2 parameter file)

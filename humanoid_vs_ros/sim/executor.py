@@ -134,6 +134,11 @@ class WalkingExecutor:
                                 float(sample.trunk_yaw))
         q = sol.q.copy()
         q[-2:] = self.head
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(sol.p_world_torso))):
+            self.n_rejected += 1
+            self._advance(None)
+            return ExecStatus(ok=False, rejected=True,
+                              message='IK solution not finite; holding the last posture')
         if sol.clipped or sol.reach_clipped:
             self.n_clipped += 1
         self.targets = q

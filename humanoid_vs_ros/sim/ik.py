@@ -200,7 +200,8 @@ class WholeBodyIK:
             f1 = qL[0] - qR[0]
             if abs(f1) < self.yaw_tol or f1 == f0:
                 break
-            y0, y1, f0 = y1, y1 - f1 * (y1 - y0) / (f1 - f0), f1
+            y_new = y1 - f1 * (y1 - y0) / (f1 - f0)
+            y0, y1, f0 = y1, min(max(y_new, yaw0 - 0.5), yaw0 + 0.5), f1
         return y1, qL, qR, reach
 
     def com_of(self, yaw: float, p_world_torso: np.ndarray, q: np.ndarray) -> np.ndarray:

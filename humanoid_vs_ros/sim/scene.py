@@ -257,6 +257,22 @@ def scene_from_dict(params: dict, name: str = 'custom') -> SceneConfig:
                        floor_texture=bool(params.get('floor_texture', False)))
 
 
+def scene_from_flat(params: dict, name: str = 'custom') -> SceneConfig:
+    """
+    Build a scene from flat ROS 2 parameter names (``'poster.x': 2.6``, ``'obstacles.tube.x'``).
+
+    This is what a node gets from ``get_parameters_by_prefix('')`` after loading a scene file.
+    """
+    nested = {}
+    for key, value in params.items():
+        parts = key.split('.')
+        d = nested
+        for p in parts[:-1]:
+            d = d.setdefault(p, {})
+        d[parts[-1]] = value
+    return scene_from_dict(nested, name)
+
+
 def load_scene(name_or_path: str) -> SceneConfig:
     """
     Load a scene by name (``config/scenes/<name>.yaml``) or by file path.
