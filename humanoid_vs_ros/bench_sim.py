@@ -6,6 +6,9 @@ Measures (wall-clock, this machine): the physics real-time factor (dynamic mode,
 100 Hz, no rendering), ms per head-camera RGB frame (640 x 480) and per depth frame (320 x 240),
 and the real-time factor of dynamic walking while rendering the head camera RGB + depth at 12 Hz
 and at 30 Hz. Targets (issue): physics RTF >= 20; walking with 12 Hz RGB + depth RTF >= 5.
+
+The machine is shared: besides the wall-clock RTF each run also reports ``*_cpu`` figures from
+this process's CPU time (all its threads), which do not depend on what else is running.
 """
 
 import argparse
@@ -31,12 +34,13 @@ def _walk_plan(seconds: float) -> sw.ScriptedWalk:
 
 
 def physics_rtf(seconds: float) -> float:
-    """Return the RTF of pure physics stepping (standing under the servos)."""
+    """Return the (wall, CPU) RTF of pure physics stepping (standing under the servos)."""
     sim = NaoSim('empty')
     n = int(seconds / sim.timestep)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     sim.step(n)
-    return n * sim.timestep / (time.perf_counter() - t0)
+    return (n * sim.timestep / (time.perf_counter() - t0),
+            n * sim.timestep / (time.process_time() - c0))
 
 
 def _scene() -> scene_mod.SceneConfig:
@@ -54,7 +58,7 @@ def walking_rtf(seconds: float, camera_rate: float = 0.0) -> dict:
     next_frame = 0.0
     frames = 0
     fell = False
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for s in plan.samples():
         ex.step(s)
         if camera_rate > 0 and sim.time >= next_frame - 1e-9:
@@ -63,9 +67,10 @@ def walking_rtf(seconds: float, camera_rate: float = 0.0) -> dict:
             frames += 1
             next_frame += 1.0 / camera_rate
         fell = fell or sim.torso_pose()[2, 3] < 0.2
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     sim.close()
-    return {'rtf': sim.time / wall, 'sim_s': sim.time, 'frames': frames, 'fell': bool(fell)}
+    return {'rtf': sim.time / wall, 'rtf_cpu': sim.time / cpu, 'sim_s': sim.time,
+            'frames': frames, 'fell': bool(fell)}
 
 
 def frame_ms(n: int = 50) -> dict:
@@ -76,10 +81,11 @@ def frame_ms(n: int = 50) -> dict:
                     ('depth_ms', lambda: sim.render_depth(robot_model.CAMERA_DEPTH)),
                     ('fixed_rgb_ms', lambda: sim.render_rgb('FixedTop'))):
         fn()
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for _ in range(n):
             fn()
         out[key] = (time.perf_counter() - t0) / n * 1e3
+        out[key.replace('_ms', '_cpu_ms')] = (time.process_time() - c0) / n * 1e3
     sim.close()
     return out
 
@@ -91,14 +97,19 @@ def main(argv=None) -> int:
     parser.add_argument('--frames', type=int, default=50, help='frames per rendering timing')
     parser.add_argument('--json', metavar='FILE', help='write the results to FILE as JSON')
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
-    res = {'load_average_1min': os.getloadavg()[0], 'physics_rtf': physics_rtf(args.seconds)}
+    res = {'load_average_1min': os.getloadavg()[0]}
+    res['physics_rtf'], res['physics_rtf_cpu'] = physics_rtf(args.seconds)
     res.update(frame_ms(args.frames))
-    res['walking_rtf'] = walking_rtf(args.seconds)['rtf']
+    r = walking_rtf(args.seconds)
+    res['walking_rtf'], res['walking_rtf_cpu'] = r['rtf'], r['rtf_cpu']
     for rate in (12.0, 30.0):
         r = walking_rtf(args.seconds, rate)
         res[f'walking_rgbd_{int(rate)}hz_rtf'] = r['rtf']
+        res[f'walking_rgbd_{int(rate)}hz_rtf_cpu'] = r['rtf_cpu']
         res[f'walking_rgbd_{int(rate)}hz_fell'] = r['fell']
-    targets = {'physics_rtf': 20.0, 'walking_rgbd_12hz_rtf': 5.0}
+    res['load_average_1min_end'] = os.getloadavg()[0]
+    targets = {'physics_rtf': 20.0, 'walking_rgbd_12hz_rtf': 5.0, 'physics_rtf_cpu': 20.0,
+               'walking_rgbd_12hz_rtf_cpu': 5.0}
     for k, v in res.items():
         tgt = f'  (target >= {targets[k]:g})' if k in targets else ''
         print(f'{k:28s} {v:10.2f}{tgt}' if not isinstance(v, bool) else f'{k:28s} {v}')

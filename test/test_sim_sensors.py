@@ -49,8 +49,11 @@ def test_rendered_markers_land_on_projected_pixels():
     img = sim.render_rgb('CameraTop')
     assert img.shape == (480, 640, 3)
     found = _red_centroids(img, len(pts))
-    expected = np.array(sorted(map(tuple, sensors.project(sim.intrinsics('CameraTop'), T2, pts))))
-    np.testing.assert_allclose(found, expected, atol=1.0)
+    expected = sensors.project(sim.intrinsics('CameraTop'), T2, pts)
+    nearest = np.array([found[np.argmin(np.linalg.norm(found - e, axis=1))] for e in expected])
+    np.testing.assert_allclose(nearest, expected, atol=1.0)
+    # Sub-pixel: the principal point convention (W - 1) / 2 leaves no half-pixel bias.
+    assert np.all(np.abs((nearest - expected).mean(axis=0)) < 0.2)
 
 
 def test_optical_frame_convention():

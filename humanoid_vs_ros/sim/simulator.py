@@ -13,6 +13,7 @@ from humanoid_vs_ros.sim import ik as wbik
 from humanoid_vs_ros.sim import model as robot_model
 from humanoid_vs_ros.sim import scene as scene_mod
 from humanoid_vs_ros.sim import sensors
+from humanoid_vs_ros.sim.render import CameraRenderer
 import mujoco
 import numpy as np
 
@@ -57,7 +58,7 @@ class NaoSim:
                                    for n in robot_model.ACTUATED_JOINTS])
         self.contacts = sensors.ContactReader(m, robot_model.FOOT_GEOMS, robot_model.SOLE_SITES)
         self.ik = wbik.WholeBodyIK(m)
-        self._renderers = {}
+        self._renderer = None
         self._robot_bodies = self.ik._bodies
         for name in cameras:
             sensors.camera_id(m, name)
@@ -247,45 +248,28 @@ class NaoSim:
         return np.array([p[0], p[1], p[2], math.atan2(R[1, 0], R[0, 0])])
 
     # -------------------------------------------------------------- rendering
-    def _renderer(self, name: str, depth: bool) -> tuple:
-        """Return a cached (renderer, output buffer) sized for camera ``name``."""
-        cid = sensors.camera_id(self.model, name)
-        w, h = (int(v) for v in self.model.cam_resolution[cid])
-        key = (w, h, depth)
-        r = self._renderers.get(key)
-        if r is None:
-            rend = mujoco.Renderer(self.model, height=h, width=w)
-            if depth:
-                rend.enable_depth_rendering()
-                buf = np.empty((h, w), np.float32)
-            else:
-                buf = np.empty((h, w, 3), np.uint8)
-            r = self._renderers[key] = (rend, buf)
-        return r
+    def _render_context(self) -> CameraRenderer:
+        """Return the shared renderer, created on first use."""
+        if self._renderer is None:
+            self._renderer = CameraRenderer(self.model)
+        return self._renderer
 
-    def warmup(self, names=(robot_model.CAMERA_TOP,), depth_names=(robot_model.CAMERA_DEPTH,)):
-        """Create the renderers (GL context, texture upload: ~0.3 s each) ahead of a timed loop."""
-        for n in names:
-            self.render_rgb(n)
-        for n in depth_names:
-            self.render_depth(n)
+    def warmup(self) -> None:
+        """Create the GL context and upload textures (~0.3 s) ahead of a timed loop."""
+        self.render_rgb(robot_model.CAMERA_TOP)
+        self.render_depth(robot_model.CAMERA_DEPTH)
 
     def render_rgb(self, name: str = robot_model.CAMERA_TOP) -> np.ndarray:
         """Render camera ``name``: RGB uint8, shape (H, W, 3), row 0 at the image top."""
-        r, buf = self._renderer(name, False)
-        r.update_scene(self.data, camera=name)
-        return r.render(out=buf).copy()
+        return self._render_context().rgb(self.data, sensors.camera_id(self.model, name))
 
     def render_depth(self, name: str = robot_model.CAMERA_DEPTH) -> np.ndarray:
         """Render depth of camera ``name``: float32 m along the optical axis, NaN = no return."""
-        r, buf = self._renderer(name, True)
-        r.update_scene(self.data, camera=name)
-        # Depth needs no lighting or texturing: the segmentation flag skips them (same z-buffer).
-        r.scene.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = 1
-        return sensors.depth_to_metres(r.render(out=buf), *self.depth_range)
+        z = self._render_context().depth(self.data, sensors.camera_id(self.model, name))
+        return sensors.depth_to_metres(z, *self.depth_range)
 
     def close(self) -> None:
         """Release the renderers."""
-        for r, _ in self._renderers.values():
-            r.close()
-        self._renderers.clear()
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
