@@ -14,10 +14,9 @@ micrometre at 3.5 m, see ``test/test_sim_sensors.py``). Depth frames use the seg
 (no lighting or texturing), which gives the same z-buffer for less work.
 """
 
+from humanoid_vs_ros.errors import InvalidInputError
 import mujoco
 import numpy as np
-
-from humanoid_vs_ros.errors import InvalidInputError
 
 
 class CameraRenderer:
