@@ -48,10 +48,10 @@ def _scene() -> scene_mod.SceneConfig:
     return dataclasses.replace(scene_mod.load_scene('eye_in_hand'), obstacles=())
 
 
-def walking_rtf(seconds: float, camera_rate: float = 0.0) -> dict:
-    """Return RTF of dynamic walking, rendering RGB + depth at ``camera_rate`` Hz (0: none)."""
+def walking_rtf(seconds: float, camera_rate: float = 0.0, mode: str = 'dynamic') -> dict:
+    """Return RTF of walking (``mode``), rendering RGB + depth at ``camera_rate`` Hz (0: none)."""
     sim = NaoSim(_scene())
-    ex = WalkingExecutor(sim)
+    ex = WalkingExecutor(sim, mode)
     plan = _walk_plan(seconds)
     if camera_rate > 0:
         sim.warmup()
@@ -102,6 +102,8 @@ def main(argv=None) -> int:
     res.update(frame_ms(args.frames))
     r = walking_rtf(args.seconds)
     res['walking_rtf'], res['walking_rtf_cpu'] = r['rtf'], r['rtf_cpu']
+    r = walking_rtf(args.seconds, mode='kinematic')
+    res['kinematic_walking_rtf'], res['kinematic_walking_rtf_cpu'] = r['rtf'], r['rtf_cpu']
     for rate in (12.0, 30.0):
         r = walking_rtf(args.seconds, rate)
         res[f'walking_rgbd_{int(rate)}hz_rtf'] = r['rtf']

@@ -167,6 +167,11 @@ class WholeBodyIK:
         self._yaw_offset = 0.0  # achieved minus requested trunk yaw (warm start)
         self.yaw_tol = 1e-6  # HipYawPitch mismatch tolerance (rad)
 
+    def reset(self) -> None:
+        """Forget the warm starts (torso-to-CoM offset, trunk-yaw correction)."""
+        self._offset = None
+        self._yaw_offset = 0.0
+
     def _is_robot(self, b: int) -> bool:
         """Return True if body ``b`` belongs to the robot subtree."""
         while b > 0:

@@ -106,8 +106,7 @@ class NaoSim:
             if not (np.all(np.isfinite(com)) and np.all(np.isfinite(left)) and
                     np.all(np.isfinite(right)) and math.isfinite(yaw)):
                 raise InvalidInputError('reset sample must be finite')
-        self.ik._offset = None
-        self.ik._yaw_offset = 0.0
+        self.ik.reset()
         sol = self.ik.solve(com, left, right, yaw)
         self.set_kinematic(sol.p_world_torso, sol.yaw, sol.q)
         self.set_joint_targets(sol.q)
