@@ -8,11 +8,10 @@ physics, keep the robot up and move it roughly as commanded.
 
 import math
 
-import numpy as np
-import pytest
-
 from humanoid_vs_ros.sim.executor import WalkingExecutor
 from humanoid_vs_ros.sim.simulator import NaoSim
+import numpy as np
+import pytest
 
 
 def _generator():
