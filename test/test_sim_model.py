@@ -146,6 +146,9 @@ def test_nan_sample_is_rejected_and_posture_held():
     np.testing.assert_array_equal(s.data.ctrl, before)
     assert np.all(np.isfinite(s.data.qpos))
     assert ex.step('not a sample').rejected
+    assert ex.step(_sample(s, left_foot=np.array(['a', 'b', 'c', 'd']))).rejected
+    assert ex.step(_sample(s, trunk_yaw=None)).rejected
+    np.testing.assert_array_equal(s.data.ctrl, before)
 
 
 def test_out_of_limit_targets_are_clipped_and_reported():

@@ -58,12 +58,19 @@ def _check(sample) -> str:
     if not isinstance(sample, WalkingSample):
         return f'expected WalkingSample, got {type(sample).__name__}'
     for name, shape in (('com_pos', (3,)), ('left_foot', (4,)), ('right_foot', (4,))):
-        v = np.asarray(getattr(sample, name), dtype=float)
+        try:
+            v = np.asarray(getattr(sample, name), dtype=float)
+        except (TypeError, ValueError):
+            return f'{name} is not numeric: {getattr(sample, name)!r}'
         if v.shape != shape:
             return f'{name} has shape {v.shape}, expected {shape}'
         if not np.all(np.isfinite(v)):
             return f'{name} is not finite: {v}'
-    if not math.isfinite(float(sample.trunk_yaw)):
+    try:
+        yaw = float(sample.trunk_yaw)
+    except (TypeError, ValueError):
+        return f'trunk_yaw is not numeric: {sample.trunk_yaw!r}'
+    if not math.isfinite(yaw):
         return f'trunk_yaw is not finite: {sample.trunk_yaw}'
     return ''
 
@@ -105,7 +112,11 @@ class WalkingExecutor:
                           message=f'clipped {clipped}' if clipped else '')
 
     def apply_joint_targets(self, q: np.ndarray) -> ExecStatus:
-        """Apply raw joint targets (14,) (ALL_JOINTS order): clip and report; NaN -> hold."""
+        """
+        Set raw servo targets (14,) (ALL_JOINTS order): clip and report; NaN -> hold.
+
+        Takes effect at the next physics step (dynamic mode); time is not advanced here.
+        """
         q = np.asarray(q, dtype=float)
         if q.shape != (len(robot_model.ALL_JOINTS),) or not np.all(np.isfinite(q)):
             self.n_rejected += 1
@@ -128,10 +139,16 @@ class WalkingExecutor:
                                 message=f'sample rejected: {reason}; holding the last posture')
             self._advance(None)
             return status
-        sol = self.sim.ik.solve(np.asarray(sample.com_pos, dtype=float),
-                                np.asarray(sample.left_foot, dtype=float),
-                                np.asarray(sample.right_foot, dtype=float),
-                                float(sample.trunk_yaw))
+        try:
+            sol = self.sim.ik.solve(np.asarray(sample.com_pos, dtype=float),
+                                    np.asarray(sample.left_foot, dtype=float),
+                                    np.asarray(sample.right_foot, dtype=float),
+                                    float(sample.trunk_yaw))
+        except (ValueError, ArithmeticError) as exc:  # never raise inside the control loop
+            self.n_rejected += 1
+            self._advance(None)
+            return ExecStatus(ok=False, rejected=True,
+                              message=f'IK failed ({exc}); holding the last posture')
         q = sol.q.copy()
         q[-2:] = self.head
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(sol.p_world_torso))):
