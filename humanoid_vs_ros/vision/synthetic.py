@@ -272,3 +272,88 @@ def render_depth(K: np.ndarray, size, T_base_cam: np.ndarray, cylinders: Iterabl
     rng_m = best * np.linalg.norm(rays_cam, axis=-1)
     depth = np.where(np.isfinite(best) & (rng_m <= max_range) & (rng_m >= min_range), best, np.nan)
     return depth.astype(np.float32)
+
+
+# ---------------------------------------------------------------------------- fixed camera
+
+
+def look_at(eye, target, up=(0.0, 0.0, 1.0)) -> np.ndarray:
+    """Pose T_world_cam (4, 4) of an optical-frame camera at ``eye`` looking at ``target``.
+
+    ``up`` is the world direction that appears upward in the image (must not be parallel to
+    the line of sight).
+    """
+    eye, target, up = (np.asarray(v, np.float64) for v in (eye, target, up))
+    z = target - eye
+    z /= np.linalg.norm(z)
+    x = np.cross(z, up)
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    T = np.eye(4)
+    T[:3, :3] = np.column_stack([x, y, z])
+    T[:3, 3] = eye
+    return T
+
+
+def horizontal_texture_to_image(K: np.ndarray, T_world_cam: np.ndarray, centre_xy, yaw: float,
+                                height_m: float, metres_per_texel: float,
+                                texture_shape) -> np.ndarray:
+    """Homography (3, 3) from the texels of a horizontal texture to image pixels.
+
+    The texture lies at height ``height_m``, centred at ``centre_xy`` (world), its u axis along
+    the world direction (cos yaw, sin yaw) and its v axis along (sin yaw, -cos yaw) (v down in
+    the texture = to the right of u, seen from above).
+    """
+    h, w = texture_shape[:2]
+    eu = np.array([np.cos(yaw), np.sin(yaw), 0.0])
+    ev = np.array([np.sin(yaw), -np.cos(yaw), 0.0])
+    s = metres_per_texel
+    origin = (np.array([centre_xy[0], centre_xy[1], height_m])
+              - eu * s * 0.5 * (w - 1) - ev * s * 0.5 * (h - 1))
+    T_cam_world = np.linalg.inv(T_world_cam)
+    R, t = T_cam_world[:3, :3], T_cam_world[:3, 3]
+    return K @ np.column_stack([R @ eu * s, R @ ev * s, R @ origin + t])
+
+
+def texel_to_world(uv, centre_xy, yaw: float, height_m: float, metres_per_texel: float,
+                   texture_shape) -> np.ndarray:
+    """World points (N, 3) of texels ``uv`` (N, 2) of the texture placed as above."""
+    h, w = texture_shape[:2]
+    uv = np.asarray(uv, np.float64).reshape(-1, 2)
+    eu = np.array([np.cos(yaw), np.sin(yaw), 0.0])
+    ev = np.array([np.sin(yaw), -np.cos(yaw), 0.0])
+    s = metres_per_texel
+    origin = (np.array([centre_xy[0], centre_xy[1], height_m])
+              - eu * s * 0.5 * (w - 1) - ev * s * 0.5 * (h - 1))
+    return origin + s * (uv[:, :1] * eu + uv[:, 1:] * ev)
+
+
+def project(K: np.ndarray, T_world_cam: np.ndarray, X_world: np.ndarray) -> np.ndarray:
+    """Pinhole projection of world points (N, 3) to pixels (N, 2)."""
+    T = np.linalg.inv(T_world_cam)
+    Xc = np.asarray(X_world, np.float64) @ T[:3, :3].T + T[:3, 3]
+    return (Xc[:, :2] / Xc[:, 2:3]) * [K[0, 0], K[1, 1]] + [K[0, 2], K[1, 2]]
+
+
+def render_floor_scene(K: np.ndarray, T_world_cam: np.ndarray, layers, size=(640, 480),
+                       floor_gray: int = 170, supersample: int = 2) -> np.ndarray:
+    """Fixed-camera RGB image of a plain floor with horizontal textured layers.
+
+    ``layers``: sequence of (texture (h, w, 3) uint8, mask (h, w) uint8 or None, centre_xy,
+    yaw, height_m, metres_per_texel), drawn in order (later on top). Supersampled like
+    ``render``.
+    """
+    ss = int(supersample)
+    S = np.array([[ss, 0, 0.5 * (ss - 1)], [0, ss, 0.5 * (ss - 1)], [0, 0, 1.0]])
+    big_size = (size[0] * ss, size[1] * ss)
+    img = np.full((big_size[1], big_size[0], 3), floor_gray, np.uint8)
+    for tex, mask, centre, yaw, height, mpt in layers:
+        A = S @ horizontal_texture_to_image(K, T_world_cam, centre, yaw, height, mpt, tex.shape)
+        warped = cv2.warpPerspective(tex, A, big_size, flags=cv2.INTER_LINEAR)
+        m = np.full(tex.shape[:2], 255, np.uint8) if mask is None else mask
+        wm = cv2.warpPerspective(m, A, big_size, flags=cv2.INTER_LINEAR)
+        alpha = (wm.astype(np.float32) / 255.0)[..., None]
+        img = (alpha * warped + (1 - alpha) * img).astype(np.uint8)
+    if ss == 1:
+        return img
+    return cv2.resize(img, tuple(size), interpolation=cv2.INTER_AREA)

@@ -1,0 +1,145 @@
+"""Optional obstacle memory: keep an obstacle that has left the sensor's field of view.
+
+Beyond the paper: in §5.2.2 (Fig. 17) the robot entered the security circle because the tube
+left the RGB-D sensor's field of view. The memory stores the last seen obstacle position in the
+current base frame and moves it with the robot's odometry (base pose deltas), so the obstacle
+task (eqs. (32)-(37)) keeps a position x_o while the obstacle is out of view.
+
+Forgetting (decided here): after ``forget_after_s`` without a sighting, when the remembered
+position is farther than ``max_distance_m``, or after ``unseen_in_view_frames`` consecutive
+frames in which the remembered position lies inside the field of view (caller-supplied test)
+but nothing is detected (the obstacle was removed). A depth frame with invalid input carries no
+information and changes nothing but the age.
+"""
+
+from dataclasses import dataclass
+import enum
+from typing import Callable, Optional
+
+import numpy as np
+
+from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
+from humanoid_vs_ros.vision.obstacle_depth import ObstacleObservation, ObstacleStatus
+
+
+class ObstacleSource(enum.Enum):
+    """Where the returned obstacle position comes from."""
+
+    SEEN = 'seen'
+    REMEMBERED = 'remembered'
+    NONE = 'none'
+
+
+@dataclass(frozen=True)
+class MemoryParams:
+    """Obstacle memory parameters (``config/vision.yaml``, ``obstacle_detector.memory``)."""
+
+    enabled: bool = True
+    forget_after_s: float = 15.0
+    max_distance_m: float = 5.0
+    unseen_in_view_frames: int = 5
+
+    def __post_init__(self):
+        """Validate ranges; raise InvalidParameterError naming the parameter."""
+        for name in ('forget_after_s', 'max_distance_m', 'unseen_in_view_frames'):
+            v = getattr(self, name)
+            if not np.isfinite(v) or v <= 0:
+                raise InvalidParameterError(f'{name} must be > 0, got {v}')
+
+
+@dataclass(frozen=True)
+class RememberedObstacle:
+    """Obstacle estimate in the current base frame (x forward, y left, metres).
+
+    ``position_base`` (2,) or None; ``radius_m`` (NaN if unknown); ``age_s``: time since the last
+    sighting (0 when seen this frame).
+    """
+
+    source: ObstacleSource
+    position_base: Optional[np.ndarray] = None
+    radius_m: float = float('nan')
+    age_s: float = float('nan')
+
+    @property
+    def available(self) -> bool:
+        """True when a position is available (seen or remembered)."""
+        return self.position_base is not None
+
+
+def relative_pose(prev_xy_yaw, cur_xy_yaw) -> np.ndarray:
+    """Base motion between two odometry poses (x, y, yaw) in the odom frame.
+
+    Returns (dx, dy, dyaw): the current base pose expressed in the previous base frame.
+    """
+    x0, y0, a0 = (float(v) for v in prev_xy_yaw)
+    x1, y1, a1 = (float(v) for v in cur_xy_yaw)
+    c, s = np.cos(a0), np.sin(a0)
+    dx, dy = x1 - x0, y1 - y0
+    dyaw = (a1 - a0 + np.pi) % (2 * np.pi) - np.pi
+    return np.array([c * dx + s * dy, -s * dx + c * dy, dyaw])
+
+
+class ObstacleMemory:
+    """Obstacle memory driven by odometry deltas and per-frame observations."""
+
+    def __init__(self, params: MemoryParams = MemoryParams()):
+        """Start empty."""
+        self.params = params
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget everything."""
+        self._p_base = None
+        self._radius = float('nan')
+        self._last_seen = None
+        self._unseen_in_view = 0
+
+    def propagate(self, delta_base) -> None:
+        """Move the remembered obstacle by the robot motion ``delta_base`` = (dx, dy, dyaw).
+
+        ``delta_base``: the new base pose expressed in the previous base frame (metres, rad), as
+        returned by ``relative_pose``. p_new = R(-dyaw) (p_old - (dx, dy)).
+        """
+        d = np.asarray(delta_base, np.float64).ravel()
+        if d.shape != (3,) or not np.all(np.isfinite(d)):
+            raise InvalidInputError(f'delta_base must be 3 finite values (dx, dy, dyaw), got {d}')
+        if self._p_base is None:
+            return
+        c, s = np.cos(d[2]), np.sin(d[2])
+        q = self._p_base - d[:2]
+        self._p_base = np.array([c * q[0] + s * q[1], -s * q[0] + c * q[1]])
+
+    def update(self, observation: ObstacleObservation, stamp_s: float,
+               in_view: Optional[Callable[[np.ndarray], bool]] = None) -> RememberedObstacle:
+        """Fuse this frame's observation; return the obstacle to use.
+
+        ``in_view(p_base (2,)) -> bool`` (optional) says whether a ground point would be inside
+        the sensor's field of view and range; used to forget removed obstacles.
+        """
+        p = self.params
+        if observation.visible:
+            self._p_base = np.array(observation.position_base, np.float64)
+            self._radius = observation.radius_m
+            self._last_seen = float(stamp_s)
+            self._unseen_in_view = 0
+            return RememberedObstacle(ObstacleSource.SEEN, _ro(self._p_base), self._radius, 0.0)
+        if not p.enabled or self._p_base is None:
+            return RememberedObstacle(ObstacleSource.NONE)
+        age = float(stamp_s) - self._last_seen
+        if observation.status is ObstacleStatus.NOT_VISIBLE and in_view is not None:
+            if in_view(self._p_base):
+                self._unseen_in_view += 1
+            else:
+                self._unseen_in_view = 0
+        if (age > p.forget_after_s or np.linalg.norm(self._p_base) > p.max_distance_m
+                or self._unseen_in_view >= p.unseen_in_view_frames):
+            self.reset()
+            return RememberedObstacle(ObstacleSource.NONE)
+        return RememberedObstacle(ObstacleSource.REMEMBERED, _ro(self._p_base), self._radius, age)
+
+
+def _ro(a):
+    """Read-only copy."""
+    a = np.array(a, np.float64)
+    a.flags.writeable = False
+    return a
