@@ -1,4 +1,4 @@
-"""Private stand-in for ``humanoid_vs_ros.homography.normalize_homography`` until it lands on main."""
+"""Private stand-in for ``humanoid_vs_ros.homography.normalize_homography`` (until on main)."""
 
 import numpy as np
 

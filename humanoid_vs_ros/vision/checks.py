@@ -12,9 +12,8 @@ Two kinds of checks, as the package's bad-input policy asks:
 from typing import Optional, Tuple
 
 import cv2
-import numpy as np
-
 from humanoid_vs_ros.errors import InvalidInputError
+import numpy as np
 
 
 def validate_intrinsics(K, name: str = 'K') -> np.ndarray:
@@ -32,7 +31,8 @@ def validate_intrinsics(K, name: str = 'K') -> np.ndarray:
     if not np.all(np.isfinite(K)):
         raise InvalidInputError(f'{name} has non-finite entries')
     if K[0, 0] <= 0 or K[1, 1] <= 0:
-        raise InvalidInputError(f'{name} focal lengths must be > 0, got fx={K[0, 0]}, fy={K[1, 1]}')
+        raise InvalidInputError(
+            f'{name} focal lengths must be > 0, got fx={K[0, 0]}, fy={K[1, 1]}')
     if not np.allclose(K[2], [0.0, 0.0, 1.0]) or abs(K[1, 0]) > 1e-12:
         raise InvalidInputError(f'{name} must have last row [0, 0, 1] and K[1, 0] = 0')
     return K

@@ -26,11 +26,10 @@ import enum
 from typing import Optional, Sequence, Tuple
 
 import cv2
-import numpy as np
-from scipy.optimize import linear_sum_assignment
-
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
 from humanoid_vs_ros.vision.checks import gray_from_image, validate_intrinsics, validate_pose
+import numpy as np
+from scipy.optimize import linear_sum_assignment
 
 
 class DetectionStatus(enum.Enum):
@@ -56,7 +55,8 @@ class DotPatternParams:
     def __post_init__(self):
         """Validate ranges; raise InvalidParameterError naming the parameter."""
         if self.rows < 2 or self.cols < 2:
-            raise InvalidParameterError(f'rows and cols must be >= 2, got {self.rows}, {self.cols}')
+            raise InvalidParameterError(
+                f'rows and cols must be >= 2, got {self.rows}, {self.cols}')
         if not 0 < self.min_area_px < self.max_area_px:
             raise InvalidParameterError('min_area_px must be in (0, max_area_px)')
         if not 0.0 <= self.min_circularity < 1.0:
@@ -89,7 +89,7 @@ def pattern_layout(rows: int = 3, cols: int = 4, pitch_px: int = 60,
 
 
 def _blob_detector(p: DotPatternParams):
-    """SimpleBlobDetector for dark, round dots."""
+    """Return a SimpleBlobDetector for dark, round dots."""
     bp = cv2.SimpleBlobDetector_Params()
     # thresholds below mid-grey only: at high thresholds the blurred gaps between neighbouring
     # dots fall below the threshold and groups of dots merge into one round blob
@@ -324,9 +324,12 @@ class FixedObstacle:
 
 def detect_color_obstacle(image_rgb: np.ndarray, K: np.ndarray, T_world_cam: np.ndarray,
                           params: FixedObstacleParams = FixedObstacleParams()) -> FixedObstacle:
-    """Largest blob within the HSV ranges, its centroid ray intersected with the plane
-    z = ``centroid_height_m`` (the height of the obstacle part seen by the camera; 0 for a
-    marker on the floor). Data problems return a status; K and the pose are validated."""
+    """Locate the obstacle as the largest blob within the HSV ranges of ``image_rgb``.
+
+    The blob centroid's ray is intersected with the plane z = ``centroid_height_m`` (the height
+    of the obstacle part seen by the camera; 0 for a marker on the floor). Data problems return
+    a status; K and the pose are validated (``InvalidInputError``).
+    """
     K = validate_intrinsics(K)
     validate_pose(T_world_cam, 'T_world_cam')
     p = params

@@ -31,10 +31,9 @@ import enum
 from typing import Optional
 
 import cv2
-import numpy as np
-
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.vision.checks import validate_intrinsics, validate_pose
+import numpy as np
 
 
 class ObstacleStatus(enum.Enum):
@@ -324,8 +323,11 @@ def _nearest_cluster(xy, u, v, height, size, p: DepthObstacleParams) -> Obstacle
 def point_in_view(p_base, K: np.ndarray, size, T_base_cam: np.ndarray,
                   min_range_m: float = 0.5, max_range_m: float = 3.5,
                   margin_px: float = 10.0) -> bool:
-    """True when the base-frame point ``p_base`` ((2,) on the floor or (3,)) projects inside the
-    image (``size`` = (w, h), ``margin_px`` inside the border) within the sensor's range."""
+    """Return True when the base-frame point ``p_base`` is seen by the depth camera.
+
+    ``p_base``: (2,) on the floor or (3,). Seen = projects inside the image (``size`` = (w, h),
+    ``margin_px`` inside the border) within the sensor's range [min_range_m, max_range_m].
+    """
     q = np.zeros(3)
     pb = np.asarray(p_base, np.float64).ravel()
     q[:len(pb)] = pb[:3]

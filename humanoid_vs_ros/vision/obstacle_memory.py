@@ -16,10 +16,9 @@ from dataclasses import dataclass
 import enum
 from typing import Callable, Optional
 
-import numpy as np
-
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
 from humanoid_vs_ros.vision.obstacle_depth import ObstacleObservation, ObstacleStatus
+import numpy as np
 
 
 class ObstacleSource(enum.Enum):
@@ -62,12 +61,12 @@ class RememberedObstacle:
 
     @property
     def available(self) -> bool:
-        """True when a position is available (seen or remembered)."""
+        """Return True when a position is known, seen or remembered."""
         return self.position_base is not None
 
 
 def relative_pose(prev_xy_yaw, cur_xy_yaw) -> np.ndarray:
-    """Base motion between two odometry poses (x, y, yaw) in the odom frame.
+    """Return the base motion between two odometry poses (x, y, yaw) in the odom frame.
 
     Returns (dx, dy, dyaw): the current base pose expressed in the previous base frame.
     """

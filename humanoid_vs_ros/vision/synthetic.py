@@ -15,9 +15,8 @@ from dataclasses import dataclass
 from typing import Iterable, List, Tuple
 
 import cv2
-import numpy as np
-
 from humanoid_vs_ros import nao
+import numpy as np
 
 
 def camera_matrix(width: int = nao.TOP_CAMERA_WIDTH, height: int = nao.TOP_CAMERA_HEIGHT,
@@ -55,8 +54,11 @@ class CameraPose:
 
 def camera_pose(x: float, y: float, distance: float, yaw: float = 0.0, pitch: float = 0.0,
                 roll: float = 0.0) -> CameraPose:
-    """Camera at (x, y, -distance) in the poster frame, rotated by yaw (about y, down), pitch
-    (about x) and roll (about z, the optical axis), all in radians."""
+    """Return the pose of a camera at (x, y, -distance) in the poster frame.
+
+    Rotated by yaw (about y, down), pitch (about x) and roll (about z, the optical axis), all
+    in radians.
+    """
     R = rot_y(yaw) @ rot_x(pitch) @ rot_z(roll)
     return CameraPose(R, np.array([x, y, -distance], float))
 

@@ -37,13 +37,12 @@ import enum
 from typing import Optional, Tuple
 
 import cv2
-import numpy as np
-
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
 from humanoid_vs_ros.vision import features as ft
 from humanoid_vs_ros.vision._homography import normalize_homography
 from humanoid_vs_ros.vision.checks import gray_from_image, local_normalize
 from humanoid_vs_ros.vision.checks import validate_intrinsics
+import numpy as np
 
 
 class TrackStatus(enum.Enum):
@@ -63,7 +62,7 @@ def _positive(name, value, lo=0.0, strict=True):
 
 @dataclass(frozen=True)
 class TrackerParams:
-    """Tracker parameters (``config/vision.yaml``, node ``feature_tracker``). Pixels unless noted."""
+    """Tracker parameters (``config/vision.yaml``, node ``feature_tracker``), pixels."""
 
     image_width: int = 640
     image_height: int = 480
@@ -114,15 +113,17 @@ class TrackerParams:
         _positive('lk_max_level', self.lk_max_level, strict=False)
         _positive('fb_max_level', self.fb_max_level, strict=False)
         if not 0.0 < self.corner_quality < 1.0:
-            raise InvalidParameterError(f'corner_quality must be in (0, 1), got {self.corner_quality}')
+            raise InvalidParameterError(
+                f'corner_quality must be in (0, 1), got {self.corner_quality}')
         if not 0.0 < self.ratio <= 1.0:
             raise InvalidParameterError(f'ratio must be in (0, 1], got {self.ratio}')
         if not 0.0 < self.ransac_confidence < 1.0:
             raise InvalidParameterError(
                 f'ransac_confidence must be in (0, 1), got {self.ransac_confidence}')
         if self.ransac_method not in ft.RANSAC_METHODS:
-            raise InvalidParameterError(f'ransac_method must be one of {sorted(ft.RANSAC_METHODS)},'
-                                        f' got {self.ransac_method!r}')
+            raise InvalidParameterError(
+                f'ransac_method must be one of {sorted(ft.RANSAC_METHODS)}, '
+                f'got {self.ransac_method!r}')
         if len(self.sift_ref_sizes_px) < 1 or min(self.sift_ref_sizes_px) <= 0:
             raise InvalidParameterError('sift_ref_sizes_px must be a non-empty list of sizes > 0')
         if self.min_init_inliers < 4 or self.min_inliers < 4:
@@ -367,9 +368,12 @@ class FeatureTracker:
         return self._accept(G, ref_in, cur_in, reinitialised=True), ''
 
     def _refine(self, cur_img, G, ref_all, p):
-        """Place every target corner at G p_ref in the current frame, then refine it by LK from
-        the target image warped by G (exact start), keep forward-backward consistent points and
-        re-estimate G. Returns (ref (N, 2), cur (N, 2), G) or (None, None, None)."""
+        """Refine the correspondences of a re-initialisation.
+
+        Every target corner is placed at G p_ref in the current frame and refined by LK from the
+        target image warped by G (exact start); forward-backward consistent points give a new G.
+        Returns (ref (N, 2), cur (N, 2), G) or (None, None, None).
+        """
         w, h = p.image_width, p.image_height
         warped = self._normalized(cv2.warpPerspective(self._target_gray, G, (w, h),
                                                       flags=cv2.INTER_LINEAR,
