@@ -1,4 +1,5 @@
-"""ROS-free vision: feature tracker, homography, eye-in-hand and eye-to-hand obstacle detection.
+"""
+ROS-free vision: feature tracker, homography, eye-in-hand and eye-to-hand obstacle detection.
 
 Modules: ``tracker`` (paper §5.1 pipeline), ``features`` (corners, SIFT, matching, robust
 homography), ``obstacle_depth`` (RGB-D obstacle, §5.2.2), ``obstacle_memory`` (obstacle kept

@@ -1,4 +1,5 @@
-"""Input checks shared by the vision modules.
+"""
+Input checks shared by the vision modules.
 
 Two kinds of checks, as the package's bad-input policy asks:
 
@@ -17,7 +18,8 @@ import numpy as np
 
 
 def validate_intrinsics(K, name: str = 'K') -> np.ndarray:
-    """Return ``K`` as a float64 (3, 3) pinhole matrix or raise ``InvalidInputError``.
+    """
+    Return ``K`` as a float64 (3, 3) pinhole matrix or raise ``InvalidInputError``.
 
     Requires finite entries, fx > 0, fy > 0, zero skew row layout ``[[fx, s, cx], [0, fy, cy],
     [0, 0, 1]]``.
@@ -58,7 +60,8 @@ def validate_pose(T, name: str = 'T') -> np.ndarray:
 
 def gray_from_image(image, expected_size: Optional[Tuple[int, int]] = None,
                     min_contrast: float = 2.0) -> Tuple[Optional[np.ndarray], str]:
-    """Convert a camera image to 8-bit gray, or explain why it cannot be used.
+    """
+    Convert a camera image to 8-bit gray, or explain why it cannot be used.
 
     ``image``: (h, w) or (h, w, 3) / (h, w, 4) RGB(A), dtype uint8 (uint16 and float in [0, 1]
     are not accepted: the encoding must be explicit). ``expected_size`` = (width, height) or
@@ -93,7 +96,8 @@ def gray_from_image(image, expected_size: Optional[Tuple[int, int]] = None,
 
 def normalize_brightness(gray: np.ndarray, mask: Optional[np.ndarray] = None,
                          mean: float = 128.0, std: float = 48.0) -> np.ndarray:
-    """Return ``gray`` with the mean and standard deviation over ``mask`` set, uint8 (h, w).
+    """
+    Return ``gray`` with the mean and standard deviation over ``mask`` set, uint8 (h, w).
 
     Removes global gain/offset changes (auto-exposure steps) before Lucas-Kanade, whose
     brightness-constancy assumption they violate. SIFT is already invariant to them. ``mask``
@@ -108,7 +112,8 @@ def normalize_brightness(gray: np.ndarray, mask: Optional[np.ndarray] = None,
 
 
 def local_normalize(gray: np.ndarray, window_px: int = 15, floor: float = 4.0) -> np.ndarray:
-    """Local contrast normalization of ``gray`` (h, w) uint8; returns uint8 (h, w).
+    """
+    Local contrast normalization of ``gray`` (h, w) uint8; returns uint8 (h, w).
 
     ``out = 128 + 32 (g - mean_w) / (std_w + floor)`` with box-window (``window_px``) local mean
     and standard deviation: invariant to brightness gain/offset changes that are smooth over the

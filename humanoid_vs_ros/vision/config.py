@@ -1,4 +1,5 @@
-"""Load ``config/vision.yaml`` (nodes ``feature_tracker`` and ``obstacle_detector``).
+"""
+Load ``config/vision.yaml`` (nodes ``feature_tracker`` and ``obstacle_detector``).
 
 The file has ROS 2 layout (``<node>: ros__parameters: {group: {name: value}}``); each group maps
 onto one frozen parameter dataclass, whose defaults mirror the file. Unknown names raise

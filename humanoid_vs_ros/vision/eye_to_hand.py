@@ -1,4 +1,5 @@
-"""Eye-to-hand vision: the robot's dot pattern and the obstacle, seen by the fixed camera.
+"""
+Eye-to-hand vision: the robot's dot pattern and the obstacle, seen by the fixed camera.
 
 In the paper's eye-to-hand experiments (§5.2.1, Fig. 8) a fixed camera observes a pattern of
 dots carried by the robot; the position-based scheme uses the homography between the current
@@ -76,7 +77,7 @@ class DotDetection:
 
     @property
     def ok(self) -> bool:
-        """True when all dots were found and ordered."""
+        """Return True when all dots were found and ordered."""
         return self.status is DetectionStatus.OK
 
 
@@ -130,7 +131,8 @@ def _signed_area(pts: np.ndarray, rows: int, cols: int) -> float:
 
 def detect_dots(image: np.ndarray, params: DotPatternParams = DotPatternParams(),
                 reference_px: Optional[np.ndarray] = None) -> DotDetection:
-    """Find and order the dot pattern in ``image`` ((h, w) or (h, w, 3) uint8); never raises.
+    """
+    Find and order the dot pattern in ``image`` ((h, w) or (h, w, 3) uint8); never raises.
 
     ``reference_px`` (rows * cols, 2): expected ordered positions (previous detection or the
     desired image) used to resolve the symmetric-grid ambiguity and the blob fallback.
@@ -186,7 +188,8 @@ def detect_dots(image: np.ndarray, params: DotPatternParams = DotPatternParams()
 
 
 def refine_centres(gray: np.ndarray, points_px: np.ndarray) -> np.ndarray:
-    """Refine dot centres (N, 2) to the darkness-weighted centroid of each dot.
+    """
+    Refine dot centres (N, 2) to the darkness-weighted centroid of each dot.
 
     Around each dot, a window of radius 0.45 x the distance to its nearest neighbour is
     thresholded at mid-level between its darkest and brightest pixel; the centre is the
@@ -229,7 +232,8 @@ def _dark_centroid(gray, pt, r, w, h):
 
 
 def pattern_homography(desired_px: np.ndarray, current_px: np.ndarray) -> Optional[np.ndarray]:
-    """Least-squares homography G (3, 3), p_cur ~ G p_des, G[2, 2] = 1; None when degenerate.
+    """
+    Least-squares homography G (3, 3), p_cur ~ G p_des, G[2, 2] = 1; None when degenerate.
 
     ``desired_px``, ``current_px``: ordered (N, 2) dot centres, N >= 4.
     """
@@ -245,7 +249,8 @@ def pattern_homography(desired_px: np.ndarray, current_px: np.ndarray) -> Option
 
 def pixels_to_ground(points_px: np.ndarray, K: np.ndarray, T_world_cam: np.ndarray,
                      plane_height_m: float = 0.0) -> Tuple[np.ndarray, np.ndarray]:
-    """Intersect the rays through ``points_px`` (N, 2) with the plane z = ``plane_height_m``.
+    """
+    Intersect the rays through ``points_px`` (N, 2) with the plane z = ``plane_height_m``.
 
     Returns ``(xy_world (N, 2), ok (N,) bool)``; rows with ``ok`` False (ray parallel to or
     pointing away from the plane) are zero.
@@ -275,7 +280,8 @@ class RobotOnGround:
 def robot_on_ground(detection: DotDetection, K: np.ndarray, T_world_cam: np.ndarray,
                     pattern_height_m: float, rows: int = 3,
                     cols: int = 4) -> Optional[RobotOnGround]:
-    """Pattern centre and heading on the ground from a detection of a horizontal dot pattern.
+    """
+    Pattern centre and heading on the ground from a detection of a horizontal dot pattern.
 
     The pattern is assumed horizontal at ``pattern_height_m``, centred on the robot, its columns
     (index j) pointing along the robot's x axis. None when the detection failed.
@@ -324,7 +330,8 @@ class FixedObstacle:
 
 def detect_color_obstacle(image_rgb: np.ndarray, K: np.ndarray, T_world_cam: np.ndarray,
                           params: FixedObstacleParams = FixedObstacleParams()) -> FixedObstacle:
-    """Locate the obstacle as the largest blob within the HSV ranges of ``image_rgb``.
+    """
+    Locate the obstacle as the largest blob within the HSV ranges of ``image_rgb``.
 
     The blob centroid's ray is intersected with the plane z = ``centroid_height_m`` (the height
     of the obstacle part seen by the camera; 0 for a marker on the floor). Data problems return

@@ -1,4 +1,5 @@
-"""Features of the paper's §5.1 pipeline: Shi-Tomasi corners, SIFT descriptors, matching, RANSAC.
+"""
+Features of the paper's §5.1 pipeline: Shi-Tomasi corners, SIFT descriptors, matching, RANSAC.
 
 The paper detects corners with ``goodFeaturesToTrack`` (Shi and Tomasi 1994), assigns a SIFT
 descriptor (Lowe 1999) to each and matches them robustly with RANSAC (Fischler and Bolles 1981).
@@ -41,7 +42,8 @@ class CornerParams:
 
 @dataclass(frozen=True)
 class Features:
-    """Corners with descriptors.
+    """
+    Corners with descriptors.
 
     ``points``: (N, 2) float32 pixel coordinates. ``descriptors``: (N * S, 128) float32 SIFT
     descriptors, S support sizes, row ``s * N + i`` describes corner ``i`` at size ``s``.
@@ -80,7 +82,8 @@ def _sift():
 
 
 def describe(gray: np.ndarray, points: np.ndarray, sizes_px: Sequence[float]) -> Features:
-    """SIFT descriptors of ``points`` (N, 2) in ``gray`` at every support size in ``sizes_px``.
+    """
+    SIFT descriptors of ``points`` (N, 2) in ``gray`` at every support size in ``sizes_px``.
 
     Keypoints are given octave 0 so that ``SIFT.compute`` builds one octave only (fast); corners
     whose descriptor window leaves the image are dropped by OpenCV, so the returned points are
@@ -112,7 +115,8 @@ def describe(gray: np.ndarray, points: np.ndarray, sizes_px: Sequence[float]) ->
 
 def match(current: Features, target: Features, ratio: float,
           cross_check: bool = True) -> Tuple[np.ndarray, np.ndarray]:
-    """Match current to target features; return index arrays (M,) into ``current`` / ``target``.
+    """
+    Match current to target features; return index arrays (M,) into ``current`` / ``target``.
 
     Distance between a current corner and a target corner = the smallest L2 distance over the
     target's support sizes. Ratio test: best < ``ratio`` * second-best (different target
@@ -145,7 +149,8 @@ def match(current: Features, target: Features, ratio: float,
 
 def robust_homography(src: np.ndarray, dst: np.ndarray, method: str, threshold_px: float,
                       confidence: float = 0.999, max_iters: int = 2000):
-    """Robust homography ``dst ~ G src`` with an OpenCV estimator named in ``RANSAC_METHODS``.
+    """
+    Robust homography ``dst ~ G src`` with an OpenCV estimator named in ``RANSAC_METHODS``.
 
     ``src``, ``dst``: (N, 2) pixels. Returns ``(G (3, 3) or None, inlier mask (N,) bool)``;
     None when fewer than 4 points or the estimator fails. Never raises on data.

@@ -1,4 +1,5 @@
-"""Eye-in-hand obstacle from a depth image (paper §5.2.2: RGB-D sensor on the head).
+"""
+Eye-in-hand obstacle from a depth image (paper §5.2.2: RGB-D sensor on the head).
 
 Input: a z-depth image (h, w) float32 in metres (NaN or 0 = no return), the depth camera's K
 and its pose ``T_base_cam`` (4, 4) in the robot base frame (x forward, y left, z up; camera
@@ -101,7 +102,8 @@ class DepthObstacleParams:
 
 @dataclass(frozen=True)
 class ObstacleObservation:
-    """Obstacle seen in one depth frame (base frame, metres).
+    """
+    Obstacle seen in one depth frame (base frame, metres).
 
     ``position_base`` (2,): obstacle centre (x forward, y left) = x_o of eq. (33).
     ``nearest_base`` (2,): nearest obstacle point; ``distance_m`` = its norm.
@@ -124,7 +126,7 @@ class ObstacleObservation:
 
     @property
     def visible(self) -> bool:
-        """True when an obstacle was found."""
+        """Return True when an obstacle was found."""
         return self.status is ObstacleStatus.VISIBLE
 
 
@@ -211,7 +213,8 @@ def _fit_circle(xy: np.ndarray):
 
 def detect_obstacle(depth: np.ndarray, K: np.ndarray, T_base_cam: np.ndarray,
                     params: DepthObstacleParams = DepthObstacleParams()) -> ObstacleObservation:
-    """Detect the nearest obstacle in ``depth`` (h, w) float32 metres; see the module docstring.
+    """
+    Detect the nearest obstacle in ``depth`` (h, w) float32 metres; see the module docstring.
 
     ``K`` (3, 3) and ``T_base_cam`` (4, 4) are caller inputs: malformed ones raise
     ``InvalidInputError``. Depth data problems return ``ObstacleStatus.INVALID_INPUT`` with a
@@ -323,7 +326,8 @@ def _nearest_cluster(xy, u, v, height, size, p: DepthObstacleParams) -> Obstacle
 def point_in_view(p_base, K: np.ndarray, size, T_base_cam: np.ndarray,
                   min_range_m: float = 0.5, max_range_m: float = 3.5,
                   margin_px: float = 10.0) -> bool:
-    """Return True when the base-frame point ``p_base`` is seen by the depth camera.
+    """
+    Return True when the base-frame point ``p_base`` is seen by the depth camera.
 
     ``p_base``: (2,) on the floor or (3,). Seen = projects inside the image (``size`` = (w, h),
     ``margin_px`` inside the border) within the sensor's range [min_range_m, max_range_m].

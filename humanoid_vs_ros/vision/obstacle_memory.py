@@ -1,4 +1,5 @@
-"""Optional obstacle memory: keep an obstacle that has left the sensor's field of view.
+"""
+Optional obstacle memory: keep an obstacle that has left the sensor's field of view.
 
 Beyond the paper: in §5.2.2 (Fig. 17) the robot entered the security circle because the tube
 left the RGB-D sensor's field of view. The memory stores the last seen obstacle position in the
@@ -48,7 +49,8 @@ class MemoryParams:
 
 @dataclass(frozen=True)
 class RememberedObstacle:
-    """Obstacle estimate in the current base frame (x forward, y left, metres).
+    """
+    Obstacle estimate in the current base frame (x forward, y left, metres).
 
     ``position_base`` (2,) or None; ``radius_m`` (NaN if unknown); ``age_s``: time since the last
     sighting (0 when seen this frame).
@@ -66,7 +68,8 @@ class RememberedObstacle:
 
 
 def relative_pose(prev_xy_yaw, cur_xy_yaw) -> np.ndarray:
-    """Return the base motion between two odometry poses (x, y, yaw) in the odom frame.
+    """
+    Return the base motion between two odometry poses (x, y, yaw) in the odom frame.
 
     Returns (dx, dy, dyaw): the current base pose expressed in the previous base frame.
     """
@@ -94,7 +97,8 @@ class ObstacleMemory:
         self._unseen_in_view = 0
 
     def propagate(self, delta_base) -> None:
-        """Move the remembered obstacle by the robot motion ``delta_base`` = (dx, dy, dyaw).
+        """
+        Move the remembered obstacle by the robot motion ``delta_base`` = (dx, dy, dyaw).
 
         ``delta_base``: the new base pose expressed in the previous base frame (metres, rad), as
         returned by ``relative_pose``. p_new = R(-dyaw) (p_old - (dx, dy)).
@@ -110,7 +114,8 @@ class ObstacleMemory:
 
     def update(self, observation: ObstacleObservation, stamp_s: float,
                in_view: Optional[Callable[[np.ndarray], bool]] = None) -> RememberedObstacle:
-        """Fuse this frame's observation; return the obstacle to use.
+        """
+        Fuse this frame's observation; return the obstacle to use.
 
         ``in_view(p_base (2,)) -> bool`` (optional) says whether a ground point would be inside
         the sensor's field of view and range; used to forget removed obstacles.

@@ -1,4 +1,5 @@
-"""Ground-truth synthetic views for the vision tests and the benchmark (no simulator needed).
+"""
+Ground-truth synthetic views for the vision tests and the benchmark (no simulator needed).
 
 * A planar poster (``humanoid_vs_ros.texture.poster()``) seen by a pinhole camera at a known pose,
   rendered with ``cv2.warpPerspective``; the ground-truth homography follows eq. (10).
@@ -54,7 +55,8 @@ class CameraPose:
 
 def camera_pose(x: float, y: float, distance: float, yaw: float = 0.0, pitch: float = 0.0,
                 roll: float = 0.0) -> CameraPose:
-    """Return the pose of a camera at (x, y, -distance) in the poster frame.
+    """
+    Return the pose of a camera at (x, y, -distance) in the poster frame.
 
     Rotated by yaw (about y, down), pitch (about x) and roll (about z, the optical axis), all
     in radians.
@@ -93,7 +95,8 @@ def texture_to_image(poster: Poster, K: np.ndarray, pose: CameraPose) -> np.ndar
 
 def render(poster: Poster, K: np.ndarray, pose: CameraPose, size=(640, 480),
            background: int = 96, supersample: int = 2) -> np.ndarray:
-    """Render the poster seen from ``pose``: RGB uint8 (h, w, 3), plain wall around it.
+    """
+    Render the poster seen from ``pose``: RGB uint8 (h, w, 3), plain wall around it.
 
     Rendered at ``supersample`` times the resolution and area-averaged down, as a camera
     integrates light over each pixel (no aliasing of the fine texture).
@@ -112,7 +115,8 @@ def render(poster: Poster, K: np.ndarray, pose: CameraPose, size=(640, 480),
 
 
 def ground_truth_motion(target: CameraPose, current: CameraPose):
-    """Eq. (10) quantities between the target camera F* and the current camera F.
+    """
+    Eq. (10) quantities between the target camera F* and the current camera F.
 
     Returns ``(R, t, n_star, d_star)`` with X_F = R X_F* + t, ``n_star`` the poster's unit normal
     in F* and ``d_star`` > 0 its distance from F* (n*^T X* = d* on the plane).
@@ -125,7 +129,8 @@ def ground_truth_motion(target: CameraPose, current: CameraPose):
 
 
 def ground_truth_homography(K: np.ndarray, target: CameraPose, current: CameraPose):
-    """Ground truth ``(G_px, H)``: H = R + t n*^T / d* (eq. (10)), G = K H K^-1 / G[2, 2].
+    """
+    Ground truth ``(G_px, H)``: H = R + t n*^T / d* (eq. (10)), G = K H K^-1 / G[2, 2].
 
     G maps target pixels to current pixels (core API convention).
     """
@@ -139,7 +144,8 @@ def gait_sequence(n_frames: int = 240, rate_hz: float = 12.0, start=(0.35, -0.05
                   end=(0.0, 0.0, 1.55, 0.0), bob_m: float = 0.015, sway_m: float = 0.02,
                   step_hz: float = 2.0, head_rad: float = np.deg2rad(1.5),
                   seed: int = 0) -> List[CameraPose]:
-    """Camera poses of a walking-like approach to the poster, sampled at ``rate_hz``.
+    """
+    Camera poses of a walking-like approach to the poster, sampled at ``rate_hz``.
 
     ``start``/``end`` = (x, y, distance, yaw). The centre moves with a smooth (cosine) profile;
     on top: vertical bobbing ``bob_m`` at the step frequency ``step_hz``, lateral sway
@@ -217,7 +223,8 @@ class Wall:
 
 def depth_camera_pose(height: float = 0.52, pitch_down: float = np.deg2rad(20.0),
                       x: float = 0.05, yaw: float = 0.0) -> np.ndarray:
-    """Pose T_base_cam (4, 4) of an optical-frame depth camera on the head.
+    """
+    Pose T_base_cam (4, 4) of an optical-frame depth camera on the head.
 
     The camera sits at (x, 0, height) in the base frame, looks forward (base +x), is pitched
     down by ``pitch_down`` and yawed by ``yaw`` (rad, left positive).
@@ -235,7 +242,8 @@ def render_depth(K: np.ndarray, size, T_base_cam: np.ndarray, cylinders: Iterabl
                  walls: Iterable[Wall] = (), floor: bool = True,
                  max_range: float = nao.DEPTH_RANGE[1],
                  min_range: float = nao.DEPTH_RANGE[0]) -> np.ndarray:
-    """Closed-form z-depth image (h, w) float32 metres; NaN where nothing is hit within range.
+    """
+    Closed-form z-depth image (h, w) float32 metres; NaN where nothing is hit within range.
 
     Rays through every pixel centre are intersected with the floor (z = 0), the walls and the
     cylinders' lateral surfaces and top discs; the nearest hit wins.
@@ -280,7 +288,8 @@ def render_depth(K: np.ndarray, size, T_base_cam: np.ndarray, cylinders: Iterabl
 
 
 def look_at(eye, target, up=(0.0, 0.0, 1.0)) -> np.ndarray:
-    """Pose T_world_cam (4, 4) of an optical-frame camera at ``eye`` looking at ``target``.
+    """
+    Pose T_world_cam (4, 4) of an optical-frame camera at ``eye`` looking at ``target``.
 
     ``up`` is the world direction that appears upward in the image (must not be parallel to
     the line of sight).
@@ -300,7 +309,8 @@ def look_at(eye, target, up=(0.0, 0.0, 1.0)) -> np.ndarray:
 def horizontal_texture_to_image(K: np.ndarray, T_world_cam: np.ndarray, centre_xy, yaw: float,
                                 height_m: float, metres_per_texel: float,
                                 texture_shape) -> np.ndarray:
-    """Homography (3, 3) from the texels of a horizontal texture to image pixels.
+    """
+    Homography (3, 3) from the texels of a horizontal texture to image pixels.
 
     The texture lies at height ``height_m``, centred at ``centre_xy`` (world), its u axis along
     the world direction (cos yaw, sin yaw) and its v axis along (sin yaw, -cos yaw) (v down in
@@ -339,7 +349,8 @@ def project(K: np.ndarray, T_world_cam: np.ndarray, X_world: np.ndarray) -> np.n
 
 def render_floor_scene(K: np.ndarray, T_world_cam: np.ndarray, layers, size=(640, 480),
                        floor_gray: int = 170, supersample: int = 2) -> np.ndarray:
-    """Fixed-camera RGB image of a plain floor with horizontal textured layers.
+    """
+    Fixed-camera RGB image of a plain floor with horizontal textured layers.
 
     ``layers``: sequence of (texture (h, w, 3) uint8, mask (h, w) uint8 or None, centre_xy,
     yaw, height_m, metres_per_texel), drawn in order (later on top). Supersampled like

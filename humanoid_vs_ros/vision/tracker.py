@@ -1,4 +1,5 @@
-"""Feature tracker of the paper's §5.1: the pixel homography from the target image to the current.
+"""
+Feature tracker of the paper's §5.1: the pixel homography from the target image to the current.
 
 Pipeline (paper §5.1, details decided here):
 
@@ -37,9 +38,10 @@ import enum
 from typing import Optional, Tuple
 
 import cv2
-from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
+from humanoid_vs_ros.errors import DegenerateGeometryError, InvalidInputError
+from humanoid_vs_ros.errors import InvalidParameterError
+from humanoid_vs_ros.homography import normalize_homography
 from humanoid_vs_ros.vision import features as ft
-from humanoid_vs_ros.vision._homography import normalize_homography
 from humanoid_vs_ros.vision.checks import gray_from_image, local_normalize
 from humanoid_vs_ros.vision.checks import validate_intrinsics
 import numpy as np
@@ -158,7 +160,8 @@ _EMPTY.flags.writeable = False
 
 @dataclass(frozen=True)
 class TrackerOutput:
-    """Tracker result for one frame.
+    """
+    Tracker result for one frame.
 
     ``G``: (3, 3) pixel homography target -> current (p_cur ~ G p_ref), G[2, 2] = 1, or None.
     ``H``: (3, 3) normalized homography K^-1 G K (middle singular value 1), or None.
@@ -180,12 +183,13 @@ class TrackerOutput:
 
     @property
     def ok(self) -> bool:
-        """True when G and H are valid for this frame."""
+        """Return True when G and H are valid for this frame."""
         return self.status is TrackStatus.OK
 
 
 class FeatureTracker:
-    """Track the target image in a camera stream; one ``update(image)`` per frame.
+    """
+    Track the target image in a camera stream; one ``update(image)`` per frame.
 
     ``target_image``: (h, w) gray or (h, w, 3) RGB uint8, the reference image I*.
     ``K``: (3, 3) camera intrinsics (pixels). Raises ``InvalidInputError`` at construction when
@@ -241,6 +245,9 @@ class FeatureTracker:
         except cv2.error as exc:  # defensive: OpenCV failure on odd data
             self.reset_tracks()
             return self._fail(f'OpenCV error: {str(exc).strip().splitlines()[-1]}', hard=True)
+        except DegenerateGeometryError as exc:  # defensive: normalization of a singular G
+            self.reset_tracks()
+            return self._fail(f'degenerate homography: {exc}')
 
     def reset_tracks(self) -> None:
         """Drop the current tracks but keep the frame counter."""
@@ -306,7 +313,8 @@ class FeatureTracker:
         return p1.reshape(-1, 2), st.ravel().astype(bool)
 
     def _lk_fb(self, img_a, img_b, pts, init=None):
-        """Forward-backward LK; return (forward points, ok mask).
+        """
+        Forward-backward LK; return (forward points, ok mask).
 
         The backward pass starts at the original points (the expected answer) and so needs
         ``fb_max_level`` pyramid levels only.
@@ -368,7 +376,8 @@ class FeatureTracker:
         return self._accept(G, ref_in, cur_in, reinitialised=True), ''
 
     def _refine(self, cur_img, G, ref_all, p):
-        """Refine the correspondences of a re-initialisation.
+        """
+        Refine the correspondences of a re-initialisation.
 
         Every target corner is placed at G p_ref in the current frame and refined by LK from the
         target image warped by G (exact start); forward-backward consistent points give a new G.
