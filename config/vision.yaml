@@ -43,7 +43,7 @@ feature_tracker:
       min_area_px: 12.0               # smallest dot blob area (pixels^2)
       max_area_px: 20000.0            # largest dot blob area (pixels^2)
       min_circularity: 0.6            # blob circularity filter (dimensionless, 1 = circle)
-      min_contrast: 4.0               # grey-level std below which the image is empty (grey levels)
+      min_contrast: 1.0               # grey-level std below which the image is empty (grey levels)
       max_reference_error_px: 80.0    # max RMS distance of an ordering to the reference (pixels)
 obstacle_detector:
   ros__parameters:
@@ -59,6 +59,7 @@ obstacle_detector:
       wall_removal: true              # remove large vertical planes (the target wall) (bool)
       wall_margin_m: 0.05             # distance to a wall plane counted as wall (m)
       wall_min_width_m: 0.8           # a vertical plane this wide is a wall, not an obstacle (m)
+      wall_max_gap_m: 0.25            # largest gap inside one wall along its line (m)
       wall_min_fraction: 0.15         # fraction of the remaining points a wall must hold (fraction)
       max_walls: 2                    # walls removed at most (count)
       ransac_iters: 120               # RANSAC hypotheses for floor and wall (count)

@@ -44,7 +44,8 @@ def _transfer_error(G, pose):
 
 
 def _pbvs_errors(G, pose):
-    """PBVS translation (m) and rotation (deg) errors of the pose of F in F* from G.
+    """
+    PBVS translation (m) and rotation (deg) errors of the pose of F in F* from G.
 
     Decomposition by cv2.decomposeHomographyMat (independent of the package's decomposition);
     the solution whose normal is closest to the true one is taken (the disambiguation is not
@@ -118,7 +119,8 @@ def _degrade(img, k, rng):
 
 
 def test_walking_sequence_20_s(tracker):
-    """240 frames at 12 Hz of a bobbing, swaying approach with blur, brightness, occlusion.
+    """
+    240 frames at 12 Hz of a bobbing, swaying approach with blur, brightness, occlusion.
 
     Never more than 2 consecutive frames without a homography, >= 30 inliers in every frame,
     and the homography stays tied to the target (no drift): transfer error < 3 px.

@@ -50,7 +50,7 @@ class DotPatternParams:
     min_area_px: float = 12.0
     max_area_px: float = 20000.0
     min_circularity: float = 0.6
-    min_contrast: float = 4.0
+    min_contrast: float = 1.0
     max_reference_error_px: float = 80.0
 
     def __post_init__(self):
@@ -97,6 +97,7 @@ def _blob_detector(p: DotPatternParams):
     bp.minThreshold = 30
     bp.maxThreshold = 150
     bp.thresholdStep = 15
+    bp.minDistBetweenBlobs = 3.0  # dots of a distant pattern are ~10 px apart
     bp.filterByColor = True
     bp.blobColor = 0
     bp.filterByArea = True
@@ -107,7 +108,7 @@ def _blob_detector(p: DotPatternParams):
     bp.filterByConvexity = True
     bp.minConvexity = 0.85
     bp.filterByInertia = True
-    bp.minInertiaRatio = 0.5  # rejects two neighbouring dots merged at a low threshold
+    bp.minInertiaRatio = 0.3  # rejects two neighbouring dots merged into one blob
     return cv2.SimpleBlobDetector_create(bp)
 
 

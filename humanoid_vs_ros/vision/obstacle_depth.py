@@ -15,9 +15,10 @@ Pipeline (decisions where the paper, which used OpenNI + OpenCV, is silent):
    base frame (``floor_method='pose'``) or a RANSAC plane fitted near it
    (``floor_method='ransac'``), which absorbs the camera pitch/height errors of the gait.
 3. Target wall removal: vertical planes are lines in the ground projection; a RANSAC line whose
-   inliers span at least ``wall_min_width_m`` and hold ``wall_min_fraction`` of the points is a
-   wall and is removed (up to ``max_walls``). A wide flat obstacle face would be removed too: the
-   detector is meant for compact obstacles (the paper's tube).
+   inliers form a contiguous run (gaps < ``wall_max_gap_m``) at least ``wall_min_width_m`` long
+   holding ``wall_min_fraction`` of the points is a wall and is removed (up to ``max_walls``).
+   A wide flat obstacle face would be removed too: the detector is meant for compact obstacles
+   (the paper's tube).
 4. Clustering: the remaining points are binned on a ground grid (``cell_m``) and grouped by
    8-connected components; components with at least ``min_points`` points are obstacles, the
    one with the nearest point to the base origin is returned.
@@ -60,6 +61,7 @@ class DepthObstacleParams:
     wall_removal: bool = True
     wall_margin_m: float = 0.05
     wall_min_width_m: float = 0.8
+    wall_max_gap_m: float = 0.25
     wall_min_fraction: float = 0.15
     max_walls: int = 2
     ransac_iters: int = 120
@@ -82,7 +84,8 @@ class DepthObstacleParams:
             raise InvalidParameterError(
                 f"floor_method must be 'pose' or 'ransac', got {self.floor_method!r}")
         for name in ('stride_px', 'floor_margin_m', 'floor_search_m', 'floor_max_tilt_rad',
-                     'max_height_m', 'wall_margin_m', 'wall_min_width_m', 'ransac_iters',
+                     'max_height_m', 'wall_margin_m', 'wall_min_width_m', 'wall_max_gap_m',
+                     'ransac_iters',
                      'ransac_sample', 'cell_m', 'min_points', 'max_radius_m',
                      'top_exclusion_m'):
             v = getattr(self, name)
@@ -191,10 +194,23 @@ def _ransac_wall(xy: np.ndarray, p: DepthObstacleParams, rng) -> Optional[np.nda
     inl = np.abs(xy @ normals[k] - offs[k]) < p.wall_margin_m
     if inl.sum() < p.wall_min_fraction * n_all:
         return None
-    along = xy[inl] @ dirs[k]
-    if np.percentile(along, 98) - np.percentile(along, 2) < p.wall_min_width_m:
+    # the wall is the longest contiguous run of inliers along the line (gaps < wall_max_gap_m):
+    # separate objects that happen to be aligned (two tubes) do not make a wall
+    idx = np.flatnonzero(inl)
+    along = xy[idx] @ dirs[k]
+    order = np.argsort(along)
+    a_sorted = along[order]
+    breaks = np.flatnonzero(np.diff(a_sorted) > p.wall_max_gap_m)
+    starts = np.concatenate([[0], breaks + 1])
+    ends = np.concatenate([breaks, [len(a_sorted) - 1]])
+    j = int(np.argmax(a_sorted[ends] - a_sorted[starts]))
+    if a_sorted[ends[j]] - a_sorted[starts[j]] < p.wall_min_width_m:
         return None
-    return inl
+    run = np.zeros(n_all, bool)
+    run[idx[order[starts[j]:ends[j] + 1]]] = True
+    if run.sum() < p.wall_min_fraction * n_all:
+        return None
+    return run
 
 
 def _fit_circle(xy: np.ndarray):
