@@ -15,7 +15,7 @@ feature_tracker:
       sift_size_px: 4.5               # SIFT keypoint size for current corners (pixels)
       ratio: 0.8                      # Lowe ratio test, best/second-best distance (dimensionless)
       cross_check: true               # keep mutual nearest neighbours only (bool)
-      ransac_method: USAC_MAGSAC      # robust estimator: RANSAC, USAC_DEFAULT, USAC_MAGSAC, USAC_ACCURATE
+      ransac_method: USAC_ACCURATE    # robust estimator (chosen by hvs-bench vision): RANSAC, USAC_DEFAULT, USAC_MAGSAC, USAC_ACCURATE
       ransac_threshold_px: 2.5        # inlier threshold at re-initialisation (pixels)
       ransac_confidence: 0.999        # robust estimator confidence (probability)
       ransac_max_iters: 2000          # robust estimator iteration cap (count)

@@ -78,7 +78,7 @@ class TrackerParams:
     sift_size_px: float = 4.5
     ratio: float = 0.8
     cross_check: bool = True
-    ransac_method: str = 'USAC_MAGSAC'
+    ransac_method: str = 'USAC_ACCURATE'
     ransac_threshold_px: float = 2.5
     ransac_confidence: float = 0.999
     ransac_max_iters: int = 2000
