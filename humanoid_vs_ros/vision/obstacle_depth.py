@@ -25,7 +25,8 @@ Pipeline (decisions where the paper, which used OpenNI + OpenCV, is silent):
 5. Position: the centre of a circle fitted (algebraic least squares) to the component's ground
    projection, without its top ``top_exclusion_m`` (a top face lies inside the circle), when
    the fit is consistent (the visible arc of a tube); otherwise the centroid.
-   ``distance_m`` is the distance from the base origin to the nearest obstacle point.
+   ``distance_m`` is the distance from the base origin to the nearest obstacle point: from the
+   fitted circle when accepted (|c| - r), else the 2nd percentile of the point distances.
 """
 
 from dataclasses import dataclass
@@ -315,8 +316,11 @@ def _nearest_cluster(xy, u, v, height, size, p: DepthObstacleParams) -> Obstacle
                                    reason=f'no cluster of >= {p.min_points} points')
     m = lab == best
     q = xy[m]
-    i_near = int(np.argmin(dist[m]))
-    nearest = q[i_near]
+    dq = dist[m]
+    # robust nearest point: the 2nd percentile of the distances (the minimum of noisy depth
+    # samples is biased toward the robot)
+    k_near = int(np.argsort(dq)[int(0.02 * (len(dq) - 1))])
+    nearest, best_d = q[k_near], float(dq[k_near])
     radius = float('nan')
     centre = q.mean(0)
     hm = height[m]
@@ -325,8 +329,11 @@ def _nearest_cluster(xy, u, v, height, size, p: DepthObstacleParams) -> Obstacle
     if fit is not None:
         c, r = fit
         # consistent: radius plausible and the centre behind the visible surface
-        if r <= p.max_radius_m and np.linalg.norm(c) >= best_d - 1e-6:
+        if r <= p.max_radius_m and np.linalg.norm(c) - r >= 0.5 * best_d:
             centre, radius = c, r
+            # the fitted circle gives the nearest surface point of a tube without noise bias
+            best_d = float(np.linalg.norm(c) - r)
+            nearest = c * (best_d / max(np.linalg.norm(c), 1e-9))
     bearing = centre / max(np.linalg.norm(centre), 1e-9)
     across = q @ np.array([-bearing[1], bearing[0]])
     w, h = size
