@@ -22,7 +22,7 @@ feature_tracker:
       refine_after_match: true        # refine matches by LK from the target warped by G (bool)
       lcn_window_px: 15               # local contrast normalization window before LK (pixels)
       lk_win_size_px: 15              # Lucas-Kanade window (pixels)
-      lk_max_level: 3                 # LK pyramid levels above the base (count)
+      lk_max_level: 4                 # LK pyramid levels above the base (count)
       lk_max_iters: 20                # LK iterations per level (count)
       lk_epsilon: 0.03                # LK convergence threshold (pixels)
       fb_max_level: 1                 # pyramid levels of the backward LK pass (count)

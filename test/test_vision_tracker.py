@@ -235,3 +235,22 @@ def test_matching_agrees_with_bf_matcher():
     got = set(zip(ic.tolist(), it.tolist()))
     assert len(got ^ expected) <= max(2, len(expected) // 100)  # float ties only
     assert len(got) > 50
+
+
+@pytest.mark.slow
+def test_walking_sequence_strong_gait(tracker):
+    """
+    Twice the bobbing and head motion of the default sequence (3 cm, 3 deg): same guarantees.
+
+    Slow: another 240 rendered frames.
+    """
+    poses = sy.gait_sequence(240, 12.0, bob_m=0.03, sway_m=0.04, head_rad=np.deg2rad(3.0),
+                             seed=2)
+    rng = np.random.default_rng(5)
+    run = 0
+    for k, pose in enumerate(poses):
+        out = tracker.update(_degrade(sy.render(POSTER, K, pose), k, rng))
+        run = 0 if out.ok else run + 1
+        assert run <= 2, k
+        if out.ok:
+            assert out.inlier_count >= 30 and _transfer_error(out.G, pose) < 3.0, k

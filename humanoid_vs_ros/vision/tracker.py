@@ -85,7 +85,7 @@ class TrackerParams:
     refine_after_match: bool = True
     lcn_window_px: int = 15
     lk_win_size_px: int = 15
-    lk_max_level: int = 3
+    lk_max_level: int = 4
     lk_max_iters: int = 20
     lk_epsilon: float = 0.03
     fb_max_level: int = 1
