@@ -1,0 +1,93 @@
+"""
+Run metrics (issue: node graph / reproduce the paper), computed from a :class:`RunRecord`.
+
+All metrics use ground truth where the issue asks for it (final errors, obstacle distance, fall)
+and the recorded commands otherwise. Units: metres, radians, seconds, m/s.
+"""
+
+import math
+
+from humanoid_vs_ros.record import RunRecord
+import numpy as np
+
+FALL_HEIGHT_FRACTION = 0.6  # base below this fraction of its initial height = fallen
+
+
+def wrap_angle(a):
+    """Return ``a`` wrapped to (-pi, pi]."""
+    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
+
+
+def settling_time(t, err_norm, frac: float = 0.02) -> float:
+    """
+    Return the first time after which ``err_norm`` stays below ``frac`` of its first value.
+
+    NaN if it never does (or the series is empty).
+    """
+    t = np.asarray(t, dtype=float)
+    err_norm = np.asarray(err_norm, dtype=float)
+    if len(t) == 0 or not err_norm[0] > 0:
+        return float('nan')
+    above = np.nonzero(err_norm > frac * err_norm[0])[0]
+    if len(above) == 0:
+        return float(t[0])
+    if above[-1] == len(t) - 1:
+        return float('nan')
+    return float(t[above[-1] + 1])
+
+
+def max_consecutive_jump(values) -> float:
+    """Return max_k ||values[k+1] - values[k]|| over the rows of ``values`` (N, k); 0 if N < 2."""
+    values = np.asarray(values, dtype=float)
+    if len(values) < 2:
+        return 0.0
+    return float(np.max(np.linalg.norm(np.diff(values, axis=0), axis=1)))
+
+
+def compute_metrics(rec: RunRecord, wall_time_s: float = float('nan')) -> dict:
+    """Return the metrics dict of a run (keys documented in the README's results section)."""
+    cfg = rec.config or {}
+    out = {}
+    odom = rec.get('/ground_truth/odom')
+    xy = odom.data[:, :2]
+    if rec.has('/ground_truth/target'):
+        tgt = rec.get('/ground_truth/target').data[-1]
+        out['final_position_error_m'] = float(np.linalg.norm(xy[-1] - tgt[:2]))
+        out['final_yaw_error_rad'] = float(abs(wrap_angle(odom.data[-1, 3] - tgt[3])))
+    if rec.has('/vs/task_error'):
+        te = rec.get('/vs/task_error')
+        out['convergence_time_2pct_s'] = settling_time(te.t, np.linalg.norm(te.data, axis=1))
+        out['initial_task_error_norm'] = float(np.linalg.norm(te.data[0]))
+        out['final_task_error_norm'] = float(np.linalg.norm(te.data[-1]))
+    tbg = cfg.get('tbg', {})
+    out['tbg_t0_s'] = float(tbg.get('t0', float('nan')))
+    out['tbg_tf_s'] = float(tbg.get('tf', float('nan')))
+    out['security_distance_m'] = float(cfg.get('security_distance', float('nan')))
+    obstacles = [np.asarray(o['position'][:2], float) for o in cfg.get('obstacles', [])]
+    if rec.has('/ground_truth/obstacles'):
+        obstacles = [p[:2] for p in rec.get('/ground_truth/obstacles').ragged[-1]]
+    if obstacles:
+        radii = [float(o.get('radius', 0.0)) for o in cfg.get('obstacles', [])]
+        radii += [0.0] * (len(obstacles) - len(radii))
+        d = np.min([np.linalg.norm(xy - p, axis=1) for p in obstacles], axis=0)
+        out['min_obstacle_distance_m'] = float(d.min())
+        out['min_obstacle_surface_distance_m'] = float(min(
+            np.min(np.linalg.norm(xy - p, axis=1)) - r for p, r in zip(obstacles, radii)))
+    else:
+        out['min_obstacle_distance_m'] = float('nan')
+    if rec.has('/cmd_vel'):
+        out['max_cmd_vel_jump'] = max_consecutive_jump(rec.get('/cmd_vel').data[:, [0, 1, 5]])
+    if rec.has('/cop') and rec.has('/wpg/support_foot'):
+        cop = rec.get('/cop')
+        sup = rec.get('/wpg/support_foot')
+        cx = np.interp(cop.t, sup.t, sup.data[:, 0])
+        cy = np.interp(cop.t, sup.t, sup.data[:, 1])
+        out['peak_cop_excursion_m'] = float(np.max(np.hypot(cop.data[:, 0] - cx,
+                                                            cop.data[:, 1] - cy)))
+    z = odom.data[:, 2]
+    out['fell'] = bool(np.any(z < FALL_HEIGHT_FRACTION * z[0])) if z[0] > 0 else False
+    sim_duration = float(odom.t[-1] - odom.t[0]) if len(odom.t) > 1 else 0.0
+    out['sim_duration_s'] = sim_duration
+    out['real_time_factor'] = (sim_duration / wall_time_s
+                               if wall_time_s and math.isfinite(wall_time_s) else float('nan'))
+    return out

@@ -1,0 +1,149 @@
+# Copyright 2026 humanoid_vs_ros maintainers. BSD-3-Clause.
+"""Bag reading, metrics and figures on a real rosbag2 written with analytic signals."""
+
+import math
+
+from humanoid_vs_ros import tbg
+from humanoid_vs_ros.figures import comparison_figures, run_figures
+from humanoid_vs_ros.metrics import compute_metrics
+from humanoid_vs_ros.record import load_bag
+import numpy as np
+import pytest
+from rosbags.rosbag2 import Writer
+from rosbags.typesys import get_typestore, Stores
+from scipy.optimize import brentq
+import yaml
+
+TS = get_typestore(Stores.ROS2_JAZZY)
+T = TS.types
+P = tbg.TBGParams(t0=0.0, tf=10.0, delta=0.001, lambda0=0.01)
+CONFIG = {'tbg': {'t0': 0.0, 'tf': 10.0, 'delta': 0.001, 'lambda0': 0.01},
+          'security_distance': 0.5, 'depth_hfov': 1.0,
+          'obstacles': [{'name': 'tube', 'position': [0.6, 0.3, 0.0], 'radius': 0.05}]}
+
+
+def _bag_time(t_sim):
+    """Wall-clock bag timestamps running at a varying rate (lockstep is not real time)."""
+    return 1000.0 + 0.3 * t_sim + 0.01 * np.sin(t_sim)
+
+
+def _header(t):
+    sec = int(math.floor(t))
+    return T['std_msgs/msg/Header'](stamp=T['builtin_interfaces/msg/Time'](
+        sec=sec, nanosec=int(round((t - sec) * 1e9))), frame_id='world')
+
+
+def _quat(yaw):
+    return T['geometry_msgs/msg/Quaternion'](x=0.0, y=0.0, z=math.sin(yaw / 2),
+                                             w=math.cos(yaw / 2))
+
+
+def _vec(x, y, z):
+    return T['geometry_msgs/msg/Vector3'](x=x, y=y, z=z)
+
+
+def _point(x, y, z):
+    return T['geometry_msgs/msg/Point'](x=x, y=y, z=z)
+
+
+def write_bag(path):
+    """Write 12 s of analytic signals; return the ground truth used."""
+    dt = 0.01
+    ts_sim = np.arange(0, 12.0 + 1e-9, dt)
+    e0 = np.array([0.4, -0.2, 0.1, 0.05, 0.0, -0.1])
+    with Writer(path, version=9) as w:
+        def conn(topic, typ):
+            return w.add_connection(topic, typ, typestore=TS)
+        c = {name: conn(name, typ) for name, typ in (
+            ('/clock', 'rosgraph_msgs/msg/Clock'), ('/cmd_vel', 'geometry_msgs/msg/Twist'),
+            ('/ground_truth/odom', 'nav_msgs/msg/Odometry'),
+            ('/ground_truth/target', 'geometry_msgs/msg/PoseStamped'),
+            ('/vs/task_error', 'std_msgs/msg/Float64MultiArray'),
+            ('/cop', 'geometry_msgs/msg/PointStamped'),
+            ('/wpg/support_foot', 'geometry_msgs/msg/PointStamped'),
+            ('/experiment/config', 'std_msgs/msg/String'))}
+
+        def put(topic, msg, t_sim):
+            typ = c[topic].msgtype
+            w.write(c[topic], int(_bag_time(t_sim) * 1e9), TS.serialize_cdr(msg, typ))
+
+        put('/experiment/config', T['std_msgs/msg/String'](data=yaml.safe_dump(CONFIG)), 0.0)
+        for t in ts_sim:
+            hdr = _header(t)
+            put('/clock', T['rosgraph_msgs/msg/Clock'](clock=hdr.stamp), t)
+            vx = 0.1 if t < 5.0 else 0.05
+            put('/cmd_vel', T['geometry_msgs/msg/Twist'](linear=_vec(vx, 0.0, 0.0),
+                                                         angular=_vec(0.0, 0.0, 0.02)), t)
+            pose = T['geometry_msgs/msg/Pose'](position=_point(0.1 * t, 0.02 * t, 0.3),
+                                               orientation=_quat(0.02 * t))
+            odom = T['nav_msgs/msg/Odometry'](
+                header=hdr, child_frame_id='base',
+                pose=T['geometry_msgs/msg/PoseWithCovariance'](pose=pose, covariance=np.zeros(36)),
+                twist=T['geometry_msgs/msg/TwistWithCovariance'](
+                    twist=T['geometry_msgs/msg/Twist'](linear=_vec(0.1, 0.02, 0.0),
+                                                       angular=_vec(0.0, 0.0, 0.02)),
+                    covariance=np.zeros(36)))
+            put('/ground_truth/odom', odom, t)
+            put('/ground_truth/target', T['geometry_msgs/msg/PoseStamped'](
+                header=hdr, pose=T['geometry_msgs/msg/Pose'](position=_point(1.0, 0.0, 0.3),
+                                                             orientation=_quat(0.0))), t)
+            e = tbg.closed_form_error(t, e0, P)
+            put('/vs/task_error', T['std_msgs/msg/Float64MultiArray'](
+                layout=T['std_msgs/msg/MultiArrayLayout'](dim=[], data_offset=0),
+                data=np.asarray(e, dtype=np.float64)), t)
+            cop_off = 0.03 * math.sin(2 * math.pi * t / 0.5)
+            put('/cop', T['geometry_msgs/msg/PointStamped'](
+                header=hdr, point=_point(0.1 * t + cop_off, 0.02 * t, 0.0)), t)
+            put('/wpg/support_foot', T['geometry_msgs/msg/PointStamped'](
+                header=hdr, point=_point(0.1 * t, 0.02 * t, 0.0)), t)
+    return ts_sim, e0
+
+
+@pytest.fixture(scope='module')
+def bag(tmp_path_factory):
+    path = tmp_path_factory.mktemp('bags') / 'run'
+    ts_sim, e0 = write_bag(path)
+    return path, ts_sim, e0
+
+
+def test_bag_is_loaded_on_the_simulation_clock(bag):
+    path, ts_sim, _ = bag
+    rec = load_bag(path)
+    assert rec.config == CONFIG
+    cmd = rec.get('/cmd_vel')
+    # /cmd_vel has no header: its times come from interpolating bag time against /clock.
+    np.testing.assert_allclose(cmd.t, ts_sim, atol=1e-6)
+    np.testing.assert_allclose(rec.get('/ground_truth/odom').data[:, 3], 0.02 * ts_sim, atol=1e-9)
+    with pytest.raises(KeyError, match='recorded'):
+        rec.get('/nope')
+
+
+def test_metrics_match_the_analytic_signals(bag):
+    path, ts_sim, e0 = bag
+    m = compute_metrics(load_bag(path), wall_time_s=6.0)
+    t_end = ts_sim[-1]
+    expected = math.hypot(0.1 * t_end - 1.0, 0.02 * t_end)
+    assert m['final_position_error_m'] == pytest.approx(expected, abs=1e-9)
+    assert m['final_yaw_error_rad'] == pytest.approx(0.02 * t_end, abs=1e-9)
+    # 2 % settling time from the closed form (31), solved independently with brentq.
+    t_settle = brentq(lambda t: float(tbg.closed_form_error(t, 1.0, P)) - 0.02, 0.1, 10.0)
+    assert m['convergence_time_2pct_s'] == pytest.approx(t_settle, abs=0.011)
+    assert m['tbg_tf_s'] == 10.0 and m['security_distance_m'] == 0.5
+    d = np.hypot(0.1 * ts_sim - 0.6, 0.02 * ts_sim - 0.3)
+    assert m['min_obstacle_distance_m'] == pytest.approx(d.min(), abs=1e-9)
+    assert m['max_cmd_vel_jump'] == pytest.approx(0.05, abs=1e-9)
+    assert m['peak_cop_excursion_m'] == pytest.approx(0.03, abs=1e-3)
+    assert m['fell'] is False
+    assert m['real_time_factor'] == pytest.approx(t_end / 6.0)
+
+
+def test_figures_are_written(bag, tmp_path):
+    path, _, _ = bag
+    rec = load_bag(path)
+    files = run_figures(rec, tmp_path)
+    names = {f.name for f in files}
+    assert {'fig05_tbg.png', 'fig06_task_error.png', 'fig09_cmd_vel.png', 'fig10_cop_frontal.png',
+            'fig11_cop_lateral.png', 'fig12_path.png'} <= names
+    files += comparison_figures([('a', rec), ('b', rec)], tmp_path)
+    for f in files:
+        assert f.stat().st_size > 5000
