@@ -214,7 +214,7 @@ def comparison_figures(runs: list, out_dir, name: str = 'comparison') -> list:
 
 
 def main(argv=None) -> int:
-    """``hvs-figures BAG [BAG ...] [--out DIR]``: the paper's figures and metrics from any bag(s)."""
+    """Run ``hvs-figures BAG [BAG ...] [--out DIR]``: figures and metrics from any bag(s)."""
     import argparse
     import json
     import sys
