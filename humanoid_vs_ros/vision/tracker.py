@@ -245,7 +245,7 @@ class FeatureTracker:
         except cv2.error as exc:  # defensive: OpenCV failure on odd data
             self.reset_tracks()
             return self._fail(f'OpenCV error: {str(exc).strip().splitlines()[-1]}', hard=True)
-        except DegenerateGeometryError as exc:  # defensive: normalization of a singular G
+        except (DegenerateGeometryError, np.linalg.LinAlgError) as exc:  # defensive: singular G
             self.reset_tracks()
             return self._fail(f'degenerate homography: {exc}')
 
