@@ -150,9 +150,9 @@ def bench_reinit(n: int, scene) -> dict:
         t1 = time.perf_counter()
         cur = ft.describe(gray, pts, (p.sift_size_px,))
         t2 = time.perf_counter()
-        ic, it = ft.match(cur, tracker._target, p.ratio, p.cross_check)
+        ic, it = ft.match(cur, tracker.target_features, p.ratio, p.cross_check)
         t3 = time.perf_counter()
-        ft.robust_homography(tracker._target.points[it], cur.points[ic], p.ransac_method,
+        ft.robust_homography(tracker.target_features.points[it], cur.points[ic], p.ransac_method,
                              p.ransac_threshold_px)
         t4 = time.perf_counter()
         local_normalize(gray)
@@ -174,9 +174,9 @@ def bench_ransac(n: int, scene) -> dict:
         pose = _random_pose(rng)
         gray = cv2.cvtColor(sy.add_noise(sy.render(P, K, pose), 3.0, rng), cv2.COLOR_RGB2GRAY)
         cur = ft.describe(gray, ft.detect_corners(gray, p.corner_params), (p.sift_size_px,))
-        ic, it = ft.match(cur, tracker._target, p.ratio, p.cross_check)
+        ic, it = ft.match(cur, tracker.target_features, p.ratio, p.cross_check)
         G_gt, _ = sy.ground_truth_homography(K, target, pose)
-        cases.append((tracker._target.points[it], cur.points[ic], G_gt))
+        cases.append((tracker.target_features.points[it], cur.points[ic], G_gt))
     # error evaluated over the poster region of the target image (where H is defined)
     A = sy.texture_to_image(P, K, target)
     th, tw = P.texture.shape[:2]

@@ -94,23 +94,6 @@ def gray_from_image(image, expected_size: Optional[Tuple[int, int]] = None,
     return np.ascontiguousarray(gray), ''
 
 
-def normalize_brightness(gray: np.ndarray, mask: Optional[np.ndarray] = None,
-                         mean: float = 128.0, std: float = 48.0) -> np.ndarray:
-    """
-    Return ``gray`` with the mean and standard deviation over ``mask`` set, uint8 (h, w).
-
-    Removes global gain/offset changes (auto-exposure steps) before Lucas-Kanade, whose
-    brightness-constancy assumption they violate. SIFT is already invariant to them. ``mask``
-    (h, w) uint8 selects the pixels whose statistics are used (the whole image when None), so
-    two views of the same region are normalized consistently.
-    """
-    m, s = cv2.meanStdDev(gray, mask=mask)
-    s = max(float(s[0, 0]), 1e-3)
-    alpha = std / s
-    beta = mean - alpha * float(m[0, 0])
-    return cv2.convertScaleAbs(gray, alpha=alpha, beta=beta)
-
-
 def local_normalize(gray: np.ndarray, window_px: int = 15, floor: float = 4.0) -> np.ndarray:
     """
     Local contrast normalization of ``gray`` (h, w) uint8; returns uint8 (h, w).

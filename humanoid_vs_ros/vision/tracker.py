@@ -225,6 +225,11 @@ class FeatureTracker:
         """(N, 2) target corners with descriptors (pixels)."""
         return self._target.points.copy()
 
+    @property
+    def target_features(self) -> ft.Features:
+        """Target corners and their multi-size SIFT descriptors (read by the benchmark)."""
+        return self._target
+
     def reset(self) -> None:
         """Forget the tracks; the next frame re-initialises against the target."""
         self._prev = None
