@@ -1,0 +1,29 @@
+# Rosbag2 recorder (humanoid_vs_ros.ros.bag, console script hvs-recorder).
+recorder:
+  ros__parameters:
+    use_sim_time: true          # stamp messages with simulation time from /clock [-]
+    # Topics to record, "/name:package/msg/Type" [-]. The issue-6 list; absent topics are fine.
+    topics:
+      - /clock:rosgraph_msgs/msg/Clock
+      - /camera/front/image_raw:sensor_msgs/msg/Image
+      - /camera/front/camera_info:sensor_msgs/msg/CameraInfo
+      - /camera/depth/image_raw:sensor_msgs/msg/Image
+      - /fixed_camera/image_raw:sensor_msgs/msg/Image
+      - /fixed_camera/camera_info:sensor_msgs/msg/CameraInfo
+      - /vs/homography:std_msgs/msg/Float64MultiArray
+      - /vs/task_error:std_msgs/msg/Float64MultiArray
+      - /vs/interaction_matrix:std_msgs/msg/Float64MultiArray
+      - /vs/twist_transform:std_msgs/msg/Float64MultiArray
+      - /vs/camera_twist:geometry_msgs/msg/TwistStamped
+      - /vs/status:diagnostic_msgs/msg/DiagnosticStatus
+      - /cmd_vel:geometry_msgs/msg/Twist
+      - /obstacle:geometry_msgs/msg/PointStamped
+      - /wpg/com:geometry_msgs/msg/PointStamped
+      - /wpg/zmp:geometry_msgs/msg/PointStamped
+      - /wpg/footsteps:nav_msgs/msg/Path
+      - /cop:geometry_msgs/msg/PointStamped
+      - /ground_truth/odom:nav_msgs/msg/Odometry
+      - /ground_truth/target:geometry_msgs/msg/PoseStamped
+      - /lockstep/ack:std_msgs/msg/Header
+    out: ''                     # bag directory to create; '' = ./bag_<date>_<time> [path]
+    flush_period: 0.5           # wall-clock period of commits to disk [s], range [0.01, 60]

@@ -1,0 +1,350 @@
+"""numpy <-> standard ROS 2 messages, with checks at the boundary.
+
+Every ``*_to_numpy`` function validates the message (encoding, sizes, finiteness) and raises
+:class:`humanoid_vs_ros.errors.InvalidInputError` with a message naming what is wrong; every
+``numpy_to_*`` function refuses non-finite input, so no NaN ever leaves a node.
+
+Matrices on ``std_msgs/Float64MultiArray`` are row-major with two layout dimensions
+``[(label, rows, rows*cols), ('cols', cols, cols)]``; the first label names the quantity
+(e.g. ``G_cur_from_ref_px`` for the tracker homography, ``L_hat`` for the interaction matrix)
+and is checked on reception. Vectors use one dimension ``[(label, n, n)]``. An array with no
+data and the right label means "not available" (e.g. target lost) and is returned as ``None``.
+"""
+
+import math
+from typing import Sequence
+
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Point, PointStamped, Pose, PoseStamped, Quaternion, Twist
+from geometry_msgs.msg import TwistStamped, Vector3
+from nav_msgs.msg import Odometry, Path
+import numpy as np
+from sensor_msgs.msg import CameraInfo, Image
+from std_msgs.msg import Float64MultiArray, Header, MultiArrayDimension, MultiArrayLayout
+
+from humanoid_vs_ros.errors import InvalidInputError
+
+#: Image encodings handled here: name -> (numpy dtype, channels).
+ENCODINGS = {
+    'rgb8': (np.uint8, 3),
+    'bgr8': (np.uint8, 3),
+    'mono8': (np.uint8, 1),
+    '32FC1': (np.float32, 1),
+    '16UC1': (np.uint16, 1),
+}
+
+#: Layout label of the tracker homography (pixel, current ~ G @ reference), see core_api.
+HOMOGRAPHY_LABEL = 'G_cur_from_ref_px'
+
+
+def time_from_sec(t: float) -> Time:
+    """Return builtin_interfaces/Time for ``t`` seconds (t >= 0, finite)."""
+    if not math.isfinite(t) or t < 0.0:
+        raise InvalidInputError(f'time must be finite and >= 0 s, got {t!r}')
+    ns = int(round(t * 1e9))
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def time_to_sec(stamp: Time) -> float:
+    """Return seconds of a builtin_interfaces/Time."""
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def time_to_ns(stamp: Time) -> int:
+    """Return integer nanoseconds of a builtin_interfaces/Time."""
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def header(t: float, frame_id: str) -> Header:
+    """Return a Header stamped ``t`` seconds in ``frame_id``."""
+    return Header(stamp=time_from_sec(t), frame_id=frame_id)
+
+
+def _finite(a: np.ndarray, what: str) -> np.ndarray:
+    if not np.all(np.isfinite(a)):
+        raise InvalidInputError(f'{what} contains NaN or inf: {np.asarray(a).tolist()}')
+    return a
+
+
+# --- images -------------------------------------------------------------------------------
+
+def image_to_numpy(msg: Image, expected_encoding: str | None = None) -> np.ndarray:
+    """Return the pixels of a sensor_msgs/Image as an array (H, W) or (H, W, 3).
+
+    Checks the encoding (and ``expected_encoding`` if given), the row stride and the data size,
+    and honours ``is_bigendian``. The returned array is a copy in native byte order. NaN pixels
+    in 32FC1 depth images are kept (they mean "no return"); callers mask them.
+    """
+    enc = msg.encoding
+    if expected_encoding is not None and enc != expected_encoding:
+        raise InvalidInputError(f'image encoding is {enc!r}, expected {expected_encoding!r}')
+    if enc not in ENCODINGS:
+        raise InvalidInputError(f'unsupported image encoding {enc!r}; supported: '
+                                f'{sorted(ENCODINGS)}')
+    dtype, channels = ENCODINGS[enc]
+    dtype = np.dtype(dtype).newbyteorder('>' if msg.is_bigendian else '<')
+    h, w, step = int(msg.height), int(msg.width), int(msg.step)
+    row_bytes = w * channels * dtype.itemsize
+    if h <= 0 or w <= 0:
+        raise InvalidInputError(f'image size must be positive, got {w}x{h}')
+    if step < row_bytes:
+        raise InvalidInputError(f'image step {step} B is smaller than width*pixel size '
+                                f'{row_bytes} B ({w} px x {channels} ch x {dtype.itemsize} B)')
+    if len(msg.data) != h * step:
+        raise InvalidInputError(f'image data has {len(msg.data)} B, expected height*step = '
+                                f'{h}*{step} = {h * step} B')
+    buf = np.frombuffer(bytes(msg.data), dtype=np.uint8).reshape(h, step)[:, :row_bytes]
+    arr = np.ascontiguousarray(buf).view(dtype).reshape((h, w, channels) if channels > 1
+                                                        else (h, w))
+    return arr.astype(dtype.newbyteorder('='))
+
+
+def numpy_to_image(array: np.ndarray, encoding: str, t: float, frame_id: str) -> Image:
+    """Return a sensor_msgs/Image of ``array`` ((H, W) or (H, W, 3)) with the given encoding."""
+    if encoding not in ENCODINGS:
+        raise InvalidInputError(f'unsupported image encoding {encoding!r}; supported: '
+                                f'{sorted(ENCODINGS)}')
+    dtype, channels = ENCODINGS[encoding]
+    a = np.asarray(array)
+    expected_ndim = 3 if channels > 1 else 2
+    if a.ndim != expected_ndim or (channels > 1 and a.shape[2] != channels):
+        raise InvalidInputError(f'array of shape {a.shape} does not fit encoding {encoding!r}')
+    if a.dtype != np.dtype(dtype):
+        raise InvalidInputError(f'array dtype {a.dtype} does not fit encoding {encoding!r} '
+                                f'({np.dtype(dtype)})')
+    a = np.ascontiguousarray(a.astype(np.dtype(dtype).newbyteorder('<')))
+    h, w = a.shape[:2]
+    return Image(header=header(t, frame_id), height=h, width=w, encoding=encoding,
+                 is_bigendian=0, step=w * channels * a.dtype.itemsize, data=a.tobytes())
+
+
+# --- camera info --------------------------------------------------------------------------
+
+def camera_info_k(msg: CameraInfo) -> np.ndarray:
+    """Return the intrinsic matrix K (3, 3) of a CameraInfo, checking it is a valid pinhole."""
+    K = np.asarray(msg.k, dtype=float).reshape(3, 3)
+    _finite(K, 'CameraInfo.k')
+    if K[0, 0] <= 0 or K[1, 1] <= 0 or K[2, 2] != 1.0 or np.any(K[2, :2] != 0) or K[1, 0] != 0:
+        raise InvalidInputError(f'CameraInfo.k is not an upper-triangular pinhole matrix with '
+                                f'fx, fy > 0 and K[2,2] = 1: {K.tolist()}')
+    return K
+
+
+def camera_info_from_k(K: np.ndarray, width: int, height: int, t: float,
+                       frame_id: str) -> CameraInfo:
+    """Return a distortion-free CameraInfo for intrinsics K (3, 3) and image size in px."""
+    K = _finite(np.asarray(K, dtype=float).reshape(3, 3), 'K')
+    P = np.zeros((3, 4))
+    P[:, :3] = K
+    return CameraInfo(header=header(t, frame_id), width=int(width), height=int(height),
+                      distortion_model='plumb_bob', d=[0.0] * 5, k=K.ravel().tolist(),
+                      r=np.eye(3).ravel().tolist(), p=P.ravel().tolist())
+
+
+# --- twists -------------------------------------------------------------------------------
+
+def twist_to_numpy(msg: Twist) -> np.ndarray:
+    """Return [vx, vy, vz, wx, wy, wz] (6,) of a Twist; raise on NaN/inf."""
+    v = np.array([msg.linear.x, msg.linear.y, msg.linear.z,
+                  msg.angular.x, msg.angular.y, msg.angular.z])
+    return _finite(v, 'twist')
+
+
+def numpy_to_twist(nu: Sequence[float]) -> Twist:
+    """Return a Twist of a 6-vector [v; w] (m/s, rad/s); raise on NaN/inf or wrong size."""
+    v = np.asarray(nu, dtype=float)
+    if v.shape != (6,):
+        raise InvalidInputError(f'twist must have shape (6,), got {v.shape}')
+    _finite(v, 'twist')
+    return Twist(linear=Vector3(x=v[0], y=v[1], z=v[2]),
+                 angular=Vector3(x=v[3], y=v[4], z=v[5]))
+
+
+def numpy_to_twist_stamped(nu: Sequence[float], t: float, frame_id: str) -> TwistStamped:
+    """Return a TwistStamped of a 6-vector at time ``t`` s in ``frame_id``."""
+    return TwistStamped(header=header(t, frame_id), twist=numpy_to_twist(nu))
+
+
+def twist_stamped_to_numpy(msg: TwistStamped) -> tuple[np.ndarray, float, str]:
+    """Return (nu (6,), stamp s, frame_id) of a TwistStamped; raise on NaN."""
+    return twist_to_numpy(msg.twist), time_to_sec(msg.header.stamp), msg.header.frame_id
+
+
+def zero_twist() -> Twist:
+    """Return the all-zero Twist (stop)."""
+    return Twist()
+
+
+# --- arrays -------------------------------------------------------------------------------
+
+def numpy_to_float64_array(a: np.ndarray | None, label: str,
+                           shape: tuple[int, ...] | None = None) -> Float64MultiArray:
+    """Return a Float64MultiArray of a vector (n,) or matrix (r, c) with a labelled layout.
+
+    ``a=None`` gives the empty "not available" array; ``shape`` is then required for layout.
+    """
+    if a is None:
+        if shape is None:
+            raise InvalidInputError('shape is required for an empty array')
+        dims = _dims(label, shape)
+        return Float64MultiArray(layout=MultiArrayLayout(dim=dims, data_offset=0), data=[])
+    arr = _finite(np.asarray(a, dtype=float), label)
+    if arr.ndim not in (1, 2):
+        raise InvalidInputError(f'{label}: only vectors and matrices, got shape {arr.shape}')
+    return Float64MultiArray(layout=MultiArrayLayout(dim=_dims(label, arr.shape), data_offset=0),
+                             data=arr.ravel().tolist())
+
+
+def _dims(label: str, shape: tuple[int, ...]) -> list[MultiArrayDimension]:
+    if len(shape) == 1:
+        return [MultiArrayDimension(label=label, size=shape[0], stride=shape[0])]
+    r, c = shape
+    return [MultiArrayDimension(label=label, size=r, stride=r * c),
+            MultiArrayDimension(label='cols', size=c, stride=c)]
+
+
+def float64_array_to_numpy(msg: Float64MultiArray, label: str,
+                           shape: tuple[int, ...]) -> np.ndarray | None:
+    """Return the array of ``shape`` carried by ``msg``, or None for an empty array.
+
+    Checks the layout label and sizes and rejects NaN/inf.
+    """
+    dims = msg.layout.dim
+    if not dims or dims[0].label != label:
+        got = dims[0].label if dims else None
+        raise InvalidInputError(f'array layout label is {got!r}, expected {label!r}')
+    if msg.layout.data_offset != 0:
+        raise InvalidInputError(f'{label}: data_offset must be 0, got {msg.layout.data_offset}')
+    got_shape = tuple(int(d.size) for d in dims)
+    if got_shape != tuple(shape):
+        raise InvalidInputError(f'{label}: layout shape {got_shape}, expected {tuple(shape)}')
+    if len(msg.data) == 0:
+        return None
+    n = int(np.prod(shape))
+    if len(msg.data) != n:
+        raise InvalidInputError(f'{label}: {len(msg.data)} values, expected {n} for {shape}')
+    return _finite(np.asarray(msg.data, dtype=float).reshape(shape), label)
+
+
+def homography_to_msg(G: np.ndarray | None) -> Float64MultiArray:
+    """Return the tracker homography message (3x3 row-major, label G_cur_from_ref_px)."""
+    return numpy_to_float64_array(G, HOMOGRAPHY_LABEL, (3, 3))
+
+
+def msg_to_homography(msg: Float64MultiArray) -> np.ndarray | None:
+    """Return G (3, 3) from a homography message, or None when the target is lost."""
+    G = float64_array_to_numpy(msg, HOMOGRAPHY_LABEL, (3, 3))
+    if G is not None and abs(np.linalg.det(G)) < 1e-12:
+        raise InvalidInputError(f'homography is singular: {G.tolist()}')
+    return G
+
+
+# --- points, poses, odometry, paths -------------------------------------------------------
+
+def numpy_to_point_stamped(p: Sequence[float], t: float, frame_id: str) -> PointStamped:
+    """Return a PointStamped of a point (2,) or (3,) in metres (z = 0 for 2-D points)."""
+    a = _finite(np.asarray(p, dtype=float).ravel(), 'point')
+    if a.shape not in ((2,), (3,)):
+        raise InvalidInputError(f'point must have 2 or 3 values, got {a.shape}')
+    z = a[2] if a.size == 3 else 0.0
+    return PointStamped(header=header(t, frame_id), point=Point(x=a[0], y=a[1], z=z))
+
+
+def point_stamped_to_numpy(msg: PointStamped) -> tuple[np.ndarray, float, str]:
+    """Return (p (3,), stamp s, frame_id) of a PointStamped; raise on NaN."""
+    p = np.array([msg.point.x, msg.point.y, msg.point.z])
+    return _finite(p, 'point'), time_to_sec(msg.header.stamp), msg.header.frame_id
+
+
+def _quat_from_R(R: np.ndarray) -> np.ndarray:
+    """Return the unit quaternion [x, y, z, w] of a rotation matrix (3, 3)."""
+    R = np.asarray(R, dtype=float)
+    w = math.sqrt(max(0.0, 1.0 + R[0, 0] + R[1, 1] + R[2, 2])) / 2.0
+    x = math.copysign(math.sqrt(max(0.0, 1.0 + R[0, 0] - R[1, 1] - R[2, 2])) / 2.0,
+                      R[2, 1] - R[1, 2])
+    y = math.copysign(math.sqrt(max(0.0, 1.0 - R[0, 0] + R[1, 1] - R[2, 2])) / 2.0,
+                      R[0, 2] - R[2, 0])
+    z = math.copysign(math.sqrt(max(0.0, 1.0 - R[0, 0] - R[1, 1] + R[2, 2])) / 2.0,
+                      R[1, 0] - R[0, 1])
+    q = np.array([x, y, z, w])
+    return q / np.linalg.norm(q)
+
+
+def _R_from_quat(q: Sequence[float]) -> np.ndarray:
+    """Return the rotation matrix (3, 3) of a quaternion [x, y, z, w] (normalised here)."""
+    x, y, z, w = np.asarray(q, dtype=float) / np.linalg.norm(q)
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+def _pose(R: np.ndarray, p: Sequence[float]) -> Pose:
+    R = _finite(np.asarray(R, dtype=float), 'rotation')
+    p = _finite(np.asarray(p, dtype=float).ravel(), 'position')
+    if R.shape != (3, 3) or p.shape != (3,):
+        raise InvalidInputError(f'pose needs R (3, 3) and p (3,), got {R.shape}, {p.shape}')
+    if not np.allclose(R.T @ R, np.eye(3), atol=1e-6) or np.linalg.det(R) <= 0:
+        raise InvalidInputError(f'R is not a rotation matrix: {R.tolist()}')
+    q = _quat_from_R(R)
+    return Pose(position=Point(x=p[0], y=p[1], z=p[2]),
+                orientation=Quaternion(x=q[0], y=q[1], z=q[2], w=q[3]))
+
+
+def _pose_to_numpy(pose: Pose) -> tuple[np.ndarray, np.ndarray]:
+    p = np.array([pose.position.x, pose.position.y, pose.position.z])
+    q = np.array([pose.orientation.x, pose.orientation.y, pose.orientation.z,
+                  pose.orientation.w])
+    _finite(p, 'position')
+    _finite(q, 'orientation')
+    if abs(np.linalg.norm(q) - 1.0) > 1e-3:
+        raise InvalidInputError(f'orientation quaternion is not unit: {q.tolist()}')
+    return _R_from_quat(q), p
+
+
+def numpy_to_pose_stamped(R: np.ndarray, p: Sequence[float], t: float,
+                          frame_id: str) -> PoseStamped:
+    """Return a PoseStamped of rotation R (3, 3) and position p (3,) m in ``frame_id``."""
+    return PoseStamped(header=header(t, frame_id), pose=_pose(R, p))
+
+
+def pose_stamped_to_numpy(msg: PoseStamped) -> tuple[np.ndarray, np.ndarray, float, str]:
+    """Return (R (3, 3), p (3,), stamp s, frame_id) of a PoseStamped."""
+    R, p = _pose_to_numpy(msg.pose)
+    return R, p, time_to_sec(msg.header.stamp), msg.header.frame_id
+
+
+def numpy_to_odometry(R_world_base: np.ndarray, p_base_world: Sequence[float],
+                      nu_base: Sequence[float], t: float, frame_id: str = 'world',
+                      child_frame_id: str = 'base_link') -> Odometry:
+    """Return an Odometry of the base pose in ``frame_id`` and its twist (6,) in the base frame."""
+    odom = Odometry(header=header(t, frame_id), child_frame_id=child_frame_id)
+    odom.pose.pose = _pose(R_world_base, p_base_world)
+    odom.twist.twist = numpy_to_twist(nu_base)
+    return odom
+
+
+def odometry_to_numpy(msg: Odometry) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """Return (R (3, 3), p (3,), twist (6,), stamp s) of an Odometry."""
+    R, p = _pose_to_numpy(msg.pose.pose)
+    return R, p, twist_to_numpy(msg.twist.twist), time_to_sec(msg.header.stamp)
+
+
+def numpy_to_path(xy_yaw: np.ndarray, t: float, frame_id: str) -> Path:
+    """Return a nav_msgs/Path of planar poses (N, 3) rows [x m, y m, yaw rad] (z = 0)."""
+    a = _finite(np.asarray(xy_yaw, dtype=float).reshape(-1, 3), 'path')
+    path = Path(header=header(t, frame_id))
+    for x, y, yaw in a:
+        c, s = math.cos(yaw), math.sin(yaw)
+        R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        path.poses.append(PoseStamped(header=header(t, frame_id), pose=_pose(R, [x, y, 0.0])))
+    return path
+
+
+def path_to_numpy(msg: Path) -> np.ndarray:
+    """Return planar poses (N, 3) [x, y, yaw] of a nav_msgs/Path."""
+    rows = []
+    for ps in msg.poses:
+        R, p = _pose_to_numpy(ps.pose)
+        rows.append([p[0], p[1], math.atan2(R[1, 0], R[0, 0])])
+    return np.array(rows, dtype=float).reshape(-1, 3)

@@ -1,0 +1,285 @@
+"""Simulation time for the node graph: a lockstep barrier and a real-time pacer, standard msgs only.
+
+Protocol (every message is a standard type, so any ROS tool can watch it):
+
+1. The clock master (the sim bridge, or :mod:`humanoid_vs_ros.nodes.clock` when there is no sim)
+   owns a :class:`LockstepClock`. At tick ``k`` it calls its ``on_tick(t_k)`` (the bridge
+   integrates physics up to ``t_k`` and publishes its sensors stamped ``t_k``) and then publishes
+   ``rosgraph_msgs/Clock`` on ``/clock`` with ``clock = t_k``.
+2. Every participant node runs with ``use_sim_time`` and owns a :class:`LockstepParticipant`.
+   On a new ``/clock`` time it runs its own ``on_tick(t_k)`` (reads its latest inputs, computes,
+   publishes outputs stamped ``t_k``) and then acknowledges by publishing ``std_msgs/Header`` on
+   ``/lockstep/ack`` with ``stamp = t_k`` and ``frame_id = <node name>``.
+3. In ``lockstep`` mode the master publishes tick ``k+1`` only once every name in its
+   ``participants`` list has acknowledged ``t_k``. If some have not answered within
+   ``ack_timeout`` (wall-clock seconds) it logs one line naming them, counts a timeout and
+   proceeds: a dead or stalled node never hangs the simulation.
+4. In ``realtime`` mode the master publishes a tick every ``period`` seconds of wall time
+   (steady clock) whatever the acks; late acks are only counted (``late_acks``).
+
+Decision: a participant's tick is run from a guard condition triggered by the ``/clock``
+callback, not inside it, so messages that were already received when ``/clock`` arrived are
+processed first (rclpy's executor serves subscriptions before guard conditions). A participant
+may further pass a ``ready(t)`` predicate (e.g. "my input stamped >= t has arrived", or
+:meth:`LockstepParticipant.peer_acked`) to wait for an upstream node of the same tick; it waits at
+most ``ready_timeout`` wall seconds and then runs with what it has (logged). Without ``ready``,
+each stage sees upstream outputs of the previous tick (one tick of latency per stage), which
+is deterministic as long as messages published before an ack reach their subscribers before
+the next ``/clock`` (true for the local, reliable transport used here).
+"""
+
+import time
+from typing import Callable, Iterable
+
+from builtin_interfaces.msg import Time
+from rclpy.clock import Clock, ClockType
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock as ClockMsg
+from std_msgs.msg import Header
+
+from humanoid_vs_ros.errors import InvalidParameterError
+from humanoid_vs_ros.ros.conversions import time_to_ns
+
+CLOCK_TOPIC = '/clock'
+ACK_TOPIC = '/lockstep/ack'
+MODES = ('lockstep', 'realtime')
+
+#: QoS of /clock and /lockstep/ack: reliable, volatile, deep enough for bursts of acks.
+LOCKSTEP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                          reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.VOLATILE)
+
+
+def _steady() -> Clock:
+    return Clock(clock_type=ClockType.STEADY_TIME)
+
+
+def tick_ns(k: int, period_ns: int, start_ns: int = 0) -> int:
+    """Return the time in ns of tick ``k`` (integer arithmetic: no drift over long runs)."""
+    return start_ns + k * period_ns
+
+
+class LockstepClock:
+    """Clock master: publishes ``/clock`` and (in lockstep mode) waits for every participant.
+
+    ``on_tick(t)`` is called with the tick time in seconds before ``/clock`` is published; it
+    returns False to stop. ``participants`` are node names (no namespace slash).
+    """
+
+    def __init__(self, node, period: float, on_tick: Callable[[float], bool],
+                 participants: Iterable[str] = (), mode: str = 'lockstep',
+                 ack_timeout: float = 1.0, t_start: float = 0.0,
+                 t_end: float | None = None) -> None:
+        """Create the publishers/subscription on ``node``; call :meth:`start` to begin."""
+        if mode not in MODES:
+            raise InvalidParameterError(f'lockstep mode {mode!r} not in {list(MODES)}')
+        if not period > 0:
+            raise InvalidParameterError(f'lockstep period must be > 0 s, got {period}')
+        if not ack_timeout > 0:
+            raise InvalidParameterError(f'ack_timeout must be > 0 s, got {ack_timeout}')
+        self._node = node
+        self._period_ns = int(round(period * 1e9))
+        self._start_ns = int(round(t_start * 1e9))
+        self._end_ns = None if t_end is None else int(round(t_end * 1e9))
+        self._on_tick = on_tick
+        self.participants = frozenset(p.lstrip('/') for p in participants)
+        self.mode = mode
+        self._ack_timeout_ns = int(ack_timeout * 1e9)
+        self._pub = node.create_publisher(ClockMsg, CLOCK_TOPIC, LOCKSTEP_QOS)
+        self._sub = node.create_subscription(Header, ACK_TOPIC, self._on_ack, LOCKSTEP_QOS)
+        self._steady = _steady()
+        self._k = -1
+        self._current_ns: int | None = None
+        self._acked: set[str] = set()
+        self._deadline_ns = 0
+        self._running = False
+        self.ticks = 0
+        self.timeouts = 0
+        self.late_acks = 0
+        self.missing_log: list[tuple[float, tuple[str, ...]]] = []
+        self.finished = False
+        poll = period if mode == 'realtime' else min(0.005, ack_timeout / 4)
+        self._timer = node.create_timer(poll, self._on_timer, clock=self._steady,
+                                        autostart=False)
+
+    @property
+    def time(self) -> float | None:
+        """Time of the current tick in seconds (None before start)."""
+        return None if self._current_ns is None else self._current_ns * 1e-9
+
+    def start(self) -> None:
+        """Publish the first tick and start pacing."""
+        self._running = True
+        self._timer.reset()
+        self._advance()
+
+    def stop(self) -> None:
+        """Stop publishing ticks."""
+        self._running = False
+        self._timer.cancel()
+
+    def _advance(self) -> None:
+        if not self._running:
+            return
+        self._k += 1
+        t_ns = tick_ns(self._k, self._period_ns, self._start_ns)
+        if self._end_ns is not None and t_ns > self._end_ns:
+            self.finished = True
+            self.stop()
+            return
+        keep_going = self._on_tick(t_ns * 1e-9)
+        if keep_going is False:
+            self.finished = True
+            self.stop()
+            return
+        self._current_ns = t_ns
+        self._acked = set()
+        self._deadline_ns = self._steady.now().nanoseconds + self._ack_timeout_ns
+        msg = ClockMsg()
+        msg.clock.sec, msg.clock.nanosec = divmod(t_ns, 1_000_000_000)
+        self._pub.publish(msg)
+        self.ticks += 1
+
+    def _on_ack(self, msg: Header) -> None:
+        name = msg.frame_id.lstrip('/')
+        if name not in self.participants:
+            return
+        if time_to_ns(msg.stamp) != self._current_ns:
+            self.late_acks += 1
+            return
+        self._acked.add(name)
+        if self.mode == 'lockstep' and self._running and self._acked >= self.participants:
+            self._advance()
+
+    def _on_timer(self) -> None:
+        if not self._running:
+            return
+        if self.mode == 'realtime':
+            self._advance()
+            return
+        if self._acked >= self.participants:
+            self._advance()
+        elif self._steady.now().nanoseconds >= self._deadline_ns:
+            missing = tuple(sorted(self.participants - self._acked))
+            self.timeouts += 1
+            self.missing_log.append((self._current_ns * 1e-9, missing))
+            self._node.get_logger().warning(
+                f'lockstep: no ack for t={self._current_ns * 1e-9:.3f} s from {list(missing)} '
+                f'within {self._ack_timeout_ns * 1e-9:g} s; proceeding')
+            self._advance()
+
+
+class LockstepParticipant:
+    """Participant: runs ``on_tick(t)`` once per new ``/clock`` time and acknowledges it.
+
+    ``period`` > 0 decimates: ``on_tick`` runs only when at least ``period`` s of sim time have
+    passed since its last run (every tick is still acknowledged). ``on_tick`` must not raise;
+    if it does, the exception is logged, and the tick is still acknowledged so the graph goes on.
+    """
+
+    def __init__(self, node, on_tick: Callable[[float], None], period: float = 0.0,
+                 ready: Callable[[float], bool] | None = None,
+                 ready_timeout: float = 0.5) -> None:
+        """Subscribe to ``/clock`` (and to acks, for :meth:`peer_acked`) on ``node``."""
+        self._node = node
+        self._on_tick = on_tick
+        self._period_ns = int(round(period * 1e9))
+        self._ready = ready
+        self._ready_timeout_ns = int(ready_timeout * 1e9)
+        self.name = node.get_name()
+        self._ack_pub = node.create_publisher(Header, ACK_TOPIC, LOCKSTEP_QOS)
+        self._clock_sub = node.create_subscription(ClockMsg, CLOCK_TOPIC, self._on_clock,
+                                                   LOCKSTEP_QOS)
+        self._peer_sub = node.create_subscription(Header, ACK_TOPIC, self._on_peer_ack,
+                                                  LOCKSTEP_QOS)
+        self._guard = node.create_guard_condition(self._process)
+        self._steady = _steady()
+        self._pending_ns: int | None = None
+        self._pending_since = 0
+        self._last_run_ns: int | None = None
+        self._last_seen_ns = -1
+        self._peer_acks: dict[str, int] = {}
+        self.ticks = 0
+        self.runs = 0
+        self.skipped = 0
+        self.ready_timeouts = 0
+        self._timer = None
+        if ready is not None:
+            self._timer = node.create_timer(0.002, self._process, clock=self._steady)
+
+    @property
+    def last_tick(self) -> float | None:
+        """Time of the last acknowledged tick in seconds."""
+        return None if self._last_seen_ns < 0 else self._last_seen_ns * 1e-9
+
+    def peer_acked(self, name: str, t: float) -> bool:
+        """Return True if node ``name`` has acknowledged a tick at or after ``t`` seconds."""
+        return self._peer_acks.get(name.lstrip('/'), -1) >= int(round(t * 1e9))
+
+    def poke(self) -> None:
+        """Re-check a pending tick's ``ready`` predicate now (call from input callbacks)."""
+        if self._pending_ns is not None:
+            self._guard.trigger()
+
+    def _on_peer_ack(self, msg: Header) -> None:
+        name = msg.frame_id.lstrip('/')
+        self._peer_acks[name] = max(self._peer_acks.get(name, -1), time_to_ns(msg.stamp))
+        if self._pending_ns is not None and self._ready is not None:
+            self._guard.trigger()
+
+    def _on_clock(self, msg: ClockMsg) -> None:
+        t_ns = time_to_ns(msg.clock)
+        if t_ns <= self._last_seen_ns or (self._pending_ns is not None
+                                          and t_ns <= self._pending_ns):
+            return
+        if self._pending_ns is not None:
+            self.skipped += 1
+        self._pending_ns = t_ns
+        self._pending_since = self._steady.now().nanoseconds
+        self._guard.trigger()
+
+    def _process(self) -> None:
+        t_ns = self._pending_ns
+        if t_ns is None:
+            return
+        t = t_ns * 1e-9
+        if self._ready is not None:
+            ok = False
+            try:
+                ok = bool(self._ready(t))
+            except Exception as exc:  # noqa: B902 - a predicate bug must not stop the graph
+                self._node.get_logger().error(f'lockstep ready({t:.3f}) raised {exc!r}')
+                ok = True
+            if not ok:
+                waited = self._steady.now().nanoseconds - self._pending_since
+                if waited < self._ready_timeout_ns:
+                    return
+                self.ready_timeouts += 1
+                self._node.get_logger().warning(
+                    f'lockstep: inputs for t={t:.3f} s not ready after '
+                    f'{self._ready_timeout_ns * 1e-9:g} s; running with the latest ones')
+        self._pending_ns = None
+        due = (self._last_run_ns is None or self._period_ns == 0
+               or t_ns - self._last_run_ns >= self._period_ns - 1000)
+        if due:
+            try:
+                self._on_tick(t)
+            except Exception as exc:  # noqa: B902 - log, ack, and keep the graph alive
+                self._node.get_logger().error(f'tick at t={t:.3f} s raised {exc!r}')
+            self._last_run_ns = t_ns
+            self.runs += 1
+        self._last_seen_ns = t_ns
+        self.ticks += 1
+        stamp = Time(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000)
+        self._ack_pub.publish(Header(stamp=stamp, frame_id=self.name))
+
+
+def wait_until(executor, predicate: Callable[[], bool], timeout: float,
+               step: float = 0.01) -> bool:
+    """Spin ``executor`` until ``predicate()`` is true or ``timeout`` wall seconds pass."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if predicate():
+            return True
+        executor.spin_once(timeout_sec=step)
+    return bool(predicate())

@@ -1,0 +1,84 @@
+"""Process entry point shared by every node: init, spin, clean shutdown on SIGINT/SIGTERM.
+
+Node classes follow one convention so that both a console script and the in-process
+orchestrator can build them::
+
+    class MyNode(rclpy.node.Node):
+        def __init__(self, *, context=None, name='my_node', cli_args=None): ...
+        def on_shutdown(self) -> None: ...   # optional: last words (e.g. publish zero /cmd_vel)
+
+and the module has ``def main(argv=None) -> int: return run_node(MyNode, argv)``.
+Exit codes: 0 clean stop, 2 invalid parameter (the message names it), 1 unexpected error.
+"""
+
+import signal
+import sys
+from typing import Callable, Sequence
+
+import rclpy
+import rclpy.signals
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.parameter import Parameter
+import rclpy.utilities
+
+from humanoid_vs_ros.errors import InvalidParameterError
+from humanoid_vs_ros.ros import params as hvs_params
+
+EXIT_OK = 0
+EXIT_ERROR = 1
+EXIT_INVALID_PARAMETER = 2
+
+
+def setup_node_params(node, specs, config_name: str) -> dict:
+    """Declare ``specs`` on ``node`` with defaults from ``config/<config_name>.yaml``.
+
+    Also turns ``use_sim_time`` on unless it was given on the command line / params file.
+    Returns the validated values; raises InvalidParameterError naming any bad parameter.
+    """
+    defaults = hvs_params.default_params(specs, config_name)
+    overrides = getattr(node, '_parameter_overrides', {})
+    if 'use_sim_time' not in overrides:
+        node.set_parameters([Parameter('use_sim_time', value=defaults.get('use_sim_time', True))])
+    return hvs_params.declare_parameters(node, specs, defaults)
+
+
+def run_node(factory: Callable[..., object], argv: Sequence[str] | None = None) -> int:
+    """Build a node with ``factory()`` (ROS args of ``argv`` apply), spin it, return an exit code.
+
+    SIGINT and SIGTERM raise KeyboardInterrupt in the spin; ``node.on_shutdown()`` then runs while
+    the context is still valid, so it can publish (e.g. a zero /cmd_vel).
+    """
+    args = list(sys.argv if argv is None else argv)
+    # Own signal handlers: rclpy's would shut the context down before on_shutdown could publish.
+    rclpy.init(args=args, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    previous = {sig: signal.signal(sig, _raise_interrupt) for sig in (signal.SIGINT,
+                                                                      signal.SIGTERM)}
+    node = None
+    code = EXIT_OK
+    try:
+        node = factory()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.spin()
+    except InvalidParameterError as exc:
+        print(f'[FATAL] invalid parameter: {exc}', file=sys.stderr, flush=True)
+        code = EXIT_INVALID_PARAMETER
+    except (KeyboardInterrupt, ExternalShutdownException):
+        code = EXIT_OK
+    finally:
+        if node is not None:
+            hook = getattr(node, 'on_shutdown', None)
+            if hook is not None:
+                try:
+                    hook()
+                except Exception as exc:  # noqa: B902 - shutdown must complete
+                    print(f'[ERROR] on_shutdown failed: {exc!r}', file=sys.stderr, flush=True)
+            node.destroy_node()
+        rclpy.utilities.try_shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    return code
+
+
+def _raise_interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt(signal.Signals(signum).name)
