@@ -1,4 +1,5 @@
-"""Crash-safe rosbag2 recording with the ``rosbags`` library (sqlite3 storage, format v9).
+"""
+Crash-safe rosbag2 recording with the ``rosbags`` library (sqlite3 storage, format v9).
 
 :class:`CrashSafeBagWriter` wraps ``rosbags.rosbag2.Writer``: every topic is registered at open
 (message definitions from the ``Stores.ROS2_JAZZY`` typestore), the sqlite database is switched
@@ -25,16 +26,15 @@ import time
 from typing import Iterable
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from humanoid_vs_ros.errors import InvalidParameterError
+from humanoid_vs_ros.ros.params import ParamSpec
+from humanoid_vs_ros.ros.runner import run_node, setup_node_params
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import get_typestore, Stores
 import yaml
-
-from humanoid_vs_ros.errors import InvalidParameterError
-from humanoid_vs_ros.ros.params import ParamSpec
-from humanoid_vs_ros.ros.runner import run_node, setup_node_params
 
 BAG_VERSION = 9
 STATUS_TOPIC = '/recorder/status'
@@ -96,7 +96,7 @@ class CrashSafeBagWriter:
 
     @property
     def topics(self) -> list[str]:
-        """Registered topic names."""
+        """Return the registered topic names."""
         return list(self._connections)
 
     def write(self, topic: str, timestamp_ns: int, data: bytes) -> None:

@@ -1,4 +1,5 @@
-"""numpy <-> standard ROS 2 messages, with checks at the boundary.
+"""
+numpy <-> standard ROS 2 messages, with checks at the boundary.
 
 Every ``*_to_numpy`` function validates the message (encoding, sizes, finiteness) and raises
 :class:`humanoid_vs_ros.errors.InvalidInputError` with a message naming what is wrong; every
@@ -17,12 +18,11 @@ from typing import Sequence
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, PointStamped, Pose, PoseStamped, Quaternion, Twist
 from geometry_msgs.msg import TwistStamped, Vector3
+from humanoid_vs_ros.errors import InvalidInputError
 from nav_msgs.msg import Odometry, Path
 import numpy as np
 from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import Float64MultiArray, Header, MultiArrayDimension, MultiArrayLayout
-
-from humanoid_vs_ros.errors import InvalidInputError
 
 #: Image encodings handled here: name -> (numpy dtype, channels).
 ENCODINGS = {
@@ -69,7 +69,8 @@ def _finite(a: np.ndarray, what: str) -> np.ndarray:
 # --- images -------------------------------------------------------------------------------
 
 def image_to_numpy(msg: Image, expected_encoding: str | None = None) -> np.ndarray:
-    """Return the pixels of a sensor_msgs/Image as an array (H, W) or (H, W, 3).
+    """
+    Return the pixels of a sensor_msgs/Image as an array (H, W) or (H, W, 3).
 
     Checks the encoding (and ``expected_encoding`` if given), the row stride and the data size,
     and honours ``is_bigendian``. The returned array is a copy in native byte order. NaN pixels
@@ -179,7 +180,8 @@ def zero_twist() -> Twist:
 
 def numpy_to_float64_array(a: np.ndarray | None, label: str,
                            shape: tuple[int, ...] | None = None) -> Float64MultiArray:
-    """Return a Float64MultiArray of a vector (n,) or matrix (r, c) with a labelled layout.
+    """
+    Return a Float64MultiArray of a vector (n,) or matrix (r, c) with a labelled layout.
 
     ``a=None`` gives the empty "not available" array; ``shape`` is then required for layout.
     """
@@ -205,7 +207,8 @@ def _dims(label: str, shape: tuple[int, ...]) -> list[MultiArrayDimension]:
 
 def float64_array_to_numpy(msg: Float64MultiArray, label: str,
                            shape: tuple[int, ...]) -> np.ndarray | None:
-    """Return the array of ``shape`` carried by ``msg``, or None for an empty array.
+    """
+    Return the array of ``shape`` carried by ``msg``, or None for an empty array.
 
     Checks the layout label and sizes and rejects NaN/inf.
     """

@@ -1,4 +1,5 @@
-"""Isolation of a ROS 2 graph: a reserved ROS_DOMAIN_ID and localhost-only discovery.
+"""
+Isolation of a ROS 2 graph: a reserved ROS_DOMAIN_ID and localhost-only discovery.
 
 :func:`reserve_domain_id` picks a domain ID that no other ``humanoid_vs_ros`` process on this
 machine holds, by taking an exclusive ``flock`` on ``$TMPDIR/hvs_ros_domain_<id>.lock``; the lock

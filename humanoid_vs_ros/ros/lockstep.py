@@ -1,4 +1,5 @@
-"""Simulation time for the node graph: a lockstep barrier and a real-time pacer, standard msgs only.
+"""
+Simulation time for the node graph: a lockstep barrier and a real-time pacer (standard msgs).
 
 Protocol (every message is a standard type, so any ROS tool can watch it):
 
@@ -32,13 +33,12 @@ import time
 from typing import Callable, Iterable
 
 from builtin_interfaces.msg import Time
+from humanoid_vs_ros.errors import InvalidParameterError
+from humanoid_vs_ros.ros.conversions import time_to_ns
 from rclpy.clock import Clock, ClockType
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Header
-
-from humanoid_vs_ros.errors import InvalidParameterError
-from humanoid_vs_ros.ros.conversions import time_to_ns
 
 CLOCK_TOPIC = '/clock'
 ACK_TOPIC = '/lockstep/ack'
@@ -60,7 +60,8 @@ def tick_ns(k: int, period_ns: int, start_ns: int = 0) -> int:
 
 
 class LockstepClock:
-    """Clock master: publishes ``/clock`` and (in lockstep mode) waits for every participant.
+    """
+    Clock master: publishes ``/clock`` and (in lockstep mode) waits for every participant.
 
     ``on_tick(t)`` is called with the tick time in seconds before ``/clock`` is published; it
     returns False to stop. ``participants`` are node names (no namespace slash).
@@ -170,7 +171,8 @@ class LockstepClock:
 
 
 class LockstepParticipant:
-    """Participant: runs ``on_tick(t)`` once per new ``/clock`` time and acknowledges it.
+    """
+    Participant: runs ``on_tick(t)`` once per new ``/clock`` time and acknowledges it.
 
     ``period`` > 0 decimates: ``on_tick`` runs only when at least ``period`` s of sim time have
     passed since its last run (every tick is still acknowledged). ``on_tick`` must not raise;

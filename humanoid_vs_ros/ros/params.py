@@ -1,4 +1,5 @@
-"""Node parameters: YAML defaults (parsed as data), declared descriptors, start-up validation.
+"""
+Node parameters: YAML defaults (parsed as data), declared descriptors, start-up validation.
 
 A node module lists its parameters as a tuple of :class:`ParamSpec` (type, description, unit,
 valid range). The default *values* live in ``config/<node>.yaml`` in the standard ROS 2 layout::
@@ -8,8 +9,8 @@ valid range). The default *values* live in ``config/<node>.yaml`` in the standar
         gain: 0.5   # description [unit]
 
 :func:`load_yaml_params` parses that file with ``yaml.safe_load`` (no evaluation of content) and
-:func:`declare_parameters` declares every spec on a node with a ``ParameterDescriptor`` carrying the
-description, unit and range, then validates the effective values (YAML defaults overridden by
+:func:`declare_parameters` declares every spec on a node with a ``ParameterDescriptor`` carrying
+the description, unit and range, then validates the effective values (YAML defaults overridden by
 ``--ros-args -p`` / ``--params-file``). Any violation raises
 :class:`humanoid_vs_ros.errors.InvalidParameterError` whose message names the node, the parameter,
 the offending value and the valid range, so a bad configuration fails at start-up, never later.
@@ -22,12 +23,11 @@ import os
 from pathlib import Path
 from typing import Any, Mapping
 
+from humanoid_vs_ros.errors import InvalidParameterError
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rcl_interfaces.msg import ParameterType
 import rclpy.exceptions
 import yaml
-
-from humanoid_vs_ros.errors import InvalidParameterError
 
 PACKAGE = 'humanoid_vs_ros'
 
@@ -43,7 +43,8 @@ _TYPES = {
 
 @dataclass(frozen=True)
 class ParamSpec:
-    """One declared parameter.
+    """
+    One declared parameter.
 
     ``kind`` is one of float, int, bool, str, float_list, str_list. ``low``/``high`` bound
     numeric values (every element for float_list); ``low_open`` makes the lower bound strict.
@@ -64,7 +65,7 @@ class ParamSpec:
         """Check the spec itself (programming errors, not user input)."""
         if self.kind not in _TYPES:
             raise InvalidParameterError(
-                f'ParamSpec {self.name!r}: kind must be one of {sorted(_TYPES)}, got {self.kind!r}')
+                f'ParamSpec {self.name!r}: kind must be in {sorted(_TYPES)}, got {self.kind!r}')
 
     def range_text(self) -> str:
         """Human-readable valid range, e.g. ``(0, 10] s`` or ``one of ['a', 'b']``."""
@@ -97,7 +98,8 @@ class ParamSpec:
         return desc
 
     def coerce(self, value: Any, where: str = '') -> Any:
-        """Return ``value`` converted to this spec's Python type, or raise naming the parameter.
+        """
+        Return ``value`` converted to this spec's Python type, or raise naming the parameter.
 
         Integers are accepted for float parameters (YAML ``1`` means ``1.0``).
         """
@@ -174,7 +176,8 @@ def find_config(relpath: str) -> Path:
 
 
 def load_yaml_params(path: str | os.PathLike, node_name: str) -> dict[str, Any]:
-    """Return ``<node_name>.ros__parameters`` of a ROS 2 parameter YAML, parsed as data.
+    """
+    Return ``<node_name>.ros__parameters`` of a ROS 2 parameter YAML, parsed as data.
 
     Accepts the ``/**`` wildcard section too (merged first, node section wins). Raises
     InvalidParameterError when the file is not a mapping in that layout.
@@ -201,7 +204,8 @@ def load_yaml_params(path: str | os.PathLike, node_name: str) -> dict[str, Any]:
 
 def validate_params(specs: tuple[ParamSpec, ...], values: Mapping[str, Any],
                     node_name: str = '', require_all: bool = True) -> dict[str, Any]:
-    """Validate a name -> value mapping against specs (unknown names are errors).
+    """
+    Validate a name -> value mapping against specs (unknown names are errors).
 
     Returns the coerced values. ``require_all`` demands a value for every spec.
     """
@@ -235,7 +239,8 @@ def default_params(specs: tuple[ParamSpec, ...], config_name: str,
 
 def declare_parameters(node, specs: tuple[ParamSpec, ...],
                        defaults: Mapping[str, Any]) -> dict[str, Any]:
-    """Declare every spec on ``node`` (default from ``defaults``) and return validated values.
+    """
+    Declare every spec on ``node`` (default from ``defaults``) and return validated values.
 
     Command-line / params-file overrides win over ``defaults``. Raises InvalidParameterError naming
     the node, parameter and valid range on any type or range violation.

@@ -1,4 +1,5 @@
-"""Process entry point shared by every node: init, spin, clean shutdown on SIGINT/SIGTERM.
+"""
+Process entry point shared by every node: init, spin, clean shutdown on SIGINT/SIGTERM.
 
 Node classes follow one convention so that both a console script and the in-process
 orchestrator can build them::
@@ -15,14 +16,14 @@ import signal
 import sys
 from typing import Callable, Sequence
 
-import rclpy
-import rclpy.signals
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.parameter import Parameter
-import rclpy.utilities
-
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.ros import params as hvs_params
+import rclpy
+import rclpy.clock
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.parameter import Parameter
+import rclpy.signals
+import rclpy.utilities
 
 EXIT_OK = 0
 EXIT_ERROR = 1
@@ -30,7 +31,8 @@ EXIT_INVALID_PARAMETER = 2
 
 
 def setup_node_params(node, specs, config_name: str) -> dict:
-    """Declare ``specs`` on ``node`` with defaults from ``config/<config_name>.yaml``.
+    """
+    Declare ``specs`` on ``node`` with defaults from ``config/<config_name>.yaml``.
 
     Also turns ``use_sim_time`` on unless it was given on the command line / params file.
     Returns the validated values; raises InvalidParameterError naming any bad parameter.
@@ -43,7 +45,8 @@ def setup_node_params(node, specs, config_name: str) -> dict:
 
 
 def run_node(factory: Callable[..., object], argv: Sequence[str] | None = None) -> int:
-    """Build a node with ``factory()`` (ROS args of ``argv`` apply), spin it, return an exit code.
+    """
+    Build a node with ``factory()`` (ROS args of ``argv`` apply), spin it, return an exit code.
 
     SIGINT and SIGTERM raise KeyboardInterrupt in the spin; ``node.on_shutdown()`` then runs while
     the context is still valid, so it can publish (e.g. a zero /cmd_vel).
@@ -82,3 +85,31 @@ def run_node(factory: Callable[..., object], argv: Sequence[str] | None = None) 
 
 def _raise_interrupt(signum, frame) -> None:
     raise KeyboardInterrupt(signal.Signals(signum).name)
+
+
+def make_ticker(node, on_tick: Callable[[float], None], period: float, tick_source: str,
+                upstream: Sequence[str] = (), ready_timeout: float = 0.05):
+    """
+    Return what drives ``on_tick(t)`` every ``period`` s: /clock ticks or a wall-clock timer.
+
+    ``tick_source='clock'`` (simulation, lockstep or real-time): a
+    :class:`~humanoid_vs_ros.ros.lockstep.LockstepParticipant`; ``upstream`` names nodes whose
+    ack for the same tick is awaited first (same-tick pipeline, at most ``ready_timeout`` wall
+    seconds). ``tick_source='timer'`` (real robot, no /clock): a steady wall timer.
+    """
+    from humanoid_vs_ros.ros.lockstep import LockstepParticipant
+    if tick_source == 'timer':
+        steady = rclpy.clock.Clock(clock_type=rclpy.clock.ClockType.STEADY_TIME)
+        return node.create_timer(period, lambda: on_tick(node.get_clock().now().nanoseconds
+                                                         * 1e-9), clock=steady)
+    names = [u for u in upstream if u]
+    holder = []
+
+    def ready(t: float) -> bool:
+        return all(holder[0].peer_acked(u, t) for u in names)
+
+    participant = LockstepParticipant(node, on_tick, period=period,
+                                      ready=ready if names else None,
+                                      ready_timeout=ready_timeout)
+    holder.append(participant)
+    return participant
