@@ -27,3 +27,4 @@ recorder:
       - /lockstep/ack:std_msgs/msg/Header
     out: ''                     # bag directory to create; '' = ./bag_<date>_<time> [path]
     flush_period: 0.5           # wall-clock period of commits to disk [s], range [0.01, 60]
+    status_period: 1.0          # wall-clock period of /recorder/status (received, flushed) [s], range [0.01, 60]

@@ -15,7 +15,7 @@ closes normally with everything received.
 ``name:type`` topics with raw (serialized CDR) subscriptions, so nothing is deserialized on
 the hot path, timestamps each message with the node clock (simulation time with
 ``use_sim_time``), and publishes ``diagnostic_msgs/DiagnosticStatus`` on ``/recorder/status``
-(values ``received`` and ``flushed``) after every flush.
+(values ``received`` and ``flushed``) every ``status_period`` seconds.
 """
 
 import importlib
@@ -165,6 +165,8 @@ SPECS = (
     ParamSpec('out', 'str', 'bag directory to create (must not exist; empty = ./bag_<time>)'),
     ParamSpec('flush_period', 'float', 'wall-clock period of commits to disk', 's',
               low=0.01, high=60.0),
+    ParamSpec('status_period', 'float', 'wall-clock period of /recorder/status', 's',
+              low=0.01, high=60.0),
 )
 
 
@@ -188,7 +190,9 @@ class RecorderNode(Node):
             for t, _ in topics]
         self._status = self.create_publisher(DiagnosticStatus, STATUS_TOPIC, 10)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._timer = self.create_timer(p['flush_period'], self._flush, clock=steady)
+        self._timer = self.create_timer(p['flush_period'], self.bag.flush, clock=steady)
+        self._status_timer = self.create_timer(p['status_period'], self._publish_status,
+                                               clock=steady)
         self.get_logger().info(f'recording {len(topics)} topics to {self.bag.path}')
 
     def _make_cb(self, topic: str):
@@ -196,8 +200,7 @@ class RecorderNode(Node):
             self.bag.write(topic, self.get_clock().now().nanoseconds, data)
         return cb
 
-    def _flush(self) -> None:
-        self.bag.flush()
+    def _publish_status(self) -> None:
         self._status.publish(DiagnosticStatus(
             level=DiagnosticStatus.OK, name=self.get_name(), message=str(self.bag.path),
             hardware_id='rosbag2',

@@ -1,0 +1,135 @@
+"""Lockstep barrier on a real rclpy graph: advances only after every ack, never hangs."""
+
+from builtin_interfaces.msg import Time
+from humanoid_vs_ros.ros.graph_env import isolate_this_process
+from humanoid_vs_ros.ros.lockstep import ACK_TOPIC, LOCKSTEP_QOS, LockstepClock
+from humanoid_vs_ros.ros.lockstep import LockstepParticipant, wait_until
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+import rclpy.utilities
+from std_msgs.msg import Header
+
+
+@pytest.fixture(scope='module')
+def domain():
+    res = isolate_this_process()
+    yield res.domain_id
+    res.release()
+
+
+@pytest.fixture
+def graph(domain):
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    ex = SingleThreadedExecutor(context=ctx)
+    nodes = []
+
+    def make(name):
+        node = rclpy.create_node(name, context=ctx)
+        nodes.append(node)
+        ex.add_node(node)
+        return node
+
+    yield make, ex
+    ex.shutdown()
+    for n in nodes:
+        n.destroy_node()
+    rclpy.utilities.try_shutdown(context=ctx)
+
+
+def _discovered(ex, pub, n=1, timeout=10.0):
+    assert wait_until(ex, lambda: pub.get_subscription_count() >= n, timeout)
+
+
+def test_barrier_waits_for_every_ack_and_ignores_wrong_stamps(graph):
+    make, ex = graph
+    master = make('master')
+    ticks = []
+    clock = LockstepClock(master, 0.01, lambda t: ticks.append(t) is None,
+                          participants=['p1', 'manual'], ack_timeout=30.0)
+    p1_ticks = []
+    LockstepParticipant(make('p1'), p1_ticks.append)
+    manual = make('manual')
+    ack = manual.create_publisher(Header, ACK_TOPIC, LOCKSTEP_QOS)
+    _discovered(ex, clock._pub, 1)  # p1
+    _discovered(ex, ack, 2)         # master and p1 (peer acks)
+    clock.start()
+    assert wait_until(ex, lambda: p1_ticks == [0.0], 5.0)
+    # p1 acked, 'manual' did not: the barrier must hold at tick 0.
+    wait_until(ex, lambda: False, 0.3)
+    assert clock.ticks == 1 and ticks == [0.0] and p1_ticks == [0.0]
+    # An ack for another time does not count.
+    ack.publish(Header(stamp=Time(sec=5), frame_id='manual'))
+    wait_until(ex, lambda: False, 0.2)
+    assert clock.ticks == 1 and clock.late_acks == 1
+    ack.publish(Header(stamp=Time(sec=0, nanosec=0), frame_id='manual'))
+    assert wait_until(ex, lambda: clock.ticks == 2, 5.0)
+    assert wait_until(ex, lambda: p1_ticks == [0.0, 0.01], 5.0)
+    wait_until(ex, lambda: False, 0.2)
+    assert clock.ticks == 2 and clock.timeouts == 0
+    clock.stop()
+
+
+def test_missing_participant_times_out_logs_and_proceeds(graph):
+    make, ex = graph
+    master = make('master2')
+    clock = LockstepClock(master, 0.01, lambda t: True, participants=['p', 'ghost'],
+                          ack_timeout=0.05, t_end=0.05)
+    seen = []
+    LockstepParticipant(make('p'), seen.append)
+    _discovered(ex, clock._pub, 1)
+    clock.start()
+    assert wait_until(ex, lambda: clock.finished, 10.0)
+    assert clock.ticks == 6                       # t = 0, 0.01, ..., 0.05
+    assert clock.timeouts == 6
+    assert all(missing == ('ghost',) for _, missing in clock.missing_log)
+    assert seen == pytest.approx([0.01 * k for k in range(6)])
+
+
+def test_lockstep_run_delivers_every_tick_once_in_order_with_decimation(graph):
+    make, ex = graph
+    master = make('master3')
+    n_ticks = 31
+    clock = LockstepClock(master, 0.01, lambda t: True, participants=['fast', 'slow'],
+                          ack_timeout=5.0, t_end=0.3)
+    fast, slow = [], []
+    pf = LockstepParticipant(make('fast'), fast.append)
+    ps = LockstepParticipant(make('slow'), slow.append, period=0.03)
+    _discovered(ex, clock._pub, 2)
+    clock.start()
+    assert wait_until(ex, lambda: clock.finished, 30.0)
+    assert clock.timeouts == 0 and clock.ticks == n_ticks
+    assert fast == pytest.approx([0.01 * k for k in range(n_ticks)])
+    assert slow == pytest.approx([0.03 * k for k in range(11)])
+    assert pf.ticks == n_ticks and ps.ticks == n_ticks  # every tick acknowledged
+
+
+def test_same_tick_pipeline_waits_for_upstream_ack(graph):
+    make, ex = graph
+    master = make('master4')
+    clock = LockstepClock(master, 0.01, lambda t: True, participants=['up', 'down'],
+                          ack_timeout=5.0, t_end=0.1)
+    order = []
+    LockstepParticipant(make('up'), lambda t: order.append(('up', t)))
+    holder = []
+    down = LockstepParticipant(make('down'), lambda t: order.append(('down', t)),
+                               ready=lambda t: holder[0].peer_acked('up', t), ready_timeout=5.0)
+    holder.append(down)
+    _discovered(ex, clock._pub, 2)
+    clock.start()
+    assert wait_until(ex, lambda: clock.finished, 30.0)
+    assert down.ready_timeouts == 0
+    for k in range(11):
+        assert order.index(('up', pytest.approx(0.01 * k))) < order.index(
+            ('down', pytest.approx(0.01 * k)))
+
+
+def test_realtime_mode_does_not_wait_for_acks(graph):
+    make, ex = graph
+    master = make('master5')
+    clock = LockstepClock(master, 0.01, lambda t: True, participants=['ghost'],
+                          mode='realtime', ack_timeout=100.0, t_end=0.05)
+    clock.start()
+    assert wait_until(ex, lambda: clock.finished, 10.0)
+    assert clock.ticks == 6 and clock.timeouts == 0
