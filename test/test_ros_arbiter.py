@@ -1,0 +1,161 @@
+"""Arbiter node on a real rclpy graph: law values, and zero /cmd_vel on NaN and stale input."""
+
+import math
+
+from geometry_msgs.msg import Twist, TwistStamped
+from humanoid_vs_ros.nodes.arbiter import ArbiterNode
+from humanoid_vs_ros.nodes.servo_controller import pack_task, ServoOutput
+from humanoid_vs_ros.ros import conversions as cv
+from humanoid_vs_ros.ros.graph_env import isolate_this_process
+from humanoid_vs_ros.ros.lockstep import LockstepClock, wait_until
+import numpy as np
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+import rclpy.utilities
+from std_msgs.msg import Float64MultiArray
+
+PERIOD = 0.01
+
+
+@pytest.fixture(scope='module')
+def domain():
+    res = isolate_this_process()
+    yield res.domain_id
+    res.release()
+
+
+class Rig:
+    """Clock master + foreign publisher node + arbiter under test, one executor."""
+
+    def __init__(self, domain, overrides, script, t_end):
+        self.ctx = rclpy.Context()
+        rclpy.init(context=self.ctx, domain_id=domain)
+        self.ex = SingleThreadedExecutor(context=self.ctx)
+        args = ['--ros-args'] + sum((['-p', o] for o in overrides), [])
+        self.arbiter = ArbiterNode(context=self.ctx, cli_args=args)
+        self.foreign = rclpy.create_node('foreign', context=self.ctx)
+        self.master = rclpy.create_node('master', context=self.ctx)
+        for n in (self.arbiter, self.foreign, self.master):
+            self.ex.add_node(n)
+        self.pub_task = self.foreign.create_publisher(Float64MultiArray, '/vs/task', 10)
+        self.pub_twist = self.foreign.create_publisher(TwistStamped, '/arbiter/twist_in', 10)
+        self.cmd = []
+        self.cam = {}
+        self.foreign.create_subscription(Twist, '/cmd_vel', self.cmd.append, 100)
+        self.foreign.create_subscription(
+            TwistStamped, '/vs/camera_twist',
+            lambda m: self.cam.setdefault(round(cv.time_to_sec(m.header.stamp), 6),
+                                          cv.twist_to_numpy(m.twist)), 100)
+        self.clock = LockstepClock(self.master, PERIOD, lambda t: script(self, t) is None,
+                                   participants=['arbiter'], ack_timeout=5.0, t_end=t_end)
+
+    def run(self):
+        for pub in (self.pub_task, self.pub_twist):
+            assert wait_until(self.ex, lambda: pub.get_subscription_count() > 0, 20.0)
+        assert wait_until(self.ex, lambda: self.clock._pub.get_subscription_count() > 0, 20.0)
+        self.clock.start()
+        assert wait_until(self.ex, lambda: self.clock.finished, 60.0)
+        wait_until(self.ex, lambda: False, 0.1)
+        assert self.clock.timeouts == 0
+
+    def close(self):
+        self.ex.shutdown()
+        for n in (self.arbiter, self.foreign, self.master):
+            n.destroy_node()
+        rclpy.utilities.try_shutdown(context=self.ctx)
+
+
+def _blocks(values):
+    """Return run-length blocks [(is_zero, count)] of a sequence of 6-vectors."""
+    out = []
+    for v in values:
+        z = bool(np.all(v == 0.0))
+        if out and out[-1][0] == z:
+            out[-1][1] += 1
+        else:
+            out.append([z, 1])
+    return [tuple(b) for b in out]
+
+
+def test_nan_twist_from_foreign_publisher_zeroes_cmd_vel(domain):
+    v_ok = np.array([0.05, -0.02, 0.0, 0.0, 0.0, 0.1])
+
+    def script(rig, t):
+        k = round(t / PERIOD)
+        if k < 10 or k >= 15:
+            rig.pub_twist.publish(cv.numpy_to_twist_stamped(v_ok, t, 'base_link'))
+        elif k == 10:
+            bad = cv.numpy_to_twist_stamped(v_ok, t, 'base_link')
+            bad.twist.linear.x = math.nan
+            rig.pub_twist.publish(bad)
+
+    rig = Rig(domain, ['law:=external', 'stale_timeout:=0.5'], script, t_end=0.2)
+    try:
+        rig.run()
+        cmds = [cv.twist_to_numpy(m) for m in rig.cmd]
+        assert all(np.all(np.isfinite(c)) for c in cmds)
+        blocks = _blocks(cmds)
+        # moving, then zero from the NaN on (immediate + per tick), then moving again.
+        assert [z for z, _ in blocks] == [False, True, False]
+        assert blocks[0][1] == 10                  # one command per valid tick before the NaN
+        for c in cmds:
+            if not np.all(c == 0):
+                np.testing.assert_allclose(c, [0.05, -0.02, 0, 0, 0, 0.1])
+        # the tick at which the NaN arrived already commands zero (within one control period)
+        assert np.all(rig.cam[0.1] == 0.0)
+        assert all(np.all(rig.cam[round(0.01 * k, 6)] == 0.0) for k in range(10, 15))
+    finally:
+        rig.close()
+
+
+def test_tbg_law_values_then_zero_on_nan_task_and_on_stale_task(domain):
+    e = np.array([0.4, -0.1, 0.3, 0.02, -0.05, 0.1])
+    task = pack_task(ServoOutput(e=e, L_hat=np.eye(6), M=np.eye(6), decomposition=None))
+    nan_task = pack_task(ServoOutput(e=e, L_hat=np.eye(6), M=np.eye(6), decomposition=None))
+    nan_task.data[3] = math.nan
+
+    def script(rig, t):
+        k = round(t / PERIOD)
+        if k < 20 or 25 <= k < 30:
+            rig.pub_task.publish(task)
+        elif k == 20:
+            rig.pub_task.publish(nan_task)
+
+    stale = 0.05
+    rig = Rig(domain, ['law:=tbg', f'stale_timeout:={stale}', 'tbg_duration:=2.0',
+                       'max_linear:=1.0', 'max_angular:=5.0', 'obstacle_mode:=none'],
+              script, t_end=0.5)
+    try:
+        rig.run()
+        t0 = None
+        for k in range(20):
+            t = round(0.01 * k, 6)
+            nu = rig.cam[t]
+            if np.all(nu == 0):
+                continue
+            t0 = t if t0 is None else t0
+            # Independent TBG gain (22)-(23) with t0 = activation, tf = t0 + 2 s.
+            s = (t - t0) / 2.0
+            h = 0.5 * (1 - math.cos(math.pi * s))
+            h_dot = 0.5 * math.pi / 2.0 * math.sin(math.pi * s)
+            lam = 0.01 + h_dot / (1 - h + 0.001)
+            # eye-in-hand (24): nu_m = -lambda L^-1 e, /cmd_vel keeps (v_x, v_y, w_z) (eq. 4).
+            np.testing.assert_allclose(nu, -lam * e, rtol=1e-9, atol=1e-12)
+        assert t0 is not None and t0 <= 0.02
+        assert np.all(rig.cam[0.2] == 0.0)         # NaN task: zero at that very tick
+        # task resumes at k = 25..29, then stops: zero once older than stale_timeout.
+        assert not np.all(rig.cam[0.25] == 0.0)
+        last = 0.29
+        for k in range(30, 51):
+            t = round(0.01 * k, 6)
+            if t > last + stale + PERIOD + 1e-9:
+                assert np.all(rig.cam[t] == 0.0), t
+            if t < last + stale - PERIOD - 1e-9:
+                assert not np.all(rig.cam[t] == 0.0), t
+        cmds = [cv.twist_to_numpy(m) for m in rig.cmd]
+        assert np.all(cmds[-1] == 0.0) and all(np.all(np.isfinite(c)) for c in cmds)
+        for c in cmds:                             # only v_x, v_y, w_z are ever commanded
+            assert c[2] == 0.0 and c[3] == 0.0 and c[4] == 0.0
+    finally:
+        rig.close()
