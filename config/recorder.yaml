@@ -16,6 +16,9 @@ recorder:
       - /vs/twist_transform:std_msgs/msg/Float64MultiArray
       - /vs/camera_twist:geometry_msgs/msg/TwistStamped
       - /vs/status:diagnostic_msgs/msg/DiagnosticStatus
+      - /vs/task:std_msgs/msg/Float64MultiArray
+      - /vs/arbiter_status:diagnostic_msgs/msg/DiagnosticStatus
+      - /arbiter/twist_in:geometry_msgs/msg/TwistStamped
       - /cmd_vel:geometry_msgs/msg/Twist
       - /obstacle:geometry_msgs/msg/PointStamped
       - /wpg/com:geometry_msgs/msg/PointStamped

@@ -1,4 +1,4 @@
-"""Crash-safe recorder: the bag is readable after SIGINT and SIGKILL with every message up to then."""
+"""Crash-safe recorder: the bag is readable after SIGINT and SIGKILL, with every message."""
 
 import os
 from pathlib import Path

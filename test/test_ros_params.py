@@ -1,4 +1,4 @@
-"""Parameters: YAML defaults parsed as data, descriptors, start-up validation naming the parameter."""
+"""Parameters: YAML defaults parsed as data, descriptors, start-up validation."""
 
 from pathlib import Path
 

@@ -39,7 +39,11 @@ from std_msgs.msg import Float64MultiArray
 
 
 def saturate(nu_m: np.ndarray, max_linear: float, max_angular: float) -> np.ndarray:
-    """Return nu_m (6,) scaled by one factor <= 1 so |(v_x, v_y)| <= max_linear, |w_z| <= max_ang."""
+    """
+    Return nu_m (6,) scaled by one factor k <= 1 so that the limits hold.
+
+    |(v_x, v_y)| <= max_linear (m/s) and |w_z| <= max_angular (rad/s); the direction is kept.
+    """
     lin = float(np.hypot(nu_m[0], nu_m[1]))
     ang = abs(float(nu_m[5]))
     k = min(1.0, max_linear / lin if lin > 0 else 1.0, max_angular / ang if ang > 0 else 1.0)

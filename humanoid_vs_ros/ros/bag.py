@@ -213,6 +213,9 @@ class RecorderNode(Node):
         self.get_logger().info(f'bag closed: {self.bag.path} ({self.bag.received} messages)')
 
 
+NODE = RecorderNode
+
+
 def main(argv=None) -> int:
     """Console script ``hvs-recorder``."""
     return run_node(RecorderNode, argv)

@@ -108,6 +108,11 @@ class LockstepClock:
         """Time of the current tick in seconds (None before start)."""
         return None if self._current_ns is None else self._current_ns * 1e-9
 
+    def missing_peers(self, extra: Iterable[str] = ()) -> list[str]:
+        """Return participants (and ``extra`` nodes) not yet subscribed to ``/clock``."""
+        subs = {i.node_name for i in self._node.get_subscriptions_info_by_topic(CLOCK_TOPIC)}
+        return sorted((set(self.participants) | set(extra)) - subs)
+
     def start(self) -> None:
         """Publish the first tick and start pacing."""
         self._running = True

@@ -27,6 +27,7 @@ from humanoid_vs_ros.errors import InvalidParameterError
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rcl_interfaces.msg import ParameterType
 import rclpy.exceptions
+from rclpy.parameter import Parameter
 import yaml
 
 PACKAGE = 'humanoid_vs_ros'
@@ -248,9 +249,17 @@ def declare_parameters(node, specs: tuple[ParamSpec, ...],
     where = f'{node.get_name()}.'
     out = {}
     for spec in specs:
+        default = defaults.get(spec.name)
+        typed_empty = isinstance(default, list) and not default
+        if typed_empty:
+            # An empty list has no ROS type; declare it statically typed and uninitialised.
+            default = Parameter.Type.STRING_ARRAY if spec.kind == 'str_list' else \
+                Parameter.Type.DOUBLE_ARRAY
         try:
-            param = node.declare_parameter(spec.name, defaults.get(spec.name),
-                                           spec.descriptor())
+            param = node.declare_parameter(spec.name, default, spec.descriptor())
+            if typed_empty and param.type_ == Parameter.Type.NOT_SET:
+                out[spec.name] = []
+                continue
         except (rclpy.exceptions.InvalidParameterTypeException,
                 rclpy.exceptions.InvalidParameterValueException,
                 rclpy.exceptions.ParameterUninitializedException) as exc:

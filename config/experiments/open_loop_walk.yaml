@@ -1,0 +1,41 @@
+# ---------------------------------------------------------------------------------------------
+# Experiment files for hvs-experiment (this one doubles as the README of the format).
+#
+#   hvs-experiment open_loop_walk [--out DIR] [--in-process]     # run it
+#   hvs-experiment --list                                        # list config/experiments/*.yaml
+#
+# "experiment": run settings (all optional, defaults shown in comments).
+# "nodes": one entry per node; the key is the ROS node name (and the name in logs/params files).
+#   entry:    name in humanoid_vs_ros.experiment.REGISTRY (default: the key). Known entries:
+#             clock, sim_bridge, walking_generator, tracker, obstacle_detector,
+#             servo_controller, arbiter, twist_source. Anything else: give "module:" (a Python
+#             module with NODE, SPECS and main) and "role:" (clock_master | participant | passive).
+#   params:   overrides of config/<entry>.yaml (validated before anything starts; an invalid
+#             value stops here with a message naming the node, parameter and valid range).
+#   required: if true (default) the run stops when this node dies; the robot is stopped anyway.
+#   restart:  how many times hvs-experiment restarts the node if it dies (default 0).
+# Exactly one clock master (clock, or sim_bridge once it exists). hvs-experiment adds the
+# recorder itself (config/recorder.yaml topics + "record"), fills the clock master's
+# "participants" with every participant node, and writes DIR/bag, DIR/metrics.json,
+# DIR/params/<node>.yaml, DIR/logs/<node>.log and DIR/graph.json (domain id, pids).
+# ---------------------------------------------------------------------------------------------
+experiment:
+  description: open-loop walk command through the arbiter (no simulator; graph smoke test)
+  mode: lockstep            # lockstep | realtime [-]
+  tick_period: 0.01         # simulation time per tick [s]
+  duration: 3.0             # simulation-time limit [s]
+  wall_timeout: 120.0       # wall-time limit [s]
+  ack_timeout: 1.0          # lockstep: wall time before a missing ack is logged and skipped [s]
+  convergence_ratio: 0.02   # converged when ||e|| <= ratio * ||e(t0)|| [-]
+  convergence_hold: 0.0     # ... for this long (sim time) stops the run early; 0 = never [s]
+  record: []                # extra topics to record, "/name:package/msg/Type" [-]
+nodes:
+  clock:
+    entry: clock
+  twist_source:
+    params:
+      twist: [0.05, 0.0, 0.0, 0.0, 0.0, 0.1]   # [m/s, rad/s]
+  arbiter:
+    params:
+      law: external         # take the robot twist from /arbiter/twist_in
+      stale_timeout: 0.05   # [s]
