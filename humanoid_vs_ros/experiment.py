@@ -239,7 +239,8 @@ class _Monitor:
         if self.e0 > 0 and n <= self.settings['convergence_ratio'] * self.e0:
             if self.below_since is None:
                 self.below_since = self.sim_time
-            elif hold > 0 and self.sim_time is not None and self.sim_time - self.below_since >= hold:
+            elif (hold > 0 and self.sim_time is not None
+                  and self.sim_time - self.below_since >= hold):
                 self.converged_at = self.converged_at or self.sim_time
         else:
             self.below_since = None
@@ -390,8 +391,9 @@ class Orchestrator:
             for n in self.nodes:
                 if self.in_process:
                     module = _node_module(n)
-                    node = module.NODE(context=context, name=n.name, cli_args=[
-                        '--ros-args', '--params-file', str(self.out / 'params' / f'{n.name}.yaml')])
+                    pfile = str(self.out / 'params' / f'{n.name}.yaml')
+                    node = module.NODE(context=context, name=n.name,
+                                       cli_args=['--ros-args', '--params-file', pfile])
                     inproc_nodes.append(node)
                     self.executor.add_node(node)
                 else:
@@ -465,8 +467,12 @@ class Orchestrator:
             self._say('waiting for /clock ...')
             return
         rtf = (m.sim_time / (now - m.first_tick_wall)) if now > m.first_tick_wall else 0.0
-        e = ('-' if m.e_norm is None else
-             f'{m.e_norm:.4g} ({100 * m.e_norm / m.e0:.1f} % of e0)' if m.e0 else f'{m.e_norm:.4g}')
+        if m.e_norm is None:
+            e = '-'
+        elif m.e0:
+            e = f'{m.e_norm:.4g} ({100 * m.e_norm / m.e0:.1f} % of e0)'
+        else:
+            e = f'{m.e_norm:.4g}'
         alive = (len(self.nodes) if self.in_process
                  else sum(p.poll() is None for p in self.procs.values()))
         self._say(f't_sim={m.sim_time:7.2f}/{self.spec.settings["duration"]:g} s  |e|={e}  '
