@@ -3,10 +3,11 @@ Clock master without a simulator: ``/clock`` ticks in lockstep or real time (hvs
 
 Any node that owns the simulation clock follows the same contract, so the MuJoCo sim bridge can
 replace this node in an experiment: it declares ``lockstep_mode``, ``tick_period``,
-``participants``, ``wait_for``, ``ack_timeout``, ``start_timeout`` and ``t_end`` (the orchestrator
-fills ``participants`` and ``wait_for``), owns a
+``participants``, ``wait_for``, ``ack_timeout``, ``start_timeout`` and ``t_end`` (the
+orchestrator fills ``participants`` and ``wait_for``), owns a
 :class:`~humanoid_vs_ros.ros.lockstep.LockstepClock` and starts ticking once every participant
-and ``wait_for`` node subscribes to ``/clock`` (or after ``start_timeout``, logging the missing ones). This node's ``on_tick`` does nothing else.
+and ``wait_for`` node subscribes to ``/clock`` (or after ``start_timeout``, logging the missing
+ones). This node's ``on_tick`` does nothing else.
 """
 
 from humanoid_vs_ros.ros.lockstep import LockstepClock
