@@ -73,6 +73,12 @@ setup(
         'console_scripts': [
             'hvs-demo = humanoid_vs_ros.demo:main',
             'hvs-bench = humanoid_vs_ros.bench:main',
+            'hvs-experiment = humanoid_vs_ros.experiment:main',
+            'hvs-recorder = humanoid_vs_ros.ros.bag:main',
+            'hvs-clock = humanoid_vs_ros.nodes.clock:main',
+            'hvs-servo-controller = humanoid_vs_ros.nodes.servo_controller:main',
+            'hvs-arbiter = humanoid_vs_ros.nodes.arbiter:main',
+            'hvs-twist-source = humanoid_vs_ros.nodes.twist_source:main',
         ],
     },
 )

@@ -437,14 +437,17 @@ class Orchestrator:
             wall_end = self._wall_end = time.monotonic()
             self.monitor.stop_robot()
             if self.in_process:
-                for node in inproc_nodes:
-                    hook = getattr(node, 'on_shutdown', None)
-                    if hook is not None:
-                        try:
-                            hook()
-                        except Exception as exc:  # noqa: B902 - shutdown must complete
-                            self._say(f'{node.get_name()} on_shutdown failed: {exc!r}')
-                for node in inproc_nodes:
+                # clock master first (no more ticks), then the others, the recorder last after
+                # the final zero commands have reached it.
+                roles = {n.name: n.role for n in self.nodes}
+                order = sorted(inproc_nodes, key=lambda nd: {'clock_master': 0, 'recorder': 2}
+                               .get(roles.get(nd.get_name()), 1))
+                for node in order:
+                    if roles.get(node.get_name()) == 'recorder':
+                        for _ in range(3):
+                            self.monitor.stop_robot()
+                            self._spin(0.05)
+                    self._shutdown_hook(node)
                     self.executor.remove_node(node)
                     node.destroy_node()
             else:
@@ -460,6 +463,14 @@ class Orchestrator:
         if metrics.get('bag_error'):
             self._say(f'bag could not be read: {metrics["bag_error"]}')
         return code
+
+    def _shutdown_hook(self, node) -> None:
+        hook = getattr(node, 'on_shutdown', None)
+        if hook is not None:
+            try:
+                hook()
+            except Exception as exc:  # noqa: B902 - shutdown must complete
+                self._say(f'{node.get_name()} on_shutdown failed: {exc!r}')
 
     def _progress(self, now: float) -> None:
         m = self.monitor

@@ -16,6 +16,9 @@ from humanoid_vs_ros.ros.runner import run_node, setup_node_params
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
+#: Wall seconds waited after every awaited node is on /clock, before the first tick.
+SETTLE_TIME = 0.5
+
 SPECS = (
     ParamSpec('lockstep_mode', 'str', 'clock mode', choices=('lockstep', 'realtime')),
     ParamSpec('tick_period', 'float', 'simulation time between ticks', 's', low=0.0, high=1.0,
@@ -46,12 +49,20 @@ class ClockNode(Node):
         self._wait_for = [x for x in p['wait_for'] if x]
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._t_wait = self._steady.now().nanoseconds
+        self._settled_at = None
         self._start_timer = self.create_timer(0.05, self._try_start, clock=self._steady)
 
     def _try_start(self) -> None:
         missing = self.clock.missing_peers(self._wait_for)
-        waited = (self._steady.now().nanoseconds - self._t_wait) * 1e-9
+        now = self._steady.now().nanoseconds
+        waited = (now - self._t_wait) * 1e-9
         if missing and waited < self.p['start_timeout']:
+            return
+        # Discovery is asynchronous: give the other endpoints (e.g. the recorder's) time to
+        # match as well before the first tick.
+        if self._settled_at is None:
+            self._settled_at = now
+        if (now - self._settled_at) * 1e-9 < SETTLE_TIME:
             return
         self._start_timer.cancel()
         if missing:
@@ -60,6 +71,11 @@ class ClockNode(Node):
             f'clock starts ({self.p["lockstep_mode"]}, {self.p["tick_period"]:g} s ticks, '
             f'participants {sorted(self.clock.participants)})')
         self.clock.start()
+
+    def on_shutdown(self) -> None:
+        """Stop ticking."""
+        self._start_timer.cancel()
+        self.clock.stop()
 
 
 NODE = ClockNode

@@ -185,9 +185,12 @@ class RecorderNode(Node):
         out = p['out'] or f'bag_{time.strftime("%Y%m%d_%H%M%S")}'
         classes = {t: message_class(m) for t, m in topics}
         self.bag = CrashSafeBagWriter(out, topics)
+        # /clock last: clock masters wait for the recorder on /clock, so by then every other
+        # subscription of the recorder exists.
+        order = sorted(topics, key=lambda tm: tm[0] == '/clock')
         self._subs = [
             self.create_subscription(classes[t], t, self._make_cb(t), RECORD_QOS, raw=True)
-            for t, _ in topics]
+            for t, _ in order]
         self._status = self.create_publisher(DiagnosticStatus, STATUS_TOPIC, 10)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._timer = self.create_timer(p['flush_period'], self.bag.flush, clock=steady)

@@ -1,0 +1,164 @@
+"""Orchestrator: config validation, a killed node stops the robot and is reported, Ctrl-C."""
+
+import json
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import time
+
+from geometry_msgs.msg import Twist
+from humanoid_vs_ros import experiment as hx
+from humanoid_vs_ros.errors import InvalidParameterError
+from humanoid_vs_ros.ros.graph_env import isolate_this_process
+from humanoid_vs_ros.ros.lockstep import wait_until
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+import rclpy.utilities
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import get_typestore, Stores
+from rosgraph_msgs.msg import Clock
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _write(tmp_path, nodes, **settings):
+    exp = {'experiment': {'description': 'test', 'duration': 1000.0, 'wall_timeout': 90.0,
+                          **settings}, 'nodes': nodes}
+    path = tmp_path / 'exp.yaml'
+    path.write_text(yaml.safe_dump(exp))
+    return path
+
+
+WALK = {'clock': {'entry': 'clock'},
+        'twist_source': {'params': {'twist': [0.05, 0.0, 0.0, 0.0, 0.0, 0.1]}},
+        'arbiter': {'params': {'law': 'external', 'stale_timeout': 0.05}}}
+
+
+def test_invalid_experiments_fail_before_starting_naming_the_problem(tmp_path):
+    bad = dict(WALK, arbiter={'params': {'law': 'external', 'security_distance': -2.0}})
+    spec = hx.load_experiment(_write(tmp_path, bad))
+    with pytest.raises(InvalidParameterError, match=r"'arbiter\.security_distance'.*valid"):
+        hx.prepare(spec, tmp_path / 'o1')
+    with pytest.raises(InvalidParameterError, match='unknown entry'):
+        hx.load_experiment(_write(tmp_path, dict(WALK, x={'entry': 'nope'})))
+    with pytest.raises(InvalidParameterError, match="'experiment.duration'"):
+        hx.load_experiment(_write(tmp_path, WALK, duration=-1.0))
+    with pytest.raises(InvalidParameterError, match='exactly one clock master'):
+        hx.load_experiment(_write(tmp_path, {'arbiter': {}}))
+    spec = hx.load_experiment(_write(tmp_path, {'sim_bridge': {}, 'arbiter': {}}))
+    with pytest.raises(InvalidParameterError, match='not available in this build'):
+        hx.prepare(spec, tmp_path / 'o2')
+    # every packaged experiment parses
+    names = [n for n, _ in hx.list_experiments()]
+    assert 'open_loop_walk' in names
+    for n in names:
+        hx.load_experiment(hx.resolve(n))
+
+
+@pytest.fixture(scope='module')
+def isolated():
+    res = isolate_this_process()
+    yield
+    res.release()
+
+
+class Observer:
+    """A node in the orchestrator's domain watching /cmd_vel and /clock."""
+
+    def __init__(self, domain_id):
+        self.ctx = rclpy.Context()
+        rclpy.init(context=self.ctx, domain_id=domain_id)
+        self.node = rclpy.create_node('observer', context=self.ctx)
+        self.ex = SingleThreadedExecutor(context=self.ctx)
+        self.ex.add_node(self.node)
+        self.cmd = []
+        self.t = None
+        self.node.create_subscription(Twist, '/cmd_vel', lambda m: self.cmd.append(
+            (m.linear.x, m.linear.y, m.angular.z)), 1000)
+        self.node.create_subscription(Clock, '/clock', self._clock, 10)
+
+    def _clock(self, m):
+        self.t = m.clock.sec + m.clock.nanosec * 1e-9
+
+    def close(self):
+        self.ex.shutdown()
+        self.node.destroy_node()
+        rclpy.utilities.try_shutdown(context=self.ctx)
+
+
+def _start(path, out, *extra):
+    return subprocess.Popen([sys.executable, '-m', 'humanoid_vs_ros.experiment', str(path),
+                             '--out', str(out), *extra], cwd=ROOT, env=dict(os.environ),
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def _graph(out, proc, timeout=60.0):
+    end = time.monotonic() + timeout
+    while not (out / 'graph.json').exists():
+        assert proc.poll() is None, proc.stdout.read()
+        assert time.monotonic() < end
+        time.sleep(0.1)
+    time.sleep(0.1)
+    return json.loads((out / 'graph.json').read_text())
+
+
+def _bag_cmds(out):
+    with AnyReader([out / 'bag'], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as r:
+        conns = [c for c in r.connections if c.topic == '/cmd_vel']
+        return [r.deserialize(raw, c.msgtype).linear.x for c, _, raw in r.messages(conns)]
+
+
+def test_killed_node_is_reported_and_cmd_vel_goes_to_zero(isolated, tmp_path):
+    out = tmp_path / 'run'
+    proc = _start(_write(tmp_path, WALK), out)
+    obs = None
+    try:
+        graph = _graph(out, proc)
+        obs = Observer(graph['domain_id'])
+        assert wait_until(obs.ex, lambda: sum(c[0] == 0.05 for c in obs.cmd) >= 20, 60.0)
+        os.kill(graph['pids']['arbiter'], signal.SIGKILL)
+        text, _ = proc.communicate(timeout=60)
+        assert proc.returncode == hx.EXIT_NODE_DIED, text
+        assert "node 'arbiter' died (killed by SIGKILL)" in text
+        wait_until(obs.ex, lambda: False, 0.3)
+        last_moving = max(i for i, c in enumerate(obs.cmd) if c != (0.0, 0.0, 0.0))
+        assert obs.cmd[-1] == (0.0, 0.0, 0.0) and len(obs.cmd) > last_moving + 1
+    finally:
+        proc.kill()
+        if obs is not None:
+            obs.close()
+    metrics = json.loads((out / 'metrics.json').read_text())
+    assert metrics['status'] == 'node_died'
+    assert metrics['node_failures'][0]['node'] == 'arbiter'
+    assert metrics['node_failures'][0]['reason'] == 'killed by SIGKILL'
+    assert metrics['last_cmd_vel'] == [0.0, 0.0, 0.0]
+    cmds = _bag_cmds(out)
+    assert 0.05 in cmds and cmds[-1] == 0.0
+
+
+def test_in_process_run_stops_cleanly_on_ctrl_c_with_a_readable_bag(isolated, tmp_path):
+    out = tmp_path / 'run2'
+    proc = _start(_write(tmp_path, WALK), out, '--in-process')
+    obs = None
+    try:
+        graph = _graph(out, proc)
+        assert graph['pids'] == {}
+        obs = Observer(graph['domain_id'])
+        assert wait_until(obs.ex, lambda: obs.t is not None and obs.t >= 0.5, 60.0)
+        proc.send_signal(signal.SIGINT)
+        text, _ = proc.communicate(timeout=60)
+        assert proc.returncode == hx.EXIT_INTERRUPTED, text
+    finally:
+        proc.kill()
+        if obs is not None:
+            obs.close()
+    metrics = json.loads((out / 'metrics.json').read_text())
+    assert metrics['status'] == 'interrupted' and metrics['node_failures'] == []
+    assert metrics['sim_time_s'] >= 0.5
+    cmds = _bag_cmds(out)
+    assert cmds.count(0.05) >= 40 and cmds[-1] == 0.0
+    assert metrics['cmd_vel_count'] == len(cmds)
