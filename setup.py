@@ -79,6 +79,7 @@ setup(
             'hvs-servo-controller = humanoid_vs_ros.nodes.servo_controller:main',
             'hvs-arbiter = humanoid_vs_ros.nodes.arbiter:main',
             'hvs-twist-source = humanoid_vs_ros.nodes.twist_source:main',
+            'hvs-figures = humanoid_vs_ros.figures:main',
         ],
     },
 )

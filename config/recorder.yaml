@@ -28,6 +28,9 @@ recorder:
       - /ground_truth/odom:nav_msgs/msg/Odometry
       - /ground_truth/target:geometry_msgs/msg/PoseStamped
       - /lockstep/ack:std_msgs/msg/Header
+      - /experiment/config:std_msgs/msg/String
+      - /wpg/support_foot:geometry_msgs/msg/PointStamped
+      - /ground_truth/obstacles:geometry_msgs/msg/PoseArray
     out: ''                     # bag directory to create; '' = ./bag_<date>_<time> [path]
     flush_period: 0.5           # wall-clock period of commits to disk [s], range [0.01, 60]
     status_period: 1.0          # wall-clock period of /recorder/status (received, flushed) [s], range [0.01, 60]

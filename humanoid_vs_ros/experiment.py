@@ -126,7 +126,11 @@ def load_experiment(path: Path) -> ExperimentSpec:
                                     f'"experiment" settings)')
     settings = dict(_EXPERIMENT_DEFAULTS)
     settings.update(data.get('experiment') or {})
+    scene = settings.pop('scene', None) or {}
+    if not isinstance(scene, dict):
+        raise InvalidParameterError(f'{path}: experiment.scene must be a mapping')
     settings = hvs_params.validate_params(_EXPERIMENT_SPECS, settings, 'experiment')
+    settings['scene'] = scene
     nodes = []
     for name, entry in data['nodes'].items():
         entry = entry or {}
@@ -205,9 +209,12 @@ class _Monitor:
         from geometry_msgs.msg import Twist
         import rclpy
         from rosgraph_msgs.msg import Clock
-        from std_msgs.msg import Float64MultiArray
+        from diagnostic_msgs.msg import DiagnosticStatus
+        from std_msgs.msg import Float64MultiArray, String
         from humanoid_vs_ros.ros.lockstep import LOCKSTEP_QOS
         self._twist = Twist
+        self._string = String
+        self.tbg_t0 = None
         self.node = rclpy.create_node(MONITOR_NAME, context=context)
         self.settings = settings
         self.sim_time = None
@@ -219,6 +226,17 @@ class _Monitor:
         self.cmd_pub = self.node.create_publisher(Twist, '/cmd_vel', 10)
         self.node.create_subscription(Clock, '/clock', self._on_clock, LOCKSTEP_QOS)
         self.node.create_subscription(Float64MultiArray, '/vs/task_error', self._on_e, 10)
+        self.node.create_subscription(DiagnosticStatus, '/vs/arbiter_status', self._on_arb, 10)
+        self.config_pub = self.node.create_publisher(String, '/experiment/config', 10)
+
+    def _on_arb(self, msg) -> None:
+        law = {kv.key: kv.value for kv in msg.values}.get('law')
+        if self.tbg_t0 is None and law and law != 'stopped':
+            self.tbg_t0 = self.sim_time
+
+    def publish_config(self, config: dict) -> None:
+        """Publish the run configuration as YAML on /experiment/config (recorded in the bag)."""
+        self.config_pub.publish(self._string(data=yaml.safe_dump(config, sort_keys=False)))
 
     def _on_clock(self, msg) -> None:
         self.sim_time = msg.clock.sec + msg.clock.nanosec * 1e-9
@@ -403,6 +421,7 @@ class Orchestrator:
                 'pids': {k: p.pid for k, p in self.procs.items()},
                 'nodes': [n.name for n in self.nodes]}, indent=1))
             last_print = 0.0
+            config_sent = False
             while True:
                 try:
                     self.executor.spin_once(timeout_sec=0.02)
@@ -422,6 +441,9 @@ class Orchestrator:
                     status, reason, code = 'interrupted', 'Ctrl-C', EXIT_INTERRUPTED
                     break
                 t = self.monitor.sim_time
+                if t is not None and not config_sent:
+                    self.monitor.publish_config(self._run_config())
+                    config_sent = True
                 if t is not None and t >= s['duration'] - 1e-9:
                     break
                 if self.monitor.converged_at is not None:
@@ -436,6 +458,7 @@ class Orchestrator:
         finally:
             wall_end = self._wall_end = time.monotonic()
             self.monitor.stop_robot()
+            self.monitor.publish_config(self._run_config())
             if self.in_process:
                 # clock master first (no more ticks), then the others, the recorder last after
                 # the final zero commands have reached it.
@@ -464,6 +487,31 @@ class Orchestrator:
             self._say(f'bag could not be read: {metrics["bag_error"]}')
         return code
 
+    def _arbiter_params(self) -> dict:
+        arb = next((n for n in self.nodes if n.module.endswith('.arbiter')), None)
+        if arb is None:
+            return {}
+        defaults = hvs_params.load_yaml_params(hvs_params.find_config('arbiter.yaml'),
+                                               'arbiter')
+        return {**defaults, **hvs_params.load_yaml_params(
+            self.out / 'params' / f'{arb.name}.yaml', arb.name)}
+
+    def _run_config(self) -> dict:
+        """Return the run configuration recorded on /experiment/config (read by hvs-figures)."""
+        arb = self._arbiter_params()
+        config = {'experiment': self.spec.name,
+                  'settings': {k: v for k, v in self.spec.settings.items() if k != 'scene'},
+                  'nodes': {n.name: {'module': n.module, 'role': n.role, 'params': n.params}
+                            for n in self.nodes}}
+        config.update(self.spec.settings.get('scene') or {})
+        if arb:
+            config['security_distance'] = arb.get('security_distance')
+            t0 = self.monitor.tbg_t0
+            if t0 is not None and arb.get('law') == 'tbg':
+                config['tbg'] = {'t0': t0, 'tf': t0 + arb['tbg_duration'],
+                                 'delta': arb.get('tbg_delta'), 'lambda0': arb.get('tbg_lambda0')}
+        return config
+
     def _shutdown_hook(self, node) -> None:
         hook = getattr(node, 'on_shutdown', None)
         if hook is not None:
@@ -490,31 +538,32 @@ class Orchestrator:
                   f'RTF={rtf:.2f}  nodes alive {alive}/{len(self.nodes)}')
 
     def _metrics(self, status: str, reason: str, wall: float) -> dict:
-        arb = next((n for n in self.nodes if n.module.endswith('.arbiter')), None)
-        arb_p = {}
-        if arb is not None:
-            arb_p = hvs_params.load_yaml_params(self.out / 'params' / f'{arb.name}.yaml',
-                                                arb.name)
-            defaults = hvs_params.load_yaml_params(hvs_params.find_config('arbiter.yaml'),
-                                                   'arbiter')
-            arb_p = {**defaults, **arb_p}
+        """Write metrics.json: the core's run metrics (with ground truth) and graph stats."""
+        arb = self._arbiter_params()
         metrics: dict[str, Any] = {'experiment': self.spec.name, 'status': status,
                                    'reason': reason, 'node_failures': self.failures,
                                    'restarts': self.restarts}
+        t_first = self.monitor.first_tick_wall
+        run_wall = (self._wall_end - t_first) if t_first else None
         try:
             metrics.update(compute_metrics(
-                self.out / 'bag', tbg_duration=arb_p.get('tbg_duration'),
-                security_distance=arb_p.get('security_distance'),
+                self.out / 'bag',
+                tbg_duration=arb.get('tbg_duration') if arb.get('law') == 'tbg' else None,
+                security_distance=arb.get('security_distance'),
                 convergence_ratio=self.spec.settings['convergence_ratio']))
+            from humanoid_vs_ros import metrics as run_metrics
+            from humanoid_vs_ros.record import load_bag
+            rec = load_bag(self.out / 'bag')
+            if rec.has('/ground_truth/odom'):
+                metrics.update(run_metrics.compute_metrics(rec, wall_time_s=run_wall or 0.0))
         except Exception as exc:  # noqa: B902 - report instead of losing the run
             metrics['bag_error'] = repr(exc)
         sim = metrics.get('sim_time_s') or self.monitor.sim_time
-        t_first = self.monitor.first_tick_wall
         metrics['wall_time_s'] = wall
-        run_wall = (self._wall_end - t_first) if t_first else None
         metrics['real_time_factor'] = (sim / run_wall) if sim and run_wall else None
-        (self.out / 'metrics.json').write_text(json.dumps(metrics, indent=1, default=str))
-        return metrics
+        clean = {k: (None if isinstance(v, float) and v != v else v) for k, v in metrics.items()}
+        (self.out / 'metrics.json').write_text(json.dumps(clean, indent=1, default=str))
+        return clean
 
 
 def _node_of_traceback(exc: BaseException) -> str:

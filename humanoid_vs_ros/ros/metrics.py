@@ -11,7 +11,8 @@ Definitions (decisions where issue 6 leaves room):
 * convergence time: first time after which ``||e||`` of ``/vs/task_error`` stays below
   ``convergence_ratio`` (2 %) of the first non-empty ``||e||`` until the end of the bag; an
   empty task (target lost) counts as not converged.
-* TBG t0: first ``/vs/arbiter_status`` whose law is not ``stopped``; tf = t0 + ``tbg_duration``.
+* TBG t0: first ``/vs/arbiter_status`` whose law is not ``stopped``; tf = t0 + ``tbg_duration``
+  (both None when ``tbg_duration`` is None, i.e. the arbiter does not run the TBG law).
 * minimum obstacle distance: min ||(x, y)|| of ``/obstacle`` (robot frame).
 * largest /cmd_vel change: max over consecutive ``/cmd_vel`` of ||(dv_x, dv_y, dw_z)||.
 * peak CoP excursion: max distance of ``/cop`` to the first pose of the latest
@@ -94,7 +95,7 @@ def compute_metrics(bag: str | Path, tbg_duration: float | None = None,
     m['task_error_initial'] = next((n for n in norms if n is not None), None)
     m['task_error_final'] = norms[-1] if norms else None
     t0 = None
-    for t, st in data['/vs/arbiter_status']:
+    for t, st in (data['/vs/arbiter_status'] if tbg_duration else []):
         law = {kv.key: kv.value for kv in st.values}.get('law')
         if law and law != 'stopped':
             t0 = t

@@ -62,7 +62,10 @@ def run_node(factory: Callable[..., object], argv: Sequence[str] | None = None) 
         node = factory()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        executor.spin()
+        # spin_once with a timeout, not spin(): a signal is only handled when control returns
+        # to Python, which an idle wait in rcl would postpone forever.
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
     except InvalidParameterError as exc:
         print(f'[FATAL] invalid parameter: {exc}', file=sys.stderr, flush=True)
         code = EXIT_INVALID_PARAMETER
