@@ -305,6 +305,15 @@ class Orchestrator:
             stdin=subprocess.DEVNULL, start_new_session=True)
         log.close()
 
+    def _write_graph(self) -> None:
+        """Write DIR/graph.json: domain id, node names and pids (rewritten on restarts)."""
+        tmp = self.out / 'graph.json.tmp'
+        tmp.write_text(json.dumps({'domain_id': self._domain_id,
+                                   'pids': {k: p.pid for k, p in self.procs.items()},
+                                   'restarts': self.restarts,
+                                   'nodes': [n.name for n in self.nodes]}, indent=1))
+        os.replace(tmp, self.out / 'graph.json')
+
     def _log_tail(self, name: str, lines: int = 6) -> str:
         path = self.out / 'logs' / f'{name}.log'
         try:
@@ -338,6 +347,7 @@ class Orchestrator:
                 self.restarts[n.name] = self.restarts.get(n.name, 0) + 1
                 self._say(f'restarting {n.name!r} ({self.restarts[n.name]}/{n.restart})')
                 self._spawn(n)
+                self._write_graph()
             elif n.required or n.role in ('clock_master', 'recorder'):
                 return False
         return True
@@ -416,10 +426,8 @@ class Orchestrator:
                     self.executor.add_node(node)
                 else:
                     self._spawn(n)
-            (self.out / 'graph.json').write_text(json.dumps({
-                'domain_id': reservation.domain_id,
-                'pids': {k: p.pid for k, p in self.procs.items()},
-                'nodes': [n.name for n in self.nodes]}, indent=1))
+            self._domain_id = reservation.domain_id
+            self._write_graph()
             last_print = 0.0
             config_sent = False
             while True:

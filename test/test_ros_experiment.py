@@ -162,3 +162,32 @@ def test_in_process_run_stops_cleanly_on_ctrl_c_with_a_readable_bag(isolated, tm
     cmds = _bag_cmds(out)
     assert cmds.count(0.05) >= 40 and cmds[-1] == 0.0
     assert metrics['cmd_vel_count'] == len(cmds)
+
+
+def test_killed_node_with_restart_is_restarted_and_the_run_goes_on(isolated, tmp_path):
+    out = tmp_path / 'run3'
+    walk = dict(WALK, twist_source=dict(WALK['twist_source'], restart=1))
+    proc = _start(_write(tmp_path, walk, ack_timeout=0.2), out)
+    obs = None
+    try:
+        graph = _graph(out, proc)
+        obs = Observer(graph['domain_id'])
+        assert wait_until(obs.ex, lambda: sum(c[0] == 0.05 for c in obs.cmd) >= 10, 60.0)
+        os.kill(graph['pids']['twist_source'], signal.SIGKILL)
+        n_before = len(obs.cmd)
+        # the arbiter stops the robot (stale input), then the restarted source moves it again
+        assert wait_until(obs.ex, lambda: (0.0, 0.0, 0.0) in obs.cmd[n_before:], 60.0)
+        i_zero = n_before + obs.cmd[n_before:].index((0.0, 0.0, 0.0))
+        assert wait_until(obs.ex, lambda: any(c[0] == 0.05 for c in obs.cmd[i_zero:]), 90.0)
+        assert json.loads((out / 'graph.json').read_text())['restarts'] == {'twist_source': 1}
+        proc.send_signal(signal.SIGINT)
+        text, _ = proc.communicate(timeout=60)
+        assert proc.returncode == hx.EXIT_INTERRUPTED, text
+        assert "node 'twist_source' died (killed by SIGKILL)" in text
+    finally:
+        proc.kill()
+        if obs is not None:
+            obs.close()
+    metrics = json.loads((out / 'metrics.json').read_text())
+    assert metrics['restarts'] == {'twist_source': 1}
+    assert metrics['node_failures'][0]['node'] == 'twist_source'
