@@ -1,0 +1,118 @@
+"""
+Process entry point shared by every node: init, spin, clean shutdown on SIGINT/SIGTERM.
+
+Node classes follow one convention so that both a console script and the in-process
+orchestrator can build them::
+
+    class MyNode(rclpy.node.Node):
+        def __init__(self, *, context=None, name='my_node', cli_args=None): ...
+        def on_shutdown(self) -> None: ...   # optional: last words (e.g. publish zero /cmd_vel)
+
+and the module has ``def main(argv=None) -> int: return run_node(MyNode, argv)``.
+Exit codes: 0 clean stop, 2 invalid parameter (the message names it), 1 unexpected error.
+"""
+
+import signal
+import sys
+from typing import Callable, Sequence
+
+from humanoid_vs_ros.errors import InvalidParameterError
+from humanoid_vs_ros.ros import params as hvs_params
+import rclpy
+import rclpy.clock
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.parameter import Parameter
+import rclpy.signals
+import rclpy.utilities
+
+EXIT_OK = 0
+EXIT_ERROR = 1
+EXIT_INVALID_PARAMETER = 2
+
+
+def setup_node_params(node, specs, config_name: str) -> dict:
+    """
+    Declare ``specs`` on ``node`` with defaults from ``config/<config_name>.yaml``.
+
+    Also turns ``use_sim_time`` on unless it was given on the command line / params file.
+    Returns the validated values; raises InvalidParameterError naming any bad parameter.
+    """
+    defaults = hvs_params.default_params(specs, config_name)
+    overrides = getattr(node, '_parameter_overrides', {})
+    if 'use_sim_time' not in overrides:
+        node.set_parameters([Parameter('use_sim_time', value=defaults.get('use_sim_time', True))])
+    return hvs_params.declare_parameters(node, specs, defaults)
+
+
+def run_node(factory: Callable[..., object], argv: Sequence[str] | None = None) -> int:
+    """
+    Build a node with ``factory()`` (ROS args of ``argv`` apply), spin it, return an exit code.
+
+    SIGINT and SIGTERM raise KeyboardInterrupt in the spin; ``node.on_shutdown()`` then runs while
+    the context is still valid, so it can publish (e.g. a zero /cmd_vel).
+    """
+    args = list(sys.argv if argv is None else argv)
+    # Own signal handlers: rclpy's would shut the context down before on_shutdown could publish.
+    rclpy.init(args=args, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    previous = {sig: signal.signal(sig, _raise_interrupt) for sig in (signal.SIGINT,
+                                                                      signal.SIGTERM)}
+    node = None
+    code = EXIT_OK
+    try:
+        node = factory()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        # spin_once with a timeout, not spin(): a signal is only handled when control returns
+        # to Python, which an idle wait in rcl would postpone forever.
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    except InvalidParameterError as exc:
+        print(f'[FATAL] invalid parameter: {exc}', file=sys.stderr, flush=True)
+        code = EXIT_INVALID_PARAMETER
+    except (KeyboardInterrupt, ExternalShutdownException):
+        code = EXIT_OK
+    finally:
+        if node is not None:
+            hook = getattr(node, 'on_shutdown', None)
+            if hook is not None:
+                try:
+                    hook()
+                except Exception as exc:  # noqa: B902 - shutdown must complete
+                    print(f'[ERROR] on_shutdown failed: {exc!r}', file=sys.stderr, flush=True)
+            node.destroy_node()
+        rclpy.utilities.try_shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    return code
+
+
+def _raise_interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt(signal.Signals(signum).name)
+
+
+def make_ticker(node, on_tick: Callable[[float], None], period: float, tick_source: str,
+                upstream: Sequence[str] = (), ready_timeout: float = 0.05):
+    """
+    Return what drives ``on_tick(t)`` every ``period`` s: /clock ticks or a wall-clock timer.
+
+    ``tick_source='clock'`` (simulation, lockstep or real-time): a
+    :class:`~humanoid_vs_ros.ros.lockstep.LockstepParticipant`; ``upstream`` names nodes whose
+    ack for the same tick is awaited first (same-tick pipeline, at most ``ready_timeout`` wall
+    seconds). ``tick_source='timer'`` (real robot, no /clock): a steady wall timer.
+    """
+    from humanoid_vs_ros.ros.lockstep import LockstepParticipant
+    if tick_source == 'timer':
+        steady = rclpy.clock.Clock(clock_type=rclpy.clock.ClockType.STEADY_TIME)
+        return node.create_timer(period, lambda: on_tick(node.get_clock().now().nanoseconds
+                                                         * 1e-9), clock=steady)
+    names = [u for u in upstream if u]
+    holder = []
+
+    def ready(t: float) -> bool:
+        return all(holder[0].peer_acked(u, t) for u in names)
+
+    participant = LockstepParticipant(node, on_tick, period=period,
+                                      ready=ready if names else None,
+                                      ready_timeout=ready_timeout)
+    holder.append(participant)
+    return participant
