@@ -38,6 +38,7 @@ from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.ros import params as hvs_params
 from humanoid_vs_ros.ros.graph_env import reserve_domain_id
 from humanoid_vs_ros.ros.metrics import compute_metrics
+import numpy as np
 import yaml
 
 #: entry name -> (module, role). Modules marked (later) are written from the other helpers' work.
@@ -227,7 +228,24 @@ class _Monitor:
         self.node.create_subscription(Clock, '/clock', self._on_clock, LOCKSTEP_QOS)
         self.node.create_subscription(Float64MultiArray, '/vs/task_error', self._on_e, 10)
         self.node.create_subscription(DiagnosticStatus, '/vs/arbiter_status', self._on_arb, 10)
+        from geometry_msgs.msg import TwistStamped
+        self.node.create_subscription(TwistStamped, '/vs/camera_twist', self._on_twist, 100)
+        self._tick_wall: dict[int, float] = {}
+        from std_msgs.msg import Header
+        self.acks: dict[str, float] = {}
+        self.node.create_subscription(Header, '/lockstep/ack', self._on_ack, LOCKSTEP_QOS)
+        self.latencies: list[float] = []
         self.config_pub = self.node.create_publisher(String, '/experiment/config', 10)
+
+    def _on_ack(self, msg) -> None:
+        self.acks[msg.frame_id.lstrip('/')] = msg.stamp.sec + msg.stamp.nanosec * 1e-9
+
+    def _on_twist(self, msg) -> None:
+        """Tick -> command latency: wall time from /clock t_k to the nu_c stamped t_k."""
+        key = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        t_tick = self._tick_wall.pop(key, None)
+        if t_tick is not None:
+            self.latencies.append(time.monotonic() - t_tick)
 
     def _on_arb(self, msg) -> None:
         law = {kv.key: kv.value for kv in msg.values}.get('law')
@@ -240,6 +258,10 @@ class _Monitor:
 
     def _on_clock(self, msg) -> None:
         self.sim_time = msg.clock.sec + msg.clock.nanosec * 1e-9
+        self._tick_wall[msg.clock.sec * 1_000_000_000 + msg.clock.nanosec] = time.monotonic()
+        if len(self._tick_wall) > 1000:
+            for k in sorted(self._tick_wall)[:500]:
+                del self._tick_wall[k]
         if self.first_tick_wall is None:
             self.first_tick_wall = time.monotonic()
 
@@ -385,6 +407,15 @@ class Orchestrator:
             if time.monotonic() >= end:
                 return
 
+    def _drain(self, t_last: float) -> None:
+        """Let every participant finish (acknowledge) the last tick, at most ack_timeout."""
+        names = [n.name for n in self.nodes if n.role == 'participant']
+        end = time.monotonic() + self.spec.settings['ack_timeout']
+        while time.monotonic() < end and not all(
+                self.monitor.acks.get(n, -1.0) >= t_last - 1e-9 for n in names):
+            self.executor.spin_once(timeout_sec=0.01)
+        self._spin(0.05)
+
     def _on_sigint(self, signum, frame) -> None:
         self._interrupted += 1
         if self._interrupted > 1:
@@ -453,6 +484,7 @@ class Orchestrator:
                     self.monitor.publish_config(self._run_config())
                     config_sent = True
                 if t is not None and t >= s['duration'] - 1e-9:
+                    self._drain(t)
                     break
                 if self.monitor.converged_at is not None:
                     status, reason = 'converged', 'task error below threshold'
@@ -566,6 +598,10 @@ class Orchestrator:
                 metrics.update(run_metrics.compute_metrics(rec, wall_time_s=run_wall or 0.0))
         except Exception as exc:  # noqa: B902 - report instead of losing the run
             metrics['bag_error'] = repr(exc)
+        lat = self.monitor.latencies
+        metrics['tick_to_command_latency_ms'] = (
+            {'median': 1e3 * float(np.median(lat)), 'p95': 1e3 * float(np.percentile(lat, 95)),
+             'samples': len(lat)} if lat else None)
         sim = metrics.get('sim_time_s') or self.monitor.sim_time
         metrics['wall_time_s'] = wall
         metrics['real_time_factor'] = (sim / run_wall) if sim and run_wall else None

@@ -191,3 +191,35 @@ def test_killed_node_with_restart_is_restarted_and_the_run_goes_on(isolated, tmp
     metrics = json.loads((out / 'metrics.json').read_text())
     assert metrics['restarts'] == {'twist_source': 1}
     assert metrics['node_failures'][0]['node'] == 'twist_source'
+
+
+def _bag_twists(out):
+    with AnyReader([out / 'bag'], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as r:
+        conns = [c for c in r.connections if c.topic == '/vs/camera_twist']
+        rows = []
+        for c, _, raw in r.messages(conns):
+            m = r.deserialize(raw, c.msgtype)
+            rows.append((m.header.stamp.sec, m.header.stamp.nanosec, m.twist.linear.x,
+                         m.twist.angular.z))
+        return rows
+
+
+def test_two_lockstep_runs_of_the_same_config_are_identical(isolated, tmp_path):
+    walk = dict(WALK, arbiter={'params': {'law': 'external', 'stale_timeout': 0.05,
+                                          'upstream': ['twist_source']}})
+    path = _write(tmp_path, walk, duration=1.0)
+    runs = []
+    for k in range(2):
+        out = tmp_path / f'det{k}'
+        proc = _start(path, out, '--in-process')
+        text, _ = proc.communicate(timeout=120)
+        assert proc.returncode == 0, text
+        m = json.loads((out / 'metrics.json').read_text())
+        for key in ('wall_time_s', 'real_time_factor', 'tick_to_command_latency_ms'):
+            m.pop(key)
+        runs.append((m, _bag_twists(out)))
+    assert runs[0][0] == runs[1][0]
+    assert runs[0][1] == runs[1][1]
+    stamps = [(s, ns) for s, ns, _, _ in runs[0][1]]
+    assert len(set(stamps)) == 101                      # one command per tick, t = 0 .. 1 s
+    assert sum(vx == 0.05 for _, _, vx, _ in runs[0][1]) == 101
