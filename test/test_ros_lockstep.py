@@ -53,7 +53,7 @@ def test_barrier_waits_for_every_ack_and_ignores_wrong_stamps(graph):
     manual = make('manual')
     ack = manual.create_publisher(Header, ACK_TOPIC, LOCKSTEP_QOS)
     _discovered(ex, clock._pub, 1)  # p1
-    _discovered(ex, ack, 2)         # master and p1 (peer acks)
+    _discovered(ex, ack, 1)         # master
     clock.start()
     assert wait_until(ex, lambda: p1_ticks == [0.0], 5.0)
     # p1 acked, 'manual' did not: the barrier must hold at tick 0.

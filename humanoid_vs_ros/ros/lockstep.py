@@ -98,6 +98,7 @@ class LockstepClock:
         self.timeouts = 0
         self.late_acks = 0
         self.missing_log: list[tuple[float, tuple[str, ...]]] = []
+        self._last_missing: tuple[str, ...] = ()
         self.finished = False
         poll = period if mode == 'realtime' else min(0.005, ack_timeout / 4)
         self._timer = node.create_timer(poll, self._on_timer, clock=self._steady,
@@ -155,6 +156,7 @@ class LockstepClock:
             return
         self._acked.add(name)
         if self.mode == 'lockstep' and self._running and self._acked >= self.participants:
+            self._last_missing = ()
             self._advance()
 
     def _on_timer(self) -> None:
@@ -169,9 +171,12 @@ class LockstepClock:
             missing = tuple(sorted(self.participants - self._acked))
             self.timeouts += 1
             self.missing_log.append((self._current_ns * 1e-9, missing))
-            self._node.get_logger().warning(
-                f'lockstep: no ack for t={self._current_ns * 1e-9:.3f} s from {list(missing)} '
-                f'within {self._ack_timeout_ns * 1e-9:g} s; proceeding')
+            if missing != self._last_missing or self.timeouts % 100 == 0:
+                self._node.get_logger().warning(
+                    f'lockstep: no ack for t={self._current_ns * 1e-9:.3f} s from '
+                    f'{list(missing)} within {self._ack_timeout_ns * 1e-9:g} s; proceeding '
+                    f'({self.timeouts} timeouts so far)')
+            self._last_missing = missing
             self._advance()
 
 
@@ -197,8 +202,12 @@ class LockstepParticipant:
         self._ack_pub = node.create_publisher(Header, ACK_TOPIC, LOCKSTEP_QOS)
         self._clock_sub = node.create_subscription(ClockMsg, CLOCK_TOPIC, self._on_clock,
                                                    LOCKSTEP_QOS)
-        self._peer_sub = node.create_subscription(Header, ACK_TOPIC, self._on_peer_ack,
-                                                  LOCKSTEP_QOS)
+        # Peer acks are only needed by a ready() predicate (peer_acked); without one, skip the
+        # subscription: with n participants it would cost n deliveries per tick per node.
+        self._peer_sub = None
+        if ready is not None:
+            self._peer_sub = node.create_subscription(Header, ACK_TOPIC, self._on_peer_ack,
+                                                      LOCKSTEP_QOS)
         self._guard = node.create_guard_condition(self._process)
         self._steady = _steady()
         self._pending_ns: int | None = None
