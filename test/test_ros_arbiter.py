@@ -2,7 +2,7 @@
 
 import math
 
-from geometry_msgs.msg import Twist, TwistStamped
+from geometry_msgs.msg import PointStamped, Twist, TwistStamped
 from humanoid_vs_ros.nodes.arbiter import ArbiterNode
 from humanoid_vs_ros.nodes.servo_controller import pack_task, ServoOutput
 from humanoid_vs_ros.ros import conversions as cv
@@ -28,7 +28,7 @@ def domain():
 class Rig:
     """Clock master + foreign publisher node + arbiter under test, one executor."""
 
-    def __init__(self, domain, overrides, script, t_end):
+    def __init__(self, domain, overrides, script, t_end, extra_pub=None):
         self.ctx = rclpy.Context()
         rclpy.init(context=self.ctx, domain_id=domain)
         self.ex = SingleThreadedExecutor(context=self.ctx)
@@ -40,6 +40,11 @@ class Rig:
             self.ex.add_node(n)
         self.pub_task = self.foreign.create_publisher(Float64MultiArray, '/vs/task', 10)
         self.pub_twist = self.foreign.create_publisher(TwistStamped, '/arbiter/twist_in', 10)
+        self.pubs = [self.pub_task, self.pub_twist]
+        if extra_pub is not None:
+            name, mtype, topic = extra_pub
+            setattr(self, f'pub_{name}', self.foreign.create_publisher(mtype, topic, 10))
+            self.pubs.append(getattr(self, f'pub_{name}'))
         self.cmd = []
         self.cam = {}
         self.foreign.create_subscription(Twist, '/cmd_vel', self.cmd.append, 100)
@@ -51,7 +56,7 @@ class Rig:
                                    participants=['arbiter'], ack_timeout=5.0, t_end=t_end)
 
     def run(self):
-        for pub in (self.pub_task, self.pub_twist):
+        for pub in self.pubs:
             assert wait_until(self.ex, lambda: pub.get_subscription_count() > 0, 20.0)
         assert wait_until(self.ex, lambda: self.clock._pub.get_subscription_count() > 0, 20.0)
         self.clock.start()
@@ -157,5 +162,34 @@ def test_tbg_law_values_then_zero_on_nan_task_and_on_stale_task(domain):
         assert np.all(cmds[-1] == 0.0) and all(np.all(np.isfinite(c)) for c in cmds)
         for c in cmds:                             # only v_x, v_y, w_z are ever commanded
             assert c[2] == 0.0 and c[3] == 0.0 and c[4] == 0.0
+    finally:
+        rig.close()
+
+
+def test_obstacle_inside_security_distance_takes_priority_eq_38(domain):
+    e = np.array([0.4, -0.1, 0.3, 0.02, -0.05, 0.1])
+    task = pack_task(ServoOutput(e=e, L_hat=np.eye(6), M=np.eye(6), decomposition=None))
+    p_obstacle = np.array([0.3, 0.1])
+
+    def script(rig, t):
+        rig.pub_task.publish(task)
+        if t >= 0.1:
+            rig.pub_obstacle.publish(cv.numpy_to_point_stamped(p_obstacle, t, 'base_link'))
+
+    d_s, lam_o = 0.5, 0.7
+    rig = Rig(domain, ['law:=tbg', 'obstacle_mode:=switching', f'security_distance:={d_s}',
+                       f'lambda_o:={lam_o}', 'max_linear:=1.0', 'max_angular:=5.0'],
+              script, t_end=0.3, extra_pub=('obstacle', PointStamped, '/obstacle'))
+    try:
+        rig.run()
+        dist = float(np.hypot(*p_obstacle))
+        g_o = -p_obstacle / dist                 # gradient (34): (x_r - x_o)/x_o, x_r = 0
+        for k in range(15, 31):
+            nu = rig.cam[round(0.01 * k, 6)]
+            # Hierarchy (38): the primary task is exact, J_o nu = -lambda_o e_o (e_o = x_o - d_s)
+            assert float(g_o @ nu[:2]) == pytest.approx(-lam_o * (dist - d_s), rel=1e-9)
+            assert float(g_o @ nu[:2]) > 0       # moving away from the obstacle
+        nu_free = rig.cam[0.05]                  # before the obstacle: visual law alone
+        assert not float(g_o @ nu_free[:2]) == pytest.approx(-lam_o * (dist - d_s))
     finally:
         rig.close()
