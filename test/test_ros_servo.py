@@ -129,3 +129,31 @@ def test_servo_node_publishes_task_error_and_empty_on_loss(domain):
         node.destroy_node()
         other.destroy_node()
         rclpy.utilities.try_shutdown(context=ctx)
+
+
+def test_eye_to_hand_pbvs_task_and_twist_map_from_the_known_robot_pose():
+    from humanoid_vs_ros.spatial import adjoint, pose_matrix
+    rot = Rotation.from_euler
+    # Fixed camera looking down at the pattern on the robot's head (pattern z toward camera).
+    T_C_des = pose_matrix(rot('xyz', [np.pi, 0.0, 0.3]).as_matrix(), [0.1, -0.05, 2.0])
+    T_C_cur = pose_matrix(rot('xyz', [np.pi + 0.05, -0.04, 0.8]).as_matrix(), [0.5, 0.3, 2.1])
+    T_base_pattern = pose_matrix(rot('z', 0.2).as_matrix(), [0.02, 0.0, 0.55])
+    T_bar = T_C_des @ np.linalg.inv(T_C_cur)           # X_des = R_bar X_cur + t_bar in C
+    R_bar, t_bar = T_bar[:3, :3], T_bar[:3, 3]
+
+    def plane(T):                                      # pattern plane z_p = 0, in C
+        n = -T[:3, 2]                                  # normal pointing away from the camera
+        return n, float(n @ T[:3, 3])
+
+    n_cur, d_cur = plane(T_C_cur)
+    n_des, d_des = plane(T_C_des)
+    assert d_cur > 0 and d_des > 0
+    H = R_bar + np.outer(t_bar, n_cur) / d_cur         # current view -> desired view, eq. (15)
+    G = K @ np.linalg.inv(H) @ np.linalg.inv(K)        # tracker: desired (reference) -> current
+    cfg = sc.ServoConfig(configuration='eye_to_hand', d_target=d_des, normal_prior=tuple(n_cur),
+                         T_base_pattern=T_base_pattern, T_camera_pattern_desired=T_C_des)
+    out = sc.servo_task(G, K, cfg)
+    np.testing.assert_allclose(out.e[:3], t_bar, atol=1e-8)
+    np.testing.assert_allclose(out.e[3:], Rotation.from_matrix(R_bar).as_rotvec(), atol=1e-8)
+    T_C_base = T_C_cur @ np.linalg.inv(T_base_pattern)
+    np.testing.assert_allclose(out.M, adjoint(T_C_base), atol=1e-8)
