@@ -79,6 +79,8 @@ setup(
             'hvs-servo-controller = humanoid_vs_ros.nodes.servo_controller:main',
             'hvs-arbiter = humanoid_vs_ros.nodes.arbiter:main',
             'hvs-twist-source = humanoid_vs_ros.nodes.twist_source:main',
+            'hvs-tracker = humanoid_vs_ros.nodes.tracker:main',
+            'hvs-obstacle-detector = humanoid_vs_ros.nodes.obstacle_detector:main',
             'hvs-figures = humanoid_vs_ros.figures:main',
         ],
     },
