@@ -166,18 +166,24 @@ def _fixed_view(x, y, yaw):
     return sy.render_floor_scene(FIX_K, FIX_T, [(PATTERN, None, (x, y), yaw, HEIGHT, MPT)])
 
 
-def test_eye_to_hand_dot_homography(domain):
+@pytest.mark.parametrize('source', ['target_image', 'parameter'])
+def test_eye_to_hand_dot_homography(domain, source):
     desired = (0.6, 0.1, 0.2)
     current = [(1.3, -0.2, 0.5), (1.25, -0.15, 0.45), (1.2, -0.1, 0.4)]
     frames = [cv.numpy_to_image(_fixed_view(*c), 'rgb8', 0.0, 'fixed')
               for c in current]
     frames.append(cv.numpy_to_image(np.full((480, 640, 3), 3, np.uint8), 'rgb8', 0.0, 'fixed'))
-    rig = Rig(domain, ['configuration:=eye_to_hand'], frames, '/fixed_camera/camera_info',
-              '/fixed_camera/image_raw', target=_fixed_view(*desired))
-    rig.info = cv.camera_info_from_k(FIX_K, 640, 480, 0.0, 'fixed')
     A_des = sy.horizontal_texture_to_image(FIX_K, FIX_T, desired[:2], desired[2], HEIGHT, MPT,
                                            PATTERN.shape)
     grid = ft.transfer(A_des, pattern_layout())   # desired dot centres (px)
+    if source == 'parameter':   # the true dot centres, ordered like the canonical detection
+        overrides = [f'desired_dots_px:={grid[::-1].ravel().tolist()}']
+        target = None
+    else:
+        overrides, target = [], _fixed_view(*desired)
+    rig = Rig(domain, ['configuration:=eye_to_hand'] + overrides, frames,
+              '/fixed_camera/camera_info', '/fixed_camera/image_raw', target=target)
+    rig.info = cv.camera_info_from_k(FIX_K, 640, 480, 0.0, 'fixed')
     try:
         rig.run()
         for j, c in enumerate(current):
@@ -187,7 +193,8 @@ def test_eye_to_hand_dot_homography(domain):
             G_gt = A_cur @ np.linalg.inv(A_des)
             G = cv.msg_to_homography(rig.H[j])
             err = np.linalg.norm(ft.transfer(G, grid) - ft.transfer(G_gt / G_gt[2, 2], grid), 1)
-            assert np.max(err) < 0.5, err
+            # exact desired dots: the current detection's sub-pixel bias no longer cancels
+            assert np.max(err) < (0.5 if source == 'target_image' else 1.0), err
             corr = tn.correspondences_from_msg(rig.C[j])
             assert corr.shape == (12, 4)
             # every desired dot is a true dot centre, paired with its true current image
