@@ -1,0 +1,277 @@
+"""Gait state machine and the horizon schedule (which foot supports the ZMP at each sample).
+
+Phases (all durations whole sampling periods, so phase changes happen at re-plan instants):
+  * ``STANDING``: both feet down, ZMP region around the midpoint (``s = 0.5``); left only when a
+    non-zero reference arrives.
+  * ``START``: weight transfer to the first stance foot, ``s: 0.5 -> 1``. The first swing foot is
+    the one on the side of the lateral reference (or of the turn when there is no lateral part);
+    the right foot for pure forward/backward walking. A zero reference during START returns to
+    STANDING.
+  * ``SINGLE``: the stance foot supports the ZMP while the other foot swings to its target. The
+    target is re-optimised at every re-plan until ``freeze_time`` before landing, then frozen;
+    the footstep is committed when it lands (end of the phase).
+  * ``DOUBLE``: ZMP transfer from the old stance foot to the landed one, ``s: 0 -> 1``. When the
+    reference is zero and the landed foot is beside the stance foot, the step is final: ``s`` goes
+    ``0 -> 0.5`` and the gait returns to STANDING (feet side by side).
+With a zero reference, every target not yet frozen is a stop step: beside its stance foot at
+``foot_spacing`` with the same yaw. The horizon preview assumes the current reference is held.
+If the horizon would need more than ``n_footsteps`` new footsteps, the last previewed foot keeps
+supporting until the horizon ends (decision; with the defaults it never happens).
+"""
+
+from dataclasses import dataclass, field
+from enum import Enum
+import math
+from typing import List, Optional
+
+from humanoid_vs_ros.walking import footsteps as fs
+import numpy as np
+
+ROWS = 8    # ZMP constraint rows per sample (a hull of two rectangles has at most 8 edges)
+INF = 1e20  # bound of disabled rows
+
+
+class Phase(str, Enum):
+    """Gait phase."""
+
+    STANDING = 'standing'
+    START = 'start'
+    SINGLE = 'single'
+    DOUBLE = 'double'
+
+
+@dataclass(frozen=True)
+class PhaseState:
+    """Phase, sampling periods elapsed in it, and the stance foot.
+
+    ``stance``: SINGLE: the supporting foot; START: the foot becoming stance; DOUBLE: the old
+    stance foot (the other one has just landed). ``final``: DOUBLE ending in STANDING.
+    ``endless``: a SINGLE that never lands (horizon preview beyond ``n_footsteps``).
+    """
+
+    phase: Phase
+    tick: int = 0
+    stance: str = 'left'
+    final: bool = False
+    endless: bool = False
+
+
+def advance(ps: PhaseState, params, final_landing: bool = False) -> PhaseState:
+    """Phase state one sampling period later; ``final_landing`` marks a landing as final."""
+    tick = ps.tick + 1
+    if ps.phase == Phase.START and tick >= params.n_start:
+        return PhaseState(Phase.SINGLE, 0, ps.stance)
+    if ps.phase == Phase.SINGLE and tick >= params.n_single and not ps.endless:
+        return PhaseState(Phase.DOUBLE, 0, ps.stance, final=final_landing)
+    if ps.phase == Phase.DOUBLE and tick >= params.n_double:
+        if ps.final:
+            return PhaseState(Phase.STANDING, 0, ps.stance)
+        return PhaseState(Phase.SINGLE, 0, fs.other_side(ps.stance))
+    return PhaseState(ps.phase, tick, ps.stance, ps.final, ps.endless)
+
+
+def transfer(ps: PhaseState, params) -> tuple:
+    """Return ``(foot_a, foot_b, s)``: ZMP region centre ``(1-s) a + s b`` (sides by name)."""
+    if ps.phase == Phase.STANDING:
+        return 'left', 'right', 0.5
+    if ps.phase == Phase.START:
+        return fs.other_side(ps.stance), ps.stance, 0.5 + 0.5 * ps.tick / params.n_start
+    if ps.phase == Phase.SINGLE:
+        return ps.stance, ps.stance, 1.0
+    end = 0.5 if ps.final else 1.0
+    return ps.stance, fs.other_side(ps.stance), end * ps.tick / params.n_double
+
+
+def first_swing_side(v_ref, threshold: float) -> str:
+    """Foot that swings first when starting: the side of vy, else of wz, else the right foot."""
+    vx, vy, wz = v_ref
+    if abs(vy) > threshold:
+        return 'left' if vy > 0 else 'right'
+    if abs(wz) > threshold:
+        return 'left' if wz > 0 else 'right'
+    return 'right'
+
+
+def is_side_by_side(stance_pose, landed_pose, stance_side: str, spacing: float,
+                    tol: float = 1e-6) -> bool:
+    """True if ``landed_pose`` is the stop pose beside ``stance_pose`` (within ``tol``)."""
+    target = fs.side_by_side(stance_pose, stance_side, spacing)
+    landed = np.asarray(landed_pose, dtype=float)
+    return (float(np.max(np.abs(target[:2] - landed[:2]))) <= tol
+            and abs(math.remainder(target[2] - landed[-1], 2 * math.pi)) <= tol)
+
+
+@dataclass
+class FootRef:
+    """A foot placement in the preview: a QP variable (``var >= 0``) or known (``var = -1``).
+
+    ``xy`` is the known position, or the nominal guess of a variable; ``yaw`` is always known.
+    """
+
+    side: str
+    xy: np.ndarray
+    yaw: float
+    var: int = -1
+
+
+@dataclass
+class Landing:
+    """A previewed landing: the placed foot, the stance foot it is relative to, the time."""
+
+    foot: FootRef
+    prev: FootRef
+    tick: int
+    final: bool
+
+
+@dataclass
+class Schedule:
+    """The horizon preview the QP is built from (N samples at ``t_k + i T``, i = 1..N).
+
+    Arrays: ``centre_known (N, 2)`` and ``centre_weight (N, m)`` give the transfer centre
+    ``centre_known + centre_weight @ f`` (``f`` the variable footstep coordinates);
+    ``ref_offset (N, 2)`` the world offset of the support centre (ZMP reference = centre +
+    offset). The ZMP constraint of sample i is ``row_lo <= n . (p_i - c_i) <= row_hi`` for
+    ``ROWS`` rows ``row_n (N, ROWS, 2)``, with ``c_i = cons_known + centre_weight @ f``
+    (sliding rectangles) or ``c_i = 0`` (``cons_known = 0``, exact hull of two feet on the
+    ground, one-sided rows); unused rows have ``n = 0`` and infinite bounds. ``vel_ref (N, 2)``:
+    world CoM velocity reference. ``variables``: the m variable landings (unused ones flagged).
+    """
+
+    phases: List[PhaseState]
+    centre_known: np.ndarray
+    centre_weight: np.ndarray
+    cons_known: np.ndarray
+    row_n: np.ndarray
+    row_lo: np.ndarray
+    row_hi: np.ndarray
+    ref_offset: np.ndarray
+    vel_ref: np.ndarray
+    variables: List[Landing]
+    used: np.ndarray
+    landings: List[Landing] = field(default_factory=list)
+
+
+def _nominal(prev: FootRef, side: str, v_base, params) -> np.ndarray:
+    """Nominal footstep: the reference displacement of one step period beside ``prev``."""
+    d = np.array([v_base[0], v_base[1]]) * params.step_period
+    local = np.array([d[0], fs.side_sign(side) * params.foot_spacing + d[1]])
+    return prev.xy + fs.rotation(prev.yaw) @ local
+
+
+def build_schedule(ps: PhaseState, feet: dict, target: Optional[FootRef], target_final: bool,
+                   walking: bool, v_base, trunk_yaw: float, params) -> Schedule:
+    """Preview the gait over the horizon from phase ``ps`` (already decided for this period).
+
+    Args:
+        ps: current phase state. feet: ``{'left': [x, y, yaw], 'right': ...}`` feet on the
+            ground (the swing foot's entry is its lift-off pose). target: the current swing
+            target (SINGLE only): known, or a variable (``var = 0``). target_final: the current
+            landing ends the walk. walking: reference non-zero. v_base: saturated (vx, vy, wz).
+        trunk_yaw: current trunk yaw (rad).
+    """
+    n, m = params.horizon, params.n_footsteps
+    wz = v_base[2] if walking else 0.0
+    refs = {side: FootRef(side, np.asarray(feet[side][:2], dtype=float), float(feet[side][-1]))
+            for side in ('left', 'right')}
+    variables: List[Landing] = []
+    landings: List[Landing] = []
+    current_target = target
+    if current_target is not None and current_target.var >= 0:
+        variables.append(Landing(current_target, refs[ps.stance],
+                                 params.n_single - ps.tick, False))
+    if current_target is not None:
+        landings.append(Landing(current_target, refs[ps.stance], params.n_single - ps.tick,
+                                target_final))
+
+    def new_target(stance: str, tick_now: int) -> Optional[FootRef]:
+        swing = fs.other_side(stance)
+        t_land = tick_now + params.n_single
+        prev = refs[stance]
+        if walking:
+            if len(variables) >= m:
+                return None
+            yaw_ref = trunk_yaw + wz * t_land * params.sampling_period
+            yaw = fs.plan_yaw(prev.yaw, yaw_ref, params.step_turn_max)
+            ref = FootRef(swing, _nominal(FootRef(stance, prev.xy, prev.yaw), swing, v_base,
+                                          params), yaw, len(variables))
+            variables.append(Landing(ref, prev, t_land, False))
+        else:
+            pose = fs.side_by_side([prev.xy[0], prev.xy[1], prev.yaw], stance,
+                                   params.foot_spacing)
+            ref = FootRef(swing, pose[:2], float(pose[2]))
+        landings.append(Landing(ref, prev, t_land, not walking))
+        return ref
+
+    centre_known = np.zeros((n, 2))
+    centre_weight = np.zeros((n, m))
+    cons_known = np.zeros((n, 2))
+    row_n = np.zeros((n, ROWS, 2))
+    row_lo = np.full((n, ROWS), -INF)
+    row_hi = np.full((n, ROWS), INF)
+    x0, x1, y0, y1 = fs.support_rectangle(params.zmp_margin)
+    hulls = {}
+    ref_offset = np.zeros((n, 2))
+    phases = []
+    c_local = fs.support_centre()
+    for i in range(1, n + 1):
+        final = ps.phase == Phase.SINGLE and landings and landings[-1].final
+        nxt = advance(ps, params, final_landing=bool(final))
+        if ps.phase == Phase.SINGLE and nxt.phase == Phase.DOUBLE:
+            swing = fs.other_side(ps.stance)
+            refs[swing] = current_target
+        if nxt.phase == Phase.SINGLE and nxt.tick == 0:
+            current_target = new_target(nxt.stance, i)
+            if current_target is None:
+                nxt = PhaseState(Phase.SINGLE, 0, nxt.stance, endless=True)
+        ps = nxt
+        phases.append(ps)
+        a, b, s = transfer(ps, params)
+        ra, rb = refs[a], refs[b]
+        for ref, w in ((ra, 1.0 - s), (rb, s)):
+            if ref.var >= 0:
+                centre_weight[i - 1, ref.var] += w
+            else:
+                centre_known[i - 1] += w * ref.xy
+        j = i - 1
+        if ps.phase != Phase.SINGLE and ra.var < 0 and rb.var < 0:
+            key = (a, b, tuple(ra.xy), ra.yaw, tuple(rb.xy), rb.yaw)
+            if key not in hulls:
+                hulls[key] = fs.hull_halfplanes([ra.xy[0], ra.xy[1], ra.yaw], a,
+                                                [rb.xy[0], rb.xy[1], rb.yaw], b,
+                                                params.zmp_margin)
+            normals, d = hulls[key]
+            k = len(d)
+            row_n[j, :k] = normals
+            row_hi[j, :k] = d
+        else:
+            cons_known[j] = centre_known[j]
+            yaws = [ra.yaw] if abs(math.remainder(ra.yaw - rb.yaw, 2 * math.pi)) < 1e-9 else [
+                ra.yaw, rb.yaw]
+            for q, yaw in enumerate(yaws):
+                c, s_ = math.cos(yaw), math.sin(yaw)
+                row_n[j, 2 * q] = (c, s_)
+                row_n[j, 2 * q + 1] = (-s_, c)
+                row_lo[j, 2 * q:2 * q + 2] = (x0, y0)
+                row_hi[j, 2 * q:2 * q + 2] = (x1, y1)
+        ref_offset[i - 1] = ((1.0 - s) * fs.rotation(ra.yaw) + s * fs.rotation(rb.yaw)) @ c_local
+    used = np.zeros(m, dtype=bool)
+    used[:len(variables)] = True
+    # Unused variable slots: dummy steps chained after the last placement (constrained, only
+    # regularised), so the QP keeps a constant size and a unique solution.
+    while len(variables) < m:
+        last = variables[-1].foot if variables else (
+            current_target if current_target is not None else refs[ps.stance])
+        side = fs.other_side(last.side)
+        ref = FootRef(side, _nominal(last, side, v_base if walking else (0.0, 0.0, 0.0), params),
+                      last.yaw, len(variables))
+        variables.append(Landing(ref, last, n + 1, False))
+    if walking:
+        yaws = trunk_yaw + wz * params.sampling_period * np.arange(1, n + 1)
+        c, s_ = np.cos(yaws), np.sin(yaws)
+        vel_ref = np.stack([c * v_base[0] - s_ * v_base[1], s_ * v_base[0] + c * v_base[1]], 1)
+    else:
+        vel_ref = np.zeros((n, 2))
+    return Schedule(phases, centre_known, centre_weight, cons_known, row_n, row_lo, row_hi,
+                    ref_offset, vel_ref,
+                    variables, used, landings)

@@ -1,0 +1,384 @@
+"""The walking pattern generator: gait state machine + Herdt MPC + swing trajectories.
+
+``WalkingPatternGenerator.step(v_ref_base)`` advances one control period and returns a
+:class:`~humanoid_vs_ros.walking_types.WalkingSample`; every ``sampling_period`` it re-plans
+(orientation first, then the position QP of eq. (2)). Between re-plans the CoM follows the
+model (1) exactly with the first planned jerk (the model is exact at any sub-period).
+
+Inputs and failures never raise inside ``step``; they set :attr:`status`:
+  * ``REJECTED_INPUT``: the reference was not three finite numbers; the last valid reference
+    (and so the last safe plan) is kept.
+  * ``SATURATED``: the reference exceeded the step limits and was scaled down
+    (:func:`~humanoid_vs_ros.walking.footsteps.saturate_reference`); ``applied_reference`` shows
+    what is tracked.
+  * ``SOLVER_FAILED_STOPPING``: ProxSuite did not return a feasible solution. Latched until
+    :meth:`reset`: the reference is forced to zero (stop steps, then standing), the QP is
+    re-solved cold by a fresh solver, and if that fails too the previous plan's jerks are used.
+"""
+
+from dataclasses import dataclass
+from enum import Enum
+import math
+from typing import Optional
+
+from humanoid_vs_ros.errors import InvalidInputError
+from humanoid_vs_ros.walking import footsteps as fs
+from humanoid_vs_ros.walking.gait import (build_schedule, advance, first_swing_side, FootRef,
+                                          is_side_by_side, Phase, PhaseState)
+from humanoid_vs_ros.walking.lipm import transition, zmp_row
+from humanoid_vs_ros.walking.mpc import HerdtQP
+from humanoid_vs_ros.walking.params import WPGParams
+from humanoid_vs_ros.walking.swing import lift_height, quintic_to_rest
+from humanoid_vs_ros.walking_types import Footstep, Support, WalkingSample
+import numpy as np
+
+
+class WPGStatus(str, Enum):
+    """Outcome of the latest ``step`` (most severe first)."""
+
+    OK = 'ok'
+    SATURATED = 'saturated'
+    REJECTED_INPUT = 'rejected_input'
+    SOLVER_FAILED_STOPPING = 'solver_failed_stopping'
+
+
+@dataclass(frozen=True)
+class WalkingPlan:
+    """The latest re-plan: previews at ``times`` (N,) s, world frame.
+
+    ``com_pos, com_vel, com_acc, zmp``: shape (N, 2). ``footsteps``: future landings with their
+    planned times (current swing target first). ``phases``: gait phase at each preview sample.
+    ``reference``: the (saturated) base-frame reference used, (3,).
+    """
+
+    t: float
+    times: np.ndarray
+    com_pos: np.ndarray
+    com_vel: np.ndarray
+    com_acc: np.ndarray
+    zmp: np.ndarray
+    footsteps: tuple
+    phases: tuple
+    reference: np.ndarray
+
+
+@dataclass(frozen=True)
+class LandedStep:
+    """A committed footstep and the stance foot pose ``[x, y, yaw]`` it was placed from."""
+
+    footstep: Footstep
+    prev_pose: np.ndarray
+    prev_side: str
+
+
+def _pose3(pose, name: str) -> np.ndarray:
+    """Validate a foot pose ``[x, y, yaw]`` or ``[x, y, z, yaw]`` -> ``[x, y, yaw]``."""
+    arr = np.asarray(pose, dtype=float).ravel()
+    if arr.size not in (3, 4) or not np.all(np.isfinite(arr)):
+        raise InvalidInputError(f'{name} must be 3 or 4 finite numbers [x, y, (z,) yaw], got '
+                                f'{pose!r}')
+    return np.array([arr[0], arr[1], arr[-1]])
+
+
+class WalkingPatternGenerator:
+    """Herdt-style walking pattern generator for NAO (paper §2.1, eqs. (1), (2), input eq. (4))."""
+
+    def __init__(self, params: Optional[WPGParams] = None):
+        """Create the generator standing at the default pose (feet at ``y = +-spacing/2``)."""
+        self.params = WPGParams() if params is None else params
+        self.mpc = HerdtQP(self.params)
+        self._c = zmp_row(self.params.com_height, self.params.gravity)
+        self._a_dt = {}
+        half = self.params.foot_spacing / 2.0
+        self.reset([0.0, half, 0.0], [0.0, -half, 0.0])
+
+    # ------------------------------------------------------------------ state
+    def reset(self, left_foot=None, right_foot=None, com=None) -> None:
+        """Stand still with the given sole poses ``[x, y, (z,) yaw]`` and CoM ``[x, y, (z)]``.
+
+        The default CoM is above the centre of the standing ZMP region (between the feet).
+        Raises InvalidInputError on non-finite or malformed poses.
+        """
+        half = self.params.foot_spacing / 2.0
+        left = _pose3([0.0, half, 0.0] if left_foot is None else left_foot, 'left_foot')
+        right = _pose3([0.0, -half, 0.0] if right_foot is None else right_foot, 'right_foot')
+        self.feet = {'left': left, 'right': right}
+        if com is None:
+            centre = fs.support_centre()
+            com_xy = 0.5 * (left[:2] + fs.rotation(left[2]) @ centre
+                            + right[:2] + fs.rotation(right[2]) @ centre)
+        else:
+            arr = np.asarray(com, dtype=float).ravel()
+            if arr.size not in (2, 3) or not np.all(np.isfinite(arr)):
+                raise InvalidInputError(f'com must be 2 or 3 finite numbers, got {com!r}')
+            com_xy = arr[:2]
+        self.state = np.zeros((3, 2))
+        self.state[0] = com_xy
+        self.jerk = np.zeros(2)
+        self.tick = 0
+        self.phase = PhaseState(Phase.STANDING)
+        self.trunk_yaw = 0.5 * (left[2] + right[2])
+        self.target = None          # FootRef of the current swing target
+        self.target_final = False
+        self.swing_traj = None
+        self.swing_start_tick = 0
+        self.v_valid = np.zeros(3)
+        self.applied_reference = np.zeros(3)
+        self.status = WPGStatus.OK
+        self.status_message = ''
+        self.fault = False
+        self.plan = None
+        self.landed = []
+        self._period_jerks = None
+        self._k = 0
+        self.last_problem = None
+        self.replan_count = 0
+        self._walking = False
+        self._saturated = False
+        self._fault_message = ''
+
+    @property
+    def t(self) -> float:
+        """Current time (s)."""
+        return self.tick * self.params.control_period
+
+    # ------------------------------------------------------------------ input
+    def _validate(self, v_ref_base) -> tuple:
+        """Return ``(v (3,) or None, message)``; never raises."""
+        try:
+            v = np.asarray(v_ref_base, dtype=float).ravel()
+        except (TypeError, ValueError):
+            return None, f'reference {v_ref_base!r} is not numeric'
+        if v.shape != (3,):
+            return None, f'reference must be (vx, vy, wz), got shape {v.shape}'
+        if not np.all(np.isfinite(v)):
+            return None, f'reference {v.tolist()} is not finite'
+        return v, ''
+
+    # ------------------------------------------------------------------ main loop
+    def step(self, v_ref_base) -> WalkingSample:
+        """Advance one control period with the base-frame reference ``(vx, vy, wz)``.
+
+        Never raises: bad input or solver trouble are reported in :attr:`status`.
+        """
+        v, message = self._validate(v_ref_base)
+        status = WPGStatus.OK
+        if v is None:
+            status, self.status_message = WPGStatus.REJECTED_INPUT, message
+            v = self.v_valid
+        else:
+            self.v_valid = v
+            self.status_message = ''
+        prm = self.params
+        if self.tick % prm.ticks_per_sample == 0:
+            self._saturated = self._replan(v)
+        if status == WPGStatus.OK and self._saturated and not self.fault:
+            status = WPGStatus.SATURATED
+            self.status_message = (f'reference {v.tolist()} saturated to '
+                                   f'{self.applied_reference.tolist()}')
+        if self.fault:
+            status = WPGStatus.SOLVER_FAILED_STOPPING
+            self.status_message = self._fault_message
+        self.status = status
+        self._integrate()
+        self.tick += 1
+        if self.tick % prm.ticks_per_sample == 0:
+            self._end_period()
+        return self.sample()
+
+    def _integrate(self) -> None:
+        """Advance the CoM (model (1) with the held jerk) and the trunk yaw by one tick."""
+        dt = self.params.control_period
+        A, B = transition(dt)
+        self.state = A @ self.state + np.outer(B, self.jerk)
+        wz = self.applied_reference[2] if self._walking else 0.0
+        self.trunk_yaw += wz * dt
+
+    def _end_period(self) -> None:
+        """Phase bookkeeping at the end of a sampling period (landing commits the footstep)."""
+        ps = self.phase
+        nxt = advance(ps, self.params, final_landing=self.target_final)
+        if ps.phase == Phase.SINGLE and nxt.phase == Phase.DOUBLE:
+            swing = fs.other_side(ps.stance)
+            pose = np.array([self.target.xy[0], self.target.xy[1], self.target.yaw])
+            self.landed.append(LandedStep(
+                Footstep(swing, float(pose[0]), float(pose[1]), float(pose[2]), self.t),
+                self.feet[ps.stance].copy(), ps.stance))
+            self.feet[swing] = pose
+            self.target = None
+            self.swing_traj = None
+        self.phase = nxt
+
+    # ------------------------------------------------------------------ re-plan
+    def _decide(self, walking: bool, v: np.ndarray) -> None:
+        """Phase decisions at a re-plan instant (start, abort start, stop steps, final DS)."""
+        prm = self.params
+        ps = self.phase
+        if ps.phase == Phase.STANDING and walking:
+            swing = first_swing_side(v, prm.zero_velocity_threshold)
+            self.phase = PhaseState(Phase.START, 0, fs.other_side(swing))
+        elif ps.phase == Phase.START and not walking:
+            self.phase = PhaseState(Phase.STANDING)
+        elif ps.phase == Phase.DOUBLE:
+            landed = fs.other_side(ps.stance)
+            final = (not walking) and is_side_by_side(self.feet[ps.stance], self.feet[landed],
+                                                      ps.stance, prm.foot_spacing)
+            self.phase = PhaseState(Phase.DOUBLE, ps.tick, ps.stance, final=final)
+        ps = self.phase
+        if ps.phase == Phase.SINGLE:
+            stance = ps.stance
+            frozen = (prm.n_single - ps.tick) <= prm.n_freeze and self.target is not None
+            if not frozen:
+                if walking:
+                    t_land = prm.n_single - ps.tick
+                    yaw_ref = self.trunk_yaw + v[2] * t_land * prm.sampling_period
+                    yaw = fs.plan_yaw(self.feet[stance][2], yaw_ref, prm.step_turn_max)
+                    guess = (self.target.xy if self.target is not None
+                             else self.feet[fs.other_side(stance)][:2])
+                    self.target = FootRef(fs.other_side(stance), np.array(guess, dtype=float),
+                                          yaw, var=0)
+                    self.target_final = False
+                else:
+                    pose = fs.side_by_side(self.feet[stance], stance, prm.foot_spacing)
+                    self.target = FootRef(fs.other_side(stance), pose[:2], float(pose[2]))
+                    self.target_final = True
+            else:
+                if self.target.var >= 0:
+                    self.target = FootRef(self.target.side, self.target.xy, self.target.yaw)
+                self.target_final = (not walking) and is_side_by_side(
+                    self.feet[stance], [self.target.xy[0], self.target.xy[1], self.target.yaw],
+                    stance, prm.foot_spacing)
+
+    def _replan(self, v_in: np.ndarray) -> bool:
+        """Orientation + position re-plan; return True if the reference was saturated."""
+        prm = self.params
+        v, saturated = fs.saturate_reference(v_in, prm)
+        if self.fault:
+            v = np.zeros(3)
+            saturated = False
+        walking = bool(np.max(np.abs(v)) > prm.zero_velocity_threshold)
+        self._walking = walking
+        self.applied_reference = v if walking else np.zeros(3)
+        self._decide(walking, v)
+        ps = self.phase
+        sched = build_schedule(ps, self.feet, self.target if ps.phase == Phase.SINGLE else None,
+                               self.target_final, walking, v, self.trunk_yaw, prm)
+        problem = self.mpc.build(self.state, sched)
+        self.last_problem = problem
+        x, ok = self._safe_solve(problem)
+        if not ok and not self.fault:
+            self.fault = True
+            self._fault_message = (f'ProxSuite failed ({self.mpc.last_status}); stopping '
+                                   'safely, reset() to resume')
+            return self._replan(v_in)
+        if ok:
+            jerk, feet_xy = self.mpc.split(x)
+        elif self._period_jerks is not None and len(self._period_jerks) > 1:
+            jerk = np.vstack([self._period_jerks[1:], np.zeros((1, 2))])
+            feet_xy = np.array([v.foot.xy for v in sched.variables])
+        else:
+            jerk = np.zeros((prm.horizon, 2))
+            feet_xy = np.array([v.foot.xy for v in sched.variables])
+        self._period_jerks = jerk
+        self.jerk = jerk[0].copy()
+        self.replan_count += 1
+        self._update_swing(sched, feet_xy)
+        self._store_plan(sched, jerk, feet_xy, v)
+        return saturated
+
+    def _safe_solve(self, problem) -> tuple:
+        """Solve; on a failed primary solve in fault mode, try the cold fallback solver."""
+        try:
+            x, ok = self.mpc.solve(problem)
+            if not ok and self.fault:
+                x, ok = self.mpc.solve_fallback(problem)
+        except Exception as exc:  # noqa: B902 - the control loop must never raise
+            self.mpc.last_status = f'exception {exc!r}'
+            self.mpc.qp = None
+            x, ok = None, False
+        return x, ok
+
+    def _update_swing(self, sched, feet_xy: np.ndarray) -> None:
+        """Set the swing target from the QP and re-plan the swing-foot quintic if it moved."""
+        prm = self.params
+        ps = self.phase
+        if ps.phase != Phase.SINGLE:
+            return
+        if self.target.var >= 0:
+            self.target = FootRef(self.target.side, feet_xy[self.target.var].copy(),
+                                  self.target.yaw, var=0)
+        goal = np.array([self.target.xy[0], self.target.xy[1], self.target.yaw])
+        now = self.t
+        remaining = (prm.n_single - ps.tick) * prm.sampling_period
+        if ps.tick == 0 or self.swing_traj is None:
+            self.swing_start_tick = self.tick
+            start = self.feet[fs.other_side(ps.stance)]
+            goal[2] = start[2] + math.remainder(goal[2] - start[2], 2 * math.pi)
+            self.swing_traj = quintic_to_rest(now, remaining, start, np.zeros(3), np.zeros(3),
+                                              goal)
+            return
+        q, dq, ddq = self.swing_traj.evaluate(now)
+        old_goal = self.swing_traj.evaluate(self.swing_traj.t0 + self.swing_traj.duration)[0]
+        if np.max(np.abs(old_goal - goal)) > 1e-12:
+            self.swing_traj = quintic_to_rest(now, remaining, q, dq, ddq, goal)
+
+    def _store_plan(self, sched, jerk, feet_xy, v) -> None:
+        """Record the previews and the future footsteps with their landing times."""
+        prm = self.params
+        pv = self.mpc.preview(self.state, jerk)
+        times = self.t + prm.sampling_period * np.arange(1, prm.horizon + 1)
+        steps = []
+        for land in sched.landings:
+            xy = feet_xy[land.foot.var] if land.foot.var >= 0 else land.foot.xy
+            steps.append(Footstep(land.foot.side, float(xy[0]), float(xy[1]),
+                                  float(land.foot.yaw),
+                                  self.t + land.tick * prm.sampling_period))
+        self.plan = WalkingPlan(self.t, times, pv['com_pos'], pv['com_vel'], pv['com_acc'],
+                                pv['zmp'], tuple(steps), tuple(p.phase for p in sched.phases),
+                                np.array(v, dtype=float))
+
+    # ------------------------------------------------------------------ output
+    def sample(self) -> WalkingSample:
+        """The reference at the current time (no state change)."""
+        prm = self.params
+        h = prm.com_height
+        ps = self.phase
+        left = np.array([self.feet['left'][0], self.feet['left'][1], 0.0, self.feet['left'][2]])
+        right = np.array([self.feet['right'][0], self.feet['right'][1], 0.0,
+                          self.feet['right'][2]])
+        support = Support.DOUBLE
+        if ps.phase == Phase.SINGLE:
+            support = Support.LEFT if ps.stance == 'left' else Support.RIGHT
+            swing = fs.other_side(ps.stance)
+            if self.swing_traj is not None:
+                q = self.swing_traj.evaluate(self.t)[0]
+                z = lift_height(self._swing_phase(), prm.swing_height)
+                pose = np.array([q[0], q[1], z, q[2]])
+                if swing == 'left':
+                    left = pose
+                else:
+                    right = pose
+        com = self.state
+        footsteps = self.plan.footsteps if self.plan is not None else ()
+        return WalkingSample(
+            t=self.t,
+            com_pos=np.array([com[0, 0], com[0, 1], h]),
+            com_vel=np.array([com[1, 0], com[1, 1], 0.0]),
+            com_acc=np.array([com[2, 0], com[2, 1], 0.0]),
+            zmp=self._c @ com,
+            left_foot=left, right_foot=right, trunk_yaw=float(self.trunk_yaw),
+            support=support, footsteps=tuple(footsteps))
+
+    def _lift_time(self) -> float:
+        """Time (s) at which the current swing started."""
+        return self.swing_start_tick * self.params.control_period
+
+    def _swing_phase(self) -> float:
+        """Swing phase in [0, 1] of the current single support."""
+        prm = self.params
+        return (self.t - self._lift_time()) / prm.single_support
+
+    @property
+    def landed_footsteps(self) -> tuple:
+        """Committed footsteps so far, each with the stance pose it was placed from."""
+        return tuple(self.landed)

@@ -1,0 +1,198 @@
+"""Herdt-style linear MPC (paper eq. (2)) as one dense QP per re-plan, solved with ProxSuite.
+
+Decision vector (eq. (2)): ``u_bar = [u_x (N), x_f (m), u_y (N), y_f (m)]``: CoM jerks over the
+horizon and the positions of the m previewed footsteps. Cost:
+``alpha/2 |u|^2 + beta/2 |v - v_ref|^2 + gamma/2 |p - p_ref|^2 + eps/2 |f - f_nominal|^2`` with
+``p_ref`` the support-region centre (selection of eq. (2): known feet and variable footsteps).
+The small ``eps`` term (decision) makes the solution unique when a footstep is not yet seen by
+any ZMP sample. x and y costs are decoupled and share the Hessian block; the blocks
+``alpha I + beta Pvu'Pvu + gamma Pzu'Pzu`` are built once.
+
+Constraints ``l <= C u_bar <= u`` (the ``D u <= b`` of eq. (2)), rows of fixed layout so the QP
+keeps its size and ProxSuite can be warm-started: per sample 8 rows (two-sided rows along the
+axes of the rotated rectangles ``R_a P`` and ``R_b P``, or the one-sided edges of the exact hull
+of two feet on the ground; unused rows are zero with infinite bounds), then 2 rows per footstep (forward and lateral bounds in the previous foot's frame). Every row
+involves its own sample's jerk with a non-zero coefficient (``T^3/6 - h T / g``) or its own
+footstep, so the constraint set is never empty: the QP is feasible by construction.
+"""
+
+from dataclasses import dataclass
+
+from humanoid_vs_ros.walking import footsteps as fs
+from humanoid_vs_ros.walking.gait import INF, ROWS
+from humanoid_vs_ros.walking.lipm import prediction_matrices
+import numpy as np
+import proxsuite
+
+
+@dataclass
+class QPProblem:
+    """One QP ``min 1/2 x'Hx + g'x  s.t.  l <= Cx <= u``: H (n, n), g (n,), C (n_in, n)."""
+
+    H: np.ndarray
+    g: np.ndarray
+    C: np.ndarray
+    l: np.ndarray
+    u: np.ndarray
+
+    def copy(self) -> 'QPProblem':
+        """Deep copy (for recording benchmark sequences)."""
+        return QPProblem(self.H.copy(), self.g.copy(), self.C.copy(), self.l.copy(),
+                         self.u.copy())
+
+
+def make_solver(problem: QPProblem, eps_abs: float, max_iter: int, warm: bool):
+    """Create and initialise a ProxSuite dense QP for ``problem``'s dimensions."""
+    n, n_in = problem.H.shape[0], problem.C.shape[0]
+    qp = proxsuite.proxqp.dense.QP(n, 0, n_in)
+    qp.settings.eps_abs = eps_abs
+    qp.settings.eps_rel = 0.0
+    qp.settings.max_iter = max_iter
+    qp.settings.verbose = False
+    # The QP is feasible by construction; warm starts from a previous problem whose row meaning
+    # shifted by one sample can trip ProxSuite's early infeasibility test, so make it strict.
+    qp.settings.eps_primal_inf = 1e-14
+    qp.settings.initial_guess = (
+        proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT if warm
+        else proxsuite.proxqp.InitialGuess.NO_INITIAL_GUESS)
+    qp.init(problem.H, problem.g, None, None, problem.C, problem.l, problem.u)
+    return qp
+
+
+class HerdtQP:
+    """Builds the QP of eq. (2) from a gait schedule and solves it with warm-started ProxSuite."""
+
+    def __init__(self, params):
+        """Precompute the prediction matrices and the constant Hessian blocks."""
+        self.params = params
+        n, m = params.horizon, params.n_footsteps
+        self.n, self.m = n, m
+        self.pred = prediction_matrices(params.sampling_period, n, params.com_height,
+                                        params.gravity)
+        p = self.pred
+        self.q_uu = (params.alpha * np.eye(n) + params.beta * p.vel_u.T @ p.vel_u
+                     + params.gamma * p.zmp_u.T @ p.zmp_u)
+        self.n_var = 2 * (n + m)
+        self.n_in = ROWS * n + 2 * m
+        self.ix_u = slice(0, n)
+        self.ix_f = slice(n, n + m)
+        self.iy_u = slice(n + m, 2 * n + m)
+        self.iy_f = slice(2 * n + m, 2 * n + 2 * m)
+        self.H = np.zeros((self.n_var, self.n_var))
+        self.H[self.ix_u, self.ix_u] = self.q_uu
+        self.H[self.iy_u, self.iy_u] = self.q_uu
+        self.g = np.zeros(self.n_var)
+        self.C = np.zeros((self.n_in, self.n_var))
+        self.lo = np.zeros(self.n_in)
+        self.hi = np.zeros(self.n_in)
+        self.rows_of_sample = np.repeat(np.arange(n), ROWS)
+        self.zmp_u_rows = p.zmp_u[self.rows_of_sample]
+        self.qp = None
+        self.last_status = None
+        self.last_x = None
+
+    def build(self, state: np.ndarray, sched) -> QPProblem:
+        """Fill H, g, C, l, u for CoM state ``state (3, 2)`` (columns x, y) and ``sched``."""
+        prm, p = self.params, self.pred
+        n, m = self.n, self.m
+        gam, bet, eps = prm.gamma, prm.beta, prm.footstep_regularization
+        W = sched.centre_weight
+        # Hessian: only the footstep blocks change.
+        h_uf = -gam * p.zmp_u.T @ W
+        h_ff = gam * W.T @ W + eps * np.eye(m)
+        H = self.H
+        H[self.ix_u, self.ix_f] = h_uf
+        H[self.ix_f, self.ix_u] = h_uf.T
+        H[self.ix_f, self.ix_f] = h_ff
+        H[self.iy_u, self.iy_f] = h_uf
+        H[self.iy_f, self.iy_u] = h_uf.T
+        H[self.iy_f, self.iy_f] = h_ff
+        # Gradient.
+        zs = p.zmp_s @ state            # (N, 2) free ZMP response
+        vs = p.vel_s @ state            # (N, 2)
+        k = sched.centre_known + sched.ref_offset
+        nominal = np.array([v.foot.xy for v in sched.variables])  # (m, 2)
+        dz = zs - k
+        gu = bet * p.vel_u.T @ (vs - sched.vel_ref) + gam * p.zmp_u.T @ dz
+        gf = -gam * W.T @ dz - eps * nominal
+        g = self.g
+        g[self.ix_u], g[self.iy_u] = gu[:, 0], gu[:, 1]
+        g[self.ix_f], g[self.iy_f] = gf[:, 0], gf[:, 1]
+        # ZMP rows: row_lo <= n . (p_i - c_i) <= row_hi (gait.Schedule).
+        nx = sched.row_n[:, :, 0].ravel()
+        ny = sched.row_n[:, :, 1].ravel()
+        idx = self.rows_of_sample
+        C = self.C
+        r = slice(0, ROWS * n)
+        Wr = W[idx]
+        C[r, self.ix_u] = nx[:, None] * self.zmp_u_rows
+        C[r, self.iy_u] = ny[:, None] * self.zmp_u_rows
+        C[r, self.ix_f] = -nx[:, None] * Wr
+        C[r, self.iy_f] = -ny[:, None] * Wr
+        dc = zs - sched.cons_known
+        offset = nx * dc[idx, 0] + ny * dc[idx, 1]
+        self.lo[r] = np.maximum(sched.row_lo.ravel() - offset, -INF)
+        self.hi[r] = np.minimum(sched.row_hi.ravel() - offset, INF)
+        # Footstep rows: box of each footstep in its previous foot's frame.
+        C[ROWS * n:, :] = 0.0
+        for j, land in enumerate(sched.variables):
+            prev = land.prev
+            c, s = np.cos(prev.yaw), np.sin(prev.yaw)
+            b = fs.step_bounds(land.foot.side, prm)
+            for q, (ax, ay, bounds) in enumerate(((c, s, b.forward), (-s, c, b.lateral))):
+                row = ROWS * n + 2 * j + q
+                C[row, n + j] = ax
+                C[row, 2 * n + m + j] = ay
+                if prev.var >= 0:
+                    C[row, n + prev.var] -= ax
+                    C[row, 2 * n + m + prev.var] -= ay
+                    shift = 0.0
+                else:
+                    shift = ax * prev.xy[0] + ay * prev.xy[1]
+                self.lo[row] = bounds[0] + shift
+                self.hi[row] = bounds[1] + shift
+        return QPProblem(H, g, C, self.lo, self.hi)
+
+    def solve(self, problem: QPProblem):
+        """Solve with the warm-started ProxSuite instance; return ``(x (n_var,), ok)``."""
+        prm = self.params
+        if self.qp is None:
+            self.qp = make_solver(problem, prm.qp_eps_abs, prm.qp_max_iter, warm=True)
+        else:
+            self.qp.update(H=problem.H, g=problem.g, C=problem.C, l=problem.l, u=problem.u,
+                           update_preconditioner=True)
+        self.qp.solve()
+        return self._check(self.qp, problem)
+
+    def solve_fallback(self, problem: QPProblem):
+        """Cold solve with a fresh ProxSuite instance and generous limits; ``(x, ok)``."""
+        qp = make_solver(problem, max(self.params.qp_eps_abs, 1e-8), 100_000, warm=False)
+        qp.solve()
+        return self._check(qp, problem)
+
+    def _check(self, qp, problem: QPProblem):
+        """Accept a result only if ProxSuite solved it, it is finite and it is feasible."""
+        x = np.array(qp.results.x, dtype=float)
+        self.last_status = qp.results.info.status
+        ok = (qp.results.info.status == proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
+              and x.shape == (self.n_var,) and bool(np.all(np.isfinite(x))))
+        if ok:
+            cx = problem.C @ x
+            ok = bool(np.all(cx <= problem.u + 1e-6) and np.all(cx >= problem.l - 1e-6))
+        if ok:
+            self.last_x = x
+        return x, ok
+
+    def split(self, x: np.ndarray) -> tuple:
+        """Return ``(jerk (N, 2), footsteps (m, 2))`` from a decision vector."""
+        jerk = np.stack([x[self.ix_u], x[self.iy_u]], 1)
+        feet = np.stack([x[self.ix_f], x[self.iy_f]], 1)
+        return jerk, feet
+
+    def preview(self, state: np.ndarray, jerk: np.ndarray) -> dict:
+        """Previewed CoM position/velocity/acceleration and ZMP (each (N, 2)) for ``jerk``."""
+        p = self.pred
+        return {'com_pos': p.pos_s @ state + p.pos_u @ jerk,
+                'com_vel': p.vel_s @ state + p.vel_u @ jerk,
+                'com_acc': p.acc_s @ state + p.acc_u @ jerk,
+                'zmp': p.zmp_s @ state + p.zmp_u @ jerk}

@@ -1,0 +1,185 @@
+"""Parameters of the walking pattern generator and their loader from ``config/wpg.yaml``.
+
+The dataclass defaults mirror ``config/wpg.yaml`` exactly (a test checks it). Durations are in
+seconds and must be whole multiples of the sampling period, which must itself be a whole multiple
+of the control period: the gait changes phase only at re-plan instants.
+"""
+
+from dataclasses import dataclass, fields
+import math
+from pathlib import Path
+import sys
+from typing import Optional
+
+from humanoid_vs_ros import nao
+from humanoid_vs_ros.errors import InvalidParameterError
+import yaml
+
+NODE_NAME = 'walking_generator'
+_INT_FIELDS = ('horizon', 'n_footsteps', 'qp_max_iter')
+
+
+def _check(name: str, value: float, low: float, high: float, *, open_low: bool = False) -> None:
+    """Raise InvalidParameterError unless ``low (<|<=) value <= high`` and finite."""
+    ok = math.isfinite(value) and value <= high and (value > low if open_low else value >= low)
+    if not ok:
+        bracket = '(' if open_low else '['
+        raise InvalidParameterError(
+            f'{name} = {value!r} outside the valid range {bracket}{low}, {high}]')
+
+
+def _ticks(name: str, duration: float, period: float) -> int:
+    """Return ``duration / period`` if it is a whole number, else raise InvalidParameterError."""
+    ratio = duration / period
+    n = int(round(ratio))
+    if abs(ratio - n) > 1e-6 or n < 1:
+        raise InvalidParameterError(
+            f'{name} = {duration!r} must be a positive whole multiple of {period!r} s')
+    return n
+
+
+@dataclass(frozen=True)
+class WPGParams:
+    """Walking pattern generator parameters (SI units; see ``config/wpg.yaml`` for each one)."""
+
+    control_period: float = 0.01
+    sampling_period: float = 0.1
+    horizon: int = 16
+    n_footsteps: int = 2
+    com_height: float = nao.WALK_COM_HEIGHT
+    gravity: float = nao.GRAVITY
+    single_support: float = 0.5
+    double_support: float = 0.2
+    start_duration: float = 0.3
+    freeze_time: float = 0.2
+    alpha: float = 1e-6
+    beta: float = 1.0
+    gamma: float = 1e-3
+    footstep_regularization: float = 1e-6
+    zmp_margin: float = 0.01
+    step_forward_min: float = nao.STEP_FORWARD_LIMITS[0]
+    step_forward_max: float = nao.STEP_FORWARD_LIMITS[1]
+    step_lateral_min: float = nao.STEP_LATERAL_SPACING[0]
+    step_lateral_max: float = nao.STEP_LATERAL_SPACING[1]
+    step_turn_max: float = nao.STEP_TURN_LIMIT
+    foot_spacing: float = 0.1
+    swing_height: float = 0.02
+    capability_factor: float = 0.9
+    zero_velocity_threshold: float = 1e-4
+    qp_eps_abs: float = 1e-9
+    qp_max_iter: int = 1000
+
+    def __post_init__(self):
+        """Validate every field; raise InvalidParameterError naming the first bad one."""
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.name in _INT_FIELDS:
+                if not isinstance(value, int) or isinstance(value, bool):
+                    raise InvalidParameterError(f'{f.name} = {value!r} must be an integer')
+            elif isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise InvalidParameterError(f'{f.name} = {value!r} must be a number')
+        _check('control_period', self.control_period, 0.0, 0.1, open_low=True)
+        _check('sampling_period', self.sampling_period, 0.0, 1.0, open_low=True)
+        _ticks('sampling_period', self.sampling_period, self.control_period)
+        _check('horizon', self.horizon, 2, 200)
+        _check('n_footsteps', self.n_footsteps, 1, 10)
+        _check('com_height', self.com_height, 0.0, 2.0, open_low=True)
+        _check('gravity', self.gravity, 0.0, 100.0, open_low=True)
+        _check('single_support', self.single_support, 0.0, 5.0, open_low=True)
+        _check('double_support', self.double_support, 0.0, 5.0, open_low=True)
+        _check('start_duration', self.start_duration, 0.0, 5.0, open_low=True)
+        for name in ('single_support', 'double_support', 'start_duration'):
+            _ticks(name, getattr(self, name), self.sampling_period)
+        _check('freeze_time', self.freeze_time, 0.0, self.single_support - self.sampling_period)
+        if self.freeze_time > 0.0:
+            _ticks('freeze_time', self.freeze_time, self.sampling_period)
+        _check('alpha', self.alpha, 0.0, 1e6, open_low=True)
+        _check('beta', self.beta, 0.0, 1e6)
+        _check('gamma', self.gamma, 0.0, 1e6)
+        _check('footstep_regularization', self.footstep_regularization, 0.0, 1e6, open_low=True)
+        x0, x1, y0, y1 = nao.FOOT_OUTLINE_LEFT
+        half = min(x1 - x0, 2.0 * min(-y0, y1)) / 2.0
+        _check('zmp_margin', self.zmp_margin, 0.0, 0.9 * half)
+        _check('step_forward_min', self.step_forward_min, -0.5, 0.0)
+        _check('step_forward_max', self.step_forward_max, 0.0, 0.5, open_low=True)
+        _check('step_lateral_min', self.step_lateral_min, 0.0, 0.5, open_low=True)
+        _check('step_lateral_max', self.step_lateral_max, self.step_lateral_min, 0.5,
+               open_low=True)
+        _check('step_turn_max', self.step_turn_max, 0.0, math.pi / 2.0, open_low=True)
+        _check('foot_spacing', self.foot_spacing, self.step_lateral_min, self.step_lateral_max)
+        _check('swing_height', self.swing_height, 0.0, 0.2)
+        _check('capability_factor', self.capability_factor, 0.0, 1.0, open_low=True)
+        _check('zero_velocity_threshold', self.zero_velocity_threshold, 0.0, 0.1)
+        _check('qp_eps_abs', self.qp_eps_abs, 0.0, 1e-3, open_low=True)
+        _check('qp_max_iter', self.qp_max_iter, 1, 1_000_000)
+
+    @property
+    def ticks_per_sample(self) -> int:
+        """Control ticks per sampling period (re-plan every this many ``step`` calls)."""
+        return _ticks('sampling_period', self.sampling_period, self.control_period)
+
+    @property
+    def n_single(self) -> int:
+        """Single-support duration in sampling periods."""
+        return _ticks('single_support', self.single_support, self.sampling_period)
+
+    @property
+    def n_double(self) -> int:
+        """Double-support duration in sampling periods."""
+        return _ticks('double_support', self.double_support, self.sampling_period)
+
+    @property
+    def n_start(self) -> int:
+        """Start (weight transfer) duration in sampling periods."""
+        return _ticks('start_duration', self.start_duration, self.sampling_period)
+
+    @property
+    def n_freeze(self) -> int:
+        """Sampling periods before landing during which the swing target is frozen."""
+        return int(round(self.freeze_time / self.sampling_period))
+
+    @property
+    def step_period(self) -> float:
+        """Duration of one step (single + double support), s."""
+        return self.single_support + self.double_support
+
+
+def default_config_path() -> Optional[Path]:
+    """Locate ``wpg.yaml``: the source tree's ``config/`` or the installed ``share/`` copy."""
+    candidates = [Path(__file__).resolve().parents[2] / 'config' / 'wpg.yaml',
+                  Path(sys.prefix) / 'share' / 'humanoid_vs_ros' / 'config' / 'wpg.yaml']
+    for path in candidates:
+        if path.is_file():
+            return path
+    return None
+
+
+def params_from_dict(values: dict) -> WPGParams:
+    """Build WPGParams from a ``ros__parameters`` mapping; unknown names are rejected."""
+    if not isinstance(values, dict):
+        raise InvalidParameterError(f'ros__parameters must be a mapping, got {type(values)}')
+    known = {f.name for f in fields(WPGParams)}
+    unknown = sorted(set(values) - known)
+    if unknown:
+        raise InvalidParameterError(f'unknown walking generator parameter(s): {unknown}')
+    converted = {}
+    for name, value in values.items():
+        if name not in _INT_FIELDS and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)
+        converted[name] = value
+    return WPGParams(**converted)
+
+
+def load_wpg_params(path=None, node_name: str = NODE_NAME) -> WPGParams:
+    """Parse ``<node_name>: ros__parameters: {...}`` from the YAML file (default: wpg.yaml)."""
+    path = default_config_path() if path is None else Path(path)
+    if path is None:
+        raise InvalidParameterError('config/wpg.yaml not found; pass its path')
+    with open(path, 'r', encoding='utf-8') as stream:
+        document = yaml.safe_load(stream)
+    try:
+        values = document[node_name]['ros__parameters']
+    except (KeyError, TypeError):
+        raise InvalidParameterError(
+            f'{path}: expected "{node_name}: ros__parameters:" at the top level') from None
+    return params_from_dict(values)
