@@ -12,6 +12,7 @@ walking_generator:
     double_support: 0.2            # double-support duration after each landing, s
     start_duration: 0.3            # weight transfer from standing to the first stance foot, s
     freeze_time: 0.2               # swing target no longer re-optimised this long before landing, s
+    velocity_window: 1.4           # CoM velocity tracked as its mean over this window (gait cycle), s
     alpha: 1.0e-6                  # cost weight on the CoM jerk, (s^3/m)^2 (eq. (2) alpha)
     beta: 1.0                      # cost weight on CoM velocity tracking, (s/m)^2 (eq. (2) beta)
     gamma: 1.0e-3                  # cost weight on ZMP to support-foot centre, 1/m^2 (eq. (2) gamma)

@@ -1,11 +1,14 @@
 """Footstep geometry: support rectangles, feasible step regions, yaw planning, saturation.
 
 Decisions (the paper and Herdt et al. 2010 leave them open):
-  * The ZMP constraint uses one rectangle shared by both feet, the intersection of the left and
-    right outlines in their sole frames, ``x -0.047..0.110, y -0.038..0.038`` (NAO), shrunk by the
-    security margin. In double support the ZMP region is ``(1-s) c_a + s c_b + (R_a P & R_b P)``
-    with ``s`` the transfer phase: a subset of the convex hull of both feet (each point is a convex
-    combination of a point of each foot), and linear in the footstep positions.
+  * In single support the ZMP stays in the stance foot's outline shrunk by the security margin.
+    Transfers use one rectangle P shared by both feet, the intersection of the left and right
+    outlines in their sole frames, ``x -0.047..0.110, y -0.038..0.038`` (NAO), shrunk by the
+    security margin. In double support with a previewed (variable) foot the ZMP region is
+    ``(1-s) c_a + s c_b + (R_a P & R_b P)`` with ``s`` the transfer phase: a subset of the convex
+    hull of both feet (each point is a convex combination of a point of each foot), and linear in
+    the footstep positions. With both feet on the ground and one yaw it is the whole hull of the
+    two rectangles (see ``gait``).
   * The feasible region of a footstep is a box in the previous (stance) foot's sole frame:
     forward in ``[step_forward_min, step_forward_max]``, lateral spacing in
     ``[step_lateral_min, step_lateral_max]`` to the foot's own side.
@@ -43,6 +46,12 @@ def support_rectangle(margin: float) -> tuple:
     xr0, xr1, yr0, yr1 = nao.foot_outline('right')
     return (max(xl0, xr0) + margin, min(xl1, xr1) - margin,
             max(yl0, yr0) + margin, min(yl1, yr1) - margin)
+
+
+def foot_rectangle(side: str, margin: float) -> tuple:
+    """``(x_min, x_max, y_min, y_max)`` of one foot's own outline shrunk by ``margin``, m."""
+    x0, x1, y0, y1 = nao.foot_outline(side)
+    return (x0 + margin, x1 - margin, y0 + margin, y1 - margin)
 
 
 def support_centre() -> np.ndarray:
@@ -116,11 +125,12 @@ def saturate_reference(v_ref_base, params) -> tuple:
     """Saturate ``(vx, vy, wz)`` to what the step limits allow; return ``(v_sat (3,), changed)``.
 
     ``wz`` is clipped to ``capability_factor * step_turn_max / step_period``. Then ``(vx, vy)`` is
-    scaled by one factor so that, in steady walking, each footstep relative to the previous foot
-    (the trunk displacement over one step period plus the rotated half spacings) stays inside
-    ``capability_factor`` times the forward range and the lateral half range. Decision: the lateral
-    budget is half the spacing range on each side of its centre, since lateral walking alternates
-    a wide and a narrow step.
+    scaled by one factor so that in steady walking (trunk displacement ``d`` over one step period
+    under the constant twist, feet at ``+-foot_spacing/2`` of the trunk) the forward step of
+    either foot, ``d_x -+ sin(wz Ts) spacing/2``, stays within ``capability_factor`` times the
+    forward range, and ``|d_y|`` within ``capability_factor (lat_max - lat_min) / 2``. Decision:
+    the lateral budget is that half range because lateral walking alternates a wide and a
+    narrow step (two steps move the trunk by ``s_wide - s_narrow``).
     """
     vx, vy, wz = (float(v) for v in v_ref_base)
     k = params.capability_factor
@@ -128,56 +138,17 @@ def saturate_reference(v_ref_base, params) -> tuple:
     w_max = k * params.step_turn_max / ts
     wz_s = max(-w_max, min(w_max, wz))
     half = params.foot_spacing / 2.0
-    phi = wz_s * ts
-    centre = (params.step_lateral_min + params.step_lateral_max) / 2.0
-    lat_budget = k * (params.step_lateral_max - params.step_lateral_min) / 2.0
+    rot_x = abs(math.sin(wz_s * ts)) * half
     fwd_lo, fwd_hi = k * params.step_forward_min, k * params.step_forward_max
+    lat_budget = k * (params.step_lateral_max - params.step_lateral_min) / 2.0
     d = _twist_displacement(vx, vy, wz_s, ts)
     scale = 1.0
-    for sign in (1.0, -1.0):  # new foot left (+) or right (-)
-        rot = np.array([-math.sin(phi) * sign * half, sign * half * (1.0 + math.cos(phi))])
-        fwd_room = (fwd_hi - rot[0]) if d[0] > 0 else (fwd_lo - rot[0])
-        if abs(d[0]) > 1e-12:
-            scale = min(scale, max(0.0, fwd_room / d[0]))
-        lat_rot = rot[1] - sign * centre
-        lat_room = (lat_budget - lat_rot) if d[1] > 0 else (-lat_budget - lat_rot)
-        if abs(d[1]) > 1e-12:
-            scale = min(scale, max(0.0, lat_room / d[1]))
+    if d[0] > 1e-12:
+        scale = min(scale, max(0.0, (fwd_hi - rot_x) / d[0]))
+    elif d[0] < -1e-12:
+        scale = min(scale, max(0.0, (fwd_lo + rot_x) / d[0]))
+    if abs(d[1]) > 1e-12:
+        scale = min(scale, lat_budget / abs(d[1]))
     v_sat = np.array([vx * scale, vy * scale, wz_s])
     changed = bool(np.any(np.abs(v_sat - np.array([vx, vy, wz])) > 1e-12))
     return v_sat, changed
-
-
-def convex_hull(points: np.ndarray) -> np.ndarray:
-    """Counter-clockwise convex hull (Andrew's monotone chain) of ``points (K, 2)`` -> (H, 2)."""
-    pts = sorted(set(map(tuple, np.round(np.asarray(points, dtype=float), 12))))
-    if len(pts) <= 2:
-        return np.array(pts)
-
-    def cross(o, a, b):
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-    lower, upper = [], []
-    for p in pts:
-        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 1e-15:
-            lower.pop()
-        lower.append(p)
-    for p in reversed(pts):
-        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 1e-15:
-            upper.pop()
-        upper.append(p)
-    return np.array(lower[:-1] + upper[:-1])
-
-
-def hull_halfplanes(pose_a, side_a: str, pose_b, side_b: str, margin: float) -> tuple:
-    """Half-planes ``n . p <= d`` of the hull of two feet shrunk by ``margin``: (K, 2), (K,).
-
-    The double-support polygon when both feet are on the ground (K <= 8).
-    """
-    corners = np.vstack([foot_corners(pose_a, side_a, margin),
-                         foot_corners(pose_b, side_b, margin)])
-    hull = convex_hull(corners)
-    edges = np.roll(hull, -1, axis=0) - hull
-    normals = np.stack([edges[:, 1], -edges[:, 0]], 1)
-    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-    return normals, np.einsum('ij,ij->i', normals, hull)

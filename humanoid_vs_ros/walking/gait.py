@@ -27,7 +27,7 @@ from typing import List, Optional
 from humanoid_vs_ros.walking import footsteps as fs
 import numpy as np
 
-ROWS = 8    # ZMP constraint rows per sample (a hull of two rectangles has at most 8 edges)
+ROWS = 4    # two-sided ZMP constraint rows per sample
 INF = 1e20  # bound of disabled rows
 
 
@@ -133,8 +133,8 @@ class Schedule:
     ``ref_offset (N, 2)`` the world offset of the support centre (ZMP reference = centre +
     offset). The ZMP constraint of sample i is ``row_lo <= n . (p_i - c_i) <= row_hi`` for
     ``ROWS`` rows ``row_n (N, ROWS, 2)``, with ``c_i = cons_known + centre_weight @ f``
-    (sliding rectangles) or ``c_i = 0`` (``cons_known = 0``, exact hull of two feet on the
-    ground, one-sided rows); unused rows have ``n = 0`` and infinite bounds. ``vel_ref (N, 2)``:
+    (sliding rectangles) or ``c_i = c_a`` (hull of two feet on the ground with one yaw);
+    unused rows have ``n = 0`` and infinite bounds. ``vel_ref (N, 2)``:
     world CoM velocity reference. ``variables``: the m variable landings (unused ones flagged).
     """
 
@@ -150,6 +150,26 @@ class Schedule:
     variables: List[Landing]
     used: np.ndarray
     landings: List[Landing] = field(default_factory=list)
+    walking: bool = True
+
+
+def _zonotope_rows(yaw: float, delta: np.ndarray, rect: tuple, n_out, lo_out, hi_out) -> None:
+    """Rows of ``R(yaw) P (+) [0, delta]`` (P = ``rect``) relative to its first corner foot."""
+    x0, x1, y0, y1 = rect
+    R = fs.rotation(yaw)
+    for q, (axis, lo, hi) in enumerate(((R[:, 0], x0, x1), (R[:, 1], y0, y1))):
+        proj = float(axis @ delta)
+        n_out[q] = axis
+        lo_out[q] = lo + min(0.0, proj)
+        hi_out[q] = hi + max(0.0, proj)
+    length = float(np.hypot(delta[0], delta[1]))
+    if length > 1e-9:
+        normal = np.array([-delta[1], delta[0]]) / length
+        local = R.T @ normal
+        corners = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]]) @ local
+        n_out[2] = normal
+        lo_out[2] = float(corners.min())
+        hi_out[2] = float(corners.max())
 
 
 def _nominal(prev: FootRef, side: str, v_base, params) -> np.ndarray:
@@ -209,8 +229,8 @@ def build_schedule(ps: PhaseState, feet: dict, target: Optional[FootRef], target
     row_n = np.zeros((n, ROWS, 2))
     row_lo = np.full((n, ROWS), -INF)
     row_hi = np.full((n, ROWS), INF)
-    x0, x1, y0, y1 = fs.support_rectangle(params.zmp_margin)
-    hulls = {}
+    rect = fs.support_rectangle(params.zmp_margin)
+    rect_side = {side: fs.foot_rectangle(side, params.zmp_margin) for side in ('left', 'right')}
     ref_offset = np.zeros((n, 2))
     phases = []
     c_local = fs.support_centre()
@@ -234,27 +254,23 @@ def build_schedule(ps: PhaseState, feet: dict, target: Optional[FootRef], target
             else:
                 centre_known[i - 1] += w * ref.xy
         j = i - 1
-        if ps.phase != Phase.SINGLE and ra.var < 0 and rb.var < 0:
-            key = (a, b, tuple(ra.xy), ra.yaw, tuple(rb.xy), rb.yaw)
-            if key not in hulls:
-                hulls[key] = fs.hull_halfplanes([ra.xy[0], ra.xy[1], ra.yaw], a,
-                                                [rb.xy[0], rb.xy[1], rb.yaw], b,
-                                                params.zmp_margin)
-            normals, d = hulls[key]
-            k = len(d)
-            row_n[j, :k] = normals
-            row_hi[j, :k] = d
+        same_yaw = abs(math.remainder(ra.yaw - rb.yaw, 2 * math.pi)) < 1e-9
+        if ps.phase != Phase.SINGLE and ra.var < 0 and rb.var < 0 and same_yaw:
+            # Both feet on the ground with one yaw: the hull of their support rectangles,
+            # rectangle (+) segment [c_a, c_b] (a zonotope: 3 pairs of parallel edges).
+            cons_known[j] = ra.xy
+            _zonotope_rows(ra.yaw, rb.xy - ra.xy, rect, row_n[j], row_lo[j], row_hi[j])
         else:
             cons_known[j] = centre_known[j]
-            yaws = [ra.yaw] if abs(math.remainder(ra.yaw - rb.yaw, 2 * math.pi)) < 1e-9 else [
-                ra.yaw, rb.yaw]
+            yaws = [ra.yaw] if same_yaw else [ra.yaw, rb.yaw]
+            # Single support: the stance foot's own outline; transfer: the shared rectangle.
+            box = rect_side[a] if ps.phase == Phase.SINGLE else rect
             for q, yaw in enumerate(yaws):
                 c, s_ = math.cos(yaw), math.sin(yaw)
                 row_n[j, 2 * q] = (c, s_)
                 row_n[j, 2 * q + 1] = (-s_, c)
-                row_lo[j, 2 * q:2 * q + 2] = (x0, y0)
-                row_hi[j, 2 * q:2 * q + 2] = (x1, y1)
-        ref_offset[i - 1] = ((1.0 - s) * fs.rotation(ra.yaw) + s * fs.rotation(rb.yaw)) @ c_local
+                row_lo[j, 2 * q:2 * q + 2] = (box[0], box[2])
+                row_hi[j, 2 * q:2 * q + 2] = (box[1], box[3])
     used = np.zeros(m, dtype=bool)
     used[:len(variables)] = True
     # Unused variable slots: dummy steps chained after the last placement (constrained, only
@@ -274,4 +290,4 @@ def build_schedule(ps: PhaseState, feet: dict, target: Optional[FootRef], target
         vel_ref = np.zeros((n, 2))
     return Schedule(phases, centre_known, centre_weight, cons_known, row_n, row_lo, row_hi,
                     ref_offset, vel_ref,
-                    variables, used, landings)
+                    variables, used, landings, walking)

@@ -115,6 +115,9 @@ class WalkingPatternGenerator:
         self.state = np.zeros((3, 2))
         self.state[0] = com_xy
         self.jerk = np.zeros(2)
+        window = self.params.n_velocity_window - 1
+        self.hist_com = np.repeat(self.state[:1], window, axis=0)
+        self.hist_ref = np.zeros((window, 2))
         self.tick = 0
         self.phase = PhaseState(Phase.STANDING)
         self.trunk_yaw = 0.5 * (left[2] + right[2])
@@ -263,7 +266,7 @@ class WalkingPatternGenerator:
         ps = self.phase
         sched = build_schedule(ps, self.feet, self.target if ps.phase == Phase.SINGLE else None,
                                self.target_final, walking, v, self.trunk_yaw, prm)
-        problem = self.mpc.build(self.state, sched)
+        problem = self.mpc.build(self.state, sched, self.hist_com, self.hist_ref)
         self.last_problem = problem
         x, ok = self._safe_solve(problem)
         if not ok and not self.fault:
@@ -281,6 +284,8 @@ class WalkingPatternGenerator:
             feet_xy = np.array([v.foot.xy for v in sched.variables])
         self._period_jerks = jerk
         self.jerk = jerk[0].copy()
+        self.hist_com = np.vstack([self.hist_com[1:], self.state[:1]])
+        self.hist_ref = np.vstack([self.hist_ref[1:], sched.vel_ref[:1]])
         self.replan_count += 1
         self._update_swing(sched, feet_xy)
         self._store_plan(sched, jerk, feet_xy, v)

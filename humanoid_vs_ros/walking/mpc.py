@@ -5,13 +5,20 @@ horizon and the positions of the m previewed footsteps. Cost:
 ``alpha/2 |u|^2 + beta/2 |v - v_ref|^2 + gamma/2 |p - p_ref|^2 + eps/2 |f - f_nominal|^2`` with
 ``p_ref`` the support-region centre (selection of eq. (2): known feet and variable footsteps).
 The small ``eps`` term (decision) makes the solution unique when a footstep is not yet seen by
-any ZMP sample. x and y costs are decoupled and share the Hessian block; the blocks
+any ZMP sample. Decision on the velocity term while walking: ``v`` is the CoM velocity averaged
+over ``velocity_window`` (one gait cycle, two steps): ``(c_i - c_(i-L)) / (L T)`` (past CoM
+samples where the window starts before now), against the same window mean of the reference
+(past references included, so a reference change is followed smoothly, without wind-up). The instantaneous
+velocity of eq. (2) penalises the lateral sway, which makes the optimum keep the feet at the
+minimum spacing and never walk sideways; averaging over a gait cycle leaves the sway free. With a
+zero reference (stopping, standing) the instantaneous velocity of eq. (2) is used as printed. x and y costs are decoupled and share the Hessian block; the blocks
 ``alpha I + beta Pvu'Pvu + gamma Pzu'Pzu`` are built once.
 
 Constraints ``l <= C u_bar <= u`` (the ``D u <= b`` of eq. (2)), rows of fixed layout so the QP
-keeps its size and ProxSuite can be warm-started: per sample 8 rows (two-sided rows along the
-axes of the rotated rectangles ``R_a P`` and ``R_b P``, or the one-sided edges of the exact hull
-of two feet on the ground; unused rows are zero with infinite bounds), then 2 rows per footstep (forward and lateral bounds in the previous foot's frame). Every row
+keeps its size and ProxSuite can be warm-started: per sample 4 two-sided rows (along the axes
+of the rotated rectangles ``R_a P`` and ``R_b P``, or the three edge directions of the hull of
+two feet on the ground with one yaw; unused rows are zero with infinite bounds), then 2 rows per
+footstep (forward and lateral bounds in the previous foot's frame). Every row
 involves its own sample's jerk with a non-zero coefficient (``T^3/6 - h T / g``) or its own
 footstep, so the constraint set is never empty: the QP is feasible by construction.
 """
@@ -70,6 +77,22 @@ class HerdtQP:
         self.pred = prediction_matrices(params.sampling_period, n, params.com_height,
                                         params.gravity)
         p = self.pred
+        # Gait-cycle averaged velocity while walking: (c_i - c_(i-L)) / (L T); c_(i-L) is a
+        # future sample (rows i > L), the present CoM (i = L) or a past one (i < L, history).
+        L = params.n_velocity_window
+        self.window = L
+        D = np.eye(n)
+        now = np.zeros((n, 3))
+        for r in range(n):
+            if r - L >= 0:
+                D[r, r - L] = -1.0
+            elif r - L == -1:
+                now[r, 0] = 1.0
+        self.avg_u = D @ p.pos_u / (L * params.sampling_period)
+        self.avg_s = (D @ p.pos_s - now) / (L * params.sampling_period)
+        self.hist_rows = np.arange(n) < L - 1      # rows whose window starts in the past
+        self.q_uu_walk = (params.alpha * np.eye(n) + params.beta * self.avg_u.T @ self.avg_u
+                          + params.gamma * p.zmp_u.T @ p.zmp_u)
         self.q_uu = (params.alpha * np.eye(n) + params.beta * p.vel_u.T @ p.vel_u
                      + params.gamma * p.zmp_u.T @ p.zmp_u)
         self.n_var = 2 * (n + m)
@@ -88,11 +111,17 @@ class HerdtQP:
         self.rows_of_sample = np.repeat(np.arange(n), ROWS)
         self.zmp_u_rows = p.zmp_u[self.rows_of_sample]
         self.qp = None
+        self.retries = 0
         self.last_status = None
         self.last_x = None
 
-    def build(self, state: np.ndarray, sched) -> QPProblem:
-        """Fill H, g, C, l, u for CoM state ``state (3, 2)`` (columns x, y) and ``sched``."""
+    def build(self, state: np.ndarray, sched, hist_com=None, hist_ref=None) -> QPProblem:
+        """Fill H, g, C, l, u for CoM state ``state (3, 2)`` (columns x, y) and ``sched``.
+
+        ``hist_com (L-1, 2)``: CoM at the past samples ``t_(1-L) .. t_(-1)``; ``hist_ref
+        (L-1, 2)``: world reference velocities of the past periods ending at ``t_(2-L) .. t_0``
+        (both default to standing still at the present CoM).
+        """
         prm, p = self.params, self.pred
         n, m = self.n, self.m
         gam, bet, eps = prm.gamma, prm.beta, prm.footstep_regularization
@@ -101,6 +130,9 @@ class HerdtQP:
         h_uf = -gam * p.zmp_u.T @ W
         h_ff = gam * W.T @ W + eps * np.eye(m)
         H = self.H
+        q_uu = self.q_uu_walk if sched.walking else self.q_uu
+        H[self.ix_u, self.ix_u] = q_uu
+        H[self.iy_u, self.iy_u] = q_uu
         H[self.ix_u, self.ix_f] = h_uf
         H[self.ix_f, self.ix_u] = h_uf.T
         H[self.ix_f, self.ix_f] = h_ff
@@ -113,7 +145,21 @@ class HerdtQP:
         k = sched.centre_known + sched.ref_offset
         nominal = np.array([v.foot.xy for v in sched.variables])  # (m, 2)
         dz = zs - k
-        gu = bet * p.vel_u.T @ (vs - sched.vel_ref) + gam * p.zmp_u.T @ dz
+        if sched.walking:
+            L = self.window
+            if hist_com is None:
+                hist_com = np.repeat(state[:1], L - 1, axis=0)
+            if hist_ref is None:
+                hist_ref = np.zeros((L - 1, 2))
+            seq = np.vstack([hist_ref, sched.vel_ref])           # periods 2-L .. N
+            csum = np.vstack([np.zeros((1, 2)), np.cumsum(seq, axis=0)])
+            ref_mean = (csum[L:L + n] - csum[:n]) / L            # window means, (N, 2)
+            resid = self.avg_s @ state - ref_mean
+            past = hist_com[np.arange(n)[self.hist_rows]]        # c_(i-L), i < L
+            resid[self.hist_rows] -= past / (L * prm.sampling_period)
+            gu = bet * self.avg_u.T @ resid + gam * p.zmp_u.T @ dz
+        else:
+            gu = bet * p.vel_u.T @ (vs - sched.vel_ref) + gam * p.zmp_u.T @ dz
         gf = -gam * W.T @ dz - eps * nominal
         g = self.g
         g[self.ix_u], g[self.iy_u] = gu[:, 0], gu[:, 1]
@@ -154,7 +200,10 @@ class HerdtQP:
         return QPProblem(H, g, C, self.lo, self.hi)
 
     def solve(self, problem: QPProblem):
-        """Solve with the warm-started ProxSuite instance; return ``(x (n_var,), ok)``."""
+        """Solve with the warm-started ProxSuite instance; return ``(x (n_var,), ok)``.
+
+        A failed warm solve is retried once cold on the same instance (counted in ``retries``).
+        """
         prm = self.params
         if self.qp is None:
             self.qp = make_solver(problem, prm.qp_eps_abs, prm.qp_max_iter, warm=True)
@@ -162,7 +211,16 @@ class HerdtQP:
             self.qp.update(H=problem.H, g=problem.g, C=problem.C, l=problem.l, u=problem.u,
                            update_preconditioner=True)
         self.qp.solve()
-        return self._check(self.qp, problem)
+        x, ok = self._check(self.qp, problem)
+        if not ok:
+            # Retry once from scratch on the same instance (no initial guess) before giving up.
+            self.retries += 1
+            self.qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.NO_INITIAL_GUESS
+            self.qp.solve()
+            self.qp.settings.initial_guess = (
+                proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT)
+            x, ok = self._check(self.qp, problem)
+        return x, ok
 
     def solve_fallback(self, problem: QPProblem):
         """Cold solve with a fresh ProxSuite instance and generous limits; ``(x, ok)``."""

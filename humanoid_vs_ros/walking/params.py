@@ -52,6 +52,7 @@ class WPGParams:
     double_support: float = 0.2
     start_duration: float = 0.3
     freeze_time: float = 0.2
+    velocity_window: float = 1.4
     alpha: float = 1e-6
     beta: float = 1.0
     gamma: float = 1e-3
@@ -93,6 +94,9 @@ class WPGParams:
         _check('freeze_time', self.freeze_time, 0.0, self.single_support - self.sampling_period)
         if self.freeze_time > 0.0:
             _ticks('freeze_time', self.freeze_time, self.sampling_period)
+        _check('velocity_window', self.velocity_window, 0.0,
+               self.horizon * self.sampling_period)
+        _ticks('velocity_window', self.velocity_window, self.sampling_period)
         _check('alpha', self.alpha, 0.0, 1e6, open_low=True)
         _check('beta', self.beta, 0.0, 1e6)
         _check('gamma', self.gamma, 0.0, 1e6)
@@ -132,6 +136,11 @@ class WPGParams:
     def n_start(self) -> int:
         """Start (weight transfer) duration in sampling periods."""
         return _ticks('start_duration', self.start_duration, self.sampling_period)
+
+    @property
+    def n_velocity_window(self) -> int:
+        """Velocity averaging window in sampling periods."""
+        return _ticks('velocity_window', self.velocity_window, self.sampling_period)
 
     @property
     def n_freeze(self) -> int:
