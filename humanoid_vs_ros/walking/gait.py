@@ -253,9 +253,16 @@ def build_schedule(ps: PhaseState, feet: dict, target: Optional[FootRef], target
                 centre_weight[i - 1, ref.var] += w
             else:
                 centre_known[i - 1] += w * ref.xy
+        ref_offset[i - 1] = ((1.0 - s) * fs.rotation(ra.yaw) + s * fs.rotation(rb.yaw)) @ c_local
         j = i - 1
+        landing = ps.phase == Phase.DOUBLE and ps.tick == 0
+        if landing:
+            # The landing instant closes a single-support period: the ZMP is still on the old
+            # stance foot (a); the transfer starts after it.
+            rb = ra
+            b = a
         same_yaw = abs(math.remainder(ra.yaw - rb.yaw, 2 * math.pi)) < 1e-9
-        if ps.phase != Phase.SINGLE and ra.var < 0 and rb.var < 0 and same_yaw:
+        if ps.phase != Phase.SINGLE and not landing and ra.var < 0 and rb.var < 0 and same_yaw:
             # Both feet on the ground with one yaw: the hull of their support rectangles,
             # rectangle (+) segment [c_a, c_b] (a zonotope: 3 pairs of parallel edges).
             cons_known[j] = ra.xy
@@ -264,7 +271,7 @@ def build_schedule(ps: PhaseState, feet: dict, target: Optional[FootRef], target
             cons_known[j] = centre_known[j]
             yaws = [ra.yaw] if same_yaw else [ra.yaw, rb.yaw]
             # Single support: the stance foot's own outline; transfer: the shared rectangle.
-            box = rect_side[a] if ps.phase == Phase.SINGLE else rect
+            box = rect_side[a] if (ps.phase == Phase.SINGLE or landing) else rect
             for q, yaw in enumerate(yaws):
                 c, s_ = math.cos(yaw), math.sin(yaw)
                 row_n[j, 2 * q] = (c, s_)
