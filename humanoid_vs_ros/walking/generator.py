@@ -97,12 +97,14 @@ class WalkingPatternGenerator:
         """Stand still with the given sole poses ``[x, y, (z,) yaw]`` and CoM ``[x, y, (z)]``.
 
         The default CoM is above the centre of the standing ZMP region (between the feet).
+        Clears a latched solver failure and starts a fresh ProxSuite instance.
         Raises InvalidInputError on non-finite or malformed poses.
         """
         half = self.params.foot_spacing / 2.0
         left = _pose3([0.0, half, 0.0] if left_foot is None else left_foot, 'left_foot')
         right = _pose3([0.0, -half, 0.0] if right_foot is None else right_foot, 'right_foot')
         self.feet = {'left': left, 'right': right}
+        self.mpc.qp = None
         if com is None:
             centre = fs.support_centre()
             com_xy = 0.5 * (left[:2] + fs.rotation(left[2]) @ centre
