@@ -1,8 +1,8 @@
 """Bad input and failures: rejected/saturated references, solver failure -> safe stop."""
 
-import numpy as np
 from humanoid_vs_ros.errors import InvalidInputError
 from humanoid_vs_ros.walking import WalkingPatternGenerator, WPGStatus
+import numpy as np
 import pytest
 import wpg_checks as chk
 

@@ -1,8 +1,8 @@
 """Start from standing, walk, stop back to standing with the feet side by side."""
 
-import numpy as np
 from humanoid_vs_ros import nao
 from humanoid_vs_ros.walking import WalkingPatternGenerator, WPGStatus
+import numpy as np
 import pytest
 import wpg_checks as chk
 

@@ -1,13 +1,14 @@
-"""30 s walking runs of the generator over reference schedules (issue 3 acceptance tests).
+"""
+30 s walking runs of the generator over reference schedules (issue 3 acceptance tests).
 
 Every check is against an independent computation: NAO foot outlines and scipy hulls for the
 ZMP, the NAO step table for footsteps, numpy integrals of the reference for velocity and yaw,
 ``p = c x`` with ``c`` written out here, and a fine RK4 cart-table integration for the dynamics.
 """
 
-import numpy as np
 from humanoid_vs_ros import nao
 from humanoid_vs_ros.walking import WalkingPatternGenerator, WPGStatus
+import numpy as np
 import pytest
 import wpg_checks as chk
 

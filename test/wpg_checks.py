@@ -1,16 +1,17 @@
-"""Independent geometry and bookkeeping for the walking generator tests (not a test module).
+"""
+Independent geometry and bookkeeping for the walking generator tests (not a test module).
 
 Foot outlines come straight from the NAO numbers (``nao.FOOT_OUTLINE_LEFT``, mirrored), hulls
 from scipy, yaw integrals from numpy: none of it reuses the generator's own geometry code.
 """
 
-import numpy as np
 from humanoid_vs_ros import nao
+import numpy as np
 from scipy.spatial import ConvexHull
 
 
 def outline(side, margin=0.0):
-    """Foot outline (x0, x1, y0, y1) in the sole frame from the NAO table, shrunk by margin."""
+    """Return x0, x1, y0, y1 of a foot in its sole frame (NAO table), shrunk by margin."""
     x0, x1, y0, y1 = nao.FOOT_OUTLINE_LEFT
     if side == 'right':
         y0, y1 = -y1, -y0
@@ -18,7 +19,7 @@ def outline(side, margin=0.0):
 
 
 def corners(pose, side, margin=0.0):
-    """World corners (4, 2) of a foot at pose [x, y, (z,) yaw]."""
+    """Return the four world corners, shape (4, 2), of a foot at pose [x, y, (z,) yaw]."""
     x0, x1, y0, y1 = outline(side, margin)
     c, s = np.cos(pose[-1]), np.sin(pose[-1])
     local = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
@@ -49,7 +50,8 @@ def run(gen, schedule, duration, dt=None):
 
 
 def zmp_violations(gen, samples):
-    """Worst ZMP depth at control samples and at MPC sample instants, and the tolerance.
+    """
+    Worst ZMP depth at control samples and at MPC sample instants, and the tolerance.
 
     Returns (min depth at all samples, min depth at re-plan instants, intersample tolerance).
     At a sampling instant the QP enforces the margin exactly; between instants the ZMP is a cubic

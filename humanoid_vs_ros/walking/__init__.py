@@ -1,4 +1,5 @@
-"""Walking pattern generator: Herdt-style linear MPC with automatic footsteps (paper §2.1).
+"""
+Walking pattern generator: Herdt-style linear MPC with automatic footsteps (paper §2.1).
 
 ROS-free. The public entry point is :class:`WalkingPatternGenerator` (``generator``), configured by
 :class:`WPGParams` (``params``, loadable from ``config/wpg.yaml``).

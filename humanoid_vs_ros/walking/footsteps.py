@@ -1,4 +1,5 @@
-"""Footstep geometry: support rectangles, feasible step regions, yaw planning, saturation.
+"""
+Footstep geometry: support rectangles, feasible step regions, yaw planning, saturation.
 
 Decisions (the paper and Herdt et al. 2010 leave them open):
   * In single support the ZMP stays in the stance foot's outline shrunk by the security margin.
@@ -87,7 +88,7 @@ def step_bounds(new_side: str, params) -> StepBounds:
 
 
 def in_feasible_region(prev_pose, new_pose, new_side: str, params, tol: float = 1e-6) -> bool:
-    """True if ``new_pose [x, y, yaw]`` lies in the feasible region of ``prev_pose``."""
+    """Tell whether ``new_pose [x, y, yaw]`` lies in the feasible region of ``prev_pose``."""
     prev_pose = np.asarray(prev_pose, dtype=float)
     new_pose = np.asarray(new_pose, dtype=float)
     rel = rotation(prev_pose[-1]).T @ (new_pose[:2] - prev_pose[:2])
@@ -122,7 +123,8 @@ def _twist_displacement(vx: float, vy: float, wz: float, duration: float) -> np.
 
 
 def saturate_reference(v_ref_base, params) -> tuple:
-    """Saturate ``(vx, vy, wz)`` to what the step limits allow; return ``(v_sat (3,), changed)``.
+    """
+    Saturate ``(vx, vy, wz)`` to what the step limits allow; return ``(v_sat (3,), changed)``.
 
     ``wz`` is clipped to ``capability_factor * step_turn_max / step_period``. Then ``(vx, vy)`` is
     scaled by one factor so that in steady walking (trunk displacement ``d`` over one step period

@@ -1,4 +1,5 @@
-"""Gait state machine and the horizon schedule (which foot supports the ZMP at each sample).
+"""
+Gait state machine and the horizon schedule (which foot supports the ZMP at each sample).
 
 Phases (all durations whole sampling periods, so phase changes happen at re-plan instants):
   * ``STANDING``: both feet down, ZMP region around the midpoint (``s = 0.5``); left only when a
@@ -42,7 +43,8 @@ class Phase(str, Enum):
 
 @dataclass(frozen=True)
 class PhaseState:
-    """Phase, sampling periods elapsed in it, and the stance foot.
+    """
+    Phase, sampling periods elapsed in it, and the stance foot.
 
     ``stance``: SINGLE: the supporting foot; START: the foot becoming stance; DOUBLE: the old
     stance foot (the other one has just landed). ``final``: DOUBLE ending in STANDING.
@@ -94,7 +96,7 @@ def first_swing_side(v_ref, threshold: float) -> str:
 
 def is_side_by_side(stance_pose, landed_pose, stance_side: str, spacing: float,
                     tol: float = 1e-6) -> bool:
-    """True if ``landed_pose`` is the stop pose beside ``stance_pose`` (within ``tol``)."""
+    """Tell whether ``landed_pose`` is the stop pose beside ``stance_pose`` (within ``tol``)."""
     target = fs.side_by_side(stance_pose, stance_side, spacing)
     landed = np.asarray(landed_pose, dtype=float)
     return (float(np.max(np.abs(target[:2] - landed[:2]))) <= tol
@@ -103,7 +105,8 @@ def is_side_by_side(stance_pose, landed_pose, stance_side: str, spacing: float,
 
 @dataclass
 class FootRef:
-    """A foot placement in the preview: a QP variable (``var >= 0``) or known (``var = -1``).
+    """
+    A foot placement in the preview: a QP variable (``var >= 0``) or known (``var = -1``).
 
     ``xy`` is the known position, or the nominal guess of a variable; ``yaw`` is always known.
     """
@@ -126,7 +129,8 @@ class Landing:
 
 @dataclass
 class Schedule:
-    """The horizon preview the QP is built from (N samples at ``t_k + i T``, i = 1..N).
+    """
+    The horizon preview the QP is built from (N samples at ``t_k + i T``, i = 1..N).
 
     Arrays: ``centre_known (N, 2)`` and ``centre_weight (N, m)`` give the transfer centre
     ``centre_known + centre_weight @ f`` (``f`` the variable footstep coordinates);
@@ -181,7 +185,8 @@ def _nominal(prev: FootRef, side: str, v_base, params) -> np.ndarray:
 
 def build_schedule(ps: PhaseState, feet: dict, target: Optional[FootRef], target_final: bool,
                    walking: bool, v_base, trunk_yaw: float, params) -> Schedule:
-    """Preview the gait over the horizon from phase ``ps`` (already decided for this period).
+    """
+    Preview the gait over the horizon from phase ``ps`` (already decided for this period).
 
     Args:
         ps: current phase state. feet: ``{'left': [x, y, yaw], 'right': ...}`` feet on the

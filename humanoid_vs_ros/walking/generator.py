@@ -1,4 +1,5 @@
-"""The walking pattern generator: gait state machine + Herdt MPC + swing trajectories.
+"""
+The walking pattern generator: gait state machine + Herdt MPC + swing trajectories.
 
 ``WalkingPatternGenerator.step(v_ref_base)`` advances one control period and returns a
 :class:`~humanoid_vs_ros.walking_types.WalkingSample`; every ``sampling_period`` it re-plans
@@ -23,7 +24,7 @@ from typing import Optional
 
 from humanoid_vs_ros.errors import InvalidInputError
 from humanoid_vs_ros.walking import footsteps as fs
-from humanoid_vs_ros.walking.gait import (build_schedule, advance, first_swing_side, FootRef,
+from humanoid_vs_ros.walking.gait import (advance, build_schedule, first_swing_side, FootRef,
                                           is_side_by_side, Phase, PhaseState)
 from humanoid_vs_ros.walking.lipm import transition, zmp_row
 from humanoid_vs_ros.walking.mpc import HerdtQP
@@ -44,7 +45,8 @@ class WPGStatus(str, Enum):
 
 @dataclass(frozen=True)
 class WalkingPlan:
-    """The latest re-plan: previews at ``times`` (N,) s, world frame.
+    """
+    The latest re-plan: previews at ``times`` (N,) s, world frame.
 
     ``com_pos, com_vel, com_acc, zmp``: shape (N, 2). ``footsteps``: future landings with their
     planned times (current swing target first). ``phases``: gait phase at each preview sample.
@@ -94,7 +96,8 @@ class WalkingPatternGenerator:
 
     # ------------------------------------------------------------------ state
     def reset(self, left_foot=None, right_foot=None, com=None) -> None:
-        """Stand still with the given sole poses ``[x, y, (z,) yaw]`` and CoM ``[x, y, (z)]``.
+        """
+        Stand still with the given sole poses ``[x, y, (z,) yaw]`` and CoM ``[x, y, (z)]``.
 
         The default CoM is above the centre of the standing ZMP region (between the feet).
         Clears a latched solver failure and starts a fresh ProxSuite instance.
@@ -162,7 +165,8 @@ class WalkingPatternGenerator:
 
     # ------------------------------------------------------------------ main loop
     def step(self, v_ref_base) -> WalkingSample:
-        """Advance one control period with the base-frame reference ``(vx, vy, wz)``.
+        """
+        Advance one control period with the base-frame reference ``(vx, vy, wz)``.
 
         Never raises: bad input or solver trouble are reported in :attr:`status`.
         """
@@ -346,7 +350,7 @@ class WalkingPatternGenerator:
 
     # ------------------------------------------------------------------ output
     def sample(self) -> WalkingSample:
-        """The reference at the current time (no state change)."""
+        """Return the reference at the current time (no state change)."""
         prm = self.params
         h = prm.com_height
         ps = self.phase

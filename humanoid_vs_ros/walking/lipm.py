@@ -1,4 +1,5 @@
-"""Discrete ZMP-CoM (cart-table) model of eq. (1) and its horizon prediction matrices.
+"""
+Discrete ZMP-CoM (cart-table) model of eq. (1) and its horizon prediction matrices.
 
 Per horizontal axis the state is ``[c, c_dot, c_ddot]`` (m, m/s, m/s^2) and the input the CoM jerk
 (m/s^3), held constant over a sampling period. The paper prints ``A[2, 2] = T``; that is an
@@ -30,7 +31,8 @@ def zmp(state: np.ndarray, com_height: float, gravity: float) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Prediction:
-    """Horizon matrices: ``X_{k+1..k+N} = Ps x_k + Pu U`` for position, velocity, accel. and ZMP.
+    """
+    Horizon matrices: ``X_{k+1..k+N} = Ps x_k + Pu U`` for position, velocity, accel. and ZMP.
 
     ``*s`` matrices have shape (N, 3), ``*u`` matrices shape (N, N) (lower triangular).
     """

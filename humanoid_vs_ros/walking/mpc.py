@@ -1,18 +1,22 @@
-"""Herdt-style linear MPC (paper eq. (2)) as one dense QP per re-plan, solved with ProxSuite.
+"""
+Herdt-style linear MPC (paper eq. (2)) as one dense QP per re-plan, solved with ProxSuite.
 
 Decision vector (eq. (2)): ``u_bar = [u_x (N), x_f (m), u_y (N), y_f (m)]``: CoM jerks over the
 horizon and the positions of the m previewed footsteps. Cost:
 ``alpha/2 |u|^2 + beta/2 |v - v_ref|^2 + gamma/2 |p - p_ref|^2 + eps/2 |f - f_nominal|^2`` with
 ``p_ref`` the support-region centre (selection of eq. (2): known feet and variable footsteps).
 The small ``eps`` term (decision) makes the solution unique when a footstep is not yet seen by
-any ZMP sample. Decision on the velocity term while walking: ``v`` is the CoM velocity averaged
-over ``velocity_window`` (one gait cycle, two steps): ``(c_i - c_(i-L)) / (L T)`` (past CoM
-samples where the window starts before now), against the same window mean of the reference
-(past references included, so a reference change is followed smoothly, without wind-up). The instantaneous
-velocity of eq. (2) penalises the lateral sway, which makes the optimum keep the feet at the
-minimum spacing and never walk sideways; averaging over a gait cycle leaves the sway free. With a
-zero reference (stopping, standing) the instantaneous velocity of eq. (2) is used as printed. x and y costs are decoupled and share the Hessian block; the blocks
-``alpha I + beta Pvu'Pvu + gamma Pzu'Pzu`` are built once.
+any ZMP sample. x and y costs are decoupled and share the Hessian block; the blocks
+``alpha I + beta P'P + gamma Pzu'Pzu`` are built once.
+
+Decision on the velocity term while walking: ``v`` is the CoM velocity averaged over
+``velocity_window`` (one gait cycle, two steps), ``(c_i - c_(i-L)) / (L T)`` (past CoM samples
+where the window starts before now), against the same window mean of the reference (past
+references included, so a reference change is followed smoothly, without wind-up). The
+instantaneous velocity of eq. (2) penalises the lateral sway, which makes the optimum keep the
+feet at the minimum spacing and never walk sideways; averaging over a gait cycle leaves the sway
+free. With a zero reference (stopping, standing) the instantaneous velocity of eq. (2) is used
+as printed.
 
 Constraints ``l <= C u_bar <= u`` (the ``D u <= b`` of eq. (2)), rows of fixed layout so the QP
 keeps its size and ProxSuite can be warm-started: per sample 4 two-sided rows (along the axes
@@ -43,7 +47,7 @@ class QPProblem:
     u: np.ndarray
 
     def copy(self) -> 'QPProblem':
-        """Deep copy (for recording benchmark sequences)."""
+        """Return a deep copy, for recording benchmark sequences."""
         return QPProblem(self.H.copy(), self.g.copy(), self.C.copy(), self.l.copy(),
                          self.u.copy())
 
@@ -116,7 +120,8 @@ class HerdtQP:
         self.last_x = None
 
     def build(self, state: np.ndarray, sched, hist_com=None, hist_ref=None) -> QPProblem:
-        """Fill H, g, C, l, u for CoM state ``state (3, 2)`` (columns x, y) and ``sched``.
+        """
+        Fill H, g, C, l, u for CoM state ``state (3, 2)`` (columns x, y) and ``sched``.
 
         ``hist_com (L-1, 2)``: CoM at the past samples ``t_(1-L) .. t_(-1)``; ``hist_ref
         (L-1, 2)``: world reference velocities of the past periods ending at ``t_(2-L) .. t_0``
@@ -200,7 +205,8 @@ class HerdtQP:
         return QPProblem(H, g, C, self.lo, self.hi)
 
     def solve(self, problem: QPProblem):
-        """Solve with the warm-started ProxSuite instance; return ``(x (n_var,), ok)``.
+        """
+        Solve with the warm-started ProxSuite instance; return ``(x (n_var,), ok)``.
 
         A failed warm solve is retried once cold on the same instance (counted in ``retries``).
         """

@@ -1,4 +1,5 @@
-"""Parameters of the walking pattern generator and their loader from ``config/wpg.yaml``.
+"""
+Parameters of the walking pattern generator and their loader from ``config/wpg.yaml``.
 
 The dataclass defaults mirror ``config/wpg.yaml`` exactly (a test checks it). Durations are in
 seconds and must be whole multiples of the sampling period, which must itself be a whole multiple

@@ -1,4 +1,5 @@
-"""Smooth swing-foot trajectories sampled at the control rate.
+"""
+Smooth swing-foot trajectories sampled at the control rate.
 
 Horizontal position and yaw follow a quintic from the current (position, velocity, acceleration)
 to the landing target with zero velocity and acceleration, re-planned whenever the target moves
@@ -21,7 +22,7 @@ class Quintic:
     coef: np.ndarray
 
     def evaluate(self, t: float) -> tuple:
-        """Return ``(q, q_dot, q_ddot)`` at time ``t`` (clamped to the segment), each shape (D,)."""
+        """Return ``(q, q_dot, q_ddot)`` at ``t`` (clamped to the segment), each shape (D,)."""
         tau = min(max(t - self.t0, 0.0), self.duration)
         c = self.coef
         powers = tau ** np.arange(6)
