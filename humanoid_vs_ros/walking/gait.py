@@ -188,12 +188,11 @@ def build_schedule(ps: PhaseState, feet: dict, target: Optional[FootRef], target
     """
     Preview the gait over the horizon from phase ``ps`` (already decided for this period).
 
-    Args:
-        ps: current phase state. feet: ``{'left': [x, y, yaw], 'right': ...}`` feet on the
-            ground (the swing foot's entry is its lift-off pose). target: the current swing
-            target (SINGLE only): known, or a variable (``var = 0``). target_final: the current
-            landing ends the walk. walking: reference non-zero. v_base: saturated (vx, vy, wz).
-        trunk_yaw: current trunk yaw (rad).
+    ``ps`` is the current phase state; ``feet`` maps 'left'/'right' to ``[x, y, yaw]`` of the
+    feet on the ground (the swing foot's entry is its lift-off pose); ``target`` is the current
+    swing target (SINGLE only), known or a variable (``var = 0``); ``target_final`` tells that
+    the current landing ends the walk; ``walking`` that the reference is non-zero; ``v_base`` is
+    the saturated (vx, vy, wz); ``trunk_yaw`` the current trunk yaw (rad); ``params`` WPGParams.
     """
     n, m = params.horizon, params.n_footsteps
     wz = v_base[2] if walking else 0.0

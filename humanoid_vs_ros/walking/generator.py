@@ -147,7 +147,7 @@ class WalkingPatternGenerator:
 
     @property
     def t(self) -> float:
-        """Current time (s)."""
+        """Return the current time (s)."""
         return self.tick * self.params.control_period
 
     # ------------------------------------------------------------------ input
@@ -391,5 +391,5 @@ class WalkingPatternGenerator:
 
     @property
     def landed_footsteps(self) -> tuple:
-        """Committed footsteps so far, each with the stance pose it was placed from."""
+        """Return the committed footsteps so far, each with its stance pose."""
         return tuple(self.landed)

@@ -145,7 +145,7 @@ class WPGParams:
 
     @property
     def n_freeze(self) -> int:
-        """Sampling periods before landing during which the swing target is frozen."""
+        """Return the sampling periods before landing with a frozen swing target."""
         return int(round(self.freeze_time / self.sampling_period))
 
     @property
