@@ -16,7 +16,7 @@ walking_generator:
     alpha: 1.0e-6                  # cost weight on the CoM jerk, (s^3/m)^2 (eq. (2) alpha)
     beta: 1.0                      # cost weight on CoM velocity tracking, (s/m)^2 (eq. (2) beta)
     gamma: 1.0e-3                  # cost weight on ZMP to support-foot centre, 1/m^2 (eq. (2) gamma)
-    footstep_regularization: 1.0e-6  # weight pulling footsteps to their nominal place, 1/m^2
+    footstep_regularization: 1.0e-2  # weight pulling footsteps to their nominal place, 1/m^2
     zmp_margin: 0.01               # security margin of the ZMP inside the foot outline, m
     step_forward_min: -0.04        # smallest forward step, previous-foot frame, m
     step_forward_max: 0.08         # largest forward step, previous-foot frame, m

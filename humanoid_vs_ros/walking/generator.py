@@ -108,6 +108,7 @@ class WalkingPatternGenerator:
         right = _pose3([0.0, -half, 0.0] if right_foot is None else right_foot, 'right_foot')
         self.feet = {'left': left, 'right': right}
         self.mpc.qp = None
+        self.mpc.reset_warm_start()
         if com is None:
             centre = fs.support_centre()
             com_xy = 0.5 * (left[:2] + fs.rotation(left[2]) @ centre
@@ -274,7 +275,7 @@ class WalkingPatternGenerator:
                                self.target_final, walking, v, self.trunk_yaw, prm)
         problem = self.mpc.build(self.state, sched, self.hist_com, self.hist_ref)
         self.last_problem = problem
-        x, ok = self._safe_solve(problem)
+        x, ok = self._safe_solve(problem, sched)
         if not ok and not self.fault:
             self.fault = True
             self._fault_message = (f'ProxSuite failed ({self.mpc.last_status}); stopping '
@@ -297,10 +298,10 @@ class WalkingPatternGenerator:
         self._store_plan(sched, jerk, feet_xy, v)
         return saturated
 
-    def _safe_solve(self, problem) -> tuple:
+    def _safe_solve(self, problem, sched) -> tuple:
         """Solve; on a failed primary solve in fault mode, try the cold fallback solver."""
         try:
-            x, ok = self.mpc.solve(problem)
+            x, ok = self.mpc.solve(problem, sched, self.tick // self.params.ticks_per_sample)
             if not ok and self.fault:
                 x, ok = self.mpc.solve_fallback(problem)
         except Exception as exc:  # noqa: B902 - the control loop must never raise

@@ -70,6 +70,37 @@ def make_solver(problem: QPProblem, eps_abs: float, max_iter: int, warm: bool):
     return qp
 
 
+def variable_keys(sched, k_now: int) -> list:
+    """Identify each footstep variable by ``(side, absolute landing sample)``."""
+    return [(v.foot.side, k_now + v.tick) for v in sched.variables]
+
+
+def shift_guess(x_prev, z_prev, keys_prev, keys, nominal, n: int, m: int) -> tuple:
+    """
+    Shift the previous primal/dual solution by one sample for a warm start.
+
+    Jerks and the ZMP-row duals move one sample earlier (the last sample repeats the jerk and
+    has zero duals); footstep coordinates and their row duals follow their ``keys``; new
+    footsteps start at ``nominal (m, 2)`` with zero duals. Returns ``(x0, z0)``.
+    """
+    x0 = np.empty_like(x_prev)
+    z0 = np.zeros_like(z_prev)
+    for start in (0, n + m):
+        x0[start:start + n - 1] = x_prev[start + 1:start + n]
+        x0[start + n - 1] = x_prev[start + n - 1]
+    z0[:ROWS * (n - 1)] = z_prev[ROWS:ROWS * n]
+    where = {key: j for j, key in enumerate(keys_prev)}
+    for j, key in enumerate(keys):
+        i = where.get(key)
+        if i is None:
+            x0[n + j], x0[2 * n + m + j] = nominal[j]
+        else:
+            x0[n + j], x0[2 * n + m + j] = x_prev[n + i], x_prev[2 * n + m + i]
+            new, old = ROWS * n + 2 * j, ROWS * n + 2 * i
+            z0[new:new + 2] = z_prev[old:old + 2]
+    return x0, z0
+
+
 class HerdtQP:
     """Builds the QP of eq. (2) from a gait schedule and solves it with warm-started ProxSuite."""
 
@@ -115,6 +146,7 @@ class HerdtQP:
         self.rows_of_sample = np.repeat(np.arange(n), ROWS)
         self.zmp_u_rows = p.zmp_u[self.rows_of_sample]
         self.qp = None
+        self._prev = None
         self.retries = 0
         self.last_status = None
         self.last_x = None
@@ -204,29 +236,49 @@ class HerdtQP:
                 self.hi[row] = bounds[1] + shift
         return QPProblem(H, g, C, self.lo, self.hi)
 
-    def solve(self, problem: QPProblem):
+    def solve(self, problem: QPProblem, sched=None, k_now: int = 0):
         """
         Solve with the warm-started ProxSuite instance; return ``(x (n_var,), ok)``.
 
-        A failed warm solve is retried once cold on the same instance (counted in ``retries``).
+        Warm start (decision): the previous solution shifted by one sample (jerks, ZMP-row
+        duals) with the footsteps and their duals matched by (side, landing sample), so
+        ProxSuite starts next to the new optimum. Without a previous solution (first call, after
+        a failure) it starts cold. A failed solve is retried once cold on the same instance
+        (counted in ``retries``). ``sched`` and ``k_now`` (the re-plan index) enable the shift.
         """
         prm = self.params
+        keys = None if sched is None else variable_keys(sched, k_now)
         if self.qp is None:
             self.qp = make_solver(problem, prm.qp_eps_abs, prm.qp_max_iter, warm=True)
         else:
-            self.qp.update(H=problem.H, g=problem.g, C=problem.C, l=problem.l, u=problem.u,
-                           update_preconditioner=True)
-        self.qp.solve()
-        x, ok = self._check(self.qp, problem)
+            self.qp.update(H=problem.H, g=problem.g, C=problem.C, l=problem.l, u=problem.u)
+        guess = None
+        if keys is not None and self._prev is not None and self._prev[3] == k_now - 1:
+            x_prev, z_prev, keys_prev, _ = self._prev
+            nominal = np.array([v.foot.xy for v in sched.variables])
+            guess = shift_guess(x_prev, z_prev, keys_prev, keys, nominal, self.n, self.m)
+        x, ok = self._run(problem, guess)
         if not ok:
-            # Retry once from scratch on the same instance (no initial guess) before giving up.
             self.retries += 1
-            self.qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.NO_INITIAL_GUESS
-            self.qp.solve()
-            self.qp.settings.initial_guess = (
-                proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT)
-            x, ok = self._check(self.qp, problem)
+            x, ok = self._run(problem, None)
+        self._prev = (x.copy(), np.array(self.qp.results.z), keys, k_now) if (
+            ok and keys is not None) else None
         return x, ok
+
+    def reset_warm_start(self) -> None:
+        """Forget the previous solution (the next solve starts cold)."""
+        self._prev = None
+
+    def _run(self, problem: QPProblem, guess):
+        """One ProxSuite solve from ``guess = (x0, z0)`` or cold; returns ``_check``."""
+        IG = proxsuite.proxqp.InitialGuess
+        if guess is None:
+            self.qp.settings.initial_guess = IG.NO_INITIAL_GUESS
+            self.qp.solve()
+        else:
+            self.qp.settings.initial_guess = IG.WARM_START
+            self.qp.solve(guess[0], None, guess[1])
+        return self._check(self.qp, problem)
 
     def solve_fallback(self, problem: QPProblem):
         """Cold solve with a fresh ProxSuite instance and generous limits; ``(x, ok)``."""

@@ -57,7 +57,7 @@ class WPGParams:
     alpha: float = 1e-6
     beta: float = 1.0
     gamma: float = 1e-3
-    footstep_regularization: float = 1e-6
+    footstep_regularization: float = 1e-2
     zmp_margin: float = 0.01
     step_forward_min: float = nao.STEP_FORWARD_LIMITS[0]
     step_forward_max: float = nao.STEP_FORWARD_LIMITS[1]
