@@ -82,6 +82,8 @@ setup(
             'hvs-tracker = humanoid_vs_ros.nodes.tracker:main',
             'hvs-obstacle-detector = humanoid_vs_ros.nodes.obstacle_detector:main',
             'hvs-figures = humanoid_vs_ros.figures:main',
+            'hvs-sim-bridge = humanoid_vs_ros.nodes.sim_bridge:main',
+            'hvs-walking-generator = humanoid_vs_ros.nodes.walking_generator:main',
         ],
     },
 )

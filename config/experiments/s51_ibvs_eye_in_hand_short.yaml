@@ -1,0 +1,70 @@
+# SHORT variant of s51_ibvs_eye_in_hand.yaml for the tests and hvs-bench loop (4 s, tf = 8 s).
+# Paper §5.1: visual control with the TBG, eye-in-hand IBVS, no obstacle. The head camera
+# (12 Hz, 640 x 480) servoes on the poster; the reference image is the head camera's view with
+# the robot standing at the goal (rendered by the sim bridge, /vs/target_image). TBG t0 = 0
+# (the task is valid from the first image at t = 0), tf = 39 s, delta = 0.001; camera velocities
+# from (12) (IBVS, L_hat = I). See open_loop_walk.yaml for the format.
+#
+# Start pose A (decision: the paper does not print its three initial poses): 1.04 m behind the
+# goal along x, 0.3 m to its right and turned 0.17 rad (10 deg) to the left -- the pose A of
+# hvs-demo (camera 1.2 m back, 0.3 m aside, 0.17 rad) shortened so that the poster stays well
+# inside the view. Goal: base at x = 1.0 m facing the poster (x = 2.6 m): the head camera is then
+# 1.55 m from the poster plane, the paper's reference distance (§5.2.2).
+experiment:
+  description: §5.1 IBVS eye-in-hand + TBG (t0 = 0, tf = 8 s) SHORT, 4 s of the walk from pose A (tests)
+  mode: lockstep
+  tick_period: 0.01          # = WPG control period [s]
+  duration: 4.0              # a few seconds of sim time (tests, hvs-bench loop) [s]
+  wall_timeout: 3600.0       # [s]
+  ack_timeout: 2.0           # a 640 x 480 render + tracker re-init can take > 0.1 s on 2 busy cores [s]
+  convergence_ratio: 0.02    # [-]
+  convergence_hold: 0.0      # run to the end (the 2 % time is computed from the bag) [s]
+  record:
+    - /joint_states:sensor_msgs/msg/JointState
+    - /fsr:std_msgs/msg/Float64MultiArray
+    - /odom:nav_msgs/msg/Odometry
+    - /wpg/status:diagnostic_msgs/msg/DiagnosticStatus
+    - /vs/tracker_status:diagnostic_msgs/msg/DiagnosticStatus
+    - /camera/depth/camera_info:sensor_msgs/msg/CameraInfo
+  scene:                     # run configuration recorded on /experiment/config (figures, metrics)
+    scene: poster
+    start_pose: [0.0, -0.3, 0.17]
+    goal_pose: [1.0, 0.0, 0.0]
+    obstacles: []
+    depth_hfov: 1.0123       # depth camera horizontal FOV (58 deg) for the figures' cones [rad]
+nodes:
+  sim_bridge:
+    params:
+      scene: poster
+      start_pose: [0.0, -0.3, 0.17]      # pose A [m, m, rad]
+      goal_pose: [1.0, 0.0, 0.0]         # [m, m, rad]
+      target_view: head
+      camera_rate: 12.0                  # the paper's frame rate [Hz]
+      depth_rate: 2.0                    # no obstacle here: depth only recorded, at 2 Hz to save ~9 ms renders [Hz]
+  walking_generator:
+    params:
+      scene: poster
+      start_pose: [0.0, -0.3, 0.17]      # must equal the bridge's
+  tracker:
+    params:
+      configuration: eye_in_hand
+  servo_controller:
+    params:
+      configuration: eye_in_hand
+      scheme: ibvs
+      ibvs_interaction: identity         # eq. (12)
+      d_target: 1.55                     # camera-poster distance at the goal [m]
+      upstream: [tracker]                # same-tick pipeline: the homography of the image of t_k at t_k
+      ready_timeout: 1.0                 # wait for the tracker's ack (a re-init takes up to ~0.1 s): determinism [s]
+  arbiter:
+    params:
+      configuration: eye_in_hand
+      law: tbg
+      obstacle_mode: none
+      tbg_duration: 8.0                  # shortened TBG so that 4 s already move the robot [s]
+      tbg_delta: 0.001
+      stale_timeout: 0.25                # a task arrives with each image (every 83 ms at 12 Hz): 3 frames may be missed [s]
+      max_linear: 0.1                    # NAO's forward walking capability (WPG: 0.08 m per 0.7 s step, x 0.9) [m/s]
+      max_angular: 0.5                   # [rad/s]
+      upstream: [servo_controller]
+      ready_timeout: 1.0                 # wait for the servo's ack: determinism [s]

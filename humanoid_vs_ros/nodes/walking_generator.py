@@ -1,0 +1,239 @@
+"""
+Walking generator node: ``/cmd_vel`` in; WPG + whole-body IK -> ``/joint_targets`` every tick.
+
+Every control tick (``/clock`` in simulation, a wall timer otherwise) the node steps the
+ProxSuite walking pattern generator (:class:`humanoid_vs_ros.walking.WalkingPatternGenerator`,
+eqs. (1)-(2)) with the base-frame reference of eq. (4), ``(v_x, v_y, w_z)`` = ``/cmd_vel``
+(``linear.x``, ``linear.y``, ``angular.z``), turns its WalkingSample into joint angles with the
+simulation's :class:`~humanoid_vs_ros.sim.ik.WholeBodyIK` (the robot model of ``scene``) and
+publishes them stamped with the tick.
+
+Topics (standard types only):
+
+* in ``/cmd_vel`` (geometry_msgs/Twist). A non-finite twist is replaced by zero (the robot
+  stops walking; logged once per episode); no message for more than ``stale_timeout`` s of
+  node time (sim time) also means zero. The reference is then saturated by the WPG itself to
+  NAO's step limits (``capability_factor`` of config/wpg.yaml).
+* out ``/joint_targets`` (sensor_msgs/JointState): the 11 actuated leg joints (HipYawPitch
+  once, as ``LHipYawPitch``; the head is left to the bridge), rad, every tick, also when the IK
+  fails (then the previous targets: the robot holds its posture).
+* out ``/wpg/com``, ``/wpg/zmp`` (geometry_msgs/PointStamped, world): planned CoM (z = LIPM
+  height) and ZMP (z = 0); ``/wpg/support_foot`` (PointStamped, world): centre of the current
+  support polygon (the stance sole's support-rectangle centre in single support, the mean of
+  both in double support), used by :mod:`humanoid_vs_ros.metrics` for the CoP excursion;
+  ``/wpg/footsteps`` (nav_msgs/Path, world): the previewed footsteps [x, y, yaw], published at
+  every re-plan; ``/odom`` (nav_msgs/Odometry, frame ``world``): the robot odometry of the plan
+  (CoM ground point and trunk yaw, twist in the base frame), for the obstacle memory;
+  ``/wpg/status`` (diagnostic_msgs/DiagnosticStatus) at every re-plan.
+
+Decision: the ground frame of the plan is the simulation's world frame (the WPG starts from the
+same ``start_pose`` as the bridge), so the plan's /odom is directly comparable with the ground
+truth; on a real robot it is the usual odometry frame fixed at start-up.
+"""
+
+import math
+
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PointStamped, Twist
+import humanoid_vs_ros.sim  # noqa: F401 - sets MUJOCO_GL before mujoco is imported
+from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
+from humanoid_vs_ros.nodes.sim_bridge import stand_sample
+from humanoid_vs_ros.ros import conversions as cv
+from humanoid_vs_ros.ros.params import ParamSpec
+from humanoid_vs_ros.ros.runner import make_ticker, run_node, setup_node_params
+from humanoid_vs_ros.sim import ik as wbik
+from humanoid_vs_ros.sim import model as robot_model
+from humanoid_vs_ros.sim import scene as scene_mod
+from humanoid_vs_ros.walking import footsteps as fs
+from humanoid_vs_ros.walking import load_wpg_params, WalkingPatternGenerator, WPGStatus
+from humanoid_vs_ros.walking_types import Support, WalkingSample
+from nav_msgs.msg import Odometry, Path
+import numpy as np
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+#: Joints published on /joint_targets (actuated leg joints; RHipYawPitch is coupled).
+LEG_TARGET_JOINTS = tuple(n for n in robot_model.ACTUATED_JOINTS
+                          if n not in robot_model.HEAD_JOINTS)
+
+SPECS = (
+    ParamSpec('scene', 'str', 'scene whose robot model the IK uses (config/scenes or path)'),
+    ParamSpec('start_pose', 'float_list', 'initial base pose x, y, yaw (empty: the scene\'s)',
+              'm, m, rad', low=-100.0, high=100.0),
+    ParamSpec('wpg_config', 'str', 'walking generator parameter file (empty: config/wpg.yaml)'),
+    ParamSpec('cmd_vel_topic', 'str', 'input velocity reference topic'),
+    ParamSpec('joint_targets_topic', 'str', 'output joint target topic'),
+    ParamSpec('stale_timeout', 'float', '/cmd_vel older than this means zero', 's', low=0.0,
+              high=10.0, low_open=True),
+    ParamSpec('tick_source', 'str', 'what drives the node', choices=('clock', 'timer')),
+    ParamSpec('upstream', 'str_list', 'nodes whose lockstep ack is awaited each tick'),
+    ParamSpec('ready_timeout', 'float', 'longest wait for upstream acks per tick', 's',
+              low=0.0, high=1.0, low_open=True),
+)
+
+
+def twist_reference(msg: Twist) -> tuple[np.ndarray | None, str]:
+    """Return the WPG reference (v_x, v_y, w_z) (3,) of a /cmd_vel Twist, eq. (4), or a reason."""
+    v = np.array([msg.linear.x, msg.linear.y, msg.angular.z], dtype=float)
+    if not np.all(np.isfinite(v)):
+        return None, f'non-finite /cmd_vel {v.tolist()}'
+    return v, ''
+
+
+def support_centre_world(sample: WalkingSample) -> np.ndarray:
+    """
+    Return the centre (2,) of the support polygon of a sample, world frame.
+
+    Single support: the stance sole's support-rectangle centre (the WPG's ZMP reference);
+    double support: the mean of both soles' centres.
+    """
+    centre = fs.support_centre()
+
+    def of(pose) -> np.ndarray:
+        return np.asarray(pose[:2], float) + fs.rotation(float(pose[3])) @ centre
+
+    if sample.support == Support.LEFT:
+        return of(sample.left_foot)
+    if sample.support == Support.RIGHT:
+        return of(sample.right_foot)
+    return 0.5 * (of(sample.left_foot) + of(sample.right_foot))
+
+
+class WalkingGeneratorNode(Node):
+    """rclpy wrapper of the WPG and the whole-body IK (see module docstring)."""
+
+    def __init__(self, *, context=None, name: str = 'walking_generator', cli_args=None) -> None:
+        """Declare parameters, build the WPG and the IK, wire topics."""
+        super().__init__(name, context=context, cli_args=cli_args,
+                         use_global_arguments=cli_args is None)
+        self.p = p = setup_node_params(self, SPECS, 'walking_generator')
+        if p['start_pose'] and len(p['start_pose']) != 3:
+            raise InvalidParameterError(f'parameter {name}.start_pose: expected empty or 3 '
+                                        f'values x, y, yaw, got {p["start_pose"]}')
+        try:
+            scene = scene_mod.load_scene(p['scene'])
+        except InvalidParameterError as exc:
+            raise InvalidParameterError(f'parameter {name}.scene: {exc}') from None
+        self.wpg = WalkingPatternGenerator(load_wpg_params(p['wpg_config'] or None))
+        self.dt = self.wpg.params.control_period
+        start = (tuple(p['start_pose']) if p['start_pose']
+                 else (scene.robot_x, scene.robot_y, scene.robot_yaw))
+        st = stand_sample(*start)
+        self.wpg.reset(st.left_foot, st.right_foot)
+        self.ik = wbik.WholeBodyIK(scene_mod.build_model(scene))
+        self._idx = [robot_model.ALL_JOINTS.index(n) for n in LEG_TARGET_JOINTS]
+        self._q = None
+        self._ref = np.zeros(3)
+        self._ref_time = None
+        self._bad_logged = False
+        self._stale_logged = False
+        self._last_t = None
+        self._plan = None
+        self.ik_failures = 0
+        self.sample = None
+        self.create_subscription(Twist, p['cmd_vel_topic'], self._on_cmd, 10)
+        self._pub_q = self.create_publisher(JointState, p['joint_targets_topic'], 10)
+        self._pub_com = self.create_publisher(PointStamped, '/wpg/com', 10)
+        self._pub_zmp = self.create_publisher(PointStamped, '/wpg/zmp', 10)
+        self._pub_sup = self.create_publisher(PointStamped, '/wpg/support_foot', 10)
+        self._pub_steps = self.create_publisher(Path, '/wpg/footsteps', 10)
+        self._pub_odom = self.create_publisher(Odometry, '/odom', 10)
+        self._pub_status = self.create_publisher(DiagnosticStatus, '/wpg/status', 10)
+        self.ticker = make_ticker(self, self.on_tick, 0.0 if p['tick_source'] == 'clock'
+                                  else self.dt, p['tick_source'], p['upstream'],
+                                  p['ready_timeout'])
+
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_cmd(self, msg: Twist) -> None:
+        v, reason = twist_reference(msg)
+        if v is None:
+            if not self._bad_logged:
+                self.get_logger().error(f'{reason}: zero reference, the robot stops')
+                self._bad_logged = True
+            v = np.zeros(3)
+        else:
+            self._bad_logged = False
+        self._ref, self._ref_time = v, self._now()
+
+    def reference(self, t: float) -> np.ndarray:
+        """Return the reference used at time ``t``: the latest /cmd_vel, zero when stale."""
+        if self._ref_time is None:
+            return np.zeros(3)
+        if t - self._ref_time > self.p['stale_timeout'] + 1e-9:
+            if not self._stale_logged:
+                self.get_logger().warning(f'/cmd_vel stale (> {self.p["stale_timeout"]:g} s): '
+                                          'zero reference')
+                self._stale_logged = True
+            return np.zeros(3)
+        self._stale_logged = False
+        return self._ref
+
+    def on_tick(self, t: float) -> None:
+        """Step the WPG (catching up whole control periods), solve the IK, publish."""
+        n = 1
+        if self._last_t is not None:
+            n = max(0, int(round((t - self._last_t) / self.dt)))
+            n = min(n, 10)
+        if n == 0:
+            return
+        self._last_t = t
+        v = self.reference(t)
+        for _ in range(n):
+            sample = self.wpg.step(v)
+        self.sample = sample
+        try:
+            sol = self.ik.solve(np.asarray(sample.com_pos, float),
+                                np.asarray(sample.left_foot, float),
+                                np.asarray(sample.right_foot, float), float(sample.trunk_yaw))
+            if not np.all(np.isfinite(sol.q)):
+                raise InvalidInputError('IK solution not finite')
+            self._q = sol.q
+        except (InvalidInputError, ValueError, ArithmeticError) as exc:
+            self.ik_failures += 1
+            self.get_logger().error(f'IK failed at t={t:.3f} s ({exc}); holding the posture')
+        self._publish(t, sample)
+
+    def _publish(self, t: float, s: WalkingSample) -> None:
+        if self._q is not None:
+            self._pub_q.publish(JointState(header=cv.header(t, 'base_link'),
+                                           name=list(LEG_TARGET_JOINTS),
+                                           position=[float(self._q[i]) for i in self._idx]))
+        self._pub_com.publish(cv.numpy_to_point_stamped(s.com_pos, t, 'world'))
+        self._pub_zmp.publish(cv.numpy_to_point_stamped([s.zmp[0], s.zmp[1], 0.0], t, 'world'))
+        c = support_centre_world(s)
+        self._pub_sup.publish(cv.numpy_to_point_stamped([c[0], c[1], 0.0], t, 'world'))
+        yaw = float(s.trunk_yaw)
+        cy, sy = math.cos(yaw), math.sin(yaw)
+        R = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+        v_base = R.T @ np.asarray(s.com_vel, float)
+        self._pub_odom.publish(cv.numpy_to_odometry(
+            R, [s.com_pos[0], s.com_pos[1], 0.0], [v_base[0], v_base[1], 0.0, 0.0, 0.0, 0.0],
+            t, 'world', 'base_link'))
+        plan = self.wpg.plan
+        if plan is not None and plan is not self._plan:
+            self._plan = plan
+            steps = np.array([[f.x, f.y, f.yaw] for f in s.footsteps]).reshape(-1, 3)
+            self._pub_steps.publish(cv.numpy_to_path(steps, t, 'world'))
+            st = self.wpg.status
+            level = (DiagnosticStatus.OK if st in (WPGStatus.OK, WPGStatus.SATURATED)
+                     else DiagnosticStatus.WARN)
+            self._pub_status.publish(DiagnosticStatus(
+                level=level, name=self.get_name(), message=st.value,
+                values=[KeyValue(key='status', value=st.value),
+                        KeyValue(key='reason', value=self.wpg.status_message),
+                        KeyValue(key='reference', value=str(
+                            [round(float(x), 4) for x in self.wpg.applied_reference]))]))
+
+
+NODE = WalkingGeneratorNode
+
+
+def main(argv=None) -> int:
+    """Console script ``hvs-walking-generator``."""
+    return run_node(WalkingGeneratorNode, argv)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
