@@ -50,6 +50,7 @@ from humanoid_vs_ros.sim import model as robot_model
 from humanoid_vs_ros.sim.executor import WalkingExecutor
 from humanoid_vs_ros.sim.scene import FIXED_CAMERA
 from humanoid_vs_ros.sim.simulator import NaoSim, STAND_COM_HEIGHT, STAND_HALF_SPACING
+from humanoid_vs_ros.walking import footsteps as fs
 from humanoid_vs_ros.walking_types import Support, WalkingSample
 import numpy as np
 from rclpy.duration import Duration
@@ -94,12 +95,19 @@ SPECS = clock_node.SPECS + (
 
 
 def stand_sample(x: float, y: float, yaw: float) -> WalkingSample:
-    """Return the standing WalkingSample (feet side by side) of a base pose in the world."""
+    """
+    Return the standing WalkingSample (feet side by side) of a base pose in the world.
+
+    The CoM is above the centre of the double-support region (the soles' support-rectangle
+    centres), where the walking generator starts from: so the bridge's initial state and the
+    first sample of the generator agree and nothing jumps at t = 0.
+    """
     c, s = math.cos(yaw), math.sin(yaw)
     h = STAND_HALF_SPACING
     z = np.zeros(3)
-    return WalkingSample(t=0.0, com_pos=np.array([x, y, STAND_COM_HEIGHT]), com_vel=z,
-                         com_acc=z, zmp=np.array([x, y]),
+    centre = fs.rotation(yaw) @ fs.support_centre()
+    com = np.array([x + centre[0], y + centre[1], STAND_COM_HEIGHT])
+    return WalkingSample(t=0.0, com_pos=com, com_vel=z, com_acc=z, zmp=com[:2].copy(),
                          left_foot=np.array([x - s * h, y + c * h, 0.0, yaw]),
                          right_foot=np.array([x + s * h, y - c * h, 0.0, yaw]),
                          trunk_yaw=float(yaw), support=Support.DOUBLE)
