@@ -13,6 +13,8 @@ walking_generator:
     cmd_vel_topic: /cmd_vel           # velocity reference input [-]
     joint_targets_topic: /joint_targets  # joint target output [-]
     stale_timeout: 0.5                # /cmd_vel older than this (sim time) means a zero reference [s], (0, 10]
+    min_linear: 0.002                 # dead band: |(v_x, v_y)| below this and |w_z| below min_angular = stop (NAO walks no slower) [m/s], [0, 0.1]
+    min_angular: 0.005                # dead band on |w_z| (together with min_linear) [rad/s], [0, 0.5]
     tick_source: clock                # clock (sim, /clock ticks) | timer (wall clock) [-]
     upstream: []                      # nodes whose lockstep ack for the same tick is awaited first [-]
     ready_timeout: 0.05               # longest wait for upstream acks per tick (wall) [s], (0, 1]

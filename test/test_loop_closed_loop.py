@@ -1,6 +1,8 @@
 """
-The closed loop of Fig. 2 on a real rclpy graph: sim bridge, walking generator, tracker, servo
-controller, arbiter and recorder, each in its own process (hvs-experiment), lockstep.
+The closed loop of Fig. 2 on a real rclpy graph, lockstep, one process per node.
+
+Sim bridge, walking generator, tracker, servo controller, arbiter and recorder, each in its own
+process (hvs-experiment).
 
 Checks against independent computations: the ground-truth distance to the goal read back from
 the bag with rosbags (not from metrics.json), the robot's height (no fall), the bag's topic list
@@ -93,7 +95,7 @@ def test_bag_is_readable_and_holds_the_issue_topics(two_runs):
     out, _ = two_runs[0]
     with AnyReader([out / 'bag'], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
         types = {c.topic: c.msgtype for c in reader.connections}
-        counts = {t: 0 for t in types}
+        counts = dict.fromkeys(types, 0)
         for conn, _, raw in reader.messages():
             reader.deserialize(raw, conn.msgtype)  # every message decodes
             counts[conn.topic] += 1

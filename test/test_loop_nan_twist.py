@@ -1,6 +1,7 @@
 """
-A foreign /cmd_vel publisher sending NaN: the walking generator uses a zero reference and the
-simulated robot keeps standing (sim bridge + walking generator in one executor, lockstep).
+A foreign /cmd_vel publisher sending NaN: zero walking reference, the robot keeps standing.
+
+Sim bridge + walking generator in one executor, lockstep, on a real rclpy graph.
 """
 
 import math
@@ -55,7 +56,7 @@ def graph():
 
 
 def test_nan_twist_gives_zero_reference_and_the_robot_stands(graph):
-    """NaN /cmd_vel every tick for 2 s: zero WPG reference, no step taken, no motion, no fall."""
+    """Send NaN /cmd_vel every tick for 2 s: zero WPG reference, no step, no motion, no fall."""
     bridge, wg, ex = graph
     x0, y0, _ = bridge.sim.base_pose2d()
     z0 = bridge.sim.torso_pose()[2, 3]

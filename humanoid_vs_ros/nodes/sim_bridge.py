@@ -1,5 +1,5 @@
 """
-MuJoCo NAO sim bridge: joint targets in; cameras, depth, joint states, CoP/FSR, ground truth, /clock.
+MuJoCo NAO sim bridge: joint targets in; cameras, depth, joints, CoP/FSR, ground truth, /clock.
 
 The bridge is the graph's clock master (it replaces :mod:`humanoid_vs_ros.nodes.clock` and takes
 the same clock parameters, filled by ``hvs-experiment``). At tick ``t_k`` it integrates the
@@ -40,7 +40,6 @@ Rendering happens on the node's single executor thread (MuJoCo's GL context is n
 import math
 
 from geometry_msgs.msg import Pose, PoseArray, PoseStamped
-import humanoid_vs_ros.sim  # noqa: F401 - sets MUJOCO_GL before mujoco is imported
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
 from humanoid_vs_ros.nodes import clock as clock_node
 from humanoid_vs_ros.ros import conversions as cv
@@ -70,7 +69,7 @@ FRAMES = {'front': 'camera_front_optical', 'depth': 'camera_depth_optical',
 SPECS = clock_node.SPECS + (
     ParamSpec('scene', 'str', 'scene name (config/scenes) or YAML path'),
     ParamSpec('start_pose', 'float_list', 'initial base pose x, y, yaw in the world (empty: '
-              'the scene\'s)', 'm, m, rad', low=-100.0, high=100.0),
+              'the robot pose of the scene)', 'm, m, rad', low=-100.0, high=100.0),
     ParamSpec('goal_pose', 'float_list', 'desired base pose x, y, yaw in the world', 'm, m, rad',
               low=-100.0, high=100.0, length=3),
     ParamSpec('target_view', 'str', 'reference image published on /vs/target_image',

@@ -12,8 +12,11 @@ Topics (standard types only):
 
 * in ``/cmd_vel`` (geometry_msgs/Twist). A non-finite twist is replaced by zero (the robot
   stops walking; logged once per episode); no message for more than ``stale_timeout`` s of
-  node time (sim time) also means zero. The reference is then saturated by the WPG itself to
-  NAO's step limits (``capability_factor`` of config/wpg.yaml).
+  node time (sim time) also means zero, and so does a reference inside the dead band
+  (``min_linear`` and ``min_angular``: NAO's walk engine does not walk at a few mm/s either;
+  without it the robot keeps stepping in place, swaying +-6 cm, after the TBG's t_f where
+  lambda = lambda_0 leaves a residual command of ~1 mm/s). The reference is then saturated by
+  the WPG itself to NAO's step limits (``capability_factor`` of config/wpg.yaml).
 * out ``/joint_targets`` (sensor_msgs/JointState): the 11 actuated leg joints (HipYawPitch
   once, as ``LHipYawPitch``; the head is left to the bridge), rad, every tick, also when the IK
   fails (then the previous targets: the robot holds its posture).
@@ -35,7 +38,6 @@ import math
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, Twist
-import humanoid_vs_ros.sim  # noqa: F401 - sets MUJOCO_GL before mujoco is imported
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
 from humanoid_vs_ros.nodes.sim_bridge import stand_sample
 from humanoid_vs_ros.ros import conversions as cv
@@ -58,13 +60,17 @@ LEG_TARGET_JOINTS = tuple(n for n in robot_model.ACTUATED_JOINTS
 
 SPECS = (
     ParamSpec('scene', 'str', 'scene whose robot model the IK uses (config/scenes or path)'),
-    ParamSpec('start_pose', 'float_list', 'initial base pose x, y, yaw (empty: the scene\'s)',
+    ParamSpec('start_pose', 'float_list', "initial base pose x, y, yaw (empty: the scene's)",
               'm, m, rad', low=-100.0, high=100.0),
     ParamSpec('wpg_config', 'str', 'walking generator parameter file (empty: config/wpg.yaml)'),
     ParamSpec('cmd_vel_topic', 'str', 'input velocity reference topic'),
     ParamSpec('joint_targets_topic', 'str', 'output joint target topic'),
     ParamSpec('stale_timeout', 'float', '/cmd_vel older than this means zero', 's', low=0.0,
               high=10.0, low_open=True),
+    ParamSpec('min_linear', 'float', 'dead band: |(v_x, v_y)| below this (and |w_z| below '
+              'min_angular) means stop', 'm/s', low=0.0, high=0.1),
+    ParamSpec('min_angular', 'float', 'dead band on |w_z| (with min_linear)', 'rad/s', low=0.0,
+              high=0.5),
     ParamSpec('tick_source', 'str', 'what drives the node', choices=('clock', 'timer')),
     ParamSpec('upstream', 'str_list', 'nodes whose lockstep ack is awaited each tick'),
     ParamSpec('ready_timeout', 'float', 'longest wait for upstream acks per tick', 's',
@@ -168,7 +174,10 @@ class WalkingGeneratorNode(Node):
                 self._stale_logged = True
             return np.zeros(3)
         self._stale_logged = False
-        return self._ref
+        v = self._ref
+        if math.hypot(v[0], v[1]) < self.p['min_linear'] and abs(v[2]) < self.p['min_angular']:
+            return np.zeros(3)
+        return v
 
     def on_tick(self, t: float) -> None:
         """Step the WPG (catching up whole control periods), solve the IK, publish."""
