@@ -49,7 +49,8 @@ def test_invalid_experiments_fail_before_starting_naming_the_problem(tmp_path):
         hx.load_experiment(_write(tmp_path, WALK, duration=-1.0))
     with pytest.raises(InvalidParameterError, match='exactly one clock master'):
         hx.load_experiment(_write(tmp_path, {'arbiter': {}}))
-    spec = hx.load_experiment(_write(tmp_path, {'sim_bridge': {}, 'arbiter': {}}))
+    spec = hx.load_experiment(_write(tmp_path, {'clock': {}, 'arbiter': {}, 'x': {
+        'module': 'humanoid_vs_ros.nodes.not_written_yet', 'role': 'participant'}}))
     with pytest.raises(InvalidParameterError, match='not available in this build'):
         hx.prepare(spec, tmp_path / 'o2')
     # every packaged experiment parses

@@ -44,6 +44,8 @@ nodes:
     params:
       scene: poster
       start_pose: [0.0, -0.3, 0.17]      # must equal the bridge's
+      upstream: [arbiter]                # same-tick /cmd_vel (deterministic lockstep)
+      ready_timeout: 1.0                 # [s]
   tracker:
     params:
       configuration: eye_in_hand

@@ -32,8 +32,9 @@ Topics (standard types only; frames: ``world`` z up, optical frames x right, y d
 
 Decisions: sensor rates are realised on the tick grid (image n at the first tick at or after
 n / rate), so 12 Hz on 10 ms ticks alternates 8- and 9-tick gaps and averages exactly 12 Hz.
-In lockstep, each image publisher waits (``wait_for_all_acked``) until every subscriber has
-received the image before ``/clock`` goes out, so the tracker of the same tick always sees it.
+In lockstep, each image and CameraInfo publisher waits (``wait_for_all_acked``) until every
+subscriber has received the message before ``/clock`` goes out, so the tracker of the same tick
+always sees it (and the first tick waits likewise for the target image to be delivered).
 Rendering happens on the node's single executor thread (MuJoCo's GL context is not shared).
 """
 
@@ -328,8 +329,11 @@ class SimBridgeNode(clock_node.ClockNode):
                 pose.position.x, pose.position.y, pose.position.z = (float(v) for v in To[:3, 3])
                 arr.poses.append(pose)
             self._pub_obst.publish(arr)
-        if sent and self.p['lockstep_mode'] == 'lockstep':
+        if self.p['lockstep_mode'] == 'lockstep':
+            if self.ticks == 0:
+                self._pub_ref.wait_for_all_acked(Duration(seconds=1.0))
             for key in sent:
+                self._info_pub[key].wait_for_all_acked(Duration(seconds=0.5))
                 self._img_pub[key].wait_for_all_acked(Duration(seconds=0.5))
 
     def on_shutdown(self) -> None:

@@ -29,6 +29,12 @@ Topics (standard types only):
   (CoM ground point and trunk yaw, twist in the base frame), for the obstacle memory;
   ``/wpg/status`` (diagnostic_msgs/DiagnosticStatus) at every re-plan.
 
+Lockstep decision (determinism): with ``upstream: [arbiter]`` the node runs tick t_k once the
+arbiter has acknowledged t_k *and* a /cmd_vel has arrived since the previous tick, so it always
+uses the arbiter's command of the same tick (the arbiter publishes one per tick). Without it, the
+command of t_(k-1) or of t_k could be used depending on the transport's timing, and two runs of
+the same experiment would differ.
+
 Decision: the ground frame of the plan is the simulation's world frame (the WPG starts from the
 same ``start_pose`` as the bridge), so the plan's /odom is directly comparable with the ground
 truth; on a real robot it is the usual odometry frame fixed at start-up.
@@ -41,6 +47,7 @@ from geometry_msgs.msg import PointStamped, Twist
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
 from humanoid_vs_ros.nodes.sim_bridge import stand_sample
 from humanoid_vs_ros.ros import conversions as cv
+from humanoid_vs_ros.ros.lockstep import LockstepParticipant
 from humanoid_vs_ros.ros.params import ParamSpec
 from humanoid_vs_ros.ros.runner import make_ticker, run_node, setup_node_params
 from humanoid_vs_ros.sim import ik as wbik
@@ -145,14 +152,27 @@ class WalkingGeneratorNode(Node):
         self._pub_steps = self.create_publisher(Path, '/wpg/footsteps', 10)
         self._pub_odom = self.create_publisher(Odometry, '/odom', 10)
         self._pub_status = self.create_publisher(DiagnosticStatus, '/wpg/status', 10)
-        self.ticker = make_ticker(self, self.on_tick, 0.0 if p['tick_source'] == 'clock'
-                                  else self.dt, p['tick_source'], p['upstream'],
-                                  p['ready_timeout'])
+        self._cmd_count = 0
+        upstream = [u for u in p['upstream'] if u]
+        if p['tick_source'] == 'clock' and upstream:
+            self.ticker = LockstepParticipant(
+                self, self.on_tick, ready=lambda t: self._ready(t, upstream),
+                ready_timeout=p['ready_timeout'])
+        else:
+            self.ticker = make_ticker(self, self.on_tick, 0.0 if p['tick_source'] == 'clock'
+                                      else self.dt, p['tick_source'], (), p['ready_timeout'])
+
+    def _ready(self, t: float, upstream) -> bool:
+        """Lockstep: the upstream nodes acked ``t`` and a /cmd_vel arrived since the last tick."""
+        return self._cmd_count > 0 and all(self.ticker.peer_acked(u, t) for u in upstream)
 
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _on_cmd(self, msg: Twist) -> None:
+        self._cmd_count += 1
+        if isinstance(self.ticker, LockstepParticipant):
+            self.ticker.poke()
         v, reason = twist_reference(msg)
         if v is None:
             if not self._bad_logged:
@@ -185,6 +205,7 @@ class WalkingGeneratorNode(Node):
         if self._last_t is not None:
             n = max(0, int(round((t - self._last_t) / self.dt)))
             n = min(n, 10)
+        self._cmd_count = 0
         if n == 0:
             return
         self._last_t = t
