@@ -39,6 +39,9 @@ Rendering happens on the node's single executor thread (MuJoCo's GL context is n
 """
 
 import math
+import os
+import tempfile
+import time
 
 from geometry_msgs.msg import Pose, PoseArray, PoseStamped
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
@@ -57,6 +60,32 @@ from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Float64MultiArray
+
+#: Fast DDS writer profile of this process: a 2 ms heartbeat period (default 3 s), so that
+#: ``wait_for_all_acked`` of the image publishers returns within milliseconds, not after the
+#: next periodic heartbeat (measured: ~0.25 s per wait with the default).
+FASTDDS_PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
+<dds xmlns="http://www.eprosima.com"><profiles>
+<data_writer profile_name="hvs_sim_bridge_writer" is_default_profile="true"><times>
+<heartbeatPeriod><sec>0</sec><nanosec>2000000</nanosec></heartbeatPeriod>
+</times></data_writer>
+</profiles></dds>
+"""
+
+
+def _use_fast_heartbeat() -> None:
+    """Point Fast DDS at :data:`FASTDDS_PROFILE` unless the user chose a profile file."""
+    if os.environ.get('FASTRTPS_DEFAULT_PROFILES_FILE') or \
+            os.environ.get('FASTDDS_DEFAULT_PROFILES_FILE'):
+        return
+    path = os.path.join(tempfile.gettempdir(), f'hvs_sim_bridge_fastdds_{os.getuid()}.xml')
+    with open(path, 'w', encoding='utf-8') as f:
+        f.write(FASTDDS_PROFILE)
+    os.environ['FASTRTPS_DEFAULT_PROFILES_FILE'] = path
+    os.environ['FASTDDS_DEFAULT_PROFILES_FILE'] = path
+
+
+_use_fast_heartbeat()
 
 TARGET_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                         reliability=ReliabilityPolicy.RELIABLE,
@@ -222,6 +251,8 @@ class SimBridgeNode(clock_node.ClockNode):
         self.rejected = 0
         self._reject_reasons: set[str] = set()
         self.ticks = 0
+        #: wall seconds spent per activity (logged at shutdown; for hvs-bench loop)
+        self.stats = {'physics_s': 0.0, 'render_s': 0.0, 'ack_wait_s': 0.0, 'sensors_s': 0.0}
         self.sim.warmup()
         self._publish_target_image()
         self.sim.reset(stand_sample(*self.start))
@@ -284,7 +315,9 @@ class SimBridgeNode(clock_node.ClockNode):
             if self._prev_ns is not None:
                 n = int(round((t_ns - self._prev_ns) * 1e-9 / self.sim.timestep))
                 if n > 0:
+                    p0 = time.perf_counter()
                     self.sim.step(n)
+                    self.stats['physics_s'] += time.perf_counter() - p0
             self._prev_ns = t_ns
             self._publish_sensors(t, t_ns)
         except (InvalidInputError, ValueError, ArithmeticError) as exc:
@@ -295,12 +328,16 @@ class SimBridgeNode(clock_node.ClockNode):
     def _publish_sensors(self, t: float, t_ns: int) -> None:
         sim = self.sim
         sent = []
+        s0 = time.perf_counter()
         for key, rate in self._rates.items():
             if rate.due(t_ns):
+                r0 = time.perf_counter()
+                msg = self._image_msg(key, t)
+                self.stats['render_s'] += time.perf_counter() - r0
                 w, h = self._size[key]
                 self._info_pub[key].publish(cv.camera_info_from_k(self._K[key], w, h, t,
                                                                   FRAMES[key]))
-                self._img_pub[key].publish(self._image_msg(key, t))
+                self._img_pub[key].publish(msg)
                 sent.append(key)
         names = list(robot_model.ALL_JOINTS)
         js = JointState(header=cv.header(t, 'base_link'), name=names,
@@ -330,15 +367,22 @@ class SimBridgeNode(clock_node.ClockNode):
                 arr.poses.append(pose)
             self._pub_obst.publish(arr)
         if self.p['lockstep_mode'] == 'lockstep':
+            w0 = time.perf_counter()
             if self.ticks == 0:
                 self._pub_ref.wait_for_all_acked(Duration(seconds=1.0))
             for key in sent:
                 self._info_pub[key].wait_for_all_acked(Duration(seconds=0.5))
                 self._img_pub[key].wait_for_all_acked(Duration(seconds=0.5))
+            if sent:
+                self.stats['ack_wait_s'] += time.perf_counter() - w0
+        self.stats['sensors_s'] += time.perf_counter() - s0
 
     def on_shutdown(self) -> None:
-        """Stop ticking and release the renderer."""
+        """Stop ticking, log where the bridge's wall time went, release the renderer."""
         super().on_shutdown()
+        per = {k: f'{1e3 * v / max(1, self.ticks):.2f}' for k, v in self.stats.items()}
+        self.get_logger().info(f'{self.ticks} ticks; wall ms per tick: {per}; '
+                               f'{self.rejected} joint target messages rejected')
         self.sim.close()
 
 
