@@ -10,6 +10,20 @@
 # hvs-demo (camera 1.2 m back, 0.3 m aside, 0.17 rad) shortened so that the poster stays well
 # inside the view. Goal: base at x = 1.0 m facing the poster (x = 2.6 m): the head camera is then
 # 1.55 m from the poster plane, the paper's reference distance (§5.2.2).
+#
+# Tuning decisions (measured with the full run, lockstep, deterministic):
+# * L_hat = I (eq. (12), the paper's choice): final position error 0.067 m, yaw 0.003 rad, no
+#   fall, ||e|| 0.44 -> 0.053 (12 %). The exact L at the goal (servo_controller.
+#   ibvs_interaction: at_goal) was not better (0.09 m in an earlier run), so (12) is kept, as in
+#   the paper. The residual is lateral: the image error of a
+#   sideways offset is largely cancelled by the yaw error early on (e_v,x ~ t_x/d + sin(theta)),
+#   so the sideways correction happens late, near t_f, where the walking robot's lateral speed
+#   (~0.04 m/s) and its +-6 cm gait sway (seen by the head camera) limit it.
+# * /cmd_vel saturation: arbiter max_linear 0.1 m/s, max_angular 0.5 rad/s (NAO walking); the
+#   WPG saturates again to its step limits (capability_factor 0.9 of config/wpg.yaml).
+# * walking_generator dead band (config/walking_generator.yaml: 2 mm/s, 5 mrad/s): after t_f
+#   lambda = lambda_0 leaves a ~1 mm/s command that would keep the robot stepping in place.
+# * tracker: config/vision.yaml unchanged (tracks the whole walk from pose A, 250 inliers).
 experiment:
   description: §5.1 IBVS eye-in-hand + TBG (t0 = 0, tf = 8 s) SHORT, 4 s of the walk from pose A (tests)
   mode: lockstep
