@@ -17,4 +17,4 @@ walking_generator:
     min_angular: 0.005                # dead band on |w_z| (together with min_linear) [rad/s], [0, 0.5]
     tick_source: clock                # clock (sim, /clock ticks) | timer (wall clock) [-]
     upstream: []                      # nodes whose lockstep ack for the same tick is awaited first [-]
-    ready_timeout: 0.05               # longest wait for upstream acks per tick (wall) [s], (0, 1]
+    ready_timeout: 0.05               # longest wait for upstream acks per tick (wall) [s], (0, 10]

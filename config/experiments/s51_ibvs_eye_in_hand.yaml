@@ -59,7 +59,7 @@ nodes:
       scene: poster
       start_pose: [0.0, -0.3, 0.17]      # must equal the bridge's
       upstream: [arbiter]                # same-tick /cmd_vel (deterministic lockstep)
-      ready_timeout: 1.0                 # [s]
+      ready_timeout: 5.0                 # the tracker's first frame (target set-up) can take > 1 s on a loaded machine [s]
   tracker:
     params:
       configuration: eye_in_hand
@@ -70,7 +70,9 @@ nodes:
       ibvs_interaction: identity         # eq. (12)
       d_target: 1.55                     # camera-poster distance at the goal [m]
       upstream: [tracker]                # same-tick pipeline: the homography of the image of t_k at t_k
-      ready_timeout: 1.0                 # wait for the tracker's ack (a re-init takes up to ~0.1 s): determinism [s]
+      ready_timeout: 1.0                 # wait for the tracker's ack: determinism. 1 s is the node's maximum; the
+                                         # tracker's first frame (target set-up + first match) takes 0.4 s on the idle
+                                         # machine but > 1 s under heavy load, and then two runs differ [s]
   arbiter:
     params:
       configuration: eye_in_hand
