@@ -20,15 +20,15 @@ import numpy as np
 _MIN_SINGULAR = 1e-9
 
 
-def check_intrinsics(K) -> np.ndarray:
+def check_intrinsics(K, name: str = 'K') -> np.ndarray:
     """Return K (3, 3) as float after checking it is a finite, invertible pinhole matrix."""
-    K = as_matrix(K, (3, 3), 'K')
+    K = as_matrix(K, (3, 3), name)
     if not (K[0, 0] > 0 and K[1, 1] > 0):
         raise InvalidInputError(
-            f'K must have positive focal lengths, got fx={K[0, 0]}, fy={K[1, 1]}')
-    if not np.allclose(K[2], [0.0, 0.0, 1.0]) or K[1, 0] != 0.0:
+            f'{name} focal lengths must be > 0, got fx={K[0, 0]}, fy={K[1, 1]}')
+    if not np.allclose(K[2], [0.0, 0.0, 1.0]) or abs(K[1, 0]) > 1e-12:
         raise InvalidInputError(
-            f'K must be upper triangular with last row [0, 0, 1], got {K.tolist()}')
+            f'{name} must be upper triangular with last row [0, 0, 1], got {K.tolist()}')
     return K
 
 

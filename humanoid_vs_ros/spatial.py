@@ -12,7 +12,10 @@ from scipy.spatial.transform import Rotation
 
 def as_matrix(a, shape: tuple, name: str) -> np.ndarray:
     """Return ``a`` as a finite float array of ``shape``, or raise InvalidInputError naming it."""
-    arr = np.asarray(a, dtype=float)
+    try:
+        arr = np.asarray(a, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError(f'{name} must be numeric with shape {shape}: {exc}') from None
     if arr.shape != shape:
         raise InvalidInputError(f'{name} must have shape {shape}, got {arr.shape}')
     if not np.all(np.isfinite(arr)):

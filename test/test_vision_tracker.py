@@ -185,9 +185,9 @@ def test_bad_images_give_status(tracker, target_image, bad, words):
 
 def test_boundary_errors(target_image):
     """Nonsense at construction raises InvalidInputError / InvalidParameterError."""
-    with pytest.raises(InvalidInputError, match='3x3'):
+    with pytest.raises(InvalidInputError, match=r'shape \(3, 3\)'):
         FeatureTracker(target_image, np.eye(2))
-    with pytest.raises(InvalidInputError, match='non-finite'):
+    with pytest.raises(InvalidInputError, match='NaN or inf'):
         FeatureTracker(target_image, np.full((3, 3), np.nan))
     with pytest.raises(InvalidInputError, match='target_image'):
         FeatureTracker(np.zeros((480, 640, 3), np.uint8), K)

@@ -14,30 +14,13 @@ from typing import Optional, Tuple
 
 import cv2
 from humanoid_vs_ros.errors import InvalidInputError
+from humanoid_vs_ros.homography import check_intrinsics
 import numpy as np
 
 
 def validate_intrinsics(K, name: str = 'K') -> np.ndarray:
-    """
-    Return ``K`` as a float64 (3, 3) pinhole matrix or raise ``InvalidInputError``.
-
-    Requires finite entries, fx > 0, fy > 0, zero skew row layout ``[[fx, s, cx], [0, fy, cy],
-    [0, 0, 1]]``.
-    """
-    try:
-        K = np.asarray(K, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise InvalidInputError(f'{name} must be a numeric 3x3 matrix: {exc}') from None
-    if K.shape != (3, 3):
-        raise InvalidInputError(f'{name} must be 3x3, got shape {K.shape}')
-    if not np.all(np.isfinite(K)):
-        raise InvalidInputError(f'{name} has non-finite entries')
-    if K[0, 0] <= 0 or K[1, 1] <= 0:
-        raise InvalidInputError(
-            f'{name} focal lengths must be > 0, got fx={K[0, 0]}, fy={K[1, 1]}')
-    if not np.allclose(K[2], [0.0, 0.0, 1.0]) or abs(K[1, 0]) > 1e-12:
-        raise InvalidInputError(f'{name} must have last row [0, 0, 1] and K[1, 0] = 0')
-    return K
+    """Return ``K`` as a float64 (3, 3) pinhole matrix or raise ``InvalidInputError`` naming it."""
+    return check_intrinsics(K, name)
 
 
 def validate_pose(T, name: str = 'T') -> np.ndarray:
