@@ -20,5 +20,6 @@ tracker:
     vision_config: ''                 # vision parameter file; empty = config/vision.yaml of the package [-]
     tick_source: clock                # clock (sim, /clock ticks) | timer (wall clock, real robot) [-]
     control_period: 0.0               # minimum time between two processed images; 0 = every tick with a new image [s], [0, 1]
+    image_period: 0.0                 # camera period; > 0: each lockstep tick waits for its image (stamped in sim time) [s], [0, 10]
     upstream: []                      # nodes whose lockstep ack for the same tick is awaited first [-]
     ready_timeout: 0.05               # longest wait for upstream acks per tick (wall) [s], (0, 1]

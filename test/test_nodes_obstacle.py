@@ -79,7 +79,7 @@ class Rig:
 
         self.clock = LockstepClock(self.master, PERIOD, script,
                                    participants=['obstacle_detector'], ack_timeout=10.0,
-                                   t_end=PERIOD * (2 * len(frames) + 2))
+                                   t_end=PERIOD * 2 * len(frames))
 
     def run(self):
         for pub in self.pubs + [self.clock._pub]:
@@ -87,7 +87,9 @@ class Rig:
         self.clock.start()
         assert wait_until(self.ex, lambda: self.clock.finished, 120.0)
         wait_until(self.ex, lambda: len(self.S) >= len(self.frames), 2.0)
-        assert self.clock.timeouts == 0 and len(self.S) == len(self.frames)
+        # no lockstep timeout, and with image_period the wait for each image never timed out
+        assert self.clock.timeouts == 0 and getattr(self.node.ticker, 'ready_timeouts', 0) == 0
+        assert len(self.S) == len(self.frames)
         obstacles = {}
         for m in self.O:
             p, t, frame = cv.point_stamped_to_numpy(m)
@@ -176,7 +178,8 @@ def test_memory_keeps_the_tube_out_of_view_while_odometry_moves(domain):
     seen = [_inside_fov(b, 0.1) for b in truth]
     assert seen == [True] * 3 + [False] * 3
     assert all(_outside_fov(b, 0.1) for b in truth[3:])
-    rig = Rig(domain, DEPTH_PARAMS + ['memory:=true'], frames, '/camera/depth/image_raw',
+    rig = Rig(domain, DEPTH_PARAMS + ['memory:=true', f'image_period:={2 * PERIOD}'], frames,
+              '/camera/depth/image_raw',
               '/camera/depth/camera_info', INFO, odom=poses)
     try:
         obstacles = rig.run()

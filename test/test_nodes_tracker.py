@@ -69,7 +69,7 @@ class Rig:
             return True
 
         self.clock = LockstepClock(self.master, PERIOD, script, participants=['tracker'],
-                                   ack_timeout=10.0, t_end=PERIOD * (2 * len(frames) + 2))
+                                   ack_timeout=10.0, t_end=PERIOD * 2 * len(frames))
 
     def run(self):
         for pub in (self.pub_img, self.pub_info, self.clock._pub):
@@ -77,7 +77,8 @@ class Rig:
         self.clock.start()
         assert wait_until(self.ex, lambda: self.clock.finished, 120.0)
         wait_until(self.ex, lambda: len(self.S) >= len(self.frames), 2.0)
-        assert self.clock.timeouts == 0
+        # no lockstep timeout, and with image_period the wait for each image never timed out
+        assert self.clock.timeouts == 0 and getattr(self.node.ticker, 'ready_timeouts', 0) == 0
         assert len(self.S) == len(self.H) == len(self.C) == len(self.frames)
 
     def close(self):
@@ -177,7 +178,8 @@ def test_eye_to_hand_dot_homography(domain, source):
                                            PATTERN.shape)
     grid = ft.transfer(A_des, pattern_layout())   # desired dot centres (px)
     if source == 'parameter':   # the true dot centres, ordered like the canonical detection
-        overrides = [f'desired_dots_px:={grid[::-1].ravel().tolist()}']
+        overrides = [f'desired_dots_px:={grid[::-1].ravel().tolist()}',
+                     f'image_period:={2 * PERIOD}']   # camera every 2nd tick: wait for it
         target = None
     else:
         overrides, target = [], _fixed_view(*desired)

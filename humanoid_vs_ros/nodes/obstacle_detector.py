@@ -43,9 +43,10 @@ from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, PoseStamped
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
 from humanoid_vs_ros.nodes.servo_controller import head_camera_pose
+from humanoid_vs_ros.nodes.tracker import make_image_ticker
 from humanoid_vs_ros.ros import conversions as cv
 from humanoid_vs_ros.ros.params import ParamSpec
-from humanoid_vs_ros.ros.runner import make_ticker, run_node, setup_node_params
+from humanoid_vs_ros.ros.runner import run_node, setup_node_params
 from humanoid_vs_ros.spatial import pose_matrix
 from humanoid_vs_ros.vision.config import load_vision_config, VisionConfig
 from humanoid_vs_ros.vision.eye_to_hand import detect_color_obstacle, detect_dots
@@ -190,6 +191,8 @@ SPECS = (
     ParamSpec('tick_source', 'str', 'what drives the node', choices=('clock', 'timer')),
     ParamSpec('control_period', 'float', 'minimum time between two processed images (0: every '
               'tick; timer mode needs > 0)', 's', low=0.0, high=1.0),
+    ParamSpec('image_period', 'float', 'camera period: wait for the image of each tick (0: '
+              'do not wait)', 's', low=0.0, high=10.0),
     ParamSpec('upstream', 'str_list', 'nodes whose lockstep ack is awaited each tick'),
     ParamSpec('ready_timeout', 'float', 'longest wait for upstream acks per tick', 's',
               low=0.0, high=1.0, low_open=True),
@@ -243,8 +246,8 @@ class ObstacleDetectorNode(Node):
                 self.create_subscription(Odometry, p['odom_topic'], self._on_odom, 20)
         self._pub_o = self.create_publisher(PointStamped, '/obstacle', 10)
         self._pub_s = self.create_publisher(DiagnosticStatus, '/obstacle/status', 10)
-        self.ticker = make_ticker(self, self.on_tick, p['control_period'], p['tick_source'],
-                                  p['upstream'], p['ready_timeout'])
+        self._image_stamp = None
+        self.ticker = make_image_ticker(self, self.on_tick, p, lambda: self._image_stamp)
 
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
@@ -291,6 +294,10 @@ class ObstacleDetectorNode(Node):
 
     def _on_image(self, msg: Image) -> None:
         self._image = msg
+        self._image_stamp = cv.time_to_sec(msg.header.stamp)
+        poke = getattr(getattr(self, 'ticker', None), 'poke', None)
+        if poke is not None:
+            poke()
 
     # --- processing ---------------------------------------------------------------------
 

@@ -41,12 +41,14 @@ correspondences; ``rms_px`` is the residual of the least-squares G on them.
 
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Callable
 
 import cv2
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from humanoid_vs_ros.errors import DegenerateGeometryError, InvalidInputError
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.ros import conversions as cv
+from humanoid_vs_ros.ros.lockstep import LockstepParticipant
 from humanoid_vs_ros.ros.params import ParamSpec
 from humanoid_vs_ros.ros.runner import make_ticker, run_node, setup_node_params
 from humanoid_vs_ros.vision import features as ft
@@ -232,6 +234,34 @@ def _log(logger, level: bytes, text: str) -> None:
         logger.error(text)
 
 
+def make_image_ticker(node, on_tick: Callable[[float], None], p: dict,
+                      last_image_stamp: Callable[[], float | None]):
+    """
+    Return :func:`make_ticker`'s ticker, waiting in clock mode for the image of the tick.
+
+    With ``tick_source: clock`` and ``image_period`` > 0 the tick t runs once an image stamped
+    after t - image_period has arrived (at most ``ready_timeout`` wall seconds, then with the
+    latest one), on top of the ``upstream`` acks; before the first image it does not wait. The
+    camera's header stamps must then be simulation time (the sim bridge stamps them t_k), which
+    makes lockstep runs independent of transport delays. Otherwise (``image_period`` 0 or timer
+    mode) this is :func:`make_ticker` unchanged.
+    """
+    if p['tick_source'] != 'clock' or p['image_period'] <= 0:
+        return make_ticker(node, on_tick, p['control_period'], p['tick_source'], p['upstream'],
+                           p['ready_timeout'])
+    names = [u for u in p['upstream'] if u]
+    holder = []
+
+    def ready(t: float) -> bool:
+        s = last_image_stamp()
+        fresh = s is None or s > t - p['image_period'] + 1e-6
+        return fresh and all(holder[0].peer_acked(u, t) for u in names)
+
+    holder.append(LockstepParticipant(node, on_tick, period=p['control_period'], ready=ready,
+                                      ready_timeout=p['ready_timeout']))
+    return holder[0]
+
+
 SPECS = (
     ParamSpec('configuration', 'str', 'camera configuration (Fig. 1)',
               choices=('eye_in_hand', 'eye_to_hand')),
@@ -246,6 +276,8 @@ SPECS = (
     ParamSpec('tick_source', 'str', 'what drives the node', choices=('clock', 'timer')),
     ParamSpec('control_period', 'float', 'minimum time between two processed images (0: every '
               'tick; timer mode needs > 0)', 's', low=0.0, high=1.0),
+    ParamSpec('image_period', 'float', 'camera period: wait for the image of each tick (0: '
+              'do not wait)', 's', low=0.0, high=10.0),
     ParamSpec('upstream', 'str_list', 'nodes whose lockstep ack is awaited each tick'),
     ParamSpec('ready_timeout', 'float', 'longest wait for upstream acks per tick', 's',
               low=0.0, high=1.0, low_open=True),
@@ -291,8 +323,8 @@ class TrackerNode(Node):
         self._pub_h = self.create_publisher(Float64MultiArray, '/vs/homography', 10)
         self._pub_c = self.create_publisher(Float64MultiArray, '/vs/correspondences', 10)
         self._pub_s = self.create_publisher(DiagnosticStatus, '/vs/tracker_status', 10)
-        self.ticker = make_ticker(self, self.on_tick, p['control_period'], p['tick_source'],
-                                  p['upstream'], p['ready_timeout'])
+        self._image_stamp = None
+        self.ticker = make_image_ticker(self, self.on_tick, p, lambda: self._image_stamp)
 
     # --- inputs -------------------------------------------------------------------------
 
@@ -319,6 +351,10 @@ class TrackerNode(Node):
 
     def _on_image(self, msg: Image) -> None:
         self._image = msg
+        self._image_stamp = cv.time_to_sec(msg.header.stamp)
+        poke = getattr(getattr(self, 'ticker', None), 'poke', None)
+        if poke is not None:
+            poke()
 
     # --- processing ---------------------------------------------------------------------
 
