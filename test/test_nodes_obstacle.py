@@ -4,7 +4,7 @@ import math
 
 import cv2
 from diagnostic_msgs.msg import DiagnosticStatus
-from geometry_msgs.msg import PointStamped
+from geometry_msgs.msg import PointStamped, PoseStamped
 from humanoid_vs_ros import nao
 from humanoid_vs_ros.nodes import obstacle_detector as od
 from humanoid_vs_ros.ros import conversions as cv
@@ -42,8 +42,14 @@ def domain():
 class Rig:
     """Detector under test + a foreign sensor node + a lockstep clock master."""
 
-    def __init__(self, domain, overrides, frames, image_topic, info_topic, info, odom=None):
-        """``frames``: Image messages, one every second tick; ``odom``: poses per frame."""
+    def __init__(self, domain, overrides, frames, image_topic, info_topic, info, odom=None,
+                 pose=None):
+        """
+        Publish ``frames`` (Image messages) one every second tick.
+
+        ``odom``: base poses (x, y, yaw) per frame on /odom; ``pose``: (topic, PoseStamped)
+        published every tick.
+        """
         self.ctx = rclpy.Context()
         rclpy.init(context=self.ctx, domain_id=domain)
         self.ex = SingleThreadedExecutor(context=self.ctx)
@@ -57,6 +63,9 @@ class Rig:
                      self.io.create_publisher(CameraInfo, info_topic, 10)]
         if odom is not None:
             self.pubs.append(self.io.create_publisher(Odometry, '/odom', 10))
+        if pose is not None:
+            pub_pose = self.io.create_publisher(PoseStamped, pose[0], 10)
+            self.pubs.append(pub_pose)
         self.O, self.S = [], []
         self.io.create_subscription(PointStamped, '/obstacle', self.O.append, 100)
         self.io.create_subscription(DiagnosticStatus, '/obstacle/status', self.S.append, 100)
@@ -67,6 +76,8 @@ class Rig:
             k = round(t / PERIOD)
             f = k // 2
             self.pubs[1].publish(info)
+            if pose is not None:
+                pub_pose.publish(pose[1])
             if odom is not None and f < len(odom):
                 x, y, yaw = odom[f]
                 self.pubs[2].publish(cv.numpy_to_odometry(sy.rot_z(yaw), [x, y, 0.0],
@@ -160,6 +171,22 @@ def test_depth_obstacle_only_while_visible_and_bad_input(domain):
             v = _values(rig.S[j])
             assert rig.S[j].level == DiagnosticStatus.ERROR and v['state'] == 'bad input'
             assert word in v['reason'], v['reason']
+    finally:
+        rig.close()
+
+
+def test_depth_camera_pose_from_topic_overrides_the_parameters(domain):
+    tube = sy.Cylinder(1.2, -0.2, 0.08, 0.5)
+    pose = cv.numpy_to_pose_stamped(T_BASE_CAM[:3, :3], T_BASE_CAM[:3, 3], 0.0, 'base_link')
+    wrong = ['depth_camera_position_base:=[0.0, 0.0, 0.3]', 'depth_camera_pitch:=0.0',
+             'depth_camera_pose_topic:=/camera/depth/pose']
+    rig = Rig(domain, wrong, [_depth_msg([tube])] * 2, '/camera/depth/image_raw',
+              '/camera/depth/camera_info', INFO, pose=('/camera/depth/pose', pose))
+    try:
+        obstacles = rig.run()
+        assert sorted(obstacles) == [0, 1]
+        for j in (0, 1):
+            assert np.linalg.norm(obstacles[j][:2] - [tube.x, tube.y]) < 0.03, obstacles[j]
     finally:
         rig.close()
 

@@ -220,3 +220,29 @@ def test_missing_target_file_fails_at_start_up(domain):
                                                   'target_image_file:=/nonexistent/x.png'])
     finally:
         rclpy.utilities.try_shutdown(context=ctx)
+
+
+def test_no_target_and_bad_camera_info_give_lost_and_a_status(domain):
+    frame = _image(sy.camera_pose(0.0, 0.0, 1.6, 0.1))
+    rig = Rig(domain, [], [frame, frame], '/camera/front/camera_info',
+              '/camera/front/image_raw')
+    bad_info = cv.camera_info_from_k(K, 640, 480, 0.0, 'camera')
+    bad_info.k[0] = -1.0                       # negative focal length
+    rig.info = bad_info
+    try:
+        rig.run()
+        for s, h in zip(rig.S, rig.H):
+            assert _values(s)['state'] == 'bad_input' and s.level == DiagnosticStatus.ERROR
+            assert 'CameraInfo' in _values(s)['reason']
+            assert cv.msg_to_homography(h) is None
+    finally:
+        rig.close()
+    rig = Rig(domain, [], [frame], '/camera/front/camera_info', '/camera/front/image_raw')
+    rig.info = cv.camera_info_from_k(K, 640, 480, 0.0, 'camera')
+    try:
+        rig.run()
+        v = _values(rig.S[0])
+        assert v['state'] == 'no_target' and rig.S[0].level == DiagnosticStatus.WARN
+        assert 'target' in v['reason'] and cv.msg_to_homography(rig.H[0]) is None
+    finally:
+        rig.close()
