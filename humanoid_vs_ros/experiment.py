@@ -425,8 +425,8 @@ class Orchestrator:
 
     def run(self) -> int:
         """Run the experiment; return the exit code. metrics.json is written in every case."""
+        from humanoid_vs_ros.ros.runner import make_executor
         import rclpy
-        from rclpy.executors import SingleThreadedExecutor
         import rclpy.signals
         import rclpy.utilities
         s = self.spec.settings
@@ -438,7 +438,7 @@ class Orchestrator:
                    signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
         previous = signal.signal(signal.SIGINT, self._on_sigint)
         self.monitor = _Monitor(context, s)
-        self.executor = SingleThreadedExecutor(context=context)
+        self.executor = make_executor(context)
         self.executor.add_node(self.monitor.node)
         inproc_nodes = []
         status, reason, code = 'finished', 'time limit', EXIT_OK
@@ -511,7 +511,8 @@ class Orchestrator:
                             self.monitor.stop_robot()
                             self._spin(0.05)
                     self._shutdown_hook(node)
-                    self.executor.remove_node(node)
+                self.executor.shutdown()
+                for node in order:
                     node.destroy_node()
             else:
                 self._stop_children()

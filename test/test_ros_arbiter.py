@@ -8,10 +8,10 @@ from humanoid_vs_ros.nodes.servo_controller import pack_task, ServoOutput
 from humanoid_vs_ros.ros import conversions as cv
 from humanoid_vs_ros.ros.graph_env import isolate_this_process
 from humanoid_vs_ros.ros.lockstep import LockstepClock, wait_until
+from humanoid_vs_ros.ros.runner import make_executor
 import numpy as np
 import pytest
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
 import rclpy.utilities
 from std_msgs.msg import Float64MultiArray
 
@@ -31,7 +31,7 @@ class Rig:
     def __init__(self, domain, overrides, script, t_end, extra_pub=None):
         self.ctx = rclpy.Context()
         rclpy.init(context=self.ctx, domain_id=domain)
-        self.ex = SingleThreadedExecutor(context=self.ctx)
+        self.ex = make_executor(self.ctx)
         args = ['--ros-args'] + sum((['-p', o] for o in overrides), [])
         self.arbiter = ArbiterNode(context=self.ctx, cli_args=args)
         self.foreign = rclpy.create_node('foreign', context=self.ctx)
@@ -47,13 +47,18 @@ class Rig:
             self.pubs.append(getattr(self, f'pub_{name}'))
         self.cmd = []
         self.cam = {}
+        self.cam_all = []
         self.foreign.create_subscription(Twist, '/cmd_vel', self.cmd.append, 100)
         self.foreign.create_subscription(
             TwistStamped, '/vs/camera_twist',
-            lambda m: self.cam.setdefault(round(cv.time_to_sec(m.header.stamp), 6),
-                                          cv.twist_to_numpy(m.twist)), 100)
+            self._on_cam, 100)
         self.clock = LockstepClock(self.master, PERIOD, lambda t: script(self, t) is None,
                                    participants=['arbiter'], ack_timeout=5.0, t_end=t_end)
+
+    def _on_cam(self, m):
+        t, nu = round(cv.time_to_sec(m.header.stamp), 6), cv.twist_to_numpy(m.twist)
+        self.cam_all.append((t, nu))
+        self.cam[t] = nu           # the last output for a stamp is the tick's command
 
     def run(self):
         for pub in self.pubs:
@@ -101,14 +106,18 @@ def test_nan_twist_from_foreign_publisher_zeroes_cmd_vel(domain):
         cmds = [cv.twist_to_numpy(m) for m in rig.cmd]
         assert all(np.all(np.isfinite(c)) for c in cmds)
         blocks = _blocks(cmds)
+        if blocks[0][0]:                           # tick 0 may run before the first twist arrives
+            assert blocks[0][1] == 1
+            blocks = blocks[1:]
         # moving, then zero from the NaN on (immediate + per tick), then moving again.
         assert [z for z, _ in blocks] == [False, True, False]
-        assert blocks[0][1] == 10                  # one command per valid tick before the NaN
+        assert blocks[0][1] in (9, 10)             # one command per valid tick before the NaN
+        assert all(not np.all(rig.cam[round(0.01 * k, 6)] == 0.0) for k in range(1, 10))
         for c in cmds:
             if not np.all(c == 0):
                 np.testing.assert_allclose(c, [0.05, -0.02, 0, 0, 0, 0.1])
-        # the tick at which the NaN arrived already commands zero (within one control period)
-        assert np.all(rig.cam[0.1] == 0.0)
+        # zero within one control period of the NaN (published at tick 0.1)
+        assert np.all(rig.cam[0.11] == 0.0)
         assert all(np.all(rig.cam[round(0.01 * k, 6)] == 0.0) for k in range(10, 15))
     finally:
         rig.close()
@@ -148,7 +157,10 @@ def test_tbg_law_values_then_zero_on_nan_task_and_on_stale_task(domain):
             # eye-in-hand (24): nu_m = -lambda L^-1 e, /cmd_vel keeps (v_x, v_y, w_z) (eq. 4).
             np.testing.assert_allclose(nu, -lam * e, rtol=1e-9, atol=1e-12)
         assert t0 is not None and t0 <= 0.02
-        assert np.all(rig.cam[0.2] == 0.0)         # NaN task: zero at that very tick
+        # NaN task published at tick 0.2: zero at that tick or the next (within one period;
+        # across publishers DDS does not order the task before /clock), and no fallback to the
+        # older valid task until a new one arrives (tick 0.25).
+        assert all(np.all(rig.cam[round(0.01 * k, 6)] == 0.0) for k in range(21, 25))
         # task resumes at k = 25..29, then stops: zero once older than stale_timeout.
         assert not np.all(rig.cam[0.25] == 0.0)
         last = 0.29

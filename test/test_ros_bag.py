@@ -12,9 +12,9 @@ from humanoid_vs_ros.ros.bag import CrashSafeBagWriter, STATUS_TOPIC
 from humanoid_vs_ros.ros.graph_env import isolate_this_process
 from humanoid_vs_ros.ros.lockstep import wait_until
 from humanoid_vs_ros.ros.params import dump_params_file
+from humanoid_vs_ros.ros.runner import make_executor
 import pytest
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
 import rclpy.utilities
@@ -40,7 +40,7 @@ def tester(domain):
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain)
     node = rclpy.create_node('bag_tester', context=ctx)
-    ex = SingleThreadedExecutor(context=ctx)
+    ex = make_executor(ctx)
     ex.add_node(node)
     status = {}
 

@@ -13,9 +13,9 @@ from humanoid_vs_ros import experiment as hx
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.ros.graph_env import isolate_this_process
 from humanoid_vs_ros.ros.lockstep import wait_until
+from humanoid_vs_ros.ros.runner import make_executor
 import pytest
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
 import rclpy.utilities
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import get_typestore, Stores
@@ -73,7 +73,7 @@ class Observer:
         self.ctx = rclpy.Context()
         rclpy.init(context=self.ctx, domain_id=domain_id)
         self.node = rclpy.create_node('observer', context=self.ctx)
-        self.ex = SingleThreadedExecutor(context=self.ctx)
+        self.ex = make_executor(self.ctx)
         self.ex.add_node(self.node)
         self.cmd = []
         self.t = None

@@ -4,9 +4,9 @@ from builtin_interfaces.msg import Time
 from humanoid_vs_ros.ros.graph_env import isolate_this_process
 from humanoid_vs_ros.ros.lockstep import ACK_TOPIC, LOCKSTEP_QOS, LockstepClock
 from humanoid_vs_ros.ros.lockstep import LockstepParticipant, wait_until
+from humanoid_vs_ros.ros.runner import make_executor
 import pytest
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
 import rclpy.utilities
 from std_msgs.msg import Header
 
@@ -22,7 +22,7 @@ def domain():
 def graph(domain):
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain)
-    ex = SingleThreadedExecutor(context=ctx)
+    ex = make_executor(ctx)
     nodes = []
 
     def make(name):

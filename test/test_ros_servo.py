@@ -4,10 +4,10 @@ from humanoid_vs_ros.nodes import servo_controller as sc
 from humanoid_vs_ros.ros import conversions as cv
 from humanoid_vs_ros.ros.graph_env import isolate_this_process
 from humanoid_vs_ros.ros.lockstep import LockstepClock, wait_until
+from humanoid_vs_ros.ros.runner import make_executor
 import numpy as np
 import pytest
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
 import rclpy.utilities
 from scipy.spatial.transform import Rotation
 from sensor_msgs.msg import CameraInfo
@@ -90,7 +90,7 @@ def domain():
 def test_servo_node_publishes_task_error_and_empty_on_loss(domain):
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain)
-    ex = SingleThreadedExecutor(context=ctx)
+    ex = make_executor(ctx)
     node = sc.ServoControllerNode(context=ctx, cli_args=['--ros-args', '-p', 'd_target:=1.5'])
     other = rclpy.create_node('other', context=ctx)
     for n in (node, other):

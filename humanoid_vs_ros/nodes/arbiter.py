@@ -152,6 +152,7 @@ class ArbiterNode(Node):
         try:
             task = unpack_task(msg)
         except InvalidInputError as exc:
+            self._task = None      # never fall back to an older task after a bad message
             self._invalidate(f'malformed task message rejected: {exc}')
             return
         self._task, self._task_time = task, self._now()
@@ -183,15 +184,23 @@ class ArbiterNode(Node):
     # --- output -------------------------------------------------------------------------
 
     def _invalidate(self, reason: str) -> None:
-        """Stop now: zero /cmd_vel at once (and on every tick until the input is valid)."""
+        """
+        Stop now: zero /cmd_vel at once (and on every tick until the input is valid).
+
+        Only /cmd_vel goes out here; /vs/camera_twist stays one message per control tick.
+        """
         self._core = None
         self._reason = reason
-        self._publish_zero(self._now())
+        self._pub_cmd.publish(Twist())
+        self._log_stop()
 
     def _publish_zero(self, t: float) -> None:
         self._pub_cmd.publish(Twist())
         self._pub_cam.publish(cv.numpy_to_twist_stamped(np.zeros(6), max(t, 0.0),
                                                         self.p['task_frame']))
+        self._log_stop()
+
+    def _log_stop(self) -> None:
         if self._reason != self._last_reason:
             self.get_logger().warning(f'robot stopped: {self._reason}')
             self._last_reason = self._reason

@@ -18,15 +18,17 @@ Protocol (every message is a standard type, so any ROS tool can watch it):
 4. In ``realtime`` mode the master publishes a tick every ``period`` seconds of wall time
    (steady clock) whatever the acks; late acks are only counted (``late_acks``).
 
-Decision: a participant's tick is run from a guard condition triggered by the ``/clock``
-callback, not inside it, so messages that were already received when ``/clock`` arrived are
-processed first (rclpy's executor serves subscriptions before guard conditions). A participant
-may further pass a ``ready(t)`` predicate (e.g. "my input stamped >= t has arrived", or
+Decision: with the EventsExecutor (the package default, see
+:func:`humanoid_vs_ros.ros.runner.executor_kind`) callbacks run in arrival order, so messages
+received before ``/clock`` are processed before the tick. With rclpy's SingleThreadedExecutor a
+participant's tick is run from a guard condition triggered by the ``/clock`` callback, so messages
+already received are processed first (it serves subscriptions before guards). A participant may
+further pass a ``ready(t)`` predicate (e.g. "my input stamped >= t has arrived", or
 :meth:`LockstepParticipant.peer_acked`) to wait for an upstream node of the same tick; it waits at
 most ``ready_timeout`` wall seconds and then runs with what it has (logged). Without ``ready``,
-each stage sees upstream outputs of the previous tick (one tick of latency per stage), which
-is deterministic as long as messages published before an ack reach their subscribers before
-the next ``/clock`` (true for the local, reliable transport used here).
+each stage sees upstream outputs of the previous tick (one tick of latency per stage), which is
+deterministic as long as messages published before an ack reach their subscribers before the next
+``/clock`` (true for the local, reliable transport used here).
 """
 
 import time
@@ -191,8 +193,17 @@ class LockstepParticipant:
 
     def __init__(self, node, on_tick: Callable[[float], None], period: float = 0.0,
                  ready: Callable[[float], bool] | None = None,
-                 ready_timeout: float = 0.5) -> None:
-        """Subscribe to ``/clock`` (and to acks, for :meth:`peer_acked`) on ``node``."""
+                 ready_timeout: float = 0.5, defer: bool | None = None) -> None:
+        """
+        Subscribe to ``/clock`` (and to acks, for :meth:`peer_acked`) on ``node``.
+
+        ``defer`` runs the tick from a guard condition (SingleThreadedExecutor, see the module
+        docstring); None chooses it from :func:`humanoid_vs_ros.ros.runner.executor_kind`
+        (the EventsExecutor serves callbacks in arrival order and has no guard conditions).
+        """
+        if defer is None:
+            from humanoid_vs_ros.ros.runner import executor_kind
+            defer = executor_kind() == 'single'
         self._node = node
         self._on_tick = on_tick
         self._period_ns = int(round(period * 1e9))
@@ -208,7 +219,8 @@ class LockstepParticipant:
         if ready is not None:
             self._peer_sub = node.create_subscription(Header, ACK_TOPIC, self._on_peer_ack,
                                                       LOCKSTEP_QOS)
-        self._guard = node.create_guard_condition(self._process)
+        self._defer = defer
+        self._guard = node.create_guard_condition(self._process) if defer else None
         self._steady = _steady()
         self._pending_ns: int | None = None
         self._pending_since = 0
@@ -235,13 +247,13 @@ class LockstepParticipant:
     def poke(self) -> None:
         """Re-check a pending tick's ``ready`` predicate now (call from input callbacks)."""
         if self._pending_ns is not None:
-            self._guard.trigger()
+            self._kick()
 
     def _on_peer_ack(self, msg: Header) -> None:
         name = msg.frame_id.lstrip('/')
         self._peer_acks[name] = max(self._peer_acks.get(name, -1), time_to_ns(msg.stamp))
         if self._pending_ns is not None and self._ready is not None:
-            self._guard.trigger()
+            self._kick()
 
     def _on_clock(self, msg: ClockMsg) -> None:
         t_ns = time_to_ns(msg.clock)
@@ -252,7 +264,13 @@ class LockstepParticipant:
             self.skipped += 1
         self._pending_ns = t_ns
         self._pending_since = self._steady.now().nanoseconds
-        self._guard.trigger()
+        self._kick()
+
+    def _kick(self) -> None:
+        if self._guard is not None:
+            self._guard.trigger()
+        else:
+            self._process()
 
     def _process(self) -> None:
         t_ns = self._pending_ns

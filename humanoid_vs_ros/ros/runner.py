@@ -12,6 +12,7 @@ and the module has ``def main(argv=None) -> int: return run_node(MyNode, argv)``
 Exit codes: 0 clean stop, 2 invalid parameter (the message names it), 1 unexpected error.
 """
 
+import os
 import signal
 import sys
 from typing import Callable, Sequence
@@ -28,6 +29,32 @@ import rclpy.utilities
 EXIT_OK = 0
 EXIT_ERROR = 1
 EXIT_INVALID_PARAMETER = 2
+
+
+def executor_kind() -> str:
+    """
+    Return the executor used by this package: ``events`` (default) or ``single``.
+
+    ``HVS_EXECUTOR=single`` selects rclpy's SingleThreadedExecutor. The default is rclpy's
+    EventsExecutor (C++ event queue, callbacks in arrival order), measured about 20 times faster
+    per lockstep tick than SingleThreadedExecutor with six nodes in one process; it does not
+    support guard conditions, which this package therefore does not use with it.
+    """
+    kind = os.environ.get('HVS_EXECUTOR', 'events')
+    if kind == 'events':
+        try:
+            import rclpy.experimental  # noqa: F401
+        except ImportError:
+            return 'single'
+    return kind if kind in ('events', 'single') else 'events'
+
+
+def make_executor(context=None):
+    """Return a new executor of :func:`executor_kind` bound to ``context``."""
+    if executor_kind() == 'events':
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor(context=context)
+    return SingleThreadedExecutor(context=context)
 
 
 def setup_node_params(node, specs, config_name: str) -> dict:
@@ -48,23 +75,28 @@ def run_node(factory: Callable[..., object], argv: Sequence[str] | None = None) 
     """
     Build a node with ``factory()`` (ROS args of ``argv`` apply), spin it, return an exit code.
 
-    SIGINT and SIGTERM raise KeyboardInterrupt in the spin; ``node.on_shutdown()`` then runs while
+    SIGINT and SIGTERM end the spin loop (within 0.1 s); ``node.on_shutdown()`` then runs while
     the context is still valid, so it can publish (e.g. a zero /cmd_vel).
     """
     args = list(sys.argv if argv is None else argv)
     # Own signal handlers: rclpy's would shut the context down before on_shutdown could publish.
     rclpy.init(args=args, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
-    previous = {sig: signal.signal(sig, _raise_interrupt) for sig in (signal.SIGINT,
-                                                                      signal.SIGTERM)}
+    stop = []
+
+    def on_signal(signum, frame) -> None:
+        # Only set a flag: raising here could unwind through an executor's C++ callback.
+        stop.append(signum)
+
+    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     node = None
     code = EXIT_OK
     try:
         node = factory()
-        executor = SingleThreadedExecutor()
+        executor = make_executor()
         executor.add_node(node)
         # spin_once with a timeout, not spin(): a signal is only handled when control returns
         # to Python, which an idle wait in rcl would postpone forever.
-        while rclpy.ok():
+        while rclpy.ok() and not stop:
             executor.spin_once(timeout_sec=0.1)
     except InvalidParameterError as exc:
         print(f'[FATAL] invalid parameter: {exc}', file=sys.stderr, flush=True)
@@ -84,10 +116,6 @@ def run_node(factory: Callable[..., object], argv: Sequence[str] | None = None) 
         for sig, handler in previous.items():
             signal.signal(sig, handler)
     return code
-
-
-def _raise_interrupt(signum, frame) -> None:
-    raise KeyboardInterrupt(signal.Signals(signum).name)
 
 
 def make_ticker(node, on_tick: Callable[[float], None], period: float, tick_source: str,
