@@ -174,12 +174,25 @@ def test_killed_node_with_restart_is_restarted_and_the_run_goes_on(isolated, tmp
         obs = Observer(graph['domain_id'])
         assert wait_until(obs.ex, lambda: sum(c[0] == 0.05 for c in obs.cmd) >= 10, 60.0)
         os.kill(graph['pids']['twist_source'], signal.SIGKILL)
+
+        def restarted():
+            return json.loads((out / 'graph.json').read_text())['restarts'] == {
+                'twist_source': 1}
+
+        assert wait_until(obs.ex, restarted, 60.0)
         n_before = len(obs.cmd)
-        # the arbiter stops the robot (stale input), then the restarted source moves it again
-        assert wait_until(obs.ex, lambda: (0.0, 0.0, 0.0) in obs.cmd[n_before:], 60.0)
-        i_zero = n_before + obs.cmd[n_before:].index((0.0, 0.0, 0.0))
+        # the arbiter stops the robot (stale input: a zero every tick), then the restarted
+        # source moves it again
+        zero = (0.0, 0.0, 0.0)
+
+        def stopped_at():
+            c = obs.cmd
+            return next((i for i in range(n_before, len(c) - 2)
+                         if c[i] == c[i + 1] == c[i + 2] == zero), None)
+
+        assert wait_until(obs.ex, lambda: stopped_at() is not None, 60.0)
+        i_zero = stopped_at()
         assert wait_until(obs.ex, lambda: any(c[0] == 0.05 for c in obs.cmd[i_zero:]), 90.0)
-        assert json.loads((out / 'graph.json').read_text())['restarts'] == {'twist_source': 1}
         proc.send_signal(signal.SIGINT)
         text, _ = proc.communicate(timeout=60)
         assert proc.returncode == hx.EXIT_INTERRUPTED, text
