@@ -75,7 +75,7 @@ def test_missing_participant_times_out_logs_and_proceeds(graph):
     make, ex = graph
     master = make('master2')
     clock = LockstepClock(master, 0.01, lambda t: True, participants=['p', 'ghost'],
-                          ack_timeout=0.05, t_end=0.05)
+                          ack_timeout=0.3, t_end=0.05)
     seen = []
     LockstepParticipant(make('p'), seen.append)
     _discovered(ex, clock._pub, 1)

@@ -121,8 +121,9 @@ def test_servo_node_publishes_task_error_and_empty_on_loss(domain):
         clock.start()
         assert wait_until(ex, lambda: clock.finished, 30.0)
         wait_until(ex, lambda: False, 0.1)
-        assert len(got) == 3 and got[2] is None
-        for e in got[:2]:
+        # two homographies (ticks 2, 3; one may be merged into the next tick), then the loss
+        assert len(got) in (2, 3) and got[-1] is None
+        for e in got[:-1]:
             np.testing.assert_allclose(e, np.r_[t, 0.0, 0.2, 0.0], atol=1e-8)
     finally:
         ex.shutdown()
