@@ -2,16 +2,16 @@
 
 import math
 
-from geometry_msgs.msg import Twist, TwistStamped
+from geometry_msgs.msg import PointStamped, Twist, TwistStamped
 from humanoid_vs_ros.nodes.arbiter import ArbiterNode
 from humanoid_vs_ros.nodes.servo_controller import pack_task, ServoOutput
 from humanoid_vs_ros.ros import conversions as cv
 from humanoid_vs_ros.ros.graph_env import isolate_this_process
 from humanoid_vs_ros.ros.lockstep import LockstepClock, wait_until
+from humanoid_vs_ros.ros.runner import make_executor
 import numpy as np
 import pytest
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
 import rclpy.utilities
 from std_msgs.msg import Float64MultiArray
 
@@ -28,10 +28,10 @@ def domain():
 class Rig:
     """Clock master + foreign publisher node + arbiter under test, one executor."""
 
-    def __init__(self, domain, overrides, script, t_end):
+    def __init__(self, domain, overrides, script, t_end, extra_pub=None):
         self.ctx = rclpy.Context()
         rclpy.init(context=self.ctx, domain_id=domain)
-        self.ex = SingleThreadedExecutor(context=self.ctx)
+        self.ex = make_executor(self.ctx)
         args = ['--ros-args'] + sum((['-p', o] for o in overrides), [])
         self.arbiter = ArbiterNode(context=self.ctx, cli_args=args)
         self.foreign = rclpy.create_node('foreign', context=self.ctx)
@@ -40,18 +40,28 @@ class Rig:
             self.ex.add_node(n)
         self.pub_task = self.foreign.create_publisher(Float64MultiArray, '/vs/task', 10)
         self.pub_twist = self.foreign.create_publisher(TwistStamped, '/arbiter/twist_in', 10)
+        self.pubs = [self.pub_task, self.pub_twist]
+        if extra_pub is not None:
+            name, mtype, topic = extra_pub
+            setattr(self, f'pub_{name}', self.foreign.create_publisher(mtype, topic, 10))
+            self.pubs.append(getattr(self, f'pub_{name}'))
         self.cmd = []
         self.cam = {}
+        self.cam_all = []
         self.foreign.create_subscription(Twist, '/cmd_vel', self.cmd.append, 100)
         self.foreign.create_subscription(
             TwistStamped, '/vs/camera_twist',
-            lambda m: self.cam.setdefault(round(cv.time_to_sec(m.header.stamp), 6),
-                                          cv.twist_to_numpy(m.twist)), 100)
+            self._on_cam, 100)
         self.clock = LockstepClock(self.master, PERIOD, lambda t: script(self, t) is None,
                                    participants=['arbiter'], ack_timeout=5.0, t_end=t_end)
 
+    def _on_cam(self, m):
+        t, nu = round(cv.time_to_sec(m.header.stamp), 6), cv.twist_to_numpy(m.twist)
+        self.cam_all.append((t, nu))
+        self.cam[t] = nu           # the last output for a stamp is the tick's command
+
     def run(self):
-        for pub in (self.pub_task, self.pub_twist):
+        for pub in self.pubs:
             assert wait_until(self.ex, lambda: pub.get_subscription_count() > 0, 20.0)
         assert wait_until(self.ex, lambda: self.clock._pub.get_subscription_count() > 0, 20.0)
         self.clock.start()
@@ -96,15 +106,19 @@ def test_nan_twist_from_foreign_publisher_zeroes_cmd_vel(domain):
         cmds = [cv.twist_to_numpy(m) for m in rig.cmd]
         assert all(np.all(np.isfinite(c)) for c in cmds)
         blocks = _blocks(cmds)
+        if blocks[0][0]:                           # tick 0 may run before the first twist arrives
+            assert blocks[0][1] == 1
+            blocks = blocks[1:]
         # moving, then zero from the NaN on (immediate + per tick), then moving again.
         assert [z for z, _ in blocks] == [False, True, False]
-        assert blocks[0][1] == 10                  # one command per valid tick before the NaN
+        assert blocks[0][1] in (9, 10, 11)         # one command per valid tick before the NaN
+        assert all(not np.all(rig.cam[round(0.01 * k, 6)] == 0.0) for k in range(1, 10))
         for c in cmds:
             if not np.all(c == 0):
                 np.testing.assert_allclose(c, [0.05, -0.02, 0, 0, 0, 0.1])
-        # the tick at which the NaN arrived already commands zero (within one control period)
-        assert np.all(rig.cam[0.1] == 0.0)
-        assert all(np.all(rig.cam[round(0.01 * k, 6)] == 0.0) for k in range(10, 15))
+        # zero within one control period of the NaN (published at tick 0.1)
+        assert np.all(rig.cam[0.11] == 0.0)
+        assert all(np.all(rig.cam[round(0.01 * k, 6)] == 0.0) for k in range(11, 15))
     finally:
         rig.close()
 
@@ -143,9 +157,12 @@ def test_tbg_law_values_then_zero_on_nan_task_and_on_stale_task(domain):
             # eye-in-hand (24): nu_m = -lambda L^-1 e, /cmd_vel keeps (v_x, v_y, w_z) (eq. 4).
             np.testing.assert_allclose(nu, -lam * e, rtol=1e-9, atol=1e-12)
         assert t0 is not None and t0 <= 0.02
-        assert np.all(rig.cam[0.2] == 0.0)         # NaN task: zero at that very tick
+        # NaN task published at tick 0.2: zero at that tick or the next (within one period;
+        # across publishers DDS does not order the task before /clock), and no fallback to the
+        # older valid task until a new one arrives (tick 0.25).
+        assert all(np.all(rig.cam[round(0.01 * k, 6)] == 0.0) for k in range(21, 25))
         # task resumes at k = 25..29, then stops: zero once older than stale_timeout.
-        assert not np.all(rig.cam[0.25] == 0.0)
+        assert not np.all(rig.cam[0.26] == 0.0)
         last = 0.29
         for k in range(30, 51):
             t = round(0.01 * k, 6)
@@ -157,5 +174,34 @@ def test_tbg_law_values_then_zero_on_nan_task_and_on_stale_task(domain):
         assert np.all(cmds[-1] == 0.0) and all(np.all(np.isfinite(c)) for c in cmds)
         for c in cmds:                             # only v_x, v_y, w_z are ever commanded
             assert c[2] == 0.0 and c[3] == 0.0 and c[4] == 0.0
+    finally:
+        rig.close()
+
+
+def test_obstacle_inside_security_distance_takes_priority_eq_38(domain):
+    e = np.array([0.4, -0.1, 0.3, 0.02, -0.05, 0.1])
+    task = pack_task(ServoOutput(e=e, L_hat=np.eye(6), M=np.eye(6), decomposition=None))
+    p_obstacle = np.array([0.3, 0.1])
+
+    def script(rig, t):
+        rig.pub_task.publish(task)
+        if t >= 0.1:
+            rig.pub_obstacle.publish(cv.numpy_to_point_stamped(p_obstacle, t, 'base_link'))
+
+    d_s, lam_o = 0.5, 0.7
+    rig = Rig(domain, ['law:=tbg', 'obstacle_mode:=switching', f'security_distance:={d_s}',
+                       f'lambda_o:={lam_o}', 'max_linear:=1.0', 'max_angular:=5.0'],
+              script, t_end=0.3, extra_pub=('obstacle', PointStamped, '/obstacle'))
+    try:
+        rig.run()
+        dist = float(np.hypot(*p_obstacle))
+        g_o = -p_obstacle / dist                 # gradient (34): (x_r - x_o)/x_o, x_r = 0
+        for k in range(15, 31):
+            nu = rig.cam[round(0.01 * k, 6)]
+            # Hierarchy (38): the primary task is exact, J_o nu = -lambda_o e_o (e_o = x_o - d_s)
+            assert float(g_o @ nu[:2]) == pytest.approx(-lam_o * (dist - d_s), rel=1e-9)
+            assert float(g_o @ nu[:2]) > 0       # moving away from the obstacle
+        nu_free = rig.cam[0.05]                  # before the obstacle: visual law alone
+        assert not float(g_o @ nu_free[:2]) == pytest.approx(-lam_o * (dist - d_s))
     finally:
         rig.close()

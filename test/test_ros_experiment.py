@@ -13,9 +13,9 @@ from humanoid_vs_ros import experiment as hx
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.ros.graph_env import isolate_this_process
 from humanoid_vs_ros.ros.lockstep import wait_until
+from humanoid_vs_ros.ros.runner import make_executor
 import pytest
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
 import rclpy.utilities
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import get_typestore, Stores
@@ -73,7 +73,7 @@ class Observer:
         self.ctx = rclpy.Context()
         rclpy.init(context=self.ctx, domain_id=domain_id)
         self.node = rclpy.create_node('observer', context=self.ctx)
-        self.ex = SingleThreadedExecutor(context=self.ctx)
+        self.ex = make_executor(self.ctx)
         self.ex.add_node(self.node)
         self.cmd = []
         self.t = None
@@ -174,12 +174,25 @@ def test_killed_node_with_restart_is_restarted_and_the_run_goes_on(isolated, tmp
         obs = Observer(graph['domain_id'])
         assert wait_until(obs.ex, lambda: sum(c[0] == 0.05 for c in obs.cmd) >= 10, 60.0)
         os.kill(graph['pids']['twist_source'], signal.SIGKILL)
+
+        def restarted():
+            return json.loads((out / 'graph.json').read_text())['restarts'] == {
+                'twist_source': 1}
+
+        assert wait_until(obs.ex, restarted, 60.0)
         n_before = len(obs.cmd)
-        # the arbiter stops the robot (stale input), then the restarted source moves it again
-        assert wait_until(obs.ex, lambda: (0.0, 0.0, 0.0) in obs.cmd[n_before:], 60.0)
-        i_zero = n_before + obs.cmd[n_before:].index((0.0, 0.0, 0.0))
+        # the arbiter stops the robot (stale input: a zero every tick), then the restarted
+        # source moves it again
+        zero = (0.0, 0.0, 0.0)
+
+        def stopped_at():
+            c = obs.cmd
+            return next((i for i in range(n_before, len(c) - 2)
+                         if c[i] == c[i + 1] == c[i + 2] == zero), None)
+
+        assert wait_until(obs.ex, lambda: stopped_at() is not None, 60.0)
+        i_zero = stopped_at()
         assert wait_until(obs.ex, lambda: any(c[0] == 0.05 for c in obs.cmd[i_zero:]), 90.0)
-        assert json.loads((out / 'graph.json').read_text())['restarts'] == {'twist_source': 1}
         proc.send_signal(signal.SIGINT)
         text, _ = proc.communicate(timeout=60)
         assert proc.returncode == hx.EXIT_INTERRUPTED, text
@@ -191,3 +204,35 @@ def test_killed_node_with_restart_is_restarted_and_the_run_goes_on(isolated, tmp
     metrics = json.loads((out / 'metrics.json').read_text())
     assert metrics['restarts'] == {'twist_source': 1}
     assert metrics['node_failures'][0]['node'] == 'twist_source'
+
+
+def _bag_twists(out):
+    with AnyReader([out / 'bag'], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as r:
+        conns = [c for c in r.connections if c.topic == '/vs/camera_twist']
+        rows = []
+        for c, _, raw in r.messages(conns):
+            m = r.deserialize(raw, c.msgtype)
+            rows.append((m.header.stamp.sec, m.header.stamp.nanosec, m.twist.linear.x,
+                         m.twist.angular.z))
+        return rows
+
+
+def test_two_lockstep_runs_of_the_same_config_are_identical(isolated, tmp_path):
+    walk = dict(WALK, arbiter={'params': {'law': 'external', 'stale_timeout': 0.05,
+                                          'upstream': ['twist_source']}})
+    path = _write(tmp_path, walk, duration=1.0)
+    runs = []
+    for k in range(2):
+        out = tmp_path / f'det{k}'
+        proc = _start(path, out, '--in-process')
+        text, _ = proc.communicate(timeout=120)
+        assert proc.returncode == 0, text
+        m = json.loads((out / 'metrics.json').read_text())
+        for key in ('wall_time_s', 'real_time_factor', 'tick_to_command_latency_ms'):
+            m.pop(key)
+        runs.append((m, _bag_twists(out)))
+    assert runs[0][0] == runs[1][0]
+    assert runs[0][1] == runs[1][1]
+    stamps = [(s, ns) for s, ns, _, _ in runs[0][1]]
+    assert len(set(stamps)) == 101                      # one command per tick, t = 0 .. 1 s
+    assert sum(vx == 0.05 for _, _, vx, _ in runs[0][1]) == 101

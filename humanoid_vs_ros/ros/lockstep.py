@@ -18,15 +18,17 @@ Protocol (every message is a standard type, so any ROS tool can watch it):
 4. In ``realtime`` mode the master publishes a tick every ``period`` seconds of wall time
    (steady clock) whatever the acks; late acks are only counted (``late_acks``).
 
-Decision: a participant's tick is run from a guard condition triggered by the ``/clock``
-callback, not inside it, so messages that were already received when ``/clock`` arrived are
-processed first (rclpy's executor serves subscriptions before guard conditions). A participant
-may further pass a ``ready(t)`` predicate (e.g. "my input stamped >= t has arrived", or
+Decision: with the EventsExecutor (the package default, see
+:func:`humanoid_vs_ros.ros.runner.executor_kind`) callbacks run in arrival order, so messages
+received before ``/clock`` are processed before the tick. With rclpy's SingleThreadedExecutor a
+participant's tick is run from a guard condition triggered by the ``/clock`` callback, so messages
+already received are processed first (it serves subscriptions before guards). A participant may
+further pass a ``ready(t)`` predicate (e.g. "my input stamped >= t has arrived", or
 :meth:`LockstepParticipant.peer_acked`) to wait for an upstream node of the same tick; it waits at
 most ``ready_timeout`` wall seconds and then runs with what it has (logged). Without ``ready``,
-each stage sees upstream outputs of the previous tick (one tick of latency per stage), which
-is deterministic as long as messages published before an ack reach their subscribers before
-the next ``/clock`` (true for the local, reliable transport used here).
+each stage sees upstream outputs of the previous tick (one tick of latency per stage), which is
+deterministic as long as messages published before an ack reach their subscribers before the next
+``/clock`` (true for the local, reliable transport used here).
 """
 
 import time
@@ -98,6 +100,7 @@ class LockstepClock:
         self.timeouts = 0
         self.late_acks = 0
         self.missing_log: list[tuple[float, tuple[str, ...]]] = []
+        self._last_missing: tuple[str, ...] = ()
         self.finished = False
         poll = period if mode == 'realtime' else min(0.005, ack_timeout / 4)
         self._timer = node.create_timer(poll, self._on_timer, clock=self._steady,
@@ -155,6 +158,7 @@ class LockstepClock:
             return
         self._acked.add(name)
         if self.mode == 'lockstep' and self._running and self._acked >= self.participants:
+            self._last_missing = ()
             self._advance()
 
     def _on_timer(self) -> None:
@@ -169,9 +173,12 @@ class LockstepClock:
             missing = tuple(sorted(self.participants - self._acked))
             self.timeouts += 1
             self.missing_log.append((self._current_ns * 1e-9, missing))
-            self._node.get_logger().warning(
-                f'lockstep: no ack for t={self._current_ns * 1e-9:.3f} s from {list(missing)} '
-                f'within {self._ack_timeout_ns * 1e-9:g} s; proceeding')
+            if missing != self._last_missing or self.timeouts % 100 == 0:
+                self._node.get_logger().warning(
+                    f'lockstep: no ack for t={self._current_ns * 1e-9:.3f} s from '
+                    f'{list(missing)} within {self._ack_timeout_ns * 1e-9:g} s; proceeding '
+                    f'({self.timeouts} timeouts so far)')
+            self._last_missing = missing
             self._advance()
 
 
@@ -186,8 +193,17 @@ class LockstepParticipant:
 
     def __init__(self, node, on_tick: Callable[[float], None], period: float = 0.0,
                  ready: Callable[[float], bool] | None = None,
-                 ready_timeout: float = 0.5) -> None:
-        """Subscribe to ``/clock`` (and to acks, for :meth:`peer_acked`) on ``node``."""
+                 ready_timeout: float = 0.5, defer: bool | None = None) -> None:
+        """
+        Subscribe to ``/clock`` (and to acks, for :meth:`peer_acked`) on ``node``.
+
+        ``defer`` runs the tick from a guard condition (SingleThreadedExecutor, see the module
+        docstring); None chooses it from :func:`humanoid_vs_ros.ros.runner.executor_kind`
+        (the EventsExecutor serves callbacks in arrival order and has no guard conditions).
+        """
+        if defer is None:
+            from humanoid_vs_ros.ros.runner import executor_kind
+            defer = executor_kind() == 'single'
         self._node = node
         self._on_tick = on_tick
         self._period_ns = int(round(period * 1e9))
@@ -197,9 +213,14 @@ class LockstepParticipant:
         self._ack_pub = node.create_publisher(Header, ACK_TOPIC, LOCKSTEP_QOS)
         self._clock_sub = node.create_subscription(ClockMsg, CLOCK_TOPIC, self._on_clock,
                                                    LOCKSTEP_QOS)
-        self._peer_sub = node.create_subscription(Header, ACK_TOPIC, self._on_peer_ack,
-                                                  LOCKSTEP_QOS)
-        self._guard = node.create_guard_condition(self._process)
+        # Peer acks are only needed by a ready() predicate (peer_acked); without one, skip the
+        # subscription: with n participants it would cost n deliveries per tick per node.
+        self._peer_sub = None
+        if ready is not None:
+            self._peer_sub = node.create_subscription(Header, ACK_TOPIC, self._on_peer_ack,
+                                                      LOCKSTEP_QOS)
+        self._defer = defer
+        self._guard = node.create_guard_condition(self._process) if defer else None
         self._steady = _steady()
         self._pending_ns: int | None = None
         self._pending_since = 0
@@ -226,13 +247,13 @@ class LockstepParticipant:
     def poke(self) -> None:
         """Re-check a pending tick's ``ready`` predicate now (call from input callbacks)."""
         if self._pending_ns is not None:
-            self._guard.trigger()
+            self._kick()
 
     def _on_peer_ack(self, msg: Header) -> None:
         name = msg.frame_id.lstrip('/')
         self._peer_acks[name] = max(self._peer_acks.get(name, -1), time_to_ns(msg.stamp))
         if self._pending_ns is not None and self._ready is not None:
-            self._guard.trigger()
+            self._kick()
 
     def _on_clock(self, msg: ClockMsg) -> None:
         t_ns = time_to_ns(msg.clock)
@@ -243,7 +264,13 @@ class LockstepParticipant:
             self.skipped += 1
         self._pending_ns = t_ns
         self._pending_since = self._steady.now().nanoseconds
-        self._guard.trigger()
+        self._kick()
+
+    def _kick(self) -> None:
+        if self._guard is not None:
+            self._guard.trigger()
+        else:
+            self._process()
 
     def _process(self) -> None:
         t_ns = self._pending_ns
