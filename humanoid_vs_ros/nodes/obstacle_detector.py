@@ -46,7 +46,7 @@ from humanoid_vs_ros.nodes.servo_controller import head_camera_pose
 from humanoid_vs_ros.nodes.tracker import make_image_ticker
 from humanoid_vs_ros.ros import conversions as cv
 from humanoid_vs_ros.ros.params import ParamSpec
-from humanoid_vs_ros.ros.runner import run_node, setup_node_params
+from humanoid_vs_ros.ros.runner import log_at_level, run_node, setup_node_params
 from humanoid_vs_ros.spatial import pose_matrix
 from humanoid_vs_ros.vision.config import load_vision_config, VisionConfig
 from humanoid_vs_ros.vision.eye_to_hand import detect_color_obstacle, detect_dots
@@ -143,16 +143,6 @@ def world_to_base(p_world, p_base_world, yaw_base_world: float) -> np.ndarray:
 
 def _rpy(rpy) -> np.ndarray:
     return Rotation.from_euler('xyz', np.asarray(rpy, dtype=float)).as_matrix()
-
-
-def _log(logger, level: bytes, text: str) -> None:
-    """Log ``text`` at the severity of a DiagnosticStatus level (one call site per severity)."""
-    if level == OK:
-        logger.info(text)
-    elif level == WARN:
-        logger.warning(text)
-    else:
-        logger.error(text)
 
 
 SPECS = (
@@ -410,8 +400,8 @@ class ObstacleDetectorNode(Node):
     def _publish_status(self, res: ObstacleResult, stamp: float) -> None:
         key = (res.state, res.reason if res.level != OK else '')
         if key != self._last_log:
-            _log(self.get_logger(), res.level,
-                 f'obstacle {res.state}' + (f': {res.reason}' if res.reason else ''))
+            log_at_level(self.get_logger(), res.level,
+                         f'obstacle {res.state}' + (f': {res.reason}' if res.reason else ''))
             self._last_log = key
 
         def num(x: float) -> str:

@@ -33,7 +33,7 @@ from humanoid_vs_ros.control_laws import Configuration
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
 from humanoid_vs_ros.ros import conversions as cv
 from humanoid_vs_ros.ros.params import ParamSpec
-from humanoid_vs_ros.ros.runner import make_ticker, run_node, setup_node_params
+from humanoid_vs_ros.ros.runner import log_at_level, make_ticker, run_node, setup_node_params
 from humanoid_vs_ros.spatial import adjoint, pose_matrix
 import numpy as np
 from rclpy.node import Node
@@ -255,10 +255,7 @@ class ServoControllerNode(Node):
 
     def _status(self, level, text: str) -> None:
         if (level, text) != self._last_status:
-            log = {DiagnosticStatus.OK: self.get_logger().info,
-                   DiagnosticStatus.WARN: self.get_logger().warning}.get(
-                level, self.get_logger().error)
-            log(text)
+            log_at_level(self.get_logger(), level, text)
             self._last_status = (level, text)
         self._pub_status.publish(DiagnosticStatus(level=level, name=self.get_name(),
                                                   message=text))

@@ -50,7 +50,7 @@ from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.ros import conversions as cv
 from humanoid_vs_ros.ros.lockstep import LockstepParticipant
 from humanoid_vs_ros.ros.params import ParamSpec
-from humanoid_vs_ros.ros.runner import make_ticker, run_node, setup_node_params
+from humanoid_vs_ros.ros.runner import log_at_level, make_ticker, run_node, setup_node_params
 from humanoid_vs_ros.vision import features as ft
 from humanoid_vs_ros.vision.checks import gray_from_image
 from humanoid_vs_ros.vision.config import load_vision_config, VisionConfig
@@ -222,16 +222,6 @@ def track_frame(tracker: FeatureTracker, image: np.ndarray) -> FrameResult:
                            reinitialised=out.reinitialised, reason='tracking')
     state = 'lost' if out.status is TrackStatus.LOST else 'reinitialising'
     return FrameResult(WARN, state, reason=out.reason)
-
-
-def _log(logger, level: bytes, text: str) -> None:
-    """Log ``text`` at the severity of a DiagnosticStatus level (one call site per severity)."""
-    if level == OK:
-        logger.info(text)
-    elif level == WARN:
-        logger.warning(text)
-    else:
-        logger.error(text)
 
 
 def make_image_ticker(node, on_tick: Callable[[float], None], p: dict,
@@ -427,8 +417,8 @@ class TrackerNode(Node):
     def _publish_status(self, res: FrameResult, stamp: float) -> None:
         key = (res.state, res.reason if res.state in ('bad_input', 'no_target') else '')
         if key != self._last_log:
-            _log(self.get_logger(), res.level,
-                 f'{res.state}: {res.reason}' if res.reason else res.state)
+            log_at_level(self.get_logger(), res.level,
+                         f'{res.state}: {res.reason}' if res.reason else res.state)
             self._last_log = key
         rms = f'{res.rms_px:.4g}' if np.isfinite(res.rms_px) else 'nan'
         self._pub_s.publish(DiagnosticStatus(

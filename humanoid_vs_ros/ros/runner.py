@@ -17,6 +17,7 @@ import signal
 import sys
 from typing import Callable, Sequence
 
+from diagnostic_msgs.msg import DiagnosticStatus
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.ros import params as hvs_params
 import rclpy
@@ -144,3 +145,18 @@ def make_ticker(node, on_tick: Callable[[float], None], period: float, tick_sour
                                       ready_timeout=ready_timeout)
     holder.append(participant)
     return participant
+
+
+def log_at_level(logger, level, text: str) -> None:
+    """
+    Log ``text`` at the severity of a DiagnosticStatus level (OK, WARN, else ERROR).
+
+    One call site per severity: rclpy refuses a single logging call site used at several
+    severities ("Logger severity cannot be changed between calls").
+    """
+    if level == DiagnosticStatus.OK:
+        logger.info(text)
+    elif level == DiagnosticStatus.WARN:
+        logger.warning(text)
+    else:
+        logger.error(text)
