@@ -13,7 +13,7 @@ walking_generator:
     start_duration: 0.3            # weight transfer from standing to the first stance foot, s
     freeze_time: 0.2               # swing target no longer re-optimised this long before landing, s
     velocity_window: 1.4           # CoM velocity tracked as its mean over this window (gait cycle), s
-    alpha: 1.0e-6                  # cost weight on the CoM jerk, (s^3/m)^2 (eq. (2) alpha)
+    alpha: 1.0e-5                  # cost weight on the CoM jerk, (s^3/m)^2 (eq. (2) alpha)
     beta: 1.0                      # cost weight on CoM velocity tracking, (s/m)^2 (eq. (2) beta)
     gamma: 1.0e-3                  # cost weight on ZMP to support-foot centre, 1/m^2 (eq. (2) gamma)
     footstep_regularization: 1.0e-2  # weight pulling footsteps to their nominal place, 1/m^2
@@ -29,3 +29,4 @@ walking_generator:
     zero_velocity_threshold: 1.0e-4  # |reference| below this (m/s, rad/s) means stop, m/s
     qp_eps_abs: 1.0e-9             # ProxSuite absolute tolerance, 1 (QP units)
     qp_max_iter: 1000              # ProxSuite iteration limit, count
+    qp_polish: true                # refine ProxSuite's answer on its active set (exact KKT solve), bool

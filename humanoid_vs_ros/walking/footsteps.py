@@ -112,14 +112,13 @@ def plan_yaw(prev_yaw: float, yaw_ref: float, turn_max: float) -> float:
     return prev_yaw + max(-turn_max, min(turn_max, delta))
 
 
-def _twist_displacement(vx: float, vy: float, wz: float, duration: float) -> np.ndarray:
+def _twist_displacement(vx: float, vy: float, wz: float, duration: float) -> tuple:
     """Displacement over ``duration`` of a frame moving with the body twist, in its start frame."""
     phi = wz * duration
     if abs(phi) < 1e-9:
-        return np.array([vx, vy]) * duration
+        return vx * duration, vy * duration
     s, c = math.sin(phi), math.cos(phi)
-    integral = np.array([[s, c - 1.0], [1.0 - c, s]]) / wz
-    return integral @ np.array([vx, vy])
+    return (s * vx + (c - 1.0) * vy) / wz, ((1.0 - c) * vx + s * vy) / wz
 
 
 def saturate_reference(v_ref_base, params) -> tuple:
@@ -143,14 +142,14 @@ def saturate_reference(v_ref_base, params) -> tuple:
     rot_x = abs(math.sin(wz_s * ts)) * half
     fwd_lo, fwd_hi = k * params.step_forward_min, k * params.step_forward_max
     lat_budget = k * (params.step_lateral_max - params.step_lateral_min) / 2.0
-    d = _twist_displacement(vx, vy, wz_s, ts)
+    dx, dy = _twist_displacement(vx, vy, wz_s, ts)
     scale = 1.0
-    if d[0] > 1e-12:
-        scale = min(scale, max(0.0, (fwd_hi - rot_x) / d[0]))
-    elif d[0] < -1e-12:
-        scale = min(scale, max(0.0, (fwd_lo + rot_x) / d[0]))
-    if abs(d[1]) > 1e-12:
-        scale = min(scale, lat_budget / abs(d[1]))
-    v_sat = np.array([vx * scale, vy * scale, wz_s])
-    changed = bool(np.any(np.abs(v_sat - np.array([vx, vy, wz])) > 1e-12))
-    return v_sat, changed
+    if dx > 1e-12:
+        scale = min(scale, max(0.0, (fwd_hi - rot_x) / dx))
+    elif dx < -1e-12:
+        scale = min(scale, max(0.0, (fwd_lo + rot_x) / dx))
+    if abs(dy) > 1e-12:
+        scale = min(scale, lat_budget / abs(dy))
+    v_sat = (vx * scale, vy * scale, wz_s)
+    changed = max(abs(v_sat[0] - vx), abs(v_sat[1] - vy), abs(wz_s - wz)) > 1e-12
+    return np.array(v_sat), changed

@@ -235,6 +235,7 @@ def build_schedule(ps: PhaseState, feet: dict, target: Optional[FootRef], target
     row_hi = np.full((n, ROWS), INF)
     rect = fs.support_rectangle(params.zmp_margin)
     rect_side = {side: fs.foot_rectangle(side, params.zmp_margin) for side in ('left', 'right')}
+    zonotopes = {}
     ref_offset = np.zeros((n, 2))
     phases = []
     c_local = fs.support_centre()
@@ -257,7 +258,11 @@ def build_schedule(ps: PhaseState, feet: dict, target: Optional[FootRef], target
                 centre_weight[i - 1, ref.var] += w
             else:
                 centre_known[i - 1] += w * ref.xy
-        ref_offset[i - 1] = ((1.0 - s) * fs.rotation(ra.yaw) + s * fs.rotation(rb.yaw)) @ c_local
+        ca, sa, cb, sb = math.cos(ra.yaw), math.sin(ra.yaw), math.cos(rb.yaw), math.sin(rb.yaw)
+        ref_offset[i - 1] = (((1.0 - s) * ca + s * cb) * c_local[0]
+                             - ((1.0 - s) * sa + s * sb) * c_local[1],
+                             ((1.0 - s) * sa + s * sb) * c_local[0]
+                             + ((1.0 - s) * ca + s * cb) * c_local[1])
         j = i - 1
         landing = ps.phase == Phase.DOUBLE and ps.tick == 0
         if landing:
@@ -270,18 +275,25 @@ def build_schedule(ps: PhaseState, feet: dict, target: Optional[FootRef], target
             # Both feet on the ground with one yaw: the hull of their support rectangles,
             # rectangle (+) segment [c_a, c_b] (a zonotope: 3 pairs of parallel edges).
             cons_known[j] = ra.xy
-            _zonotope_rows(ra.yaw, rb.xy - ra.xy, rect, row_n[j], row_lo[j], row_hi[j])
+            key = (id(ra), id(rb))
+            if key not in zonotopes:
+                _zonotope_rows(ra.yaw, rb.xy - ra.xy, rect, row_n[j], row_lo[j], row_hi[j])
+                zonotopes[key] = j
+            else:
+                q = zonotopes[key]
+                row_n[j], row_lo[j], row_hi[j] = row_n[q], row_lo[q], row_hi[q]
         else:
             cons_known[j] = centre_known[j]
-            yaws = [ra.yaw] if same_yaw else [ra.yaw, rb.yaw]
             # Single support: the stance foot's own outline; transfer: the shared rectangle.
             box = rect_side[a] if (ps.phase == Phase.SINGLE or landing) else rect
-            for q, yaw in enumerate(yaws):
-                c, s_ = math.cos(yaw), math.sin(yaw)
-                row_n[j, 2 * q] = (c, s_)
-                row_n[j, 2 * q + 1] = (-s_, c)
-                row_lo[j, 2 * q:2 * q + 2] = (box[0], box[2])
-                row_hi[j, 2 * q:2 * q + 2] = (box[1], box[3])
+            if same_yaw:
+                row_n[j, :2] = ((ca, sa), (-sa, ca))
+                row_lo[j, :2] = (box[0], box[2])
+                row_hi[j, :2] = (box[1], box[3])
+            else:
+                row_n[j] = ((ca, sa), (-sa, ca), (cb, sb), (-sb, cb))
+                row_lo[j] = (box[0], box[2], box[0], box[2])
+                row_hi[j] = (box[1], box[3], box[1], box[3])
     used = np.zeros(m, dtype=bool)
     used[:len(variables)] = True
     # Unused variable slots: dummy steps chained after the last placement (constrained, only

@@ -101,6 +101,42 @@ def shift_guess(x_prev, z_prev, keys_prev, keys, nominal, n: int, m: int) -> tup
     return x0, z0
 
 
+def polish(problem: QPProblem, x: np.ndarray, z: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+    """
+    Refine ``x`` by solving the KKT system of the active set that ProxSuite identified.
+
+    Rows with a non-negligible dual ``z`` are held at the bound the dual's sign selects (upper
+    for ``z > 0``). The refined point is kept only if it is feasible and the multipliers keep
+    their signs (then it is the exact optimum); otherwise ``x`` is returned unchanged. This
+    removes the ``eps_abs / lambda_min(H)`` error of a first-order solution in the weakly
+    curved directions (late jerks), at the cost of one small dense solve.
+    """
+    scale = max(1.0, float(np.max(np.abs(z)))) if z.size else 1.0
+    act = np.abs(z) > 1e-7 * scale
+    if not np.any(act):
+        try:
+            return np.linalg.solve(problem.H, -problem.g)
+        except np.linalg.LinAlgError:
+            return x
+    A = problem.C[act]
+    b = np.where(z[act] > 0, problem.u[act], problem.l[act])
+    n, k = problem.H.shape[0], A.shape[0]
+    kkt = np.zeros((n + k, n + k))
+    kkt[:n, :n] = problem.H
+    kkt[:n, n:] = A.T
+    kkt[n:, :n] = A
+    rhs = np.concatenate([-problem.g, b])
+    try:
+        sol = np.linalg.solve(kkt, rhs)
+    except np.linalg.LinAlgError:
+        return x
+    xp, lam = sol[:n], sol[n:]
+    cx = problem.C @ xp
+    feasible = np.all(cx <= problem.u + tol) and np.all(cx >= problem.l - tol)
+    signs = np.all(lam * np.sign(z[act]) >= -1e-9 * scale)
+    return xp if (feasible and signs and np.all(np.isfinite(xp))) else x
+
+
 class HerdtQP:
     """Builds the QP of eq. (2) from a gait schedule and solves it with warm-started ProxSuite."""
 
@@ -295,6 +331,8 @@ class HerdtQP:
         if ok:
             cx = problem.C @ x
             ok = bool(np.all(cx <= problem.u + 1e-6) and np.all(cx >= problem.l - 1e-6))
+        if ok and self.params.qp_polish:
+            x = polish(problem, x, np.asarray(qp.results.z))
         if ok:
             self.last_x = x
         return x, ok

@@ -18,6 +18,7 @@ import yaml
 
 NODE_NAME = 'walking_generator'
 _INT_FIELDS = ('horizon', 'n_footsteps', 'qp_max_iter')
+_BOOL_FIELDS = ('qp_polish',)
 
 
 def _check(name: str, value: float, low: float, high: float, *, open_low: bool = False) -> None:
@@ -54,7 +55,7 @@ class WPGParams:
     start_duration: float = 0.3
     freeze_time: float = 0.2
     velocity_window: float = 1.4
-    alpha: float = 1e-6
+    alpha: float = 1e-5
     beta: float = 1.0
     gamma: float = 1e-3
     footstep_regularization: float = 1e-2
@@ -70,12 +71,16 @@ class WPGParams:
     zero_velocity_threshold: float = 1e-4
     qp_eps_abs: float = 1e-9
     qp_max_iter: int = 1000
+    qp_polish: bool = True
 
     def __post_init__(self):
         """Validate every field; raise InvalidParameterError naming the first bad one."""
         for f in fields(self):
             value = getattr(self, f.name)
-            if f.name in _INT_FIELDS:
+            if f.name in _BOOL_FIELDS:
+                if not isinstance(value, bool):
+                    raise InvalidParameterError(f'{f.name} = {value!r} must be true or false')
+            elif f.name in _INT_FIELDS:
                 if not isinstance(value, int) or isinstance(value, bool):
                     raise InvalidParameterError(f'{f.name} = {value!r} must be an integer')
             elif isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -174,7 +179,8 @@ def params_from_dict(values: dict) -> WPGParams:
         raise InvalidParameterError(f'unknown walking generator parameter(s): {unknown}')
     converted = {}
     for name, value in values.items():
-        if name not in _INT_FIELDS and isinstance(value, int) and not isinstance(value, bool):
+        if (name not in _INT_FIELDS + _BOOL_FIELDS and isinstance(value, int)
+                and not isinstance(value, bool)):
             value = float(value)
         converted[name] = value
     return WPGParams(**converted)
