@@ -51,9 +51,8 @@ def test_zonotope_rows_equal_hull_of_two_rectangles():
         yaw = rng.uniform(-np.pi, np.pi)
         ca = rng.normal(size=2) * 0.1
         cb = ca + fs.rotation(yaw) @ np.array([rng.uniform(-0.05, 0.08), rng.uniform(0.09, 0.16)])
-        n = np.zeros((4, 2))
-        lo, hi = np.full(4, -1e20), np.full(4, 1e20)
-        gait._zonotope_rows(yaw, cb - ca, rect, n, lo, hi)
+        n, lo, hi = gait._zonotope_rows(yaw, cb - ca, rect)
+        n, lo, hi = np.reshape(n, (4, 2)), np.array(lo), np.array(hi)
         local = np.array([[rect[0], rect[2]], [rect[1], rect[2]], [rect[1], rect[3]],
                           [rect[0], rect[3]]]) @ fs.rotation(yaw).T
         hull = Delaunay(np.vstack([ca + local, cb + local]))

@@ -157,23 +157,33 @@ class Schedule:
     walking: bool = True
 
 
-def _zonotope_rows(yaw: float, delta: np.ndarray, rect: tuple, n_out, lo_out, hi_out) -> None:
-    """Rows of ``R(yaw) P (+) [0, delta]`` (P = ``rect``) relative to its first corner foot."""
+def _zonotope_rows(yaw: float, delta: np.ndarray, rect: tuple) -> tuple:
+    """
+    Rows of ``R(yaw) P (+) [0, delta]`` (P = ``rect``) relative to its first corner foot.
+
+    Returns ``(normals (8,) flat, lo (4,), hi (4,))`` as tuples (unused rows: zero, infinite).
+    """
     x0, x1, y0, y1 = rect
-    R = fs.rotation(yaw)
-    for q, (axis, lo, hi) in enumerate(((R[:, 0], x0, x1), (R[:, 1], y0, y1))):
-        proj = float(axis @ delta)
-        n_out[q] = axis
-        lo_out[q] = lo + min(0.0, proj)
-        hi_out[q] = hi + max(0.0, proj)
-    length = float(np.hypot(delta[0], delta[1]))
+    c, s = math.cos(yaw), math.sin(yaw)
+    dx, dy = float(delta[0]), float(delta[1])
+    p1 = c * dx + s * dy          # along the foot x axis
+    p2 = -s * dx + c * dy         # along the foot y axis
+    normals = [c, s, -s, c]
+    lo = [x0 + min(0.0, p1), y0 + min(0.0, p2)]
+    hi = [x1 + max(0.0, p1), y1 + max(0.0, p2)]
+    length = math.hypot(dx, dy)
     if length > 1e-9:
-        normal = np.array([-delta[1], delta[0]]) / length
-        local = R.T @ normal
-        corners = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]]) @ local
-        n_out[2] = normal
-        lo_out[2] = float(corners.min())
-        hi_out[2] = float(corners.max())
+        nx, ny = -dy / length, dx / length
+        lx, ly = c * nx + s * ny, -s * nx + c * ny      # the normal in the foot frame
+        values = [lx * x + ly * y for x in (x0, x1) for y in (y0, y1)]
+        normals += [nx, ny, 0.0, 0.0]
+        lo += [min(values), -INF]
+        hi += [max(values), INF]
+    else:
+        normals += [0.0, 0.0, 0.0, 0.0]
+        lo += [-INF, -INF]
+        hi += [INF, INF]
+    return tuple(normals), tuple(lo), tuple(hi)
 
 
 def _nominal(prev: FootRef, side: str, v_base, params) -> np.ndarray:
@@ -227,18 +237,14 @@ def build_schedule(ps: PhaseState, feet: dict, target: Optional[FootRef], target
         landings.append(Landing(ref, prev, t_land, not walking))
         return ref
 
-    centre_known = np.zeros((n, 2))
     centre_weight = np.zeros((n, m))
-    cons_known = np.zeros((n, 2))
-    row_n = np.zeros((n, ROWS, 2))
-    row_lo = np.full((n, ROWS), -INF)
-    row_hi = np.full((n, ROWS), INF)
+    centre_known, cons_known, ref_offset, row_n, row_lo, row_hi = [], [], [], [], [], []
     rect = fs.support_rectangle(params.zmp_margin)
     rect_side = {side: fs.foot_rectangle(side, params.zmp_margin) for side in ('left', 'right')}
     zonotopes = {}
-    ref_offset = np.zeros((n, 2))
     phases = []
-    c_local = fs.support_centre()
+    cx_local, cy_local = fs.support_centre()
+    no_rows = (0.0, 0.0, 0.0, 0.0)
     for i in range(1, n + 1):
         final = ps.phase == Phase.SINGLE and landings and landings[-1].final
         nxt = advance(ps, params, final_landing=bool(final))
@@ -253,17 +259,17 @@ def build_schedule(ps: PhaseState, feet: dict, target: Optional[FootRef], target
         phases.append(ps)
         a, b, s = transfer(ps, params)
         ra, rb = refs[a], refs[b]
+        kx = ky = 0.0
         for ref, w in ((ra, 1.0 - s), (rb, s)):
             if ref.var >= 0:
                 centre_weight[i - 1, ref.var] += w
             else:
-                centre_known[i - 1] += w * ref.xy
+                kx += w * ref.xy[0]
+                ky += w * ref.xy[1]
+        centre_known.append((kx, ky))
         ca, sa, cb, sb = math.cos(ra.yaw), math.sin(ra.yaw), math.cos(rb.yaw), math.sin(rb.yaw)
-        ref_offset[i - 1] = (((1.0 - s) * ca + s * cb) * c_local[0]
-                             - ((1.0 - s) * sa + s * sb) * c_local[1],
-                             ((1.0 - s) * sa + s * sb) * c_local[0]
-                             + ((1.0 - s) * ca + s * cb) * c_local[1])
-        j = i - 1
+        mc, ms = (1.0 - s) * ca + s * cb, (1.0 - s) * sa + s * sb
+        ref_offset.append((mc * cx_local - ms * cy_local, ms * cx_local + mc * cy_local))
         landing = ps.phase == Phase.DOUBLE and ps.tick == 0
         if landing:
             # The landing instant closes a single-support period: the ZMP is still on the old
@@ -274,26 +280,32 @@ def build_schedule(ps: PhaseState, feet: dict, target: Optional[FootRef], target
         if ps.phase != Phase.SINGLE and not landing and ra.var < 0 and rb.var < 0 and same_yaw:
             # Both feet on the ground with one yaw: the hull of their support rectangles,
             # rectangle (+) segment [c_a, c_b] (a zonotope: 3 pairs of parallel edges).
-            cons_known[j] = ra.xy
+            cons_known.append((ra.xy[0], ra.xy[1]))
             key = (id(ra), id(rb))
             if key not in zonotopes:
-                _zonotope_rows(ra.yaw, rb.xy - ra.xy, rect, row_n[j], row_lo[j], row_hi[j])
-                zonotopes[key] = j
-            else:
-                q = zonotopes[key]
-                row_n[j], row_lo[j], row_hi[j] = row_n[q], row_lo[q], row_hi[q]
+                zonotopes[key] = _zonotope_rows(ra.yaw, rb.xy - ra.xy, rect)
+            rn, rl, rh = zonotopes[key]
         else:
-            cons_known[j] = centre_known[j]
+            cons_known.append((kx, ky))
             # Single support: the stance foot's own outline; transfer: the shared rectangle.
             box = rect_side[a] if (ps.phase == Phase.SINGLE or landing) else rect
             if same_yaw:
-                row_n[j, :2] = ((ca, sa), (-sa, ca))
-                row_lo[j, :2] = (box[0], box[2])
-                row_hi[j, :2] = (box[1], box[3])
+                rn = (ca, sa, -sa, ca) + no_rows
+                rl = (box[0], box[2], -INF, -INF)
+                rh = (box[1], box[3], INF, INF)
             else:
-                row_n[j] = ((ca, sa), (-sa, ca), (cb, sb), (-sb, cb))
-                row_lo[j] = (box[0], box[2], box[0], box[2])
-                row_hi[j] = (box[1], box[3], box[1], box[3])
+                rn = (ca, sa, -sa, ca, cb, sb, -sb, cb)
+                rl = (box[0], box[2], box[0], box[2])
+                rh = (box[1], box[3], box[1], box[3])
+        row_n.append(rn)
+        row_lo.append(rl)
+        row_hi.append(rh)
+    centre_known = np.array(centre_known)
+    cons_known = np.array(cons_known)
+    ref_offset = np.array(ref_offset)
+    row_n = np.array(row_n).reshape(n, ROWS, 2)
+    row_lo = np.array(row_lo)
+    row_hi = np.array(row_hi)
     used = np.zeros(m, dtype=bool)
     used[:len(variables)] = True
     # Unused variable slots: dummy steps chained after the last placement (constrained, only

@@ -7,6 +7,7 @@ of the control period: the gait changes phase only at re-plan instants.
 """
 
 from dataclasses import dataclass, fields
+from functools import cached_property
 import math
 from pathlib import Path
 import sys
@@ -123,37 +124,37 @@ class WPGParams:
         _check('qp_eps_abs', self.qp_eps_abs, 0.0, 1e-3, open_low=True)
         _check('qp_max_iter', self.qp_max_iter, 1, 1_000_000)
 
-    @property
+    @cached_property
     def ticks_per_sample(self) -> int:
         """Control ticks per sampling period (re-plan every this many ``step`` calls)."""
         return _ticks('sampling_period', self.sampling_period, self.control_period)
 
-    @property
+    @cached_property
     def n_single(self) -> int:
         """Single-support duration in sampling periods."""
         return _ticks('single_support', self.single_support, self.sampling_period)
 
-    @property
+    @cached_property
     def n_double(self) -> int:
         """Double-support duration in sampling periods."""
         return _ticks('double_support', self.double_support, self.sampling_period)
 
-    @property
+    @cached_property
     def n_start(self) -> int:
         """Start (weight transfer) duration in sampling periods."""
         return _ticks('start_duration', self.start_duration, self.sampling_period)
 
-    @property
+    @cached_property
     def n_velocity_window(self) -> int:
         """Velocity averaging window in sampling periods."""
         return _ticks('velocity_window', self.velocity_window, self.sampling_period)
 
-    @property
+    @cached_property
     def n_freeze(self) -> int:
         """Return the sampling periods before landing with a frozen swing target."""
         return int(round(self.freeze_time / self.sampling_period))
 
-    @property
+    @cached_property
     def step_period(self) -> float:
         """Duration of one step (single + double support), s."""
         return self.single_support + self.double_support
