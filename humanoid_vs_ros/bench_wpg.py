@@ -4,9 +4,10 @@
 A 60 s walking run (forward, lateral, turning, combined, stops) records every re-plan QP with
 the generator's own timings (whole re-plan, and the solve inside it). The recorded sequence is
 then solved again, on identical matrices, by (a) ProxSuite warm-started as the generator does
-(shifted primal/dual guess), (b) ProxSuite cold (fresh instance: init + solve), (c) quadprog and
-(d) daqp cold through qpsolvers (two-sided rows split into ``G x <= h``, conversion not timed).
-Solutions are compared with daqp's, in the decision vector and in the previewed ZMP (m).
+(shifted primal/dual guess, active-set polish), (b) ProxSuite cold (fresh instance: init +
+solve + the same polish; its unpolished answer is reported too), (c) quadprog and (d) daqp cold
+through qpsolvers (two-sided rows split into ``G x <= h``, conversion not timed). Solutions are
+compared with daqp's, in the decision vector and in the previewed ZMP/CoM and footsteps (m).
 """
 
 import argparse
@@ -104,18 +105,23 @@ def run_solvers(rec: dict, params: WPGParams) -> dict:
         ts.append(time.perf_counter() - t0)
         xs.append(np.array(x))
     out['proxsuite_warm'] = {'x': xs, 't': ts, 'retries': mpc.retries}
-    # (b) ProxSuite cold: a fresh instance per QP (init + solve), no initial guess.
-    xs, ts, ts_solve = [], [], []
+    # (b) ProxSuite cold: a fresh instance per QP (init + solve), no initial guess, then the
+    # generator's acceptance check and polish; the raw ProxSuite answer is kept as well.
+    checker = HerdtQP(params)
+    xs, xs_raw, ts, ts_solve = [], [], [], []
     for p in probs:
         t0 = time.perf_counter()
         qp = make_solver(p, params.qp_eps_abs, params.qp_max_iter, warm=False)
         t1 = time.perf_counter()
         qp.solve()
+        x, ok = checker._check(qp, p)
         t2 = time.perf_counter()
         ts.append(t2 - t0)
         ts_solve.append(t2 - t1)
-        xs.append(np.array(qp.results.x))
+        xs.append(np.array(x))
+        xs_raw.append(np.array(qp.results.x))
     out['proxsuite_cold'] = {'x': xs, 't': ts, 't_solve_only': ts_solve}
+    out['proxsuite_cold_unpolished'] = {'x': xs_raw, 't': ts}
     # (c), (d) quadprog and daqp via qpsolvers, cold.
     for name in ('quadprog', 'daqp'):
         xs, ts = [], []
@@ -176,6 +182,7 @@ def main(argv=None) -> int:
         figures['solvers'][name] = entry
     figures['generator'] = {'replan': _stats(rec['replan_s']), 'solve_in_replan':
                             _stats(rec['solve_s']), 'retries': rec['retries']}
+    compared = ['proxsuite_warm', 'proxsuite_cold', 'quadprog', 'daqp']
     warm = figures['solvers']['proxsuite_warm']['median_us']
     quad = figures['solvers']['quadprog']['median_us']
     replan = figures['generator']['replan']['median_us']
@@ -186,18 +193,19 @@ def main(argv=None) -> int:
         'replan_over_bare_solve_median': replan / bare,
         'replan_under_2x_solve': bool(replan < 2.0 * bare),
         'all_agree': bool(all(figures['solvers'][k]['max_dx'] <= args.tolerance
-                              for k in out)),
+                              for k in compared)),
         'all_agree_preview_m': bool(all(
             figures['solvers'][k]['max_preview_m'] <= args.tolerance
-            and figures['solvers'][k]['max_footstep_m'] <= args.tolerance for k in out)),
+            and figures['solvers'][k]['max_footstep_m'] <= args.tolerance for k in compared)),
+        'compared': compared,
         'tolerance': args.tolerance,
     }
     print(f"hvs-bench wpg: {figures['n_qp']} QPs ({figures['sizes']['n_var']} variables, "
           f"{figures['sizes']['n_in']} two-sided rows), eps_abs {params.qp_eps_abs:g}")
-    print(f"{'solver':16s} {'median us':>10s} {'p99 us':>10s} {'max|dx|':>10s} "
+    print(f"{'solver':26s} {'median us':>10s} {'p99 us':>10s} {'max|dx|':>10s} "
           f"{'max dZMP m':>11s} {'max dfoot m':>11s}")
     for name, e in figures['solvers'].items():
-        print(f"{name:16s} {e['median_us']:10.1f} {e['p99_us']:10.1f} {e['max_dx']:10.2e} "
+        print(f"{name:26s} {e['median_us']:10.1f} {e['p99_us']:10.1f} {e['max_dx']:10.2e} "
               f"{e['max_preview_m']:11.2e} {e['max_footstep_m']:11.2e}")
     g = figures['generator']
     print(f"generator re-plan median {g['replan']['median_us']:.1f} us (p99 "

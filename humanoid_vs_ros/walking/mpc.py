@@ -106,35 +106,51 @@ def polish(problem: QPProblem, x: np.ndarray, z: np.ndarray, tol: float = 1e-9) 
     Refine ``x`` by solving the KKT system of the active set that ProxSuite identified.
 
     Rows with a non-negligible dual ``z`` are held at the bound the dual's sign selects (upper
-    for ``z > 0``). The refined point is kept only if it is feasible and the multipliers keep
-    their signs (then it is the exact optimum); otherwise ``x`` is returned unchanged. This
-    removes the ``eps_abs / lambda_min(H)`` error of a first-order solution in the weakly
-    curved directions (late jerks), at the cost of one small dense solve.
+    for ``z > 0``), and so are rows ProxSuite left at a bound with a vanishing dual. A row whose
+    multiplier comes out with the wrong sign is released, a violated row is added, and the
+    system solved again (up to six times). The refined point is kept only if it is feasible with all multipliers of the
+    right sign (then it is the exact optimum); otherwise ``x`` is returned unchanged. This
+    removes the ``eps_abs / lambda_min(H)`` error of a first-order solution in the weakly curved
+    directions (late jerks) and ProxSuite's occasional extra active row, at the cost of one
+    small dense solve.
     """
     scale = max(1.0, float(np.max(np.abs(z)))) if z.size else 1.0
-    act = np.abs(z) > 1e-7 * scale
-    if not np.any(act):
+    cx = problem.C @ x
+    at_hi = (problem.u - cx) < 1e-9
+    at_lo = (cx - problem.l) < 1e-9
+    upper = (z > 1e-7 * scale) | (at_hi & ~at_lo)
+    lower = ((z < -1e-7 * scale) | (at_lo & ~at_hi)) & ~upper
+    rows = np.flatnonzero(upper | lower)
+    n = problem.H.shape[0]
+    for _ in range(6):  # a few active-set corrections: release wrong signs, add violations
+        A = problem.C[rows]
+        b = np.where(upper[rows], problem.u[rows], problem.l[rows])
+        sign = np.where(upper[rows], 1.0, -1.0)
+        k = len(rows)
+        kkt = np.zeros((n + k, n + k))
+        kkt[:n, :n] = problem.H
+        kkt[:n, n:] = A.T
+        kkt[n:, :n] = A
         try:
-            return np.linalg.solve(problem.H, -problem.g)
+            sol = np.linalg.solve(kkt, np.concatenate([-problem.g, b]))
         except np.linalg.LinAlgError:
             return x
-    A = problem.C[act]
-    b = np.where(z[act] > 0, problem.u[act], problem.l[act])
-    n, k = problem.H.shape[0], A.shape[0]
-    kkt = np.zeros((n + k, n + k))
-    kkt[:n, :n] = problem.H
-    kkt[:n, n:] = A.T
-    kkt[n:, :n] = A
-    rhs = np.concatenate([-problem.g, b])
-    try:
-        sol = np.linalg.solve(kkt, rhs)
-    except np.linalg.LinAlgError:
-        return x
-    xp, lam = sol[:n], sol[n:]
-    cx = problem.C @ xp
-    feasible = np.all(cx <= problem.u + tol) and np.all(cx >= problem.l - tol)
-    signs = np.all(lam * np.sign(z[act]) >= -1e-9 * scale)
-    return xp if (feasible and signs and np.all(np.isfinite(xp))) else x
+        xp, lam = sol[:n], sol[n:] * sign
+        if k > 0 and lam.min() < -1e-12 * scale:
+            rows = np.delete(rows, int(np.argmin(lam)))
+            continue
+        if not np.all(np.isfinite(xp)):
+            return x
+        cxp = problem.C @ xp
+        over, under = cxp - problem.u, problem.l - cxp
+        worst = int(np.argmax(np.maximum(over, under)))
+        if max(over[worst], under[worst]) <= tol:
+            return xp
+        if worst in rows:
+            return x
+        upper[worst] = over[worst] > under[worst]   # hold the violated row at its bound
+        rows = np.append(rows, worst)
+    return x
 
 
 class HerdtQP:
