@@ -42,7 +42,7 @@ def record(params: WPGParams, duration: float) -> dict:
     """Run the generator; record each QP, its schedule, state, and the re-plan/solve timings."""
     gen = WalkingPatternGenerator(params)
     rec = {'problems': [], 'scheds': [], 'states': [], 'k': [], 'solve_s': [], 'replan_s': [],
-           'x': []}
+           'x': [], 'proxsuite_s': [], 'polish_s': []}
     mpc = gen.mpc
     solve = mpc.solve
 
@@ -50,6 +50,8 @@ def record(params: WPGParams, duration: float) -> dict:
         t0 = time.perf_counter()
         x, ok = solve(problem, sched, k_now)
         rec['solve_s'].append(time.perf_counter() - t0)
+        rec['proxsuite_s'].append(mpc.timing['proxsuite_s'])
+        rec['polish_s'].append(mpc.timing['polish_s'])
         rec['problems'].append(problem.copy())
         rec['scheds'].append(sched)
         rec['states'].append(gen.state.copy())
@@ -98,13 +100,16 @@ def run_solvers(rec: dict, params: WPGParams) -> dict:
     out = {}
     # (a) ProxSuite warm, exactly the generator's path (shifted guess), fresh instance.
     mpc = HerdtQP(params)
-    xs, ts = [], []
+    xs, ts, ts_ps, its = [], [], [], []
     for p, sched, k in zip(probs, rec['scheds'], rec['k']):
         t0 = time.perf_counter()
         x, ok = mpc.solve(p, sched, k)
         ts.append(time.perf_counter() - t0)
+        ts_ps.append(mpc.timing['proxsuite_s'])
+        its.append(mpc.qp.results.info.iter)
         xs.append(np.array(x))
-    out['proxsuite_warm'] = {'x': xs, 't': ts, 'retries': mpc.retries}
+    out['proxsuite_warm'] = {'x': xs, 't': ts, 't_solve_only': ts_ps, 'retries': mpc.retries,
+                             'iterations_median': float(np.median(its))}
     # (b) ProxSuite cold: a fresh instance per QP (init + solve), no initial guess, then the
     # generator's acceptance check and polish; the raw ProxSuite answer is kept as well.
     checker = HerdtQP(params)
@@ -179,9 +184,12 @@ def main(argv=None) -> int:
             entry['solve_only'] = _stats(data['t_solve_only'])
         if 'retries' in data:
             entry['retries'] = data['retries']
+            entry['iterations_median'] = data['iterations_median']
         figures['solvers'][name] = entry
     figures['generator'] = {'replan': _stats(rec['replan_s']), 'solve_in_replan':
-                            _stats(rec['solve_s']), 'retries': rec['retries']}
+                            _stats(rec['solve_s']), 'proxsuite_in_replan':
+                            _stats(rec['proxsuite_s']), 'polish_in_replan':
+                            _stats(rec['polish_s']), 'retries': rec['retries']}
     compared = ['proxsuite_warm', 'proxsuite_cold', 'quadprog', 'daqp']
     warm = figures['solvers']['proxsuite_warm']['median_us']
     quad = figures['solvers']['quadprog']['median_us']
@@ -210,7 +218,11 @@ def main(argv=None) -> int:
     g = figures['generator']
     print(f"generator re-plan median {g['replan']['median_us']:.1f} us (p99 "
           f"{g['replan']['p99_us']:.1f}); solve inside it {g['solve_in_replan']['median_us']:.1f}"
-          f" us; retries {g['retries']}")
+          f" us (ProxSuite update+solve {g['proxsuite_in_replan']['median_us']:.1f}, polish "
+          f"{g['polish_in_replan']['median_us']:.1f}); retries {g['retries']}")
+    w = figures['solvers']['proxsuite_warm']
+    print(f"proxsuite_warm: ProxSuite calls alone median {w['solve_only']['median_us']:.1f} us, "
+          f"{w['iterations_median']:.0f} iterations median")
     t = figures['targets']
     print(f"targets: warm/quadprog = {t['warm_over_quadprog_median']:.2f} (<= 1.0: "
           f"{t['warm_at_most_quadprog']}); re-plan/solve = "

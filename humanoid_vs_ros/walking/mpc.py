@@ -28,6 +28,7 @@ footstep, so the constraint set is never empty: the QP is feasible by constructi
 """
 
 from dataclasses import dataclass
+import time
 
 from humanoid_vs_ros.walking import footsteps as fs
 from humanoid_vs_ros.walking.gait import INF, ROWS
@@ -108,8 +109,9 @@ def polish(problem: QPProblem, x: np.ndarray, z: np.ndarray, tol: float = 1e-9) 
     Rows with a non-negligible dual ``z`` are held at the bound the dual's sign selects (upper
     for ``z > 0``), and so are rows ProxSuite left at a bound with a vanishing dual. A row whose
     multiplier comes out with the wrong sign is released, a violated row is added, and the
-    system solved again (up to six times). The refined point is kept only if it is feasible with all multipliers of the
-    right sign (then it is the exact optimum); otherwise ``x`` is returned unchanged. This
+    system solved again (up to six times). The refined point is kept only if it is feasible
+    with all multipliers of the right sign (then it is the exact optimum); otherwise ``x`` is
+    returned unchanged. This
     removes the ``eps_abs / lambda_min(H)`` error of a first-order solution in the weakly curved
     directions (late jerks) and ProxSuite's occasional extra active row, at the cost of one
     small dense solve.
@@ -199,6 +201,7 @@ class HerdtQP:
         self.zmp_u_rows = p.zmp_u[self.rows_of_sample]
         self.qp = None
         self._prev = None
+        self.timing = {'proxsuite_s': 0.0, 'polish_s': 0.0}
         self.retries = 0
         self.last_status = None
         self.last_x = None
@@ -299,11 +302,14 @@ class HerdtQP:
         (counted in ``retries``). ``sched`` and ``k_now`` (the re-plan index) enable the shift.
         """
         prm = self.params
+        self.timing = {'proxsuite_s': 0.0, 'polish_s': 0.0}
         keys = None if sched is None else variable_keys(sched, k_now)
+        t0 = time.perf_counter()
         if self.qp is None:
             self.qp = make_solver(problem, prm.qp_eps_abs, prm.qp_max_iter, warm=True)
         else:
             self.qp.update(H=problem.H, g=problem.g, C=problem.C, l=problem.l, u=problem.u)
+        self.timing['proxsuite_s'] += time.perf_counter() - t0
         guess = None
         if keys is not None and self._prev is not None and self._prev[3] == k_now - 1:
             x_prev, z_prev, keys_prev, _ = self._prev
@@ -324,12 +330,14 @@ class HerdtQP:
     def _run(self, problem: QPProblem, guess):
         """One ProxSuite solve from ``guess = (x0, z0)`` or cold; returns ``_check``."""
         IG = proxsuite.proxqp.InitialGuess
+        t0 = time.perf_counter()
         if guess is None:
             self.qp.settings.initial_guess = IG.NO_INITIAL_GUESS
             self.qp.solve()
         else:
             self.qp.settings.initial_guess = IG.WARM_START
             self.qp.solve(guess[0], None, guess[1])
+        self.timing['proxsuite_s'] += time.perf_counter() - t0
         return self._check(self.qp, problem)
 
     def solve_fallback(self, problem: QPProblem):
@@ -348,7 +356,9 @@ class HerdtQP:
             cx = problem.C @ x
             ok = bool(np.all(cx <= problem.u + 1e-6) and np.all(cx >= problem.l - 1e-6))
         if ok and self.params.qp_polish:
+            t0 = time.perf_counter()
             x = polish(problem, x, np.asarray(qp.results.z))
+            self.timing['polish_s'] = self.timing.get('polish_s', 0.0) + time.perf_counter() - t0
         if ok:
             self.last_x = x
         return x, ok
