@@ -15,7 +15,7 @@ walking_generator:
     velocity_window: 1.4           # CoM velocity tracked as its mean over this window (gait cycle), s
     alpha: 1.0e-5                  # cost weight on the CoM jerk, (s^3/m)^2 (eq. (2) alpha)
     beta: 1.0                      # cost weight on CoM velocity tracking, (s/m)^2 (eq. (2) beta)
-    gamma: 1.0e-3                  # cost weight on ZMP to support-foot centre, 1/m^2 (eq. (2) gamma)
+    gamma: 1.0                     # cost weight on ZMP to support-foot centre, 1/m^2 (eq. (2) gamma)
     footstep_regularization: 1.0e-2  # weight pulling footsteps to their nominal place, 1/m^2
     zmp_margin: 0.01               # security margin of the ZMP inside the foot outline, m
     step_forward_min: -0.04        # smallest forward step, previous-foot frame, m

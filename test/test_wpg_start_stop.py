@@ -17,18 +17,20 @@ def _side_by_side(sample, spacing):
 @pytest.mark.parametrize('v', [(0.1, 0.0, 0.0), (0.0, -0.03, 0.0), (0.05, 0.0, -0.3)])
 def test_rest_walk_rest(v):
     gen = WalkingPatternGenerator()
-    samples, statuses, _, _ = chk.run(gen, lambda t: v if 0.5 <= t < 6.0 else (0, 0, 0), 10.0)
+    samples, statuses, _, _ = chk.run(gen, lambda t: v if 0.5 <= t < 6.0 else (0, 0, 0), 13.0)
     assert set(statuses) == {WPGStatus.OK}
     end = samples[-1]
     rel, dyaw = _side_by_side(end, gen.params.foot_spacing)
     assert rel == pytest.approx([0.0, -gen.params.foot_spacing], abs=1e-6)
     assert abs(dyaw) < 1e-9
     assert np.linalg.norm(end.com_vel[:2]) < 1e-3
+    speed = np.array([np.linalg.norm(s.com_vel[:2]) for s in samples[-400:]])
+    assert np.all(np.diff(speed[::50]) < 0)   # still settling towards rest, monotonically
     assert end.support.value == 'double' and end.left_foot[2] == 0 and end.right_foot[2] == 0
-    # Standing for the last 2 s: no more footsteps, CoM above the support hull.
+    # Standing for the last 5 s: no more footsteps, CoM above the support hull.
     last = [s.footstep.t_land for s in gen.landed_footsteps]
     assert max(last) < 8.0
-    assert all(s.support.value == 'double' for s in samples[-200:])
+    assert all(s.support.value == 'double' for s in samples[-500:])
     worst, worst_k, tol = chk.zmp_violations(gen, samples)
     assert worst_k >= -1e-6 and worst >= -tol - 1e-6
     # It walked (mean speed in the direction of the reference).

@@ -12,32 +12,48 @@ import numpy as np
 import pytest
 import wpg_checks as chk
 
-SEGMENTS = [  # (t_start, t_end, (vx, vy, wz)), steady window = last 4 s of each walking segment
-    (0.0, 1.0, (0.0, 0.0, 0.0)),
-    (1.0, 7.0, (0.1, 0.0, 0.0)),
-    (7.0, 13.0, (0.0, 0.04, 0.0)),
-    (13.0, 19.0, (0.0, 0.0, 0.3)),
-    (19.0, 25.0, (0.05, 0.02, 0.2)),
-    (25.0, 30.0, (0.0, 0.0, 0.0)),
-]
+SCHEDULES = {  # (t_start, t_end, (vx, vy, wz)); 30 s each, walking segments of 6 s
+    'straight_lateral_turn_combined': [
+        (0.0, 1.0, (0.0, 0.0, 0.0)),
+        (1.0, 7.0, (0.1, 0.0, 0.0)),
+        (7.0, 13.0, (0.0, 0.04, 0.0)),
+        (13.0, 19.0, (0.0, 0.0, 0.3)),
+        (19.0, 25.0, (0.05, 0.02, 0.2)),
+        (25.0, 30.0, (0.0, 0.0, 0.0)),
+    ],
+    'diagonal_backward_combined': [
+        (0.0, 1.0, (0.0, 0.0, 0.0)),
+        (1.0, 7.0, (0.05, 0.02, 0.0)),
+        (7.0, 13.0, (-0.04, 0.0, 0.0)),
+        (13.0, 19.0, (0.06, 0.0, 0.2)),
+        (19.0, 25.0, (0.0, -0.03, -0.3)),
+        (25.0, 30.0, (0.0, 0.0, 0.0)),
+    ],
+}
+# Steady window: the last three gait cycles (2 steps each) of a segment, 4.2 s >= 4 s, so the
+# lateral sway (one period per gait cycle) cancels in the mean instead of aliasing into it.
+WINDOW = 3 * 2 * (0.5 + 0.2)
 
 
-def schedule(t):
-    for t0, t1, v in SEGMENTS:
-        if t0 <= t < t1:
-            return v
-    return (0.0, 0.0, 0.0)
+def _schedule(segments):
+    def f(t):
+        for t0, t1, v in segments:
+            if t0 <= t < t1:
+                return v
+        return (0.0, 0.0, 0.0)
+    return f
 
 
-@pytest.fixture(scope='module')
-def walk():
+@pytest.fixture(scope='module', params=sorted(SCHEDULES))
+def walk(request):
     gen = WalkingPatternGenerator()
-    samples, statuses, plans, refs = chk.run(gen, schedule, 30.0)
-    return gen, samples, statuses, plans, refs
+    assert WINDOW == pytest.approx(6 * gen.params.step_period)
+    samples, statuses, plans, refs = chk.run(gen, _schedule(SCHEDULES[request.param]), 30.0)
+    return gen, samples, statuses, plans, refs, SCHEDULES[request.param]
 
 
 def test_statuses_ok(walk):
-    gen, samples, statuses, plans, refs = walk
+    gen, samples, statuses, plans, refs, segments = walk
     assert set(statuses) == {WPGStatus.OK}
     for s in samples:
         for arr in (s.com_pos, s.com_vel, s.com_acc, s.zmp, s.left_foot, s.right_foot):
@@ -65,14 +81,14 @@ def _yaw_integral(refs, dt):
 
 
 def test_mean_velocity_tracks_reference(walk):
-    gen, samples, statuses, plans, refs = walk
+    gen, samples, statuses, plans, refs, segments = walk
     dt = gen.params.control_period
     com = np.array([[0.0, 0.0]] + [s.com_pos[:2] for s in samples])  # index k = time k dt
     com[0] = samples[0].com_pos[:2]
     yaw = _yaw_integral(refs, dt)
-    for t0, t1, v in SEGMENTS[1:-1]:
-        k0, k1 = int(round((t1 - 4.0) / dt)), int(round(t1 / dt))
-        mean = (com[k1] - com[k0]) / 4.0
+    for t0, t1, v in segments[1:-1]:
+        k0, k1 = int(round((t1 - WINDOW) / dt)), int(round(t1 / dt))
+        mean = (com[k1] - com[k0]) / WINDOW
         th = yaw[k0:k1]
         ref_world = np.stack([np.cos(th) * v[0] - np.sin(th) * v[1],
                               np.sin(th) * v[0] + np.cos(th) * v[1]], 1).mean(0)
@@ -81,13 +97,13 @@ def test_mean_velocity_tracks_reference(walk):
 
 
 def test_yaw_follows_integral_of_omega(walk):
-    gen, samples, statuses, plans, refs = walk
+    gen, samples, statuses, plans, refs, segments = walk
     dt = gen.params.control_period
     yaw = _yaw_integral(refs, dt)
     trunk = np.array([s.trunk_yaw for s in samples])
     assert np.max(np.abs(trunk - yaw[1:])) < 1e-9
     # Footsteps landing while omega is steady take the integrated yaw at their landing time.
-    steady = [(t1 - 4.0, t1) for t0, t1, v in SEGMENTS[1:-1]]
+    steady = [(t1 - WINDOW, t1) for t0, t1, v in segments[1:-1]]
     checked = 0
     for step in gen.landed_footsteps:
         f = step.footstep
@@ -97,13 +113,13 @@ def test_yaw_follows_integral_of_omega(walk):
             checked += 1
     assert checked > 10
     total = yaw[-1]
-    assert total == pytest.approx(0.3 * 6.0 + 0.2 * 6.0)
+    assert total == pytest.approx(sum((t1 - t0) * v[2] for t0, t1, v in segments))
     feet_yaw = [samples[-1].left_foot[3], samples[-1].right_foot[3]]
     assert np.all(np.abs(np.array(feet_yaw) - total) <= nao.STEP_TURN_LIMIT)
 
 
 def test_planned_zmp_is_c_times_state(walk):
-    gen, samples, statuses, plans, refs = walk
+    gen, samples, statuses, plans, refs, segments = walk
     c = np.array([1.0, 0.0, -nao.WALK_COM_HEIGHT / nao.GRAVITY])
     tps = gen.params.ticks_per_sample
     for s in samples:
@@ -120,7 +136,7 @@ def test_planned_zmp_is_c_times_state(walk):
 
 def test_cart_table_reproduces_planned_com(walk):
     """RK4 (0.5 ms) of x'' = g/h (x - p) driven by the planned ZMP, over whole horizons."""
-    gen, samples, statuses, plans, refs = walk
+    gen, samples, statuses, plans, refs, segments = walk
     h, g = nao.WALK_COM_HEIGHT, nao.GRAVITY
     T = gen.params.sampling_period
     sub = 200

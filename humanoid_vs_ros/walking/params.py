@@ -58,7 +58,7 @@ class WPGParams:
     velocity_window: float = 1.4
     alpha: float = 1e-5
     beta: float = 1.0
-    gamma: float = 1e-3
+    gamma: float = 1.0
     footstep_regularization: float = 1e-2
     zmp_margin: float = 0.01
     step_forward_min: float = nao.STEP_FORWARD_LIMITS[0]
