@@ -181,7 +181,10 @@ class WalkingPatternGenerator:
             self.status_message = ''
         prm = self.params
         if self.tick % prm.ticks_per_sample == 0:
-            self._saturated = self._replan(v)
+            try:
+                self._saturated = self._replan(v)
+            except Exception as exc:  # noqa: B902 - the control loop must never raise
+                self._replan_crashed(exc)
         if status == WPGStatus.OK and self._saturated and not self.fault:
             status = WPGStatus.SATURATED
             self.status_message = (f'reference {v.tolist()} saturated to '
@@ -297,6 +300,18 @@ class WalkingPatternGenerator:
         self._update_swing(sched, feet_xy)
         self._store_plan(sched, jerk, feet_xy, v)
         return saturated
+
+    def _replan_crashed(self, exc: Exception) -> None:
+        """Latch a safe stop after an unexpected error; keep the previous plan's jerks."""
+        self.fault = True
+        self._fault_message = f're-plan failed ({exc!r}); stopping safely, reset() to resume'
+        self._saturated = False
+        jerks = self._period_jerks
+        if jerks is not None and len(jerks) > 1:
+            self._period_jerks = np.vstack([jerks[1:], np.zeros((1, 2))])
+            self.jerk = self._period_jerks[0].copy()
+        else:
+            self.jerk = np.zeros(2)
 
     def _safe_solve(self, problem, sched) -> tuple:
         """Solve; on a failed primary solve in fault mode, try the cold fallback solver."""
