@@ -69,7 +69,7 @@ class Rig:
             return True
 
         self.clock = LockstepClock(self.master, PERIOD, script, participants=['tracker'],
-                                   ack_timeout=10.0, t_end=PERIOD * (2 * len(frames) + 2))
+                                   ack_timeout=10.0, t_end=PERIOD * 2 * len(frames))
 
     def run(self):
         for pub in (self.pub_img, self.pub_info, self.clock._pub):
@@ -77,7 +77,8 @@ class Rig:
         self.clock.start()
         assert wait_until(self.ex, lambda: self.clock.finished, 120.0)
         wait_until(self.ex, lambda: len(self.S) >= len(self.frames), 2.0)
-        assert self.clock.timeouts == 0
+        # no lockstep timeout, and with image_period the wait for each image never timed out
+        assert self.clock.timeouts == 0 and getattr(self.node.ticker, 'ready_timeouts', 0) == 0
         assert len(self.S) == len(self.H) == len(self.C) == len(self.frames)
 
     def close(self):
@@ -177,7 +178,8 @@ def test_eye_to_hand_dot_homography(domain, source):
                                            PATTERN.shape)
     grid = ft.transfer(A_des, pattern_layout())   # desired dot centres (px)
     if source == 'parameter':   # the true dot centres, ordered like the canonical detection
-        overrides = [f'desired_dots_px:={grid[::-1].ravel().tolist()}']
+        overrides = [f'desired_dots_px:={grid[::-1].ravel().tolist()}',
+                     f'image_period:={2 * PERIOD}']   # camera every 2nd tick: wait for it
         target = None
     else:
         overrides, target = [], _fixed_view(*desired)
@@ -218,3 +220,29 @@ def test_missing_target_file_fails_at_start_up(domain):
                                                   'target_image_file:=/nonexistent/x.png'])
     finally:
         rclpy.utilities.try_shutdown(context=ctx)
+
+
+def test_no_target_and_bad_camera_info_give_lost_and_a_status(domain):
+    frame = _image(sy.camera_pose(0.0, 0.0, 1.6, 0.1))
+    rig = Rig(domain, [], [frame, frame], '/camera/front/camera_info',
+              '/camera/front/image_raw')
+    bad_info = cv.camera_info_from_k(K, 640, 480, 0.0, 'camera')
+    bad_info.k[0] = -1.0                       # negative focal length
+    rig.info = bad_info
+    try:
+        rig.run()
+        for s, h in zip(rig.S, rig.H):
+            assert _values(s)['state'] == 'bad_input' and s.level == DiagnosticStatus.ERROR
+            assert 'CameraInfo' in _values(s)['reason']
+            assert cv.msg_to_homography(h) is None
+    finally:
+        rig.close()
+    rig = Rig(domain, [], [frame], '/camera/front/camera_info', '/camera/front/image_raw')
+    rig.info = cv.camera_info_from_k(K, 640, 480, 0.0, 'camera')
+    try:
+        rig.run()
+        v = _values(rig.S[0])
+        assert v['state'] == 'no_target' and rig.S[0].level == DiagnosticStatus.WARN
+        assert 'target' in v['reason'] and cv.msg_to_homography(rig.H[0]) is None
+    finally:
+        rig.close()

@@ -7,6 +7,7 @@ of the control period: the gait changes phase only at re-plan instants.
 """
 
 from dataclasses import dataclass, fields
+from functools import cached_property
 import math
 from pathlib import Path
 import sys
@@ -18,6 +19,7 @@ import yaml
 
 NODE_NAME = 'walking_generator'
 _INT_FIELDS = ('horizon', 'n_footsteps', 'qp_max_iter')
+_BOOL_FIELDS = ('qp_polish',)
 
 
 def _check(name: str, value: float, low: float, high: float, *, open_low: bool = False) -> None:
@@ -54,9 +56,9 @@ class WPGParams:
     start_duration: float = 0.3
     freeze_time: float = 0.2
     velocity_window: float = 1.4
-    alpha: float = 1e-6
+    alpha: float = 1e-5
     beta: float = 1.0
-    gamma: float = 1e-3
+    gamma: float = 1.0
     footstep_regularization: float = 1e-2
     zmp_margin: float = 0.01
     step_forward_min: float = nao.STEP_FORWARD_LIMITS[0]
@@ -70,12 +72,16 @@ class WPGParams:
     zero_velocity_threshold: float = 1e-4
     qp_eps_abs: float = 1e-9
     qp_max_iter: int = 1000
+    qp_polish: bool = True
 
     def __post_init__(self):
         """Validate every field; raise InvalidParameterError naming the first bad one."""
         for f in fields(self):
             value = getattr(self, f.name)
-            if f.name in _INT_FIELDS:
+            if f.name in _BOOL_FIELDS:
+                if not isinstance(value, bool):
+                    raise InvalidParameterError(f'{f.name} = {value!r} must be true or false')
+            elif f.name in _INT_FIELDS:
                 if not isinstance(value, int) or isinstance(value, bool):
                     raise InvalidParameterError(f'{f.name} = {value!r} must be an integer')
             elif isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -118,37 +124,37 @@ class WPGParams:
         _check('qp_eps_abs', self.qp_eps_abs, 0.0, 1e-3, open_low=True)
         _check('qp_max_iter', self.qp_max_iter, 1, 1_000_000)
 
-    @property
+    @cached_property
     def ticks_per_sample(self) -> int:
         """Control ticks per sampling period (re-plan every this many ``step`` calls)."""
         return _ticks('sampling_period', self.sampling_period, self.control_period)
 
-    @property
+    @cached_property
     def n_single(self) -> int:
         """Single-support duration in sampling periods."""
         return _ticks('single_support', self.single_support, self.sampling_period)
 
-    @property
+    @cached_property
     def n_double(self) -> int:
         """Double-support duration in sampling periods."""
         return _ticks('double_support', self.double_support, self.sampling_period)
 
-    @property
+    @cached_property
     def n_start(self) -> int:
         """Start (weight transfer) duration in sampling periods."""
         return _ticks('start_duration', self.start_duration, self.sampling_period)
 
-    @property
+    @cached_property
     def n_velocity_window(self) -> int:
         """Velocity averaging window in sampling periods."""
         return _ticks('velocity_window', self.velocity_window, self.sampling_period)
 
-    @property
+    @cached_property
     def n_freeze(self) -> int:
         """Return the sampling periods before landing with a frozen swing target."""
         return int(round(self.freeze_time / self.sampling_period))
 
-    @property
+    @cached_property
     def step_period(self) -> float:
         """Duration of one step (single + double support), s."""
         return self.single_support + self.double_support
@@ -174,7 +180,8 @@ def params_from_dict(values: dict) -> WPGParams:
         raise InvalidParameterError(f'unknown walking generator parameter(s): {unknown}')
     converted = {}
     for name, value in values.items():
-        if name not in _INT_FIELDS and isinstance(value, int) and not isinstance(value, bool):
+        if (name not in _INT_FIELDS + _BOOL_FIELDS and isinstance(value, int)
+                and not isinstance(value, bool)):
             value = float(value)
         converted[name] = value
     return WPGParams(**converted)
