@@ -12,8 +12,9 @@
 # 1.55 m from the poster plane, the paper's reference distance (§5.2.2).
 #
 # Tuning decisions (measured with the full run, lockstep, deterministic):
-# * L_hat = I (eq. (12), the paper's choice): final position error 0.067 m, yaw 0.003 rad, no
-#   fall, ||e|| 0.44 -> 0.053 (12 %). The exact L at the goal (servo_controller.
+# * L_hat = I (eq. (12), the paper's choice): final position error 0.11 m, yaw 0.011 rad, no
+#   fall, ||e|| 0.44 -> 0.079 (18 %) with the current WPG (0.067 m with the previous one).
+#   The exact L at the goal (servo_controller.
 #   ibvs_interaction: at_goal) was not better (0.09 m in an earlier run), so (12) is kept, as in
 #   the paper. The residual is lateral: the image error of a
 #   sideways offset is largely cancelled by the yaw error early on (e_v,x ~ t_x/d + sin(theta)),
