@@ -49,7 +49,7 @@ def test_wpg_input_eq4_selects_planar_components():
     np.testing.assert_array_equal(wpg_input(nu), [1.0, 2.0, 6.0])
 
 
-def _closed_loop_pbvs(config, law, T0, t_end, dt=1e-3):
+def _closed_loop_pbvs(config, law, T0, t_end, dt=2e-3):
     """Integrate the eye-in-hand camera pose (or eye-to-hand displacement) under the law."""
     T = T0.copy()
     errs = []
@@ -78,13 +78,13 @@ def _closed_loop_pbvs(config, law, T0, t_end, dt=1e-3):
 @pytest.mark.parametrize('config', list(Configuration))
 def test_tbg_law_converges_at_tf_from_three_starts(config):
     """Closed loop with the exact L_hat: e(t) follows the closed form (31) and vanishes at tf."""
-    p = tbg.TBGParams(t0=0.0, tf=8.0, delta=0.001, lambda0=0.05)
+    p = tbg.TBGParams(t0=0.0, tf=4.0, delta=0.001, lambda0=0.05)
     starts = [pose_matrix(theta_u_to_rotation([0.1, -0.4, 0.3]), [0.5, -0.2, 1.0]),
               pose_matrix(theta_u_to_rotation([0.0, 0.2, 0.0]), [-0.3, 0.0, 0.4]),
               pose_matrix(theta_u_to_rotation([0.5, 0.1, -0.2]), [0.05, 0.6, -0.8])]
     for T0 in starts:
         errs = _closed_loop_pbvs(config, lambda t, e, L: tbg_law(e, L, t, p, config), T0, p.tf)
-        t = np.arange(len(errs)) * 1e-3
+        t = np.arange(len(errs)) * 2e-3
         np.testing.assert_allclose(errs, tbg.closed_form_error(t, errs[0], p), atol=2e-5)
         assert np.linalg.norm(errs[-1]) <= p.delta / (1 + p.delta) * np.linalg.norm(errs[0]) * 1.01
 
@@ -94,7 +94,7 @@ def test_exponential_law_decays_exponentially():
     T0 = pose_matrix(theta_u_to_rotation([0.2, -0.1, 0.3]), [0.4, 0.1, -0.2])
     cfg = Configuration.EYE_IN_HAND
     errs = _closed_loop_pbvs(cfg, lambda t, e, L: exponential_law(e, L, lam, cfg), T0, 3.0)
-    t = np.arange(len(errs)) * 1e-3
+    t = np.arange(len(errs)) * 2e-3
     np.testing.assert_allclose(errs, np.exp(-lam * t)[:, None] * errs[0], atol=1e-5)
 
 

@@ -219,9 +219,11 @@ def _bag_twists(out):
 
 
 def test_two_lockstep_runs_of_the_same_config_are_identical(isolated, tmp_path):
+    # Determinism holds when no lockstep wait times out; generous timeouts keep it so on a
+    # loaded CI machine (a timeout logs and proceeds by design, which would reorder one tick).
     walk = dict(WALK, arbiter={'params': {'law': 'external', 'stale_timeout': 0.05,
-                                          'upstream': ['twist_source']}})
-    path = _write(tmp_path, walk, duration=1.0)
+                                          'upstream': ['twist_source'], 'ready_timeout': 1.0}})
+    path = _write(tmp_path, walk, duration=1.0, ack_timeout=10.0)
     runs = []
     for k in range(2):
         out = tmp_path / f'det{k}'
