@@ -29,4 +29,4 @@ arbiter:
     task_frame: camera_optical       # frame_id of /vs/camera_twist [-]
     tick_source: clock               # clock (sim, /clock ticks) | timer (wall clock, real robot) [-]
     upstream: []                     # nodes whose lockstep ack for the same tick is awaited first [-]
-    ready_timeout: 0.5               # longest wait for upstream acks per tick (wall) [s], (0, 1]
+    ready_timeout: 0.5               # longest wait for upstream acks per tick (wall) [s], (0, 10]

@@ -24,4 +24,4 @@ servo_controller:
     tick_source: clock                # clock (sim, /clock ticks) | timer (wall clock, real robot) [-]
     control_period: 0.0               # minimum time between two task computations; 0 = every tick [s], [0, 1]
     upstream: []                      # nodes whose lockstep ack for the same tick is awaited first, e.g. [tracker] [-]
-    ready_timeout: 0.5                # longest wait for upstream acks per tick (wall) [s], (0, 1]
+    ready_timeout: 0.5                # longest wait for upstream acks per tick (wall) [s], (0, 10]

@@ -27,4 +27,5 @@ sim_bridge:
     ground_truth_period: 0.1     # period of /ground_truth/target and /ground_truth/obstacles (odom: every tick) [s], (0, 10]
     await_joint_targets: true    # lockstep: the next tick also waits for /joint_targets stamped with this tick [-]
     joint_targets_topic: /joint_targets  # joint target input topic [-]
+    settle_time: 2.0             # wall time from all participants on /clock to the first tick: lets the recorder match every publisher (0.5 s missed the servo's under load) [s], [0, 60]
     head_pitch: 0.0              # head pitch target held by the servo, positive looking down [rad], [-0.6, 0.5]

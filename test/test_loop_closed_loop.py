@@ -41,8 +41,13 @@ ISSUE_TOPICS = {
     '/ground_truth/target': 'geometry_msgs/msg/PoseStamped',
     '/joint_states': 'sensor_msgs/msg/JointState',
 }
-#: metrics that depend on wall-clock timing, not on the simulated run.
-TIMING_KEYS = {'wall_time_s', 'real_time_factor', 'tick_to_command_latency_ms'}
+#: metrics that depend on wall-clock timing, not on the simulated run; and the first recorded
+#: ||e||, which depends on whether the recorder's subscription matched the servo's publisher
+#: before t = 0 (discovery timing; the control itself is compared below, sample by sample).
+TIMING_KEYS = {'wall_time_s', 'real_time_factor', 'tick_to_command_latency_ms',
+               'initial_task_error_norm', 'task_error_initial', 'convergence_time_s',
+               'convergence_time_2pct_s',
+               'cmd_vel_count'}  # includes the orchestrator's wall-timed zero commands at the end
 
 
 @pytest.fixture(scope='module')
@@ -128,3 +133,15 @@ def test_two_lockstep_runs_give_identical_metrics(two_runs):
     ta, tb = traj(out_a), traj(out_b)
     assert ta.shape == tb.shape
     assert np.array_equal(ta, tb)
+
+    def twists(out):
+        msgs = _read(out / 'bag', ['/vs/camera_twist'])['/vs/camera_twist']
+        return np.array([[m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec,
+                          m.twist.linear.x, m.twist.linear.y, m.twist.angular.z]
+                         for m in msgs])
+
+    # the arbiter's output, stamped with its tick: identical sample by sample
+    wa, wb = twists(out_a), twists(out_b)
+    n = min(len(wa), len(wb))
+    assert n >= 0.9 * DURATION / 0.01
+    assert np.array_equal(wa[:n], wb[:n])

@@ -30,7 +30,7 @@ experiment:
   tick_period: 0.01          # = WPG control period [s]
   duration: 45.0             # tf + 6 s to show the robot staying at the goal [s]
   wall_timeout: 3600.0       # [s]
-  ack_timeout: 2.0           # a 640 x 480 render + tracker re-init can take > 0.1 s on 2 busy cores [s]
+  ack_timeout: 5.0           # the tracker's first frame takes up to ~1.5 s on 2 busy cores; a skipped ack breaks determinism [s]
   convergence_ratio: 0.02    # [-]
   convergence_hold: 0.0      # run to the end (the 2 % time is computed from the bag) [s]
   record:
@@ -71,9 +71,9 @@ nodes:
       ibvs_interaction: identity         # eq. (12)
       d_target: 1.55                     # camera-poster distance at the goal [m]
       upstream: [tracker]                # same-tick pipeline: the homography of the image of t_k at t_k
-      ready_timeout: 1.0                 # wait for the tracker's ack: determinism. 1 s is the node's maximum; the
-                                         # tracker's first frame (target set-up + first match) takes 0.4 s on the idle
-                                         # machine but > 1 s under heavy load, and then two runs differ [s]
+      ready_timeout: 5.0                 # wait for the tracker's ack: determinism. The tracker's first frame (target
+                                         # set-up + first match) takes 0.4 s on the idle machine but 1.5 s under heavy
+                                         # load; a timeout would make two runs differ [s]
   arbiter:
     params:
       configuration: eye_in_hand
@@ -85,4 +85,4 @@ nodes:
       max_linear: 0.1                    # NAO's forward walking capability (WPG: 0.08 m per 0.7 s step, x 0.9) [m/s]
       max_angular: 0.5                   # [rad/s]
       upstream: [servo_controller]
-      ready_timeout: 1.0                 # wait for the servo's ack: determinism [s]
+      ready_timeout: 5.0                 # wait for the servo's ack (behind the tracker's first frame): determinism [s]

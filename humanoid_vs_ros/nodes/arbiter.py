@@ -95,7 +95,7 @@ SPECS = (
     ParamSpec('tick_source', 'str', 'what drives the node', choices=('clock', 'timer')),
     ParamSpec('upstream', 'str_list', 'nodes whose lockstep ack is awaited each tick'),
     ParamSpec('ready_timeout', 'float', 'longest wait for upstream acks per tick', 's',
-              low=0.0, high=1.0, low_open=True),
+              low=0.0, high=10.0, low_open=True),
 )
 
 

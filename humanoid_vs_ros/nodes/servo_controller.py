@@ -192,7 +192,7 @@ SPECS = (
               'tick; timer mode needs > 0)', 's', low=0.0, high=1.0),
     ParamSpec('upstream', 'str_list', 'nodes whose lockstep ack is awaited each tick'),
     ParamSpec('ready_timeout', 'float', 'longest wait for upstream acks per tick', 's',
-              low=0.0, high=1.0, low_open=True),
+              low=0.0, high=10.0, low_open=True),
 )
 
 

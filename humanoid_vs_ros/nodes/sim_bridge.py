@@ -118,6 +118,9 @@ SPECS = clock_node.SPECS + (
     ParamSpec('await_joint_targets', 'bool', 'lockstep: also wait for /joint_targets stamped '
               'with the tick'),
     ParamSpec('joint_targets_topic', 'str', 'joint target input topic'),
+    ParamSpec('settle_time', 'float', 'wall time between all participants on /clock and the '
+              'first tick (discovery of the other endpoints, e.g. the recorder)', 's', low=0.0,
+              high=60.0),
     ParamSpec('head_pitch', 'float', 'head pitch held by the servo (down positive)', 'rad',
               low=-0.6, high=0.5),
 )
@@ -258,6 +261,13 @@ class SimBridgeNode(clock_node.ClockNode):
         self.sim.reset(stand_sample(*self.start))
         self.executor_ = WalkingExecutor(self.sim)
         self.executor_.set_head(0.0, p['head_pitch'])
+
+    def _try_start(self) -> None:
+        """Start like the clock node, after ``settle_time`` (not 0.5 s) of quiet discovery."""
+        if self._settled_at is not None and (self._steady.now().nanoseconds - self._settled_at) \
+                * 1e-9 < self.p['settle_time']:
+            return
+        super()._try_start()
 
     # --- reference image ------------------------------------------------------------------
 
