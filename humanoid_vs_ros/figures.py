@@ -244,3 +244,8 @@ def main(argv=None) -> int:
         for path in comparison_figures(runs, out):
             print(path)
     return 0
+
+
+if __name__ == '__main__':
+    import sys
+    sys.exit(main())
