@@ -1,0 +1,82 @@
+# Beyond the paper: eye-to-hand IBVS (20) with the TBG (tf = 39 s) and the smooth law (39)
+# in the §5.2.1 setting (see s521_pbvs_eye_to_hand_smooth.yaml for the frames).
+# See open_loop_walk.yaml for the format.
+experiment:
+  description: 'beyond: IBVS eye-to-hand + TBG (tf = 39 s), obstacle, smooth'
+  mode: lockstep
+  tick_period: 0.01          # = WPG control period [s]
+  duration: 45.0             # tf + 6 s [s]
+  wall_timeout: 3600.0       # [s]
+  ack_timeout: 2.0           # a 640 x 480 render + tracker re-init can take > 0.1 s on 2 busy cores [s]
+  convergence_ratio: 0.02    # [-]
+  convergence_hold: 0.0      # run to the end (the 2 % time is computed from the bag) [s]
+  record:
+    - /joint_states:sensor_msgs/msg/JointState
+    - /fsr:std_msgs/msg/Float64MultiArray
+    - /odom:nav_msgs/msg/Odometry
+    - /wpg/status:diagnostic_msgs/msg/DiagnosticStatus
+    - /vs/tracker_status:diagnostic_msgs/msg/DiagnosticStatus
+    - /vs/correspondences:std_msgs/msg/Float64MultiArray   # Figs. 8 / 13 (image points)
+    - /camera/depth/camera_info:sensor_msgs/msg/CameraInfo
+    - /obstacle/status:diagnostic_msgs/msg/DiagnosticStatus
+  scene:                     # run configuration recorded on /experiment/config (figures, metrics)
+    scene: eye_to_hand
+    start_pose: [0.0, 0.0, 0.0]
+    goal_pose: [1.6, 0.0, 0.0]
+    obstacles:               # ground truth for metrics/figures (position [m], radius [m])
+      - {name: block, position: [0.8, 0.1], radius: 0.07}
+    depth_hfov: 1.0123       # depth camera horizontal FOV (58 deg) for the figures' cones [rad]
+nodes:
+  sim_bridge:
+    params:
+      scene: eye_to_hand
+      start_pose: [0.0, 0.0, 0.0]      # [m, m, rad]
+      goal_pose: [1.6, 0.0, 0.0]         # [m, m, rad]
+      target_view: fixed                 # reference image: fixed camera with the robot at the goal
+      camera_rate: 2.0                   # head camera unused here: recorded at 2 Hz only [Hz]
+      depth_rate: 0.0                    # no depth sensor in eye-to-hand [Hz]
+      fixed_camera_rate: 12.0            # fixed top camera [Hz]
+  walking_generator:
+    params:
+      scene: eye_to_hand
+      start_pose: [0.0, 0.0, 0.0]      # must equal the bridge's
+  tracker:
+    params:
+      configuration: eye_to_hand         # dots of the pattern on the robot, fixed camera
+  obstacle_detector:
+    params:
+      configuration: eye_to_hand         # obstacle colour blob + robot pose from the fixed camera
+      fixed_camera_position_world: [0.8, 0.0, 2.4]   # scene eye_to_hand fixed camera [m]
+      fixed_camera_rpy_world: [3.141593, 0.0, -1.570796]  # looking down, image top = world +x [rad]
+      pattern_position_base: [-0.05, 0.0, 0.6119]    # dot pattern centre above the base [m]
+      robot_yaw_hint_world: 0.0          # the start yaw [rad]
+  servo_controller:
+    params:
+      configuration: eye_to_hand
+      scheme: ibvs
+      camera_info_topic: /fixed_camera/camera_info
+      d_target: 1.7861                     # fixed camera to pattern plane at the goal [m]
+      normal_prior: [0.0, 0.0, -1.0]     # pattern faces the camera looking down [-]
+      target_normal: [0.0, 0.0, -1.0]    # [-]
+      pattern_position_base: [0.0, 0.0, 0.0]      # pattern frame := base frame (see header)
+      pattern_rpy_base: [0.0, 0.0, 0.0]           # [rad]
+      desired_pattern_position_camera: [0.0, -0.8289, 2.4]  # base at the goal in the fixed camera [m]
+      desired_pattern_rpy_camera: [3.141593, 0.0, -1.570796]  # [rad]
+      upstream: [tracker]
+      ready_timeout: 1.0                 # [s]
+  arbiter:
+    params:
+      configuration: eye_to_hand
+      law: tbg                          # tbg (22)-(24) | exponential (7)
+      obstacle_mode: smooth               # none | switching (24)<->(38) | smooth (39)-(40)
+      tbg_duration: 39.0                 # tf - t0 [s]
+      tbg_delta: 0.001                   # delta of (22) [-]
+      lambda_exponential: 0.15           # gain of the exponential law (7) [1/s]
+      security_distance: 0.5             # d_s of (32) [m]
+      lambda_o: 0.7                      # obstacle-task gain of (38)-(40) [1/s]
+      transition_duration: 9.0           # smooth transition interval h_t [s]
+      stale_timeout: 0.25                # a task arrives with each image (every 83 ms at 12 Hz) [s]
+      max_linear: 0.1                    # NAO's forward walking capability [m/s]
+      max_angular: 0.5                   # [rad/s]
+      upstream: [servo_controller, obstacle_detector]
+      ready_timeout: 1.0                 # wait for the upstream acks (determinism) [s]
