@@ -1,0 +1,437 @@
+"""
+``hvs-replay BAG [--params FILE] [--out DIR]``: re-run perception and control on a recorded run.
+
+The bag of an ``hvs-experiment`` run is played back into a fresh node graph on its recorded
+clock: the replay is the graph's clock master and, tick by tick (the recorded ``/clock``
+grid), publishes every recorded input stamped at or before the tick -- head camera, depth and
+fixed-camera images with their CameraInfo, ``/ground_truth/odom``, ``/odom`` -- as the raw CDR
+bytes of the bag (``Publisher.publish(bytes)``), waits until every image has reached its
+subscribers, publishes ``/clock`` and waits (lockstep) for every node's ack. The nodes are the
+perception and control nodes of the recorded run (tracker, obstacle detector, servo controller,
+arbiter; whatever of them the run had), built in-process with the run's recorded parameters
+(``/experiment/config``) overridden by ``--params FILE`` (ROS 2 layout ``<node>:
+ros__parameters: {...}``). Their outputs are recorded to ``DIR/bag`` (the default recorder
+topics without the images), and the recomputed task error ``/vs/task_error`` is compared with
+the recorded one.
+
+Decisions:
+
+* The reference image ``/vs/target_image`` is published once (transient_local) by the sim bridge
+  and is not in the bag (the recorder's subscriptions are volatile). The replay renders it again
+  exactly as the bridge did: the recorded scene, the robot standing at the recorded
+  ``goal_pose``, the bridge's camera and encoding (same MuJoCo model and renderer, so the same
+  pixels), unless the tracker has a ``target_image_file`` or ``desired_dots_px``.
+* Comparison: each recorded task-error sample (recorded at the image rate, 12 Hz) is matched to
+  the replayed sample nearest in simulation time, within ``MATCH_WINDOW_S`` = 40 ms (half the
+  shortest image gap, 80 ms; the samples carry no stamp, and their bag time, the recorder's
+  clock, may lag the image by a few ticks on a loaded machine). The report gives
+  max_t ||e_replay(t) - e_recorded(t)|| and its RMS over the matched samples (the Euclidean norm
+  of the 6-vector difference), with the numbers of unmatched samples on each side.
+"""
+
+import argparse
+from dataclasses import asdict, dataclass
+import json
+import math
+from pathlib import Path
+import sys
+import time
+
+from humanoid_vs_ros.errors import InvalidParameterError
+from humanoid_vs_ros.record import load_bag
+from humanoid_vs_ros.ros import params as hvs_params
+import numpy as np
+import yaml
+
+#: Node modules re-run by the replay (perception, servo, arbiter), in pipeline order.
+REPLAY_MODULES = ('humanoid_vs_ros.nodes.tracker', 'humanoid_vs_ros.nodes.obstacle_detector',
+                  'humanoid_vs_ros.nodes.servo_controller', 'humanoid_vs_ros.nodes.arbiter')
+#: Recorded inputs played back (topic -> message type).
+INPUT_TOPICS = {
+    '/camera/front/image_raw': 'sensor_msgs/msg/Image',
+    '/camera/front/camera_info': 'sensor_msgs/msg/CameraInfo',
+    '/camera/depth/image_raw': 'sensor_msgs/msg/Image',
+    '/camera/depth/camera_info': 'sensor_msgs/msg/CameraInfo',
+    '/fixed_camera/image_raw': 'sensor_msgs/msg/Image',
+    '/fixed_camera/camera_info': 'sensor_msgs/msg/CameraInfo',
+    '/ground_truth/odom': 'nav_msgs/msg/Odometry',
+    '/ground_truth/target': 'geometry_msgs/msg/PoseStamped',
+    '/ground_truth/obstacles': 'geometry_msgs/msg/PoseArray',
+    '/cop': 'geometry_msgs/msg/PointStamped',
+    '/wpg/support_foot': 'geometry_msgs/msg/PointStamped',
+    '/odom': 'nav_msgs/msg/Odometry',
+}
+MATCH_WINDOW_S = 0.04
+REPLAY_MASTER = 'hvs_replay'
+
+
+@dataclass(frozen=True)
+class ReplayReport:
+    """
+    Recomputed against recorded task error.
+
+    Fields: ``bag`` and ``out`` paths, ``nodes`` re-run, ``matched`` sample count,
+    ``unmatched_recorded`` / ``unmatched_replayed`` counts, ``max_error`` and ``rms_error``
+    (max and RMS over matched times of ||e_replay - e_recorded||, task-error units),
+    ``max_recorded_norm`` (max ||e_recorded||, for scale), ``ticks`` played, ``lockstep_timeouts``
+    and ``wall_time_s``.
+    """
+
+    bag: str
+    out: str
+    nodes: list
+    matched: int
+    unmatched_recorded: int
+    unmatched_replayed: int
+    max_error: float
+    rms_error: float
+    max_recorded_norm: float
+    ticks: int
+    lockstep_timeouts: int
+    wall_time_s: float
+
+
+def compare_task_errors(t_rec, e_rec, t_rep, e_rep, window: float = MATCH_WINDOW_S) -> dict:
+    """
+    Match every recorded sample to the nearest replayed one in time and measure the difference.
+
+    ``t_rec`` (N,), ``e_rec`` (N, 6), ``t_rep`` (M,), ``e_rep`` (M, 6). Returns a dict with
+    ``matched``, ``unmatched_recorded``, ``unmatched_replayed``, ``max_error``, ``rms_error``
+    (NaN when nothing matched). Each replayed sample is used at most once.
+    """
+    t_rec, t_rep = np.asarray(t_rec, float), np.asarray(t_rep, float)
+    e_rec = np.asarray(e_rec, float).reshape(len(t_rec), -1)
+    e_rep = np.asarray(e_rep, float).reshape(len(t_rep), -1)
+    used = np.zeros(len(t_rep), bool)
+    diffs = []
+    for i, t in enumerate(t_rec):
+        if len(t_rep) == 0:
+            break
+        j = int(np.argmin(np.where(used, np.inf, np.abs(t_rep - t))))
+        if used[j] or abs(t_rep[j] - t) > window:
+            continue
+        used[j] = True
+        diffs.append(float(np.linalg.norm(e_rep[j] - e_rec[i])))
+    d = np.asarray(diffs)
+    return {'matched': len(d), 'unmatched_recorded': len(t_rec) - len(d),
+            'unmatched_replayed': int(len(t_rep) - used.sum()),
+            'max_error': float(d.max()) if len(d) else float('nan'),
+            'rms_error': float(np.sqrt(np.mean(d ** 2))) if len(d) else float('nan')}
+
+
+def load_overrides(path) -> dict:
+    """Return {node: {param: value}} of a ROS 2 params file (``<node>: ros__parameters:``)."""
+    try:
+        data = yaml.safe_load(Path(path).read_text(encoding='utf-8')) or {}
+    except (OSError, yaml.YAMLError) as exc:
+        raise InvalidParameterError(f'--params {path}: {exc}') from None
+    if not isinstance(data, dict):
+        raise InvalidParameterError(f'--params {path}: expected "<node>: ros__parameters: {{}}"')
+    out = {}
+    for node, body in data.items():
+        if not isinstance(body, dict) or not isinstance(body.get('ros__parameters'), dict):
+            raise InvalidParameterError(f'--params {path}: node {node!r} needs a '
+                                        f'"ros__parameters" mapping')
+        out[str(node).lstrip('/')] = dict(body['ros__parameters'])
+    return out
+
+
+def replay_nodes(config: dict, overrides: dict | None = None) -> list:
+    """
+    Return [(name, module, params)] of the recorded run's perception / control nodes.
+
+    ``config`` is the run configuration of ``/experiment/config``; ``overrides`` {node: params}
+    replace recorded values. Raises InvalidParameterError if the bag has no such node, or an
+    override names a node that is not replayed.
+    """
+    nodes = (config or {}).get('nodes') or {}
+    chosen = [(name, spec['module'], dict(spec.get('params') or {}))
+              for name, spec in nodes.items() if spec.get('module') in REPLAY_MODULES]
+    if not chosen:
+        raise InvalidParameterError('the bag has no /experiment/config naming tracker, '
+                                    'servo_controller, obstacle_detector or arbiter nodes')
+    chosen.sort(key=lambda n: REPLAY_MODULES.index(n[1]))
+    names = {n for n, _, _ in chosen}
+    for node, values in (overrides or {}).items():
+        if node not in names:
+            raise InvalidParameterError(f'--params names node {node!r}; replayed nodes: '
+                                        f'{sorted(names)}')
+        for name, _, params in chosen:
+            if name == node:
+                params.update(values)
+    return chosen
+
+
+def render_target_image(config: dict):
+    """
+    Render the reference image the sim bridge published, or return None if there was none.
+
+    Mirrors :class:`humanoid_vs_ros.nodes.sim_bridge.SimBridgeNode`: warm-up, robot standing at
+    ``goal_pose``, the head (``target_view: head``) or fixed camera. Returns a sensor_msgs/Image.
+    """
+    import humanoid_vs_ros.sim  # noqa: F401 - sets MUJOCO_GL before mujoco is imported
+    from humanoid_vs_ros.nodes.sim_bridge import FRAMES, stand_sample
+    from humanoid_vs_ros.ros import conversions as cv
+    from humanoid_vs_ros.sim import model as robot_model
+    from humanoid_vs_ros.sim.scene import FIXED_CAMERA
+    from humanoid_vs_ros.sim.simulator import NaoSim
+    bridge = ((config.get('nodes') or {}).get('sim_bridge') or {}).get('params') or {}
+    p = {**hvs_params.load_yaml_params(hvs_params.find_config('sim_bridge.yaml'), 'sim_bridge'),
+         **bridge}
+    if p['target_view'] == 'none':
+        return None
+    sim = NaoSim(p['scene'], cameras=(robot_model.CAMERA_TOP, robot_model.CAMERA_DEPTH,
+                                      FIXED_CAMERA))
+    try:
+        sim.warmup()
+        sim.reset(stand_sample(*p['goal_pose']))
+        sim.set_joint_targets(sim.joint_positions())
+        key, cam = (('front', robot_model.CAMERA_TOP) if p['target_view'] == 'head'
+                    else ('fixed', FIXED_CAMERA))
+        rgb = sim.render_rgb(cam)
+    finally:
+        sim.close()
+    if p.get('image_encoding') == 'mono8':
+        import cv2
+        return cv.numpy_to_image(cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY), 'mono8', 0.0,
+                                 FRAMES[key])
+    return cv.numpy_to_image(rgb, 'rgb8', 0.0, FRAMES[key])
+
+
+def _stamp_ns(msg) -> int | None:
+    h = getattr(msg, 'header', None)
+    return None if h is None else int(h.stamp.sec) * 1_000_000_000 + int(h.stamp.nanosec)
+
+
+class _BagStream:
+    """The recorded inputs in bag order, as (stamp_ns, topic, raw CDR bytes)."""
+
+    def __init__(self, bag: Path, topics) -> None:
+        from rosbags.highlevel import AnyReader
+        from rosbags.typesys import get_typestore, Stores
+        self._reader = AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY))
+        self._reader.open()
+        self.connections = [c for c in self._reader.connections if c.topic in topics]
+        self.types = {c.topic: c.msgtype for c in self.connections}
+        self._it = self._reader.messages(connections=self.connections)
+        self._next = None
+        self._advance()
+
+    def _advance(self) -> None:
+        for conn, t_bag, raw in self._it:
+            msg = self._reader.deserialize(raw, conn.msgtype)
+            stamp = _stamp_ns(msg)
+            self._next = (t_bag if stamp is None else stamp, conn.topic, bytes(raw))
+            return
+        self._next = None
+
+    def until(self, t_ns: int) -> list:
+        """Pop every message stamped at or before ``t_ns`` (in bag order)."""
+        out = []
+        while self._next is not None and self._next[0] <= t_ns:
+            out.append(self._next)
+            self._advance()
+        return out
+
+    def close(self) -> None:
+        """Close the reader."""
+        self._reader.close()
+
+
+def _clock_grid(bag: Path) -> np.ndarray:
+    """Return the recorded /clock times (s), sorted and unique."""
+    rec = load_bag(bag, topics=('/clock',))
+    if not rec.has('/clock'):
+        raise InvalidParameterError(f'{bag}: no /clock in the bag; nothing to replay on')
+    return np.unique(rec.get('/clock').data[:, 0])
+
+
+def replay(bag, out, overrides: dict | None = None, ack_timeout: float = 2.0,
+           quiet: bool = False) -> ReplayReport:
+    """
+    Play ``bag`` back into the recorded run's perception/control nodes; return the comparison.
+
+    Writes ``out/bag`` (the replayed outputs), ``out/params/<node>.yaml`` and
+    ``out/replay.json``. Raises InvalidParameterError for a bag that cannot be replayed.
+    """
+    import importlib
+
+    from humanoid_vs_ros.nodes.tracker import TARGET_QOS
+    from humanoid_vs_ros.ros.bag import message_class, RecorderNode
+    from humanoid_vs_ros.ros.graph_env import reserve_domain_id
+    from humanoid_vs_ros.ros.lockstep import LockstepClock, wait_until
+    import rclpy
+    from rclpy.duration import Duration
+    from rclpy.executors import SingleThreadedExecutor
+    import rclpy.signals
+    import rclpy.utilities
+    from sensor_msgs.msg import Image
+    from std_msgs.msg import String
+
+    bag, out = Path(bag), Path(out)
+    if not (bag / 'metadata.yaml').exists():
+        raise InvalidParameterError(f'{bag} is not a rosbag2 directory (no metadata.yaml)')
+    if (out / 'bag').exists():
+        raise InvalidParameterError(f'output {out / "bag"} exists already; choose another --out')
+    say = (lambda s: None) if quiet else (lambda s: print(f'[hvs-replay] {s}', flush=True))
+    original = load_bag(bag)
+    nodes = replay_nodes(original.config, overrides)
+    grid = _clock_grid(bag)
+    period = float(np.median(np.diff(grid))) if len(grid) > 1 else 0.01
+    (out / 'params').mkdir(parents=True, exist_ok=True)
+    specs_files = []
+    for name, module_name, params in nodes:
+        module = importlib.import_module(module_name)
+        values = hvs_params.validate_params(module.SPECS, params, name, require_all=False)
+        values['use_sim_time'] = True
+        values = {k: v for k, v in values.items() if v != []}
+        path = out / 'params' / f'{name}.yaml'
+        hvs_params.dump_params_file(path, name, values)
+        specs_files.append((name, module, path))
+    tracker_params = next((p for _, m, p in nodes if m.endswith('.tracker')), None)
+    target = None
+    if tracker_params is not None and not tracker_params.get('target_image_file') \
+            and not tracker_params.get('desired_dots_px'):
+        target = render_target_image(original.config)
+    recorder_defaults = hvs_params.load_yaml_params(hvs_params.find_config('recorder.yaml'),
+                                                    'recorder')
+    extra = ['/vs/correspondences:std_msgs/msg/Float64MultiArray',
+             '/vs/tracker_status:diagnostic_msgs/msg/DiagnosticStatus',
+             '/obstacle/status:diagnostic_msgs/msg/DiagnosticStatus']
+    topics = [t for t in recorder_defaults['topics'] if not t.endswith('/Image')] + extra
+    rec_params = out / 'params' / 'recorder.yaml'
+    hvs_params.dump_params_file(rec_params, 'recorder', {'out': str(out / 'bag'),
+                                                         'topics': topics,
+                                                         'use_sim_time': True})
+    reservation = reserve_domain_id()
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=reservation.domain_id,
+               signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    executor = SingleThreadedExecutor(context=context)
+    built = []
+    stream = _BagStream(bag, INPUT_TOPICS)
+    wall0 = time.monotonic()
+    clock = None
+    try:
+        master = rclpy.create_node(REPLAY_MASTER, context=context)
+        executor.add_node(master)
+        pubs = {topic: master.create_publisher(message_class(mtype), topic, 5)
+                for topic, mtype in stream.types.items()}
+        config_pub = master.create_publisher(String, '/experiment/config', 10)
+        target_pub = None
+        if target is not None:
+            topic = tracker_params.get('target_image_topic') or '/vs/target_image'
+            target_pub = master.create_publisher(Image, topic, TARGET_QOS)
+            target_pub.publish(target)
+        for name, module, path in specs_files:
+            node = module.NODE(context=context, name=name,
+                               cli_args=['--ros-args', '--params-file', str(path)])
+            built.append(node)
+            executor.add_node(node)
+        recorder = RecorderNode(context=context, name='recorder',
+                                cli_args=['--ros-args', '--params-file', str(rec_params)])
+        built.append(recorder)
+        executor.add_node(recorder)
+
+        def on_tick(t: float) -> bool:
+            t_ns = int(round(t * 1e9))
+            sent = set()
+            for _, topic, raw in stream.until(t_ns):
+                pubs[topic].publish(raw)
+                sent.add(topic)
+            for topic in sent:
+                if INPUT_TOPICS[topic].endswith('/Image'):
+                    pubs[topic].wait_for_all_acked(Duration(seconds=0.5))
+            return True
+
+        participants = [name for name, _, _ in specs_files]
+        clock = LockstepClock(master, period, on_tick, participants=participants,
+                              mode='lockstep', ack_timeout=ack_timeout,
+                              t_start=grid[0], t_end=grid[-1] + 1e-6)
+        if not wait_until(executor, lambda: not clock.missing_peers(['recorder']), 30.0):
+            raise InvalidParameterError('replay graph did not come up: '
+                                        f'{clock.missing_peers(["recorder"])} not on /clock')
+        executor.spin_once(timeout_sec=0.1)
+        replay_config = dict(original.config)
+        replay_config['replay_of'] = str(bag)
+        replay_config['replay_overrides'] = overrides or {}
+        config_pub.publish(String(data=yaml.safe_dump(replay_config, sort_keys=False)))
+        clock.start()
+        last = time.monotonic()
+        while not clock.finished:
+            executor.spin_once(timeout_sec=0.02)
+            if time.monotonic() - last > 5.0:
+                last = time.monotonic()
+                say(f't_sim = {clock.time or 0.0:.2f} / {grid[-1]:.2f} s')
+        end = time.monotonic() + ack_timeout
+        while time.monotonic() < end and clock._acked < clock.participants:
+            executor.spin_once(timeout_sec=0.01)
+        for _ in range(10):
+            executor.spin_once(timeout_sec=0.01)
+        config_pub.publish(String(data=yaml.safe_dump(replay_config, sort_keys=False)))
+        for _ in range(5):
+            executor.spin_once(timeout_sec=0.01)
+    finally:
+        stream.close()
+        for node in reversed(built):
+            hook = getattr(node, 'on_shutdown', None)
+            if hook is not None:
+                hook()
+            executor.remove_node(node)
+            node.destroy_node()
+        executor.shutdown()
+        rclpy.utilities.try_shutdown(context=context)
+        reservation.release()
+    wall = time.monotonic() - wall0
+    replayed = load_bag(out / 'bag', topics=('/vs/task_error',))
+    e_rec = original.get('/vs/task_error') if original.has('/vs/task_error') else None
+    e_rep = replayed.get('/vs/task_error') if replayed.has('/vs/task_error') else None
+
+    def finite(s):
+        if s is None:
+            return np.zeros(0), np.zeros((0, 6))
+        ok = np.all(np.isfinite(s.data), axis=1) & (s.data.shape[1] == 6)
+        return s.t[ok], s.data[ok]
+
+    tr, er = finite(e_rec)
+    tp, ep = finite(e_rep)
+    cmp = compare_task_errors(tr, er, tp, ep)
+    report = ReplayReport(
+        bag=str(bag), out=str(out), nodes=[n for n, _, _ in nodes],
+        max_recorded_norm=float(np.max(np.linalg.norm(er, axis=1))) if len(er) else math.nan,
+        ticks=clock.ticks if clock else 0, lockstep_timeouts=clock.timeouts if clock else 0,
+        wall_time_s=wall, **cmp)
+    (out / 'replay.json').write_text(json.dumps(asdict(report), indent=1))
+    say(f'replayed {report.ticks} ticks in {wall:.1f} s; task error vs recorded: max '
+        f'{report.max_error:.3g}, RMS {report.rms_error:.3g} over {report.matched} samples '
+        f'({report.unmatched_recorded} recorded / {report.unmatched_replayed} replayed '
+        f'unmatched)')
+    return report
+
+
+def main(argv=None) -> int:
+    """Console script ``hvs-replay BAG [--params FILE] [--out DIR] [--tolerance E]``."""
+    parser = argparse.ArgumentParser(prog='hvs-replay', description=__doc__.split('\n')[1])
+    parser.add_argument('bag', type=Path, help='rosbag2 directory of an hvs-experiment run')
+    parser.add_argument('--params', type=Path, default=None,
+                        help='ROS 2 params file overriding the recorded node parameters')
+    parser.add_argument('--out', type=Path, default=None,
+                        help='output directory (default: <bag>_replay_<time> beside the bag)')
+    parser.add_argument('--tolerance', type=float, default=None,
+                        help='exit 1 if the max task-error difference exceeds this')
+    args = parser.parse_args(argv)
+    out = args.out or args.bag.parent / f'replay_{time.strftime("%Y%m%d_%H%M%S")}'
+    try:
+        overrides = load_overrides(args.params) if args.params else None
+        report = replay(args.bag, out, overrides)
+    except InvalidParameterError as exc:
+        print(f'hvs-replay: {exc}', file=sys.stderr)
+        return 2
+    print(json.dumps(asdict(report), indent=1))
+    if args.tolerance is not None and not report.max_error <= args.tolerance:
+        return 1
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
