@@ -1,5 +1,5 @@
 """
-MuJoCo NAO sim bridge: joint targets in; cameras, depth, joint states, CoP/FSR, ground truth, /clock.
+MuJoCo NAO sim bridge: joint targets in; cameras, depth, joints, CoP/FSR, ground truth, /clock.
 
 The bridge is the graph's clock master (it replaces :mod:`humanoid_vs_ros.nodes.clock` and takes
 the same clock parameters, filled by ``hvs-experiment``). At tick ``t_k`` it integrates the
@@ -32,15 +32,15 @@ Topics (standard types only; frames: ``world`` z up, optical frames x right, y d
 
 Decisions: sensor rates are realised on the tick grid (image n at the first tick at or after
 n / rate), so 12 Hz on 10 ms ticks alternates 8- and 9-tick gaps and averages exactly 12 Hz.
-In lockstep, each image publisher waits (``wait_for_all_acked``) until every subscriber has
-received the image before ``/clock`` goes out, so the tracker of the same tick always sees it.
+In lockstep, each image and CameraInfo publisher waits (``wait_for_all_acked``) until every
+subscriber has received the message before ``/clock`` goes out, so the tracker of the same tick
+always sees it (and the first tick waits likewise for the target image to be delivered).
 Rendering happens on the node's single executor thread (MuJoCo's GL context is not shared).
 """
 
 import math
 
 from geometry_msgs.msg import Pose, PoseArray, PoseStamped
-import humanoid_vs_ros.sim  # noqa: F401 - sets MUJOCO_GL before mujoco is imported
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
 from humanoid_vs_ros.nodes import clock as clock_node
 from humanoid_vs_ros.ros import conversions as cv
@@ -70,7 +70,7 @@ FRAMES = {'front': 'camera_front_optical', 'depth': 'camera_depth_optical',
 SPECS = clock_node.SPECS + (
     ParamSpec('scene', 'str', 'scene name (config/scenes) or YAML path'),
     ParamSpec('start_pose', 'float_list', 'initial base pose x, y, yaw in the world (empty: '
-              'the scene\'s)', 'm, m, rad', low=-100.0, high=100.0),
+              'the robot pose of the scene)', 'm, m, rad', low=-100.0, high=100.0),
     ParamSpec('goal_pose', 'float_list', 'desired base pose x, y, yaw in the world', 'm, m, rad',
               low=-100.0, high=100.0, length=3),
     ParamSpec('target_view', 'str', 'reference image published on /vs/target_image',
@@ -329,8 +329,11 @@ class SimBridgeNode(clock_node.ClockNode):
                 pose.position.x, pose.position.y, pose.position.z = (float(v) for v in To[:3, 3])
                 arr.poses.append(pose)
             self._pub_obst.publish(arr)
-        if sent and self.p['lockstep_mode'] == 'lockstep':
+        if self.p['lockstep_mode'] == 'lockstep':
+            if self.ticks == 0:
+                self._pub_ref.wait_for_all_acked(Duration(seconds=1.0))
             for key in sent:
+                self._info_pub[key].wait_for_all_acked(Duration(seconds=0.5))
                 self._img_pub[key].wait_for_all_acked(Duration(seconds=0.5))
 
     def on_shutdown(self) -> None:

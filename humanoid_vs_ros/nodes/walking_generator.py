@@ -12,8 +12,11 @@ Topics (standard types only):
 
 * in ``/cmd_vel`` (geometry_msgs/Twist). A non-finite twist is replaced by zero (the robot
   stops walking; logged once per episode); no message for more than ``stale_timeout`` s of
-  node time (sim time) also means zero. The reference is then saturated by the WPG itself to
-  NAO's step limits (``capability_factor`` of config/wpg.yaml).
+  node time (sim time) also means zero, and so does a reference inside the dead band
+  (``min_linear`` and ``min_angular``: NAO's walk engine does not walk at a few mm/s either;
+  without it the robot keeps stepping in place, swaying +-6 cm, after the TBG's t_f where
+  lambda = lambda_0 leaves a residual command of ~1 mm/s). The reference is then saturated by
+  the WPG itself to NAO's step limits (``capability_factor`` of config/wpg.yaml).
 * out ``/joint_targets`` (sensor_msgs/JointState): the 11 actuated leg joints (HipYawPitch
   once, as ``LHipYawPitch``; the head is left to the bridge), rad, every tick, also when the IK
   fails (then the previous targets: the robot holds its posture).
@@ -26,6 +29,12 @@ Topics (standard types only):
   (CoM ground point and trunk yaw, twist in the base frame), for the obstacle memory;
   ``/wpg/status`` (diagnostic_msgs/DiagnosticStatus) at every re-plan.
 
+Lockstep decision (determinism): with ``upstream: [arbiter]`` the node runs tick t_k once the
+arbiter has acknowledged t_k *and* a /cmd_vel has arrived since the previous tick, so it always
+uses the arbiter's command of the same tick (the arbiter publishes one per tick). Without it, the
+command of t_(k-1) or of t_k could be used depending on the transport's timing, and two runs of
+the same experiment would differ.
+
 Decision: the ground frame of the plan is the simulation's world frame (the WPG starts from the
 same ``start_pose`` as the bridge), so the plan's /odom is directly comparable with the ground
 truth; on a real robot it is the usual odometry frame fixed at start-up.
@@ -35,10 +44,10 @@ import math
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, Twist
-import humanoid_vs_ros.sim  # noqa: F401 - sets MUJOCO_GL before mujoco is imported
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
 from humanoid_vs_ros.nodes.sim_bridge import stand_sample
 from humanoid_vs_ros.ros import conversions as cv
+from humanoid_vs_ros.ros.lockstep import LockstepParticipant
 from humanoid_vs_ros.ros.params import ParamSpec
 from humanoid_vs_ros.ros.runner import make_ticker, run_node, setup_node_params
 from humanoid_vs_ros.sim import ik as wbik
@@ -58,13 +67,17 @@ LEG_TARGET_JOINTS = tuple(n for n in robot_model.ACTUATED_JOINTS
 
 SPECS = (
     ParamSpec('scene', 'str', 'scene whose robot model the IK uses (config/scenes or path)'),
-    ParamSpec('start_pose', 'float_list', 'initial base pose x, y, yaw (empty: the scene\'s)',
+    ParamSpec('start_pose', 'float_list', "initial base pose x, y, yaw (empty: the scene's)",
               'm, m, rad', low=-100.0, high=100.0),
     ParamSpec('wpg_config', 'str', 'walking generator parameter file (empty: config/wpg.yaml)'),
     ParamSpec('cmd_vel_topic', 'str', 'input velocity reference topic'),
     ParamSpec('joint_targets_topic', 'str', 'output joint target topic'),
     ParamSpec('stale_timeout', 'float', '/cmd_vel older than this means zero', 's', low=0.0,
               high=10.0, low_open=True),
+    ParamSpec('min_linear', 'float', 'dead band: |(v_x, v_y)| below this (and |w_z| below '
+              'min_angular) means stop', 'm/s', low=0.0, high=0.1),
+    ParamSpec('min_angular', 'float', 'dead band on |w_z| (with min_linear)', 'rad/s', low=0.0,
+              high=0.5),
     ParamSpec('tick_source', 'str', 'what drives the node', choices=('clock', 'timer')),
     ParamSpec('upstream', 'str_list', 'nodes whose lockstep ack is awaited each tick'),
     ParamSpec('ready_timeout', 'float', 'longest wait for upstream acks per tick', 's',
@@ -139,14 +152,27 @@ class WalkingGeneratorNode(Node):
         self._pub_steps = self.create_publisher(Path, '/wpg/footsteps', 10)
         self._pub_odom = self.create_publisher(Odometry, '/odom', 10)
         self._pub_status = self.create_publisher(DiagnosticStatus, '/wpg/status', 10)
-        self.ticker = make_ticker(self, self.on_tick, 0.0 if p['tick_source'] == 'clock'
-                                  else self.dt, p['tick_source'], p['upstream'],
-                                  p['ready_timeout'])
+        self._cmd_count = 0
+        upstream = [u for u in p['upstream'] if u]
+        if p['tick_source'] == 'clock' and upstream:
+            self.ticker = LockstepParticipant(
+                self, self.on_tick, ready=lambda t: self._ready(t, upstream),
+                ready_timeout=p['ready_timeout'])
+        else:
+            self.ticker = make_ticker(self, self.on_tick, 0.0 if p['tick_source'] == 'clock'
+                                      else self.dt, p['tick_source'], (), p['ready_timeout'])
+
+    def _ready(self, t: float, upstream) -> bool:
+        """Lockstep: the upstream nodes acked ``t`` and a /cmd_vel arrived since the last tick."""
+        return self._cmd_count > 0 and all(self.ticker.peer_acked(u, t) for u in upstream)
 
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _on_cmd(self, msg: Twist) -> None:
+        self._cmd_count += 1
+        if isinstance(self.ticker, LockstepParticipant):
+            self.ticker.poke()
         v, reason = twist_reference(msg)
         if v is None:
             if not self._bad_logged:
@@ -168,7 +194,10 @@ class WalkingGeneratorNode(Node):
                 self._stale_logged = True
             return np.zeros(3)
         self._stale_logged = False
-        return self._ref
+        v = self._ref
+        if math.hypot(v[0], v[1]) < self.p['min_linear'] and abs(v[2]) < self.p['min_angular']:
+            return np.zeros(3)
+        return v
 
     def on_tick(self, t: float) -> None:
         """Step the WPG (catching up whole control periods), solve the IK, publish."""
@@ -176,6 +205,7 @@ class WalkingGeneratorNode(Node):
         if self._last_t is not None:
             n = max(0, int(round((t - self._last_t) / self.dt)))
             n = min(n, 10)
+        self._cmd_count = 0
         if n == 0:
             return
         self._last_t = t
