@@ -340,7 +340,7 @@ def replay(bag, out, overrides: dict | None = None, ack_timeout: float = 2.0,
                 pubs[topic].publish(raw)
                 sent.add(topic)
             for topic in sent:
-                if INPUT_TOPICS[topic].endswith('/Image'):
+                if INPUT_TOPICS[topic].endswith(('/Image', '/CameraInfo')):
                     pubs[topic].wait_for_all_acked(Duration(seconds=0.5))
             return True
 
