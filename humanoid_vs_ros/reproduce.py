@@ -120,7 +120,10 @@ def verdicts(name: str, m: dict, all_metrics: dict) -> list:
     """Return the checks of one run against the paper's targets, as short strings."""
     out = []
     tf, t2 = _num(m, 'tbg_tf_s'), _num(m, 'convergence_time_2pct_s')
-    if math.isfinite(tf):
+    if not math.isfinite(_num(m, 'final_task_error_norm')):
+        # an empty (lost) task error is NaN in the bag's series: t_2% is then meaningless
+        out.append('target lost at the end (t_2% void)')
+    elif math.isfinite(tf):
         if not math.isfinite(t2):
             out.append('not converged (2 %)')
         else:
