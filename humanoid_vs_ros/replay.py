@@ -21,10 +21,12 @@ Decisions:
   exactly as the bridge did: the recorded scene, the robot standing at the recorded
   ``goal_pose``, the bridge's camera and encoding (same MuJoCo model and renderer, so the same
   pixels), unless the tracker has a ``target_image_file`` or ``desired_dots_px``.
-* Comparison: each recorded task-error sample (recorded at the image rate, 12 Hz) is matched to
-  the replayed sample nearest in simulation time, within ``MATCH_WINDOW_S`` = 40 ms (half the
-  shortest image gap, 80 ms; the samples carry no stamp, and their bag time, the recorder's
-  clock, may lag the image by a few ticks on a loaded machine). The report gives
+* Comparison: the recorded and replayed task errors (one sample per processed image, 12 Hz)
+  are paired in publication order when both have as many samples; otherwise samples match when
+  their times differ by at most ``MATCH_WINDOW_S`` = 40 ms (half the shortest image gap, 80 ms),
+  in order. The samples carry no stamp and their bag time is the recorder's clock, which lags in
+  bursts on a loaded machine (seen: three samples of 0.75-0.92 s recorded within 5 ms at
+  0.65 s), so nearest-time matching would pair neighbouring images. The report gives
   max_t ||e_replay(t) - e_recorded(t)|| and its RMS over the matched samples (the Euclidean norm
   of the 6-vector difference), with the numbers of unmatched samples on each side.
 """
@@ -71,7 +73,8 @@ class ReplayReport:
     Recomputed against recorded task error.
 
     Fields: ``bag`` and ``out`` paths, ``nodes`` re-run, ``matched`` sample count,
-    ``unmatched_recorded`` / ``unmatched_replayed`` counts, ``max_error`` and ``rms_error``
+    ``unmatched_recorded`` / ``unmatched_replayed`` counts, ``lost_disagreements`` (matched
+    samples lost on one side only), ``max_error`` and ``rms_error``
     (max and RMS over matched times of ||e_replay - e_recorded||, task-error units),
     ``max_recorded_norm`` (max ||e_recorded||, for scale), ``ticks`` played, ``lockstep_timeouts``
     and ``wall_time_s``.
@@ -83,6 +86,7 @@ class ReplayReport:
     matched: int
     unmatched_recorded: int
     unmatched_replayed: int
+    lost_disagreements: int
     max_error: float
     rms_error: float
     max_recorded_norm: float
@@ -93,30 +97,64 @@ class ReplayReport:
 
 def compare_task_errors(t_rec, e_rec, t_rep, e_rep, window: float = MATCH_WINDOW_S) -> dict:
     """
-    Match every recorded sample to the nearest replayed one in time and measure the difference.
+    Align the recorded and replayed task errors in order and measure their difference.
 
-    ``t_rec`` (N,), ``e_rec`` (N, 6), ``t_rep`` (M,), ``e_rep`` (M, 6). Returns a dict with
-    ``matched``, ``unmatched_recorded``, ``unmatched_replayed``, ``max_error``, ``rms_error``
-    (NaN when nothing matched). Each replayed sample is used at most once.
+    ``t_rec`` (N,), ``e_rec`` (N, 6), ``t_rep`` (M,), ``e_rep`` (M, 6); NaN rows are "target
+    lost" samples. Both series come in publication order (one sample per processed image): with
+    as many samples on both sides they are paired in that order (the bag times of these
+    unstamped messages are the recorders' clocks, which lag in bursts on a loaded machine, so
+    they are not trusted); otherwise they are aligned monotonically (two pointers): samples i
+    and j match when their times differ by at most ``window``, else the earlier one is unmatched. Returns ``matched``, ``unmatched_recorded``,
+    ``unmatched_replayed``, ``lost_disagreements`` (matched pairs where one side is lost and the
+    other not), ``max_error`` and ``rms_error`` of ||e_rep - e_rec|| over matched pairs that are
+    finite on both sides (NaN when there is none).
     """
     t_rec, t_rep = np.asarray(t_rec, float), np.asarray(t_rep, float)
     e_rec = np.asarray(e_rec, float).reshape(len(t_rec), -1)
     e_rep = np.asarray(e_rep, float).reshape(len(t_rep), -1)
-    used = np.zeros(len(t_rep), bool)
+    i = j = matched = lost = 0
     diffs = []
-    for i, t in enumerate(t_rec):
-        if len(t_rep) == 0:
-            break
-        j = int(np.argmin(np.where(used, np.inf, np.abs(t_rep - t))))
-        if used[j] or abs(t_rep[j] - t) > window:
-            continue
-        used[j] = True
-        diffs.append(float(np.linalg.norm(e_rep[j] - e_rec[i])))
+    same_count = len(t_rec) == len(t_rep)
+    while i < len(t_rec) and j < len(t_rep):
+        if same_count or abs(t_rec[i] - t_rep[j]) <= window:
+            a_ok, b_ok = bool(np.all(np.isfinite(e_rec[i]))), bool(np.all(np.isfinite(e_rep[j])))
+            if a_ok and b_ok:
+                diffs.append(float(np.linalg.norm(e_rep[j] - e_rec[i])))
+            elif a_ok != b_ok:
+                lost += 1
+            matched += 1
+            i, j = i + 1, j + 1
+        elif t_rec[i] < t_rep[j]:
+            i += 1
+        else:
+            j += 1
     d = np.asarray(diffs)
-    return {'matched': len(d), 'unmatched_recorded': len(t_rec) - len(d),
-            'unmatched_replayed': int(len(t_rep) - used.sum()),
+    return {'matched': matched, 'unmatched_recorded': len(t_rec) - matched,
+            'unmatched_replayed': len(t_rep) - matched, 'lost_disagreements': lost,
             'max_error': float(d.max()) if len(d) else float('nan'),
             'rms_error': float(np.sqrt(np.mean(d ** 2))) if len(d) else float('nan')}
+
+
+def compare_bags(recorded_bag, replayed_bag) -> dict:
+    """
+    Return :func:`compare_task_errors` of two bags' ``/vs/task_error``, + ``max_recorded_norm``.
+
+    ``max_recorded_norm`` is max ||e_recorded|| over finite samples (the scale of the errors).
+    """
+    def series(path):
+        rec = load_bag(path, topics=('/vs/task_error',))
+        s = rec.get('/vs/task_error') if rec.has('/vs/task_error') else None
+        if s is None or s.data.shape[1] != 6:
+            return np.zeros(0), np.zeros((0, 6))
+        return s.t, s.data
+
+    tr, er = series(recorded_bag)
+    tp, ep = series(replayed_bag)
+    out = compare_task_errors(tr, er, tp, ep)
+    norms = np.linalg.norm(er, axis=1)
+    norms = norms[np.isfinite(norms)]
+    out['max_recorded_norm'] = float(norms.max()) if len(norms) else math.nan
+    return out
 
 
 def load_overrides(path) -> dict:
@@ -383,22 +421,9 @@ def replay(bag, out, overrides: dict | None = None, ack_timeout: float = 2.0,
         rclpy.utilities.try_shutdown(context=context)
         reservation.release()
     wall = time.monotonic() - wall0
-    replayed = load_bag(out / 'bag', topics=('/vs/task_error',))
-    e_rec = original.get('/vs/task_error') if original.has('/vs/task_error') else None
-    e_rep = replayed.get('/vs/task_error') if replayed.has('/vs/task_error') else None
-
-    def finite(s):
-        if s is None:
-            return np.zeros(0), np.zeros((0, 6))
-        ok = np.all(np.isfinite(s.data), axis=1) & (s.data.shape[1] == 6)
-        return s.t[ok], s.data[ok]
-
-    tr, er = finite(e_rec)
-    tp, ep = finite(e_rep)
-    cmp = compare_task_errors(tr, er, tp, ep)
+    cmp = compare_bags(bag, out / 'bag')
     report = ReplayReport(
         bag=str(bag), out=str(out), nodes=[n for n, _, _ in nodes],
-        max_recorded_norm=float(np.max(np.linalg.norm(er, axis=1))) if len(er) else math.nan,
         ticks=clock.ticks if clock else 0, lockstep_timeouts=clock.timeouts if clock else 0,
         wall_time_s=wall, **cmp)
     (out / 'replay.json').write_text(json.dumps(asdict(report), indent=1))

@@ -97,6 +97,7 @@ def test_replay_reproduces_the_recorded_task_error(run, tmp_path):
     assert report.nodes == ['tracker', 'servo_controller', 'arbiter']
     assert report.matched >= 0.9 * len(rec.t) and report.matched >= 10
     assert report.max_error <= REPLAY_TOLERANCE, report
+    assert report.lost_disagreements == 0
     assert report.rms_error <= report.max_error
     assert report.max_recorded_norm > 0.1   # the comparison is not trivially 0 = 0
     assert json.loads((tmp_path / 'replay' / 'replay.json').read_text())['matched'] == \
@@ -114,6 +115,16 @@ def test_compare_task_errors_offset_and_time_jitter():
     # a replayed run with one image fewer leaves exactly one recorded sample unmatched
     c = rp.compare_task_errors(t, e, np.delete(t, 5), np.delete(e, 5, axis=0))
     assert c['unmatched_recorded'] == 1 and c['max_error'] == 0.0
+    # equal counts are paired in order even when the recorder's clock lagged in a burst
+    t_burst = t.copy()
+    t_burst[8:11] = t[7] + np.array([0.001, 0.002, 0.003])
+    c = rp.compare_task_errors(t_burst, e, t, e)
+    assert c['matched'] == len(t) and c['max_error'] == 0.0
+    # a lost sample (NaN row) on one side only is counted, not differenced
+    e_lost = e.copy()
+    e_lost[3] = np.nan
+    c = rp.compare_task_errors(t, e, t, e_lost)
+    assert c['lost_disagreements'] == 1 and c['max_error'] == 0.0
 
 
 def test_overrides_must_name_replayed_nodes(tmp_path):
