@@ -106,8 +106,9 @@ def compare_task_errors(t_rec, e_rec, t_rep, e_rep, window: float = MATCH_WINDOW
     they are not trusted); otherwise they are aligned monotonically (two pointers): samples i
     and j match when their times differ by at most ``window``, else the earlier one is unmatched.
     Returns ``matched``, ``unmatched_recorded``, ``unmatched_replayed``,
-    ``lost_disagreements`` (matched pairs where one side is lost and the other not), ``max_error`` and ``rms_error`` of ||e_rep - e_rec|| over matched pairs that are
-    finite on both sides (NaN when there is none).
+    ``lost_disagreements`` (matched pairs where one side is lost and the other not),
+    ``max_error`` and ``rms_error`` of ||e_rep - e_rec|| over matched pairs that are finite on
+    both sides (NaN when there is none).
     """
     t_rec, t_rep = np.asarray(t_rec, float), np.asarray(t_rep, float)
     e_rec = np.asarray(e_rec, float).reshape(len(t_rec), -1)
