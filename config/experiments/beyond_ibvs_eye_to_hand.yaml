@@ -25,7 +25,6 @@ experiment:
     goal_pose: [1.6, 0.0, 0.0]
     obstacles:               # ground truth for metrics/figures (position [m], radius [m])
       - {name: block, position: [0.8, 0.1], radius: 0.07}
-    depth_hfov: 1.0123       # depth camera horizontal FOV (58 deg) for the figures' cones [rad]
 nodes:
   sim_bridge:
     params:

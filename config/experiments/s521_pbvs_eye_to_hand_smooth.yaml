@@ -1,5 +1,6 @@
 # Paper §5.2.1: eye-to-hand PBVS with an obstacle in the path and its security circle
-# (smooth: the smooth transition law (39)-(40)), lambda_o = 0.7 (Figs. 8-12). Scene "eye_to_hand": a fixed camera 2.4 m
+# (smooth: the smooth transition law (39)-(40)), lambda_o = 0.7 (Figs. 8-12). Scene
+# "eye_to_hand": a fixed camera 2.4 m
 # above the floor at x = 0.8 m looks down on the dot pattern carried by the robot; a box
 # obstacle (0.1 m) at (0.8, 0.1) lies between the start (0, 0, 0) and the goal (1.6, 0, 0).
 # Decisions (lost in the extraction of §5.2.1): tf = 39 s (as §5.1), d_s = 0.5 m, transition
@@ -33,7 +34,6 @@ experiment:
     goal_pose: [1.6, 0.0, 0.0]
     obstacles:               # ground truth for metrics/figures (position [m], radius [m])
       - {name: block, position: [0.8, 0.1], radius: 0.07}
-    depth_hfov: 1.0123       # depth camera horizontal FOV (58 deg) for the figures' cones [rad]
 nodes:
   sim_bridge:
     params:
