@@ -13,7 +13,8 @@ the row.
 
 ``--short`` runs each experiment for ``SHORT_DURATION_S`` of simulation time with the TBG
 shortened to ``SHORT_TBG_S`` (a smoke test of the whole chain, not a reproduction).
-``--reuse`` keeps runs whose ``DIR/NAME/metrics.json`` already exists (re-draws and re-tables).
+``--reuse`` keeps runs whose ``DIR/NAME/metrics.json`` already exists (and their figures when
+drawn after the run), and re-tables.
 """
 
 import argparse
@@ -212,7 +213,13 @@ def reproduce(names: list, out: Path, short: bool = False, reuse: bool = False,
                       f'{time.monotonic() - t0:.0f} s', flush=True)
         try:
             all_metrics[name] = json.loads((run_dir / 'metrics.json').read_text())
-            written += draw(name, run_dir)
+            figs = run_dir / 'figures'
+            if reuse and (figs / 'fig12_path.png').exists() and \
+                    (figs / 'fig12_path.png').stat().st_mtime >= \
+                    (run_dir / 'metrics.json').stat().st_mtime:
+                written += sorted(figs.glob('*.png'))   # drawn after this run already
+            else:
+                written += draw(name, run_dir)
         except (OSError, ValueError, KeyError) as exc:
             print(f'[hvs-reproduce] {name}: no figures ({exc!r})', file=sys.stderr)
     written += comparisons(out, set(all_metrics))
