@@ -18,6 +18,7 @@ recorder:
       - /vs/status:diagnostic_msgs/msg/DiagnosticStatus
       - /vs/task:std_msgs/msg/Float64MultiArray
       - /vs/arbiter_status:diagnostic_msgs/msg/DiagnosticStatus
+      - /vs/tbg:std_msgs/msg/Float64MultiArray
       - /arbiter/twist_in:geometry_msgs/msg/TwistStamped
       - /cmd_vel:geometry_msgs/msg/Twist
       - /obstacle:geometry_msgs/msg/PointStamped

@@ -125,6 +125,7 @@ class ArbiterNode(Node):
         self._pub_cmd = self.create_publisher(Twist, '/cmd_vel', 10)
         self._pub_cam = self.create_publisher(TwistStamped, '/vs/camera_twist', 10)
         self._pub_status = self.create_publisher(DiagnosticStatus, '/vs/arbiter_status', 10)
+        self._pub_tbg = self.create_publisher(Float64MultiArray, '/vs/tbg', 10)
         self.ticker = make_ticker(self, self.on_tick, p['control_period'], p['tick_source'],
                                   p['upstream'], p['ready_timeout'])
 
@@ -205,7 +206,13 @@ class ArbiterNode(Node):
             self.get_logger().warning(f'robot stopped: {self._reason}')
             self._last_reason = self._reason
 
-    def _status(self, law: str, lam: float, h_t: float) -> None:
+    def _status(self, t: float, law: str, lam: float, h_t: float) -> None:
+        # /vs/tbg = [h, dh/dt, lambda_v, h_t] (eqs. (22), (23), (40)) for Figs. 5, 9 and 14.
+        h = h_dot = 0.0
+        if self._core is not None and self._core.params.visual_law is core.VisualLaw.TBG:
+            h = float(tbg.h(t, self._core.params.tbg))
+            h_dot = float(tbg.h_dot(t, self._core.params.tbg))
+        self._pub_tbg.publish(cv.numpy_to_float64_array(np.array([h, h_dot, lam, h_t]), 'tbg'))
         self._pub_status.publish(DiagnosticStatus(
             level=DiagnosticStatus.OK if law != 'stopped' else DiagnosticStatus.WARN,
             name=self.get_name(), message=law if law != 'stopped' else self._reason,
@@ -227,12 +234,12 @@ class ArbiterNode(Node):
         if nu_m is None:
             self.stopped_ticks += 1
             self._publish_zero(t)
-            self._status('stopped', 0.0, 0.0)
+            self._status(t, 'stopped', 0.0, 0.0)
             return
         nu_m = saturate(nu_m, p['max_linear'], p['max_angular'])
         self._pub_cmd.publish(cmd_vel_of(nu_m))
         self._pub_cam.publish(cv.numpy_to_twist_stamped(M @ nu_m, t, p['task_frame']))
-        self._status(law, lam, h_t)
+        self._status(t, law, lam, h_t)
         if self._last_reason is not None:
             self.get_logger().info(f'robot moving again ({law})')
             self._last_reason = None

@@ -358,9 +358,10 @@ def build_mjcf(scene: SceneConfig, robot: robot_model.RobotParams) -> tuple:
             size = (o.size[0], o.size[1] / 2)
         else:
             size = (o.size[0] / 2, o.size[1] / 2, o.size[2] / 2)
+        # Red: the eye-to-hand detector finds obstacles by colour (config/vision.yaml, red HSV).
         world.append(f'<body name="obstacle_{o.name}" pos="{v(pos)}" euler="0 0 {o.yaw}">'
                      f'<geom name="obstacle_{o.name}" type="{o.shape}" size="{v(size)}" '
-                     f'rgba="0.8 0.4 0.1 1" contype="0" conaffinity="1"/></body>')
+                     f'rgba="0.85 0.1 0.1 1" contype="0" conaffinity="1"/></body>')
     for i, (mx, my, mz, mr) in enumerate(scene.markers):
         world.append(f'<geom name="marker{i}" type="sphere" size="{mr}" pos="{v((mx, my, mz))}" '
                      f'material="marker" contype="0" conaffinity="0"/>')
