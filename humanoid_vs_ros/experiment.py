@@ -51,6 +51,7 @@ REGISTRY = {
     'servo_controller': ('humanoid_vs_ros.nodes.servo_controller', 'participant'),
     'arbiter': ('humanoid_vs_ros.nodes.arbiter', 'participant'),
     'twist_source': ('humanoid_vs_ros.nodes.twist_source', 'participant'),
+    'fault_injector': ('humanoid_vs_ros.nodes.fault_injector', 'participant'),
     'recorder': ('humanoid_vs_ros.ros.bag', 'recorder'),
 }
 ROLES = ('clock_master', 'participant', 'passive', 'recorder')
@@ -89,6 +90,14 @@ class NodeSpec:
     params: dict = field(default_factory=dict)
     required: bool = True
     restart: int = 0
+    remap: dict = field(default_factory=dict)
+
+    def remap_args(self) -> list[str]:
+        """Return the ``-r from:=to`` ROS arguments of the ``remap:`` mapping."""
+        out = []
+        for src, dst in self.remap.items():
+            out += ['-r', f'{src}:={dst}']
+        return out
 
 
 @dataclass
@@ -147,10 +156,16 @@ def load_experiment(path: Path) -> ExperimentSpec:
                 f'(or give "module:" and "role:")')
         if role not in ROLES:
             raise InvalidParameterError(f'node {name!r}: role {role!r} not in {list(ROLES)}')
+        remap = entry.get('remap') or {}
+        if not isinstance(remap, dict) or not all(
+                isinstance(k, str) and isinstance(v, str) and k and v and ':=' not in k + v
+                for k, v in remap.items()):
+            raise InvalidParameterError(f'node {name!r}: remap must map topic names to topic '
+                                        f'names, got {remap!r}')
         nodes.append(NodeSpec(name=name, module=module, role=role,
                               params=dict(entry.get('params') or {}),
                               required=bool(entry.get('required', True)),
-                              restart=int(entry.get('restart', 0))))
+                              restart=int(entry.get('restart', 0)), remap=dict(remap)))
     masters = [n.name for n in nodes if n.role == 'clock_master']
     if len(masters) != 1:
         raise InvalidParameterError(f'{path}: exactly one clock master (clock or sim_bridge) is '
@@ -318,7 +333,7 @@ class Orchestrator:
 
     def _command(self, n: NodeSpec) -> list[str]:
         return [sys.executable, '-m', n.module, '--ros-args', '-r', f'__node:={n.name}',
-                '--params-file', str(self.out / 'params' / f'{n.name}.yaml')]
+                *n.remap_args(), '--params-file', str(self.out / 'params' / f'{n.name}.yaml')]
 
     def _spawn(self, n: NodeSpec) -> None:
         log = open(self.out / 'logs' / f'{n.name}.log', 'ab')
@@ -452,7 +467,8 @@ class Orchestrator:
                     module = _node_module(n)
                     pfile = str(self.out / 'params' / f'{n.name}.yaml')
                     node = module.NODE(context=context, name=n.name,
-                                       cli_args=['--ros-args', '--params-file', pfile])
+                                       cli_args=['--ros-args', *n.remap_args(),
+                                                 '--params-file', pfile])
                     inproc_nodes.append(node)
                     self.executor.add_node(node)
                 else:

@@ -29,7 +29,9 @@ Decisions (the issue gives only magnitudes):
   px (no data, the 16UC1 convention, also invalid in 32FC1) and ``nan_fraction`` become NaN
   (independent pixels); the block grid is drawn per frame;
 * malformed messages (foreign publisher): ``wrong_encoding`` (an image labelled ``bgr16`` ...),
-  ``size_mismatch`` (the data shorter than height * step), ``nan_twist`` (a /cmd_vel with NaN).
+  ``size_mismatch`` (the data shorter than height * step), ``nan_twist`` (a /cmd_vel with NaN),
+  ``extreme_twist`` (a finite but unrealisable /cmd_vel);
+* phantom obstacle: an obstacle point published on /obstacle, in the robot frame.
 """
 
 from dataclasses import dataclass, fields
@@ -241,7 +243,9 @@ class Malformed(Fault):
     A foreign publisher sending malformed messages.
 
     ``what``: ``wrong_encoding`` or ``size_mismatch`` (sensor_msgs/Image on ``topic``) or
-    ``nan_twist`` (geometry_msgs/Twist with NaN on ``topic``, default /cmd_vel).
+    ``nan_twist`` (geometry_msgs/Twist with NaN on ``topic``, default /cmd_vel) or
+    ``extreme_twist`` (a finite Twist of 5 m/s forward and 5 rad/s, far beyond what the walking
+    QP can realise).
     """
 
     what: str = 'nan_twist'
@@ -264,14 +268,34 @@ class Malformed(Fault):
 
 #: malformed message kind -> default topic.
 MALFORMED = {'wrong_encoding': '/camera/front/image_raw',
-             'size_mismatch': '/camera/front/image_raw', 'nan_twist': '/cmd_vel'}
+             'size_mismatch': '/camera/front/image_raw', 'nan_twist': '/cmd_vel',
+             'extreme_twist': '/cmd_vel'}
+
+
+@dataclass(frozen=True)
+class PhantomObstacle(Fault):
+    """
+    An obstacle appearing at ``(x, y)`` in the robot base frame (m, each in [-5, 5]).
+
+    Published as geometry_msgs/PointStamped on ``/obstacle`` (the detector's output) every tick
+    while active: the arbiter sees an obstacle suddenly inside its security distance.
+    """
+
+    x: float = 0.3
+    y: float = 0.0
+
+    def __post_init__(self) -> None:
+        """Validate."""
+        super().__post_init__()
+        _check('x', self.x, -5.0, 5.0, 'm')
+        _check('y', self.y, -5.0, 5.0, 'm')
 
 #: schedule ``type`` -> class.
 FAULT_TYPES: dict[str, type] = {
     'pixel_noise': PixelNoise, 'motion_blur': MotionBlur, 'brightness': Brightness,
     'occlusion': Occlusion, 'total_loss': TotalLoss, 'frame_drop': FrameDrop,
     'frame_delay': FrameDelay, 'wrong_intrinsics': WrongIntrinsics, 'depth_holes': DepthHoles,
-    'malformed': Malformed}
+    'malformed': Malformed, 'phantom_obstacle': PhantomObstacle}
 _KIND_OF = {cls: name for name, cls in FAULT_TYPES.items()}
 #: faults that act on the head-camera image stream, in the order they are applied.
 IMAGE_FAULTS = (Brightness, MotionBlur, PixelNoise, Occlusion, TotalLoss)
@@ -303,7 +327,7 @@ def parse_schedule(entries: Iterable[Mapping[str, Any]] | None) -> tuple[Fault, 
             entry['roi'] = tuple(entry['roi'] or ())
         for key in ('start', 'duration', 'sigma', 'angle', 'offset', 'gain', 'fraction',
                     'probability', 'delay', 'focal_scale', 'dcx', 'dcy', 'hole_fraction',
-                    'nan_fraction'):
+                    'nan_fraction', 'x', 'y'):
             if isinstance(entry.get(key), int) and not isinstance(entry.get(key), bool):
                 entry[key] = float(entry[key])
         try:
