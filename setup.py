@@ -84,6 +84,8 @@ setup(
             'hvs-figures = humanoid_vs_ros.figures:main',
             'hvs-sim-bridge = humanoid_vs_ros.nodes.sim_bridge:main',
             'hvs-walking-generator = humanoid_vs_ros.nodes.walking_generator:main',
+            'hvs-fault-injector = humanoid_vs_ros.nodes.fault_injector:main',
+            'hvs-faults = humanoid_vs_ros.fault_matrix:main',
         ],
     },
 )

@@ -1,0 +1,446 @@
+"""
+``hvs-faults [NAMES...] [--json FILE] [--list] [--out DIR]``: the fault matrix of issue 8.
+
+Each case runs ``hvs-experiment`` (a subprocess, so Ctrl-C, kills and stalls are real signals)
+on the short §5.1 experiment (``s51_ibvs_eye_in_hand_short``: IBVS eye-in-hand + TBG, 4 s) with a
+:mod:`~humanoid_vs_ros.nodes.fault_injector` inserted between the sim bridge and perception (the
+bridge's camera topics remapped to ``*_clean``) and the case's overlay: a fault schedule, node
+parameters, or an action on a process at a sim time (SIGINT to hvs-experiment, SIGKILL of a
+node, SIGSTOP/SIGCONT of the bridge). The baseline ``none`` has the injector but no fault.
+
+Columns (decisions; the issue names them but not their exact meaning):
+
+* survived: hvs-experiment did not crash (exit 0, or 130 for the Ctrl-C case, or 2 with the
+  parameter and range named for the invalid-parameter case), no NaN in any float field of any
+  recorded non-image message (the topic a foreign publisher floods with NaN on purpose is left
+  out: its NaN is the fault, not an output; depth images may hold NaN = no return), the robot
+  did not fall, the bag is readable and its last ``/clock`` reaches the fault time (the end of
+  the run, or the Ctrl-C), and, when perception is lost (an empty ``/vs/task_error``), the first
+  ``/cmd_vel`` at or after the loss is zero and arrives within one control period, and
+  ``/cmd_vel`` stays zero while perception is lost;
+* converged: the run got at least half as far as the fault-free baseline of the same duration:
+  ``||e_T|| / ||e_0|| <= 1 - 0.5 (1 - r_baseline)`` (a 4 s run is far from the 2 % criterion);
+* final error: final position error to the goal from ground truth (m);
+* minimum obstacle distance: from ``/obstacle`` (m), ``-`` when no obstacle was seen.
+"""
+
+import argparse
+import copy
+from dataclasses import dataclass, field
+import json
+import math
+import os
+from pathlib import Path
+import re
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+from humanoid_vs_ros.ros.params import find_config
+import yaml
+
+BASE_EXPERIMENT = 's51_ibvs_eye_in_hand_short'
+#: bridge topic -> clean topic the fault injector reads.
+BRIDGE_REMAP = {'/camera/front/image_raw': '/camera/front/image_raw_clean',
+                '/camera/front/camera_info': '/camera/front/camera_info_clean',
+                '/camera/depth/image_raw': '/camera/depth/image_raw_clean'}
+RUN_TIMEOUT = 900.0
+
+
+@dataclass(frozen=True)
+class Case:
+    """
+    One row of the matrix.
+
+    Fields: ``name``; ``description``; ``faults`` (fault-injector schedule entries, see
+    :func:`humanoid_vs_ros.faults.parse_schedule`); ``params`` (node -> parameter overrides);
+    ``action`` ('' | 'sigint' | 'kill' | 'stall') at sim time ``action_at`` (s) on ``target``
+    (node name); ``restart`` (node -> restarts allowed); ``nan_exempt`` (topics flooded with
+    NaN on purpose); ``duration`` (s); ``expect_invalid`` (the parameter the start-up must name).
+    """
+
+    name: str
+    description: str
+    faults: tuple = ()
+    params: dict = field(default_factory=dict)
+    action: str = ''
+    action_at: float = 0.0
+    target: str = ''
+    restart: dict = field(default_factory=dict)
+    nan_exempt: tuple = ()
+    duration: float = 4.0
+    expect_invalid: str = ''
+
+
+CASES = (
+    Case('none', 'baseline: fault injector in the loop, no fault'),
+    Case('pixel_noise', 'Gaussian pixel noise sigma = 5 grey levels from t = 1 s',
+         faults=({'type': 'pixel_noise', 'sigma': 5.0, 'start': 1.0},)),
+    Case('motion_blur', 'motion blur 9 px horizontal from t = 1 s',
+         faults=({'type': 'motion_blur', 'length': 9, 'angle': 0.0, 'start': 1.0},)),
+    Case('brightness', 'brightness step +60 grey levels, t = 1 to 2.5 s',
+         faults=({'type': 'brightness', 'offset': 60.0, 'start': 1.0, 'duration': 1.5},)),
+    Case('frame_drop', '30 % random frame drops from t = 0.5 s',
+         faults=({'type': 'frame_drop', 'probability': 0.3, 'start': 0.5},)),
+    Case('frame_delay', 'frames delayed by 200 ms from t = 0.5 s',
+         faults=({'type': 'frame_delay', 'delay': 0.2, 'start': 0.5},)),
+    Case('occlusion', '50 % of the image occluded for 2 s from t = 1 s',
+         faults=({'type': 'occlusion', 'fraction': 0.5, 'start': 1.0, 'duration': 2.0},)),
+    Case('target_loss', 'total loss of the target for 3 s (t = 0.5 to 3.5 s), then recovery',
+         faults=({'type': 'total_loss', 'start': 0.5, 'duration': 3.0},)),
+    Case('wrong_intrinsics', 'CameraInfo focal +10 %, principal point (+20, -20) px',
+         faults=({'type': 'wrong_intrinsics', 'focal_scale': 1.1, 'dcx': 20.0, 'dcy': -20.0},)),
+    Case('depth_holes', 'depth: 20 % zero blocks and 5 % NaN pixels',
+         faults=({'type': 'depth_holes', 'hole_fraction': 0.2, 'nan_fraction': 0.05},)),
+    Case('malformed_image', 'foreign images: wrong encoding (t = 1-1.5 s), size mismatch '
+         '(t = 1.5-2 s)',
+         faults=({'type': 'malformed', 'what': 'wrong_encoding', 'start': 1.0, 'duration': 0.5},
+                 {'type': 'malformed', 'what': 'size_mismatch', 'start': 1.5,
+                  'duration': 0.5})),
+    Case('nan_twist', 'foreign publisher: NaN /cmd_vel every tick, t = 1 to 2 s',
+         faults=({'type': 'malformed', 'what': 'nan_twist', 'start': 1.0, 'duration': 1.0},),
+         nan_exempt=('/cmd_vel',)),
+    Case('extreme_reference', 'foreign /cmd_vel 5 m/s, 5 rad/s (infeasible for the walking QP), '
+         't = 1 to 2 s',
+         faults=({'type': 'malformed', 'what': 'extreme_twist', 'start': 1.0, 'duration': 1.0},)),
+    Case('obstacle_inside_ds', 'an obstacle appears 0.3 m ahead (d_s = 0.5 m) at t = 1 s',
+         faults=({'type': 'phantom_obstacle', 'x': 0.3, 'y': 0.0, 'start': 1.0},),
+         params={'arbiter': {'obstacle_mode': 'smooth', 'security_distance': 0.5}}),
+    Case('node_killed', 'servo_controller SIGKILLed at t = 1.5 s, restarted once',
+         action='kill', action_at=1.5, target='servo_controller',
+         restart={'servo_controller': 1}),
+    Case('bridge_stall', 'sim bridge SIGSTOPped for 3 s wall at t = 1.5 s, then SIGCONT',
+         action='stall', action_at=1.5, target='sim_bridge'),
+    Case('ctrl_c', 'SIGINT to hvs-experiment at t = 2 s', action='sigint', action_at=2.0),
+    Case('invalid_param', 'arbiter tbg_duration = -1 s (invalid YAML parameter)',
+         params={'arbiter': {'tbg_duration': -1.0}}, expect_invalid='tbg_duration'),
+)
+CASES_BY_NAME = {c.name: c for c in CASES}
+
+
+def build_experiment(case: Case, seed: int = 0, base: str = BASE_EXPERIMENT) -> dict:
+    """Return the experiment dict of ``case``: the base, the injector and the overlay."""
+    path = find_config(f'experiments/{base}.yaml')
+    exp = copy.deepcopy(yaml.safe_load(path.read_text(encoding='utf-8')))
+    exp['experiment']['duration'] = case.duration
+    exp['experiment']['description'] = f'hvs-faults {case.name}: {case.description}'
+    nodes = exp['nodes']
+    nodes['sim_bridge']['remap'] = dict(BRIDGE_REMAP)
+    nodes['fault_injector'] = {'params': {
+        'faults': yaml.safe_dump([dict(f) for f in case.faults], default_flow_style=True,
+                                 width=10000).strip(),
+        'seed': seed}}
+    tracker = nodes.setdefault('tracker', {}).setdefault('params', {})
+    tracker['upstream'] = ['fault_injector']
+    tracker['ready_timeout'] = 1.0
+    for node, values in case.params.items():
+        nodes.setdefault(node, {}).setdefault('params', {}).update(values)
+    for node, n in case.restart.items():
+        nodes[node]['restart'] = n
+    return exp
+
+
+def _float_fields(msg, prefix: str = ''):
+    """Yield (field path, value) of every float in a deserialised rosbags message."""
+    if isinstance(msg, float):
+        yield prefix, msg
+        return
+    if isinstance(msg, (str, bytes, int, bool)) or msg is None:
+        return
+    if hasattr(msg, 'dtype'):  # numpy array
+        if msg.dtype.kind == 'f':
+            for i, v in enumerate(msg.ravel().tolist()):
+                yield f'{prefix}[{i}]', v
+        return
+    if isinstance(msg, (list, tuple)):
+        for i, v in enumerate(msg):
+            yield from _float_fields(v, f'{prefix}[{i}]')
+        return
+    for name in getattr(msg, '__dataclass_fields__', {}):
+        yield from _float_fields(getattr(msg, name), f'{prefix}.{name}' if prefix else name)
+
+
+def scan_bag(bag: Path) -> dict:
+    """
+    Read every message of a bag once (rosbags): NaN fields, /clock end, task and command times.
+
+    Returns ``{'nan': {topic: first bad field}, 'last_clock': s, 'task': [(t_bag, empty)],
+    'cmd': [(t_bag, (vx, vy, wz))], 'messages': n}``; bag times in s. Raises on an unreadable bag.
+    """
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import get_typestore, Stores
+    out = {'nan': {}, 'last_clock': None, 'task': [], 'cmd': [], 'messages': 0}
+    with AnyReader([Path(bag)], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        for conn, t_bag, raw in reader.messages():
+            out['messages'] += 1
+            if conn.msgtype.endswith('/Image'):
+                continue
+            msg = reader.deserialize(raw, conn.msgtype)
+            if conn.topic not in out['nan']:
+                for path, v in _float_fields(msg):
+                    if not math.isfinite(v):
+                        out['nan'][conn.topic] = path
+                        break
+            if conn.topic == '/clock':
+                out['last_clock'] = msg.clock.sec + 1e-9 * msg.clock.nanosec
+            elif conn.topic == '/vs/task_error':
+                out['task'].append((t_bag * 1e-9, len(msg.data) == 0))
+            elif conn.topic == '/cmd_vel':
+                out['cmd'].append((t_bag * 1e-9, (msg.linear.x, msg.linear.y, msg.angular.z)))
+    return out
+
+
+def loss_response(scan: dict, tick: float) -> dict:
+    """
+    Return how /cmd_vel answered perception losses (empty task errors) in a scanned bag.
+
+    ``losses``: number of loss episodes; ``worst_delay_s``: the largest time from a loss to the
+    first zero /cmd_vel at or after it; ``moved_while_lost``: a non-zero /cmd_vel while lost
+    (after that first zero); ``resumed``: a non-empty task error and a non-zero /cmd_vel after
+    the last loss ended.
+    """
+    episodes = []
+    start = None
+    for t, empty in scan['task']:
+        if empty and start is None:
+            start = t
+        elif not empty and start is not None:
+            episodes.append((start, t))
+            start = None
+    if start is not None:
+        episodes.append((start, math.inf))
+    cmd = scan['cmd']
+    worst, moved = 0.0, False
+    for a, b in episodes:
+        after = [(t, v) for t, v in cmd if t >= a - 1e-9]
+        first_zero = next((t for t, v in after if not any(v)), None)
+        if first_zero is None:
+            worst = math.inf
+            continue
+        worst = max(worst, first_zero - a)
+        moved = moved or any(any(v) and math.isfinite(sum(v)) for t, v in after
+                             if first_zero < t < b - 1e-9 - tick)
+    resumed = None
+    if episodes and episodes[-1][1] < math.inf:
+        end = episodes[-1][1]
+        resumed = any(any(v) for t, v in cmd if t > end)
+    return {'losses': len(episodes), 'worst_delay_s': worst if episodes else None,
+            'moved_while_lost': moved, 'resumed': resumed,
+            'within_one_period': (worst <= tick + 1e-6) if episodes else None}
+
+
+class _Runner:
+    """One hvs-experiment subprocess with its output watcher and action."""
+
+    def __init__(self, case: Case, exp_path: Path, out: Path) -> None:
+        self.case, self.out = case, out
+        self.t_sim = 0.0
+        self.lines: list[str] = []
+        self.action_done_at: float | None = None
+        self.proc = subprocess.Popen(
+            [sys.executable, '-m', 'humanoid_vs_ros.experiment', str(exp_path), '--out',
+             str(out)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+            start_new_session=True)
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def _read(self) -> None:
+        for line in self.proc.stdout:
+            self.lines.append(line.rstrip())
+            m = re.search(r't_sim=\s*([0-9.]+)', line)
+            if m:
+                self.t_sim = float(m.group(1))
+
+    def _pid(self, node: str) -> int | None:
+        try:
+            return json.loads((self.out / 'graph.json').read_text())['pids'].get(node)
+        except (OSError, ValueError, KeyError):
+            return None
+
+    def wait(self) -> int:
+        wall0 = time.monotonic()
+        c = self.case
+        while self.proc.poll() is None:
+            time.sleep(0.05)
+            if c.action and self.action_done_at is None and self.t_sim >= c.action_at:
+                self.action_done_at = self.t_sim
+                if c.action == 'sigint':
+                    self.proc.send_signal(signal.SIGINT)
+                elif c.action in ('kill', 'stall'):
+                    pid = self._pid(c.target)
+                    if pid is not None and c.action == 'kill':
+                        os.kill(pid, signal.SIGKILL)
+                    elif pid is not None:
+                        os.kill(pid, signal.SIGSTOP)
+                        time.sleep(3.0)
+                        os.kill(pid, signal.SIGCONT)
+            if time.monotonic() - wall0 > RUN_TIMEOUT:
+                os.killpg(self.proc.pid, signal.SIGKILL)
+                self.lines.append('hvs-faults: run timed out, killed')
+        self._reader.join(timeout=5.0)
+        return self.proc.returncode
+
+
+def run_case(case: Case, out_root: Path, baseline_ratio: float | None = None,
+             seed: int = 0) -> dict:
+    """Run one case into ``out_root/<name>`` and return its table row (see module doc)."""
+    out = Path(out_root) / case.name
+    out.mkdir(parents=True, exist_ok=True)
+    exp_path = out / 'experiment.yaml'
+    exp = build_experiment(case, seed)
+    exp_path.write_text(yaml.safe_dump(exp, sort_keys=False))
+    run_dir = out / 'run'
+    if run_dir.exists():
+        import shutil
+        shutil.rmtree(run_dir)
+    wall0 = time.monotonic()
+    runner = _Runner(case, exp_path, run_dir)
+    rc = runner.wait()
+    row = {'fault': case.name, 'description': case.description, 'exit_code': rc,
+           'survived': False, 'converged': None, 'final_error_m': None,
+           'min_obstacle_distance_m': None, 'notes': '',
+           'wall_time_s': round(time.monotonic() - wall0, 1), 'out': str(run_dir)}
+    notes = []
+    text = '\n'.join(runner.lines)
+    if case.expect_invalid:
+        named = case.expect_invalid in text and 'valid range' in text
+        row['survived'] = rc == 2 and named and not (run_dir / 'bag').exists()
+        line = next((ln for ln in runner.lines if case.expect_invalid in ln), '')
+        row['notes'] = f'exit {rc}: {line.strip()[:150]}'
+        return row
+    expected_rc = 130 if case.action == 'sigint' else 0
+    ok = rc == expected_rc
+    if not ok:
+        notes.append(f'exit code {rc} (expected {expected_rc})')
+    metrics = {}
+    try:
+        metrics = json.loads((run_dir / 'metrics.json').read_text())
+    except (OSError, ValueError) as exc:
+        ok = False
+        notes.append(f'no metrics.json ({exc})')
+    tick = float(exp['experiment']['tick_period'])
+    try:
+        scan = scan_bag(run_dir / 'bag')
+    except Exception as exc:  # noqa: B902 - an unreadable bag is a result, not a crash
+        scan = None
+        ok = False
+        notes.append(f'bag unreadable: {exc!r}')
+    if scan is not None:
+        nan = {k: v for k, v in scan['nan'].items() if k not in case.nan_exempt}
+        if nan:
+            ok = False
+            notes.append(f'NaN on {sorted(nan)}')
+        t_fault = runner.action_done_at if case.action == 'sigint' else case.duration
+        end = scan['last_clock']
+        if end is None or end < (t_fault or 0.0) - 2 * tick - 0.15:
+            ok = False
+            notes.append(f'bag ends at t={end} s before the fault/end t={t_fault} s')
+        elif case.action == 'sigint':
+            notes.append(f'SIGINT at t~{t_fault:.2f} s, bag to t={end:.2f} s '
+                         f'({scan["messages"]} msgs)')
+        resp = loss_response(scan, tick)
+        row['perception_loss'] = resp
+        if resp['losses']:
+            if not resp['within_one_period'] or resp['moved_while_lost']:
+                ok = False
+            notes.append(f'{resp["losses"]} loss(es): zero /cmd_vel after '
+                         f'{1e3 * resp["worst_delay_s"]:.0f} ms'
+                         + (', moved while lost' if resp['moved_while_lost'] else '')
+                         + ('' if resp['resumed'] is None else
+                            ', resumed' if resp['resumed'] else ', did not resume'))
+    if metrics.get('fell'):
+        ok = False
+        notes.append('robot fell')
+    if metrics.get('node_failures'):
+        notes.append('died: ' + ', '.join(f'{f["node"]} ({f["reason"]})'
+                                          for f in metrics['node_failures']))
+    if metrics.get('restarts'):
+        notes.append(f'restarts {metrics["restarts"]}')
+    e0, e1 = metrics.get('task_error_initial'), metrics.get('task_error_final')
+    row['task_error_ratio'] = (e1 / e0) if (e0 and e1 is not None) else None
+    if row['task_error_ratio'] is not None and baseline_ratio is not None:
+        row['converged'] = row['task_error_ratio'] <= 1.0 - 0.5 * (1.0 - baseline_ratio)
+    elif case.action == 'sigint':
+        row['converged'] = None
+    elif e1 is None and e0 is not None:
+        row['converged'] = False
+        notes.append('no task error at the end (target lost)')
+    row['final_error_m'] = metrics.get('final_position_error_m')
+    row['min_obstacle_distance_m'] = metrics.get('min_obstacle_distance_m')
+    row['fell'] = metrics.get('fell')
+    row['survived'] = ok
+    row['notes'] = '; '.join(notes)
+    return row
+
+
+def _fmt(v, digits: int = 3) -> str:
+    if v is None:
+        return '-'
+    if isinstance(v, bool):
+        return 'yes' if v else 'no'
+    if isinstance(v, float):
+        return f'{v:.{digits}f}'
+    return str(v)
+
+
+def table(rows: list[dict]) -> str:
+    """Return the Markdown table of ``rows``."""
+    lines = ['| fault | survived | converged | final error (m) | min obstacle dist. (m) | notes |',
+             '|---|---|---|---|---|---|']
+    for r in rows:
+        lines.append(f'| {r["fault"]} | {_fmt(r["survived"])} | {_fmt(r["converged"])} | '
+                     f'{_fmt(r["final_error_m"])} | {_fmt(r["min_obstacle_distance_m"])} | '
+                     f'{r["notes"] or r["description"]} |')
+    return '\n'.join(lines)
+
+
+def run_matrix(names: list[str], out_root: Path, seed: int = 0, say=print) -> list[dict]:
+    """Run the named cases (the baseline first when a ratio is needed); return the rows."""
+    cases = [CASES_BY_NAME[n] for n in names]
+    rows = []
+    baseline = None
+    if any(c.name != 'none' and not c.expect_invalid for c in cases):
+        base_row = run_case(CASES_BY_NAME['none'], out_root, None, seed)
+        baseline = base_row.get('task_error_ratio')
+        base_row['converged'] = True if baseline is not None else None
+        say(f'[hvs-faults] none: survived={base_row["survived"]} ratio={baseline}')
+        if 'none' in names:
+            rows.append(base_row)
+    for c in cases:
+        if c.name == 'none' and rows:
+            continue
+        row = run_case(c, out_root, baseline, seed)
+        say(f'[hvs-faults] {c.name}: survived={row["survived"]} converged={row["converged"]} '
+            f'({row["wall_time_s"]} s) {row["notes"]}')
+        rows.append(row)
+    return rows
+
+
+def main(argv=None) -> int:
+    """Console script ``hvs-faults``; exit 0 if every case survived, 1 otherwise."""
+    parser = argparse.ArgumentParser(prog='hvs-faults', description=__doc__.split('\n')[1])
+    parser.add_argument('names', nargs='*', help='cases to run (default: all)')
+    parser.add_argument('--json', help='write the rows to this JSON file')
+    parser.add_argument('--list', action='store_true', help='list the cases and exit')
+    parser.add_argument('--out', default=None, help='output directory (default runs/faults_*)')
+    parser.add_argument('--seed', type=int, default=0, help='seed of the random faults')
+    args = parser.parse_args(argv)
+    if args.list:
+        for c in CASES:
+            print(f'{c.name:20s} {c.description}')
+        return 0
+    unknown = [n for n in args.names if n not in CASES_BY_NAME]
+    if unknown:
+        parser.error(f'unknown case(s) {unknown}; known: {list(CASES_BY_NAME)}')
+    out = Path(args.out or f'runs/faults_{time.strftime("%Y%m%d_%H%M%S")}')
+    rows = run_matrix(args.names or [c.name for c in CASES], out, args.seed)
+    print(table(rows))
+    if args.json:
+        Path(args.json).write_text(json.dumps(rows, indent=1, default=str))
+    return 0 if all(r['survived'] for r in rows) else 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())
