@@ -290,6 +290,7 @@ class PhantomObstacle(Fault):
         _check('x', self.x, -5.0, 5.0, 'm')
         _check('y', self.y, -5.0, 5.0, 'm')
 
+
 #: schedule ``type`` -> class.
 FAULT_TYPES: dict[str, type] = {
     'pixel_noise': PixelNoise, 'motion_blur': MotionBlur, 'brightness': Brightness,

@@ -140,3 +140,37 @@ def test_schedule_parsing_names_bad_entries():
         F.parse_schedule([{'type': 'frame_drop', 'probability': 1.5}])
     with pytest.raises(InvalidParameterError, match='what'):
         F.Malformed(what='garbage')
+
+
+def test_phantom_obstacle_and_extreme_twist_parameters():
+    """Phantom obstacle coordinates are range-checked; extreme_twist targets /cmd_vel."""
+    s = F.parse_schedule([{'type': 'phantom_obstacle', 'x': 0, 'y': 0.1},
+                          {'type': 'malformed', 'what': 'extreme_twist'}])
+    assert s[0].x == 0.0 and s[1].topic_name() == '/cmd_vel'
+    with pytest.raises(InvalidParameterError, match=r"'x'.*\[-5, 5\] m"):
+        F.PhantomObstacle(x=6.0)
+
+
+def test_matrix_experiment_remaps_the_bridge_through_the_injector(tmp_path):
+    """The overlay's remap: reaches the bridge's ROS arguments; the injector reads *_clean."""
+    import yaml
+    from humanoid_vs_ros import experiment, fault_matrix
+    from humanoid_vs_ros.nodes.fault_injector import load_schedule
+    case = fault_matrix.CASES_BY_NAME['malformed_image']
+    path = tmp_path / 'e.yaml'
+    path.write_text(yaml.safe_dump(fault_matrix.build_experiment(case)))
+    spec = experiment.load_experiment(path)
+    nodes = {n.name: n for n in spec.nodes}
+    args = nodes['sim_bridge'].remap_args()
+    assert args[0::2] == ['-r'] * len(fault_matrix.BRIDGE_REMAP)
+    assert set(args[1::2]) == {f'{a}:={b}' for a, b in fault_matrix.BRIDGE_REMAP.items()}
+    assert '/camera/front/image_raw:=/camera/front/image_raw_clean' in args
+    sched = load_schedule(nodes['fault_injector'].params['faults'])
+    assert [f.what for f in sched] == ['wrong_encoding', 'size_mismatch']
+    assert nodes['tracker'].params['upstream'] == ['fault_injector']
+    bad = tmp_path / 'bad.yaml'
+    data = fault_matrix.build_experiment(case)
+    data['nodes']['sim_bridge']['remap'] = {'/a': 3}
+    bad.write_text(yaml.safe_dump(data))
+    with pytest.raises(InvalidParameterError, match='remap'):
+        experiment.load_experiment(bad)

@@ -51,7 +51,7 @@ def test_target_loss_stops_the_robot_and_recovers(loss_run):
 
 
 def test_nan_twist_from_a_foreign_publisher(loss_run):
-    """NaN /cmd_vel reached the bag, yet the walking outputs stay finite and nobody fell."""
+    """A NaN /cmd_vel reached the bag, yet the walking outputs stay finite and nobody fell."""
     row, run = loss_run
     rec = load_bag(run / 'bag')
     cmd = rec.get('/cmd_vel')

@@ -1,6 +1,8 @@
 """
-Fault injector node (hvs-fault-injector, issue 8): corrupts the sensor stream between the
-sim bridge and perception, and plays a foreign publisher of malformed messages.
+Fault injector node (hvs-fault-injector, issue 8): corrupts the bridge's sensor streams.
+
+It sits between the sim bridge and perception, and plays a foreign publisher of malformed
+messages.
 
 The experiment remaps the bridge's ``/camera/front/image_raw``, ``/camera/front/camera_info``
 and ``/camera/depth/image_raw`` to ``*_clean`` (``remap:`` key of the experiment YAML); this
