@@ -21,7 +21,10 @@ Columns (decisions; the issue names them but not their exact meaning):
 * converged: the run got at least half as far as the fault-free baseline of the same duration:
   ``||e_T|| / ||e_0|| <= 1 - 0.5 (1 - r_baseline)`` (a 4 s run is far from the 2 % criterion);
 * final error: final position error to the goal from ground truth (m);
-* minimum obstacle distance: from ``/obstacle`` (m), ``-`` when no obstacle was seen.
+* minimum obstacle distance: the smallest ``|(x, y)|`` of ``/obstacle`` (robot frame, the
+  perceived obstacle; m), else the metrics' ground-truth value, ``-`` when there was none;
+* notes: perception losses (an empty task error) and how fast /cmd_vel went to zero, arbiter
+  laws other than the visual ones, WPG statuses other than ok, node deaths and restarts.
 """
 
 import argparse
@@ -167,11 +170,14 @@ def scan_bag(bag: Path) -> dict:
     Read every message of a bag once (rosbags): NaN fields, /clock end, task and command times.
 
     Returns ``{'nan': {topic: first bad field}, 'last_clock': s, 'task': [(t_bag, empty)],
-    'cmd': [(t_bag, (vx, vy, wz))], 'messages': n}``; bag times in s. Raises on an unreadable bag.
+    'cmd': [(t_bag, (vx, vy, wz))], 'messages': n, 'obstacle_min': m (robot frame, from
+    /obstacle), 'laws': {arbiter law: count}, 'wpg': {WPG status: count}}``; bag times in s.
+    Raises on an unreadable bag.
     """
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import get_typestore, Stores
-    out = {'nan': {}, 'last_clock': None, 'task': [], 'cmd': [], 'messages': 0}
+    out = {'nan': {}, 'last_clock': None, 'task': [], 'cmd': [], 'messages': 0,
+           'obstacle_min': None, 'laws': {}, 'wpg': {}}
     with AnyReader([Path(bag)], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
         for conn, t_bag, raw in reader.messages():
             out['messages'] += 1
@@ -189,6 +195,15 @@ def scan_bag(bag: Path) -> dict:
                 out['task'].append((t_bag * 1e-9, len(msg.data) == 0))
             elif conn.topic == '/cmd_vel':
                 out['cmd'].append((t_bag * 1e-9, (msg.linear.x, msg.linear.y, msg.angular.z)))
+            elif conn.topic == '/obstacle':
+                d = math.hypot(msg.point.x, msg.point.y)
+                if math.isfinite(d):
+                    out['obstacle_min'] = min(d, out['obstacle_min'] or math.inf)
+            elif conn.topic in ('/vs/arbiter_status', '/wpg/status'):
+                key = 'laws' if conn.topic == '/vs/arbiter_status' else 'wpg'
+                value = {kv.key: kv.value for kv in msg.values}.get(
+                    'law' if key == 'laws' else 'status', '?')
+                out[key][value] = out[key].get(value, 0) + 1
     return out
 
 
@@ -350,6 +365,12 @@ def run_case(case: Case, out_root: Path, baseline_ratio: float | None = None,
                          + (', moved while lost' if resp['moved_while_lost'] else '')
                          + ('' if resp['resumed'] is None else
                             ', resumed' if resp['resumed'] else ', did not resume'))
+        laws = {k: v for k, v in scan['laws'].items() if k not in ('visual', 'stopped', 'tbg')}
+        if laws:
+            notes.append(f'arbiter laws {laws} (of {sum(scan["laws"].values())} ticks)')
+        wpg = {k: v for k, v in scan['wpg'].items() if k != 'ok'}
+        if wpg:
+            notes.append(f'WPG status {wpg} (of {sum(scan["wpg"].values())})')
     if metrics.get('fell'):
         ok = False
         notes.append('robot fell')
@@ -360,15 +381,17 @@ def run_case(case: Case, out_root: Path, baseline_ratio: float | None = None,
         notes.append(f'restarts {metrics["restarts"]}')
     e0, e1 = metrics.get('task_error_initial'), metrics.get('task_error_final')
     row['task_error_ratio'] = (e1 / e0) if (e0 and e1 is not None) else None
-    if row['task_error_ratio'] is not None and baseline_ratio is not None:
-        row['converged'] = row['task_error_ratio'] <= 1.0 - 0.5 * (1.0 - baseline_ratio)
-    elif case.action == 'sigint':
+    if case.action == 'sigint':
         row['converged'] = None
+    elif row['task_error_ratio'] is not None and baseline_ratio is not None:
+        row['converged'] = row['task_error_ratio'] <= 1.0 - 0.5 * (1.0 - baseline_ratio)
     elif e1 is None and e0 is not None:
         row['converged'] = False
         notes.append('no task error at the end (target lost)')
     row['final_error_m'] = metrics.get('final_position_error_m')
-    row['min_obstacle_distance_m'] = metrics.get('min_obstacle_distance_m')
+    row['min_obstacle_distance_m'] = (scan or {}).get('obstacle_min')
+    if row['min_obstacle_distance_m'] is None:
+        row['min_obstacle_distance_m'] = metrics.get('min_obstacle_distance_m')
     row['fell'] = metrics.get('fell')
     row['survived'] = ok
     row['notes'] = '; '.join(notes)
