@@ -61,7 +61,8 @@ class Case:
     :func:`humanoid_vs_ros.faults.parse_schedule`); ``params`` (node -> parameter overrides);
     ``action`` ('' | 'sigint' | 'kill' | 'stall') at sim time ``action_at`` (s) on ``target``
     (node name); ``restart`` (node -> restarts allowed); ``nan_exempt`` (topics flooded with
-    NaN on purpose); ``duration`` (s); ``expect_invalid`` (the parameter the start-up must name).
+    NaN on purpose); ``duration`` (s); ``expect_invalid`` (the parameter the start-up must name);
+    ``remap`` (node -> extra topic remappings).
     """
 
     name: str
@@ -75,6 +76,7 @@ class Case:
     nan_exempt: tuple = ()
     duration: float = 4.0
     expect_invalid: str = ''
+    remap: dict = field(default_factory=dict)
 
 
 CASES = (
@@ -105,9 +107,11 @@ CASES = (
     Case('nan_twist', 'foreign publisher: NaN /cmd_vel every tick, t = 1 to 2 s',
          faults=({'type': 'malformed', 'what': 'nan_twist', 'start': 1.0, 'duration': 1.0},),
          nan_exempt=('/cmd_vel',)),
-    Case('extreme_reference', 'foreign /cmd_vel 5 m/s, 5 rad/s (infeasible for the walking QP), '
-         't = 1 to 2 s',
-         faults=({'type': 'malformed', 'what': 'extreme_twist', 'start': 1.0, 'duration': 1.0},)),
+    Case('extreme_reference', 'only a foreign /cmd_vel of 5 m/s, 5 rad/s (infeasible for the '
+         'walking QP) reaches the walking generator, t = 1 to 2 s (the arbiter is remapped away)',
+         faults=({'type': 'malformed', 'what': 'extreme_twist', 'start': 1.0, 'duration': 1.0},),
+         remap={'arbiter': {'/cmd_vel': '/arbiter/cmd_vel_unused'}},
+         params={'walking_generator': {'ready_timeout': 0.005}}),  # no same-tick /cmd_vel
     Case('obstacle_inside_ds', 'an obstacle appears 0.3 m ahead (d_s = 0.5 m) at t = 1 s',
          faults=({'type': 'phantom_obstacle', 'x': 0.3, 'y': 0.0, 'start': 1.0},),
          params={'arbiter': {'obstacle_mode': 'smooth', 'security_distance': 0.5}}),
@@ -142,6 +146,8 @@ def build_experiment(case: Case, seed: int = 0, base: str = BASE_EXPERIMENT) -> 
         nodes.setdefault(node, {}).setdefault('params', {}).update(values)
     for node, n in case.restart.items():
         nodes[node]['restart'] = n
+    for node, remap in case.remap.items():
+        nodes[node].setdefault('remap', {}).update(remap)
     return exp
 
 
