@@ -62,7 +62,8 @@ class Case:
     ``action`` ('' | 'sigint' | 'kill' | 'stall') at sim time ``action_at`` (s) on ``target``
     (node name); ``restart`` (node -> restarts allowed); ``nan_exempt`` (topics flooded with
     NaN on purpose); ``duration`` (s); ``expect_invalid`` (the parameter the start-up must name);
-    ``remap`` (node -> extra topic remappings).
+    ``remap`` (node -> extra topic remappings); ``cmd_topic`` (the arbiter's command topic, on
+    which the zero-on-loss check is made).
     """
 
     name: str
@@ -77,6 +78,7 @@ class Case:
     duration: float = 4.0
     expect_invalid: str = ''
     remap: dict = field(default_factory=dict)
+    cmd_topic: str = '/cmd_vel'
 
 
 CASES = (
@@ -111,7 +113,8 @@ CASES = (
          'walking QP) reaches the walking generator, t = 1 to 2 s (the arbiter is remapped away)',
          faults=({'type': 'malformed', 'what': 'extreme_twist', 'start': 1.0, 'duration': 1.0},),
          remap={'arbiter': {'/cmd_vel': '/arbiter/cmd_vel_unused'}},
-         params={'walking_generator': {'ready_timeout': 0.005}}),  # no same-tick /cmd_vel
+         params={'walking_generator': {'ready_timeout': 0.005}},  # no same-tick /cmd_vel
+         cmd_topic='/arbiter/cmd_vel_unused'),
     Case('obstacle_inside_ds', 'an obstacle appears 0.3 m ahead (d_s = 0.5 m) at t = 1 s',
          faults=({'type': 'phantom_obstacle', 'x': 0.3, 'y': 0.0, 'start': 1.0},),
          params={'arbiter': {'obstacle_mode': 'smooth', 'security_distance': 0.5}}),
@@ -148,6 +151,9 @@ def build_experiment(case: Case, seed: int = 0, base: str = BASE_EXPERIMENT) -> 
         nodes[node]['restart'] = n
     for node, remap in case.remap.items():
         nodes[node].setdefault('remap', {}).update(remap)
+    if case.cmd_topic != '/cmd_vel':
+        exp['experiment'].setdefault('record', []).append(
+            f'{case.cmd_topic}:geometry_msgs/msg/Twist')
     return exp
 
 
@@ -171,13 +177,13 @@ def _float_fields(msg, prefix: str = ''):
         yield from _float_fields(getattr(msg, name), f'{prefix}.{name}' if prefix else name)
 
 
-def scan_bag(bag: Path) -> dict:
+def scan_bag(bag: Path, cmd_topic: str = '/cmd_vel') -> dict:
     """
     Read every message of a bag once (rosbags): NaN fields, /clock end, task and command times.
 
     Returns ``{'nan': {topic: first bad field}, 'last_clock': s, 'task': [(t_bag, empty)],
-    'cmd': [(t_bag, (vx, vy, wz))], 'messages': n, 'obstacle_min': m (robot frame, from
-    /obstacle), 'laws': {arbiter law: count}, 'wpg': {WPG status: count}}``; bag times in s.
+    'cmd': [(t_bag, (vx, vy, wz))] of cmd_topic, 'messages': n, 'obstacle_min': m (robot frame,
+    from /obstacle), 'laws': {arbiter law: count}, 'wpg': {WPG status: count}}``; bag times in s.
     Raises on an unreadable bag.
     """
     from rosbags.highlevel import AnyReader
@@ -199,7 +205,7 @@ def scan_bag(bag: Path) -> dict:
                 out['last_clock'] = msg.clock.sec + 1e-9 * msg.clock.nanosec
             elif conn.topic == '/vs/task_error':
                 out['task'].append((t_bag * 1e-9, len(msg.data) == 0))
-            elif conn.topic == '/cmd_vel':
+            elif conn.topic == cmd_topic:
                 out['cmd'].append((t_bag * 1e-9, (msg.linear.x, msg.linear.y, msg.angular.z)))
             elif conn.topic == '/obstacle':
                 d = math.hypot(msg.point.x, msg.point.y)
@@ -343,7 +349,7 @@ def run_case(case: Case, out_root: Path, baseline_ratio: float | None = None,
         notes.append(f'no metrics.json ({exc})')
     tick = float(exp['experiment']['tick_period'])
     try:
-        scan = scan_bag(run_dir / 'bag')
+        scan = scan_bag(run_dir / 'bag', case.cmd_topic)
     except Exception as exc:  # noqa: B902 - an unreadable bag is a result, not a crash
         scan = None
         ok = False
