@@ -12,8 +12,9 @@
 # 1.55 m from the poster plane, the paper's reference distance (§5.2.2).
 #
 # Tuning decisions (measured with the full run, lockstep, deterministic):
-# * L_hat = I (eq. (12), the paper's choice): final position error 0.067 m, yaw 0.003 rad, no
-#   fall, ||e|| 0.44 -> 0.053 (12 %). The exact L at the goal (servo_controller.
+# * L_hat = I (eq. (12), the paper's choice): final position error 0.11 m, yaw 0.011 rad, no
+#   fall, ||e|| 0.44 -> 0.079 (18 %) with the current WPG (0.067 m with the previous one).
+#   The exact L at the goal (servo_controller.
 #   ibvs_interaction: at_goal) was not better (0.09 m in an earlier run), so (12) is kept, as in
 #   the paper. The residual is lateral: the image error of a
 #   sideways offset is largely cancelled by the yaw error early on (e_v,x ~ t_x/d + sin(theta)),
@@ -30,7 +31,7 @@ experiment:
   tick_period: 0.01          # = WPG control period [s]
   duration: 4.0              # a few seconds of sim time (tests, hvs-bench loop) [s]
   wall_timeout: 3600.0       # [s]
-  ack_timeout: 2.0           # a 640 x 480 render + tracker re-init can take > 0.1 s on 2 busy cores [s]
+  ack_timeout: 5.0           # the tracker's first frame takes up to ~1.5 s on 2 busy cores; a skipped ack breaks determinism [s]
   convergence_ratio: 0.02    # [-]
   convergence_hold: 0.0      # run to the end (the 2 % time is computed from the bag) [s]
   record:
@@ -60,7 +61,7 @@ nodes:
       scene: poster
       start_pose: [0.0, -0.3, 0.17]      # must equal the bridge's
       upstream: [arbiter]                # same-tick /cmd_vel (deterministic lockstep)
-      ready_timeout: 1.0                 # [s]
+      ready_timeout: 5.0                 # the tracker's first frame (target set-up) can take > 1 s on a loaded machine [s]
   tracker:
     params:
       configuration: eye_in_hand
@@ -71,7 +72,9 @@ nodes:
       ibvs_interaction: identity         # eq. (12)
       d_target: 1.55                     # camera-poster distance at the goal [m]
       upstream: [tracker]                # same-tick pipeline: the homography of the image of t_k at t_k
-      ready_timeout: 1.0                 # wait for the tracker's ack (a re-init takes up to ~0.1 s): determinism [s]
+      ready_timeout: 5.0                 # wait for the tracker's ack: determinism. The tracker's first frame (target
+                                         # set-up + first match) takes 0.4 s on the idle machine but 1.5 s under heavy
+                                         # load; a timeout would make two runs differ [s]
   arbiter:
     params:
       configuration: eye_in_hand
@@ -83,4 +86,4 @@ nodes:
       max_linear: 0.1                    # NAO's forward walking capability (WPG: 0.08 m per 0.7 s step, x 0.9) [m/s]
       max_angular: 0.5                   # [rad/s]
       upstream: [servo_controller]
-      ready_timeout: 1.0                 # wait for the servo's ack: determinism [s]
+      ready_timeout: 5.0                 # wait for the servo's ack (behind the tracker's first frame): determinism [s]
