@@ -86,6 +86,8 @@ setup(
             'hvs-walking-generator = humanoid_vs_ros.nodes.walking_generator:main',
             'hvs-replay = humanoid_vs_ros.replay:main',
             'hvs-reproduce = humanoid_vs_ros.reproduce:main',
+            'hvs-fault-injector = humanoid_vs_ros.nodes.fault_injector:main',
+            'hvs-faults = humanoid_vs_ros.fault_matrix:main',
         ],
     },
 )
