@@ -41,12 +41,13 @@ import math
 import cv2
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, PoseStamped
-from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
+from humanoid_vs_ros.errors import InvalidInputError
 from humanoid_vs_ros.nodes.servo_controller import head_camera_pose
 from humanoid_vs_ros.nodes.tracker import make_image_ticker
 from humanoid_vs_ros.ros import conversions as cv
 from humanoid_vs_ros.ros.params import ParamSpec
-from humanoid_vs_ros.ros.runner import log_at_level, run_node, setup_node_params
+from humanoid_vs_ros.ros.runner import (check_image_tick, IMAGE_TICK_SPECS, log_at_level,
+                                        run_node, setup_node_params)
 from humanoid_vs_ros.spatial import pose_matrix
 from humanoid_vs_ros.vision.config import load_vision_config, VisionConfig
 from humanoid_vs_ros.vision.eye_to_hand import detect_color_obstacle, detect_dots
@@ -178,15 +179,7 @@ SPECS = (
               'rad', low=-3.2, high=3.2),
     ParamSpec('base_frame', 'str', 'frame_id of /obstacle'),
     ParamSpec('vision_config', 'str', 'vision parameter file (empty: config/vision.yaml)'),
-    ParamSpec('tick_source', 'str', 'what drives the node', choices=('clock', 'timer')),
-    ParamSpec('control_period', 'float', 'minimum time between two processed images (0: every '
-              'tick; timer mode needs > 0)', 's', low=0.0, high=1.0),
-    ParamSpec('image_period', 'float', 'camera period: wait for the image of each tick (0: '
-              'do not wait)', 's', low=0.0, high=10.0),
-    ParamSpec('upstream', 'str_list', 'nodes whose lockstep ack is awaited each tick'),
-    ParamSpec('ready_timeout', 'float', 'longest wait for upstream acks per tick', 's',
-              low=0.0, high=1.0, low_open=True),
-)
+) + IMAGE_TICK_SPECS
 
 
 class ObstacleDetectorNode(Node):
@@ -197,9 +190,7 @@ class ObstacleDetectorNode(Node):
         super().__init__(name, context=context, cli_args=cli_args,
                          use_global_arguments=cli_args is None)
         self.p = p = setup_node_params(self, SPECS, 'obstacle_detector')
-        if p['tick_source'] == 'timer' and p['control_period'] <= 0:
-            raise InvalidParameterError(f'parameter {name}.control_period must be > 0 s with '
-                                        'tick_source timer; valid range: (0, 1] s')
+        check_image_tick(p, name)
         self.vision: VisionConfig = load_vision_config(p['vision_config'] or None)
         self.eye_to_hand = p['configuration'] == 'eye_to_hand'
         m = self.vision.memory

@@ -50,7 +50,8 @@ from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.ros import conversions as cv
 from humanoid_vs_ros.ros.lockstep import LockstepParticipant
 from humanoid_vs_ros.ros.params import ParamSpec
-from humanoid_vs_ros.ros.runner import log_at_level, make_ticker, run_node, setup_node_params
+from humanoid_vs_ros.ros.runner import (check_image_tick, IMAGE_TICK_SPECS, log_at_level,
+                                        make_ticker, run_node, setup_node_params)
 from humanoid_vs_ros.vision import features as ft
 from humanoid_vs_ros.vision.checks import gray_from_image
 from humanoid_vs_ros.vision.config import load_vision_config, VisionConfig
@@ -263,15 +264,7 @@ SPECS = (
     ParamSpec('desired_dots_px', 'float_list', 'eye-to-hand desired dots u0, v0, u1, ... '
               '(empty: from the target image)', 'px', low=-1e5, high=1e5),
     ParamSpec('vision_config', 'str', 'vision parameter file (empty: config/vision.yaml)'),
-    ParamSpec('tick_source', 'str', 'what drives the node', choices=('clock', 'timer')),
-    ParamSpec('control_period', 'float', 'minimum time between two processed images (0: every '
-              'tick; timer mode needs > 0)', 's', low=0.0, high=1.0),
-    ParamSpec('image_period', 'float', 'camera period: wait for the image of each tick (0: '
-              'do not wait)', 's', low=0.0, high=10.0),
-    ParamSpec('upstream', 'str_list', 'nodes whose lockstep ack is awaited each tick'),
-    ParamSpec('ready_timeout', 'float', 'longest wait for upstream acks per tick', 's',
-              low=0.0, high=1.0, low_open=True),
-)
+) + IMAGE_TICK_SPECS
 
 
 class TrackerNode(Node):
@@ -282,9 +275,7 @@ class TrackerNode(Node):
         super().__init__(name, context=context, cli_args=cli_args,
                          use_global_arguments=cli_args is None)
         self.p = p = setup_node_params(self, SPECS, 'tracker')
-        if p['tick_source'] == 'timer' and p['control_period'] <= 0:
-            raise InvalidParameterError(f'parameter {name}.control_period must be > 0 s with '
-                                        'tick_source timer; valid range: (0, 1] s')
+        check_image_tick(p, name)
         self.vision: VisionConfig = load_vision_config(p['vision_config'] or None)
         self.eye_to_hand = p['configuration'] == 'eye_to_hand'
         n_dots = self.vision.dot_pattern.rows * self.vision.dot_pattern.cols

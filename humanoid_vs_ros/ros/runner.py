@@ -160,3 +160,24 @@ def log_at_level(logger, level, text: str) -> None:
         logger.warning(text)
     else:
         logger.error(text)
+
+
+#: Tick parameters shared by the image-driven nodes (tracker, obstacle detector).
+IMAGE_TICK_SPECS = (
+    hvs_params.ParamSpec('tick_source', 'str', 'what drives the node',
+                         choices=('clock', 'timer')),
+    hvs_params.ParamSpec('control_period', 'float', 'minimum time between two processed images '
+                         '(0: every tick; timer mode needs > 0)', 's', low=0.0, high=1.0),
+    hvs_params.ParamSpec('image_period', 'float', 'camera period: wait for the image of each '
+                         'tick (0: do not wait)', 's', low=0.0, high=10.0),
+    hvs_params.ParamSpec('upstream', 'str_list', 'nodes whose lockstep ack is awaited each tick'),
+    hvs_params.ParamSpec('ready_timeout', 'float', 'longest wait for upstream acks per tick', 's',
+                         low=0.0, high=1.0, low_open=True),
+)
+
+
+def check_image_tick(p: dict, name: str) -> None:
+    """Raise InvalidParameterError if timer mode is asked for without a control period."""
+    if p['tick_source'] == 'timer' and p['control_period'] <= 0:
+        raise InvalidParameterError(f'parameter {name}.control_period must be > 0 s with '
+                                    'tick_source timer; valid range: (0, 1] s')
