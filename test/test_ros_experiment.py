@@ -174,6 +174,7 @@ def test_killed_node_with_restart_is_restarted_and_the_run_goes_on(isolated, tmp
         graph = _graph(out, proc)
         obs = Observer(graph['domain_id'])
         assert wait_until(obs.ex, lambda: sum(c[0] == 0.05 for c in obs.cmd) >= 10, 60.0)
+        n_before = len(obs.cmd)  # the stop may precede the noticed restart: search from here
         os.kill(graph['pids']['twist_source'], signal.SIGKILL)
 
         def restarted():
@@ -181,7 +182,6 @@ def test_killed_node_with_restart_is_restarted_and_the_run_goes_on(isolated, tmp
                 'twist_source': 1}
 
         assert wait_until(obs.ex, restarted, 60.0)
-        n_before = len(obs.cmd)
         # the arbiter stops the robot (stale input: a zero every tick), then the restarted
         # source moves it again
         zero = (0.0, 0.0, 0.0)
