@@ -38,7 +38,10 @@ def test_target_loss_stops_the_robot_and_recovers(loss_run):
     rec = load_bag(run / 'bag')
     e = rec.get('/vs/task_error')
     lost = np.isnan(e.data).all(axis=1)     # empty task error rows (load_bag pads with NaN)
-    t_first_lost = e.t[lost].min()
+    # Before the tracker's first homography the task is empty too (start-up, slower under load):
+    # the fault's loss is the first empty row after the task has been valid.
+    t_valid = e.t[~lost].min()
+    t_first_lost = e.t[lost & (e.t > t_valid)].min()
     assert LOSS[0] - 1e-6 <= t_first_lost <= LOSS[0] + 0.1   # the first blank frame
     assert (~lost[e.t > LOSS[0] + LOSS[1] + 0.2]).all()        # the target is back
     cmd = rec.get('/cmd_vel')
