@@ -41,6 +41,21 @@ from humanoid_vs_ros.ros.metrics import compute_metrics
 import numpy as np
 import yaml
 
+
+def _die_with_parent() -> None:
+    """
+    Ask Linux to SIGTERM this child when the orchestrator dies, even by SIGKILL.
+
+    Without it a killed hvs-experiment leaves its nodes running forever (they have their own
+    session so that Ctrl-C reaches only the orchestrator). No-op where prctl is unavailable.
+    """
+    try:
+        import ctypes
+        ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGTERM))  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
 #: entry name -> (module, role). Modules marked (later) are written from the other helpers' work.
 REGISTRY = {
     'clock': ('humanoid_vs_ros.nodes.clock', 'clock_master'),
@@ -339,7 +354,7 @@ class Orchestrator:
         log = open(self.out / 'logs' / f'{n.name}.log', 'ab')
         self.procs[n.name] = subprocess.Popen(
             self._command(n), env=self.env, stdout=log, stderr=subprocess.STDOUT,
-            stdin=subprocess.DEVNULL, start_new_session=True)
+            stdin=subprocess.DEVNULL, start_new_session=True, preexec_fn=_die_with_parent)
         log.close()
 
     def _write_graph(self) -> None:

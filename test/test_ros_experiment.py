@@ -239,3 +239,29 @@ def test_two_lockstep_runs_of_the_same_config_are_identical(isolated, tmp_path):
     stamps = [(s, ns) for s, ns, _, _ in runs[0][1]]
     assert len(set(stamps)) == 101                      # one command per tick, t = 0 .. 1 s
     assert sum(vx == 0.05 for _, _, vx, _ in runs[0][1]) == 101
+
+
+def test_nodes_exit_when_the_orchestrator_is_killed(isolated, tmp_path):
+    """SIGKILL of hvs-experiment (no chance to clean up) must not leave its nodes running."""
+    out = tmp_path / 'orphans'
+    proc = _start(_write(tmp_path, WALK), out)
+    try:
+        pids = list(_graph(out, proc)['pids'].values())
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=30)
+        deadline = time.monotonic() + 30.0
+        alive = pids
+        while alive and time.monotonic() < deadline:
+            alive = [p for p in pids if _running(p)]
+            time.sleep(0.2)
+        assert not alive, f'nodes still running after the orchestrator died: {alive}'
+    finally:
+        proc.kill()
+
+
+def _running(pid: int) -> bool:
+    try:
+        with open(f'/proc/{pid}/stat') as f:
+            return f.read().split(')')[-1].split()[0] != 'Z'
+    except FileNotFoundError:
+        return False
