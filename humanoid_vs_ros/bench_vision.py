@@ -68,19 +68,6 @@ def _stats(samples) -> dict:
     return out
 
 
-def _degrade(img, k, rng):
-    """Degradations of the gait sequence (as in test_vision_tracker)."""
-    if 30 <= k < 60:
-        img = sy.motion_blur(img, 7, 0.4 * k)
-    if k >= 70:
-        gain = (0.65, 1.0, 1.35)[(k // 15) % 3]
-        img = sy.brightness(img, gain, 12.0 if gain < 1 else -8.0)
-    if 110 <= k < 170:
-        x0 = 140 + 3 * (k - 110)
-        img = sy.occlude(img, x0, 120, x0 + 110, 330)
-    return sy.add_noise(img, 3.0, rng)
-
-
 def bench_tracking(n_frames: int, scene) -> dict:
     """Time tracked and re-initialised frames over a (clean and degraded) gait sequence."""
     K, P, target = scene
@@ -94,7 +81,7 @@ def bench_tracking(n_frames: int, scene) -> dict:
     for label, degrade in (('clean', False), ('degraded', True)):
         frames = [sy.render(P, K, p) for p in poses]
         if degrade:
-            frames = [_degrade(f, k, rng) for k, f in enumerate(frames)]
+            frames = [sy.gait_degradation(f, k, rng) for k, f in enumerate(frames)]
         tracker.reset()
         track_t, reinit_t, inliers, errors = [], [], [], []
         run = worst_run = lost = 0

@@ -105,19 +105,6 @@ def test_pbvs_accuracy_at_1_to_2_m(tracker, pose):
     assert abs(np.linalg.svd(out.H, compute_uv=False)[1] - 1.0) < 1e-9
 
 
-def _degrade(img, k, rng):
-    """Gait-sequence degradations: motion blur, brightness steps, a moving occluder, noise."""
-    if 30 <= k < 60:
-        img = sy.motion_blur(img, 7, 0.4 * k)
-    if k >= 70:
-        gain = (0.65, 1.0, 1.35)[(k // 15) % 3]
-        img = sy.brightness(img, gain, 12.0 if gain < 1 else -8.0)
-    if 110 <= k < 170:
-        x0 = 140 + 3 * (k - 110)
-        img = sy.occlude(img, x0, 120, x0 + 110, 330)
-    return sy.add_noise(img, 3.0, rng)
-
-
 def test_walking_sequence_20_s(tracker):
     """
     240 frames at 12 Hz of a bobbing, swaying approach with blur, brightness, occlusion.
@@ -129,7 +116,7 @@ def test_walking_sequence_20_s(tracker):
     rng = np.random.default_rng(5)
     run = worst_run = 0
     for k, pose in enumerate(poses):
-        out = tracker.update(_degrade(sy.render(POSTER, K, pose), k, rng))
+        out = tracker.update(sy.gait_degradation(sy.render(POSTER, K, pose), k, rng))
         if out.status is TrackStatus.OK:
             run = 0
             assert out.inlier_count >= 30, k
@@ -249,7 +236,7 @@ def test_walking_sequence_strong_gait(tracker):
     rng = np.random.default_rng(5)
     run = 0
     for k, pose in enumerate(poses):
-        out = tracker.update(_degrade(sy.render(POSTER, K, pose), k, rng))
+        out = tracker.update(sy.gait_degradation(sy.render(POSTER, K, pose), k, rng))
         run = 0 if out.ok else run + 1
         assert run <= 2, k
         if out.ok:

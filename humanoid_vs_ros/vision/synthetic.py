@@ -370,3 +370,21 @@ def render_floor_scene(K: np.ndarray, T_world_cam: np.ndarray, layers, size=(640
     if ss == 1:
         return img
     return cv2.resize(img, tuple(size), interpolation=cv2.INTER_AREA)
+
+
+def gait_degradation(img, k: int, rng):
+    """
+    Return frame ``k`` of the gait sequence degraded as the tests and benchmark use it.
+
+    Motion blur (frames 30-59), brightness steps (from frame 70), a moving occluder (110-169)
+    and pixel noise (sigma 3 grey levels) on every frame.
+    """
+    if 30 <= k < 60:
+        img = motion_blur(img, 7, 0.4 * k)
+    if k >= 70:
+        gain = (0.65, 1.0, 1.35)[(k // 15) % 3]
+        img = brightness(img, gain, 12.0 if gain < 1 else -8.0)
+    if 110 <= k < 170:
+        x0 = 140 + 3 * (k - 110)
+        img = occlude(img, x0, 120, x0 + 110, 330)
+    return add_noise(img, 3.0, rng)
