@@ -217,6 +217,9 @@ def prepare(spec: ExperimentSpec, out: Path) -> list:
     (out / 'params').mkdir(parents=True, exist_ok=True)
     (out / 'logs').mkdir(exist_ok=True)
     for n in nodes:
+        if n.role == 'participant':
+            # first tick only once our writers reach the recorder (see ros/lockstep.py)
+            n.params.setdefault('lockstep_await', ['recorder'])
         if n.role == 'clock_master':
             n.params.update({'participants': participants or [''], 'lockstep_mode': s['mode'],
                              'tick_period': s['tick_period'], 'ack_timeout': s['ack_timeout'],

@@ -10,7 +10,7 @@ and ``wait_for`` node subscribes to ``/clock`` (or after ``start_timeout``, logg
 ones). This node's ``on_tick`` does nothing else.
 """
 
-from humanoid_vs_ros.ros.lockstep import LockstepClock
+from humanoid_vs_ros.ros.lockstep import LockstepClock, unmatched_publishers
 from humanoid_vs_ros.ros.params import ParamSpec
 from humanoid_vs_ros.ros.runner import run_node, setup_node_params
 from rclpy.clock import Clock, ClockType
@@ -64,6 +64,12 @@ class ClockNode(Node):
             self._settled_at = now
         if (now - self._settled_at) * 1e-9 < SETTLE_TIME:
             return
+        # and our own writers must have matched the awaited nodes' readers (lockstep module doc)
+        unmatched = unmatched_publishers(self, self._wait_for) if not missing else []
+        if unmatched and waited < self.p['start_timeout']:
+            return
+        if unmatched:
+            self.get_logger().warning(f'starting with unmatched publishers {unmatched}')
         self._start_timer.cancel()
         if missing:
             self.get_logger().warning(f'starting without {missing} after {waited:.1f} s')

@@ -29,6 +29,16 @@ most ``ready_timeout`` wall seconds and then runs with what it has (logged). Wit
 each stage sees upstream outputs of the previous tick (one tick of latency per stage), which is
 deterministic as long as messages published before an ack reach their subscribers before the next
 ``/clock`` (true for the local, reliable transport used here).
+
+Discovery before the first tick: a reliable writer delivers only to readers it has already
+matched, and each process discovers the others on its own schedule. So a participant whose
+``lockstep_await`` parameter names nodes (the orchestrator sets ``['recorder']``) runs its first
+tick only once its graph view shows those nodes on ``/clock`` (their other subscriptions were
+announced before, in order) and each of its publishers has matched every QoS-compatible
+subscription the graph shows on its topic (:func:`unmatched_publishers`), at most
+``AWAIT_TIMEOUT`` wall seconds (then it logs what is missing and goes on). The clock master
+applies the same check to its own publishers before tick 0. Without it the recorder could miss
+the first messages of a run under load.
 """
 
 import time
@@ -37,14 +47,22 @@ from typing import Callable, Iterable
 from builtin_interfaces.msg import Time
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.ros.conversions import time_to_ns
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.parameter import Parameter
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, qos_check_compatible,
+                       QoSCompatibility, QoSProfile, ReliabilityPolicy)
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Header
 
 CLOCK_TOPIC = '/clock'
 ACK_TOPIC = '/lockstep/ack'
 MODES = ('lockstep', 'realtime')
+#: participant parameter: nodes whose subscriptions must be matched before the first tick
+AWAIT_PARAM = 'lockstep_await'
+#: longest wait for that matching (wall seconds)
+AWAIT_TIMEOUT = 5.0
+_INFRA_TOPICS = ('/rosout', '/parameter_events', '/lockstep/ack')
 
 #: QoS of /clock and /lockstep/ack: reliable, volatile, deep enough for bursts of acks.
 LOCKSTEP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
@@ -54,6 +72,41 @@ LOCKSTEP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
 
 def _steady() -> Clock:
     return Clock(clock_type=ClockType.STEADY_TIME)
+
+
+def unmatched_publishers(node, await_nodes: Iterable[str]) -> list[str]:
+    """
+    Return what keeps ``node``'s publishers from reaching ``await_nodes`` (empty: nothing).
+
+    Items are ``'node <name> not on /clock'`` for an awaited node absent from ``node``'s graph
+    view, and ``'<topic>: matched m of n'`` for a publisher of ``node`` that has matched fewer
+    than the ``n`` QoS-compatible subscriptions its graph view shows on the topic, where one of
+    them belongs to an awaited node. Infrastructure topics (rosout, parameter events, acks) are
+    skipped.
+    """
+    wanted = {a.lstrip('/') for a in await_nodes if a}
+    if not wanted:
+        return []
+    on_clock = {i.node_name for i in node.get_subscriptions_info_by_topic(CLOCK_TOPIC)}
+    out = [f'node {a} not on {CLOCK_TOPIC}' for a in sorted(wanted - on_clock)]
+    me, ns = node.get_name(), node.get_namespace()
+    for pub in list(node.publishers):
+        topic = pub.topic_name
+        if topic in _INFRA_TOPICS:
+            continue
+        subs = node.get_subscriptions_info_by_topic(topic)
+        if not any(i.node_name in wanted for i in subs):
+            continue
+        mine = [i for i in node.get_publishers_info_by_topic(topic)
+                if i.node_name == me and i.node_namespace == ns]
+        if mine:
+            qos = mine[0].qos_profile
+            subs = [i for i in subs
+                    if qos_check_compatible(qos, i.qos_profile)[0] != QoSCompatibility.ERROR]
+        matched = pub.get_subscription_count()
+        if matched < len(subs):
+            out.append(f'{topic}: matched {matched} of {len(subs)}')
+    return out
 
 
 def tick_ns(k: int, period_ns: int, start_ns: int = 0) -> int:
@@ -193,7 +246,8 @@ class LockstepParticipant:
 
     def __init__(self, node, on_tick: Callable[[float], None], period: float = 0.0,
                  ready: Callable[[float], bool] | None = None,
-                 ready_timeout: float = 0.5, defer: bool | None = None) -> None:
+                 ready_timeout: float = 0.5, defer: bool | None = None,
+                 await_timeout: float = AWAIT_TIMEOUT) -> None:
         """
         Subscribe to ``/clock`` (and to acks, for :meth:`peer_acked`) on ``node``.
 
@@ -221,6 +275,17 @@ class LockstepParticipant:
                                                       LOCKSTEP_QOS)
         self._defer = defer
         self._guard = node.create_guard_condition(self._process) if defer else None
+        if node.has_parameter(AWAIT_PARAM):
+            awaited = node.get_parameter(AWAIT_PARAM).value
+        else:
+            awaited = node.declare_parameter(
+                AWAIT_PARAM, Parameter.Type.STRING_ARRAY, ParameterDescriptor(
+                    description='nodes whose subscriptions the publishers of this node must have '
+                                'matched before its first lockstep tick [-]')).value
+        self._await = [a for a in (awaited or []) if a]
+        self._await_since: int | None = None
+        self._await_timeout_ns = int(await_timeout * 1e9)
+        self._await_timer = None
         self._steady = _steady()
         self._pending_ns: int | None = None
         self._pending_since = 0
@@ -277,6 +342,8 @@ class LockstepParticipant:
         if t_ns is None:
             return
         t = t_ns * 1e-9
+        if self._await and not self._awaited():
+            return
         if self._ready is not None:
             ok = False
             try:
@@ -306,6 +373,29 @@ class LockstepParticipant:
         self.ticks += 1
         stamp = Time(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000)
         self._ack_pub.publish(Header(stamp=stamp, frame_id=self.name))
+
+    def _awaited(self) -> bool:
+        """Return True once the first-tick matching is done or given up (see module doc)."""
+        now = self._steady.now().nanoseconds
+        if self._await_since is None:
+            self._await_since = now
+        missing = unmatched_publishers(self._node, self._await)
+        if missing and now - self._await_since < self._await_timeout_ns:
+            if self._await_timer is None:  # nothing else would call _process again
+                self._await_timer = self._node.create_timer(0.01, self._kick,
+                                                            clock=self._steady)
+            return False
+        if missing:
+            self._node.get_logger().warning(
+                f'lockstep: first tick after {self._await_timeout_ns * 1e-9:g} s without '
+                f'matching {missing}')
+        self._await = []
+        if self._await_timer is not None:
+            self._await_timer.cancel()
+            self._node.destroy_timer(self._await_timer)
+            self._await_timer = None
+        self._pending_since = now  # the ready() timeout counts from here
+        return True
 
 
 def wait_until(executor, predicate: Callable[[], bool], timeout: float,

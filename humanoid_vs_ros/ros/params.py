@@ -212,7 +212,7 @@ def validate_params(specs: tuple[ParamSpec, ...], values: Mapping[str, Any],
     """
     where = f'{node_name}.' if node_name else ''
     by_name = {s.name: s for s in specs}
-    unknown = sorted(set(values) - set(by_name) - {'use_sim_time'})
+    unknown = sorted(set(values) - set(by_name) - {'use_sim_time', 'lockstep_await'})
     if unknown:
         raise InvalidParameterError(
             f'unknown parameter(s) {[where + u for u in unknown]}; '
@@ -227,6 +227,13 @@ def validate_params(specs: tuple[ParamSpec, ...], values: Mapping[str, Any],
         out[spec.name] = spec.validate(values[spec.name], where)
     if 'use_sim_time' in values:
         out['use_sim_time'] = bool(values['use_sim_time'])
+    if 'lockstep_await' in values:
+        # declared by humanoid_vs_ros.ros.lockstep on every participant, not by the node's SPECS
+        names = values['lockstep_await']
+        if not isinstance(names, (list, tuple)) or not all(isinstance(x, str) for x in names):
+            raise InvalidParameterError(f'parameter {where}lockstep_await must be a list of '
+                                        f'node names, got {names!r}')
+        out['lockstep_await'] = list(names)
     return out
 
 
