@@ -403,7 +403,7 @@ def run_case(case: Case, out_root: Path, baseline_ratio: float | None = None,
     row['final_error_m'] = metrics.get('final_position_error_m')
     row['min_obstacle_distance_m'] = (scan or {}).get('obstacle_min')
     if row['min_obstacle_distance_m'] is None:
-        row['min_obstacle_distance_m'] = metrics.get('min_obstacle_distance_m')
+        row['min_obstacle_distance_m'] = metrics.get('min_perceived_obstacle_distance_m')
     row['fell'] = metrics.get('fell')
     row['survived'] = ok
     row['notes'] = '; '.join(notes)

@@ -11,6 +11,7 @@ from humanoid_vs_ros.record import RunRecord
 import numpy as np
 
 FALL_HEIGHT_FRACTION = 0.6  # base below this fraction of its initial height = fallen
+FALL_TILT = math.radians(45.0)  # or the base tilted by more than this from the vertical
 
 
 def wrap_angle(a):
@@ -42,6 +43,24 @@ def max_consecutive_jump(values) -> float:
     if len(values) < 2:
         return 0.0
     return float(np.max(np.linalg.norm(np.diff(values, axis=0), axis=1)))
+
+
+def cop_zmp_deviation(rec: RunRecord) -> np.ndarray:
+    """
+    Return ||CoP - ZMP_ref|| (N,) at the times of ``/cop``, in metres.
+
+    Decision (the paper plots the CoP, Figs. 10-11 and 15-16, without a scalar): the CoP
+    excursion is the horizontal distance from the measured centre of pressure (``/cop``, from
+    the foot contact forces) to the walking generator's planned ZMP (``/wpg/zmp``, eq. (1))
+    interpolated at the same sim time, i.e. how far the real balance strays from the plan. The
+    distance to a support-foot centre is not used: in double support the CoP legitimately
+    travels between the feet.
+    """
+    cop = rec.get('/cop')
+    zmp = rec.get('/wpg/zmp')
+    zx = np.interp(cop.t, zmp.t, zmp.data[:, 0])
+    zy = np.interp(cop.t, zmp.t, zmp.data[:, 1])
+    return np.hypot(cop.data[:, 0] - zx, cop.data[:, 1] - zy)
 
 
 def compute_metrics(rec: RunRecord, wall_time_s: float = float('nan')) -> dict:
@@ -77,15 +96,14 @@ def compute_metrics(rec: RunRecord, wall_time_s: float = float('nan')) -> dict:
         out['min_obstacle_distance_m'] = float('nan')
     if rec.has('/cmd_vel'):
         out['max_cmd_vel_jump'] = max_consecutive_jump(rec.get('/cmd_vel').data[:, [0, 1, 5]])
-    if rec.has('/cop') and rec.has('/wpg/support_foot'):
-        cop = rec.get('/cop')
-        sup = rec.get('/wpg/support_foot')
-        cx = np.interp(cop.t, sup.t, sup.data[:, 0])
-        cy = np.interp(cop.t, sup.t, sup.data[:, 1])
-        out['peak_cop_excursion_m'] = float(np.max(np.hypot(cop.data[:, 0] - cx,
-                                                            cop.data[:, 1] - cy)))
+    if rec.has('/cop') and rec.has('/wpg/zmp'):
+        dev = cop_zmp_deviation(rec)
+        out['peak_cop_excursion_m'] = float(np.max(dev))
+        out['rms_cop_excursion_m'] = float(np.sqrt(np.mean(dev ** 2)))
     z = odom.data[:, 2]
-    out['fell'] = bool(np.any(z < FALL_HEIGHT_FRACTION * z[0])) if z[0] > 0 else False
+    low = bool(np.any(z < FALL_HEIGHT_FRACTION * z[0])) if z[0] > 0 else False
+    tilted = bool(np.any(odom.data[:, 7] > FALL_TILT)) if odom.data.shape[1] > 7 else False
+    out['fell'] = low or tilted
     sim_duration = float(odom.t[-1] - odom.t[0]) if len(odom.t) > 1 else 0.0
     out['sim_duration_s'] = sim_duration
     out['real_time_factor'] = (sim_duration / wall_time_s

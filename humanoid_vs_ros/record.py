@@ -52,8 +52,10 @@ def _flatten(msg, msgtype: str):
     if name == 'Odometry':
         p = msg.pose.pose.position
         v = msg.twist.twist
-        return [p.x, p.y, p.z, _yaw(msg.pose.pose.orientation), v.linear.x, v.linear.y,
-                v.angular.z], None
+        q = msg.pose.pose.orientation
+        # tilt: angle between the body z axis and the world z axis
+        tilt = math.acos(max(-1.0, min(1.0, 1 - 2 * (q.x * q.x + q.y * q.y))))
+        return [p.x, p.y, p.z, _yaw(q), v.linear.x, v.linear.y, v.angular.z, tilt], None
     if name == 'Float64MultiArray':
         vals = np.asarray(msg.data, dtype=float)
         dims = [d.size for d in msg.layout.dim]

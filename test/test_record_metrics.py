@@ -60,7 +60,7 @@ def write_bag(path):
             ('/ground_truth/target', 'geometry_msgs/msg/PoseStamped'),
             ('/vs/task_error', 'std_msgs/msg/Float64MultiArray'),
             ('/cop', 'geometry_msgs/msg/PointStamped'),
-            ('/wpg/support_foot', 'geometry_msgs/msg/PointStamped'),
+            ('/wpg/zmp', 'geometry_msgs/msg/PointStamped'),
             ('/experiment/config', 'std_msgs/msg/String'))}
 
         def put(topic, msg, t_sim):
@@ -91,11 +91,13 @@ def write_bag(path):
             put('/vs/task_error', T['std_msgs/msg/Float64MultiArray'](
                 layout=T['std_msgs/msg/MultiArrayLayout'](dim=[], data_offset=0),
                 data=np.asarray(e, dtype=np.float64)), t)
+            # planned ZMP switching feet every 0.5 s (0.1 m apart), measured CoP 3 cm off it
+            zmp_y = 0.02 * t + (0.05 if int(t / 0.5) % 2 else -0.05)
             cop_off = 0.03 * math.sin(2 * math.pi * t / 0.5)
             put('/cop', T['geometry_msgs/msg/PointStamped'](
-                header=hdr, point=_point(0.1 * t + cop_off, 0.02 * t, 0.0)), t)
-            put('/wpg/support_foot', T['geometry_msgs/msg/PointStamped'](
-                header=hdr, point=_point(0.1 * t, 0.02 * t, 0.0)), t)
+                header=hdr, point=_point(0.1 * t + cop_off, zmp_y, 0.0)), t)
+            put('/wpg/zmp', T['geometry_msgs/msg/PointStamped'](
+                header=hdr, point=_point(0.1 * t, zmp_y, 0.0)), t)
     return ts_sim, e0
 
 
@@ -132,7 +134,9 @@ def test_metrics_match_the_analytic_signals(bag):
     d = np.hypot(0.1 * ts_sim - 0.6, 0.02 * ts_sim - 0.3)
     assert m['min_obstacle_distance_m'] == pytest.approx(d.min(), abs=1e-9)
     assert m['max_cmd_vel_jump'] == pytest.approx(0.05, abs=1e-9)
+    # CoP against the planned ZMP: the 3 cm sine, not the 10 cm foot-to-foot transfers
     assert m['peak_cop_excursion_m'] == pytest.approx(0.03, abs=1e-3)
+    assert m['rms_cop_excursion_m'] == pytest.approx(0.03 / math.sqrt(2), abs=1e-3)
     assert m['fell'] is False
     assert m['real_time_factor'] == pytest.approx(t_end / 6.0)
 
@@ -147,3 +151,30 @@ def test_figures_are_written(bag, tmp_path):
     files += comparison_figures([('a', rec), ('b', rec)], tmp_path)
     for f in files:
         assert f.stat().st_size > 5000
+
+
+def test_tilt_is_read_from_the_quaternion_and_a_tipped_base_counts_as_a_fall(tmp_path):
+    """Base pitched about y by a known angle (height unchanged): tilt column = that angle."""
+    pitch = np.radians([0.0, 10.0, 30.0, 50.0, 70.0])
+    with Writer(tmp_path / 'b', version=8) as w:
+        c = w.add_connection('/ground_truth/odom', 'nav_msgs/msg/Odometry', typestore=TS)
+        for k, th in enumerate(pitch):
+            t = 0.1 * k
+            q = T['geometry_msgs/msg/Quaternion'](
+                x=0.0, y=math.sin(th / 2), z=0.0, w=math.cos(th / 2))
+            pose = T['geometry_msgs/msg/Pose'](position=_point(0.0, 0.0, 0.3), orientation=q)
+            odom = T['nav_msgs/msg/Odometry'](
+                header=_header(t), child_frame_id='base',
+                pose=T['geometry_msgs/msg/PoseWithCovariance'](pose=pose,
+                                                               covariance=np.zeros(36)),
+                twist=T['geometry_msgs/msg/TwistWithCovariance'](
+                    twist=T['geometry_msgs/msg/Twist'](linear=_vec(0, 0, 0),
+                                                       angular=_vec(0, 0, 0)),
+                    covariance=np.zeros(36)))
+            w.write(c, int((1.0 + t) * 1e9), TS.serialize_cdr(odom, c.msgtype))
+    rec = load_bag(tmp_path / 'b')
+    np.testing.assert_allclose(rec.get('/ground_truth/odom').data[:, 7], pitch, atol=1e-9)
+    assert compute_metrics(rec)['fell'] is True         # 50 and 70 degrees > 45
+    odom = rec.get('/ground_truth/odom')
+    odom.t, odom.data = odom.t[:3], odom.data[:3]
+    assert compute_metrics(rec)['fell'] is False        # at most 30 degrees, height kept

@@ -48,9 +48,9 @@ def test_metrics_of_a_synthetic_run(tmp_path):
     m = compute_metrics(tmp_path / 'b', security_distance=0.5, convergence_ratio=0.025)
     assert m['convergence_time_s'] == pytest.approx(0.98)    # first sample after 0.975 s
     assert m['task_error_initial'] == 0.5
-    assert m['max_cmd_vel_change'] == 0.1 and m['cmd_vel_count'] == 201
-    assert math.isclose(m['min_obstacle_distance_m'], 0.3)
-    assert math.isclose(m['final_position_error_m'], 0.5)     # 3-4-5 triangle
-    assert math.isclose(m['final_yaw_error_rad'], 0.3)
-    assert m['fell'] is False and m['security_distance_m'] == 0.5
-    assert m['tbg_t0_s'] is None and m['peak_cop_excursion_m'] is None
+    assert m['cmd_vel_count'] == 201
+    assert math.isclose(m['min_perceived_obstacle_distance_m'], 0.3)
+    assert m['security_distance_m'] == 0.5
+    assert m['tbg_t0_s'] is None
+    # ground-truth metrics belong to humanoid_vs_ros.metrics, computed once
+    assert 'final_position_error_m' not in m and 'peak_cop_excursion_m' not in m

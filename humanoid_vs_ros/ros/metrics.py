@@ -4,21 +4,21 @@ Run metrics computed from the recorded bag (no rclpy: the bag is the single sour
 Every metric is ``None`` when the topics it needs are absent from the bag (e.g. no simulator in
 the graph yet). Times are bag timestamps (simulation time with ``use_sim_time``) in seconds.
 
+These are the graph-level metrics (what the nodes said, read with rosbags); the metrics that
+need ground truth (final pose errors, fall, obstacle clearance, /cmd_vel jump, CoP excursion) are
+computed once, by :func:`humanoid_vs_ros.metrics.compute_metrics`, and hvs-experiment merges both
+into ``metrics.json``.
+
 Definitions (decisions where issue 6 leaves room):
 
-* final position / yaw error: last ``/ground_truth/odom`` pose vs last ``/ground_truth/target``
-  (planar distance, wrapped yaw difference).
 * convergence time: first time after which ``||e||`` of ``/vs/task_error`` stays below
   ``convergence_ratio`` (2 %) of the first non-empty ``||e||`` until the end of the bag; an
   empty task (target lost) counts as not converged.
 * TBG t0: first ``/vs/arbiter_status`` whose law is not ``stopped``; tf = t0 + ``tbg_duration``
   (both None when ``tbg_duration`` is None, i.e. the arbiter does not run the TBG law).
-* minimum obstacle distance: min ||(x, y)|| of ``/obstacle`` (robot frame).
-* largest /cmd_vel change: max over consecutive ``/cmd_vel`` of ||(dv_x, dv_y, dw_z)||.
-* peak CoP excursion: max distance of ``/cop`` to the first pose of the latest
-  ``/wpg/footsteps`` (taken as the current support-foot centre).
-* fell: base tilt of ``/ground_truth/odom`` above 45 degrees, or the base height dropping more
-  than 0.15 m below its first value.
+* minimum perceived obstacle distance: min ||(x, y)|| of ``/obstacle`` (robot frame), i.e. as
+  the obstacle detector saw it (the ground-truth clearance is ``min_obstacle_distance_m``).
+* /cmd_vel: number of commands and the last one (a stopped robot ends on zeros).
 """
 
 import math
@@ -37,16 +37,6 @@ def _read(bag: Path, topics: set[str]) -> dict[str, list[tuple[float, Any]]]:
         for conn, ts, raw in reader.messages(connections=conns):
             out[conn.topic].append((ts * 1e-9, reader.deserialize(raw, conn.msgtype)))
     return out
-
-
-def _yaw(q) -> float:
-    return math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
-
-
-def _tilt(q) -> float:
-    # angle between the body z axis and the world z axis
-    zz = 1 - 2 * (q.x * q.x + q.y * q.y)
-    return math.acos(max(-1.0, min(1.0, zz)))
 
 
 def convergence_time(times: list[float], norms: list[float | None],
@@ -70,25 +60,9 @@ def compute_metrics(bag: str | Path, tbg_duration: float | None = None,
                     security_distance: float | None = None,
                     convergence_ratio: float = 0.02) -> dict[str, Any]:
     """Return the metrics dictionary of the bag at ``bag`` (see module docstring)."""
-    topics = {'/ground_truth/odom', '/ground_truth/target', '/vs/task_error', '/cmd_vel',
-              '/obstacle', '/cop', '/wpg/footsteps', '/vs/arbiter_status', '/clock'}
+    topics = {'/vs/task_error', '/cmd_vel', '/obstacle', '/vs/arbiter_status', '/clock'}
     data = _read(Path(bag), topics)
     m: dict[str, Any] = {}
-    odom, target = data['/ground_truth/odom'], data['/ground_truth/target']
-    if odom and target:
-        p, q = odom[-1][1].pose.pose.position, odom[-1][1].pose.pose.orientation
-        pt, qt = target[-1][1].pose.position, target[-1][1].pose.orientation
-        m['final_position_error_m'] = math.hypot(p.x - pt.x, p.y - pt.y)
-        dyaw = _yaw(q) - _yaw(qt)
-        m['final_yaw_error_rad'] = abs(math.atan2(math.sin(dyaw), math.cos(dyaw)))
-    else:
-        m['final_position_error_m'] = m['final_yaw_error_rad'] = None
-    if odom:
-        z0 = odom[0][1].pose.pose.position.z
-        m['fell'] = any(_tilt(o.pose.pose.orientation) > math.radians(45)
-                        or o.pose.pose.position.z < z0 - 0.15 for _, o in odom)
-    else:
-        m['fell'] = None
     errs = data['/vs/task_error']
     norms = [float(np.linalg.norm(e.data)) if len(e.data) else None for _, e in errs]
     m['convergence_time_s'] = convergence_time([t for t, _ in errs], norms, convergence_ratio)
@@ -103,27 +77,12 @@ def compute_metrics(bag: str | Path, tbg_duration: float | None = None,
     m['tbg_t0_s'] = t0
     m['tbg_tf_s'] = t0 + tbg_duration if (t0 is not None and tbg_duration) else None
     obst = data['/obstacle']
-    m['min_obstacle_distance_m'] = (min(math.hypot(o.point.x, o.point.y) for _, o in obst)
-                                    if obst else None)
+    m['min_perceived_obstacle_distance_m'] = (
+        min(math.hypot(o.point.x, o.point.y) for _, o in obst) if obst else None)
     m['security_distance_m'] = security_distance
     cmds = np.array([[c.linear.x, c.linear.y, c.angular.z] for _, c in data['/cmd_vel']])
     m['cmd_vel_count'] = int(len(cmds))
-    m['max_cmd_vel_change'] = (float(np.max(np.linalg.norm(np.diff(cmds, axis=0), axis=1)))
-                               if len(cmds) > 1 else None)
     m['last_cmd_vel'] = cmds[-1].tolist() if len(cmds) else None
-    cop, steps = data['/cop'], data['/wpg/footsteps']
-    if cop and steps:
-        peak = 0.0
-        j = 0
-        for t, c in cop:
-            while j + 1 < len(steps) and steps[j + 1][0] <= t:
-                j += 1
-            if steps[j][0] <= t and steps[j][1].poses:
-                f = steps[j][1].poses[0].pose.position
-                peak = max(peak, math.hypot(c.point.x - f.x, c.point.y - f.y))
-        m['peak_cop_excursion_m'] = peak
-    else:
-        m['peak_cop_excursion_m'] = None
     clock = data['/clock']
     m['sim_time_s'] = (clock[-1][1].clock.sec + clock[-1][1].clock.nanosec * 1e-9
                        if clock else None)
