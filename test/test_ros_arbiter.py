@@ -48,7 +48,10 @@ class Rig:
         self.cmd = []
         self.cam = {}
         self.cam_all = []
+        self.tbg = []
         self.foreign.create_subscription(Twist, '/cmd_vel', self.cmd.append, 100)
+        self.foreign.create_subscription(Float64MultiArray, '/vs/tbg',
+                                         lambda m: self.tbg.append(np.array(m.data)), 100)
         self.foreign.create_subscription(
             TwistStamped, '/vs/camera_twist',
             self._on_cam, 100)
@@ -156,7 +159,13 @@ def test_tbg_law_values_then_zero_on_nan_task_and_on_stale_task(domain):
             lam = 0.01 + h_dot / (1 - h + 0.001)
             # eye-in-hand (24): nu_m = -lambda L^-1 e, /cmd_vel keeps (v_x, v_y, w_z) (eq. 4).
             np.testing.assert_allclose(nu, -lam * e, rtol=1e-9, atol=1e-12)
+            # /vs/tbg = [h, h_dot, lambda_v, h_t] of the same tick (published with the twist,
+            # one each per tick and in order on each topic): the same closed forms
+            i = next(j for j, (tj, _) in enumerate(rig.cam_all) if tj == t)
+            np.testing.assert_allclose(rig.tbg[i], [h, h_dot, lam, 0.0], rtol=1e-9,
+                                       atol=1e-12)
         assert t0 is not None and t0 <= 0.02
+        assert len(rig.tbg) == len(rig.cam_all)
         # NaN task published at tick 0.2: zero at that tick or the next (within one period;
         # across publishers DDS does not order the task before /clock), and no fallback to the
         # older valid task until a new one arrives (tick 0.25).
