@@ -58,7 +58,6 @@ from humanoid_vs_ros.walking import load_wpg_params, WalkingPatternGenerator, WP
 from humanoid_vs_ros.walking_types import Support, WalkingSample
 from nav_msgs.msg import Odometry, Path
 import numpy as np
-from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
@@ -159,14 +158,6 @@ class WalkingGeneratorNode(Node):
             self.ticker = LockstepParticipant(
                 self, self.on_tick, ready=lambda t: self._ready(t, upstream),
                 ready_timeout=p['ready_timeout'])
-            # The participant re-checks ready() on every peer ack and every /cmd_vel (poke), so
-            # its 2 ms poll timer only serves the ready_timeout fallback; at 2 ms it costs ~7 %
-            # of a core in idle wake-ups (measured with ps on the 2-core machine): 50 ms instead.
-            if self.ticker._timer is not None:
-                self.ticker._timer.cancel()
-                self.destroy_timer(self.ticker._timer)
-                self.ticker._timer = self.create_timer(
-                    0.05, self.ticker._process, clock=Clock(clock_type=ClockType.STEADY_TIME))
         else:
             self.ticker = make_ticker(self, self.on_tick, 0.0 if p['tick_source'] == 'clock'
                                       else self.dt, p['tick_source'], (), p['ready_timeout'])

@@ -285,7 +285,6 @@ class LockstepParticipant:
         self._await = [a for a in (awaited or []) if a]
         self._await_since: int | None = None
         self._await_timeout_ns = int(await_timeout * 1e9)
-        self._await_timer = None
         self._steady = _steady()
         self._pending_ns: int | None = None
         self._pending_since = 0
@@ -296,9 +295,11 @@ class LockstepParticipant:
         self.runs = 0
         self.skipped = 0
         self.ready_timeouts = 0
-        self._timer = None
-        if ready is not None:
-            self._timer = node.create_timer(0.002, self._process, clock=self._steady)
+        # Poll timer for the waits (ready() fallback timeout, first-tick matching): it runs only
+        # while a tick is waiting, so an idle participant has no wake-ups (a free-running 2 ms
+        # poll cost ~7 % of a core per node on the 2-core machine).
+        self._timer = node.create_timer(0.002, self._process, clock=self._steady,
+                                        autostart=False)
 
     @property
     def last_tick(self) -> float | None:
@@ -343,6 +344,7 @@ class LockstepParticipant:
             return
         t = t_ns * 1e-9
         if self._await and not self._awaited():
+            self._poll()
             return
         if self._ready is not None:
             ok = False
@@ -354,12 +356,15 @@ class LockstepParticipant:
             if not ok:
                 waited = self._steady.now().nanoseconds - self._pending_since
                 if waited < self._ready_timeout_ns:
+                    self._poll()
                     return
                 self.ready_timeouts += 1
                 self._node.get_logger().warning(
                     f'lockstep: inputs for t={t:.3f} s not ready after '
                     f'{self._ready_timeout_ns * 1e-9:g} s; running with the latest ones')
         self._pending_ns = None
+        if not self._timer.is_canceled():
+            self._timer.cancel()
         due = (self._last_run_ns is None or self._period_ns == 0
                or t_ns - self._last_run_ns >= self._period_ns - 1000)
         if due:
@@ -374,6 +379,11 @@ class LockstepParticipant:
         stamp = Time(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000)
         self._ack_pub.publish(Header(stamp=stamp, frame_id=self.name))
 
+    def _poll(self) -> None:
+        """Make sure the poll timer runs while this tick waits (nothing else may wake us)."""
+        if self._timer.is_canceled():
+            self._timer.reset()
+
     def _awaited(self) -> bool:
         """Return True once the first-tick matching is done or given up (see module doc)."""
         now = self._steady.now().nanoseconds
@@ -381,19 +391,12 @@ class LockstepParticipant:
             self._await_since = now
         missing = unmatched_publishers(self._node, self._await)
         if missing and now - self._await_since < self._await_timeout_ns:
-            if self._await_timer is None:  # nothing else would call _process again
-                self._await_timer = self._node.create_timer(0.01, self._kick,
-                                                            clock=self._steady)
             return False
         if missing:
             self._node.get_logger().warning(
                 f'lockstep: first tick after {self._await_timeout_ns * 1e-9:g} s without '
                 f'matching {missing}')
         self._await = []
-        if self._await_timer is not None:
-            self._await_timer.cancel()
-            self._node.destroy_timer(self._await_timer)
-            self._await_timer = None
         self._pending_since = now  # the ready() timeout counts from here
         return True
 
