@@ -45,22 +45,22 @@ def max_consecutive_jump(values) -> float:
     return float(np.max(np.linalg.norm(np.diff(values, axis=0), axis=1)))
 
 
-def cop_zmp_deviation(rec: RunRecord) -> np.ndarray:
+def _distance_to(rec: RunRecord, topic: str) -> np.ndarray:
     """
-    Return ||CoP - ZMP_ref|| (N,) at the times of ``/cop``, in metres.
+    Return the horizontal distance (N,) in m from ``/cop`` to ``topic`` at the CoP's times.
 
-    Decision (the paper plots the CoP, Figs. 10-11 and 15-16, without a scalar): the CoP
-    excursion is the horizontal distance from the measured centre of pressure (``/cop``, from
-    the foot contact forces) to the walking generator's planned ZMP (``/wpg/zmp``, eq. (1))
-    interpolated at the same sim time, i.e. how far the real balance strays from the plan. The
-    distance to a support-foot centre is not used: in double support the CoP legitimately
-    travels between the feet.
+    Two references (the paper plots the CoP, Figs. 10-11 and 15-16, without a scalar):
+    ``/wpg/support_foot``, the centre of the planned support polygon (issue 6's "CoP excursion
+    from the support-foot centre"; it includes the CoP's legitimate travel between the feet in
+    double support and any lag of the real contacts behind the plan), and ``/wpg/zmp``, the
+    planned ZMP of eq. (1) (``cop_zmp_deviation``: how far the real balance strays from the
+    plan, the figure that compares switching with smooth transitions).
     """
     cop = rec.get('/cop')
-    zmp = rec.get('/wpg/zmp')
-    zx = np.interp(cop.t, zmp.t, zmp.data[:, 0])
-    zy = np.interp(cop.t, zmp.t, zmp.data[:, 1])
-    return np.hypot(cop.data[:, 0] - zx, cop.data[:, 1] - zy)
+    ref = rec.get(topic)
+    rx = np.interp(cop.t, ref.t, ref.data[:, 0])
+    ry = np.interp(cop.t, ref.t, ref.data[:, 1])
+    return np.hypot(cop.data[:, 0] - rx, cop.data[:, 1] - ry)
 
 
 def compute_metrics(rec: RunRecord, wall_time_s: float = float('nan')) -> dict:
@@ -96,10 +96,13 @@ def compute_metrics(rec: RunRecord, wall_time_s: float = float('nan')) -> dict:
         out['min_obstacle_distance_m'] = float('nan')
     if rec.has('/cmd_vel'):
         out['max_cmd_vel_jump'] = max_consecutive_jump(rec.get('/cmd_vel').data[:, [0, 1, 5]])
+    if rec.has('/cop') and rec.has('/wpg/support_foot'):
+        # issue 6's definition: from the centre of the planned support (foot or feet)
+        out['peak_cop_excursion_m'] = float(np.max(_distance_to(rec, '/wpg/support_foot')))
     if rec.has('/cop') and rec.has('/wpg/zmp'):
-        dev = cop_zmp_deviation(rec)
-        out['peak_cop_excursion_m'] = float(np.max(dev))
-        out['rms_cop_excursion_m'] = float(np.sqrt(np.mean(dev ** 2)))
+        dev = _distance_to(rec, '/wpg/zmp')
+        out['peak_cop_zmp_deviation_m'] = float(np.max(dev))
+        out['rms_cop_zmp_deviation_m'] = float(np.sqrt(np.mean(dev ** 2)))
     z = odom.data[:, 2]
     low = bool(np.any(z < FALL_HEIGHT_FRACTION * z[0])) if z[0] > 0 else False
     tilted = bool(np.any(odom.data[:, 7] > FALL_TILT)) if odom.data.shape[1] > 7 else False

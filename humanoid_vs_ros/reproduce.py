@@ -140,7 +140,7 @@ def verdicts(name: str, m: dict, all_metrics: dict) -> list:
         if name == sm and sw in all_metrics:
             o = all_metrics[sw]
             for key, label in (('max_cmd_vel_jump', '/cmd_vel jump'),
-                               ('peak_cop_excursion_m', 'CoP excursion')):
+                               ('rms_cop_zmp_deviation_m', 'CoP-ZMP rms')):
                 a, b = _num(m, key), _num(o, key)
                 if math.isfinite(a) and math.isfinite(b):
                     out.append(f'{label} {"<" if a < b else ">="} switching')
@@ -153,8 +153,8 @@ def results_table(rows: list, all_metrics: dict, out_arg: str, short: bool) -> s
     """Return the Markdown results table (one row per experiment present in ``all_metrics``)."""
     head = ('| Experiment | Paper reports | t_2% [s] (tf) | final \\|e\\|/\\|e0\\| | '
             'final pos. error [m] | min obstacle dist. [m] (d_s) | max /cmd_vel jump | '
-            'peak CoP exc. [m] | checks | reproduce |')
-    lines = [head, '|' + '---|' * 10]
+            'CoP exc. peak [m] | CoP-ZMP rms [m] | checks | reproduce |')
+    lines = [head, '|' + '---|' * 11]
     for row in rows:
         m = all_metrics.get(row.name)
         if m is None:
@@ -169,6 +169,7 @@ def results_table(rows: list, all_metrics: dict, out_arg: str, short: bool) -> s
             f'({_fmt(_num(m, "tbg_tf_s"))}) | {_fmt(ratio, 2)} | '
             f'{_fmt(_num(m, "final_position_error_m"))} | {obst} | '
             f'{_fmt(_num(m, "max_cmd_vel_jump"))} | {_fmt(_num(m, "peak_cop_excursion_m"))} | '
+            f'{_fmt(_num(m, "rms_cop_zmp_deviation_m"))} | '
             f'{"; ".join(verdicts(row.name, m, all_metrics)) or "-"} | {cmd} |')
     return '\n'.join(lines) + '\n'
 

@@ -61,6 +61,7 @@ def write_bag(path):
             ('/vs/task_error', 'std_msgs/msg/Float64MultiArray'),
             ('/cop', 'geometry_msgs/msg/PointStamped'),
             ('/wpg/zmp', 'geometry_msgs/msg/PointStamped'),
+            ('/wpg/support_foot', 'geometry_msgs/msg/PointStamped'),
             ('/experiment/config', 'std_msgs/msg/String'))}
 
         def put(topic, msg, t_sim):
@@ -98,6 +99,9 @@ def write_bag(path):
                 header=hdr, point=_point(0.1 * t + cop_off, zmp_y, 0.0)), t)
             put('/wpg/zmp', T['geometry_msgs/msg/PointStamped'](
                 header=hdr, point=_point(0.1 * t, zmp_y, 0.0)), t)
+            # planned support centre: the mid-point of the feet, 0.05 m from the ZMP laterally
+            put('/wpg/support_foot', T['geometry_msgs/msg/PointStamped'](
+                header=hdr, point=_point(0.1 * t, 0.02 * t, 0.0)), t)
     return ts_sim, e0
 
 
@@ -134,9 +138,11 @@ def test_metrics_match_the_analytic_signals(bag):
     d = np.hypot(0.1 * ts_sim - 0.6, 0.02 * ts_sim - 0.3)
     assert m['min_obstacle_distance_m'] == pytest.approx(d.min(), abs=1e-9)
     assert m['max_cmd_vel_jump'] == pytest.approx(0.05, abs=1e-9)
-    # CoP against the planned ZMP: the 3 cm sine, not the 10 cm foot-to-foot transfers
-    assert m['peak_cop_excursion_m'] == pytest.approx(0.03, abs=1e-3)
-    assert m['rms_cop_excursion_m'] == pytest.approx(0.03 / math.sqrt(2), abs=1e-3)
+    # CoP against the planned ZMP: the 3 cm sine, not the foot-to-foot transfers
+    assert m['peak_cop_zmp_deviation_m'] == pytest.approx(0.03, abs=1e-3)
+    assert m['rms_cop_zmp_deviation_m'] == pytest.approx(0.03 / math.sqrt(2), abs=1e-3)
+    # against the support centre: the 5 cm lateral offset and the 3 cm sine in quadrature
+    assert m['peak_cop_excursion_m'] == pytest.approx(math.hypot(0.03, 0.05), abs=1e-3)
     assert m['fell'] is False
     assert m['real_time_factor'] == pytest.approx(t_end / 6.0)
 

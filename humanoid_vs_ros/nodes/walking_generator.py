@@ -23,7 +23,7 @@ Topics (standard types only):
 * out ``/wpg/com``, ``/wpg/zmp`` (geometry_msgs/PointStamped, world): planned CoM (z = LIPM
   height) and ZMP (z = 0); ``/wpg/support_foot`` (PointStamped, world): centre of the current
   support polygon (the stance sole's support-rectangle centre in single support, the mean of
-  both in double support; the CoP excursion metric compares `/cop` with `/wpg/zmp`);
+  both in double support; the CoP metrics compare `/cop` with it and with `/wpg/zmp`);
   ``/wpg/footsteps`` (nav_msgs/Path, world): the previewed footsteps [x, y, yaw], published at
   every re-plan; ``/odom`` (nav_msgs/Odometry, frame ``world``): the robot odometry of the plan
   (CoM ground point and trunk yaw, twist in the base frame), for the obstacle memory;
