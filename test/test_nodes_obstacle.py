@@ -8,7 +8,6 @@ from geometry_msgs.msg import PointStamped, PoseStamped
 from humanoid_vs_ros import nao
 from humanoid_vs_ros.nodes import obstacle_detector as od
 from humanoid_vs_ros.ros import conversions as cv
-from humanoid_vs_ros.ros.graph_env import isolate_this_process
 from humanoid_vs_ros.ros.lockstep import LockstepClock, wait_until
 from humanoid_vs_ros.texture import dot_pattern
 from humanoid_vs_ros.vision import synthetic as sy
@@ -30,13 +29,6 @@ DEPTH_PARAMS = ['depth_camera_position_base:=[0.05, 0.0, 0.52]',
                 f'depth_camera_pitch:={PITCH!r}']
 WALL = sy.Wall((-1.0, 0.0), -3.0)  # target wall 3 m ahead of the start pose
 RNG = np.random.default_rng(4)
-
-
-@pytest.fixture(scope='module')
-def domain():
-    res = isolate_this_process()
-    yield res.domain_id
-    res.release()
 
 
 class Rig:

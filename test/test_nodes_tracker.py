@@ -5,7 +5,6 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.nodes import tracker as tn
 from humanoid_vs_ros.ros import conversions as cv
-from humanoid_vs_ros.ros.graph_env import isolate_this_process
 from humanoid_vs_ros.ros.lockstep import LockstepClock, wait_until
 from humanoid_vs_ros.texture import dot_pattern, poster
 from humanoid_vs_ros.vision import features as ft
@@ -23,13 +22,6 @@ PERIOD = 0.05
 K = sy.camera_matrix()
 POSTER = sy.Poster(poster(), 1.2)
 TARGET = sy.camera_pose(0.0, 0.0, 1.55, np.deg2rad(10.0))  # the paper: 1.55 m, 10 degrees
-
-
-@pytest.fixture(scope='module')
-def domain():
-    res = isolate_this_process()
-    yield res.domain_id
-    res.release()
 
 
 class Rig:

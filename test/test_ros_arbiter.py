@@ -6,7 +6,6 @@ from geometry_msgs.msg import PointStamped, Twist, TwistStamped
 from humanoid_vs_ros.nodes.arbiter import ArbiterNode
 from humanoid_vs_ros.nodes.servo_controller import pack_task, ServoOutput
 from humanoid_vs_ros.ros import conversions as cv
-from humanoid_vs_ros.ros.graph_env import isolate_this_process
 from humanoid_vs_ros.ros.lockstep import LockstepClock, wait_until
 from humanoid_vs_ros.ros.runner import make_executor
 import numpy as np
@@ -16,13 +15,6 @@ import rclpy.utilities
 from std_msgs.msg import Float64MultiArray
 
 PERIOD = 0.01
-
-
-@pytest.fixture(scope='module')
-def domain():
-    res = isolate_this_process()
-    yield res.domain_id
-    res.release()
 
 
 class Rig:

@@ -9,7 +9,6 @@ import sys
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import Twist
 from humanoid_vs_ros.ros.bag import CrashSafeBagWriter, STATUS_TOPIC
-from humanoid_vs_ros.ros.graph_env import isolate_this_process
 from humanoid_vs_ros.ros.lockstep import wait_until
 from humanoid_vs_ros.ros.params import dump_params_file
 from humanoid_vs_ros.ros.runner import make_executor
@@ -26,13 +25,6 @@ from std_msgs.msg import Header
 ROOT = Path(__file__).resolve().parents[1]
 TOPICS = ['/a:std_msgs/msg/Header', '/b:geometry_msgs/msg/Twist']
 QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
-
-
-@pytest.fixture(scope='module')
-def domain():
-    res = isolate_this_process()
-    yield res.domain_id
-    res.release()
 
 
 @pytest.fixture

@@ -6,7 +6,6 @@ import sys
 import time
 
 from builtin_interfaces.msg import Time
-from humanoid_vs_ros.ros.graph_env import isolate_this_process
 from humanoid_vs_ros.ros.lockstep import ACK_TOPIC, AWAIT_PARAM, CLOCK_TOPIC, LOCKSTEP_QOS
 from humanoid_vs_ros.ros.lockstep import LockstepClock, LockstepParticipant
 from humanoid_vs_ros.ros.lockstep import unmatched_publishers, wait_until
@@ -16,13 +15,6 @@ import rclpy
 from rclpy.parameter import Parameter
 import rclpy.utilities
 from std_msgs.msg import Header
-
-
-@pytest.fixture(scope='module')
-def domain():
-    res = isolate_this_process()
-    yield res.domain_id
-    res.release()
 
 
 @pytest.fixture

@@ -5,7 +5,6 @@ from pathlib import Path
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.nodes import arbiter, servo_controller
 from humanoid_vs_ros.ros import bag, params
-from humanoid_vs_ros.ros.graph_env import isolate_this_process
 import pytest
 import rclpy
 from rclpy.parameter import Parameter
@@ -15,13 +14,6 @@ import yaml
 CONFIG = Path(__file__).resolve().parents[1] / 'config'
 NODE_SPECS = {'arbiter': arbiter.SPECS, 'servo_controller': servo_controller.SPECS,
               'recorder': bag.SPECS}
-
-
-@pytest.fixture(scope='module')
-def domain():
-    res = isolate_this_process()
-    yield res.domain_id
-    res.release()
 
 
 @pytest.fixture

@@ -2,11 +2,9 @@
 
 from humanoid_vs_ros.nodes import servo_controller as sc
 from humanoid_vs_ros.ros import conversions as cv
-from humanoid_vs_ros.ros.graph_env import isolate_this_process
 from humanoid_vs_ros.ros.lockstep import LockstepClock, wait_until
 from humanoid_vs_ros.ros.runner import make_executor
 import numpy as np
-import pytest
 import rclpy
 import rclpy.utilities
 from scipy.spatial.transform import Rotation
@@ -78,13 +76,6 @@ def test_task_message_round_trip_and_empty():
     np.testing.assert_array_equal(L, out.L_hat)
     np.testing.assert_array_equal(M, out.M)
     assert sc.unpack_task(sc.pack_task(None)) is None
-
-
-@pytest.fixture(scope='module')
-def domain():
-    res = isolate_this_process()
-    yield res.domain_id
-    res.release()
 
 
 def test_servo_node_publishes_task_error_and_empty_on_loss(domain):
