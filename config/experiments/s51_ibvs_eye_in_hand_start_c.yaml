@@ -1,9 +1,20 @@
 # Paper §5.1, start c: visual control with the TBG, eye-in-hand IBVS, no obstacle (Figs. 6, 7).
 # Same structure as s51_ibvs_eye_in_hand.yaml (start A, by the loop helper); this file is one of
 # the three starts of Fig. 7 run by hvs-reproduce (start a = that file's pose A). TBG t0 = 0,
-# tf = 39 s, delta = 0.001; camera velocities from (12) (IBVS, L_hat = I). Scene "poster";
+# tf = 39 s, delta = 0.001; camera velocities from (24) with the IBVS task (11) and L_hat the
+# exact interaction matrix at the goal (servo_controller ibvs_interaction: at_goal), the TBG law
+# fed with the gait-cycle average of e (arbiter task_filter_window: 1.4 s). Scene "poster";
 # goal: base at x = 1.0 m facing the poster (head camera 1.55 m from it).
 # Start C (decision: the paper does not print its initial poses): 0.7 m behind, 0.25 m left, turned 14 deg right (poster still fully in view).
+# Decisions (measured, full lockstep runs; the acc helper):
+# * L_hat = I of eq. (12) leaves L L_hat^-1 with a slow eigenvalue (~0.27 near the goal: the
+#   sideways offset and the yaw error nearly cancel in e_v,x, and the TBG's 1/(1-h) only
+#   compensates an eigenvalue of 1), so ||e(tf)|| / ||e0|| ~ (delta/(1+delta))^0.27 ~ 0.16-0.2
+#   and the robot ended 0.10-0.11 m off. With L_hat = L(H = I) every mode converges at tf.
+# * The head camera sways +-6-8 cm with the 1.4 s gait cycle; near tf the TBG gain (~1.3 1/s)
+#   turned that into +-0.09 m/s lateral commands in phase with the sway. A causal 1.4 s boxcar
+#   of e (humanoid_vs_ros.task_filter) removes it; the law (24) itself is unchanged.
+# * identity (eq. (12)) and task_filter_window: 0 remain available to reproduce the paper's law.
 # See open_loop_walk.yaml for the format.
 experiment:
   description: '§5.1 IBVS eye-in-hand + TBG (tf = 39 s) from start C'
@@ -49,7 +60,7 @@ nodes:
     params:
       configuration: eye_in_hand
       scheme: ibvs
-      ibvs_interaction: identity         # eq. (12) (IBVS only)
+      ibvs_interaction: at_goal          # exact L at H = I (eq. (12) = identity: slow mode, see above)
       d_target: 1.55                     # camera-poster distance at the goal [m]
       upstream: [tracker]                # same-tick pipeline: the homography of the image of t_k at t_k
       ready_timeout: 1.0                 # wait for the tracker's ack (determinism) [s]
@@ -67,5 +78,6 @@ nodes:
       stale_timeout: 0.25                # a task arrives with each image (every 83 ms at 12 Hz) [s]
       max_linear: 0.1                    # NAO's forward walking capability [m/s]
       max_angular: 0.5                   # [rad/s]
+      task_filter_window: 1.4            # gait cycle 2 x (0.5 + 0.2) s of config/wpg.yaml: removes the sway [s]
       upstream: [servo_controller]
       ready_timeout: 1.0                 # wait for the upstream acks (determinism) [s]

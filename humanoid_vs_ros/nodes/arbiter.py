@@ -17,6 +17,9 @@ within the same control period), or when the core raises. The twist is scaled do
 to respect ``max_linear``/``max_angular`` (the direction is kept). Decision: the TBG restarts
 (t0 = now, tf = t0 + tbg_duration) each time the task becomes valid after having been invalid,
 so a run that lost the target converges in finite time again after reacquisition.
+``task_filter_window`` > 0 replaces e by its moving average over that many seconds (one gait
+cycle, 1.4 s, removes the head camera's gait sway; :mod:`humanoid_vs_ros.task_filter`) before the
+law; the average restarts with the TBG. 0 (default) is the paper's law on the measured e.
 ``law: external`` replaces the visual task by a robot twist from ``external_twist_topic``
 (teleoperation or another controller) with the same checks.
 """
@@ -33,6 +36,7 @@ from humanoid_vs_ros.nodes.servo_controller import unpack_task
 from humanoid_vs_ros.ros import conversions as cv
 from humanoid_vs_ros.ros.params import ParamSpec
 from humanoid_vs_ros.ros.runner import make_ticker, run_node, setup_node_params
+from humanoid_vs_ros.task_filter import MovingAverage
 import numpy as np
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
@@ -87,6 +91,8 @@ SPECS = (
               low_open=True),
     ParamSpec('max_angular', 'float', 'saturation of |w_z|', 'rad/s', low=0.0, high=5.0,
               low_open=True),
+    ParamSpec('task_filter_window', 'float', 'moving average of e before the law (0: off)',
+              's', low=0.0, high=10.0),
     ParamSpec('task_topic', 'str', 'input task topic'),
     ParamSpec('obstacle_topic', 'str', 'input obstacle topic'),
     ParamSpec('external_twist_topic', 'str', 'robot twist input for law external'),
@@ -112,6 +118,7 @@ class ArbiterNode(Node):
         self._core = None
         self._task = None          # (e, L_hat, M) or None
         self._task_time = None     # sim time of arrival (s)
+        self._filter = MovingAverage(p['task_filter_window'])
         self._ext = None
         self._ext_time = None
         self._obstacle = None
@@ -156,7 +163,18 @@ class ArbiterNode(Node):
             self._task = None      # never fall back to an older task after a bad message
             self._invalidate(f'malformed task message rejected: {exc}')
             return
-        self._task, self._task_time = task, self._now()
+        now = self._now()
+        if task is not None:
+            if self._core is None:
+                self._filter.reset()  # the average restarts with the TBG
+            try:
+                task = (self._filter.update(now, task[0]), task[1], task[2])
+            except InvalidInputError as exc:
+                self._filter.reset()
+                self._task = None
+                self._invalidate(f'task filter rejected the task: {exc}')
+                return
+        self._task, self._task_time = task, now
         if task is None:
             self._invalidate('target lost (empty task)')
 

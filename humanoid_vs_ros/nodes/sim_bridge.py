@@ -24,8 +24,9 @@ Topics (standard types only; frames: ``world`` z up, optical frames x right, y d
   (position, velocity, effort of the 14 joints); ``/cop`` (PointStamped, world, z = 0; not
   published while airborne); ``/fsr`` (Float64MultiArray, label ``fsr_N``, 8 readings in N:
   left then right foot); ``/ground_truth/odom`` (nav_msgs/Odometry, torso in the world, twist in
-  the torso frame); ``/ground_truth/target`` (PoseStamped, the desired robot pose ``goal_pose``
-  in the world); ``/ground_truth/obstacles`` (PoseArray, obstacle centres in the world); and
+  the torso frame); ``/ground_truth/target`` (PoseStamped, the torso pose of the robot standing
+  at ``goal_pose``, :func:`goal_torso_pose`, so that it compares with ``/ground_truth/odom``);
+  ``/ground_truth/obstacles`` (PoseArray, obstacle centres in the world); and
   ``/vs/target_image`` once (transient_local): eye-in-hand (``target_view: head``) the head
   camera's image with the robot standing at ``goal_pose``, eye-to-hand (``target_view: fixed``)
   the fixed camera's image with the robot at ``goal_pose``.
@@ -143,6 +144,22 @@ def stand_sample(x: float, y: float, yaw: float) -> WalkingSample:
                          left_foot=np.array([x - s * h, y + c * h, 0.0, yaw]),
                          right_foot=np.array([x + s * h, y - c * h, 0.0, yaw]),
                          trunk_yaw=float(yaw), support=Support.DOUBLE)
+
+
+def goal_torso_pose(sim, goal) -> np.ndarray:
+    """
+    Return the torso pose (x, y, z, yaw) (4,) of the robot standing at ``goal`` (x, y, yaw).
+
+    ``goal_pose`` (like ``start_pose``) places the feet (:func:`stand_sample`): the CoM, and with
+    it the torso that ``/ground_truth/odom`` reports, stand above the soles' support centre, about
+    3 cm ahead of the ankles. Decision: ``/ground_truth/target`` is this torso pose -- where the
+    torso is when the head camera sees the reference image -- so that the final position error
+    compares torso with torso (comparing the torso with ``goal_pose`` itself read a robot standing
+    exactly at the goal as ~2.8 cm off). Leaves ``sim`` reset to the goal posture.
+    """
+    sim.reset(stand_sample(*goal))
+    x, y, yaw = sim.base_pose2d()
+    return np.array([x, y, float(sim.torso_pose()[2, 3]), yaw])
 
 
 def joint_vector(names, positions, previous: np.ndarray) -> tuple[np.ndarray | None, str]:
@@ -274,9 +291,9 @@ class SimBridgeNode(clock_node.ClockNode):
     def _publish_target_image(self) -> None:
         """Render the reference view with the robot standing at the goal; publish it once."""
         view = self.p['target_view']
+        self._goal_torso = goal_torso_pose(self.sim, self.goal)
         if view == 'none':
             return
-        self.sim.reset(stand_sample(*self.goal))
         self.sim.set_joint_targets(self.sim.joint_positions())
         key = 'front' if view == 'head' else 'fixed'
         self._pub_ref.publish(self._image_msg(key, 0.0))
@@ -366,10 +383,10 @@ class SimBridgeNode(clock_node.ClockNode):
             R, T[:3, 3], np.concatenate([R.T @ tw[:3], R.T @ tw[3:]]), t, 'world', 'base_link'))
         if t_ns >= self._next_gt_ns:
             self._next_gt_ns = t_ns + self._gt_period_ns
-            gx, gy, gyaw = self.goal
+            gx, gy, gz, gyaw = self._goal_torso
             c, s = math.cos(gyaw), math.sin(gyaw)
             Rg = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-            self._pub_target.publish(cv.numpy_to_pose_stamped(Rg, [gx, gy, 0.0], t, 'world'))
+            self._pub_target.publish(cv.numpy_to_pose_stamped(Rg, [gx, gy, gz], t, 'world'))
             arr = PoseArray(header=cv.header(t, 'world'))
             for To in sim.obstacle_poses().values():
                 pose = Pose()
