@@ -2,7 +2,7 @@
 # (12 Hz, 640 x 480) servoes on the poster; the reference image is the head camera's view with
 # the robot standing at the goal (rendered by the sim bridge, /vs/target_image). TBG t0 = 0
 # (the task is valid from the first image at t = 0), tf = 39 s, delta = 0.001; camera velocities
-# from (12) (IBVS, L_hat = I). See open_loop_walk.yaml for the format.
+# from (24) with the IBVS task (11), L_hat = L(H = I). See open_loop_walk.yaml for the format.
 #
 # Start pose A (decision: the paper does not print its three initial poses): 1.04 m behind the
 # goal along x, 0.3 m to its right and turned 0.17 rad (10 deg) to the left -- the pose A of
@@ -11,14 +11,14 @@
 # 1.55 m from the poster plane, the paper's reference distance (§5.2.2).
 #
 # Tuning decisions (measured with the full run, lockstep, deterministic):
-# * L_hat = I (eq. (12), the paper's choice): final position error 0.11 m, yaw 0.011 rad, no
-#   fall, ||e|| 0.44 -> 0.079 (18 %) with the current WPG (0.067 m with the previous one).
-#   The exact L at the goal (servo_controller.
-#   ibvs_interaction: at_goal) was not better (0.09 m in an earlier run), so (12) is kept, as in
-#   the paper. The residual is lateral: the image error of a
-#   sideways offset is largely cancelled by the yaw error early on (e_v,x ~ t_x/d + sin(theta)),
-#   so the sideways correction happens late, near t_f, where the walking robot's lateral speed
-#   (~0.04 m/s) and its +-6 cm gait sway (seen by the head camera) limit it.
+# * L_hat = I (eq. (12), the paper's choice) ended 0.11 m off: L L_hat^-1 then has a slow
+#   eigenvalue (~0.27 near the goal; the sideways offset and the yaw error nearly cancel in
+#   e_v,x), which the TBG gain (22) does not compensate, so ||e(tf)||/||e0|| ~ 0.2. Now L_hat is
+#   the exact L at the goal (servo_controller ibvs_interaction: at_goal) and the law gets the
+#   1.4 s (one gait cycle) moving average of e (arbiter task_filter_window): near tf the TBG gain
+#   had turned the head camera's +-6-8 cm gait sway into +-0.09 m/s lateral commands. Same
+#   settings and pose as s51_ibvs_eye_in_hand_start_a.yaml (measured there: 0.8 cm, see its
+#   header); (12) and task_filter_window 0 remain available.
 # * /cmd_vel saturation: arbiter max_linear 0.1 m/s, max_angular 0.5 rad/s (NAO walking); the
 #   WPG saturates again to its step limits (capability_factor 0.9 of config/wpg.yaml).
 # * walking_generator dead band (config/walking_generator.yaml: 2 mm/s, 5 mrad/s): after t_f
@@ -68,7 +68,7 @@ nodes:
     params:
       configuration: eye_in_hand
       scheme: ibvs
-      ibvs_interaction: identity         # eq. (12)
+      ibvs_interaction: at_goal          # exact L at H = I (eq. (12) = identity: slow mode)
       d_target: 1.55                     # camera-poster distance at the goal [m]
       upstream: [tracker]                # same-tick pipeline: the homography of the image of t_k at t_k
       ready_timeout: 5.0                 # wait for the tracker's ack: determinism. The tracker's first frame (target
@@ -84,5 +84,6 @@ nodes:
       stale_timeout: 0.25                # a task arrives with each image (every 83 ms at 12 Hz): 3 frames may be missed [s]
       max_linear: 0.1                    # NAO's forward walking capability (WPG: 0.08 m per 0.7 s step, x 0.9) [m/s]
       max_angular: 0.5                   # [rad/s]
+      task_filter_window: 1.4            # gait cycle 2 x (0.5 + 0.2) s of config/wpg.yaml: removes the sway [s]
       upstream: [servo_controller]
       ready_timeout: 5.0                 # wait for the servo's ack (behind the tracker's first frame): determinism [s]
