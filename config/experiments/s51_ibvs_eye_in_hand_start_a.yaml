@@ -15,8 +15,9 @@
 #   turned that into +-0.09 m/s lateral commands in phase with the sway. A causal 1.4 s boxcar
 #   of e (humanoid_vs_ros.task_filter) removes it; the law (24) itself is unchanged.
 # * identity (eq. (12)) and task_filter_window: 0 remain available to reproduce the paper's law.
-# * Measured (this file, lockstep): final position error 0.8 cm, yaw 0.003 rad, ||e(end)||/||e0|| = 1.0 %, 2 % time 40.4 s (the robot
-#   stops ~1.5 s after tf; the raw e carries the sway until then); with (12): 0.10-0.11 m.
+# * Measured (this file, lockstep): final position error 0.8 cm, yaw 0.003 rad,
+#   ||e(end)||/||e0|| = 1.0 %, 2 % time 40.4 s (the robot stops ~1.5 s after tf;
+#   the raw e carries the sway until then); with (12) and no filter: 0.10-0.11 m.
 # See open_loop_walk.yaml for the format.
 experiment:
   description: '§5.1 IBVS eye-in-hand + TBG (tf = 39 s) from start A'
