@@ -5,7 +5,7 @@ import math
 from humanoid_vs_ros.nodes.servo_controller import pack_task, ServoOutput
 import numpy as np
 import pytest
-from test_ros_arbiter import domain, Rig  # noqa: F401  (fixture used by name)
+from test_ros_arbiter import Rig
 
 PERIOD = 0.01
 W = 0.2          # filter window = sway period [s]
