@@ -1,5 +1,6 @@
 # Beyond the paper: the exponential law (7), lambda = 0.15 1/s, eye-in-hand IBVS from the §5.1
-# start A: compare with s51_ibvs_eye_in_hand_start_a (TBG, same start).
+# start A: compare with s51_ibvs_eye_in_hand_start_a (TBG, same start). Only the law differs: the
+# same L_hat at the goal and the same gait-cycle average of e as that run.
 # See open_loop_walk.yaml for the format.
 experiment:
   description: 'beyond: IBVS eye-in-hand, exponential law (7) from start A'
@@ -45,7 +46,7 @@ nodes:
     params:
       configuration: eye_in_hand
       scheme: ibvs
-      ibvs_interaction: identity         # eq. (12) (IBVS only)
+      ibvs_interaction: at_goal          # exact L at H = I, as s51_ibvs_eye_in_hand_start_a
       d_target: 1.55                     # camera-poster distance at the goal [m]
       upstream: [tracker]                # same-tick pipeline: the homography of the image of t_k at t_k
       ready_timeout: 1.0                 # wait for the tracker's ack (determinism) [s]
@@ -63,5 +64,6 @@ nodes:
       stale_timeout: 0.25                # a task arrives with each image (every 83 ms at 12 Hz) [s]
       max_linear: 0.1                    # NAO's forward walking capability [m/s]
       max_angular: 0.5                   # [rad/s]
+      task_filter_window: 1.4            # gait-cycle average of e, as s51_ibvs_eye_in_hand_start_a [s]
       upstream: [servo_controller]
       ready_timeout: 1.0                 # wait for the upstream acks (determinism) [s]
