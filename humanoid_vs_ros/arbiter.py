@@ -18,6 +18,18 @@ Decisions where the paper is silent:
   equals the visual law again: no jump either way, and no robot parked on the circle, which a
   two-sided e_o would do. If the obstacle is lost while h_t > 0 the last known obstacle task is
   used for the ramp down.
+* Task-error filter (``task_filter_time_constant`` tau, 0 = off): the laws (24), (38), (39)-(40)
+  are fed with a first-order low-pass of the measured task error, e_f_dot = (e - e_f) / tau,
+  discretised exactly for a piecewise-constant input (e_f += (1 - exp(-dt / tau)) (e - e_f), dt
+  the time since the previous step) and started at the first e (no transient from zero). Why: the
+  TBG gain (22) grows to ~2 / (t_f - t) near t_f (about 1.3 1/s for t_f - t0 = 39 s,
+  delta = 0.001), so the frame-to-frame measurement noise of a new image (12 Hz; eye-to-hand the
+  pattern is ~30 px wide) reached /cmd_vel as steps of up to the 0.1 m/s saturation, hiding the
+  switching-vs-smooth difference of Fig. 9. The filter spreads each new measurement over the
+  control ticks. It is a lag of tau inside the loop: with the largest TBG gain lambda_max the
+  loop lambda / (s (1 + tau s)) keeps a phase margin of 90 deg - atan(lambda_max tau) (69 deg
+  for tau = 0.3 s). The obstacle task is not filtered (the switching of (24)/(38) stays
+  instantaneous, as in the paper).
 """
 
 from dataclasses import dataclass, field, replace
@@ -28,6 +40,7 @@ from humanoid_vs_ros import hierarchy
 from humanoid_vs_ros import tbg as tbg_mod
 from humanoid_vs_ros.control_laws import Configuration
 from humanoid_vs_ros.errors import InvalidParameterError
+from humanoid_vs_ros.spatial import as_matrix
 import numpy as np
 
 
@@ -58,6 +71,7 @@ class ArbiterParams:
     security_distance: float = 0.5    # d_s (m)
     lambda_o: float = 0.7             # 1/s
     transition_duration: float = 9.0  # t_t,f - t_t,0 (s)
+    task_filter_time_constant: float = 0.0  # tau of the task-error low-pass (s), 0 = off
 
     def __post_init__(self):
         """Validate ranges; the enums accept their string values."""
@@ -68,6 +82,10 @@ class ArbiterParams:
             val = getattr(self, name)
             if not (np.isfinite(val) and val > 0):
                 raise InvalidParameterError(f'{name} must be finite and > 0, got {val}')
+        tau = self.task_filter_time_constant
+        if not (np.isfinite(tau) and 0.0 <= tau <= 60.0):
+            raise InvalidParameterError(
+                f'task_filter_time_constant must be in [0, 60] s, got {tau}')
 
 
 @dataclass(frozen=True)
@@ -90,6 +108,25 @@ class Arbiter:
         self.params = params
         self._ramp = (0.0, 0.0, 0.0)  # (t_start, h_start, h_target)
         self._last_task: Optional[hierarchy.ObstacleTask] = None
+        self._e_f: Optional[np.ndarray] = None  # filtered task error (6,)
+        self._t_f: Optional[float] = None       # time of the last filter update (s)
+
+    def filtered_error(self, t: float, e) -> np.ndarray:
+        """
+        Return the low-passed task error e_f (6,) at t after feeding e (6,) (see module doc).
+
+        With ``task_filter_time_constant`` = 0, or at the first call, e itself. Time going
+        backwards (a restarted clock) restarts the filter at e.
+        """
+        e = np.asarray(e, dtype=float)
+        tau = self.params.task_filter_time_constant
+        if tau <= 0.0 or self._e_f is None or self._t_f is None or t < self._t_f:
+            self._e_f, self._t_f = e.copy(), t
+            return e.copy()
+        alpha = 1.0 - np.exp(-(t - self._t_f) / tau)
+        self._e_f = self._e_f + alpha * (e - self._e_f)
+        self._t_f = t
+        return self._e_f.copy()
 
     def h_t(self, t: float) -> float:
         """Return the current transition value (h_t of eq. (40)) at t, in [0, 1]."""
@@ -112,11 +149,14 @@ class Arbiter:
         """
         Return the command at time t for task error e (6,), J_v (6, 6), obstacle (2,) or None.
 
-        Raises InvalidInputError for NaN/inf inputs (callers stop the robot).
+        e is low-passed first when ``task_filter_time_constant`` > 0 (module doc). Raises
+        InvalidInputError for NaN/inf inputs (callers stop the robot).
         """
         p = self.params
         cfg = p.configuration
         lam = self.lambda_v(t)
+        e = as_matrix(e, (6,), 'e')
+        e = self.filtered_error(t, e)
         nu_vis = hierarchy.visual_law(e, J_v, lam, cfg)
         task = None
         if p.obstacle_mode is not ObstacleMode.NONE and p_obstacle is not None:

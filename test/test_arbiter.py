@@ -1,7 +1,7 @@
 # Copyright 2026 humanoid_vs_ros maintainers. BSD-3-Clause.
 """Arbiter: a planar closed loop around an obstacle, switching (24)<->(38) against smooth (39)."""
 
-from humanoid_vs_ros import tbg
+from humanoid_vs_ros import hierarchy, tbg
 from humanoid_vs_ros.arbiter import Arbiter, ArbiterParams, ObstacleMode, VisualLaw
 from humanoid_vs_ros.control_laws import Configuration
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
@@ -62,3 +62,71 @@ def test_arbiter_rejects_bad_input_and_parameters():
         ArbiterParams(lambda_o=-1.0)
     with pytest.raises(ValueError):
         ArbiterParams(obstacle_mode='sometimes')
+
+
+def _filtered_arbiter(tau):
+    return Arbiter(ArbiterParams(configuration=Configuration.EYE_IN_HAND,
+                                 visual_law=VisualLaw.EXPONENTIAL, lambda_exponential=0.5,
+                                 obstacle_mode=ObstacleMode.NONE,
+                                 task_filter_time_constant=tau))
+
+
+def test_task_filter_matches_the_first_order_closed_form_for_any_tick_spacing():
+    # e jumps from e_a to e_b at t = 0: e_f(t) = e_b + (e_a - e_b) exp(-t / tau), whatever the
+    # (irregular) instants at which the filter is evaluated.
+    tau = 0.3
+    arb = _filtered_arbiter(tau)
+    e_a = np.array([0.4, -0.2, 0.1, 0.0, 0.05, -0.3])
+    e_b = np.array([-0.1, 0.3, 0.0, 0.2, 0.0, 0.1])
+    assert np.array_equal(arb.filtered_error(0.0, e_a), e_a)  # starts at the first e
+    ts = np.cumsum(np.random.default_rng(3).uniform(0.001, 0.2, 40))
+    for t in ts:
+        got = arb.filtered_error(float(t), e_b)
+        np.testing.assert_allclose(got, e_b + (e_a - e_b) * np.exp(-t / tau), atol=1e-12)
+
+
+def test_task_filter_off_is_the_plain_law_and_on_spreads_a_measurement_step():
+    # tau = 0: the command is the law (7) on the raw e (second method: hierarchy.visual_law).
+    rng = np.random.default_rng(5)
+    arb0 = _filtered_arbiter(0.0)
+    for k in range(5):
+        e = rng.normal(size=6)
+        np.testing.assert_allclose(arb0.step(0.01 * k, e, np.eye(6)).nu_m,
+                                   hierarchy.visual_law(e, np.eye(6), 0.5,
+                                                        Configuration.EYE_IN_HAND))
+    # tau > 0: a step of the measurement reaches the command as lambda (1 - exp(-dt / tau)) of
+    # the step per control tick dt, instead of all at once.
+    tau, dt, lam = 0.3, 0.01, 0.5
+    arb = _filtered_arbiter(tau)
+    e0 = np.array([0.2, 0.0, 0.0, 0.0, 0.0, 0.0])
+    step = np.array([0.0, 0.05, 0.0, 0.0, 0.0, 0.0])
+    prev = arb.step(0.0, e0, np.eye(6)).nu_m
+    cur = arb.step(dt, e0 + step, np.eye(6)).nu_m
+    jump = np.linalg.norm(cur - prev)
+    assert jump == pytest.approx(lam * (1.0 - np.exp(-dt / tau)) * 0.05, rel=1e-9)
+    assert jump < 0.05 * lam * np.linalg.norm(step)
+
+
+def test_task_filter_keeps_the_closed_loop_convergent():
+    for mode in (ObstacleMode.SWITCHING, ObstacleMode.SMOOTH):
+        params = ArbiterParams(configuration=Configuration.EYE_IN_HAND,
+                               tbg=tbg.TBGParams(0.0, 20.0, 0.001, 0.01), obstacle_mode=mode,
+                               security_distance=0.3, lambda_o=0.7, transition_duration=3.0,
+                               task_filter_time_constant=0.3)
+        arb = Arbiter(params)
+        p = np.zeros(2)
+        dists = []
+        for k in range(2200):
+            out = arb.step(k * 0.01, np.r_[p - GOAL, 0.0, 0.0, 0.0, 0.0], np.eye(6),
+                           OBSTACLE - p)
+            p = p + out.cmd[:2] * 0.01
+            dists.append(np.linalg.norm(p - OBSTACLE))
+        assert np.linalg.norm(p - GOAL) < 0.01, mode
+        assert min(dists) > 0.1, mode
+
+
+def test_task_filter_time_constant_is_validated():
+    with pytest.raises(InvalidParameterError, match='task_filter_time_constant'):
+        ArbiterParams(task_filter_time_constant=-0.1)
+    with pytest.raises(InvalidParameterError, match='task_filter_time_constant'):
+        ArbiterParams(task_filter_time_constant=float('nan'))
