@@ -18,6 +18,7 @@ arbiter:
     lambda_o: 0.7                    # obstacle-task gain of (38)-(40) [1/s], (0, 10]
     transition_duration: 9.0         # duration of the smooth transition h_t [s], (0, 600]
     task_filter_time_constant: 0.0   # tau of the first-order low-pass of the task error e fed to (24)/(38)/(39)-(40), 0 = off [s], [0, 60]
+    obstacle_filter_time_constant: 0.0  # tau of the first-order low-pass of the obstacle position x_o of (33) in the robot frame, 0 = off [s], [0, 60]
     control_period: 0.01             # control tick of the arbiter [s], (0, 1]
     stale_timeout: 0.1               # task older than this stops the robot [s], (0, 10]
     obstacle_timeout: 0.3            # obstacle older than this is forgotten [s], (0, 10]

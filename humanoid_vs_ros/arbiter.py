@@ -18,8 +18,9 @@ Decisions where the paper is silent:
   equals the visual law again: no jump either way, and no robot parked on the circle, which a
   two-sided e_o would do. If the obstacle is lost while h_t > 0 the last known obstacle task is
   used for the ramp down.
-* Task-error filter (``task_filter_time_constant`` tau, 0 = off): the laws (24), (38), (39)-(40)
-  are fed with a first-order low-pass of the measured task error, e_f_dot = (e - e_f) / tau,
+* Task filter (``task_filter_time_constant`` tau, 0 = off): the laws (24), (38), (39)-(40)
+  are fed with a first-order low-pass of the measured task, e_f_dot = (e - e_f) / tau, and the
+  same for each entry of J_v (an outlier image gives an outlier pose, hence L_hat and M, too),
   discretised exactly for a piecewise-constant input (e_f += (1 - exp(-dt / tau)) (e - e_f), dt
   the time since the previous step) and started at the first e (no transient from zero). Why: the
   TBG gain (22) grows to ~2 / (t_f - t) near t_f (about 1.3 1/s for t_f - t0 = 39 s,
@@ -28,15 +29,21 @@ Decisions where the paper is silent:
   switching-vs-smooth difference of Fig. 9. The filter spreads each new measurement over the
   control ticks. It is a lag of tau inside the loop: with the largest TBG gain lambda_max the
   loop lambda / (s (1 + tau s)) keeps a phase margin of 90 deg - atan(lambda_max tau) (69 deg
-  for tau = 0.3 s). The obstacle task is not filtered (the switching of (24)/(38) stays
-  instantaneous, as in the paper).
+  for tau = 0.3 s). :mod:`humanoid_vs_ros.lowpass` implements the filter.
+* Obstacle filter (``obstacle_filter_time_constant``, 0 = off): the same low-pass applied to the
+  obstacle position x_o (2,) of (33) in the robot frame, reset when the obstacle is lost. Why:
+  the position comes with each image and the torso carrying the eye-to-hand pattern sways
+  +/-0.04 m with the gait, so with h_t near 1 every new image moved nu'_o of (39) by a step
+  (up to 0.07 m/s measured). It does not smooth the switching law: at the crossing e_o = 0 the
+  jump of (24) -> (38) is the visual velocity's component along J_o, which stays. The lag is
+  tau times the robot speed (0.03 m at 0.1 m/s, tau = 0.3 s), against d_s = 0.5 m.
 """
 
 from dataclasses import dataclass, field, replace
 from enum import Enum
 from typing import Optional
 
-from humanoid_vs_ros import hierarchy
+from humanoid_vs_ros import hierarchy, lowpass
 from humanoid_vs_ros import tbg as tbg_mod
 from humanoid_vs_ros.control_laws import Configuration
 from humanoid_vs_ros.errors import InvalidParameterError
@@ -72,6 +79,7 @@ class ArbiterParams:
     lambda_o: float = 0.7             # 1/s
     transition_duration: float = 9.0  # t_t,f - t_t,0 (s)
     task_filter_time_constant: float = 0.0  # tau of the task-error low-pass (s), 0 = off
+    obstacle_filter_time_constant: float = 0.0  # tau of the obstacle-position low-pass (s)
 
     def __post_init__(self):
         """Validate ranges; the enums accept their string values."""
@@ -82,10 +90,8 @@ class ArbiterParams:
             val = getattr(self, name)
             if not (np.isfinite(val) and val > 0):
                 raise InvalidParameterError(f'{name} must be finite and > 0, got {val}')
-        tau = self.task_filter_time_constant
-        if not (np.isfinite(tau) and 0.0 <= tau <= 60.0):
-            raise InvalidParameterError(
-                f'task_filter_time_constant must be in [0, 60] s, got {tau}')
+        for name in ('task_filter_time_constant', 'obstacle_filter_time_constant'):
+            lowpass.LowPass(getattr(self, name), name)  # validates the range [0, 60] s
 
 
 @dataclass(frozen=True)
@@ -108,25 +114,17 @@ class Arbiter:
         self.params = params
         self._ramp = (0.0, 0.0, 0.0)  # (t_start, h_start, h_target)
         self._last_task: Optional[hierarchy.ObstacleTask] = None
-        self._e_f: Optional[np.ndarray] = None  # filtered task error (6,)
-        self._t_f: Optional[float] = None       # time of the last filter update (s)
+        self._e_filter = lowpass.LowPass(params.task_filter_time_constant)
+        self._j_filter = lowpass.LowPass(params.task_filter_time_constant)
+        self._o_filter = lowpass.LowPass(params.obstacle_filter_time_constant)
 
     def filtered_error(self, t: float, e) -> np.ndarray:
         """
         Return the low-passed task error e_f (6,) at t after feeding e (6,) (see module doc).
 
-        With ``task_filter_time_constant`` = 0, or at the first call, e itself. Time going
-        backwards (a restarted clock) restarts the filter at e.
+        With ``task_filter_time_constant`` = 0, or at the first call, e itself.
         """
-        e = np.asarray(e, dtype=float)
-        tau = self.params.task_filter_time_constant
-        if tau <= 0.0 or self._e_f is None or self._t_f is None or t < self._t_f:
-            self._e_f, self._t_f = e.copy(), t
-            return e.copy()
-        alpha = 1.0 - np.exp(-(t - self._t_f) / tau)
-        self._e_f = self._e_f + alpha * (e - self._e_f)
-        self._t_f = t
-        return self._e_f.copy()
+        return self._e_filter.update(t, e)
 
     def h_t(self, t: float) -> float:
         """Return the current transition value (h_t of eq. (40)) at t, in [0, 1]."""
@@ -155,11 +153,14 @@ class Arbiter:
         p = self.params
         cfg = p.configuration
         lam = self.lambda_v(t)
-        e = as_matrix(e, (6,), 'e')
-        e = self.filtered_error(t, e)
+        e = self.filtered_error(t, as_matrix(e, (6,), 'e'))
+        J_v = self._j_filter.update(t, as_matrix(J_v, (6, 6), 'J_v'))
         nu_vis = hierarchy.visual_law(e, J_v, lam, cfg)
         task = None
-        if p.obstacle_mode is not ObstacleMode.NONE and p_obstacle is not None:
+        if p_obstacle is None:
+            self._o_filter.reset()
+        elif p.obstacle_mode is not ObstacleMode.NONE:
+            p_obstacle = self._o_filter.update(t, as_matrix(p_obstacle, (2,), 'p_obstacle'))
             task = hierarchy.obstacle_task(p_obstacle, p.security_distance)
         nu, law, h_t = nu_vis, 'visual', 0.0
         if p.obstacle_mode is ObstacleMode.SWITCHING and task is not None and task.e_o <= 0:

@@ -1,7 +1,7 @@
 # Copyright 2026 humanoid_vs_ros maintainers. BSD-3-Clause.
 """Arbiter: a planar closed loop around an obstacle, switching (24)<->(38) against smooth (39)."""
 
-from humanoid_vs_ros import hierarchy, tbg
+from humanoid_vs_ros import hierarchy, lowpass, tbg
 from humanoid_vs_ros.arbiter import Arbiter, ArbiterParams, ObstacleMode, VisualLaw
 from humanoid_vs_ros.control_laws import Configuration
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
@@ -12,12 +12,13 @@ GOAL = np.array([2.0, 0.0])
 OBSTACLE = np.array([1.0, 0.06])
 
 
-def _run(mode, tf=20.0, dt=0.01, law=VisualLaw.TBG):
+def _run(mode, tf=20.0, dt=0.01, law=VisualLaw.TBG, tau=0.0):
     """Holonomic robot with fixed heading; e = robot position error, so J_v = I (e_dot = nu)."""
     params = ArbiterParams(configuration=Configuration.EYE_IN_HAND, visual_law=law,
                            tbg=tbg.TBGParams(0.0, tf, 0.001, 0.01), obstacle_mode=mode,
                            security_distance=0.3, lambda_o=0.7, transition_duration=3.0,
-                           lambda_exponential=0.3)
+                           lambda_exponential=0.3, task_filter_time_constant=tau,
+                           obstacle_filter_time_constant=tau)
     arb = Arbiter(params)
     p = np.zeros(2)
     cmds, dists, h_ts = [], [], []
@@ -107,22 +108,66 @@ def test_task_filter_off_is_the_plain_law_and_on_spreads_a_measurement_step():
     assert jump < 0.05 * lam * np.linalg.norm(step)
 
 
-def test_task_filter_keeps_the_closed_loop_convergent():
+def test_task_filter_also_smooths_an_outlier_jacobian():
+    # One outlier image gives an outlier pose, so J_v = L_hat M jumps too: the law sees
+    # J_a + (1 - exp(-dt / tau)) (J_b - J_a), the closed form of the filter after one tick.
+    tau, dt = 0.3, 0.01
+    rng = np.random.default_rng(11)
+    J_a = np.eye(6) + 0.1 * rng.normal(size=(6, 6))
+    J_b = np.eye(6) + 0.5 * rng.normal(size=(6, 6))
+    e = rng.normal(size=6)
+    arb = _filtered_arbiter(tau)
+    arb.step(0.0, e, J_a)
+    got = arb.step(dt, e, J_b).nu_m
+    J_f = J_a + (1.0 - np.exp(-dt / tau)) * (J_b - J_a)
+    np.testing.assert_allclose(got, hierarchy.visual_law(e, J_f, 0.5, Configuration.EYE_IN_HAND),
+                               atol=1e-12)
+    raw = hierarchy.visual_law(e, J_b, 0.5, Configuration.EYE_IN_HAND)
+    first = hierarchy.visual_law(e, J_a, 0.5, Configuration.EYE_IN_HAND)
+    assert np.linalg.norm(got - first) < 0.2 * np.linalg.norm(raw - first)
+
+
+def test_filters_keep_the_loop_convergent_and_the_switching_jump():
+    # With both low-passes (tau = 0.3 s) the planar loop still converges around the obstacle,
+    # and the jump of the switching law at e_o = 0 (the visual velocity along J_o) is kept.
+    jumps = {}
     for mode in (ObstacleMode.SWITCHING, ObstacleMode.SMOOTH):
-        params = ArbiterParams(configuration=Configuration.EYE_IN_HAND,
-                               tbg=tbg.TBGParams(0.0, 20.0, 0.001, 0.01), obstacle_mode=mode,
-                               security_distance=0.3, lambda_o=0.7, transition_duration=3.0,
-                               task_filter_time_constant=0.3)
-        arb = Arbiter(params)
-        p = np.zeros(2)
-        dists = []
-        for k in range(2200):
-            out = arb.step(k * 0.01, np.r_[p - GOAL, 0.0, 0.0, 0.0, 0.0], np.eye(6),
-                           OBSTACLE - p)
-            p = p + out.cmd[:2] * 0.01
-            dists.append(np.linalg.norm(p - OBSTACLE))
-        assert np.linalg.norm(p - GOAL) < 0.01, mode
-        assert min(dists) > 0.1, mode
+        cmds, dists, p_end, _ = _run(mode, tau=0.3)
+        assert np.linalg.norm(p_end - GOAL) < 0.01, mode
+        assert dists.min() > 0.1, mode
+        jumps[mode] = np.max(np.linalg.norm(np.diff(cmds, axis=0), axis=1))
+    assert jumps[ObstacleMode.SMOOTH] < 0.5 * jumps[ObstacleMode.SWITCHING]
+    raw, _, _, _ = _run(ObstacleMode.SWITCHING)
+    assert jumps[ObstacleMode.SWITCHING] > 0.5 * np.max(np.linalg.norm(np.diff(raw, axis=0),
+                                                                       axis=1))
+
+
+def test_lowpass_follows_the_continuous_frequency_response():
+    # Steady state of x_f_dot = (x - x_f) / tau for x = sin(w t): amplitude 1 / sqrt(1 + (w
+    # tau)^2), phase -atan(w tau) (closed form), from the discrete filter sampled finely.
+    tau, w, dt = 0.3, 2.0 * np.pi / 1.4, 1e-3
+    lp = lowpass.LowPass(tau)
+    ts = np.arange(0.0, 12.0, dt)
+    out = np.array([lp.update(t, np.sin(w * t)) for t in ts])
+    expect = np.sin(w * ts - np.arctan(w * tau)) / np.hypot(1.0, w * tau)
+    late = ts > 8.0
+    np.testing.assert_allclose(out[late], expect[late], atol=2e-3)
+    lp0 = lowpass.LowPass(0.0)
+    assert lp0.update(1.0, 3.0) == 3.0 and lp0.update(2.0, -1.0) == -1.0
+
+
+def test_obstacle_filter_restarts_when_the_obstacle_is_lost():
+    arb = Arbiter(ArbiterParams(configuration=Configuration.EYE_IN_HAND,
+                                obstacle_mode=ObstacleMode.SWITCHING,
+                                obstacle_filter_time_constant=0.3))
+    e = np.r_[0.5, 0.0, 0.0, 0.0, 0.0, 0.0]
+    assert arb.step(0.0, e, np.eye(6), [0.4, 0.0]).obstacle.distance == pytest.approx(0.4)
+    # a new position is approached with the closed form of the first-order filter
+    out = arb.step(0.2, e, np.eye(6), [0.4, 0.3])
+    assert out.obstacle.distance == pytest.approx(
+        np.hypot(0.4, 0.3 * (1.0 - np.exp(-0.2 / 0.3))), rel=1e-12)
+    assert arb.step(0.3, e, np.eye(6), None).obstacle is None
+    assert arb.step(0.4, e, np.eye(6), [0.0, -0.6]).obstacle.distance == pytest.approx(0.6)
 
 
 def test_task_filter_time_constant_is_validated():
@@ -130,3 +175,5 @@ def test_task_filter_time_constant_is_validated():
         ArbiterParams(task_filter_time_constant=-0.1)
     with pytest.raises(InvalidParameterError, match='task_filter_time_constant'):
         ArbiterParams(task_filter_time_constant=float('nan'))
+    with pytest.raises(InvalidParameterError, match='obstacle_filter_time_constant'):
+        ArbiterParams(obstacle_filter_time_constant=61.0)

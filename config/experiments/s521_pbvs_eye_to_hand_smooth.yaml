@@ -84,6 +84,7 @@ nodes:
       lambda_o: 0.7                      # obstacle-task gain of (38)-(40) [1/s]
       transition_duration: 9.0           # smooth transition interval h_t [s]
       task_filter_time_constant: 0.3     # low-pass of e before the laws (arbiter.py): TBG gain ~1.3 1/s near tf amplified 12 Hz image noise [s]
+      obstacle_filter_time_constant: 0.3  # low-pass of the obstacle position (arbiter.py): torso sway +/-0.04 m and a new position each image [s]
       stale_timeout: 0.25                # a task arrives with each image (every 83 ms at 12 Hz) [s]
       max_linear: 0.1                    # NAO's forward walking capability [m/s]
       max_angular: 0.5                   # [rad/s]

@@ -79,6 +79,8 @@ SPECS = (
               high=600.0, low_open=True),
     ParamSpec('task_filter_time_constant', 'float', 'tau of the task-error low-pass fed to the '
               'laws, 0 = off (humanoid_vs_ros.arbiter)', 's', low=0.0, high=60.0),
+    ParamSpec('obstacle_filter_time_constant', 'float', 'tau of the obstacle-position low-pass, '
+              '0 = off (humanoid_vs_ros.arbiter)', 's', low=0.0, high=60.0),
     ParamSpec('control_period', 'float', 'control tick', 's', low=0.0, high=1.0,
               low_open=True),
     ParamSpec('stale_timeout', 'float', 'task age that stops the robot', 's', low=0.0,
@@ -142,7 +144,8 @@ class ArbiterNode(Node):
                 lambda_exponential=p['lambda_exponential'], obstacle_mode=p['obstacle_mode'],
                 security_distance=p['security_distance'], lambda_o=p['lambda_o'],
                 transition_duration=p['transition_duration'],
-                task_filter_time_constant=p['task_filter_time_constant'])
+                task_filter_time_constant=p['task_filter_time_constant'],
+                obstacle_filter_time_constant=p['obstacle_filter_time_constant'])
         except (InvalidParameterError, ValueError) as exc:
             raise InvalidParameterError(f'parameters of node {self.get_name()!r}: {exc}') from None
         return core.Arbiter(params)
