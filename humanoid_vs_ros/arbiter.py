@@ -34,7 +34,8 @@ Decisions where the paper is silent:
   obstacle position x_o (2,) of (33) in the robot frame, reset when the obstacle is lost. Why:
   the position comes with each image and the torso carrying the eye-to-hand pattern sways
   +/-0.04 m with the gait, so with h_t near 1 every new image moved nu'_o of (39) by a step
-  (up to 0.07 m/s measured). It does not smooth the switching law: at the crossing e_o = 0 the
+  (0.02-0.03 m/s measured in §5.2.1, smooth) and the sway alone made the switching law cross
+  e_o = 0 at every step. It does not smooth the switching law: at the crossing e_o = 0 the
   jump of (24) -> (38) is the visual velocity's component along J_o, which stays. The lag is
   tau times the robot speed (0.03 m at 0.1 m/s, tau = 0.3 s), against d_s = 0.5 m.
 """
