@@ -29,7 +29,7 @@ Decisions where the paper is silent:
   switching-vs-smooth difference of Fig. 9. The filter spreads each new measurement over the
   control ticks. It is a lag of tau inside the loop: with the largest TBG gain lambda_max the
   loop lambda / (s (1 + tau s)) keeps a phase margin of 90 deg - atan(lambda_max tau) (69 deg
-  for tau = 0.3 s). :mod:`humanoid_vs_ros.lowpass` implements the filter.
+  for tau = 0.3 s). :class:`humanoid_vs_ros.task_filter.LowPass` implements the filter.
 * Obstacle filter (``obstacle_filter_time_constant``, 0 = off): the same low-pass applied to the
   obstacle position x_o (2,) of (33) in the robot frame, reset when the obstacle is lost. Why:
   the position comes with each image and the torso carrying the eye-to-hand pattern sways
@@ -44,11 +44,12 @@ from dataclasses import dataclass, field, replace
 from enum import Enum
 from typing import Optional
 
-from humanoid_vs_ros import hierarchy, lowpass
+from humanoid_vs_ros import hierarchy
 from humanoid_vs_ros import tbg as tbg_mod
 from humanoid_vs_ros.control_laws import Configuration
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.spatial import as_matrix
+from humanoid_vs_ros.task_filter import LowPass
 import numpy as np
 
 
@@ -92,7 +93,7 @@ class ArbiterParams:
             if not (np.isfinite(val) and val > 0):
                 raise InvalidParameterError(f'{name} must be finite and > 0, got {val}')
         for name in ('task_filter_time_constant', 'obstacle_filter_time_constant'):
-            lowpass.LowPass(getattr(self, name), name)  # validates the range [0, 60] s
+            LowPass(getattr(self, name), name)  # validates the range [0, 60] s
 
 
 @dataclass(frozen=True)
@@ -115,9 +116,9 @@ class Arbiter:
         self.params = params
         self._ramp = (0.0, 0.0, 0.0)  # (t_start, h_start, h_target)
         self._last_task: Optional[hierarchy.ObstacleTask] = None
-        self._e_filter = lowpass.LowPass(params.task_filter_time_constant)
-        self._j_filter = lowpass.LowPass(params.task_filter_time_constant)
-        self._o_filter = lowpass.LowPass(params.obstacle_filter_time_constant)
+        self._e_filter = LowPass(params.task_filter_time_constant)
+        self._j_filter = LowPass(params.task_filter_time_constant)
+        self._o_filter = LowPass(params.obstacle_filter_time_constant)
 
     def filtered_error(self, t: float, e) -> np.ndarray:
         """

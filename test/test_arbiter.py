@@ -1,10 +1,11 @@
 # Copyright 2026 humanoid_vs_ros maintainers. BSD-3-Clause.
 """Arbiter: a planar closed loop around an obstacle, switching (24)<->(38) against smooth (39)."""
 
-from humanoid_vs_ros import hierarchy, lowpass, tbg
+from humanoid_vs_ros import hierarchy, tbg
 from humanoid_vs_ros.arbiter import Arbiter, ArbiterParams, ObstacleMode, VisualLaw
 from humanoid_vs_ros.control_laws import Configuration
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
+from humanoid_vs_ros.task_filter import LowPass
 import numpy as np
 import pytest
 
@@ -146,13 +147,13 @@ def test_lowpass_follows_the_continuous_frequency_response():
     # Steady state of x_f_dot = (x - x_f) / tau for x = sin(w t): amplitude 1 / sqrt(1 + (w
     # tau)^2), phase -atan(w tau) (closed form), from the discrete filter sampled finely.
     tau, w, dt = 0.3, 2.0 * np.pi / 1.4, 1e-3
-    lp = lowpass.LowPass(tau)
+    lp = LowPass(tau)
     ts = np.arange(0.0, 12.0, dt)
     out = np.array([lp.update(t, np.sin(w * t)) for t in ts])
     expect = np.sin(w * ts - np.arctan(w * tau)) / np.hypot(1.0, w * tau)
     late = ts > 8.0
     np.testing.assert_allclose(out[late], expect[late], atol=2e-3)
-    lp0 = lowpass.LowPass(0.0)
+    lp0 = LowPass(0.0)
     assert lp0.update(1.0, 3.0) == 3.0 and lp0.update(2.0, -1.0) == -1.0
 
 
