@@ -76,6 +76,7 @@ obstacle_detector:
       forget_after_s: 15.0            # forget after this long without a sighting (s)
       max_distance_m: 5.0             # forget when farther than this from the robot (m)
       unseen_in_view_frames: 5        # forget after this many frames in view but not detected (frames)
+      associate_distance_m: 0.3       # a sighting farther than this from a nearer, out-of-view remembered obstacle is another object and does not replace it (m)
     eye_to_hand:
       hsv_low: [0, 120, 70]           # obstacle colour range 1, lower HSV bound (OpenCV H 0-180, S, V 0-255)
       hsv_high: [10, 255, 255]        # obstacle colour range 1, upper HSV bound

@@ -18,6 +18,13 @@ Decisions where the paper is silent:
   equals the visual law again: no jump either way, and no robot parked on the circle, which a
   two-sided e_o would do. If the obstacle is lost while h_t > 0 the last known obstacle task is
   used for the ramp down.
+* Smooth, activation margin (beyond the paper, ``activation_margin``, default 0 = the paper):
+  the ramp starts when the robot is within d_s + margin (x_o <= d_s + margin) instead of d_s.
+  Outside the circle the one-sided error is 0, so (40) reads e'_o_dot = (1 - h_t) J_o nu_visual:
+  the approach speed fades with 1 - h_t and the robot stops approaching once h_t = 1. Started at
+  d_s, the 9 s ramp lets the robot walk about int (1 - h_t) |J_o nu_visual| dt into the circle
+  (0.15 m in §5.2.2); a margin at least that large keeps it outside
+  (:func:`approach_during_ramp`).
 """
 
 from dataclasses import dataclass, field, replace
@@ -58,6 +65,7 @@ class ArbiterParams:
     security_distance: float = 0.5    # d_s (m)
     lambda_o: float = 0.7             # 1/s
     transition_duration: float = 9.0  # t_t,f - t_t,0 (s)
+    activation_margin: float = 0.0    # smooth ramp starts at x_o <= d_s + margin (m)
 
     def __post_init__(self):
         """Validate ranges; the enums accept their string values."""
@@ -68,6 +76,9 @@ class ArbiterParams:
             val = getattr(self, name)
             if not (np.isfinite(val) and val > 0):
                 raise InvalidParameterError(f'{name} must be finite and > 0, got {val}')
+        if not (np.isfinite(self.activation_margin) and self.activation_margin >= 0):
+            raise InvalidParameterError(
+                f'activation_margin must be finite and >= 0 m, got {self.activation_margin}')
 
 
 @dataclass(frozen=True)
@@ -80,6 +91,18 @@ class ArbiterOutput:
     h_t: float
     law: str
     obstacle: Optional[hierarchy.ObstacleTask]
+
+
+def approach_during_ramp(speed: float, transition_duration: float) -> float:
+    """
+    Return how far (m) the robot still approaches the obstacle during a full ramp of h_t.
+
+    With the one-sided error at 0, (40) gives d x_o / dt = -(1 - h_t(t)) ``speed`` for a constant
+    approach speed ``speed`` = -J_o nu_visual (m/s), so the distance covered over the ramp of
+    ``transition_duration`` (s) is speed * int_0^T (1 - h_t) dt = speed * T / 2 (the TBG shape (23)
+    is point-symmetric about T / 2). A lower bound for ``activation_margin``.
+    """
+    return 0.5 * float(speed) * float(transition_duration)
 
 
 class Arbiter:
@@ -129,7 +152,8 @@ class Arbiter:
             if task is not None:
                 self._last_task = task
                 approaching = float((task.J_o @ nu_vis)[0]) < 0.0
-                self._ramp_to(t, 1.0 if (task.e_o <= 0 and approaching) else 0.0)
+                near = task.e_o <= p.activation_margin
+                self._ramp_to(t, 1.0 if (near and approaching) else 0.0)
             else:
                 self._ramp_to(t, 0.0)
             h_t = self.h_t(t)

@@ -2,7 +2,8 @@
 """Arbiter: a planar closed loop around an obstacle, switching (24)<->(38) against smooth (39)."""
 
 from humanoid_vs_ros import tbg
-from humanoid_vs_ros.arbiter import Arbiter, ArbiterParams, ObstacleMode, VisualLaw
+from humanoid_vs_ros.arbiter import (approach_during_ramp, Arbiter, ArbiterParams, ObstacleMode,
+                                     VisualLaw)
 from humanoid_vs_ros.control_laws import Configuration
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
 import numpy as np
@@ -12,12 +13,12 @@ GOAL = np.array([2.0, 0.0])
 OBSTACLE = np.array([1.0, 0.06])
 
 
-def _run(mode, tf=20.0, dt=0.01, law=VisualLaw.TBG):
+def _run(mode, tf=20.0, dt=0.01, law=VisualLaw.TBG, margin=0.0):
     """Holonomic robot with fixed heading; e = robot position error, so J_v = I (e_dot = nu)."""
     params = ArbiterParams(configuration=Configuration.EYE_IN_HAND, visual_law=law,
                            tbg=tbg.TBGParams(0.0, tf, 0.001, 0.01), obstacle_mode=mode,
                            security_distance=0.3, lambda_o=0.7, transition_duration=3.0,
-                           lambda_exponential=0.3)
+                           lambda_exponential=0.3, activation_margin=margin)
     arb = Arbiter(params)
     p = np.zeros(2)
     cmds, dists, h_ts = [], [], []
@@ -45,6 +46,39 @@ def test_switching_and_smooth_avoid_the_obstacle_and_converge():
     assert jumps[ObstacleMode.SMOOTH] < 0.5 * jumps[ObstacleMode.SWITCHING]
     _, _, _, h_ts = _run(ObstacleMode.SMOOTH)
     assert h_ts.max() > 0.9 and h_ts[-1] == 0.0  # ramped up, then back down after passing
+
+
+def test_approach_during_ramp_is_the_integral_of_one_minus_h():
+    """speed * int (1 - h_t) dt over the ramp, by trapezoidal quadrature of the TBG shape (23)."""
+    T = 9.0
+    t = np.linspace(0.0, T, 90001)
+    one_minus_h = 1.0 - tbg.h(t, tbg.TBGParams(0.0, T))
+    quad = 0.045 * float(np.sum(0.5 * (one_minus_h[1:] + one_minus_h[:-1]) * np.diff(t)))
+    assert approach_during_ramp(0.045, T) == pytest.approx(quad, rel=1e-8)
+
+
+def test_activation_margin_keeps_the_smooth_law_out_of_the_circle():
+    """
+    With the ramp started at d_s + margin the robot never enters the circle (no margin: it does).
+
+    The margin is the bound approach_during_ramp of the fastest approach of the visual law alone
+    (measured in the obstacle-free run), plus 10 %.
+    """
+    d_s = 0.3
+    _, dists0, _, _ = _run(ObstacleMode.SMOOTH)
+    assert dists0.min() < d_s - 0.05  # the paper's smooth law enters the circle during the ramp
+    cmds, _, _, _ = _run(ObstacleMode.NONE)
+    speed = float(np.max(np.linalg.norm(cmds[:, :2], axis=1)))
+    margin = 1.1 * approach_during_ramp(speed, 3.0)
+    cmds_m, dists_m, _, h_ts = _run(ObstacleMode.SMOOTH, margin=margin)
+    assert dists_m.min() >= d_s
+    assert h_ts.max() > 0.99  # the obstacle task did take over
+    # and the command stays continuous (no switching jump)
+    cmds_s, _, _, _ = _run(ObstacleMode.SWITCHING)
+    jump = np.max(np.linalg.norm(np.diff(cmds_m, axis=0), axis=1))
+    assert jump < 0.5 * np.max(np.linalg.norm(np.diff(cmds_s, axis=0), axis=1))
+    with pytest.raises(InvalidParameterError, match='activation_margin'):
+        ArbiterParams(activation_margin=-0.1)
 
 
 def test_exponential_baseline_runs_through_the_same_arbiter():

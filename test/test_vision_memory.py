@@ -102,3 +102,51 @@ def test_propagation_against_world_transform():
         mem.propagate([np.nan, 0, 0])
     with pytest.raises(InvalidParameterError):
         MemoryParams(forget_after_s=0.0)
+
+
+def test_nearer_out_of_view_obstacle_is_kept_over_a_farther_sighting():
+    """
+    A farther object seen while the tube is beside the robot does not replace the tube.
+
+    Scene of §5.2.2 after the robot has walked past the tube: the tube (world) is beside the base,
+    outside the depth camera's view (checked with point_in_view), and the depth image holds only
+    a second, farther cylinder. The expected positions are the world points expressed in the
+    moved base by an independent SE(2) transform.
+    """
+    def in_view(p):
+        return point_in_view([p[0], p[1], 0.2], K, SIZE, T_BASE_CAM)
+
+    mem = ObstacleMemory(MemoryParams(associate_distance_m=0.3))
+    start, moved = (0.0, 0.0, 0.0), (0.7, -0.35, 0.0)
+    far_world = np.array([2.4, -0.2])
+
+    def in_base(pose, p_world):
+        return (np.linalg.inv(_se2(*pose)) @ [*p_world, 1.0])[:2]
+
+    def observe(pose, worlds):
+        tubes = [sy.Cylinder(*in_base(pose, w), 0.05, 0.44) for w in worlds]
+        return detect_obstacle(sy.render_depth(K, SIZE, T_BASE_CAM, tubes), K, T_BASE_CAM)
+
+    first = observe(start, [TUBE_WORLD])
+    assert mem.update(first, 0.0, in_view).source is ObstacleSource.SEEN
+    mem.propagate(relative_pose(start, moved))
+    tube_b, far_b = in_base(moved, TUBE_WORLD), in_base(moved, far_world)
+    assert not in_view(tube_b) and in_view(far_b)
+    obs = observe(moved, [TUBE_WORLD, far_world])
+    assert obs.visible and np.linalg.norm(obs.position_base - far_b) < 0.05
+    est = mem.update(obs, 0.5, in_view)
+    assert est.source is ObstacleSource.REMEMBERED
+    assert np.linalg.norm(est.position_base - tube_b) < 0.03
+    assert est.age_s == pytest.approx(0.5)
+    # a sighting of the remembered obstacle itself (within associate_distance_m) replaces it
+    near = _seen(*(tube_b + [0.1, 0.0]))
+    assert mem.update(near, 0.6, in_view).source is ObstacleSource.SEEN
+    # once the remembered obstacle is in view, a farther sighting replaces it (it was not seen)
+    mem2 = ObstacleMemory(MemoryParams(associate_distance_m=0.3))
+    mem2.update(_seen(1.0, 0.0), 0.0, in_view)
+    assert in_view(np.array([1.0, 0.0]))
+    est2 = mem2.update(_seen(2.0, 0.2), 0.1, in_view)
+    assert est2.source is ObstacleSource.SEEN
+    np.testing.assert_allclose(est2.position_base, [2.0, 0.2])
+    with pytest.raises(InvalidParameterError, match='associate_distance_m'):
+        MemoryParams(associate_distance_m=0.0)

@@ -69,6 +69,7 @@ nodes:
       security_distance: 0.5             # d_s of (32) [m]
       lambda_o: 0.7                      # obstacle-task gain of (38)-(40) [1/s]
       transition_duration: 9.0           # smooth transition interval h_t [s]
+      activation_margin: 0.25            # ramp starts at d_s + 0.25 m: > approach_during_ramp(0.045 m/s, 9 s) = 0.2 m, the robot stops before the circle (beyond the paper) [m]
       stale_timeout: 0.25                # a task arrives with each image (every 83 ms at 12 Hz) [s]
       max_linear: 0.1                    # NAO's forward walking capability [m/s]
       max_angular: 0.5                   # [rad/s]

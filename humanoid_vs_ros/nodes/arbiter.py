@@ -77,6 +77,8 @@ SPECS = (
               low_open=True),
     ParamSpec('transition_duration', 'float', 'smooth transition duration', 's', low=0.0,
               high=600.0, low_open=True),
+    ParamSpec('activation_margin', 'float', 'smooth ramp starts at x_o <= d_s + margin', 'm',
+              low=0.0, high=10.0),
     ParamSpec('control_period', 'float', 'control tick', 's', low=0.0, high=1.0,
               low_open=True),
     ParamSpec('stale_timeout', 'float', 'task age that stops the robot', 's', low=0.0,
@@ -139,7 +141,8 @@ class ArbiterNode(Node):
                                   lambda0=p['tbg_lambda0']),
                 lambda_exponential=p['lambda_exponential'], obstacle_mode=p['obstacle_mode'],
                 security_distance=p['security_distance'], lambda_o=p['lambda_o'],
-                transition_duration=p['transition_duration'])
+                transition_duration=p['transition_duration'],
+                activation_margin=p['activation_margin'])
         except (InvalidParameterError, ValueError) as exc:
             raise InvalidParameterError(f'parameters of node {self.get_name()!r}: {exc}') from None
         return core.Arbiter(params)

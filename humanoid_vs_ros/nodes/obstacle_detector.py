@@ -196,7 +196,8 @@ class ObstacleDetectorNode(Node):
         m = self.vision.memory
         self.memory = ObstacleMemory(MemoryParams(
             enabled=p['memory'], forget_after_s=m.forget_after_s,
-            max_distance_m=m.max_distance_m, unseen_in_view_frames=m.unseen_in_view_frames))
+            max_distance_m=m.max_distance_m, unseen_in_view_frames=m.unseen_in_view_frames,
+            associate_distance_m=m.associate_distance_m))
         T = head_camera_pose(p['depth_camera_position_base'], p['depth_camera_pitch'])
         Rz = Rotation.from_euler('z', p['depth_camera_yaw']).as_matrix()
         self.T_base_cam = pose_matrix(Rz @ T[:3, :3], T[:3, 3])
@@ -318,12 +319,13 @@ class ObstacleDetectorNode(Node):
                 self.memory.reset()
                 if not obs.visible:
                     reason = (reason + '; ' if reason else '') + 'memory idle: no fresh odometry'
-        if obs.visible:
+        kept = rem is not None and rem.source is ObstacleSource.REMEMBERED
+        if obs.visible and not kept:
             return ObstacleResult(OK, 'visible', np.array(obs.position_base), obs.distance_m,
                                   obs.radius_m, 0.0, reason='truncated at the image border'
                                   if obs.truncated else '')
         bad = obs.status is ObstacleStatus.INVALID_INPUT
-        if rem is not None and rem.source is ObstacleSource.REMEMBERED:
+        if kept:  # out of view, or a nearer out-of-view obstacle kept over a farther sighting
             pos = np.array(rem.position_base)
             r = rem.radius_m
             dist = float(np.linalg.norm(pos)) - (r if np.isfinite(r) else 0.0)

@@ -11,6 +11,13 @@ position is farther than ``max_distance_m``, or after ``unseen_in_view_frames`` 
 frames in which the remembered position lies inside the field of view (caller-supplied test)
 but nothing is detected (the obstacle was removed). A depth frame with invalid input carries no
 information and changes nothing but the age.
+
+Association (decided here): the obstacle task (32)-(37) takes one obstacle, the nearest. A
+sighting replaces the memory unless the remembered obstacle is outside the field of view (so it
+cannot be in this frame), nearer to the robot than the sighting and farther than
+``associate_distance_m`` from it: that sighting is another object (in §5.2.2, the target's wall
+once the tube is beside the robot), and replacing the memory with it would forget the tube the
+robot is walking around. The remembered obstacle is then returned (and keeps ageing).
 """
 
 from dataclasses import dataclass
@@ -38,10 +45,12 @@ class MemoryParams:
     forget_after_s: float = 15.0
     max_distance_m: float = 5.0
     unseen_in_view_frames: int = 5
+    associate_distance_m: float = 0.3
 
     def __post_init__(self):
         """Validate ranges; raise InvalidParameterError naming the parameter."""
-        for name in ('forget_after_s', 'max_distance_m', 'unseen_in_view_frames'):
+        for name in ('forget_after_s', 'max_distance_m', 'unseen_in_view_frames',
+                     'associate_distance_m'):
             v = getattr(self, name)
             if not np.isfinite(v) or v <= 0:
                 raise InvalidParameterError(f'{name} must be > 0, got {v}')
@@ -112,16 +121,26 @@ class ObstacleMemory:
         q = self._p_base - d[:2]
         self._p_base = np.array([c * q[0] + s * q[1], -s * q[0] + c * q[1]])
 
+    def _keeps_remembered(self, observation: ObstacleObservation, in_view) -> bool:
+        """Return True when the sighting must not replace the remembered obstacle (module doc)."""
+        p = self.params
+        if not p.enabled or self._p_base is None or in_view is None or in_view(self._p_base):
+            return False
+        seen = np.asarray(observation.position_base, np.float64)
+        return bool(np.linalg.norm(seen - self._p_base) > p.associate_distance_m
+                    and np.linalg.norm(self._p_base) < np.linalg.norm(seen))
+
     def update(self, observation: ObstacleObservation, stamp_s: float,
                in_view: Optional[Callable[[np.ndarray], bool]] = None) -> RememberedObstacle:
         """
         Fuse this frame's observation; return the obstacle to use.
 
         ``in_view(p_base (2,)) -> bool`` (optional) says whether a ground point would be inside
-        the sensor's field of view and range; used to forget removed obstacles.
+        the sensor's field of view and range; used to forget removed obstacles and to keep a
+        nearer out-of-view obstacle over a farther sighting (module doc, association).
         """
         p = self.params
-        if observation.visible:
+        if observation.visible and not self._keeps_remembered(observation, in_view):
             self._p_base = np.array(observation.position_base, np.float64)
             self._radius = observation.radius_m
             self._last_seen = float(stamp_s)
