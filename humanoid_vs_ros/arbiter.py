@@ -11,8 +11,10 @@ Decisions where the paper is silent:
 * Switching: (38) while e_o <= 0, (24) otherwise, exactly as §4 states.
 * Smooth: h_t ramps from its current value to 1 over ``transition_duration`` with the TBG shape
   (23) from the instant the robot is inside the circle (e_o <= 0) while the visual law alone would
-  bring it closer (J_o nu_visual < 0). The obstacle error is used one-sided, min(e_o, 0), so the
-  avoidance task never pulls the robot toward the obstacle. As soon as either condition fails
+  bring it closer (J_o nu_visual < 0). The obstacle error is used one-sided,
+  e_eff = min(e_o, max(-J_o nu_visual, 0) / lambda_o) (:func:`hierarchy.barrier_error`), so the
+  avoidance task never pulls the robot toward the obstacle, and outside the circle it lets the
+  robot approach at the visual law's speed, but no faster than e_o_dot = -lambda_o e_o. As soon as either condition fails
   (outside the circle, or the visual law itself now leads away), h_t ramps back to 0 over the same
   duration, where (39)
   equals the visual law again: no jump either way, and no robot parked on the circle, which a
@@ -20,11 +22,22 @@ Decisions where the paper is silent:
   used for the ramp down.
 * Smooth, activation margin (beyond the paper, ``activation_margin``, default 0 = the paper):
   the ramp starts when the robot is within d_s + margin (x_o <= d_s + margin) instead of d_s.
-  Outside the circle the one-sided error is 0, so (40) reads e'_o_dot = (1 - h_t) J_o nu_visual:
-  the approach speed fades with 1 - h_t and the robot stops approaching once h_t = 1. Started at
-  d_s, the 9 s ramp lets the robot walk about int (1 - h_t) |J_o nu_visual| dt into the circle
-  (0.15 m in §5.2.2); a margin at least that large keeps it outside
-  (:func:`approach_during_ramp`).
+  Outside the circle, at h_t = 1, the approach is limited to e_o_dot >= -lambda_o e_o, so the
+  robot reaches the circle only asymptotically. Started at d_s, the 9 s ramp lets the robot walk
+  about int (1 - h_t) |J_o nu_visual| dt into the circle (0.15 m in §5.2.2); a margin at least
+  that large keeps it outside (:func:`approach_during_ramp`).
+* Clearance (beyond the paper, ``clearance_margin``, default 0 = the paper): the obstacle task
+  (32) is built with d_s + clearance_margin, so the robot is regulated to that distance; d_s stays
+  the security distance a run is judged by. A walking robot's base sways by a few centimetres
+  about its mean path at the step frequency (about 5 cm when stepping sideways in §5.2.2), which a
+  task regulated to exactly d_s crosses; the clearance absorbs that sway and the WPG's lag.
+* Slide (beyond the paper, ``slide_gain``, default 0 = the paper's one-row task): with the goal
+  behind the obstacle, (38) leaves the visual law only its small tangential component and the
+  robot stalls on the circle. With ``slide_gain`` > 0 both modes use the two-row obstacle task
+  of :func:`humanoid_vs_ros.hierarchy.slide_law` (radial row of (32)-(36) plus the circle's
+  tangent at v_t = t_o . v + slide_gain max(-J_o nu_visual, 0)) in place of (38) / (39). The side
+  of the tangent is chosen when the visual law starts approaching the obstacle and kept while it
+  approaches (afterwards v_t t_o does not depend on the side).
 """
 
 from dataclasses import dataclass, field, replace
@@ -66,6 +79,8 @@ class ArbiterParams:
     lambda_o: float = 0.7             # 1/s
     transition_duration: float = 9.0  # t_t,f - t_t,0 (s)
     activation_margin: float = 0.0    # smooth ramp starts at x_o <= d_s + margin (m)
+    slide_gain: float = 0.0           # tangential speed / approach speed of the slide task (-)
+    clearance_margin: float = 0.0     # the obstacle task regulates x_o to d_s + margin (m)
 
     def __post_init__(self):
         """Validate ranges; the enums accept their string values."""
@@ -76,9 +91,10 @@ class ArbiterParams:
             val = getattr(self, name)
             if not (np.isfinite(val) and val > 0):
                 raise InvalidParameterError(f'{name} must be finite and > 0, got {val}')
-        if not (np.isfinite(self.activation_margin) and self.activation_margin >= 0):
-            raise InvalidParameterError(
-                f'activation_margin must be finite and >= 0 m, got {self.activation_margin}')
+        for name in ('activation_margin', 'slide_gain', 'clearance_margin'):
+            val = getattr(self, name)
+            if not (np.isfinite(val) and val >= 0):
+                raise InvalidParameterError(f'{name} must be finite and >= 0, got {val}')
 
 
 @dataclass(frozen=True)
@@ -113,6 +129,7 @@ class Arbiter:
         self.params = params
         self._ramp = (0.0, 0.0, 0.0)  # (t_start, h_start, h_target)
         self._last_task: Optional[hierarchy.ObstacleTask] = None
+        self._side: Optional[float] = None  # side of the slide tangent (+1 / -1), one activation
 
     def h_t(self, t: float) -> float:
         """Return the current transition value (h_t of eq. (40)) at t, in [0, 1]."""
@@ -131,6 +148,16 @@ class Arbiter:
             return float(tbg_mod.gain(t, p.tbg))
         return p.lambda_exponential
 
+    def _slide(self, e, J_v, task, task_used, nu_vis, lam: float, h_t: float) -> np.ndarray:
+        """Return the two-row law (hierarchy.slide_law) on this activation's side."""
+        p = self.params
+        if self._side is None:
+            self._side = hierarchy.slide_side(task, nu_vis)
+        t_o = hierarchy.slide_tangent(task, self._side)
+        v_t = hierarchy.slide_speed(task, t_o, nu_vis, p.slide_gain, p.lambda_o)
+        return hierarchy.slide_law(e, J_v, task_used, t_o, v_t, p.lambda_o, lam, h_t,
+                                   p.configuration)
+
     def step(self, t: float, e, J_v, p_obstacle=None) -> ArbiterOutput:
         """
         Return the command at time t for task error e (6,), J_v (6, 6), obstacle (2,) or None.
@@ -143,10 +170,15 @@ class Arbiter:
         nu_vis = hierarchy.visual_law(e, J_v, lam, cfg)
         task = None
         if p.obstacle_mode is not ObstacleMode.NONE and p_obstacle is not None:
-            task = hierarchy.obstacle_task(p_obstacle, p.security_distance)
+            task = hierarchy.obstacle_task(p_obstacle, p.security_distance + p.clearance_margin)
         nu, law, h_t = nu_vis, 'visual', 0.0
+        if task is None or float((task.J_o @ nu_vis)[0]) >= 0.0:
+            self._side = None
         if p.obstacle_mode is ObstacleMode.SWITCHING and task is not None and task.e_o <= 0:
-            nu = hierarchy.hierarchical_law(e, J_v, task, p.lambda_o, lam, cfg)
+            if p.slide_gain > 0.0:
+                nu = self._slide(e, J_v, task, task, nu_vis, lam, 1.0)
+            else:
+                nu = hierarchy.hierarchical_law(e, J_v, task, p.lambda_o, lam, cfg)
             law, h_t = 'hierarchical', 1.0
         elif p.obstacle_mode is ObstacleMode.SMOOTH:
             if task is not None:
@@ -159,8 +191,12 @@ class Arbiter:
             h_t = self.h_t(t)
             used = task if task is not None else self._last_task
             if h_t > 0.0 and used is not None:
-                one_sided = replace(used, e_o=min(used.e_o, 0.0))
-                nu = hierarchy.smooth_transition_law(e, J_v, one_sided, p.lambda_o, lam, h_t, cfg)
+                one_sided = replace(used, e_o=hierarchy.barrier_error(used, nu_vis, p.lambda_o))
+                if p.slide_gain > 0.0:
+                    nu = self._slide(e, J_v, used, one_sided, nu_vis, lam, h_t)
+                else:
+                    nu = hierarchy.smooth_transition_law(e, J_v, one_sided, p.lambda_o, lam,
+                                                         h_t, cfg)
                 law = 'smooth'
         return ArbiterOutput(nu_m=nu, cmd=nu[[0, 1, 5]].copy(), lambda_v=lam, h_t=h_t, law=law,
                              obstacle=task)

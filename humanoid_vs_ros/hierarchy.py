@@ -148,3 +148,91 @@ def transition_matrix_m(task: ObstacleTask, L_s, L_hat, lambda_o: float, lambda_
     M[0, 1:] = sign * lambda_v * (1.0 - h_t) * (task.J_o @ np.linalg.pinv(L_hat))[0]
     M[1:, 1:] = lambda_v * L_s @ np.linalg.inv(L_hat)
     return M
+
+
+def slide_tangent(task: ObstacleTask, side: float) -> np.ndarray:
+    """
+    Return the unit tangent t_o (2,) of the security circle: g_o of (34) turned by +/-90 deg.
+
+    ``side`` = +1 turns g_o counter-clockwise ((g_x, g_y) -> (-g_y, g_x)), -1 clockwise. Beyond
+    the paper (see :func:`slide_law`).
+    """
+    if side not in (1.0, -1.0):
+        raise InvalidInputError(f'side must be +1 or -1, got {side}')
+    return side * np.array([-task.g_o[1], task.g_o[0]])
+
+
+def slide_side(task: ObstacleTask, nu_visual) -> float:
+    """
+    Return the side (+1 / -1 of :func:`slide_tangent`) to slide around the obstacle.
+
+    Decided here: the side of the tangent along which the visual law nu_visual (6,) already
+    moves, t_o . v >= 0 (ties: +1); the arbiter keeps it for one activation.
+    """
+    v = as_matrix(nu_visual, (6,), 'nu_visual')[:2]
+    return 1.0 if float(slide_tangent(task, 1.0) @ v) >= 0.0 else -1.0
+
+
+def slide_speed(task: ObstacleTask, t_o, nu_visual, slide_gain: float,
+                lambda_o: float) -> float:
+    """
+    Return the tangential speed v_t (m/s) of the slide task.
+
+    v_t = t_o . v + slide_gain max(a - lambda_o max(e_o, 0), 0), with v the ground translation
+    of the visual law nu_visual (6,) and a = -J_o nu_visual its approach speed: the visual law's
+    own tangential speed plus ``slide_gain`` (-) times the part of the approach speed that the
+    obstacle task (rate-limited, :func:`barrier_error`) takes away.
+    """
+    v = as_matrix(nu_visual, (6,), 'nu_visual')[:2]
+    t_o = as_matrix(t_o, (2,), 't_o')
+    blocked = -float(task.g_o @ v) - lambda_o * max(task.e_o, 0.0)
+    return float(t_o @ v + slide_gain * max(blocked, 0.0))
+
+
+def barrier_error(task: ObstacleTask, nu_visual, lambda_o: float) -> float:
+    """
+    Return the one-sided obstacle error used by the smooth arbiter, min(e_o, max(a, 0) / lambda_o).
+
+    a = -J_o nu_visual (m/s) is the visual law's approach speed. Inside the circle it is e_o of
+    (32); outside, -lambda_o e_eff = max(J_o nu_visual, -lambda_o e_o): at h_t = 1 the robot
+    approaches at the visual law's speed but no faster than e_o_dot = -lambda_o e_o, so it
+    reaches the circle only asymptotically (and never when it is not approaching: e_eff = 0).
+    """
+    v = as_matrix(nu_visual, (6,), 'nu_visual')[:2]
+    a = -float(task.g_o @ v)
+    return float(min(task.e_o, max(a, 0.0) / lambda_o))
+
+
+def slide_law(e, J_v, task: ObstacleTask, t_o, v_t: float, lambda_o: float, lambda_v: float,
+              h_t: float, config: Configuration) -> np.ndarray:
+    """
+    Return nu (6,) of the smooth law (39)-(40) with a two-row obstacle task (beyond the paper).
+
+    With the goal behind the obstacle, the null space of J_o leaves the visual law (38) only its
+    small tangential component, and the robot stalls on the circle (§5.2.2: about 15 s). Here the
+    obstacle task has a second row, the tangent t_o (2,) of the circle at its reference speed
+    v_t (m/s): J_2 = [[g_o, 0_1x4], [t_o, 0_1x4]] (2, 6), orthonormal rows so J_2^+ = J_2^T,
+    Q_2 = I - J_2^T J_2, and (40) becomes, row by row,
+    e'_2_dot = h_t (-lambda_o e_o, v_t) -/+ (1 - h_t) J_2 J_v^+ lambda_v e,
+    nu = J_2^T e'_2_dot + (J_v Q_2)^+ (-/+ lambda_v e - J_v J_2^T e'_2_dot).
+    h_t = 1 is the two-row (38); h_t = 0 is the visual law alone (continuity, as for (39)).
+    The visual task keeps the rotation w_z.
+    """
+    e, J_v = _check(e, J_v, lambda_o, lambda_v)
+    if not (np.isfinite(h_t) and 0.0 <= h_t <= 1.0):
+        raise InvalidInputError(f'h_t must be in [0, 1], got {h_t}')
+    t_o = as_matrix(t_o, (2,), 't_o')
+    if abs(float(t_o @ task.g_o)) > 1e-9 or abs(float(t_o @ t_o) - 1.0) > 1e-9:
+        raise InvalidInputError(f't_o must be a unit vector orthogonal to g_o, got {t_o}')
+    if not np.isfinite(v_t):
+        raise InvalidInputError(f'v_t must be finite, got {v_t}')
+    sign = Configuration(config).sign
+    J_2 = np.zeros((2, 6))
+    J_2[0, :2] = task.g_o
+    J_2[1, :2] = t_o
+    Q_2 = np.eye(6) - J_2.T @ J_2
+    visual = sign * lambda_v * (J_2 @ np.linalg.pinv(J_v, rcond=_RCOND) @ e)
+    e_2_dot = h_t * np.array([-lambda_o * task.e_o, v_t]) + (1.0 - h_t) * visual
+    nu_o = J_2.T @ e_2_dot
+    rhs = sign * lambda_v * e - J_v @ nu_o
+    return nu_o + np.linalg.pinv(J_v @ Q_2, rcond=_RCOND) @ rhs

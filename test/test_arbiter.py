@@ -13,22 +13,28 @@ GOAL = np.array([2.0, 0.0])
 OBSTACLE = np.array([1.0, 0.06])
 
 
-def _run(mode, tf=20.0, dt=0.01, law=VisualLaw.TBG, margin=0.0):
+def _run(mode, tf=20.0, dt=0.01, law=VisualLaw.TBG, margin=0.0, slide=0.0, obstacle=OBSTACLE,
+         v_max=np.inf, clearance=0.0, sway=0.0):
     """Holonomic robot with fixed heading; e = robot position error, so J_v = I (e_dot = nu)."""
     params = ArbiterParams(configuration=Configuration.EYE_IN_HAND, visual_law=law,
                            tbg=tbg.TBGParams(0.0, tf, 0.001, 0.01), obstacle_mode=mode,
                            security_distance=0.3, lambda_o=0.7, transition_duration=3.0,
-                           lambda_exponential=0.3, activation_margin=margin)
+                           lambda_exponential=0.3, activation_margin=margin, slide_gain=slide,
+                           clearance_margin=clearance)
     arb = Arbiter(params)
     p = np.zeros(2)
     cmds, dists, h_ts = [], [], []
     for k in range(int((tf + 2.0) / dt)):
-        e = np.r_[p - GOAL, 0.0, 0.0, 0.0, 0.0]
-        out = arb.step(k * dt, e, np.eye(6), OBSTACLE - p)
+        # the base sways sideways about its path p (gait, 1 Hz), the task and obstacle follow it
+        base = p + [0.0, sway * np.sin(2 * np.pi * k * dt)]
+        e = np.r_[base - GOAL, 0.0, 0.0, 0.0, 0.0]
+        out = arb.step(k * dt, e, np.eye(6), obstacle - base)
+        v = out.cmd[:2] * min(1.0, v_max / max(np.linalg.norm(out.cmd[:2]), 1e-12))
         cmds.append(out.cmd)
         h_ts.append(out.h_t)
-        p = p + out.cmd[:2] * dt
-        dists.append(np.linalg.norm(p - OBSTACLE))
+        p = p + v * dt
+        dists.append(np.linalg.norm(p + [0.0, sway * np.sin(2 * np.pi * (k + 1) * dt)]
+                                    - obstacle))
     return np.array(cmds), np.array(dists), p, np.array(h_ts)
 
 
@@ -79,6 +85,45 @@ def test_activation_margin_keeps_the_smooth_law_out_of_the_circle():
     assert jump < 0.5 * np.max(np.linalg.norm(np.diff(cmds_s, axis=0), axis=1))
     with pytest.raises(InvalidParameterError, match='activation_margin'):
         ArbiterParams(activation_margin=-0.1)
+
+
+def test_slide_passes_an_obstacle_right_in_front_of_the_goal():
+    """
+    Goal straight behind the obstacle (1 cm offset), speed saturated at 0.12 m/s (the WPG limit).
+
+    The one-row task (38)/(39) leaves the robot only the visual law's tiny tangential speed, so it
+    passes late and misses the goal at tf; the slide task (slide_gain = 1) keeps the approach speed
+    along the circle. Both stay out of the circle (smooth law with the activation margin).
+    """
+    obstacle, d_s = np.array([1.0, 0.01]), 0.3
+    runs = {k: _run(ObstacleMode.SMOOTH, tf=30.0, dt=0.02, margin=0.3, slide=k,
+                    obstacle=obstacle, v_max=0.12) for k in (0.0, 1.0)}
+    for k, (_, dists, p_end, _) in runs.items():
+        assert dists.min() >= d_s, k
+    err = {k: np.linalg.norm(r[2] - GOAL) for k, r in runs.items()}
+    assert err[1.0] < 0.005 and err[1.0] < 0.5 * err[0.0]
+    _, dists_sw, p_sw, _ = _run(ObstacleMode.SWITCHING, tf=30.0, dt=0.02, slide=1.0,
+                                obstacle=obstacle, v_max=0.12)
+    assert np.linalg.norm(p_sw - GOAL) < 0.005 and dists_sw.min() > d_s - 0.01
+    with pytest.raises(InvalidParameterError, match='slide_gain'):
+        ArbiterParams(slide_gain=-1.0)
+
+
+def test_clearance_margin_absorbs_the_gait_sway():
+    """
+    A base swaying 4 cm sideways about its path enters a circle regulated to exactly d_s.
+
+    With clearance_margin >= the sway amplitude the swaying base stays outside d_s.
+    """
+    obstacle, d_s, sway = np.array([1.0, 0.01]), 0.3, 0.04
+    kw = dict(tf=30.0, dt=0.02, margin=0.3, slide=1.0, obstacle=obstacle, v_max=0.12, sway=sway)
+    _, dists0, _, _ = _run(ObstacleMode.SMOOTH, **kw)
+    assert dists0.min() < d_s - 0.5 * sway
+    _, dists1, p_end, _ = _run(ObstacleMode.SMOOTH, clearance=1.25 * sway, **kw)
+    assert dists1.min() >= d_s
+    assert np.linalg.norm(p_end - GOAL) < sway + 0.005  # up to the sway itself
+    with pytest.raises(InvalidParameterError, match='clearance_margin'):
+        ArbiterParams(clearance_margin=-0.01)
 
 
 def test_exponential_baseline_runs_through_the_same_arbiter():

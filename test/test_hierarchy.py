@@ -152,3 +152,85 @@ def test_obstacle_task_bad_input():
         hi.obstacle_task([1.0, 0.0], 0.0)
     with pytest.raises(ValueError, match='NaN'):
         hi.obstacle_task([np.nan, 0.0], 0.5)
+
+
+@pytest.mark.parametrize('config', list(Configuration))
+def test_slide_law_two_row_priority_null_space_and_continuity(config):
+    """Two-row obstacle task (beyond the paper): rows met exactly, visual task by least squares."""
+    rng = np.random.default_rng(7)
+    for _ in range(30):
+        J_v, e, task = _random_case(rng)
+        side = float(rng.choice([-1.0, 1.0]))
+        t_o = hi.slide_tangent(task, side)
+        v_t = float(rng.normal()) * 0.05
+        nu = hi.slide_law(e, J_v, task, t_o, v_t, 0.7, 0.4, 1.0, config)
+        np.testing.assert_allclose(nu[:2] @ task.g_o, -0.7 * task.e_o, atol=1e-12)
+        np.testing.assert_allclose(nu[:2] @ t_o, v_t, atol=1e-12)
+        # the rest minimises |J_v nu -/+ lambda e| over the 4 free components (basis: e_3..e_6)
+        nu_o = np.r_[-0.7 * task.e_o * task.g_o + v_t * t_o, np.zeros(4)]
+        basis = np.eye(6)[:, 2:]
+        z = np.linalg.lstsq(J_v @ basis, config.sign * 0.4 * e - J_v @ nu_o, rcond=None)[0]
+        np.testing.assert_allclose(nu, nu_o + basis @ z, atol=1e-10)
+        # h_t = 0: the visual law alone (solved independently)
+        nu0 = hi.slide_law(e, J_v, task, t_o, v_t, 0.7, 0.4, 0.0, config)
+        np.testing.assert_allclose(nu0, np.linalg.solve(J_v, config.sign * 0.4 * e), atol=1e-10)
+
+
+def test_slide_tangent_keeps_the_distance_and_side_follows_the_visual_law():
+    """Moving along t_o leaves x_o (33) unchanged to first order (central finite difference)."""
+    p_obs = np.array([0.66, 0.07])
+    task = hi.obstacle_task(p_obs, 0.5)
+    for side in (1.0, -1.0):
+        t_o = hi.slide_tangent(task, side)
+        h = 1e-6
+        rate = (np.linalg.norm(p_obs - h * t_o) - np.linalg.norm(p_obs + h * t_o)) / (2 * h)
+        assert rate == pytest.approx(0.0, abs=1e-9)
+        assert np.linalg.norm(t_o) == pytest.approx(1.0)
+    # obstacle ahead-left, visual law forward: slide to the right (negative y)
+    nu_vis = np.array([0.04, 0.0, 0.0, 0.0, 0.0, 0.0])
+    t_o = hi.slide_tangent(task, hi.slide_side(task, nu_vis))
+    assert t_o[1] < 0 and t_o @ nu_vis[:2] >= 0
+    # v_t = visual tangential speed + gain * blocked approach (closed form; inside the circle)
+    near = hi.obstacle_task(np.array([0.45, 0.0]), 0.5)
+    t_n = hi.slide_tangent(near, 1.0)
+    v = np.array([0.03, 0.01, 0, 0, 0, 0.0])
+    assert hi.slide_speed(near, t_n, v, 2.0, 0.7) == pytest.approx(t_n @ v[:2] + 2.0 * 0.03)
+    # outside, the approach allowed by the barrier (lambda_o e_o) is not blocked
+    far = hi.obstacle_task(np.array([0.6, 0.0]), 0.5)
+    t_f = hi.slide_tangent(far, 1.0)
+    blocked = 0.03 - 0.7 * 0.1
+    assert hi.slide_speed(far, t_f, v, 2.0, 0.7) == pytest.approx(t_f @ v[:2] + 2 * max(blocked, 0))
+    with pytest.raises(ValueError):
+        hi.slide_tangent(task, 0.5)
+
+
+def test_barrier_error_closed_loop_against_piecewise_closed_form():
+    """
+    Robot walking straight at an obstacle at constant speed a, obstacle task at h_t = 1.
+
+    Closed form: x_o(t) = x0 - a t until e_o = a / lambda_o, then e_o decays as
+    exp(-lambda_o (t - t1)); the robot never enters the circle. Integrated here with the
+    smooth law (39) at h_t = 1 and the barrier error, semi-analytically per step.
+    """
+    d_s, lam_o, a, x0 = 0.5, 0.7, 0.05, 1.0
+    J_v, e_vis = np.eye(6), np.array([-a, 0, 0, 0, 0, 0.0]) / 0.1  # visual law: v_x = a
+    t1 = (x0 - d_s - a / lam_o) / a
+    dt, x, t = 1e-2, x0, 0.0
+    xs, expected = [], []
+    while t < 12.0:
+        task = hi.obstacle_task(np.array([x, 0.0]), d_s)
+        nu_vis = hi.visual_law(e_vis, J_v, 0.1, Configuration.EYE_IN_HAND)
+        assert nu_vis[0] == pytest.approx(a)
+        eff = hi.barrier_error(task, nu_vis, lam_o)
+        used = hi.ObstacleTask(task.distance, eff, task.g_o, task.J_o, task.Q_o)
+        nu = hi.smooth_transition_law(e_vis, J_v, used, lam_o, 0.1, 1.0,
+                                      Configuration.EYE_IN_HAND)
+        x -= nu[0] * dt
+        t += dt
+        xs.append(x)
+        expected.append(x0 - a * t if t <= t1 else d_s + a / lam_o * np.exp(-lam_o * (t - t1)))
+    np.testing.assert_allclose(xs, expected, atol=1e-3)  # Euler, dt = 10 ms
+    assert min(xs) > d_s and t > t1 + 3.0
+    # inside the circle the barrier error is e_o itself (pushed out at lambda_o)
+    inside = hi.obstacle_task(np.array([0.4, 0.0]), d_s)
+    assert hi.barrier_error(inside, np.zeros(6), lam_o) == pytest.approx(-0.1)

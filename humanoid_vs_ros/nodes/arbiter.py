@@ -79,6 +79,10 @@ SPECS = (
               high=600.0, low_open=True),
     ParamSpec('activation_margin', 'float', 'smooth ramp starts at x_o <= d_s + margin', 'm',
               low=0.0, high=10.0),
+    ParamSpec('slide_gain', 'float', 'slide speed along the circle / approach speed', '-',
+              low=0.0, high=10.0),
+    ParamSpec('clearance_margin', 'float', 'obstacle task regulates x_o to d_s + margin', 'm',
+              low=0.0, high=10.0),
     ParamSpec('control_period', 'float', 'control tick', 's', low=0.0, high=1.0,
               low_open=True),
     ParamSpec('stale_timeout', 'float', 'task age that stops the robot', 's', low=0.0,
@@ -142,7 +146,8 @@ class ArbiterNode(Node):
                 lambda_exponential=p['lambda_exponential'], obstacle_mode=p['obstacle_mode'],
                 security_distance=p['security_distance'], lambda_o=p['lambda_o'],
                 transition_duration=p['transition_duration'],
-                activation_margin=p['activation_margin'])
+                activation_margin=p['activation_margin'], slide_gain=p['slide_gain'],
+                clearance_margin=p['clearance_margin'])
         except (InvalidParameterError, ValueError) as exc:
             raise InvalidParameterError(f'parameters of node {self.get_name()!r}: {exc}') from None
         return core.Arbiter(params)
