@@ -14,12 +14,11 @@ Decisions where the paper is silent:
   bring it closer (J_o nu_visual < 0). The obstacle error is used one-sided,
   e_eff = min(e_o, max(-J_o nu_visual, 0) / lambda_o) (:func:`hierarchy.barrier_error`), so the
   avoidance task never pulls the robot toward the obstacle, and outside the circle it lets the
-  robot approach at the visual law's speed, but no faster than e_o_dot = -lambda_o e_o. As soon as either condition fails
-  (outside the circle, or the visual law itself now leads away), h_t ramps back to 0 over the same
-  duration, where (39)
-  equals the visual law again: no jump either way, and no robot parked on the circle, which a
-  two-sided e_o would do. If the obstacle is lost while h_t > 0 the last known obstacle task is
-  used for the ramp down.
+  robot approach at the visual law's speed, but no faster than e_o_dot = -lambda_o e_o. As soon
+  as either condition fails (outside the circle, or the visual law itself now leads away), h_t
+  ramps back to 0 over the same duration, where (39) equals the visual law again: no jump either
+  way, and no robot parked on the circle, which a two-sided e_o would do. If the obstacle is lost
+  while h_t > 0 the last known obstacle task is used for the ramp down.
 * Smooth, activation margin (beyond the paper, ``activation_margin``, default 0 = the paper):
   the ramp starts when the robot is within d_s + margin (x_o <= d_s + margin) instead of d_s.
   Outside the circle, at h_t = 1, the approach is limited to e_o_dot >= -lambda_o e_o, so the
@@ -35,8 +34,9 @@ Decisions where the paper is silent:
   behind the obstacle, (38) leaves the visual law only its small tangential component and the
   robot stalls on the circle. With ``slide_gain`` > 0 both modes use the two-row obstacle task
   of :func:`humanoid_vs_ros.hierarchy.slide_law` (radial row of (32)-(36) plus the circle's
-  tangent at v_t = t_o . v + slide_gain max(-J_o nu_visual, 0)) in place of (38) / (39). The side
-  of the tangent is chosen when the visual law starts approaching the obstacle and kept while it
+  tangent at v_t = t_o . v + slide_gain * (blocked approach speed)) in place of (38) / (39). The
+  side (:func:`humanoid_vs_ros.hierarchy.slide_side`: away from the obstacle's side of the
+  forward axis) is chosen when the visual law starts approaching the obstacle and kept while it
   approaches (afterwards v_t t_o does not depend on the side).
 """
 
@@ -152,7 +152,7 @@ class Arbiter:
         """Return the two-row law (hierarchy.slide_law) on this activation's side."""
         p = self.params
         if self._side is None:
-            self._side = hierarchy.slide_side(task, nu_vis)
+            self._side = hierarchy.slide_side(task)
         t_o = hierarchy.slide_tangent(task, self._side)
         v_t = hierarchy.slide_speed(task, t_o, nu_vis, p.slide_gain, p.lambda_o)
         return hierarchy.slide_law(e, J_v, task_used, t_o, v_t, p.lambda_o, lam, h_t,

@@ -162,15 +162,20 @@ def slide_tangent(task: ObstacleTask, side: float) -> np.ndarray:
     return side * np.array([-task.g_o[1], task.g_o[0]])
 
 
-def slide_side(task: ObstacleTask, nu_visual) -> float:
+def slide_side(task: ObstacleTask) -> float:
     """
     Return the side (+1 / -1 of :func:`slide_tangent`) to slide around the obstacle.
 
-    Decided here: the side of the tangent along which the visual law nu_visual (6,) already
-    moves, t_o . v >= 0 (ties: +1); the arbiter keeps it for one activation.
+    Decided here: pass the obstacle on the side of the robot's forward axis x_m opposite to it
+    (obstacle ahead-left, x_o_y >= 0: slide right), i.e. t_o's lateral component has the sign of
+    -x_o_y; ties go right. The robot walks roughly toward its goal, so this is the shorter way
+    round. The visual law's own tangential component is not used: with the goal behind the
+    obstacle it is of the order of the tracking noise (its sign flipped between two §5.2.2 runs
+    and sent the robot the long way round). The arbiter keeps the side for one activation.
     """
-    v = as_matrix(nu_visual, (6,), 'nu_visual')[:2]
-    return 1.0 if float(slide_tangent(task, 1.0) @ v) >= 0.0 else -1.0
+    x_o = -task.g_o * task.distance  # obstacle position in m (robot at the origin)
+    lateral = slide_tangent(task, 1.0)[1]
+    return 1.0 if lateral * x_o[1] <= 0.0 else -1.0
 
 
 def slide_speed(task: ObstacleTask, t_o, nu_visual, slide_gain: float,

@@ -55,7 +55,7 @@ def test_switching_and_smooth_avoid_the_obstacle_and_converge():
 
 
 def test_approach_during_ramp_is_the_integral_of_one_minus_h():
-    """speed * int (1 - h_t) dt over the ramp, by trapezoidal quadrature of the TBG shape (23)."""
+    """Speed * int (1 - h_t) dt over the ramp, by trapezoidal quadrature of the TBG shape (23)."""
     T = 9.0
     t = np.linspace(0.0, T, 90001)
     one_minus_h = 1.0 - tbg.h(t, tbg.TBGParams(0.0, T))
@@ -116,7 +116,8 @@ def test_clearance_margin_absorbs_the_gait_sway():
     With clearance_margin >= the sway amplitude the swaying base stays outside d_s.
     """
     obstacle, d_s, sway = np.array([1.0, 0.01]), 0.3, 0.04
-    kw = dict(tf=30.0, dt=0.02, margin=0.3, slide=1.0, obstacle=obstacle, v_max=0.12, sway=sway)
+    kw = {'tf': 30.0, 'dt': 0.02, 'margin': 0.3, 'slide': 1.0, 'obstacle': obstacle,
+          'v_max': 0.12, 'sway': sway}
     _, dists0, _, _ = _run(ObstacleMode.SMOOTH, **kw)
     assert dists0.min() < d_s - 0.5 * sway
     _, dists1, p_end, _ = _run(ObstacleMode.SMOOTH, clearance=1.25 * sway, **kw)

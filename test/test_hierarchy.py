@@ -186,10 +186,11 @@ def test_slide_tangent_keeps_the_distance_and_side_follows_the_visual_law():
         rate = (np.linalg.norm(p_obs - h * t_o) - np.linalg.norm(p_obs + h * t_o)) / (2 * h)
         assert rate == pytest.approx(0.0, abs=1e-9)
         assert np.linalg.norm(t_o) == pytest.approx(1.0)
-    # obstacle ahead-left, visual law forward: slide to the right (negative y)
-    nu_vis = np.array([0.04, 0.0, 0.0, 0.0, 0.0, 0.0])
-    t_o = hi.slide_tangent(task, hi.slide_side(task, nu_vis))
-    assert t_o[1] < 0 and t_o @ nu_vis[:2] >= 0
+    # obstacle ahead-left: slide to the right (negative y); ahead-right: to the left; behind-left
+    # (x < 0): to the right as well
+    for p, lateral_sign in (((0.66, 0.07), -1), ((0.66, -0.07), 1), ((-0.3, 0.2), -1)):
+        tk = hi.obstacle_task(np.array(p), 0.5)
+        assert np.sign(hi.slide_tangent(tk, hi.slide_side(tk))[1]) == lateral_sign, p
     # v_t = visual tangential speed + gain * blocked approach (closed form; inside the circle)
     near = hi.obstacle_task(np.array([0.45, 0.0]), 0.5)
     t_n = hi.slide_tangent(near, 1.0)
@@ -199,7 +200,8 @@ def test_slide_tangent_keeps_the_distance_and_side_follows_the_visual_law():
     far = hi.obstacle_task(np.array([0.6, 0.0]), 0.5)
     t_f = hi.slide_tangent(far, 1.0)
     blocked = 0.03 - 0.7 * 0.1
-    assert hi.slide_speed(far, t_f, v, 2.0, 0.7) == pytest.approx(t_f @ v[:2] + 2 * max(blocked, 0))
+    expected = t_f @ v[:2] + 2.0 * max(blocked, 0.0)
+    assert hi.slide_speed(far, t_f, v, 2.0, 0.7) == pytest.approx(expected)
     with pytest.raises(ValueError):
         hi.slide_tangent(task, 0.5)
 

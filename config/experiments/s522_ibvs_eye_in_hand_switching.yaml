@@ -69,7 +69,7 @@ nodes:
       security_distance: 0.5             # d_s of (32) [m]
       lambda_o: 0.7                      # obstacle-task gain of (38)-(40) [1/s]
       transition_duration: 9.0           # smooth transition interval h_t [s]
-      slide_gain: 1.0                    # two-row obstacle task: the circle's tangent takes the approach speed the obstacle task removes (hierarchy.slide_law; beyond the paper) [-]
+      slide_gain: 1.5                    # two-row obstacle task: the circle's tangent takes 1.5 x the approach speed the obstacle task removes (hierarchy.slide_law; beyond the paper) [-]
       clearance_margin: 0.08             # task regulated to d_s + 0.08 m: the base sways up to 5 cm about its mean path when stepping sideways, plus lag (beyond the paper) [m]
       stale_timeout: 0.25                # a task arrives with each image (every 83 ms at 12 Hz) [s]
       max_linear: 0.1                    # NAO's forward walking capability [m/s]
