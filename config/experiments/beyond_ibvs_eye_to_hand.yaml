@@ -1,5 +1,5 @@
 # Beyond the paper: eye-to-hand IBVS (20) with the TBG (tf = 39 s) and the smooth law (39)
-# in the §5.2.1 setting (see s521_pbvs_eye_to_hand_smooth.yaml for the frames).
+# in the §5.2.1 setting (see s521_pbvs_eye_to_hand_smooth.yaml for the frames and the filters).
 # See open_loop_walk.yaml for the format.
 experiment:
   description: 'beyond: IBVS eye-to-hand + TBG (tf = 39 s), obstacle, smooth'
@@ -77,5 +77,7 @@ nodes:
       stale_timeout: 0.25                # a task arrives with each image (every 83 ms at 12 Hz) [s]
       max_linear: 0.1                    # NAO's forward walking capability [m/s]
       max_angular: 0.5                   # [rad/s]
+      task_filter_time_constant: 0.3     # as s521_pbvs_eye_to_hand_smooth: low-pass of e and J_v [s]
+      obstacle_filter_time_constant: 0.3  # as s521_pbvs_eye_to_hand_smooth: low-pass of x_o [s]
       upstream: [servo_controller, obstacle_detector]
       ready_timeout: 1.0                 # wait for the upstream acks (determinism) [s]
