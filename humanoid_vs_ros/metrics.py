@@ -72,6 +72,10 @@ def compute_metrics(rec: RunRecord, wall_time_s: float = float('nan')) -> dict:
     if rec.has('/ground_truth/target'):
         tgt = rec.get('/ground_truth/target').data[-1]
         out['final_position_error_m'] = float(np.linalg.norm(xy[-1] - tgt[:2]))
+        # the physical counterpart of the 2 % time: the task error also holds components the
+        # walking robot cannot change (eye-to-hand pattern height and tilt, the head's gait sway)
+        out['position_convergence_time_2pct_s'] = settling_time(
+            odom.t, np.linalg.norm(xy - tgt[:2], axis=1))
         out['final_yaw_error_rad'] = float(abs(wrap_angle(odom.data[-1, 3] - tgt[3])))
     if rec.has('/vs/task_error'):
         te = rec.get('/vs/task_error')

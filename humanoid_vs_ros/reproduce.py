@@ -126,10 +126,17 @@ def verdicts(name: str, m: dict, all_metrics: dict) -> list:
         out.append('target lost at the end (t_2% void)')
     elif math.isfinite(tf):
         if not math.isfinite(t2):
-            out.append('not converged (2 %)')
+            out.append('task error not within 2 %')
         else:
             ok = abs(t2 - tf) <= CONVERGENCE_TF_FRACTION * tf
             out.append(f'{"converges at" if ok else "NOT at"} tf ({t2 - tf:+.1f} s)')
+    tp = _num(m, 'position_convergence_time_2pct_s')
+    if math.isfinite(tf) and not math.isfinite(t2):
+        if math.isfinite(tp):
+            ok = abs(tp - tf) <= CONVERGENCE_TF_FRACTION * tf
+            out.append(f'position {"converges at" if ok else "NOT at"} tf ({tp - tf:+.1f} s)')
+        else:
+            out.append('position not within 2 %')
     ef = _num(m, 'final_position_error_m')
     if math.isfinite(ef):
         out.append(f'final error {"<" if ef < FINAL_ERROR_PAPER_M else ">="} 0.05 m')
@@ -151,7 +158,8 @@ def verdicts(name: str, m: dict, all_metrics: dict) -> list:
 
 def results_table(rows: list, all_metrics: dict, out_arg: str, short: bool) -> str:
     """Return the Markdown results table (one row per experiment present in ``all_metrics``)."""
-    head = ('| Experiment | Paper reports | t_2% [s] (tf) | final \\|e\\|/\\|e0\\| | '
+    head = ('| Experiment | Paper reports | t_2% [s] task / position (tf) | '
+            'final \\|e\\|/\\|e0\\| | '
             'final pos. error [m] | min obstacle dist. [m] (d_s) | max /cmd_vel jump | '
             'CoP exc. peak [m] | CoP-ZMP rms [m] | checks | reproduce |')
     lines = [head, '|' + '---|' * 11]
@@ -165,7 +173,8 @@ def results_table(rows: list, all_metrics: dict, out_arg: str, short: bool) -> s
         ratio = _num(m, 'final_task_error_norm') / _num(m, 'initial_task_error_norm')
         cmd = f'`hvs-reproduce {row.name} --out {out_arg}{" --short" if short else ""}`'
         lines.append(
-            f'| {row.section} | {row.paper} | {_fmt(_num(m, "convergence_time_2pct_s"))} '
+            f'| {row.section} | {row.paper} | {_fmt(_num(m, "convergence_time_2pct_s"))} / '
+            f'{_fmt(_num(m, "position_convergence_time_2pct_s"))} '
             f'({_fmt(_num(m, "tbg_tf_s"))}) | {_fmt(ratio, 2)} | '
             f'{_fmt(_num(m, "final_position_error_m"))} | {obst} | '
             f'{_fmt(_num(m, "max_cmd_vel_jump"))} | {_fmt(_num(m, "peak_cop_excursion_m"))} | '

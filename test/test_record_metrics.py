@@ -184,3 +184,21 @@ def test_tilt_is_read_from_the_quaternion_and_a_tipped_base_counts_as_a_fall(tmp
     odom = rec.get('/ground_truth/odom')
     odom.t, odom.data = odom.t[:3], odom.data[:3]
     assert compute_metrics(rec)['fell'] is False        # at most 30 degrees, height kept
+
+
+def test_position_convergence_time_is_the_ground_truth_2pct_time():
+    """Robot closing on the target as e^-t (a lateral wobble of the same decay): 2 % at ln 50."""
+    from humanoid_vs_ros.record import RunRecord, Series
+    t = np.arange(0.0, 8.0, 0.001)
+    r = np.exp(-t)
+    ang = 0.3 * np.sin(5 * t)
+    odom = np.zeros((len(t), 8))
+    odom[:, 0] = 1.0 - r * np.cos(ang)
+    odom[:, 1] = r * np.sin(ang)
+    odom[:, 2] = 0.3
+    target = Series(t=np.array([0.0]), data=np.array([[1.0, 0.0, 0.3, 0.0]]))
+    rec = RunRecord(series={'/ground_truth/odom': Series(t=t, data=odom),
+                            '/ground_truth/target': target}, config={})
+    m = compute_metrics(rec)
+    assert m['position_convergence_time_2pct_s'] == pytest.approx(math.log(50.0), abs=2e-3)
+    assert m['final_position_error_m'] == pytest.approx(math.exp(-t[-1]), rel=1e-6)
