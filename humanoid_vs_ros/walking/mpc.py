@@ -86,73 +86,92 @@ def shift_guess(x_prev, z_prev, keys_prev, keys, nominal, n: int, m: int) -> tup
     """
     x0 = np.empty_like(x_prev)
     z0 = np.zeros_like(z_prev)
-    for start in (0, n + m):
-        x0[start:start + n - 1] = x_prev[start + 1:start + n]
-        x0[start + n - 1] = x_prev[start + n - 1]
+    x0[:n - 1] = x_prev[1:n]
+    x0[n - 1] = x_prev[n - 1]
+    y = n + m
+    x0[y:y + n - 1] = x_prev[y + 1:y + n]
+    x0[y + n - 1] = x_prev[y + n - 1]
     z0[:ROWS * (n - 1)] = z_prev[ROWS:ROWS * n]
-    where = {key: j for j, key in enumerate(keys_prev)}
     for j, key in enumerate(keys):
-        i = where.get(key)
-        if i is None:
-            x0[n + j], x0[2 * n + m + j] = nominal[j]
-        else:
-            x0[n + j], x0[2 * n + m + j] = x_prev[n + i], x_prev[2 * n + m + i]
-            new, old = ROWS * n + 2 * j, ROWS * n + 2 * i
-            z0[new:new + 2] = z_prev[old:old + 2]
+        try:
+            i = keys_prev.index(key)
+        except ValueError:
+            x0[n + j], x0[y + n + j] = nominal[j]
+            continue
+        x0[n + j], x0[y + n + j] = x_prev[n + i], x_prev[y + n + i]
+        new, old = ROWS * n + 2 * j, ROWS * n + 2 * i
+        z0[new:new + 2] = z_prev[old:old + 2]
     return x0, z0
 
 
-def polish(problem: QPProblem, x: np.ndarray, z: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+def polish(problem: QPProblem, x: np.ndarray, z: np.ndarray, tol: float = 1e-9,
+           block_inverse=None) -> tuple:
     """
     Refine ``x`` by solving the KKT system of the active set that ProxSuite identified.
 
     Rows with a non-negligible dual ``z`` are held at the bound the dual's sign selects (upper
-    for ``z > 0``), and so are rows ProxSuite left at a bound with a vanishing dual. A row whose
-    multiplier comes out with the wrong sign is released, a violated row is added, and the
-    system solved again (up to six times). The refined point is kept only if it is feasible
-    with all multipliers of the right sign (then it is the exact optimum); otherwise ``x`` is
-    returned unchanged. This
-    removes the ``eps_abs / lambda_min(H)`` error of a first-order solution in the weakly curved
-    directions (late jerks) and ProxSuite's occasional extra active row, at the cost of one
-    small dense solve.
+    for ``z > 0``). The equality-constrained QP on them is solved in range space,
+    ``(A H^-1 A') lam = -b - A H^-1 g``, ``x = -H^-1 (g + A' lam)`` (H is positive definite):
+    a k x k solve for k active rows instead of the (n + k) KKT system. A row whose multiplier
+    comes out with the wrong sign is released, a violated row is added, and the system solved
+    again (up to six times). ``block_inverse (n/2, n/2)``: the inverse of ``Q`` when
+    ``H = blockdiag(Q, Q)`` (the x/y-decoupled Hessian of :class:`HerdtQP`); without it ``H``
+    is inverted whole.
+
+    Returns ``(x_refined, z_refined, True)`` if the refined point is feasible and on its active
+    bounds (within ``tol``) with all multipliers of the right sign: then it is the exact
+    optimum (the KKT conditions hold) whatever the accuracy of ProxSuite's ``x``, and
+    ``z_refined (n_in,)`` its multipliers (ProxSuite's sign: positive at an upper bound).
+    Otherwise returns ``(x, z, False)`` unchanged. This removes the ``eps_abs /
+    lambda_min(H)`` error of a first-order solution in the weakly curved directions (late
+    jerks) at the cost of one small dense solve, so ProxSuite may stop at a loose tolerance.
     """
-    scale = max(1.0, float(np.max(np.abs(z)))) if z.size else 1.0
-    cx = problem.C @ x
-    at_hi = (problem.u - cx) < 1e-9
-    at_lo = (cx - problem.l) < 1e-9
-    upper = (z > 1e-7 * scale) | (at_hi & ~at_lo)
-    lower = ((z < -1e-7 * scale) | (at_lo & ~at_hi)) & ~upper
-    rows = np.flatnonzero(upper | lower)
-    n = problem.H.shape[0]
+    C, lo, hi, g = problem.C, problem.l, problem.u, problem.g
+    n = x.shape[0]
+    try:
+        if block_inverse is None:
+            h, Hi = n, np.linalg.inv(problem.H)
+        else:
+            h, Hi = n // 2, block_inverse
+    except np.linalg.LinAlgError:
+        return x, z, False
+    blocks = n // h
+    az = np.abs(z)
+    scale = max(1.0, float(az.max())) if z.size else 1.0
+    rows = np.flatnonzero(az > 1e-7 * scale)
+    upper = z > 0.0
     for _ in range(6):  # a few active-set corrections: release wrong signs, add violations
-        A = problem.C[rows]
-        b = np.where(upper[rows], problem.u[rows], problem.l[rows])
-        sign = np.where(upper[rows], 1.0, -1.0)
-        k = len(rows)
-        kkt = np.zeros((n + k, n + k))
-        kkt[:n, :n] = problem.H
-        kkt[:n, n:] = A.T
-        kkt[n:, :n] = A
+        k = rows.shape[0]
+        A = C[rows]
+        AHi = (A.reshape(blocks * k, h) @ Hi).reshape(k, n)      # A H^-1
+        up = upper[rows]
+        b = np.where(up, hi[rows], lo[rows])
         try:
-            sol = np.linalg.solve(kkt, np.concatenate([-problem.g, b]))
+            lam = np.linalg.solve(AHi @ A.T, -b - AHi @ g)
         except np.linalg.LinAlgError:
-            return x
-        xp, lam = sol[:n], sol[n:] * sign
-        if k > 0 and lam.min() < -1e-12 * scale:
-            rows = np.delete(rows, int(np.argmin(lam)))
-            continue
-        if not np.all(np.isfinite(xp)):
-            return x
-        cxp = problem.C @ xp
-        over, under = cxp - problem.u, problem.l - cxp
-        worst = int(np.argmax(np.maximum(over, under)))
-        if max(over[worst], under[worst]) <= tol:
-            return xp
+            return x, z, False
+        if k:
+            signed = np.where(up, lam, -lam)
+            j = int(np.argmin(signed))
+            if signed[j] < -1e-12 * scale:
+                rows = np.delete(rows, j)
+                continue
+        xp = -((g + A.T @ lam).reshape(blocks, h) @ Hi).ravel()
+        cxp = C @ xp
+        viol = np.maximum(cxp - hi, lo - cxp)
+        worst = int(np.argmax(viol))
+        if not viol[worst] > tol:   # also true for NaN: rejected just below
+            if (np.isfinite(viol[worst]) and np.all(np.isfinite(xp))
+                    and (k == 0 or float(np.max(np.abs(cxp[rows] - b))) <= tol)):
+                zp = np.zeros_like(z)
+                zp[rows] = lam
+                return xp, zp, True
+            return x, z, False
         if worst in rows:
-            return x
-        upper[worst] = over[worst] > under[worst]   # hold the violated row at its bound
+            return x, z, False
+        upper[worst] = cxp[worst] > hi[worst]   # hold the violated row at its bound
         rows = np.append(rows, worst)
-    return x
+    return x, z, False
 
 
 class HerdtQP:
@@ -203,8 +222,10 @@ class HerdtQP:
         self._prev = None
         self.timing = {'proxsuite_s': 0.0, 'polish_s': 0.0}
         self.retries = 0
+        self.resolves = 0
         self.last_status = None
         self.last_x = None
+        self.last_z = None
 
     def build(self, state: np.ndarray, sched, hist_com=None, hist_ref=None) -> QPProblem:
         """
@@ -319,7 +340,7 @@ class HerdtQP:
         if not ok:
             self.retries += 1
             x, ok = self._run(problem, None)
-        self._prev = (x.copy(), np.array(self.qp.results.z), keys, k_now) if (
+        self._prev = (x.copy(), self.last_z, keys, k_now) if (
             ok and keys is not None) else None
         return x, ok
 
@@ -335,8 +356,13 @@ class HerdtQP:
             self.qp.settings.initial_guess = IG.NO_INITIAL_GUESS
             self.qp.solve()
         else:
-            self.qp.settings.initial_guess = IG.WARM_START
-            self.qp.solve(guess[0], None, guess[1])
+            # Written into the results and solved "with the previous result": unlike
+            # WARM_START it also keeps the previous (small) proximal parameters mu, rho, so the
+            # shifted guess converges in fewer iterations.
+            self.qp.results.x[:] = guess[0]
+            self.qp.results.z[:] = guess[1]
+            self.qp.settings.initial_guess = IG.WARM_START_WITH_PREVIOUS_RESULT
+            self.qp.solve()
         self.timing['proxsuite_s'] += time.perf_counter() - t0
         return self._check(self.qp, problem)
 
@@ -347,20 +373,70 @@ class HerdtQP:
         return self._check(qp, problem)
 
     def _check(self, qp, problem: QPProblem):
-        """Accept a result only if ProxSuite solved it, it is finite and it is feasible."""
+        """
+        Accept a result only if ProxSuite solved it, it is finite and it is feasible; polish.
+
+        With ``qp_polish``, ProxSuite runs at the loose ``qp_eps_abs`` (enough to find the
+        active set) and :func:`polish` returns the exact optimum, whose feasibility it checks
+        itself. If the polish cannot certify the point (wrong active set), ProxSuite continues
+        from its own result down to ``qp_eps_abs_resolve`` and the polish is tried again
+        (counted in ``resolves``); if it still fails, the tight ProxSuite answer is kept if it
+        is feasible within 1e-6. ``problem`` must come from :meth:`build` (x/y-decoupled H).
+        """
+        if not self.params.qp_polish:
+            x, ok = self._accept(qp, problem, 1e-6)
+            self.last_z = np.array(qp.results.z)
+            if ok:
+                self.last_x = x
+            return x, ok
+        t0 = time.perf_counter()
+        half = self.n + self.m
+        block_inverse = np.linalg.inv(problem.H[:half, :half])
+        xp, zp, certified = self._polish_result(qp, problem, block_inverse)
+        self.timing['polish_s'] += time.perf_counter() - t0
+        tol = max(1e-6, qp.settings.eps_abs)
+        if not certified and self.params.qp_eps_abs_resolve < qp.settings.eps_abs:
+            self.resolves += 1
+            t0 = time.perf_counter()
+            loose, qp.settings.eps_abs = qp.settings.eps_abs, self.params.qp_eps_abs_resolve
+            guess, ig = qp.settings.initial_guess, proxsuite.proxqp.InitialGuess
+            qp.settings.initial_guess = ig.WARM_START_WITH_PREVIOUS_RESULT
+            qp.solve()
+            qp.settings.eps_abs, qp.settings.initial_guess = loose, guess
+            t1 = time.perf_counter()
+            self.timing['proxsuite_s'] += t1 - t0
+            xp, zp, certified = self._polish_result(qp, problem, block_inverse)
+            self.timing['polish_s'] += time.perf_counter() - t1
+            tol = 1e-6
+        if certified:
+            x, ok = xp, True
+            self.last_status = qp.results.info.status
+        else:
+            x, ok = self._accept(qp, problem, tol)
+            zp = np.array(qp.results.z)
+        self.last_z = zp
+        if ok:
+            self.last_x = x
+        return x, ok
+
+    @staticmethod
+    def _polish_result(qp, problem: QPProblem, block_inverse) -> tuple:
+        """Polish ProxSuite's current result if it reports SOLVED; ``(x, z, certified)``."""
+        res = qp.results
+        x, z = np.array(res.x), np.array(res.z)
+        if res.info.status != proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED:
+            return x, z, False
+        return polish(problem, x, z, block_inverse=block_inverse)
+
+    def _accept(self, qp, problem: QPProblem, tol: float):
+        """Return ProxSuite's ``(x, ok)``: solved, finite and feasible within ``tol``."""
         x = np.array(qp.results.x, dtype=float)
         self.last_status = qp.results.info.status
         ok = (qp.results.info.status == proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
               and x.shape == (self.n_var,) and bool(np.all(np.isfinite(x))))
         if ok:
             cx = problem.C @ x
-            ok = bool(np.all(cx <= problem.u + 1e-6) and np.all(cx >= problem.l - 1e-6))
-        if ok and self.params.qp_polish:
-            t0 = time.perf_counter()
-            x = polish(problem, x, np.asarray(qp.results.z))
-            self.timing['polish_s'] = self.timing.get('polish_s', 0.0) + time.perf_counter() - t0
-        if ok:
-            self.last_x = x
+            ok = bool(np.all(cx <= problem.u + tol) and np.all(cx >= problem.l - tol))
         return x, ok
 
     def split(self, x: np.ndarray) -> tuple:
