@@ -28,6 +28,7 @@ footstep, so the constraint set is never empty: the QP is feasible by constructi
 """
 
 from dataclasses import dataclass
+import math
 import time
 
 from humanoid_vs_ros.walking import footsteps as fs
@@ -35,6 +36,7 @@ from humanoid_vs_ros.walking.gait import INF, ROWS
 from humanoid_vs_ros.walking.lipm import prediction_matrices
 import numpy as np
 import proxsuite
+from scipy.linalg import lapack
 
 
 @dataclass
@@ -122,41 +124,43 @@ def polish(problem: QPProblem, x: np.ndarray, z: np.ndarray, tol: float = 1e-9,
     bounds (within ``tol``) with all multipliers of the right sign: then it is the exact
     optimum (the KKT conditions hold) whatever the accuracy of ProxSuite's ``x``, and
     ``z_refined (n_in,)`` its multipliers (ProxSuite's sign: positive at an upper bound).
-    Otherwise returns ``(x, z, False)`` unchanged. This removes the ``eps_abs /
-    lambda_min(H)`` error of a first-order solution in the weakly curved directions (late
-    jerks) at the cost of one small dense solve, so ProxSuite may stop at a loose tolerance.
+    Otherwise (or if H is not positive definite) returns ``(x, z, False)``. This removes the
+    ``eps_abs / lambda_min(H)`` error of a first-order solution in the weakly curved
+    directions (late jerks) at the cost of one small dense solve, so ProxSuite may stop at a
+    loose tolerance.
     """
     C, lo, hi, g = problem.C, problem.l, problem.u, problem.g
     n = x.shape[0]
-    try:
-        if block_inverse is None:
-            h, Hi = n, np.linalg.inv(problem.H)
-        else:
-            h, Hi = n // 2, block_inverse
-    except np.linalg.LinAlgError:
+    if block_inverse is None:
+        h, Hi = n, spd_inverse(problem.H)
+    else:
+        h, Hi = n // 2, block_inverse
+    if Hi is None:
         return x, z, False
     blocks = n // h
+    Hi_g = (g.reshape(blocks, h) @ Hi).ravel()
     az = np.abs(z)
     scale = max(1.0, float(az.max())) if z.size else 1.0
     rows = np.flatnonzero(az > 1e-7 * scale)
-    upper = z > 0.0
+    sign = np.where(z > 0.0, 1.0, -1.0)         # +1: held at the upper bound
+    bound = np.where(z > 0.0, hi, lo)
     for _ in range(6):  # a few active-set corrections: release wrong signs, add violations
         k = rows.shape[0]
         A = C[rows]
         AHi = (A.reshape(blocks * k, h) @ Hi).reshape(k, n)      # A H^-1
-        up = upper[rows]
-        b = np.where(up, hi[rows], lo[rows])
-        try:
-            lam = np.linalg.solve(AHi @ A.T, -b - AHi @ g)
-        except np.linalg.LinAlgError:
-            return x, z, False
+        b = bound[rows]
         if k:
-            signed = np.where(up, lam, -lam)
+            _, lam, info = lapack.dposv(AHi @ A.T, -b - A @ Hi_g)
+            if info != 0:
+                return x, z, False
+            signed = lam * sign[rows]
             j = int(np.argmin(signed))
             if signed[j] < -1e-12 * scale:
                 rows = np.delete(rows, j)
                 continue
-        xp = -((g + A.T @ lam).reshape(blocks, h) @ Hi).ravel()
+            xp = -Hi_g - lam @ AHi
+        else:
+            lam, xp = np.zeros(0), -Hi_g
         cxp = C @ xp
         viol = np.maximum(cxp - hi, lo - cxp)
         worst = int(np.argmax(viol))
@@ -169,9 +173,16 @@ def polish(problem: QPProblem, x: np.ndarray, z: np.ndarray, tol: float = 1e-9,
             return x, z, False
         if worst in rows:
             return x, z, False
-        upper[worst] = cxp[worst] > hi[worst]   # hold the violated row at its bound
+        above = cxp[worst] > hi[worst]           # hold the violated row at its bound
+        sign[worst], bound[worst] = (1.0, hi[worst]) if above else (-1.0, lo[worst])
         rows = np.append(rows, worst)
     return x, z, False
+
+
+def spd_inverse(M: np.ndarray):
+    """Inverse of a symmetric positive definite matrix (LAPACK dposv), or None if it is not."""
+    _, inverse, info = lapack.dposv(M, np.eye(M.shape[0]))
+    return inverse if info == 0 else None
 
 
 class HerdtQP:
@@ -199,6 +210,21 @@ class HerdtQP:
         self.avg_u = D @ p.pos_u / (L * params.sampling_period)
         self.avg_s = (D @ p.pos_s - now) / (L * params.sampling_period)
         self.hist_rows = np.arange(n) < L - 1      # rows whose window starts in the past
+        # Gradient of the walking velocity term, linear in the stacked sequence
+        # [hist_ref (L-1); vel_ref (N); hist_com (L-1)]: window means of the reference
+        # (Sw) and the past CoM samples c_(i-L) of the rows i < L - 1 (Ph).
+        Sw = np.zeros((n, L - 1 + n))
+        for r in range(n):
+            Sw[r, r:r + L] = 1.0 / L
+        Ph = np.zeros((n, L - 1))
+        past = np.flatnonzero(self.hist_rows)
+        Ph[past, past] = 1.0 / (L * params.sampling_period)
+        self.g_walk_seq = params.beta * self.avg_u.T @ np.hstack([Sw, Ph])
+        self.g_walk_state = params.beta * self.avg_u.T @ self.avg_s
+        self.g_zmp = params.gamma * p.zmp_u.T
+        self.g_vel = params.beta * p.vel_u.T
+        self._h_cache = {}
+        self._stacked = None
         self.q_uu_walk = (params.alpha * np.eye(n) + params.beta * self.avg_u.T @ self.avg_u
                           + params.gamma * p.zmp_u.T @ p.zmp_u)
         self.q_uu = (params.alpha * np.eye(n) + params.beta * p.vel_u.T @ p.vel_u
@@ -209,9 +235,6 @@ class HerdtQP:
         self.ix_f = slice(n, n + m)
         self.iy_u = slice(n + m, 2 * n + m)
         self.iy_f = slice(2 * n + m, 2 * n + 2 * m)
-        self.H = np.zeros((self.n_var, self.n_var))
-        self.H[self.ix_u, self.ix_u] = self.q_uu
-        self.H[self.iy_u, self.iy_u] = self.q_uu
         self.g = np.zeros(self.n_var)
         self.C = np.zeros((self.n_in, self.n_var))
         self.lo = np.zeros(self.n_in)
@@ -227,6 +250,33 @@ class HerdtQP:
         self.last_x = None
         self.last_z = None
 
+    def _hessian(self, W: np.ndarray, walking: bool) -> np.ndarray:
+        """
+        Hessian for the centre weights ``W (N, m)``; only its footstep blocks depend on W.
+
+        The weights take few distinct values (they follow the gait phase, not the feet), so
+        the matrices are cached by ``(walking, W)``; a cached H is shared, never modified.
+        """
+        key = (walking, W.tobytes())
+        H = self._h_cache.get(key)
+        if H is not None:
+            return H
+        gam, eps = self.params.gamma, self.params.footstep_regularization
+        h_uf = -gam * self.pred.zmp_u.T @ W
+        h_ff = gam * W.T @ W + eps * np.eye(self.m)
+        H = np.zeros((self.n_var, self.n_var))
+        q_uu = self.q_uu_walk if walking else self.q_uu
+        for iu, jf in ((self.ix_u, self.ix_f), (self.iy_u, self.iy_f)):
+            H[iu, iu] = q_uu
+            H[iu, jf] = h_uf
+            H[jf, iu] = h_uf.T
+            H[jf, jf] = h_ff
+        H.flags.writeable = False
+        if len(self._h_cache) >= 256:
+            self._h_cache.clear()
+        self._h_cache[key] = H
+        return H
+
     def build(self, state: np.ndarray, sched, hist_com=None, hist_ref=None) -> QPProblem:
         """
         Fill H, g, C, l, u for CoM state ``state (3, 2)`` (columns x, y) and ``sched``.
@@ -237,42 +287,23 @@ class HerdtQP:
         """
         prm, p = self.params, self.pred
         n, m = self.n, self.m
-        gam, bet, eps = prm.gamma, prm.beta, prm.footstep_regularization
+        gam, eps = prm.gamma, prm.footstep_regularization
         W = sched.centre_weight
-        # Hessian: only the footstep blocks change.
-        h_uf = -gam * p.zmp_u.T @ W
-        h_ff = gam * W.T @ W + eps * np.eye(m)
-        H = self.H
-        q_uu = self.q_uu_walk if sched.walking else self.q_uu
-        H[self.ix_u, self.ix_u] = q_uu
-        H[self.iy_u, self.iy_u] = q_uu
-        H[self.ix_u, self.ix_f] = h_uf
-        H[self.ix_f, self.ix_u] = h_uf.T
-        H[self.ix_f, self.ix_f] = h_ff
-        H[self.iy_u, self.iy_f] = h_uf
-        H[self.iy_f, self.iy_u] = h_uf.T
-        H[self.iy_f, self.iy_f] = h_ff
+        H = self._hessian(W, bool(sched.walking))
         # Gradient.
         zs = p.zmp_s @ state            # (N, 2) free ZMP response
-        vs = p.vel_s @ state            # (N, 2)
-        k = sched.centre_known + sched.ref_offset
         nominal = np.array([v.foot.xy for v in sched.variables])  # (m, 2)
-        dz = zs - k
+        dz = zs - (sched.centre_known + sched.ref_offset)
         if sched.walking:
             L = self.window
             if hist_com is None:
                 hist_com = np.repeat(state[:1], L - 1, axis=0)
             if hist_ref is None:
                 hist_ref = np.zeros((L - 1, 2))
-            seq = np.vstack([hist_ref, sched.vel_ref])           # periods 2-L .. N
-            csum = np.vstack([np.zeros((1, 2)), np.cumsum(seq, axis=0)])
-            ref_mean = (csum[L:L + n] - csum[:n]) / L            # window means, (N, 2)
-            resid = self.avg_s @ state - ref_mean
-            past = hist_com[np.arange(n)[self.hist_rows]]        # c_(i-L), i < L
-            resid[self.hist_rows] -= past / (L * prm.sampling_period)
-            gu = bet * self.avg_u.T @ resid + gam * p.zmp_u.T @ dz
+            seq = np.vstack([hist_ref, sched.vel_ref, hist_com])
+            gu = self.g_walk_state @ state - self.g_walk_seq @ seq + self.g_zmp @ dz
         else:
-            gu = bet * p.vel_u.T @ (vs - sched.vel_ref) + gam * p.zmp_u.T @ dz
+            gu = self.g_vel @ (p.vel_s @ state - sched.vel_ref) + self.g_zmp @ dz
         gf = -gam * W.T @ dz - eps * nominal
         g = self.g
         g[self.ix_u], g[self.iy_u] = gu[:, 0], gu[:, 1]
@@ -296,7 +327,7 @@ class HerdtQP:
         C[ROWS * n:, :] = 0.0
         for j, land in enumerate(sched.variables):
             prev = land.prev
-            c, s = np.cos(prev.yaw), np.sin(prev.yaw)
+            c, s = math.cos(prev.yaw), math.sin(prev.yaw)
             b = fs.step_bounds(land.foot.side, prm)
             for q, (ax, ay, bounds) in enumerate(((c, s, b.forward), (-s, c, b.lateral))):
                 row = ROWS * n + 2 * j + q
@@ -391,7 +422,7 @@ class HerdtQP:
             return x, ok
         t0 = time.perf_counter()
         half = self.n + self.m
-        block_inverse = np.linalg.inv(problem.H[:half, :half])
+        block_inverse = spd_inverse(problem.H[:half, :half])
         xp, zp, certified = self._polish_result(qp, problem, block_inverse)
         self.timing['polish_s'] += time.perf_counter() - t0
         tol = max(1e-6, qp.settings.eps_abs)
@@ -424,7 +455,8 @@ class HerdtQP:
         """Polish ProxSuite's current result if it reports SOLVED; ``(x, z, certified)``."""
         res = qp.results
         x, z = np.array(res.x), np.array(res.z)
-        if res.info.status != proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED:
+        if (res.info.status != proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
+                or block_inverse is None):
             return x, z, False
         return polish(problem, x, z, block_inverse=block_inverse)
 
@@ -447,8 +479,12 @@ class HerdtQP:
 
     def preview(self, state: np.ndarray, jerk: np.ndarray) -> dict:
         """Previewed CoM position/velocity/acceleration and ZMP (each (N, 2)) for ``jerk``."""
-        p = self.pred
-        return {'com_pos': p.pos_s @ state + p.pos_u @ jerk,
-                'com_vel': p.vel_s @ state + p.vel_u @ jerk,
-                'com_acc': p.acc_s @ state + p.acc_u @ jerk,
-                'zmp': p.zmp_s @ state + p.zmp_u @ jerk}
+        if self._stacked is None:
+            p = self.pred
+            self._stacked = (np.vstack([p.pos_s, p.vel_s, p.acc_s, p.zmp_s]),
+                             np.vstack([p.pos_u, p.vel_u, p.acc_u, p.zmp_u]))
+        S, U = self._stacked
+        out = S @ state + U @ jerk      # (4N, 2)
+        n = self.n
+        return {'com_pos': out[:n], 'com_vel': out[n:2 * n], 'com_acc': out[2 * n:3 * n],
+                'zmp': out[3 * n:]}
