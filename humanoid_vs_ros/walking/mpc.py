@@ -114,11 +114,11 @@ def polish(problem: QPProblem, x: np.ndarray, z: np.ndarray, tol: float = 1e-9,
     Rows with a non-negligible dual ``z`` are held at the bound the dual's sign selects (upper
     for ``z > 0``). The equality-constrained QP on them is solved in range space,
     ``(A H^-1 A') lam = -b - A H^-1 g``, ``x = -H^-1 (g + A' lam)`` (H is positive definite):
-    a k x k solve for k active rows instead of the (n + k) KKT system. A row whose multiplier
-    comes out with the wrong sign is released, a violated row is added, and the system solved
-    again (up to six times). ``block_inverse (n/2, n/2)``: the inverse of ``Q`` when
-    ``H = blockdiag(Q, Q)`` (the x/y-decoupled Hessian of :class:`HerdtQP`); without it ``H``
-    is inverted whole.
+    a k x k solve for k active rows instead of the (n + k) KKT system. The rows whose
+    multipliers come out with the wrong sign are released, else the violated rows are added,
+    and the system solved again (up to ten times). ``block_inverse (n/2, n/2)``: the inverse
+    of ``Q`` when ``H = blockdiag(Q, Q)`` (the x/y-decoupled Hessian of :class:`HerdtQP`);
+    without it ``H`` is inverted whole.
 
     Returns ``(x_refined, z_refined, True)`` if the refined point is feasible and on its active
     bounds (within ``tol``) with all multipliers of the right sign: then it is the exact
@@ -144,7 +144,7 @@ def polish(problem: QPProblem, x: np.ndarray, z: np.ndarray, tol: float = 1e-9,
     rows = np.flatnonzero(az > 1e-7 * scale)
     sign = np.where(z > 0.0, 1.0, -1.0)         # +1: held at the upper bound
     bound = np.where(z > 0.0, hi, lo)
-    for _ in range(6):  # a few active-set corrections: release wrong signs, add violations
+    for _ in range(10):     # active-set corrections: release wrong signs, add violations
         k = rows.shape[0]
         A = C[rows]
         AHi = (A.reshape(blocks * k, h) @ Hi).reshape(k, n)      # A H^-1
@@ -153,29 +153,31 @@ def polish(problem: QPProblem, x: np.ndarray, z: np.ndarray, tol: float = 1e-9,
             _, lam, info = lapack.dposv(AHi @ A.T, -b - A @ Hi_g)
             if info != 0:
                 return x, z, False
-            signed = lam * sign[rows]
-            j = int(np.argmin(signed))
-            if signed[j] < -1e-12 * scale:
-                rows = np.delete(rows, j)
+            wrong = lam * sign[rows] < -1e-12 * scale
+            if wrong.any():
+                rows = rows[~wrong]
                 continue
             xp = -Hi_g - lam @ AHi
         else:
             lam, xp = np.zeros(0), -Hi_g
         cxp = C @ xp
         viol = np.maximum(cxp - hi, lo - cxp)
-        worst = int(np.argmax(viol))
-        if not viol[worst] > tol:   # also true for NaN: rejected just below
-            if (np.isfinite(viol[worst]) and np.all(np.isfinite(xp))
+        add = viol > tol
+        if not add.any():
+            if (np.all(np.isfinite(xp)) and np.all(np.isfinite(viol))
                     and (k == 0 or float(np.max(np.abs(cxp[rows] - b))) <= tol)):
                 zp = np.zeros_like(z)
                 zp[rows] = lam
                 return xp, zp, True
             return x, z, False
-        if worst in rows:
+        add[rows] = False
+        new = np.flatnonzero(add)
+        if new.size == 0:
             return x, z, False
-        above = cxp[worst] > hi[worst]           # hold the violated row at its bound
-        sign[worst], bound[worst] = (1.0, hi[worst]) if above else (-1.0, lo[worst])
-        rows = np.append(rows, worst)
+        above = cxp[new] > hi[new]               # hold the violated rows at their bounds
+        sign[new] = np.where(above, 1.0, -1.0)
+        bound[new] = np.where(above, hi[new], lo[new])
+        rows = np.concatenate((rows, new))
     return x, z, False
 
 
@@ -235,6 +237,7 @@ class HerdtQP:
         self.ix_f = slice(n, n + m)
         self.iy_u = slice(n + m, 2 * n + m)
         self.iy_f = slice(2 * n + m, 2 * n + 2 * m)
+        self.H = np.zeros((self.n_var, self.n_var))
         self.g = np.zeros(self.n_var)
         self.C = np.zeros((self.n_in, self.n_var))
         self.lo = np.zeros(self.n_in)
@@ -255,7 +258,8 @@ class HerdtQP:
         Hessian for the centre weights ``W (N, m)``; only its footstep blocks depend on W.
 
         The weights take few distinct values (they follow the gait phase, not the feet), so
-        the matrices are cached by ``(walking, W)``; a cached H is shared, never modified.
+        the matrices are cached by ``(walking, W)`` (read-only; :meth:`build` copies one into
+        the problem's buffer).
         """
         key = (walking, W.tobytes())
         H = self._h_cache.get(key)
@@ -289,7 +293,8 @@ class HerdtQP:
         n, m = self.n, self.m
         gam, eps = prm.gamma, prm.footstep_regularization
         W = sched.centre_weight
-        H = self._hessian(W, bool(sched.walking))
+        H = self.H
+        np.copyto(H, self._hessian(W, bool(sched.walking)))
         # Gradient.
         zs = p.zmp_s @ state            # (N, 2) free ZMP response
         nominal = np.array([v.foot.xy for v in sched.variables])  # (m, 2)
@@ -384,8 +389,13 @@ class HerdtQP:
         IG = proxsuite.proxqp.InitialGuess
         t0 = time.perf_counter()
         if guess is None:
+            # A cold start is far from the optimum: a loose tolerance would leave the duals,
+            # hence the active set, too rough for the polish. Solve it tight at once.
+            loose = self.qp.settings.eps_abs
+            self.qp.settings.eps_abs = min(loose, self.params.qp_eps_abs_resolve)
             self.qp.settings.initial_guess = IG.NO_INITIAL_GUESS
             self.qp.solve()
+            self.qp.settings.eps_abs = loose
         else:
             # Written into the results and solved "with the previous result": unlike
             # WARM_START it also keeps the previous (small) proximal parameters mu, rho, so the
@@ -399,7 +409,7 @@ class HerdtQP:
 
     def solve_fallback(self, problem: QPProblem):
         """Cold solve with a fresh ProxSuite instance and generous limits; ``(x, ok)``."""
-        qp = make_solver(problem, max(self.params.qp_eps_abs, 1e-8), 100_000, warm=False)
+        qp = make_solver(problem, max(self.params.qp_eps_abs_resolve, 1e-8), 100_000, warm=False)
         qp.solve()
         return self._check(qp, problem)
 
