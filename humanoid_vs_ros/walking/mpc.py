@@ -120,14 +120,14 @@ def polish(problem: QPProblem, x: np.ndarray, z: np.ndarray, tol: float = 1e-9,
     of ``Q`` when ``H = blockdiag(Q, Q)`` (the x/y-decoupled Hessian of :class:`HerdtQP`);
     without it ``H`` is inverted whole.
 
-    Returns ``(x_refined, z_refined, True)`` if the refined point is feasible and on its active
-    bounds (within ``tol``) with all multipliers of the right sign: then it is the exact
-    optimum (the KKT conditions hold) whatever the accuracy of ProxSuite's ``x``, and
-    ``z_refined (n_in,)`` its multipliers (ProxSuite's sign: positive at an upper bound).
-    Otherwise (or if H is not positive definite) returns ``(x, z, False)``. This removes the
-    ``eps_abs / lambda_min(H)`` error of a first-order solution in the weakly curved
-    directions (late jerks) at the cost of one small dense solve, so ProxSuite may stop at a
-    loose tolerance.
+    Returns ``(x_refined, z_refined, True)`` if the refined point is stationary, feasible and
+    on its active bounds (within ``tol``) with all multipliers of the right sign: then it is
+    the exact optimum (the KKT conditions hold) whatever the accuracy of ProxSuite's ``x`` or
+    of ``block_inverse``, and ``z_refined (n_in,)`` its multipliers (ProxSuite's sign:
+    positive at an upper bound). Otherwise (or if H is not positive definite) returns
+    ``(x, z, False)``. This removes the ``eps_abs / lambda_min(H)`` error of a first-order
+    solution in the weakly curved directions (late jerks) at the cost of one small dense
+    solve, so ProxSuite may stop at a loose tolerance.
     """
     C, lo, hi, g = problem.C, problem.l, problem.u, problem.g
     n = x.shape[0]
@@ -139,6 +139,7 @@ def polish(problem: QPProblem, x: np.ndarray, z: np.ndarray, tol: float = 1e-9,
         return x, z, False
     blocks = n // h
     Hi_g = (g.reshape(blocks, h) @ Hi).ravel()
+    g_scale = float(np.max(np.abs(g)))
     az = np.abs(z)
     scale = max(1.0, float(az.max())) if z.size else 1.0
     rows = np.flatnonzero(az > 1e-7 * scale)
@@ -164,7 +165,9 @@ def polish(problem: QPProblem, x: np.ndarray, z: np.ndarray, tol: float = 1e-9,
         viol = np.maximum(cxp - hi, lo - cxp)
         add = viol > tol
         if not add.any():
+            stationarity = problem.H @ xp + g + A.T @ lam    # checked, whatever Hi was used
             if (np.all(np.isfinite(xp)) and np.all(np.isfinite(viol))
+                    and float(np.max(np.abs(stationarity))) <= 1e-8 * max(1.0, g_scale)
                     and (k == 0 or float(np.max(np.abs(cxp[rows] - b))) <= tol)):
                 zp = np.zeros_like(z)
                 zp[rows] = lam
@@ -226,6 +229,7 @@ class HerdtQP:
         self.g_zmp = params.gamma * p.zmp_u.T
         self.g_vel = params.beta * p.vel_u.T
         self._h_cache = {}
+        self._built_inverse = None
         self._stacked = None
         self.q_uu_walk = (params.alpha * np.eye(n) + params.beta * self.avg_u.T @ self.avg_u
                           + params.gamma * p.zmp_u.T @ p.zmp_u)
@@ -259,12 +263,13 @@ class HerdtQP:
 
         The weights take few distinct values (they follow the gait phase, not the feet), so
         the matrices are cached by ``(walking, W)`` (read-only; :meth:`build` copies one into
-        the problem's buffer).
+        the problem's buffer), with the inverse of their x/y block for the polish.
         """
         key = (walking, W.tobytes())
-        H = self._h_cache.get(key)
-        if H is not None:
-            return H
+        hit = self._h_cache.get(key)
+        if hit is not None:
+            self._built_inverse = hit[1]
+            return hit[0]
         gam, eps = self.params.gamma, self.params.footstep_regularization
         h_uf = -gam * self.pred.zmp_u.T @ W
         h_ff = gam * W.T @ W + eps * np.eye(self.m)
@@ -276,9 +281,12 @@ class HerdtQP:
             H[jf, iu] = h_uf.T
             H[jf, jf] = h_ff
         H.flags.writeable = False
+        half = self.n + self.m
+        inverse = spd_inverse(H[:half, :half])
         if len(self._h_cache) >= 256:
             self._h_cache.clear()
-        self._h_cache[key] = H
+        self._h_cache[key] = (H, inverse)
+        self._built_inverse = inverse
         return H
 
     def build(self, state: np.ndarray, sched, hist_com=None, hist_ref=None) -> QPProblem:
@@ -432,7 +440,10 @@ class HerdtQP:
             return x, ok
         t0 = time.perf_counter()
         half = self.n + self.m
-        block_inverse = spd_inverse(problem.H[:half, :half])
+        if problem.H is self.H and self._built_inverse is not None:
+            block_inverse = self._built_inverse      # cached with the H of the last build
+        else:
+            block_inverse = spd_inverse(problem.H[:half, :half])
         xp, zp, certified = self._polish_result(qp, problem, block_inverse)
         self.timing['polish_s'] += time.perf_counter() - t0
         tol = max(1e-6, qp.settings.eps_abs)
