@@ -165,9 +165,9 @@ def polish(problem: QPProblem, x: np.ndarray, z: np.ndarray, tol: float = 1e-9,
         viol = np.maximum(cxp - hi, lo - cxp)
         add = viol > tol
         if not add.any():
-            stationarity = problem.H @ xp + g + A.T @ lam    # checked, whatever Hi was used
-            if (np.all(np.isfinite(xp)) and np.all(np.isfinite(viol))
-                    and float(np.max(np.abs(stationarity))) <= 1e-8 * max(1.0, g_scale)
+            # Stationarity is checked whatever Hi was used; a NaN anywhere in xp fails it.
+            stationarity = problem.H @ xp + g + A.T @ lam
+            if (float(np.max(np.abs(stationarity))) <= 1e-8 * max(1.0, g_scale)
                     and (k == 0 or float(np.max(np.abs(cxp[rows] - b))) <= tol)):
                 zp = np.zeros_like(z)
                 zp[rows] = lam
