@@ -70,7 +70,7 @@ class WPGParams:
     swing_height: float = 0.02
     capability_factor: float = 0.9
     zero_velocity_threshold: float = 1e-4
-    qp_eps_abs: float = 1e-4
+    qp_eps_abs: float = 1e-3
     qp_eps_abs_resolve: float = 1e-9
     qp_max_iter: int = 1000
     qp_polish: bool = True
