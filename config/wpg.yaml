@@ -30,4 +30,4 @@ walking_generator:
     qp_eps_abs: 1.0e-3             # ProxSuite tolerance of warm solves: finds the active set, the polish makes it exact, 1
     qp_eps_abs_resolve: 1.0e-9     # ProxSuite tolerance of cold solves and of re-solves the polish cannot certify, 1
     qp_max_iter: 1000              # ProxSuite iteration limit, count
-    qp_polish: true                # refine ProxSuite's answer on its active set (exact KKT solve), bool
+    qp_polish: true                # refine ProxSuite's answer on its active set (exact KKT solve; without it set qp_eps_abs ~1e-9), bool
