@@ -2,7 +2,9 @@
 # "eye_in_hand_s522": reference image taken 1.55 m ahead and 10 deg rotated from the initial pose
 # (goal (1.55, 0, 0.1745)), a 0.44 m tube 0.9 m ahead (0.12 m to the left), d_s = 0.50 m,
 # lambda_o = 0.7, TBG t0 = 0, tf = 46 s, delta = 0.001, transition interval 9 s; visual-task
-# velocities from (12) (IBVS, L_hat = I). The depth camera runs at the image rate (12 Hz) and
+# velocities with L_hat = L(H = I) and the gait-cycle average of e as in §5.1 (eq. (12), L_hat = I,
+# and task_filter_window 0 reproduce the paper's law; with them the runs ended 5-11 cm off).
+# The depth camera runs at the image rate (12 Hz) and
 # the obstacle detector is an upstream of the arbiter (same-tick obstacle).
 # See open_loop_walk.yaml for the format.
 experiment:
@@ -54,7 +56,7 @@ nodes:
     params:
       configuration: eye_in_hand
       scheme: ibvs
-      ibvs_interaction: identity         # eq. (12) (IBVS only)
+      ibvs_interaction: at_goal          # exact L at H = I, as §5.1 (eq. (12) leaves a slow mode)
       d_target: 1.55                     # camera-poster distance at the goal [m]
       upstream: [tracker]                # same-tick pipeline: the homography of the image of t_k at t_k
       ready_timeout: 1.0                 # wait for the tracker's ack (determinism) [s]
@@ -75,5 +77,6 @@ nodes:
       stale_timeout: 0.25                # a task arrives with each image (every 83 ms at 12 Hz) [s]
       max_linear: 0.1                    # NAO's forward walking capability [m/s]
       max_angular: 0.5                   # [rad/s]
+      task_filter_window: 1.4            # gait-cycle average of e (head-camera sway), as §5.1 [s]
       upstream: [servo_controller, obstacle_detector]
       ready_timeout: 1.0                 # wait for the upstream acks (determinism) [s]
