@@ -53,6 +53,8 @@ PAPER = (
     PaperRow('s51_ibvs_eye_in_hand_start_a', '§5.1 start A', S51_PAPER),
     PaperRow('s51_ibvs_eye_in_hand_start_b', '§5.1 start B', S51_PAPER),
     PaperRow('s51_ibvs_eye_in_hand_start_c', '§5.1 start C', S51_PAPER),
+    PaperRow('s51_ibvs_eye_in_hand_paper_law', '§5.1 start A, law as printed (L̂ = I, raw e)',
+             S51_PAPER),
     PaperRow('s521_pbvs_eye_to_hand_switching', '§5.2.1 switching',
              'final error < 0.05 m; ejected from the security circle (Fig. 12a)'),
     PaperRow('s521_pbvs_eye_to_hand_smooth', '§5.2.1 smooth',
@@ -81,6 +83,9 @@ GROUPS = (
     ('s522_switching_vs_smooth', [('switching (24)/(38)', 's522_ibvs_eye_in_hand_switching'),
                                   ('smooth (39)', 's522_ibvs_eye_in_hand_smooth'),
                                   ('smooth + memory', 's522_ibvs_eye_in_hand_smooth_memory')]),
+    ('s51_paper_law_vs_ours', [('L_hat = I (12), raw e', 's51_ibvs_eye_in_hand_paper_law'),
+                               ('L_hat at the goal, gait-cycle average',
+                                's51_ibvs_eye_in_hand_start_a')]),
     ('exponential_vs_tbg', [('exponential (7)', 'beyond_exponential_eye_in_hand'),
                             ('TBG (24)', 's51_ibvs_eye_in_hand_start_a')]),
 )

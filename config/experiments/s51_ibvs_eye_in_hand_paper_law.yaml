@@ -1,0 +1,71 @@
+# Paper §5.1, start A, with the paper's IBVS law exactly as printed: L_hat = I (eq. (12)) and the
+# task error as measured (no gait-cycle average). The ablation of s51_ibvs_eye_in_hand_start_a:
+# with L_hat = I the loop (24) through (3) and (4) has a slow sideways/yaw mode (eigenvalue 0.28,
+# test/test_ibvs_loop_gain.py) that the TBG does not bring to zero at tf, and the head camera's gait
+# sway reaches /cmd_vel near tf. Everything else equals start A.
+# See open_loop_walk.yaml for the format.
+experiment:
+  description: '§5.1 start A with the paper''s law as printed: L_hat = I (12), e unfiltered'
+  mode: lockstep
+  tick_period: 0.01          # = WPG control period [s]
+  duration: 45.0             # tf + 6 s [s]
+  wall_timeout: 3600.0       # [s]
+  ack_timeout: 2.0           # a 640 x 480 render + tracker re-init can take > 0.1 s on 2 busy cores [s]
+  convergence_ratio: 0.02    # [-]
+  convergence_hold: 0.0      # run to the end (the 2 % time is computed from the bag) [s]
+  record:
+    - /joint_states:sensor_msgs/msg/JointState
+    - /fsr:std_msgs/msg/Float64MultiArray
+    - /odom:nav_msgs/msg/Odometry
+    - /wpg/status:diagnostic_msgs/msg/DiagnosticStatus
+    - /vs/tracker_status:diagnostic_msgs/msg/DiagnosticStatus
+    - /vs/correspondences:std_msgs/msg/Float64MultiArray   # Figs. 8 / 13 (image points)
+    - /camera/depth/camera_info:sensor_msgs/msg/CameraInfo
+    - /obstacle/status:diagnostic_msgs/msg/DiagnosticStatus
+  scene:                     # run configuration recorded on /experiment/config (figures, metrics)
+    scene: poster
+    start_pose: [0.0, -0.3, 0.17]
+    goal_pose: [1.0, 0.0, 0.0]
+    obstacles: []
+    depth_hfov: 1.0123       # depth camera horizontal FOV (58 deg) for the figures' cones [rad]
+nodes:
+  sim_bridge:
+    params:
+      scene: poster
+      start_pose: [0.0, -0.3, 0.17]      # [m, m, rad]
+      goal_pose: [1.0, 0.0, 0.0]         # [m, m, rad]
+      target_view: head                  # reference image: head camera with the robot at the goal
+      camera_rate: 12.0                  # the paper's frame rate [Hz]
+      depth_rate: 2.0                   # depth camera rate [Hz]
+  walking_generator:
+    params:
+      scene: poster
+      start_pose: [0.0, -0.3, 0.17]      # must equal the bridge's
+  tracker:
+    params:
+      configuration: eye_in_hand
+  servo_controller:
+    params:
+      configuration: eye_in_hand
+      scheme: ibvs
+      ibvs_interaction: identity         # eq. (12) as printed
+      d_target: 1.55                     # camera-poster distance at the goal [m]
+      upstream: [tracker]                # same-tick pipeline: the homography of the image of t_k at t_k
+      ready_timeout: 1.0                 # wait for the tracker's ack (determinism) [s]
+  arbiter:
+    params:
+      configuration: eye_in_hand
+      law: tbg                          # tbg (22)-(24) | exponential (7)
+      obstacle_mode: none               # none | switching (24)<->(38) | smooth (39)-(40)
+      tbg_duration: 39.0                 # tf - t0 [s]
+      tbg_delta: 0.001                   # delta of (22) [-]
+      lambda_exponential: 0.15           # gain of the exponential law (7) [1/s]
+      security_distance: 0.5             # d_s of (32) [m]
+      lambda_o: 0.7                      # obstacle-task gain of (38)-(40) [1/s]
+      transition_duration: 9.0           # smooth transition interval h_t [s]
+      stale_timeout: 0.25                # a task arrives with each image (every 83 ms at 12 Hz) [s]
+      max_linear: 0.1                    # NAO's forward walking capability [m/s]
+      max_angular: 0.5                   # [rad/s]
+      task_filter_window: 0.0            # no average: e as measured, as in the paper [s]
+      upstream: [servo_controller]
+      ready_timeout: 1.0                 # wait for the upstream acks (determinism) [s]
