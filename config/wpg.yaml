@@ -27,7 +27,6 @@ walking_generator:
     swing_height: 0.02             # swing-foot lift height at mid-swing, m
     capability_factor: 0.9         # references saturated to this fraction of the step limits, 1
     zero_velocity_threshold: 1.0e-4  # |reference| below this (m/s, rad/s) means stop, m/s
-    qp_eps_abs: 1.0e-3             # ProxSuite tolerance of warm solves: finds the active set, the polish makes it exact, 1
-    qp_eps_abs_resolve: 1.0e-9     # ProxSuite tolerance of cold solves and of re-solves the polish cannot certify, 1
+    qp_eps_abs: 1.0e-9             # ProxSuite absolute tolerance, 1 (QP units)
     qp_max_iter: 1000              # ProxSuite iteration limit, count
-    qp_polish: true                # refine ProxSuite's answer on its active set (exact KKT solve; without it set qp_eps_abs ~1e-9), bool
+    qp_polish: true                # refine ProxSuite's answer on its active set (exact KKT solve), bool

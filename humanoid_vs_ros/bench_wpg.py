@@ -4,9 +4,8 @@
 A 60 s walking run (forward, lateral, turning, combined, stops) records every re-plan QP with
 the generator's own timings (whole re-plan, and the solve inside it). The recorded sequence is
 then solved again, on identical matrices, by (a) ProxSuite warm-started as the generator does
-(shifted primal/dual guess, loose ``qp_eps_abs``, active-set polish), (b) ProxSuite cold (fresh
-instance: init + solve at ``qp_eps_abs_resolve``, the generator's cold tolerance, + the same
-polish; its unpolished answer is reported too), (c) quadprog and (d) daqp cold
+(shifted primal/dual guess, active-set polish), (b) ProxSuite cold (fresh instance: init +
+solve + the same polish; its unpolished answer is reported too), (c) quadprog and (d) daqp cold
 through qpsolvers (two-sided rows split into ``G x <= h``, conversion not timed). Solutions are
 compared with daqp's, in the decision vector and in the previewed ZMP/CoM and footsteps (m).
 """
@@ -110,14 +109,14 @@ def run_solvers(rec: dict, params: WPGParams) -> dict:
         its.append(mpc.qp.results.info.iter)
         xs.append(np.array(x))
     out['proxsuite_warm'] = {'x': xs, 't': ts, 't_solve_only': ts_ps, 'retries': mpc.retries,
-                             'resolves': mpc.resolves, 'iterations_median': float(np.median(its))}
+                             'iterations_median': float(np.median(its))}
     # (b) ProxSuite cold: a fresh instance per QP (init + solve), no initial guess, then the
     # generator's acceptance check and polish; the raw ProxSuite answer is kept as well.
     checker = HerdtQP(params)
     xs, xs_raw, ts, ts_solve = [], [], [], []
     for p in probs:
         t0 = time.perf_counter()
-        qp = make_solver(p, params.qp_eps_abs_resolve, params.qp_max_iter, warm=False)
+        qp = make_solver(p, params.qp_eps_abs, params.qp_max_iter, warm=False)
         t1 = time.perf_counter()
         qp.solve()
         x, ok = checker._check(qp, p)
@@ -185,7 +184,6 @@ def main(argv=None) -> int:
             entry['solve_only'] = _stats(data['t_solve_only'])
         if 'retries' in data:
             entry['retries'] = data['retries']
-            entry['resolves'] = data['resolves']
             entry['iterations_median'] = data['iterations_median']
         figures['solvers'][name] = entry
     figures['generator'] = {'replan': _stats(rec['replan_s']), 'solve_in_replan':
@@ -224,8 +222,7 @@ def main(argv=None) -> int:
           f"{g['polish_in_replan']['median_us']:.1f}); retries {g['retries']}")
     w = figures['solvers']['proxsuite_warm']
     print(f"proxsuite_warm: ProxSuite calls alone median {w['solve_only']['median_us']:.1f} us, "
-          f"{w['iterations_median']:.0f} iterations median, {w['resolves']} re-solves at "
-          f'{params.qp_eps_abs_resolve:g}')
+          f"{w['iterations_median']:.0f} iterations median")
     t = figures['targets']
     print(f"targets: warm/quadprog = {t['warm_over_quadprog_median']:.2f} (<= 1.0: "
           f"{t['warm_at_most_quadprog']}); re-plan/solve = "

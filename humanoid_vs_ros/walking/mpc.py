@@ -28,7 +28,6 @@ footstep, so the constraint set is never empty: the QP is feasible by constructi
 """
 
 from dataclasses import dataclass
-import math
 import time
 
 from humanoid_vs_ros.walking import footsteps as fs
@@ -36,7 +35,6 @@ from humanoid_vs_ros.walking.gait import INF, ROWS
 from humanoid_vs_ros.walking.lipm import prediction_matrices
 import numpy as np
 import proxsuite
-from scipy.linalg import lapack
 
 
 @dataclass
@@ -88,106 +86,73 @@ def shift_guess(x_prev, z_prev, keys_prev, keys, nominal, n: int, m: int) -> tup
     """
     x0 = np.empty_like(x_prev)
     z0 = np.zeros_like(z_prev)
-    x0[:n - 1] = x_prev[1:n]
-    x0[n - 1] = x_prev[n - 1]
-    y = n + m
-    x0[y:y + n - 1] = x_prev[y + 1:y + n]
-    x0[y + n - 1] = x_prev[y + n - 1]
+    for start in (0, n + m):
+        x0[start:start + n - 1] = x_prev[start + 1:start + n]
+        x0[start + n - 1] = x_prev[start + n - 1]
     z0[:ROWS * (n - 1)] = z_prev[ROWS:ROWS * n]
+    where = {key: j for j, key in enumerate(keys_prev)}
     for j, key in enumerate(keys):
-        try:
-            i = keys_prev.index(key)
-        except ValueError:
-            x0[n + j], x0[y + n + j] = nominal[j]
-            continue
-        x0[n + j], x0[y + n + j] = x_prev[n + i], x_prev[y + n + i]
-        new, old = ROWS * n + 2 * j, ROWS * n + 2 * i
-        z0[new:new + 2] = z_prev[old:old + 2]
+        i = where.get(key)
+        if i is None:
+            x0[n + j], x0[2 * n + m + j] = nominal[j]
+        else:
+            x0[n + j], x0[2 * n + m + j] = x_prev[n + i], x_prev[2 * n + m + i]
+            new, old = ROWS * n + 2 * j, ROWS * n + 2 * i
+            z0[new:new + 2] = z_prev[old:old + 2]
     return x0, z0
 
 
-def polish(problem: QPProblem, x: np.ndarray, z: np.ndarray, tol: float = 1e-9,
-           block_inverse=None) -> tuple:
+def polish(problem: QPProblem, x: np.ndarray, z: np.ndarray, tol: float = 1e-9) -> np.ndarray:
     """
     Refine ``x`` by solving the KKT system of the active set that ProxSuite identified.
 
     Rows with a non-negligible dual ``z`` are held at the bound the dual's sign selects (upper
-    for ``z > 0``). The equality-constrained QP on them is solved in range space,
-    ``(A H^-1 A') lam = -b - A H^-1 g``, ``x = -H^-1 (g + A' lam)`` (H is positive definite):
-    a k x k solve for k active rows instead of the (n + k) KKT system. The rows whose
-    multipliers come out with the wrong sign are released, else the violated rows are added,
-    and the system solved again (up to ten times). ``block_inverse (n/2, n/2)``: the inverse
-    of ``Q`` when ``H = blockdiag(Q, Q)`` (the x/y-decoupled Hessian of :class:`HerdtQP`);
-    without it ``H`` is inverted whole.
-
-    Returns ``(x_refined, z_refined, True)`` if the refined point is stationary, feasible and
-    on its active bounds (within ``tol``) with all multipliers of the right sign: then it is
-    the exact optimum (the KKT conditions hold) whatever the accuracy of ProxSuite's ``x`` or
-    of ``block_inverse``, and ``z_refined (n_in,)`` its multipliers (ProxSuite's sign:
-    positive at an upper bound). Otherwise (or if H is not positive definite) returns
-    ``(x, z, False)``. This removes the ``eps_abs / lambda_min(H)`` error of a first-order
-    solution in the weakly curved directions (late jerks) at the cost of one small dense
-    solve, so ProxSuite may stop at a loose tolerance.
+    for ``z > 0``), and so are rows ProxSuite left at a bound with a vanishing dual. A row whose
+    multiplier comes out with the wrong sign is released, a violated row is added, and the
+    system solved again (up to six times). The refined point is kept only if it is feasible
+    with all multipliers of the right sign (then it is the exact optimum); otherwise ``x`` is
+    returned unchanged. This
+    removes the ``eps_abs / lambda_min(H)`` error of a first-order solution in the weakly curved
+    directions (late jerks) and ProxSuite's occasional extra active row, at the cost of one
+    small dense solve.
     """
-    C, lo, hi, g = problem.C, problem.l, problem.u, problem.g
-    n = x.shape[0]
-    if block_inverse is None:
-        h, Hi = n, spd_inverse(problem.H)
-    else:
-        h, Hi = n // 2, block_inverse
-    if Hi is None:
-        return x, z, False
-    blocks = n // h
-    Hi_g = (g.reshape(blocks, h) @ Hi).ravel()
-    g_scale = float(np.max(np.abs(g)))
-    az = np.abs(z)
-    scale = max(1.0, float(az.max())) if z.size else 1.0
-    rows = np.flatnonzero(az > 1e-7 * scale)
-    sign = np.where(z > 0.0, 1.0, -1.0)         # +1: held at the upper bound
-    bound = np.where(z > 0.0, hi, lo)
-    for _ in range(10):     # active-set corrections: release wrong signs, add violations
-        k = rows.shape[0]
-        A = C[rows]
-        AHi = (A.reshape(blocks * k, h) @ Hi).reshape(k, n)      # A H^-1
-        b = bound[rows]
-        if k:
-            _, lam, info = lapack.dposv(AHi @ A.T, -b - A @ Hi_g)
-            if info != 0:
-                return x, z, False
-            wrong = lam * sign[rows] < -1e-12 * scale
-            if wrong.any():
-                rows = rows[~wrong]
-                continue
-            xp = -Hi_g - lam @ AHi
-        else:
-            lam, xp = np.zeros(0), -Hi_g
-        cxp = C @ xp
-        viol = np.maximum(cxp - hi, lo - cxp)
-        add = viol > tol
-        if not add.any():
-            # Stationarity is checked whatever Hi was used; a NaN anywhere in xp fails it.
-            stationarity = problem.H @ xp + g + A.T @ lam
-            if (float(np.max(np.abs(stationarity))) <= 1e-8 * max(1.0, g_scale)
-                    and (k == 0 or float(np.max(np.abs(cxp[rows] - b))) <= tol)):
-                zp = np.zeros_like(z)
-                zp[rows] = lam
-                return xp, zp, True
-            return x, z, False
-        add[rows] = False
-        new = np.flatnonzero(add)
-        if new.size == 0:
-            return x, z, False
-        above = cxp[new] > hi[new]               # hold the violated rows at their bounds
-        sign[new] = np.where(above, 1.0, -1.0)
-        bound[new] = np.where(above, hi[new], lo[new])
-        rows = np.concatenate((rows, new))
-    return x, z, False
-
-
-def spd_inverse(M: np.ndarray):
-    """Inverse of a symmetric positive definite matrix (LAPACK dposv), or None if it is not."""
-    _, inverse, info = lapack.dposv(M, np.eye(M.shape[0]))
-    return inverse if info == 0 else None
+    scale = max(1.0, float(np.max(np.abs(z)))) if z.size else 1.0
+    cx = problem.C @ x
+    at_hi = (problem.u - cx) < 1e-9
+    at_lo = (cx - problem.l) < 1e-9
+    upper = (z > 1e-7 * scale) | (at_hi & ~at_lo)
+    lower = ((z < -1e-7 * scale) | (at_lo & ~at_hi)) & ~upper
+    rows = np.flatnonzero(upper | lower)
+    n = problem.H.shape[0]
+    for _ in range(6):  # a few active-set corrections: release wrong signs, add violations
+        A = problem.C[rows]
+        b = np.where(upper[rows], problem.u[rows], problem.l[rows])
+        sign = np.where(upper[rows], 1.0, -1.0)
+        k = len(rows)
+        kkt = np.zeros((n + k, n + k))
+        kkt[:n, :n] = problem.H
+        kkt[:n, n:] = A.T
+        kkt[n:, :n] = A
+        try:
+            sol = np.linalg.solve(kkt, np.concatenate([-problem.g, b]))
+        except np.linalg.LinAlgError:
+            return x
+        xp, lam = sol[:n], sol[n:] * sign
+        if k > 0 and lam.min() < -1e-12 * scale:
+            rows = np.delete(rows, int(np.argmin(lam)))
+            continue
+        if not np.all(np.isfinite(xp)):
+            return x
+        cxp = problem.C @ xp
+        over, under = cxp - problem.u, problem.l - cxp
+        worst = int(np.argmax(np.maximum(over, under)))
+        if max(over[worst], under[worst]) <= tol:
+            return xp
+        if worst in rows:
+            return x
+        upper[worst] = over[worst] > under[worst]   # hold the violated row at its bound
+        rows = np.append(rows, worst)
+    return x
 
 
 class HerdtQP:
@@ -215,22 +180,6 @@ class HerdtQP:
         self.avg_u = D @ p.pos_u / (L * params.sampling_period)
         self.avg_s = (D @ p.pos_s - now) / (L * params.sampling_period)
         self.hist_rows = np.arange(n) < L - 1      # rows whose window starts in the past
-        # Gradient of the walking velocity term, linear in the stacked sequence
-        # [hist_ref (L-1); vel_ref (N); hist_com (L-1)]: window means of the reference
-        # (Sw) and the past CoM samples c_(i-L) of the rows i < L - 1 (Ph).
-        Sw = np.zeros((n, L - 1 + n))
-        for r in range(n):
-            Sw[r, r:r + L] = 1.0 / L
-        Ph = np.zeros((n, L - 1))
-        past = np.flatnonzero(self.hist_rows)
-        Ph[past, past] = 1.0 / (L * params.sampling_period)
-        self.g_walk_seq = params.beta * self.avg_u.T @ np.hstack([Sw, Ph])
-        self.g_walk_state = params.beta * self.avg_u.T @ self.avg_s
-        self.g_zmp = params.gamma * p.zmp_u.T
-        self.g_vel = params.beta * p.vel_u.T
-        self._h_cache = {}
-        self._built_inverse = None
-        self._stacked = None
         self.q_uu_walk = (params.alpha * np.eye(n) + params.beta * self.avg_u.T @ self.avg_u
                           + params.gamma * p.zmp_u.T @ p.zmp_u)
         self.q_uu = (params.alpha * np.eye(n) + params.beta * p.vel_u.T @ p.vel_u
@@ -242,6 +191,8 @@ class HerdtQP:
         self.iy_u = slice(n + m, 2 * n + m)
         self.iy_f = slice(2 * n + m, 2 * n + 2 * m)
         self.H = np.zeros((self.n_var, self.n_var))
+        self.H[self.ix_u, self.ix_u] = self.q_uu
+        self.H[self.iy_u, self.iy_u] = self.q_uu
         self.g = np.zeros(self.n_var)
         self.C = np.zeros((self.n_in, self.n_var))
         self.lo = np.zeros(self.n_in)
@@ -252,42 +203,8 @@ class HerdtQP:
         self._prev = None
         self.timing = {'proxsuite_s': 0.0, 'polish_s': 0.0}
         self.retries = 0
-        self.resolves = 0
         self.last_status = None
         self.last_x = None
-        self.last_z = None
-
-    def _hessian(self, W: np.ndarray, walking: bool) -> np.ndarray:
-        """
-        Hessian for the centre weights ``W (N, m)``; only its footstep blocks depend on W.
-
-        The weights take few distinct values (they follow the gait phase, not the feet), so
-        the matrices are cached by ``(walking, W)`` (read-only; :meth:`build` copies one into
-        the problem's buffer), with the inverse of their x/y block for the polish.
-        """
-        key = (walking, W.tobytes())
-        hit = self._h_cache.get(key)
-        if hit is not None:
-            self._built_inverse = hit[1]
-            return hit[0]
-        gam, eps = self.params.gamma, self.params.footstep_regularization
-        h_uf = -gam * self.pred.zmp_u.T @ W
-        h_ff = gam * W.T @ W + eps * np.eye(self.m)
-        H = np.zeros((self.n_var, self.n_var))
-        q_uu = self.q_uu_walk if walking else self.q_uu
-        for iu, jf in ((self.ix_u, self.ix_f), (self.iy_u, self.iy_f)):
-            H[iu, iu] = q_uu
-            H[iu, jf] = h_uf
-            H[jf, iu] = h_uf.T
-            H[jf, jf] = h_ff
-        H.flags.writeable = False
-        half = self.n + self.m
-        inverse = spd_inverse(H[:half, :half])
-        if len(self._h_cache) >= 256:
-            self._h_cache.clear()
-        self._h_cache[key] = (H, inverse)
-        self._built_inverse = inverse
-        return H
 
     def build(self, state: np.ndarray, sched, hist_com=None, hist_ref=None) -> QPProblem:
         """
@@ -299,24 +216,42 @@ class HerdtQP:
         """
         prm, p = self.params, self.pred
         n, m = self.n, self.m
-        gam, eps = prm.gamma, prm.footstep_regularization
+        gam, bet, eps = prm.gamma, prm.beta, prm.footstep_regularization
         W = sched.centre_weight
+        # Hessian: only the footstep blocks change.
+        h_uf = -gam * p.zmp_u.T @ W
+        h_ff = gam * W.T @ W + eps * np.eye(m)
         H = self.H
-        np.copyto(H, self._hessian(W, bool(sched.walking)))
+        q_uu = self.q_uu_walk if sched.walking else self.q_uu
+        H[self.ix_u, self.ix_u] = q_uu
+        H[self.iy_u, self.iy_u] = q_uu
+        H[self.ix_u, self.ix_f] = h_uf
+        H[self.ix_f, self.ix_u] = h_uf.T
+        H[self.ix_f, self.ix_f] = h_ff
+        H[self.iy_u, self.iy_f] = h_uf
+        H[self.iy_f, self.iy_u] = h_uf.T
+        H[self.iy_f, self.iy_f] = h_ff
         # Gradient.
         zs = p.zmp_s @ state            # (N, 2) free ZMP response
+        vs = p.vel_s @ state            # (N, 2)
+        k = sched.centre_known + sched.ref_offset
         nominal = np.array([v.foot.xy for v in sched.variables])  # (m, 2)
-        dz = zs - (sched.centre_known + sched.ref_offset)
+        dz = zs - k
         if sched.walking:
             L = self.window
             if hist_com is None:
                 hist_com = np.repeat(state[:1], L - 1, axis=0)
             if hist_ref is None:
                 hist_ref = np.zeros((L - 1, 2))
-            seq = np.vstack([hist_ref, sched.vel_ref, hist_com])
-            gu = self.g_walk_state @ state - self.g_walk_seq @ seq + self.g_zmp @ dz
+            seq = np.vstack([hist_ref, sched.vel_ref])           # periods 2-L .. N
+            csum = np.vstack([np.zeros((1, 2)), np.cumsum(seq, axis=0)])
+            ref_mean = (csum[L:L + n] - csum[:n]) / L            # window means, (N, 2)
+            resid = self.avg_s @ state - ref_mean
+            past = hist_com[np.arange(n)[self.hist_rows]]        # c_(i-L), i < L
+            resid[self.hist_rows] -= past / (L * prm.sampling_period)
+            gu = bet * self.avg_u.T @ resid + gam * p.zmp_u.T @ dz
         else:
-            gu = self.g_vel @ (p.vel_s @ state - sched.vel_ref) + self.g_zmp @ dz
+            gu = bet * p.vel_u.T @ (vs - sched.vel_ref) + gam * p.zmp_u.T @ dz
         gf = -gam * W.T @ dz - eps * nominal
         g = self.g
         g[self.ix_u], g[self.iy_u] = gu[:, 0], gu[:, 1]
@@ -340,7 +275,7 @@ class HerdtQP:
         C[ROWS * n:, :] = 0.0
         for j, land in enumerate(sched.variables):
             prev = land.prev
-            c, s = math.cos(prev.yaw), math.sin(prev.yaw)
+            c, s = np.cos(prev.yaw), np.sin(prev.yaw)
             b = fs.step_bounds(land.foot.side, prm)
             for q, (ax, ay, bounds) in enumerate(((c, s, b.forward), (-s, c, b.lateral))):
                 row = ROWS * n + 2 * j + q
@@ -384,7 +319,7 @@ class HerdtQP:
         if not ok:
             self.retries += 1
             x, ok = self._run(problem, None)
-        self._prev = (x.copy(), self.last_z, keys, k_now) if (
+        self._prev = (x.copy(), np.array(self.qp.results.z), keys, k_now) if (
             ok and keys is not None) else None
         return x, ok
 
@@ -397,99 +332,35 @@ class HerdtQP:
         IG = proxsuite.proxqp.InitialGuess
         t0 = time.perf_counter()
         if guess is None:
-            # A cold start is far from the optimum: a loose tolerance would leave the duals,
-            # hence the active set, too rough for the polish. Solve it tight at once.
-            loose = self.qp.settings.eps_abs
-            self.qp.settings.eps_abs = min(loose, self.params.qp_eps_abs_resolve)
             self.qp.settings.initial_guess = IG.NO_INITIAL_GUESS
             self.qp.solve()
-            self.qp.settings.eps_abs = loose
         else:
-            # Written into the results and solved "with the previous result": unlike
-            # WARM_START it also keeps the previous (small) proximal parameters mu, rho, so the
-            # shifted guess converges in fewer iterations.
-            self.qp.results.x[:] = guess[0]
-            self.qp.results.z[:] = guess[1]
-            self.qp.settings.initial_guess = IG.WARM_START_WITH_PREVIOUS_RESULT
-            self.qp.solve()
+            self.qp.settings.initial_guess = IG.WARM_START
+            self.qp.solve(guess[0], None, guess[1])
         self.timing['proxsuite_s'] += time.perf_counter() - t0
         return self._check(self.qp, problem)
 
     def solve_fallback(self, problem: QPProblem):
         """Cold solve with a fresh ProxSuite instance and generous limits; ``(x, ok)``."""
-        qp = make_solver(problem, max(self.params.qp_eps_abs_resolve, 1e-8), 100_000, warm=False)
+        qp = make_solver(problem, max(self.params.qp_eps_abs, 1e-8), 100_000, warm=False)
         qp.solve()
         return self._check(qp, problem)
 
     def _check(self, qp, problem: QPProblem):
-        """
-        Accept a result only if ProxSuite solved it, it is finite and it is feasible; polish.
-
-        With ``qp_polish``, ProxSuite runs at the loose ``qp_eps_abs`` (enough to find the
-        active set) and :func:`polish` returns the exact optimum, whose feasibility it checks
-        itself. If the polish cannot certify the point (wrong active set), ProxSuite continues
-        from its own result down to ``qp_eps_abs_resolve`` and the polish is tried again
-        (counted in ``resolves``); if it still fails, the tight ProxSuite answer is kept if it
-        is feasible within 1e-6. ``problem`` must come from :meth:`build` (x/y-decoupled H).
-        """
-        if not self.params.qp_polish:
-            x, ok = self._accept(qp, problem, 1e-6)
-            self.last_z = np.array(qp.results.z)
-            if ok:
-                self.last_x = x
-            return x, ok
-        t0 = time.perf_counter()
-        half = self.n + self.m
-        if problem.H is self.H and self._built_inverse is not None:
-            block_inverse = self._built_inverse      # cached with the H of the last build
-        else:
-            block_inverse = spd_inverse(problem.H[:half, :half])
-        xp, zp, certified = self._polish_result(qp, problem, block_inverse)
-        self.timing['polish_s'] += time.perf_counter() - t0
-        tol = max(1e-6, qp.settings.eps_abs)
-        if not certified and self.params.qp_eps_abs_resolve < qp.settings.eps_abs:
-            self.resolves += 1
-            t0 = time.perf_counter()
-            loose, qp.settings.eps_abs = qp.settings.eps_abs, self.params.qp_eps_abs_resolve
-            guess, ig = qp.settings.initial_guess, proxsuite.proxqp.InitialGuess
-            qp.settings.initial_guess = ig.WARM_START_WITH_PREVIOUS_RESULT
-            qp.solve()
-            qp.settings.eps_abs, qp.settings.initial_guess = loose, guess
-            t1 = time.perf_counter()
-            self.timing['proxsuite_s'] += t1 - t0
-            xp, zp, certified = self._polish_result(qp, problem, block_inverse)
-            self.timing['polish_s'] += time.perf_counter() - t1
-            tol = 1e-6
-        if certified:
-            x, ok = xp, True
-            self.last_status = qp.results.info.status
-        else:
-            x, ok = self._accept(qp, problem, tol)
-            zp = np.array(qp.results.z)
-        self.last_z = zp
-        if ok:
-            self.last_x = x
-        return x, ok
-
-    @staticmethod
-    def _polish_result(qp, problem: QPProblem, block_inverse) -> tuple:
-        """Polish ProxSuite's current result if it reports SOLVED; ``(x, z, certified)``."""
-        res = qp.results
-        x, z = np.array(res.x), np.array(res.z)
-        if (res.info.status != proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
-                or block_inverse is None):
-            return x, z, False
-        return polish(problem, x, z, block_inverse=block_inverse)
-
-    def _accept(self, qp, problem: QPProblem, tol: float):
-        """Return ProxSuite's ``(x, ok)``: solved, finite and feasible within ``tol``."""
+        """Accept a result only if ProxSuite solved it, it is finite and it is feasible."""
         x = np.array(qp.results.x, dtype=float)
         self.last_status = qp.results.info.status
         ok = (qp.results.info.status == proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
               and x.shape == (self.n_var,) and bool(np.all(np.isfinite(x))))
         if ok:
             cx = problem.C @ x
-            ok = bool(np.all(cx <= problem.u + tol) and np.all(cx >= problem.l - tol))
+            ok = bool(np.all(cx <= problem.u + 1e-6) and np.all(cx >= problem.l - 1e-6))
+        if ok and self.params.qp_polish:
+            t0 = time.perf_counter()
+            x = polish(problem, x, np.asarray(qp.results.z))
+            self.timing['polish_s'] = self.timing.get('polish_s', 0.0) + time.perf_counter() - t0
+        if ok:
+            self.last_x = x
         return x, ok
 
     def split(self, x: np.ndarray) -> tuple:
@@ -500,12 +371,8 @@ class HerdtQP:
 
     def preview(self, state: np.ndarray, jerk: np.ndarray) -> dict:
         """Previewed CoM position/velocity/acceleration and ZMP (each (N, 2)) for ``jerk``."""
-        if self._stacked is None:
-            p = self.pred
-            self._stacked = (np.vstack([p.pos_s, p.vel_s, p.acc_s, p.zmp_s]),
-                             np.vstack([p.pos_u, p.vel_u, p.acc_u, p.zmp_u]))
-        S, U = self._stacked
-        out = S @ state + U @ jerk      # (4N, 2)
-        n = self.n
-        return {'com_pos': out[:n], 'com_vel': out[n:2 * n], 'com_acc': out[2 * n:3 * n],
-                'zmp': out[3 * n:]}
+        p = self.pred
+        return {'com_pos': p.pos_s @ state + p.pos_u @ jerk,
+                'com_vel': p.vel_s @ state + p.vel_u @ jerk,
+                'com_acc': p.acc_s @ state + p.acc_u @ jerk,
+                'zmp': p.zmp_s @ state + p.zmp_u @ jerk}

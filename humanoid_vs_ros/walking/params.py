@@ -70,8 +70,7 @@ class WPGParams:
     swing_height: float = 0.02
     capability_factor: float = 0.9
     zero_velocity_threshold: float = 1e-4
-    qp_eps_abs: float = 1e-3
-    qp_eps_abs_resolve: float = 1e-9
+    qp_eps_abs: float = 1e-9
     qp_max_iter: int = 1000
     qp_polish: bool = True
 
@@ -123,7 +122,6 @@ class WPGParams:
         _check('capability_factor', self.capability_factor, 0.0, 1.0, open_low=True)
         _check('zero_velocity_threshold', self.zero_velocity_threshold, 0.0, 0.1)
         _check('qp_eps_abs', self.qp_eps_abs, 0.0, 1e-3, open_low=True)
-        _check('qp_eps_abs_resolve', self.qp_eps_abs_resolve, 0.0, self.qp_eps_abs, open_low=True)
         _check('qp_max_iter', self.qp_max_iter, 1, 1_000_000)
 
     @cached_property
