@@ -232,7 +232,7 @@ class WalkingPatternGenerator:
             self.phase = PhaseState(Phase.START, 0, fs.other_side(swing))
         elif ps.phase == Phase.START and not walking:
             self.phase = PhaseState(Phase.STANDING)
-        elif ps.phase == Phase.DOUBLE:
+        elif ps.phase == Phase.DOUBLE and not ps.final:
             landed = fs.other_side(ps.stance)
             final = (not walking) and is_side_by_side(self.feet[ps.stance], self.feet[landed],
                                                       ps.stance, prm.foot_spacing)
@@ -270,9 +270,11 @@ class WalkingPatternGenerator:
             v = np.zeros(3)
             saturated = False
         walking = bool(np.max(np.abs(v)) > prm.zero_velocity_threshold)
+        self._decide(walking, v)
+        if self.phase.phase == Phase.DOUBLE and self.phase.final:
+            walking = False     # a landed stop step is committed: stand, then START again
         self._walking = walking
         self.applied_reference = v if walking else np.zeros(3)
-        self._decide(walking, v)
         ps = self.phase
         sched = build_schedule(ps, self.feet, self.target if ps.phase == Phase.SINGLE else None,
                                self.target_final, walking, v, self.trunk_yaw, prm)
