@@ -13,7 +13,10 @@ Phases (all durations whole sampling periods, so phase changes happen at re-plan
     the footstep is committed when it lands (end of the phase).
   * ``DOUBLE``: ZMP transfer from the old stance foot to the landed one, ``s: 0 -> 1``. When the
     reference is zero and the landed foot is beside the stance foot, the step is final: ``s`` goes
-    ``0 -> 0.5`` and the gait returns to STANDING (feet side by side).
+    ``0 -> 0.5`` and the gait returns to STANDING (feet side by side). A final double support is
+    committed: a reference arriving during it waits for STANDING and then START (decision: going
+    straight to single support on the landed foot would move the ZMP ~0.08 m away from a CoM
+    still above the old stance foot within one period; the CoM diverges and the QP fails).
 With a zero reference, every target not yet frozen is a stop step: beside its stance foot at
 ``foot_spacing`` with the same yaw. The horizon preview assumes the current reference is held.
 If the horizon would need more than ``n_footsteps`` new footsteps, the last previewed foot keeps
