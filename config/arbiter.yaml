@@ -22,6 +22,7 @@ arbiter:
     activation_margin: 0.0           # smooth law only: the h_t ramp of (39)-(40) starts at x_o <= d_s + margin; 0 = the paper (beyond the paper) [m], [0, 10]
     slide_gain: 0.0                  # > 0: two-row obstacle task, radial (32)-(36) + tangent of the circle at (visual tangential speed + slide_gain * visual approach speed), in place of (38)/(39); 0 = the paper (beyond the paper) [-], [0, 10]
     clearance_margin: 0.0            # the obstacle task (32) uses d_s + margin: absorbs the base's gait sway about its mean path; d_s stays the security distance runs are judged by; 0 = the paper (beyond the paper) [m], [0, 10]
+    approach_limit: false            # smooth law: outside the circle the approach is limited to e_o_dot >= -lambda_o e_o (hierarchy.barrier_error) instead of the paper's min(e_o, 0) (beyond the paper) [-]
     control_period: 0.01             # control tick of the arbiter [s], (0, 1]
     stale_timeout: 0.1               # task older than this stops the robot [s], (0, 10]
     obstacle_timeout: 0.3            # obstacle older than this is forgotten [s], (0, 10]

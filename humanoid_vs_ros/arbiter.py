@@ -11,10 +11,11 @@ Decisions where the paper is silent:
 * Switching: (38) while e_o <= 0, (24) otherwise, exactly as §4 states.
 * Smooth: h_t ramps from its current value to 1 over ``transition_duration`` with the TBG shape
   (23) from the instant the robot is inside the circle (e_o <= 0) while the visual law alone would
-  bring it closer (J_o nu_visual < 0). The obstacle error is used one-sided,
-  e_eff = min(e_o, max(-J_o nu_visual, 0) / lambda_o) (:func:`hierarchy.barrier_error`), so the
-  avoidance task never pulls the robot toward the obstacle, and outside the circle it lets the
-  robot approach at the visual law's speed, but no faster than e_o_dot = -lambda_o e_o. As soon
+  bring it closer (J_o nu_visual < 0). The obstacle error is used one-sided, min(e_o, 0), so the
+  avoidance task never pulls the robot toward the obstacle (beyond the paper, ``approach_limit``:
+  e_eff = min(e_o, max(-J_o nu_visual, 0) / lambda_o), :func:`hierarchy.barrier_error`, which
+  outside the circle lets the robot approach at the visual law's speed, but no faster than
+  e_o_dot = -lambda_o e_o; used with ``activation_margin`` in §5.2.2). As soon
   as either condition fails (outside the circle, or the visual law itself now leads away), h_t
   ramps back to 0 over the same duration, where (39) equals the visual law again: no jump either
   way, and no robot parked on the circle, which a two-sided e_o would do. If the obstacle is lost
@@ -105,6 +106,7 @@ class ArbiterParams:
     activation_margin: float = 0.0    # smooth ramp starts at x_o <= d_s + margin (m)
     slide_gain: float = 0.0           # tangential speed / approach speed of the slide task (-)
     clearance_margin: float = 0.0     # the obstacle task regulates x_o to d_s + margin (m)
+    approach_limit: bool = False      # smooth: barrier_error outside the circle, not min(e_o, 0)
 
     def __post_init__(self):
         """Validate ranges; the enums accept their string values."""
@@ -234,7 +236,9 @@ class Arbiter:
             h_t = self.h_t(t)
             used = task if task is not None else self._last_task
             if h_t > 0.0 and used is not None:
-                one_sided = replace(used, e_o=hierarchy.barrier_error(used, nu_vis, p.lambda_o))
+                e_o = (hierarchy.barrier_error(used, nu_vis, p.lambda_o) if p.approach_limit
+                       else min(used.e_o, 0.0))
+                one_sided = replace(used, e_o=e_o)
                 if p.slide_gain > 0.0:
                     nu = self._slide(e, J_v, used, one_sided, nu_vis, lam, h_t)
                 else:

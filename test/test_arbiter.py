@@ -15,14 +15,17 @@ OBSTACLE = np.array([1.0, 0.06])
 
 
 def _run(mode, tf=20.0, dt=0.01, law=VisualLaw.TBG, tau=0.0, margin=0.0, slide=0.0,
-         obstacle=OBSTACLE, v_max=np.inf, clearance=0.0, sway=0.0):
+         obstacle=OBSTACLE, v_max=np.inf, clearance=0.0, sway=0.0, approach_limit=None):
     """Holonomic robot with fixed heading; e = robot position error, so J_v = I (e_dot = nu)."""
     params = ArbiterParams(configuration=Configuration.EYE_IN_HAND, visual_law=law,
                            tbg=tbg.TBGParams(0.0, tf, 0.001, 0.01), obstacle_mode=mode,
                            security_distance=0.3, lambda_o=0.7, transition_duration=3.0,
                            lambda_exponential=0.3, task_filter_time_constant=tau,
                            obstacle_filter_time_constant=tau, activation_margin=margin,
-                           slide_gain=slide, clearance_margin=clearance)
+                           slide_gain=slide, clearance_margin=clearance,
+                           # the activation margin goes with the approach limit (arbiter doc)
+                           approach_limit=margin > 0 if approach_limit is None
+                           else approach_limit)
     arb = Arbiter(params)
     p = np.zeros(2)
     cmds, dists, h_ts = [], [], []

@@ -73,6 +73,7 @@ nodes:
       transition_duration: 9.0           # smooth transition interval h_t [s]
       slide_gain: 1.5                    # two-row obstacle task: the circle's tangent takes 1.5 x the approach speed the obstacle task removes (hierarchy.slide_law; beyond the paper) [-]
       clearance_margin: 0.08             # task regulated to d_s + 0.08 m: the base sways up to 5 cm about its mean path when stepping sideways, plus lag (beyond the paper) [m]
+      approach_limit: true               # outside the circle approach no faster than e_o_dot = -lambda_o e_o (with activation_margin)
       activation_margin: 0.25            # ramp starts at d_s + clearance + 0.25 m: > approach_during_ramp(0.045 m/s, 9 s) = 0.2 m, h_t = 1 before the circle (beyond the paper) [m]
       stale_timeout: 0.25                # a task arrives with each image (every 83 ms at 12 Hz) [s]
       max_linear: 0.1                    # NAO's forward walking capability [m/s]

@@ -91,6 +91,8 @@ SPECS = (
               low=0.0, high=10.0),
     ParamSpec('clearance_margin', 'float', 'obstacle task regulates x_o to d_s + margin', 'm',
               low=0.0, high=10.0),
+    ParamSpec('approach_limit', 'bool', 'smooth law: outside the circle limit the approach to '
+              'e_o_dot >= -lambda_o e_o instead of min(e_o, 0)'),
     ParamSpec('control_period', 'float', 'control tick', 's', low=0.0, high=1.0,
               low_open=True),
     ParamSpec('stale_timeout', 'float', 'task age that stops the robot', 's', low=0.0,
@@ -160,7 +162,7 @@ class ArbiterNode(Node):
                 task_filter_time_constant=p['task_filter_time_constant'],
                 obstacle_filter_time_constant=p['obstacle_filter_time_constant'],
                 activation_margin=p['activation_margin'], slide_gain=p['slide_gain'],
-                clearance_margin=p['clearance_margin'])
+                clearance_margin=p['clearance_margin'], approach_limit=p['approach_limit'])
         except (InvalidParameterError, ValueError) as exc:
             raise InvalidParameterError(f'parameters of node {self.get_name()!r}: {exc}') from None
         return core.Arbiter(params)
