@@ -62,7 +62,7 @@ MODES = ('lockstep', 'realtime')
 AWAIT_PARAM = 'lockstep_await'
 #: longest wait for that matching (wall seconds)
 AWAIT_TIMEOUT = 5.0
-_INFRA_TOPICS = ('/rosout', '/parameter_events', '/lockstep/ack')
+_INFRA_TOPICS = ('/rosout', '/parameter_events', ACK_TOPIC)
 
 #: QoS of /clock and /lockstep/ack: reliable, volatile, deep enough for bursts of acks.
 LOCKSTEP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
