@@ -53,7 +53,7 @@ def _distance_to(rec: RunRecord, topic: str) -> np.ndarray:
     ``/wpg/support_foot``, the centre of the planned support polygon (issue 6's "CoP excursion
     from the support-foot centre"; it includes the CoP's legitimate travel between the feet in
     double support and any lag of the real contacts behind the plan), and ``/wpg/zmp``, the
-    planned ZMP of eq. (1) (``cop_zmp_deviation``: how far the real balance strays from the
+    planned ZMP of eq. (1) (``*_cop_zmp_deviation_m``: how far the real balance strays from the
     plan, the figure that compares switching with smooth transitions).
     """
     cop = rec.get('/cop')
