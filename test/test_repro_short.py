@@ -171,8 +171,6 @@ def test_full_experiment(name, tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason='paper target not met yet by the closed loop (see the README '
-                   'results table)', strict=False)
 @pytest.mark.parametrize('name', ['s51_ibvs_eye_in_hand_start_a'])
 def test_paper_target_final_error(name, tmp_path):
     """The paper's target: final position error < 0.05 m from ground truth."""
