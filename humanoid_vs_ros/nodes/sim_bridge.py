@@ -274,6 +274,7 @@ class SimBridgeNode(clock_node.ClockNode):
         #: wall seconds spent per activity (logged at shutdown; for hvs-bench loop)
         self.stats = {'physics_s': 0.0, 'render_s': 0.0, 'ack_wait_s': 0.0, 'sensors_s': 0.0}
         self.sim.warmup()
+        self._goal_torso = goal_torso_pose(self.sim, self.goal)  # leaves the robot at the goal
         self._publish_target_image()
         self.sim.reset(stand_sample(*self.start))
         self.executor_ = WalkingExecutor(self.sim)
@@ -289,9 +290,8 @@ class SimBridgeNode(clock_node.ClockNode):
     # --- reference image ------------------------------------------------------------------
 
     def _publish_target_image(self) -> None:
-        """Render the reference view with the robot standing at the goal; publish it once."""
+        """Render the reference view of the robot standing at the goal; publish it once."""
         view = self.p['target_view']
-        self._goal_torso = goal_torso_pose(self.sim, self.goal)
         if view == 'none':
             return
         self.sim.set_joint_targets(self.sim.joint_positions())
