@@ -105,6 +105,8 @@ class NodeSpec:
     params: dict = field(default_factory=dict)
     required: bool = True
     restart: int = 0
+    #: wall seconds between a death and the restart (launch's ``respawn_delay``)
+    restart_delay: float = 0.0
     remap: dict = field(default_factory=dict)
 
     def remap_args(self) -> list[str]:
@@ -177,10 +179,18 @@ def load_experiment(path: Path) -> ExperimentSpec:
                 for k, v in remap.items()):
             raise InvalidParameterError(f'node {name!r}: remap must map topic names to topic '
                                         f'names, got {remap!r}')
+        restart, delay = entry.get('restart', 0), entry.get('restart_delay', 0.0)
+        if isinstance(restart, bool) or not isinstance(restart, int) or restart < 0:
+            raise InvalidParameterError(f'node {name!r}: restart must be an integer >= 0 '
+                                        f'(restarts allowed), got {restart!r}')
+        if (isinstance(delay, bool) or not isinstance(delay, (int, float))
+                or not 0.0 <= delay <= 600.0):
+            raise InvalidParameterError(f'node {name!r}: restart_delay must be in [0, 600] s '
+                                        f'(wall time before a restart), got {delay!r}')
         nodes.append(NodeSpec(name=name, module=module, role=role,
                               params=dict(entry.get('params') or {}),
                               required=bool(entry.get('required', True)),
-                              restart=int(entry.get('restart', 0)), remap=dict(remap)))
+                              restart=restart, restart_delay=float(delay), remap=dict(remap)))
     masters = [n.name for n in nodes if n.role == 'clock_master']
     if len(masters) != 1:
         raise InvalidParameterError(f'{path}: exactly one clock master (clock or sim_bridge) is '
@@ -341,6 +351,8 @@ class Orchestrator:
         self.failures: list[dict] = []
         self.restarts: dict[str, int] = {}
         self.procs: dict[str, subprocess.Popen] = {}
+        #: node name -> monotonic time of its delayed restart
+        self._due: dict[str, float] = {}
         self._interrupted = 0
 
     def _say(self, text: str) -> None:
@@ -400,11 +412,16 @@ class Orchestrator:
             del self.procs[n.name]
             if self.restarts.get(n.name, 0) < n.restart:
                 self.restarts[n.name] = self.restarts.get(n.name, 0) + 1
-                self._say(f'restarting {n.name!r} ({self.restarts[n.name]}/{n.restart})')
-                self._spawn(n)
-                self._write_graph()
+                self._say(f'restarting {n.name!r} ({self.restarts[n.name]}/{n.restart})'
+                          + (f' in {n.restart_delay:g} s' if n.restart_delay > 0 else ''))
+                self._due[n.name] = time.monotonic() + n.restart_delay
             elif n.required or n.role in ('clock_master', 'recorder'):
                 return False
+        for n in self.nodes:
+            if n.name in self._due and time.monotonic() >= self._due[n.name]:
+                del self._due[n.name]
+                self._spawn(n)
+                self._write_graph()
         return True
 
     def _stop_children(self) -> None:

@@ -43,6 +43,11 @@ def test_invalid_experiments_fail_before_starting_naming_the_problem(tmp_path):
     spec = hx.load_experiment(_write(tmp_path, bad))
     with pytest.raises(InvalidParameterError, match=r"'arbiter\.security_distance'.*valid"):
         hx.prepare(spec, tmp_path / 'o1')
+    for bad in ({'restart': -1}, {'restart': 1.5}, {'restart': 1, 'restart_delay': -0.1},
+                {'restart': 1, 'restart_delay': 'soon'}):
+        with pytest.raises(InvalidParameterError, match=f"node 'twist_source': {list(bad)[-1]}"):
+            hx.load_experiment(_write(tmp_path, dict(WALK, twist_source=dict(
+                WALK['twist_source'], **bad))))
     with pytest.raises(InvalidParameterError, match='unknown entry'):
         hx.load_experiment(_write(tmp_path, dict(WALK, x={'entry': 'nope'})))
     with pytest.raises(InvalidParameterError, match="'experiment.duration'"):
@@ -167,7 +172,10 @@ def test_in_process_run_stops_cleanly_on_ctrl_c_with_a_readable_bag(isolated, tm
 
 def test_killed_node_with_restart_is_restarted_and_the_run_goes_on(isolated, tmp_path):
     out = tmp_path / 'run3'
-    walk = dict(WALK, twist_source=dict(WALK['twist_source'], restart=1))
+    # restart_delay keeps the source away for >= 3 s wall = >= 15 ticks of 0.2 s ack timeout,
+    # 0.15 s of sim time: longer than the arbiter's 0.05 s stale_timeout whatever the load (an
+    # immediate restart can be back before the input goes stale: then no stale stop to see).
+    walk = dict(WALK, twist_source=dict(WALK['twist_source'], restart=1, restart_delay=3.0))
     proc = _start(_write(tmp_path, walk, ack_timeout=0.2), out)
     obs = None
     try:
@@ -176,12 +184,14 @@ def test_killed_node_with_restart_is_restarted_and_the_run_goes_on(isolated, tmp
         assert wait_until(obs.ex, lambda: sum(c[0] == 0.05 for c in obs.cmd) >= 10, 60.0)
         n_before = len(obs.cmd)  # the stop may precede the noticed restart: search from here
         os.kill(graph['pids']['twist_source'], signal.SIGKILL)
+        t_kill = time.monotonic()
 
         def restarted():
             return json.loads((out / 'graph.json').read_text())['restarts'] == {
                 'twist_source': 1}
 
         assert wait_until(obs.ex, restarted, 60.0)
+        assert time.monotonic() - t_kill >= 3.0          # not spawned before restart_delay
         # the arbiter stops the robot (stale input: a zero every tick), then the restarted
         # source moves it again
         zero = (0.0, 0.0, 0.0)
@@ -198,6 +208,7 @@ def test_killed_node_with_restart_is_restarted_and_the_run_goes_on(isolated, tmp
         text, _ = proc.communicate(timeout=60)
         assert proc.returncode == hx.EXIT_INTERRUPTED, text
         assert "node 'twist_source' died (killed by SIGKILL)" in text
+        assert "restarting 'twist_source' (1/1) in 3 s" in text
     finally:
         proc.kill()
         if obs is not None:

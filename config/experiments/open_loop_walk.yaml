@@ -14,6 +14,8 @@
 #             value stops here with a message naming the node, parameter and valid range).
 #   required: if true (default) the run stops when this node dies; the robot is stopped anyway.
 #   restart:  how many times hvs-experiment restarts the node if it dies (default 0).
+#   restart_delay: wall time between the death and the restart [s] (default 0; like launch's
+#             respawn_delay: the rest of the graph sees the node absent for at least this long).
 #   remap:    topic remappings {from: to}, passed as --ros-args -r from:=to (e.g. the fault
 #             injector between the bridge and perception, see hvs-faults).
 # Exactly one clock master (clock, or sim_bridge once it exists). hvs-experiment adds the
