@@ -79,3 +79,34 @@ def wpg_input(nu_m) -> np.ndarray:
     """
     nu_m = as_matrix(nu_m, (6,), 'nu_m')
     return nu_m[[0, 1, 5]].copy()
+
+
+#: Columns of nu_m realised by walking, eq. (4): v_x, v_y, w_z.
+WALKING_COLUMNS = (0, 1, 5)
+
+
+def walking_projection(e, J_v, weights) -> np.ndarray:
+    """
+    Return e projected on the range of J_v's walking columns, row-weighted (6,) (beyond (24)).
+
+    ``e`` (6,) is a task error, ``J_v`` (6, 6) its Jacobian w.r.t. nu_m (L_hat M) and ``weights``
+    (6,) >= 0 one weight per row of e. With J_s = J_v[:, (0, 1, 5)] (the twist components of
+    eq. (4)) and W = diag(weights) the result is e_p = J_s x with x = (J_s^T W J_s)^-1 J_s^T W e,
+    the weighted least-squares fit of e by a walking motion. The law (24) then solves
+    J_v nu_m = -/+ lambda e_p exactly with nu_m = -/+ lambda x in the walking components and 0 in
+    the three others: the paper's square solve of (24) followed by the selection (4) becomes a
+    least-squares solve over what walking can do, and rows of e with weight 0 (e.g. measurement
+    noise that only a roll or pitch could cancel) no longer reach /cmd_vel. An e already in the
+    range of J_s is returned unchanged. Raises DegenerateGeometryError when the weighted rows do
+    not determine the three walking components (J_s^T W J_s singular).
+    """
+    e = as_matrix(e, (6,), 'e')
+    J_v = as_matrix(J_v, (6, 6), 'J_v')
+    w = as_matrix(weights, (6,), 'weights')
+    if np.any(w < 0):
+        raise InvalidInputError(f'weights must be >= 0, got {w.tolist()}')
+    J_s = J_v[:, WALKING_COLUMNS]
+    normal = J_s.T @ (w[:, None] * J_s)
+    if np.linalg.cond(normal) > 1e12:
+        raise DegenerateGeometryError('weighted task rows do not determine v_x, v_y, w_z')
+    return J_s @ np.linalg.solve(normal, J_s.T @ (w * e))

@@ -1,5 +1,23 @@
 # Beyond the paper: eye-to-hand IBVS (20) with the TBG (tf = 39 s) and the smooth law (39)
 # in the §5.2.1 setting (see s521_pbvs_eye_to_hand_smooth.yaml for the frames and the filters).
+# Beyond the paper's printed law (test/test_e2h_loop_gain.py checks each by finite differences):
+# * normal_prior / target_normal [0, 0, 1]: the pattern plane's normal in the convention of
+#   humanoid_vs_ros.homography (n^T X = d > 0, from the camera looking down to the plane). With
+#   [0, 0, -1] the decomposition took the other solution (robot pose in C, hence the twist
+#   transform M of (18)-(19), off by the whole distance at the start), and L(H = I) built with it
+#   would flip the translation rows (loop eigenvalue -1).
+# * ibvs_interaction: at_goal. With eq. (12)'s L_hat = I the loop (24) through (19) and (4) has
+#   the gain (1 + Z) / d = 1.90 (Z = 2.4 m depth of the base, d = 1.786 m) for translation and 2
+#   for yaw instead of 1: near tf the doubled TBG gain (~2.6 1/s) against the walking lag made
+#   the robot overshoot and step back (0.07 m off). With L(H = I) it is 1 +- 0.01 on the path.
+# * m_star: the pattern centre at the goal (x = 0, y = -0.7789 m / 1.7861 m): (H - I) m* then is
+#   the transfer of the point the ~30 px pattern measures best, not of the image centre 0.44 away.
+# * walking_projection with weights (e_v,x, e_v,y, e_w,z) = 1, the other rows 0: e_w,x/y (and
+#   e_v,z) come from the homography's perspective terms, which a 30 px pattern hardly measures
+#   (+-0.06 at rest, a 0.1 bias of pattern tilt), and only roll/pitch could change them; in the
+#   square 6-D solve of (24) they reached v_x, v_y through the 2.4 m lever arm (x 30-50 noise).
+# * task_filter_window: 1.4 s (one gait cycle, as §5.1): the torso carrying the pattern sways
+#   +-4 cm at the gait frequency, which the fixed camera sees as robot motion.
 # See open_loop_walk.yaml for the format.
 experiment:
   description: 'beyond: IBVS eye-to-hand + TBG (tf = 39 s), obstacle, smooth'
@@ -55,8 +73,12 @@ nodes:
       scheme: ibvs
       camera_info_topic: /fixed_camera/camera_info
       d_target: 1.7861                     # fixed camera to pattern plane at the goal [m]
-      normal_prior: [0.0, 0.0, -1.0]     # pattern faces the camera looking down [-]
-      target_normal: [0.0, 0.0, -1.0]    # [-]
+      normal_prior: [0.0, 0.0, 1.0]      # n^T X = d > 0: camera -> pattern plane (see header) [-]
+      target_normal: [0.0, 0.0, 1.0]     # same convention, for L(H = I) [-]
+      ibvs_interaction: at_goal          # exact L at H = I (eq. (12) = identity: loop gain 1.9-2) [-]
+      m_star: [0.0, -0.436]              # pattern centre at the goal, normalized (0, -0.7789 / 1.7861) [-]
+      walking_projection: true           # law gets e fitted by (v_x, v_y, w_z) of (4) (see header) [-]
+      walking_projection_weights: [1.0, 1.0, 0.0, 0.0, 0.0, 1.0]  # rows e_v,x e_v,y e_v,z e_w,x e_w,y e_w,z [-]
       pattern_position_base: [0.0, 0.0, 0.0]      # pattern frame := base frame (see header)
       pattern_rpy_base: [0.0, 0.0, 0.0]           # [rad]
       desired_pattern_position_camera: [0.0, -0.8289, 2.4]  # base at the goal in the fixed camera [m]
@@ -79,5 +101,6 @@ nodes:
       max_angular: 0.5                   # [rad/s]
       task_filter_time_constant: 0.3     # as s521_pbvs_eye_to_hand_smooth: low-pass of e and J_v [s]
       obstacle_filter_time_constant: 0.3  # as s521_pbvs_eye_to_hand_smooth: low-pass of x_o [s]
+      task_filter_window: 1.4            # gait cycle 2 x (0.5 + 0.2) s of config/wpg.yaml: removes the sway [s]
       upstream: [servo_controller, obstacle_detector]
       ready_timeout: 1.0                 # wait for the upstream acks (determinism) [s]

@@ -22,6 +22,13 @@ eye-in-hand the head camera twist, M = Ad(T_camera_base) (inverse of eq. (3)); e
 robot's twist expressed in the fixed camera C, M = Ad(T_C_base) with the current robot pose in C
 from the decomposition and the desired pattern pose (eq. (18) in the core's convention, the inverse
 of (19)). Decision: eye-to-hand IBVS also decomposes H, only to build M.
+
+Beyond the paper, ``walking_projection`` (default false = the paper's law): the e sent on /vs/task
+is replaced by its row-weighted projection on what walking can do,
+:func:`humanoid_vs_ros.control_laws.walking_projection` with ``walking_projection_weights``, so
+the arbiter's law (24) becomes a least-squares fit over (v_x, v_y, w_z) of eq. (4) instead of a
+square 6-D solve whose roll/pitch/height components are dropped afterwards. /vs/task_error keeps
+the task error e of (11)/(20) as measured.
 """
 
 from dataclasses import dataclass, field
@@ -29,7 +36,7 @@ from dataclasses import dataclass, field
 from diagnostic_msgs.msg import DiagnosticStatus
 from humanoid_vs_ros import homography as hg
 from humanoid_vs_ros import task_functions as tf
-from humanoid_vs_ros.control_laws import Configuration
+from humanoid_vs_ros.control_laws import Configuration, walking_projection
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
 from humanoid_vs_ros.ros import conversions as cv
 from humanoid_vs_ros.ros.params import ParamSpec
@@ -78,6 +85,8 @@ class ServoConfig:
         (0.059, 0.0, 0.48), 0.0209))
     T_base_pattern: np.ndarray = field(default_factory=lambda: np.eye(4))
     T_camera_pattern_desired: np.ndarray = field(default_factory=lambda: np.eye(4))
+    walking_projection: bool = False
+    walking_projection_weights: tuple = (1.0, 1.0, 1.0, 1.0, 1.0, 1.0)
 
     def __post_init__(self) -> None:
         """Validate choices and ranges (InvalidParameterError names the parameter)."""
@@ -89,16 +98,28 @@ class ServoConfig:
                 f'ibvs_interaction must be identity or at_goal, got {self.ibvs_interaction!r}')
         if not (np.isfinite(self.d_target) and self.d_target > 0):
             raise InvalidParameterError(f'd_target must be > 0 m, got {self.d_target}')
+        w = np.asarray(self.walking_projection_weights, dtype=float)
+        if w.shape != (6,) or not np.all(np.isfinite(w)) or np.any(w < 0) \
+                or np.count_nonzero(w) < 3:
+            raise InvalidParameterError(
+                'walking_projection_weights must be 6 finite values >= 0 with at least 3 > 0, '
+                f'got {self.walking_projection_weights!r}')
 
 
 @dataclass(frozen=True)
 class ServoOutput:
-    """Task of one homography: e (6,), L_hat (6, 6), M (6, 6) and the decomposition used."""
+    """
+    Task of one homography: e (6,), L_hat (6, 6), M (6, 6) and the decomposition used.
+
+    ``e_law`` (6,) is the e sent to the law on /vs/task: e itself, or its walking projection
+    (module docstring) when ``walking_projection`` is set; None means e.
+    """
 
     e: np.ndarray
     L_hat: np.ndarray
     M: np.ndarray
     decomposition: hg.HomographyDecomposition | None
+    e_law: np.ndarray | None = None
 
 
 def servo_task(G_px: np.ndarray, K: np.ndarray, cfg: ServoConfig,
@@ -135,17 +156,21 @@ def servo_task(G_px: np.ndarray, K: np.ndarray, cfg: ServoConfig,
         T_C_pattern = np.linalg.solve(T_bar, cfg.T_camera_pattern_desired)
         T_C_base = T_C_pattern @ np.linalg.inv(cfg.T_base_pattern)
         M = adjoint(T_C_base)
-    for name, a in (('e', e), ('L_hat', L_hat), ('M', M)):
+    e_law = e
+    if cfg.walking_projection:
+        e_law = walking_projection(e, L_hat @ M, cfg.walking_projection_weights)
+    for name, a in (('e', e), ('L_hat', L_hat), ('M', M), ('e_law', e_law)):
         if not np.all(np.isfinite(a)):
             raise InvalidInputError(f'servo task {name} is not finite')
-    return ServoOutput(e=e, L_hat=L_hat, M=M, decomposition=dec)
+    return ServoOutput(e=e, L_hat=L_hat, M=M, decomposition=dec, e_law=e_law)
 
 
 def pack_task(out: ServoOutput | None) -> Float64MultiArray:
     """Return the /vs/task message (13x6: e; L_hat; M), empty when ``out`` is None."""
     if out is None:
         return cv.numpy_to_float64_array(None, TASK_LABEL, (13, 6))
-    return cv.numpy_to_float64_array(np.vstack([out.e[None, :], out.L_hat, out.M]), TASK_LABEL)
+    e = out.e if out.e_law is None else out.e_law
+    return cv.numpy_to_float64_array(np.vstack([e[None, :], out.L_hat, out.M]), TASK_LABEL)
 
 
 def unpack_task(msg: Float64MultiArray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
@@ -173,6 +198,10 @@ SPECS = (
               low=-5.0, high=5.0, length=2),
     ParamSpec('ibvs_interaction', 'str', 'IBVS interaction-matrix estimate',
               choices=('identity', 'at_goal')),
+    ParamSpec('walking_projection', 'bool', 'send the law the row-weighted projection of e on '
+              'the walking twist (v_x, v_y, w_z) of (4) instead of e (false: the paper)'),
+    ParamSpec('walking_projection_weights', 'float_list', 'row weights of e for '
+              'walking_projection (e_v, e_w)', '-', low=0.0, high=1e6, length=6),
     ParamSpec('camera_position_base', 'float_list', 'head camera centre in base', 'm',
               low=-2.0, high=2.0, length=3),
     ParamSpec('camera_pitch', 'float', 'head camera pitch (down positive)', 'rad',
@@ -204,6 +233,8 @@ def config_from_params(p: dict) -> ServoConfig:
         configuration=p['configuration'], scheme=p['scheme'], d_target=p['d_target'],
         normal_prior=tuple(p['normal_prior']), target_normal=tuple(p['target_normal']),
         m_star=tuple(p['m_star']), ibvs_interaction=p['ibvs_interaction'],
+        walking_projection=p['walking_projection'],
+        walking_projection_weights=tuple(p['walking_projection_weights']),
         T_base_camera=head_camera_pose(p['camera_position_base'], p['camera_pitch']),
         T_base_pattern=pose_matrix(_rpy(p['pattern_rpy_base']),
                                    np.asarray(p['pattern_position_base'])),
