@@ -18,6 +18,9 @@
 #   square 6-D solve of (24) they reached v_x, v_y through the 2.4 m lever arm (x 30-50 noise).
 # * task_filter_window: 1.4 s (one gait cycle, as §5.1): the torso carrying the pattern sways
 #   +-4 cm at the gait frequency, which the fixed camera sees as robot motion.
+# * task_filter_time_constant: 0 (s521 uses 0.3 s): once the projection keeps the image noise out
+#   of /cmd_vel the low-pass only adds its lag to the 0.7 s of the average; with it the robot
+#   overshot the goal by 0.015 m at t = 37 s and stepped back (final 0.015 m; 0.006 m without).
 # See open_loop_walk.yaml for the format.
 experiment:
   description: 'beyond: IBVS eye-to-hand + TBG (tf = 39 s), obstacle, smooth'
@@ -99,7 +102,7 @@ nodes:
       stale_timeout: 0.25                # a task arrives with each image (every 83 ms at 12 Hz) [s]
       max_linear: 0.1                    # NAO's forward walking capability [m/s]
       max_angular: 0.5                   # [rad/s]
-      task_filter_time_constant: 0.3     # as s521_pbvs_eye_to_hand_smooth: low-pass of e and J_v [s]
+      task_filter_time_constant: 0.0     # off: with the projection the image noise no longer reaches /cmd_vel, and its lag made the robot overshoot (see header) [s]
       obstacle_filter_time_constant: 0.3  # as s521_pbvs_eye_to_hand_smooth: low-pass of x_o [s]
       task_filter_window: 1.4            # gait cycle 2 x (0.5 + 0.2) s of config/wpg.yaml: removes the sway [s]
       upstream: [servo_controller, obstacle_detector]
