@@ -64,8 +64,8 @@ nodes:
       scheme: pbvs
       camera_info_topic: /fixed_camera/camera_info
       d_target: 1.7861                     # fixed camera to pattern plane at the goal [m]
-      normal_prior: [0.0, 0.0, -1.0]     # pattern faces the camera looking down [-]
-      target_normal: [0.0, 0.0, -1.0]    # [-]
+      normal_prior: [0.0, 0.0, 1.0]      # n^T X = d > 0 from the camera looking down to the pattern plane ([0, 0, -1] picks the other decomposition: robot pose in C off by the whole distance) [-]
+      target_normal: [0.0, 0.0, 1.0]     # same convention [-]
       pattern_position_base: [0.0, 0.0, 0.0]      # pattern frame := base frame (see header)
       pattern_rpy_base: [0.0, 0.0, 0.0]           # [rad]
       desired_pattern_position_camera: [0.0, -0.8289, 2.4]  # base at the goal in the fixed camera [m]
