@@ -6,9 +6,10 @@ The §5.2.1 configs once set the decomposition's normal prior against the code's
 height and 0.84 rad roll error at the start and the twist transform (18)-(19) was off. Here each
 experiment file in ``config/experiments`` with ``configuration: eye_to_hand`` is checked against
 poses built independently: the file's desired pattern pose in C and a robot pose q = (x, y, yaw)
-relative to the goal give the pixel homography of eq. (10) (homography_from_pose, no decomposition); the servo's own
-``servo_task`` must return M = Ad(T_C_base) of the true pose and, for PBVS (16), the true pose
-error's shape (planar: no height, roll or pitch; the rotation is the relative yaw).
+relative to the goal give the pixel homography of eq. (10) (homography_from_pose, no
+decomposition); the servo's own ``servo_task`` must return M = Ad(T_C_base) of the true pose and,
+for PBVS (16), the true pose error's shape (planar: no height, roll or pitch; the rotation is the
+relative yaw).
 """
 
 import math
