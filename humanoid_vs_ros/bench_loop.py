@@ -18,6 +18,7 @@ Default experiment: the short closed loop ``s51_ibvs_eye_in_hand_short`` (all si
 import argparse
 import json
 from pathlib import Path
+import struct
 import sys
 import tempfile
 import threading
@@ -29,6 +30,18 @@ import numpy as np
 
 def _stamp_ns(stamp) -> int:
     return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def cdr_header_stamp_ns(data: bytes) -> int:
+    """
+    Return the header stamp (ns) of a serialized message that starts with a std_msgs/Header.
+
+    CDR: a 4-byte encapsulation (byte 1: 0 big endian, 1 little endian), then the Header's
+    ``stamp`` (int32 sec, uint32 nanosec). The observer subscribes to the 0.9 MB images raw, so
+    timing them costs no deserialization (and does not slow the image hop it measures).
+    """
+    sec, nanosec = struct.unpack_from('<iI' if data[1] == 1 else '>iI', data, 4)
+    return sec * 1_000_000_000 + nanosec
 
 
 class _Observer(threading.Thread):
@@ -67,16 +80,16 @@ class _Observer(threading.Thread):
         node = rclpy.create_node('hvs_bench_observer', context=ctx)
         seen: dict[int, float] = {}
 
-        def on_image(msg) -> None:
+        def on_image(data: bytes) -> None:
             self.images += 1
-            seen[_stamp_ns(msg.header.stamp)] = time.monotonic()
+            seen[cdr_header_stamp_ns(data)] = time.monotonic()
 
         def on_twist(msg) -> None:
             t0 = seen.pop(_stamp_ns(msg.header.stamp), None)
             if t0 is not None:
                 self.latencies.append(time.monotonic() - t0)
 
-        node.create_subscription(Image, '/camera/front/image_raw', on_image, 5)
+        node.create_subscription(Image, '/camera/front/image_raw', on_image, 5, raw=True)
         node.create_subscription(TwistStamped, '/vs/camera_twist', on_twist, 100)
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(node)

@@ -37,7 +37,8 @@ class ClockNode(Node):
     """Publish /clock; see module docstring."""
 
     def __init__(self, *, context=None, name: str = 'clock', cli_args=None,
-                 on_tick=None, config_name: str = 'clock', specs=SPECS) -> None:
+                 on_tick=None, config_name: str = 'clock', specs=SPECS,
+                 after_tick=None) -> None:
         """Declare parameters and create the clock; ticking starts when the graph is up."""
         super().__init__(name, context=context, cli_args=cli_args,
                          use_global_arguments=cli_args is None)
@@ -45,7 +46,7 @@ class ClockNode(Node):
         self.clock = LockstepClock(
             self, p['tick_period'], on_tick or (lambda t: True),
             participants=[x for x in p['participants'] if x], mode=p['lockstep_mode'],
-            ack_timeout=p['ack_timeout'], t_end=p['t_end'] or None)
+            ack_timeout=p['ack_timeout'], t_end=p['t_end'] or None, after_tick=after_tick)
         self._wait_for = [x for x in p['wait_for'] if x]
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._t_wait = self._steady.now().nanoseconds

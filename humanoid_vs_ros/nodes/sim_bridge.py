@@ -4,11 +4,13 @@ MuJoCo NAO sim bridge: joint targets in; cameras, depth, joints, CoP/FSR, ground
 The bridge is the graph's clock master (it replaces :mod:`humanoid_vs_ros.nodes.clock` and takes
 the same clock parameters, filled by ``hvs-experiment``). At tick ``t_k`` it integrates the
 physics from ``t_(k-1)`` to ``t_k`` with the latest joint targets (position servos), publishes
-its sensors stamped ``t_k`` and then ``/clock = t_k``. In ``lockstep`` mode the next tick waits
-for every participant's ack and -- with ``await_joint_targets`` -- for ``/joint_targets``
-stamped ``t_k`` (so the physics of every tick uses the targets computed for it, whatever the
-transport's ordering: the run is deterministic). In ``realtime`` mode ticks follow the wall
-clock and the latest targets are used.
+the cameras due at ``t_k`` (stamped ``t_k``), then ``/clock = t_k``, then the other sensors
+stamped ``t_k`` (joint states, CoP, FSR, ground truth: read by no participant, so they are
+published while the participants compute, off the tick's critical path). In ``lockstep``
+mode the next tick waits for every participant's ack and -- with ``await_joint_targets`` --
+for ``/joint_targets`` stamped ``t_k`` (so the physics of every tick uses the targets computed
+for it, whatever the transport's ordering: the run is deterministic). In ``realtime`` mode
+ticks follow the wall clock and the latest targets are used.
 
 Topics (standard types only; frames: ``world`` z up, optical frames x right, y down, z forward):
 
@@ -40,17 +42,17 @@ Rendering happens on the node's single executor thread (MuJoCo's GL context is n
 """
 
 import math
-import os
-import tempfile
 import time
 
 from geometry_msgs.msg import Pose, PoseArray, PoseStamped
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
 from humanoid_vs_ros.nodes import clock as clock_node
 from humanoid_vs_ros.ros import conversions as cv
+from humanoid_vs_ros.ros import fastdds
 from humanoid_vs_ros.ros.params import ParamSpec
 from humanoid_vs_ros.ros.runner import run_node
 from humanoid_vs_ros.sim import model as robot_model
+from humanoid_vs_ros.sim import sensors
 from humanoid_vs_ros.sim.executor import WalkingExecutor
 from humanoid_vs_ros.sim.scene import FIXED_CAMERA
 from humanoid_vs_ros.sim.simulator import NaoSim, STAND_COM_HEIGHT, STAND_HALF_SPACING
@@ -62,31 +64,9 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Float64MultiArray
 
-#: Fast DDS writer profile of this process: a 2 ms heartbeat period (default 3 s), so that
-#: ``wait_for_all_acked`` of the image publishers returns within milliseconds, not after the
-#: next periodic heartbeat (measured: ~0.25 s per wait with the default).
-FASTDDS_PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
-<dds xmlns="http://www.eprosima.com"><profiles>
-<data_writer profile_name="hvs_sim_bridge_writer" is_default_profile="true"><times>
-<heartbeatPeriod><sec>0</sec><nanosec>2000000</nanosec></heartbeatPeriod>
-</times></data_writer>
-</profiles></dds>
-"""
-
-
-def _use_fast_heartbeat() -> None:
-    """Point Fast DDS at :data:`FASTDDS_PROFILE` unless the user chose a profile file."""
-    if os.environ.get('FASTRTPS_DEFAULT_PROFILES_FILE') or \
-            os.environ.get('FASTDDS_DEFAULT_PROFILES_FILE'):
-        return
-    path = os.path.join(tempfile.gettempdir(), f'hvs_sim_bridge_fastdds_{os.getuid()}.xml')
-    with open(path, 'w', encoding='utf-8') as f:
-        f.write(FASTDDS_PROFILE)
-    os.environ['FASTRTPS_DEFAULT_PROFILES_FILE'] = path
-    os.environ['FASTDDS_DEFAULT_PROFILES_FILE'] = path
-
-
-_use_fast_heartbeat()
+# Fast DDS: 2 ms writer heartbeats, so that ``wait_for_all_acked`` of the image publishers
+# returns within milliseconds (see humanoid_vs_ros.ros.fastdds); before rclpy.init.
+fastdds.use_profile(writer_heartbeat=True)
 
 TARGET_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                         reliability=ReliabilityPolicy.RELIABLE,
@@ -216,7 +196,7 @@ class SimBridgeNode(clock_node.ClockNode):
     def __init__(self, *, context=None, name: str = 'sim_bridge', cli_args=None) -> None:
         """Declare parameters, build the simulation, publish the target image."""
         super().__init__(context=context, name=name, cli_args=cli_args, on_tick=self._on_tick,
-                         config_name='sim_bridge', specs=SPECS)
+                         config_name='sim_bridge', specs=SPECS, after_tick=self._after_tick)
         p = self.p
         if p['start_pose'] and len(p['start_pose']) != 3:
             raise InvalidParameterError(f'parameter {name}.start_pose: expected empty or 3 '
@@ -265,14 +245,19 @@ class SimBridgeNode(clock_node.ClockNode):
         # it must not be awaited by the start-up check).
         self._await = (p['await_joint_targets'] and p['lockstep_mode'] == 'lockstep'
                        and bool(self.clock.participants))
+        self._joint_names = list(robot_model.ALL_JOINTS)
         self._gt_period_ns = int(round(p['ground_truth_period'] * 1e9))
         self._next_gt_ns = 0
         self._prev_ns = None
         self.rejected = 0
         self._reject_reasons: set[str] = set()
         self.ticks = 0
-        #: wall seconds spent per activity (logged at shutdown; for hvs-bench loop)
-        self.stats = {'physics_s': 0.0, 'render_s': 0.0, 'ack_wait_s': 0.0, 'sensors_s': 0.0}
+        #: wall seconds spent per activity (logged at shutdown; for hvs-bench loop): sensors_s
+        #: (cameras, before /clock, render_s and ack_wait_s included) and after_clock_s (the
+        #: other sensors, published after /clock while the participants compute)
+        self.stats = {'physics_s': 0.0, 'render_s': 0.0, 'ack_wait_s': 0.0, 'sensors_s': 0.0,
+                      'after_clock_s': 0.0}
+        self._tick_ok = False
         self.sim.warmup()
         self._goal_torso = goal_torso_pose(self.sim, self.goal)  # leaves the robot at the goal
         self._publish_target_image()
@@ -334,10 +319,11 @@ class SimBridgeNode(clock_node.ClockNode):
     # --- tick -----------------------------------------------------------------------------
 
     def _on_tick(self, t: float) -> bool:
-        """Integrate up to ``t`` and publish every sensor due at ``t`` (never raises)."""
+        """Integrate up to ``t`` and publish the cameras due at ``t`` (never raises)."""
         t_ns = int(round(t * 1e9))
         if self._await and JOINT_TARGETS_ACK not in self.clock.participants:
             self.clock.participants = self.clock.participants | {JOINT_TARGETS_ACK}
+        self._tick_ok = False
         try:
             if self._prev_ns is not None:
                 n = int(round((t_ns - self._prev_ns) * 1e-9 / self.sim.timestep))
@@ -346,14 +332,31 @@ class SimBridgeNode(clock_node.ClockNode):
                     self.sim.step(n)
                     self.stats['physics_s'] += time.perf_counter() - p0
             self._prev_ns = t_ns
-            self._publish_sensors(t, t_ns)
+            self._publish_cameras(t, t_ns)
+            self._tick_ok = True
         except (InvalidInputError, ValueError, ArithmeticError) as exc:
             self.get_logger().error(f'sim tick at t={t:.3f} s failed: {exc!r}')
         self.ticks += 1
         return True
 
-    def _publish_sensors(self, t: float, t_ns: int) -> None:
-        sim = self.sim
+    def _after_tick(self, t: float) -> None:
+        """
+        Publish the sensors due at ``t`` that no participant reads, after ``/clock`` (t_k).
+
+        Joint states, CoP, FSR and ground truth go to the recorder (and to tools); publishing
+        them while the participants work takes them off the tick's critical path. The state is
+        still that of ``t``: the physics only advances in the next ``on_tick``.
+        """
+        if not self._tick_ok:
+            return
+        s0 = time.perf_counter()
+        try:
+            self._publish_state(t, int(round(t * 1e9)))
+        except (InvalidInputError, ValueError, ArithmeticError) as exc:
+            self.get_logger().error(f'sim sensors at t={t:.3f} s failed: {exc!r}')
+        self.stats['after_clock_s'] += time.perf_counter() - s0
+
+    def _publish_cameras(self, t: float, t_ns: int) -> None:
         sent = []
         s0 = time.perf_counter()
         for key, rate in self._rates.items():
@@ -366,16 +369,30 @@ class SimBridgeNode(clock_node.ClockNode):
                                                                   FRAMES[key]))
                 self._img_pub[key].publish(msg)
                 sent.append(key)
-        names = list(robot_model.ALL_JOINTS)
-        js = JointState(header=cv.header(t, 'base_link'), name=names,
+        if self.p['lockstep_mode'] == 'lockstep':
+            w0 = time.perf_counter()
+            if self.ticks == 0:
+                self._pub_ref.wait_for_all_acked(Duration(seconds=1.0))
+            for key in sent:
+                self._info_pub[key].wait_for_all_acked(Duration(seconds=0.5))
+                self._img_pub[key].wait_for_all_acked(Duration(seconds=0.5))
+            if sent:
+                self.stats['ack_wait_s'] += time.perf_counter() - w0
+        self.stats['sensors_s'] += time.perf_counter() - s0
+
+    def _publish_state(self, t: float, t_ns: int) -> None:
+        sim = self.sim
+        js = JointState(header=cv.header(t, 'base_link'), name=self._joint_names,
                         position=sim.joint_positions().tolist(),
                         velocity=sim.joint_velocities().tolist(),
                         effort=sim.joint_efforts().tolist())
         self._pub_js.publish(js)
-        cop = sim.cop()
+        feet = sim.foot_forces()  # read once: the CoP and the FSR come from the same contacts
+        cop = sensors.total_cop(feet)
         if np.all(np.isfinite(cop)):
             self._pub_cop.publish(cv.numpy_to_point_stamped([cop[0], cop[1], 0.0], t, 'world'))
-        self._pub_fsr.publish(cv.numpy_to_float64_array(sim.fsr(), FSR_LABEL))
+        fsr = np.concatenate([feet['left'].fsr, feet['right'].fsr])
+        self._pub_fsr.publish(cv.numpy_to_float64_array(fsr, FSR_LABEL))
         T = sim.torso_pose()
         tw = sim.torso_twist()
         R = T[:3, :3]
@@ -393,16 +410,6 @@ class SimBridgeNode(clock_node.ClockNode):
                 pose.position.x, pose.position.y, pose.position.z = (float(v) for v in To[:3, 3])
                 arr.poses.append(pose)
             self._pub_obst.publish(arr)
-        if self.p['lockstep_mode'] == 'lockstep':
-            w0 = time.perf_counter()
-            if self.ticks == 0:
-                self._pub_ref.wait_for_all_acked(Duration(seconds=1.0))
-            for key in sent:
-                self._info_pub[key].wait_for_all_acked(Duration(seconds=0.5))
-                self._img_pub[key].wait_for_all_acked(Duration(seconds=0.5))
-            if sent:
-                self.stats['ack_wait_s'] += time.perf_counter() - w0
-        self.stats['sensors_s'] += time.perf_counter() - s0
 
     def on_shutdown(self) -> None:
         """Stop ticking, log where the bridge's wall time went, release the renderer."""

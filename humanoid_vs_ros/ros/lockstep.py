@@ -5,8 +5,10 @@ Protocol (every message is a standard type, so any ROS tool can watch it):
 
 1. The clock master (the sim bridge, or :mod:`humanoid_vs_ros.nodes.clock` when there is no sim)
    owns a :class:`LockstepClock`. At tick ``k`` it calls its ``on_tick(t_k)`` (the bridge
-   integrates physics up to ``t_k`` and publishes its sensors stamped ``t_k``) and then publishes
-   ``rosgraph_msgs/Clock`` on ``/clock`` with ``clock = t_k``.
+   integrates physics up to ``t_k`` and publishes the sensors the participants read, stamped
+   ``t_k``), then publishes ``rosgraph_msgs/Clock`` on ``/clock`` with ``clock = t_k`` and then
+   calls its optional ``after_tick(t_k)`` (the bridge publishes what only the recorder reads:
+   joint states, CoP, FSR, ground truth), which so overlaps the participants' work.
 2. Every participant node runs with ``use_sim_time`` and owns a :class:`LockstepParticipant`.
    On a new ``/clock`` time it runs its own ``on_tick(t_k)`` (reads its latest inputs, computes,
    publishes outputs stamped ``t_k``) and then acknowledges by publishing ``std_msgs/Header`` on
@@ -119,13 +121,16 @@ class LockstepClock:
     Clock master: publishes ``/clock`` and (in lockstep mode) waits for every participant.
 
     ``on_tick(t)`` is called with the tick time in seconds before ``/clock`` is published; it
-    returns False to stop. ``participants`` are node names (no namespace slash).
+    returns False to stop. ``after_tick(t)`` (optional) is called right after ``/clock`` is
+    published, before any acknowledgement of the tick is processed; it must not raise (an
+    exception is logged). ``participants`` are node names (no namespace slash).
     """
 
     def __init__(self, node, period: float, on_tick: Callable[[float], bool],
                  participants: Iterable[str] = (), mode: str = 'lockstep',
                  ack_timeout: float = 1.0, t_start: float = 0.0,
-                 t_end: float | None = None) -> None:
+                 t_end: float | None = None,
+                 after_tick: Callable[[float], None] | None = None) -> None:
         """Create the publishers/subscription on ``node``; call :meth:`start` to begin."""
         if mode not in MODES:
             raise InvalidParameterError(f'lockstep mode {mode!r} not in {list(MODES)}')
@@ -138,6 +143,7 @@ class LockstepClock:
         self._start_ns = int(round(t_start * 1e9))
         self._end_ns = None if t_end is None else int(round(t_end * 1e9))
         self._on_tick = on_tick
+        self._after_tick = after_tick
         self.participants = frozenset(p.lstrip('/') for p in participants)
         self.mode = mode
         self._ack_timeout_ns = int(ack_timeout * 1e9)
@@ -201,6 +207,12 @@ class LockstepClock:
         msg.clock.sec, msg.clock.nanosec = divmod(t_ns, 1_000_000_000)
         self._pub.publish(msg)
         self.ticks += 1
+        if self._after_tick is not None:
+            try:
+                self._after_tick(t_ns * 1e-9)
+            except Exception as exc:  # noqa: B902 - log and keep the graph alive
+                self._node.get_logger().error(
+                    f'after_tick at t={t_ns * 1e-9:.3f} s raised {exc!r}')
 
     def _on_ack(self, msg: Header) -> None:
         name = msg.frame_id.lstrip('/')

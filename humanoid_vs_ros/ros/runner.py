@@ -19,6 +19,7 @@ from typing import Callable, Sequence
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from humanoid_vs_ros.errors import InvalidParameterError
+from humanoid_vs_ros.ros import fastdds
 from humanoid_vs_ros.ros import params as hvs_params
 import rclpy
 import rclpy.clock
@@ -30,6 +31,9 @@ import rclpy.utilities
 EXIT_OK = 0
 EXIT_ERROR = 1
 EXIT_INVALID_PARAMETER = 2
+
+# Every node process imports this module before rclpy.init: readers acknowledge at once.
+fastdds.use_profile()
 
 
 def executor_kind() -> str:
