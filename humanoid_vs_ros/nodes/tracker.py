@@ -216,7 +216,7 @@ def track_frame(tracker: FeatureTracker, image: np.ndarray) -> FrameResult:
     if gray is None:
         tracker.reset_tracks()
         return bad_input(reason)
-    out = tracker.update(gray)
+    out = tracker.update(gray, validated=True)  # gray passed the tracker's own checks
     if out.ok:
         return FrameResult(OK, 'ok', G=np.array(out.G), points_target=np.array(out.points_target),
                            points_current=np.array(out.points_current), rms_px=out.rms_px,

@@ -242,11 +242,18 @@ class FeatureTracker:
 
     # ------------------------------------------------------------------ public loop entry
 
-    def update(self, image: np.ndarray) -> TrackerOutput:
-        """Process one frame; return its ``TrackerOutput``. Never raises on image data."""
+    def update(self, image: np.ndarray, validated: bool = False) -> TrackerOutput:
+        """
+        Process one frame; return its ``TrackerOutput``. Never raises on image data.
+
+        ``validated``: ``image`` is already the output of
+        :func:`~humanoid_vs_ros.vision.checks.gray_from_image` with this tracker's size and
+        ``min_contrast`` (the tracker node checks every frame first), so the same checks --
+        which would pass again and return the same array -- are skipped (~1.5 ms a frame).
+        """
         self._frame += 1
         try:
-            return self._update(image)
+            return self._update(image, validated)
         except cv2.error as exc:  # defensive: OpenCV failure on odd data
             self.reset_tracks()
             return self._fail(f'OpenCV error: {str(exc).strip().splitlines()[-1]}', hard=True)
@@ -263,10 +270,14 @@ class FeatureTracker:
 
     # ------------------------------------------------------------------ internals
 
-    def _update(self, image) -> TrackerOutput:
+    def _update(self, image, validated: bool = False) -> TrackerOutput:
         """Validate, track, check, re-initialise when needed."""
         p = self.params
-        gray, reason = gray_from_image(image, (p.image_width, p.image_height), p.min_contrast)
+        if validated:
+            gray, reason = image, ''
+        else:
+            gray, reason = gray_from_image(image, (p.image_width, p.image_height),
+                                           p.min_contrast)
         if gray is None:
             return self._fail(f'invalid image: {reason}', hard=True)
         why = 'no tracks'
