@@ -5,11 +5,11 @@ Fast DDS reads the XML file named by ``FASTDDS_DEFAULT_PROFILES_FILE`` (or the o
 ``FASTRTPS_DEFAULT_PROFILES_FILE``) when a process creates its DDS participant (``rclpy.init``),
 so :func:`use_profile` must run before that; node modules call it at import.
 
-* Every process: a shared-memory transport with an 8 MB segment (messages up to 4 MB) next to
+* Every process: a shared-memory transport with a 4 MB segment (messages up to 2 MB) next to
   UDPv4. Fast DDS's default 512 kB segment cannot hold a 640 x 480 rgb8 image (0.9 MB), so
   every image went out in fragments (and over UDP); the sim bridge waits in lockstep until every
   reader has acknowledged each camera image (``wait_for_all_acked``), which cost ~6 ms of wall
-  time per image on the critical path, ~0.5 ms with the large segment (one process to another,
+  time per image on the critical path, 0.5-1 ms with the large segment (one process to another,
   loaded 2-core machine). With ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` rmw_fastrtps adds
   its own default SHM and UDP transports (and the discovery settings) on top: discovery stays
   as configured.
@@ -29,7 +29,7 @@ import tempfile
 
 _TRANSPORTS = """<transport_descriptors>
 <transport_descriptor><transport_id>hvs_shm</transport_id><type>SHM</type>
-<segment_size>8388608</segment_size><maxMessageSize>4194304</maxMessageSize>
+<segment_size>4194304</segment_size><maxMessageSize>2097152</maxMessageSize>
 </transport_descriptor>
 <transport_descriptor><transport_id>hvs_udp</transport_id><type>UDPv4</type>
 </transport_descriptor>
