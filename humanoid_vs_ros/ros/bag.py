@@ -39,11 +39,11 @@ import yaml
 BAG_VERSION = 9
 STATUS_TOPIC = '/recorder/status'
 
-#: QoS of the recorder's subscriptions: reliable and deep, so bursts are not dropped.
 #: libyaml's emitter when available: metadata.yaml is rewritten at every flush (every 0.5 s),
 #: and the pure-Python emitter cost ~45 ms of the recorder's CPU per rewrite (same text out).
 _YAML_DUMPER = getattr(yaml, 'CSafeDumper', yaml.SafeDumper)
 
+#: QoS of the recorder's subscriptions: reliable and deep, so bursts are not dropped.
 RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=500,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)

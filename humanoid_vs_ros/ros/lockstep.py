@@ -8,7 +8,7 @@ Protocol (every message is a standard type, so any ROS tool can watch it):
    integrates physics up to ``t_k`` and publishes the sensors the participants read, stamped
    ``t_k``), then publishes ``rosgraph_msgs/Clock`` on ``/clock`` with ``clock = t_k`` and then
    calls its optional ``after_tick(t_k)`` (the bridge publishes what only the recorder reads:
-   joint states, CoP, FSR, ground truth), which so overlaps the participants' work.
+   joint states, CoP, FSR, ground truth), so that this work overlaps the participants'.
 2. Every participant node runs with ``use_sim_time`` and owns a :class:`LockstepParticipant`.
    On a new ``/clock`` time it runs its own ``on_tick(t_k)`` (reads its latest inputs, computes,
    publishes outputs stamped ``t_k``) and then acknowledges by publishing ``std_msgs/Header`` on

@@ -32,7 +32,8 @@ EXIT_OK = 0
 EXIT_ERROR = 1
 EXIT_INVALID_PARAMETER = 2
 
-# Every node process imports this module before rclpy.init: readers acknowledge at once.
+# Every node process imports this module before rclpy.init: the Fast DDS profile (large
+# shared-memory segment, immediate acknowledgements) applies to all of them.
 fastdds.use_profile()
 
 
