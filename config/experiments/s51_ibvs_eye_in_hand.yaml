@@ -69,7 +69,7 @@ nodes:
       configuration: eye_in_hand
       scheme: ibvs
       ibvs_interaction: at_goal          # exact L at H = I (eq. (12) = identity: slow mode)
-      d_target: 1.55                     # camera-poster distance at the goal [m]
+      d_target: 1.512                    # camera-poster distance at the goal [m] (scene geometry: test_configs_consistency)
       upstream: [tracker]                # same-tick pipeline: the homography of the image of t_k at t_k
       ready_timeout: 5.0                 # wait for the tracker's ack: determinism. The tracker's first frame (target
                                          # set-up + first match) takes 0.4 s on the idle machine but 1.5 s under heavy

@@ -57,7 +57,7 @@ nodes:
       configuration: eye_in_hand
       scheme: ibvs
       ibvs_interaction: at_goal          # exact L at H = I, as §5.1 (eq. (12) leaves a slow mode)
-      d_target: 1.55                     # camera-poster distance at the goal [m]
+      d_target: 1.512                    # camera-poster distance at the goal [m] (scene geometry: test_configs_consistency)
       upstream: [tracker]                # same-tick pipeline: the homography of the image of t_k at t_k
       ready_timeout: 1.0                 # wait for the tracker's ack (determinism) [s]
   arbiter:

@@ -2,7 +2,7 @@
 # initial pose and rotated 10 deg from it, and a 0.44 m tube stands 0.9 m ahead of the initial
 # pose. Robot start (0, 0, 0); goal base pose (1.55, 0, 0.17453) (1.55 m ahead, 10 deg to the
 # left). The poster faces the goal: its centre is 1.6 m ahead of the goal base along the goal
-# heading (the head camera, 0.059 m ahead of the base, then sees it from ~1.55 m, as in the
+# heading (the head camera, 0.088 m ahead of the goal point, then sees it from 1.512 m, as in the
 # s51 runs). The tube is offset 0.12 m to the left of the straight path so that the avoidance
 # has a side to choose (decision: the paper does not give the lateral offset).
 mujoco_sim:
