@@ -17,7 +17,7 @@ servo_controller:
     ibvs_interaction: identity        # IBVS L_hat: identity (eq. (12)) | at_goal (exact at H = I) [-]
     walking_projection: false         # law gets e projected on the walking twist (v_x, v_y, w_z) of (4), weighted LS; false = the paper's e [-]
     walking_projection_weights: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]  # row weights of e = (e_v, e_w) for walking_projection (>= 0, at least 3 > 0) [-]
-    camera_position_base: [0.059, 0.0, 0.48]  # head camera optical centre in the base frame [m]
+    camera_position_base: [0.0587, 0.0, 0.502]  # head camera optical centre in the base frame, standing (MuJoCo NAO; test_configs_consistency) [m]
     camera_pitch: 0.0209              # head camera pitch, positive looking down [rad], [-1.6, 1.6]
     pattern_position_base: [0.0, 0.0, 0.55]   # eye-to-hand pattern origin in the base frame [m]
     pattern_rpy_base: [0.0, 0.0, 0.0]         # eye-to-hand pattern orientation in base, roll-pitch-yaw [rad]

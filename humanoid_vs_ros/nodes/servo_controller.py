@@ -82,7 +82,7 @@ class ServoConfig:
     m_star: tuple = (0.0, 0.0)
     ibvs_interaction: str = 'identity'
     T_base_camera: np.ndarray = field(default_factory=lambda: head_camera_pose(
-        (0.059, 0.0, 0.48), 0.0209))
+        (0.0587, 0.0, 0.502), 0.0209))
     T_base_pattern: np.ndarray = field(default_factory=lambda: np.eye(4))
     T_camera_pattern_desired: np.ndarray = field(default_factory=lambda: np.eye(4))
     walking_projection: bool = False
