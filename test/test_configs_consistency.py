@@ -3,15 +3,19 @@ The eye-in-hand experiments' geometry parameters against the MuJoCo scene they r
 
 The servo controller is told the camera-to-poster distance at the goal (``d_target``, the d of
 eq. (10) that scales PBVS translations and L(H = I)) and where the head camera sits in the base
-frame (``camera_position_base``, ``camera_pitch``: the twist transform M of eq. (3)). Both were
+frame (``camera_position_base``, ``camera_pitch``: the twist transform M of eq. (3)); the
+obstacle detector where the depth camera sits (x_o of eq. (33) from the depth points). All were
 once off (d_target 1.55 m for 1.512 m: the torso's 2.9 cm offset from the goal point left out;
-the camera 2.2 cm too low). Here they are measured in the simulator itself: the robot standing at
-each experiment's goal, the poster plane from its corners in the head camera's frame, and the
-camera's pose relative to the base frame (torso ground point, trunk yaw).
+the head camera 2.2 cm too low; the depth camera 3 cm ahead, 4.6 cm low and pitched 20 deg for
+14.3 deg, which put the tube 2.5 cm nearer at 0.87 m). Here they are measured in the simulator
+itself: the robot standing at each experiment's goal, the poster plane from its corners in the
+head camera's frame, and the cameras' poses relative to the base frame (torso ground point,
+trunk yaw).
 """
 
 from humanoid_vs_ros import experiment as hx
 from humanoid_vs_ros import sim  # noqa: F401  (sets MUJOCO_GL before mujoco is imported)
+from humanoid_vs_ros.nodes import obstacle_detector as od
 from humanoid_vs_ros.nodes import servo_controller as sc
 from humanoid_vs_ros.nodes.sim_bridge import stand_sample
 from humanoid_vs_ros.ros.params import default_params, validate_params
@@ -19,6 +23,7 @@ from humanoid_vs_ros.sim.simulator import NaoSim
 from humanoid_vs_ros.spatial import pose_matrix, rotation_to_theta_u
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 import yaml
 
 
@@ -29,7 +34,8 @@ def _eye_in_hand_experiments():
         servo = (data['nodes'].get('servo_controller') or {}).get('params') or {}
         bridge = (data['nodes'].get('sim_bridge') or {}).get('params') or {}
         if servo.get('configuration') == 'eye_in_hand' and bridge.get('scene'):
-            out.append(pytest.param(servo, bridge, id=name))
+            detector = (data['nodes'].get('obstacle_detector') or {}).get('params')
+            out.append(pytest.param(servo, bridge, detector, id=name))
     return out
 
 
@@ -42,12 +48,18 @@ def test_the_eye_in_hand_experiments_are_found():
             'beyond_pbvs_eye_in_hand'} <= ids
 
 
-@pytest.mark.parametrize('servo, bridge', EXPERIMENTS)
-def test_servo_geometry_matches_the_scene_at_the_goal(servo, bridge):
+def _same_pose(T_cfg, T_true, what):
+    np.testing.assert_allclose(T_cfg[:3, 3], T_true[:3, 3], atol=0.002, err_msg=what)
+    dR = T_cfg[:3, :3].T @ T_true[:3, :3]
+    assert np.linalg.norm(rotation_to_theta_u(dR)) < np.deg2rad(0.2), what
+
+
+@pytest.mark.parametrize('servo, bridge, detector', EXPERIMENTS)
+def test_servo_and_depth_geometry_match_the_scene_at_the_goal(servo, bridge, detector):
     p = default_params(sc.SPECS, 'servo_controller')
     p.update(validate_params(sc.SPECS, servo, 'servo_controller', require_all=False))
     cfg = sc.config_from_params(p)
-    s = NaoSim(bridge['scene'], cameras=('CameraTop',))
+    s = NaoSim(bridge['scene'], cameras=('CameraTop', 'CameraDepth'))
     try:
         s.reset(stand_sample(*bridge['goal_pose']))
         T_w_cam = s.camera_pose('CameraTop')
@@ -56,13 +68,17 @@ def test_servo_geometry_matches_the_scene_at_the_goal(servo, bridge):
         T_w_base = pose_matrix(np.array([[c, -sn, 0.0], [sn, c, 0.0], [0.0, 0.0, 1.0]]),
                                np.array([x, y, 0.0]))
         X = (s.poster_corners_world() - T_w_cam[:3, 3]) @ T_w_cam[:3, :3]  # camera frame
+        T_base_depth = np.linalg.inv(T_w_base) @ s.camera_pose('CameraDepth')
     finally:
         s.close()
     n = np.cross(X[1] - X[0], X[3] - X[0])
     n /= np.linalg.norm(n)
     d = abs(float(n @ X[0]))
     assert cfg.d_target == pytest.approx(d, abs=0.002), f'poster {d:.4f} m from the camera'
-    T_base_cam = np.linalg.inv(T_w_base) @ T_w_cam
-    np.testing.assert_allclose(cfg.T_base_camera[:3, 3], T_base_cam[:3, 3], atol=0.002)
-    dR = cfg.T_base_camera[:3, :3].T @ T_base_cam[:3, :3]
-    assert np.linalg.norm(rotation_to_theta_u(dR)) < np.deg2rad(0.2)
+    _same_pose(cfg.T_base_camera, np.linalg.inv(T_w_base) @ T_w_cam, 'head camera')
+    if detector is not None and detector.get('configuration', 'eye_in_hand') == 'eye_in_hand':
+        q = default_params(od.SPECS, 'obstacle_detector')
+        q.update(validate_params(od.SPECS, detector, 'obstacle_detector', require_all=False))
+        T = sc.head_camera_pose(q['depth_camera_position_base'], q['depth_camera_pitch'])
+        Rz = Rotation.from_euler('z', q['depth_camera_yaw']).as_matrix()
+        _same_pose(pose_matrix(Rz @ T[:3, :3], T[:3, 3]), T_base_depth, 'depth camera')
