@@ -250,6 +250,7 @@ class SimBridgeNode(clock_node.ClockNode):
         self._next_gt_ns = 0
         self._prev_ns = None
         self.rejected = 0
+        self.image_ack_timeouts = 0
         self._reject_reasons: set[str] = set()
         self.ticks = 0
         #: wall seconds spent per activity (logged at shutdown; for hvs-bench loop): sensors_s
@@ -372,13 +373,30 @@ class SimBridgeNode(clock_node.ClockNode):
         if self.p['lockstep_mode'] == 'lockstep':
             w0 = time.perf_counter()
             if self.ticks == 0:
-                self._pub_ref.wait_for_all_acked(Duration(seconds=1.0))
+                self._wait_acked(self._pub_ref, t)
             for key in sent:
-                self._info_pub[key].wait_for_all_acked(Duration(seconds=0.5))
-                self._img_pub[key].wait_for_all_acked(Duration(seconds=0.5))
+                self._wait_acked(self._info_pub[key], t)
+                self._wait_acked(self._img_pub[key], t)
             if sent:
                 self.stats['ack_wait_s'] += time.perf_counter() - w0
         self.stats['sensors_s'] += time.perf_counter() - s0
+
+    def _wait_acked(self, pub, t: float) -> None:
+        """
+        Wait until every reader has the message just published on ``pub`` (at most ack_timeout).
+
+        A participant that ran tick t before its image arrived would use the previous one: the
+        run would no longer be deterministic. So the wait is as long as the lockstep ack timeout
+        (a starved reader on a loaded machine can take more than 0.5 s), and giving up is
+        logged and counted (``image_ack_timeouts``), never silent.
+        """
+        if pub.wait_for_all_acked(Duration(seconds=self.p['ack_timeout'])):
+            return
+        self.image_ack_timeouts += 1
+        self.get_logger().warning(
+            f'lockstep: {pub.topic_name} at t={t:.3f} s not acknowledged by every reader within '
+            f'{self.p["ack_timeout"]:g} s; going on (a participant may use an older message; '
+            f'{self.image_ack_timeouts} so far)')
 
     def _publish_state(self, t: float, t_ns: int) -> None:
         sim = self.sim
@@ -416,7 +434,8 @@ class SimBridgeNode(clock_node.ClockNode):
         super().on_shutdown()
         per = {k: f'{1e3 * v / max(1, self.ticks):.2f}' for k, v in self.stats.items()}
         self.get_logger().info(f'{self.ticks} ticks; wall ms per tick: {per}; '
-                               f'{self.rejected} joint target messages rejected')
+                               f'{self.rejected} joint target messages rejected; '
+                               f'{self.image_ack_timeouts} image ack timeouts')
         self.sim.close()
 
 
