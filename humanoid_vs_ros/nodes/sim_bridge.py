@@ -372,25 +372,27 @@ class SimBridgeNode(clock_node.ClockNode):
                 sent.append(key)
         if self.p['lockstep_mode'] == 'lockstep':
             w0 = time.perf_counter()
+            deadline = w0 + self.p['ack_timeout']   # one bound for the whole tick
             if self.ticks == 0:
-                self._wait_acked(self._pub_ref, t)
+                self._wait_acked(self._pub_ref, t, deadline)
             for key in sent:
-                self._wait_acked(self._info_pub[key], t)
-                self._wait_acked(self._img_pub[key], t)
+                self._wait_acked(self._info_pub[key], t, deadline)
+                self._wait_acked(self._img_pub[key], t, deadline)
             if sent:
                 self.stats['ack_wait_s'] += time.perf_counter() - w0
         self.stats['sensors_s'] += time.perf_counter() - s0
 
-    def _wait_acked(self, pub, t: float) -> None:
+    def _wait_acked(self, pub, t: float, deadline: float) -> None:
         """
-        Wait until every reader has the message just published on ``pub`` (at most ack_timeout).
+        Wait until every reader has the message just published on ``pub`` (until ``deadline``).
 
         A participant that ran tick t before its image arrived would use the previous one: the
-        run would no longer be deterministic. So the wait is as long as the lockstep ack timeout
-        (a starved reader on a loaded machine can take more than 0.5 s), and giving up is
-        logged and counted (``image_ack_timeouts``), never silent.
+        run would no longer be deterministic. So the tick's waits share the lockstep ack timeout
+        (a starved reader on a loaded machine can take more than 0.5 s, the bound used before),
+        and giving up is logged and counted (``image_ack_timeouts``), never silent.
         """
-        if pub.wait_for_all_acked(Duration(seconds=self.p['ack_timeout'])):
+        left = max(deadline - time.perf_counter(), 0.0)
+        if pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
             return
         self.image_ack_timeouts += 1
         self.get_logger().warning(
