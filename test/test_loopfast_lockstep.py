@@ -16,32 +16,11 @@ from humanoid_vs_ros.ros.lockstep import CLOCK_TOPIC, LOCKSTEP_QOS
 from humanoid_vs_ros.ros.lockstep import LockstepClock, LockstepParticipant, wait_until
 from humanoid_vs_ros.ros.runner import make_executor
 import numpy as np
-import pytest
 import rclpy
 import rclpy.utilities
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Image
 from std_msgs.msg import Header
-
-
-@pytest.fixture
-def graph(domain):
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=domain)
-    ex = make_executor(ctx)
-    nodes = []
-
-    def make(name):
-        node = rclpy.create_node(name, context=ctx)
-        nodes.append(node)
-        ex.add_node(node)
-        return node
-
-    yield make, ex
-    ex.shutdown()
-    for n in nodes:
-        n.destroy_node()
-    rclpy.utilities.try_shutdown(context=ctx)
 
 
 def test_after_tick_runs_after_the_clock_and_before_the_next_tick(graph):

@@ -9,32 +9,11 @@ from builtin_interfaces.msg import Time
 from humanoid_vs_ros.ros.lockstep import ACK_TOPIC, AWAIT_PARAM, CLOCK_TOPIC, LOCKSTEP_QOS
 from humanoid_vs_ros.ros.lockstep import LockstepClock, LockstepParticipant
 from humanoid_vs_ros.ros.lockstep import unmatched_publishers, wait_until
-from humanoid_vs_ros.ros.runner import make_executor
 import pytest
 import rclpy
 from rclpy.parameter import Parameter
 import rclpy.utilities
 from std_msgs.msg import Header
-
-
-@pytest.fixture
-def graph(domain):
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=domain)
-    ex = make_executor(ctx)
-    nodes = []
-
-    def make(name):
-        node = rclpy.create_node(name, context=ctx)
-        nodes.append(node)
-        ex.add_node(node)
-        return node
-
-    yield make, ex
-    ex.shutdown()
-    for n in nodes:
-        n.destroy_node()
-    rclpy.utilities.try_shutdown(context=ctx)
 
 
 def _discovered(ex, pub, n=1, timeout=10.0):
