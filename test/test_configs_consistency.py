@@ -24,18 +24,16 @@ from humanoid_vs_ros.spatial import pose_matrix, rotation_to_theta_u
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
-import yaml
 
 
 def _eye_in_hand_experiments():
     out = []
     for name, _ in hx.list_experiments():
-        data = yaml.safe_load(hx.resolve(name).read_text(encoding='utf-8'))
-        servo = (data['nodes'].get('servo_controller') or {}).get('params') or {}
-        bridge = (data['nodes'].get('sim_bridge') or {}).get('params') or {}
+        spec = hx.load_experiment(hx.resolve(name))   # the orchestrator's own parsing
+        nodes = {n.name: n.params for n in spec.nodes}
+        servo, bridge = nodes.get('servo_controller') or {}, nodes.get('sim_bridge') or {}
         if servo.get('configuration') == 'eye_in_hand' and bridge.get('scene'):
-            detector = (data['nodes'].get('obstacle_detector') or {}).get('params')
-            out.append(pytest.param(servo, bridge, detector, id=name))
+            out.append(pytest.param(servo, bridge, nodes.get('obstacle_detector'), id=name))
     return out
 
 

@@ -22,7 +22,6 @@ from humanoid_vs_ros.spatial import adjoint, pose_matrix
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
-import yaml
 
 F_PX = 240.0 / math.tan(math.radians(30.0))      # 640 x 480, fovy 60 deg (scene eye_to_hand)
 K = np.array([[F_PX, 0.0, 320.0], [0.0, F_PX, 240.0], [0.0, 0.0, 1.0]])
@@ -31,10 +30,11 @@ K = np.array([[F_PX, 0.0, 320.0], [0.0, F_PX, 240.0], [0.0, 0.0, 1.0]])
 def _eye_to_hand_experiments():
     out = []
     for name, _ in hx.list_experiments():
-        data = yaml.safe_load(hx.resolve(name).read_text(encoding='utf-8'))
-        servo = (data['nodes'].get('servo_controller') or {}).get('params') or {}
+        spec = hx.load_experiment(hx.resolve(name))   # the orchestrator's own parsing
+        nodes = {n.name: n.params for n in spec.nodes}
+        servo = nodes.get('servo_controller') or {}
         if servo.get('configuration') == 'eye_to_hand':
-            out.append(pytest.param(data, id=name))
+            out.append(pytest.param(servo, spec.settings['scene'], id=name))
     return out
 
 
@@ -47,16 +47,15 @@ def test_the_eye_to_hand_experiments_are_found():
             'beyond_ibvs_eye_to_hand'} <= ids
 
 
-@pytest.mark.parametrize('data', EXPERIMENTS)
-def test_servo_config_gives_the_true_pose_and_twist_transform(data):
-    servo = data['nodes']['servo_controller']['params']
+@pytest.mark.parametrize('servo, scene', EXPERIMENTS)
+def test_servo_config_gives_the_true_pose_and_twist_transform(servo, scene):
     p = default_params(sc.SPECS, 'servo_controller')
     p.update(validate_params(sc.SPECS, servo, 'servo_controller', require_all=False))
     cfg = sc.config_from_params(p)
     T_cam_goal = pose_matrix(Rotation.from_euler('xyz', servo['desired_pattern_rpy_camera'])
                              .as_matrix(), np.array(servo['desired_pattern_position_camera']))
-    start = np.array(data['experiment']['scene']['start_pose'], dtype=float)
-    goal = np.array(data['experiment']['scene']['goal_pose'], dtype=float)
+    start = np.array(scene['start_pose'], dtype=float)
+    goal = np.array(scene['goal_pose'], dtype=float)
     d_start = start - goal                      # both yaw 0 in the packaged scenes
     for q in ((d_start[0], d_start[1], start[2]), (0.5 * d_start[0], 0.15, 0.1),
               (-0.2, -0.1, -0.05)):
