@@ -1,12 +1,12 @@
 # Copyright 2026 humanoid_vs_ros maintainers. BSD-3-Clause.
 """Arbiter: a planar closed loop around an obstacle, switching (24)<->(38) against smooth (39)."""
 
-from humanoid_vs_ros import hierarchy, tbg
-from humanoid_vs_ros.arbiter import (approach_during_ramp, Arbiter, ArbiterParams, ObstacleMode,
-                                     VisualLaw)
-from humanoid_vs_ros.control_laws import Configuration
+from humanoid_vs_ros.core import hierarchy, tbg
+from humanoid_vs_ros.core.arbiter import (approach_during_ramp, Arbiter, ArbiterParams,
+                                          ObstacleMode, VisualLaw)
+from humanoid_vs_ros.core.control_laws import Configuration
+from humanoid_vs_ros.core.filters import LowPass
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
-from humanoid_vs_ros.task_filter import LowPass
 import numpy as np
 import pytest
 

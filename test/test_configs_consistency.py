@@ -13,14 +13,14 @@ head camera's frame, and the cameras' poses relative to the base frame (torso gr
 trunk yaw).
 """
 
-from humanoid_vs_ros import experiment as hx
 from humanoid_vs_ros import sim  # noqa: F401  (sets MUJOCO_GL before mujoco is imported)
+from humanoid_vs_ros.core.spatial import pose_matrix, rotation_to_theta_u
 from humanoid_vs_ros.nodes import obstacle_detector as od
 from humanoid_vs_ros.nodes import servo_controller as sc
 from humanoid_vs_ros.nodes.sim_bridge import stand_sample
 from humanoid_vs_ros.ros.params import default_params, validate_params
 from humanoid_vs_ros.sim.simulator import NaoSim
-from humanoid_vs_ros.spatial import pose_matrix, rotation_to_theta_u
+from humanoid_vs_ros.tools.experiment import orchestrator as hx
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation

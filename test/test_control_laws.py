@@ -1,12 +1,12 @@
 # Copyright 2026 humanoid_vs_ros maintainers. BSD-3-Clause.
 """Control laws (7), (14), (24) in closed loop, and the twist transforms (3), (19) and (4)."""
 
-from humanoid_vs_ros import tbg
-from humanoid_vs_ros.control_laws import (Configuration, exponential_law, spatial_motion_transform,
-                                          tbg_law, wpg_input)
+from humanoid_vs_ros.core import tbg
+from humanoid_vs_ros.core.control_laws import (Configuration, exponential_law,
+                                               spatial_motion_transform, tbg_law, wpg_input)
+from humanoid_vs_ros.core.spatial import pose_matrix, se3_exp, theta_u_to_rotation
+from humanoid_vs_ros.core.task_functions import pbvs_error, pbvs_interaction_matrix
 from humanoid_vs_ros.errors import DegenerateGeometryError, InvalidInputError
-from humanoid_vs_ros.spatial import pose_matrix, se3_exp, theta_u_to_rotation
-from humanoid_vs_ros.task_functions import pbvs_error, pbvs_interaction_matrix
 import numpy as np
 import pytest
 

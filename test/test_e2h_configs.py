@@ -14,11 +14,11 @@ relative yaw).
 
 import math
 
-from humanoid_vs_ros import experiment as hx
-from humanoid_vs_ros import homography as hg
+from humanoid_vs_ros.core import homography as hg
+from humanoid_vs_ros.core.spatial import adjoint, pose_matrix
 from humanoid_vs_ros.nodes import servo_controller as sc
 from humanoid_vs_ros.ros.params import default_params, validate_params
-from humanoid_vs_ros.spatial import adjoint, pose_matrix
+from humanoid_vs_ros.tools.experiment import orchestrator as hx
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation

@@ -22,12 +22,12 @@ eigenvalue a at tf). Closed forms checked:
 import math
 
 import cv2
-from humanoid_vs_ros import hierarchy
-from humanoid_vs_ros import homography as hg
-from humanoid_vs_ros.control_laws import Configuration, walking_projection
+from humanoid_vs_ros.core import hierarchy
+from humanoid_vs_ros.core import homography as hg
+from humanoid_vs_ros.core.control_laws import Configuration, walking_projection
+from humanoid_vs_ros.core.spatial import adjoint, pose_matrix
 from humanoid_vs_ros.nodes import servo_controller as sc
 from humanoid_vs_ros.ros.params import default_params, find_config, validate_params
-from humanoid_vs_ros.spatial import adjoint, pose_matrix
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation

@@ -1,17 +1,17 @@
 """
 Fast subset of the fault matrix (issue 8), real hvs-experiment subprocesses on the short §5.1 run.
 
-Target loss and recovery + a NaN twist from a foreign publisher (one 2 s run), Ctrl-C in the
-middle with a readable bag, an invalid parameter failing at start-up. The checks read the bag
-with :func:`humanoid_vs_ros.record.load_bag` (sim time by /clock interpolation), a second path
+Target loss and recovery + a NaN twist from a foreign publisher (one 2 s run), Ctrl-C in the middle
+with a readable bag, an invalid parameter failing at start-up. The checks read the bag with
+:func:`humanoid_vs_ros.analysis.bag.load_bag` (sim time by /clock interpolation), a second path
 independent of hvs-faults' own rosbags scan.
 """
 
 import json
 import math
 
-from humanoid_vs_ros import fault_matrix as fm
-from humanoid_vs_ros.record import load_bag
+from humanoid_vs_ros.analysis.bag import load_bag
+from humanoid_vs_ros.tools import fault_matrix as fm
 import numpy as np
 import pytest
 

@@ -1,6 +1,6 @@
 """The whole fault matrix of issue 8 (slow: about 18 short runs of the §5.1 experiment)."""
 
-from humanoid_vs_ros import fault_matrix as fm
+from humanoid_vs_ros.tools import fault_matrix as fm
 import pytest
 
 

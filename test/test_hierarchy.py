@@ -1,8 +1,8 @@
 # Copyright 2026 humanoid_vs_ros maintainers. BSD-3-Clause.
 """Obstacle hierarchy (32)-(40) and the proof's identities (47)-(52), checked numerically."""
 
-from humanoid_vs_ros import hierarchy as hi
-from humanoid_vs_ros.control_laws import Configuration
+from humanoid_vs_ros.core import hierarchy as hi
+from humanoid_vs_ros.core.control_laws import Configuration
 from humanoid_vs_ros.errors import DegenerateGeometryError, InvalidParameterError
 import numpy as np
 import pytest

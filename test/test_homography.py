@@ -2,12 +2,11 @@
 """Homography eq. (10): estimation, normalisation and decomposition against known geometry."""
 
 import cv2
+from humanoid_vs_ros.core.homography import (decompose_homography, estimate_homography,
+                                             homography_decompositions, homography_from_pose,
+                                             normalize_homography, scale_euclidean)
+from humanoid_vs_ros.core.spatial import rotation_to_theta_u, theta_u_to_rotation
 from humanoid_vs_ros.errors import DegenerateGeometryError, InvalidInputError
-from humanoid_vs_ros.homography import (decompose_homography, estimate_homography,
-                                        homography_decompositions, homography_from_pose,
-                                        normalize_homography,
-                                        scale_euclidean)
-from humanoid_vs_ros.spatial import rotation_to_theta_u, theta_u_to_rotation
 import numpy as np
 import pytest
 

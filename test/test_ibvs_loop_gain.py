@@ -9,10 +9,10 @@ with what the law (24) assumes, L_hat M. With L_hat = L(H = I) the loop matrix i
 
 import math
 
-from humanoid_vs_ros import homography as hg
-from humanoid_vs_ros import task_functions as tf
+from humanoid_vs_ros.core import homography as hg
+from humanoid_vs_ros.core import task_functions as tf
+from humanoid_vs_ros.core.spatial import adjoint, pose_matrix
 from humanoid_vs_ros.nodes.servo_controller import head_camera_pose
-from humanoid_vs_ros.spatial import adjoint, pose_matrix
 import numpy as np
 
 D_GOAL = 1.55                      # camera-poster distance at the goal (m)

@@ -13,8 +13,8 @@ import json
 import math
 from pathlib import Path
 
-from humanoid_vs_ros import experiment as hx
 from humanoid_vs_ros.ros.graph_env import isolate_this_process
+from humanoid_vs_ros.tools.experiment import orchestrator as hx
 import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader

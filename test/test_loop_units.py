@@ -6,9 +6,9 @@ from geometry_msgs.msg import Twist
 from humanoid_vs_ros.nodes.sim_bridge import _Rate, joint_vector, stand_sample
 from humanoid_vs_ros.nodes.walking_generator import LEG_TARGET_JOINTS, support_centre_world
 from humanoid_vs_ros.nodes.walking_generator import twist_reference
+from humanoid_vs_ros.robot.walking_types import Support
 from humanoid_vs_ros.sim import model as robot_model
 from humanoid_vs_ros.walking import WalkingPatternGenerator
-from humanoid_vs_ros.walking_types import Support
 import numpy as np
 
 

@@ -145,7 +145,7 @@ def test_a_camera_image_crosses_two_participants_intact(domain):
 
 
 def test_bench_observer_reads_the_stamp_of_a_serialized_image():
-    from humanoid_vs_ros.bench_loop import cdr_header_stamp_ns
+    from humanoid_vs_ros.tools.bench.loop import cdr_header_stamp_ns
     from rclpy.serialization import serialize_message
     for sec, nanosec in ((0, 0), (3, 990_000_000), (123456, 1)):
         msg = Image(height=2, width=2, encoding='mono8', step=2, data=bytes(4))

@@ -5,12 +5,12 @@ import math
 import cv2
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PointStamped, PoseStamped
-from humanoid_vs_ros import nao
 from humanoid_vs_ros.nodes import obstacle_detector as od
+from humanoid_vs_ros.robot import nao
 from humanoid_vs_ros.ros import conversions as cv
 from humanoid_vs_ros.ros.lockstep import LockstepClock, wait_until
-from humanoid_vs_ros.texture import dot_pattern
-from humanoid_vs_ros.vision import synthetic as sy
+from humanoid_vs_ros.sim.texture import dot_pattern
+from humanoid_vs_ros.testing import synthetic as sy
 from nav_msgs.msg import Odometry
 import numpy as np
 import pytest

@@ -6,9 +6,9 @@ from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.nodes import tracker as tn
 from humanoid_vs_ros.ros import conversions as cv
 from humanoid_vs_ros.ros.lockstep import LockstepClock, wait_until
-from humanoid_vs_ros.texture import dot_pattern, poster
+from humanoid_vs_ros.sim.texture import dot_pattern, poster
+from humanoid_vs_ros.testing import synthetic as sy
 from humanoid_vs_ros.vision import features as ft
-from humanoid_vs_ros.vision import synthetic as sy
 from humanoid_vs_ros.vision.eye_to_hand import pattern_layout
 import numpy as np
 import pytest

@@ -17,19 +17,19 @@ deterministic code (OpenCV's RANSAC is seeded): the errors should be equal to th
 (against ||e|| ~ 0.4) leaves room only for a different floating-point summation order, while any
 tracker divergence (another image, another target, a lost frame) moves e by >= 1e-4. At least
 90 % of the recorded samples must be matched in time (an unmatched sample means the recorder's
-clock lagged the image by more than 40 ms, see :mod:`humanoid_vs_ros.replay`).
+clock lagged the image by more than 40 ms, see :mod:`humanoid_vs_ros.tools.replay`).
 """
 
 import json
 import math
 from pathlib import Path
 
-from humanoid_vs_ros import replay as rp
-from humanoid_vs_ros import reproduce as rr
+from humanoid_vs_ros.analysis.bag import load_bag
+from humanoid_vs_ros.analysis.metrics import compute_metrics
 from humanoid_vs_ros.errors import InvalidParameterError
-from humanoid_vs_ros.metrics import compute_metrics
-from humanoid_vs_ros.record import load_bag
 from humanoid_vs_ros.ros.graph_env import isolate_this_process
+from humanoid_vs_ros.tools import replay as rp
+from humanoid_vs_ros.tools import reproduce as rr
 import numpy as np
 import pytest
 
@@ -143,7 +143,7 @@ def test_overrides_must_name_replayed_nodes(tmp_path):
 
 
 def test_shorten_cuts_duration_and_tbg():
-    from humanoid_vs_ros import experiment as exp
+    from humanoid_vs_ros.tools.experiment import orchestrator as exp
     spec = rr.shorten(exp.load_experiment(exp.resolve('s522_ibvs_eye_in_hand_smooth')))
     assert spec.settings['duration'] == rr.SHORT_DURATION_S
     arb = next(n for n in spec.nodes if n.module.endswith('.arbiter'))

@@ -8,7 +8,7 @@ import sys
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import Twist
-from humanoid_vs_ros.ros.bag import CrashSafeBagWriter, STATUS_TOPIC
+from humanoid_vs_ros.ros.bag_writer import CrashSafeBagWriter, STATUS_TOPIC
 from humanoid_vs_ros.ros.lockstep import wait_until
 from humanoid_vs_ros.ros.params import dump_params_file
 from humanoid_vs_ros.ros.runner import make_executor
@@ -53,7 +53,7 @@ def _start_recorder(tmp_path, flush_period, status_period=0.05):
                                          'flush_period': flush_period,
                                          'status_period': status_period,
                                          'use_sim_time': False})
-    proc = subprocess.Popen([sys.executable, '-m', 'humanoid_vs_ros.ros.bag', '--ros-args',
+    proc = subprocess.Popen([sys.executable, '-m', 'humanoid_vs_ros.ros.bag_writer', '--ros-args',
                              '--params-file', str(pfile)], cwd=ROOT, env=dict(os.environ),
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     return proc, out

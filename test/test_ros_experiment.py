@@ -9,11 +9,11 @@ import sys
 import time
 
 from geometry_msgs.msg import Twist
-from humanoid_vs_ros import experiment as hx
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.ros.graph_env import isolate_this_process
 from humanoid_vs_ros.ros.lockstep import wait_until
 from humanoid_vs_ros.ros.runner import make_executor
+from humanoid_vs_ros.tools.experiment import orchestrator as hx
 import pytest
 import rclpy
 import rclpy.utilities
@@ -97,7 +97,8 @@ class Observer:
 
 
 def _start(path, out, *extra):
-    return subprocess.Popen([sys.executable, '-m', 'humanoid_vs_ros.experiment', str(path),
+    return subprocess.Popen([sys.executable, '-m', 'humanoid_vs_ros.tools.experiment.orchestrator',
+                             str(path),
                              '--out', str(out), *extra], cwd=ROOT, env=dict(os.environ),
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 

@@ -3,7 +3,7 @@
 import math
 
 from humanoid_vs_ros.ros import conversions as cv
-from humanoid_vs_ros.ros.bag import CrashSafeBagWriter
+from humanoid_vs_ros.ros.bag_writer import CrashSafeBagWriter
 from humanoid_vs_ros.ros.metrics import compute_metrics, convergence_time
 import numpy as np
 import pytest
@@ -52,5 +52,5 @@ def test_metrics_of_a_synthetic_run(tmp_path):
     assert math.isclose(m['min_perceived_obstacle_distance_m'], 0.3)
     assert m['security_distance_m'] == 0.5
     assert m['tbg_t0_s'] is None
-    # ground-truth metrics belong to humanoid_vs_ros.metrics, computed once
+    # ground-truth metrics belong to humanoid_vs_ros.analysis.metrics, computed once
     assert 'final_position_error_m' not in m and 'peak_cop_excursion_m' not in m

@@ -4,7 +4,7 @@ from pathlib import Path
 
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.nodes import arbiter, servo_controller
-from humanoid_vs_ros.ros import bag, params
+from humanoid_vs_ros.ros import bag_writer as bag, params
 import pytest
 import rclpy
 from rclpy.parameter import Parameter

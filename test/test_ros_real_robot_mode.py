@@ -19,6 +19,7 @@ import time
 import cv2
 from geometry_msgs.msg import Twist
 from humanoid_vs_ros import sim  # noqa: F401  (sets MUJOCO_GL before mujoco is imported)
+from humanoid_vs_ros.core.spatial import rotation_to_theta_u
 from humanoid_vs_ros.nodes import arbiter as arb_node
 from humanoid_vs_ros.nodes import servo_controller as sc
 from humanoid_vs_ros.nodes import tracker as tr_node
@@ -27,7 +28,6 @@ from humanoid_vs_ros.ros import conversions as cv
 from humanoid_vs_ros.ros.lockstep import wait_until
 from humanoid_vs_ros.ros.runner import make_executor
 from humanoid_vs_ros.sim.simulator import NaoSim
-from humanoid_vs_ros.spatial import rotation_to_theta_u
 import numpy as np
 import pytest
 import rclpy

@@ -124,7 +124,7 @@ def test_servo_node_publishes_task_error_and_empty_on_loss(domain):
 
 
 def test_eye_to_hand_pbvs_task_and_twist_map_from_the_known_robot_pose():
-    from humanoid_vs_ros.spatial import adjoint, pose_matrix
+    from humanoid_vs_ros.core.spatial import adjoint, pose_matrix
     rot = Rotation.from_euler
     # Fixed camera looking down at the pattern on the robot's head (pattern z toward camera).
     T_C_des = pose_matrix(rot('xyz', [np.pi, 0.0, 0.3]).as_matrix(), [0.1, -0.05, 2.0])

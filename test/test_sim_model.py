@@ -2,14 +2,14 @@
 
 import math
 
-from humanoid_vs_ros import nao
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
+from humanoid_vs_ros.robot import nao
+from humanoid_vs_ros.robot.walking_types import Support, WalkingSample
 from humanoid_vs_ros.sim import ik
 from humanoid_vs_ros.sim import model as rm
 from humanoid_vs_ros.sim import scene as sc
 from humanoid_vs_ros.sim.executor import WalkingExecutor
 from humanoid_vs_ros.sim.simulator import NaoSim
-from humanoid_vs_ros.walking_types import Support, WalkingSample
 import mujoco
 import numpy as np
 import pytest
@@ -188,7 +188,7 @@ def test_reset_to_a_walking_sample():
 
 def test_state_accessors_are_consistent_with_finite_differences():
     """Torso twist and joint velocities match finite differences of the poses while walking."""
-    from humanoid_vs_ros.sim import scripted_walk as sw
+    from humanoid_vs_ros.testing import scripted_walk as sw
     s = NaoSim('empty')
     ex = WalkingExecutor(s)
     walk = sw.ScriptedWalk(sw.footsteps_from_velocity([(1.0, 0.1, 0.0, 0.3)]), sw.GaitParams())

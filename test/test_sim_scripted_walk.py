@@ -2,10 +2,10 @@
 
 import math
 
-from humanoid_vs_ros import nao
 from humanoid_vs_ros.errors import InvalidParameterError
-from humanoid_vs_ros.sim import scripted_walk as sw
-from humanoid_vs_ros.walking_types import Support
+from humanoid_vs_ros.robot import nao
+from humanoid_vs_ros.robot.walking_types import Support
+from humanoid_vs_ros.testing import scripted_walk as sw
 import numpy as np
 import pytest
 

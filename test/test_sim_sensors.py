@@ -3,11 +3,11 @@
 import math
 
 import cv2
-from humanoid_vs_ros import nao
-from humanoid_vs_ros import texture
 from humanoid_vs_ros.errors import InvalidInputError
+from humanoid_vs_ros.robot import nao
 from humanoid_vs_ros.sim import scene as sc
 from humanoid_vs_ros.sim import sensors
+from humanoid_vs_ros.sim import texture
 from humanoid_vs_ros.sim.simulator import NaoSim
 import numpy as np
 import pytest

@@ -2,11 +2,11 @@
 
 import math
 
-from humanoid_vs_ros import nao
-from humanoid_vs_ros.sim import scripted_walk as sw
+from humanoid_vs_ros.robot import nao
+from humanoid_vs_ros.robot.walking_types import Support
 from humanoid_vs_ros.sim.executor import WalkingExecutor
 from humanoid_vs_ros.sim.simulator import NaoSim
-from humanoid_vs_ros.walking_types import Support
+from humanoid_vs_ros.testing import scripted_walk as sw
 import numpy as np
 import pytest
 

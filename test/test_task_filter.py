@@ -2,8 +2,8 @@
 
 import math
 
+from humanoid_vs_ros.core.filters import MovingAverage
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
-from humanoid_vs_ros.task_filter import MovingAverage
 import numpy as np
 import pytest
 

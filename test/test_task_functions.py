@@ -8,13 +8,14 @@ exponential. The finite difference of e must match +L nu (eye-in-hand, eq. (6)) 
 (eye-to-hand, eq. (13)), which pins the signs of both configurations.
 """
 
-from humanoid_vs_ros.homography import (decompose_homography, homography_from_pose,
-                                        scale_euclidean)
-from humanoid_vs_ros.spatial import pose_matrix, rotation_to_theta_u, se3_exp, theta_u_to_rotation
-from humanoid_vs_ros.task_functions import (eye_to_hand_robot_pose, ibvs_error,
-                                            ibvs_interaction_at_goal, ibvs_interaction_matrix,
-                                            metric_translation, pbvs_error,
-                                            pbvs_interaction_matrix)
+from humanoid_vs_ros.core.homography import (decompose_homography, homography_from_pose,
+                                             scale_euclidean)
+from humanoid_vs_ros.core.spatial import (pose_matrix, rotation_to_theta_u, se3_exp,
+                                          theta_u_to_rotation)
+from humanoid_vs_ros.core.task_functions import (eye_to_hand_robot_pose, ibvs_error,
+                                                 ibvs_interaction_at_goal, ibvs_interaction_matrix,
+                                                 metric_translation, pbvs_error,
+                                                 pbvs_interaction_matrix)
 import numpy as np
 import pytest
 

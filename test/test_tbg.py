@@ -1,7 +1,7 @@
 # Copyright 2026 humanoid_vs_ros maintainers. BSD-3-Clause.
 """TBG eqs. (22), (23), (25), (31): checked against RK4 integration and finite differences."""
 
-from humanoid_vs_ros import tbg
+from humanoid_vs_ros.core import tbg
 from humanoid_vs_ros.errors import InvalidParameterError
 import numpy as np
 import pytest

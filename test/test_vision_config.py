@@ -4,8 +4,7 @@
 import re
 
 from humanoid_vs_ros.errors import InvalidParameterError
-from humanoid_vs_ros.vision.config import (default_config_path, load_vision_config,
-                                           VisionConfig)
+from humanoid_vs_ros.vision.config import default_config_path, load_vision_config, VisionConfig
 import pytest
 import yaml
 

@@ -3,13 +3,12 @@
 
 import cv2
 from humanoid_vs_ros.errors import InvalidInputError
-from humanoid_vs_ros.texture import dot_pattern
+from humanoid_vs_ros.sim.texture import dot_pattern
+from humanoid_vs_ros.testing import synthetic as sy
 from humanoid_vs_ros.vision import features as ft
-from humanoid_vs_ros.vision import synthetic as sy
 from humanoid_vs_ros.vision.eye_to_hand import (detect_color_obstacle, detect_dots,
                                                 DetectionStatus, pattern_homography,
-                                                pattern_layout, pixels_to_ground,
-                                                robot_on_ground)
+                                                pattern_layout, pixels_to_ground, robot_on_ground)
 import numpy as np
 import pytest
 

@@ -1,13 +1,13 @@
 # Copyright 2026 humanoid_vs_ros maintainers. BSD-3-Clause.
 """Obstacle memory: keeps the tube after it leaves the field of view (§5.2.2, Fig. 17)."""
 
-from humanoid_vs_ros import nao
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
-from humanoid_vs_ros.vision import synthetic as sy
+from humanoid_vs_ros.robot import nao
+from humanoid_vs_ros.testing import synthetic as sy
 from humanoid_vs_ros.vision.obstacle_depth import detect_obstacle, ObstacleObservation
 from humanoid_vs_ros.vision.obstacle_depth import ObstacleStatus, point_in_view
-from humanoid_vs_ros.vision.obstacle_memory import (MemoryParams, ObstacleMemory,
-                                                    ObstacleSource, relative_pose)
+from humanoid_vs_ros.vision.obstacle_memory import (MemoryParams, ObstacleMemory, ObstacleSource,
+                                                    relative_pose)
 import numpy as np
 import pytest
 

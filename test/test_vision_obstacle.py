@@ -1,9 +1,9 @@
 # Copyright 2026 humanoid_vs_ros maintainers. BSD-3-Clause.
 """Eye-in-hand obstacle detection on closed-form depth images (ray-cylinder, ray-plane)."""
 
-from humanoid_vs_ros import nao
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
-from humanoid_vs_ros.vision import synthetic as sy
+from humanoid_vs_ros.robot import nao
+from humanoid_vs_ros.testing import synthetic as sy
 from humanoid_vs_ros.vision.obstacle_depth import (DepthObstacleParams, detect_obstacle,
                                                    ObstacleStatus, point_in_view)
 import numpy as np

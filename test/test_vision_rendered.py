@@ -7,11 +7,11 @@ Cameras 1.6-1.85 m from the poster (the issue asks for 1-2 m). Measured once out
 """
 
 from humanoid_vs_ros import sim  # noqa: F401  (sets MUJOCO_GL before mujoco is imported)
-from humanoid_vs_ros.homography import decompose_homography, invert_homography
+from humanoid_vs_ros.core.homography import decompose_homography, invert_homography
+from humanoid_vs_ros.core.spatial import rotation_to_theta_u
+from humanoid_vs_ros.core.task_functions import metric_translation
 from humanoid_vs_ros.nodes.sim_bridge import stand_sample
 from humanoid_vs_ros.sim.simulator import NaoSim
-from humanoid_vs_ros.spatial import rotation_to_theta_u
-from humanoid_vs_ros.task_functions import metric_translation
 from humanoid_vs_ros.vision.tracker import FeatureTracker
 import numpy as np
 import pytest

@@ -5,9 +5,9 @@ import dataclasses
 
 import cv2
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
-from humanoid_vs_ros.texture import poster
+from humanoid_vs_ros.sim.texture import poster
+from humanoid_vs_ros.testing import synthetic as sy
 from humanoid_vs_ros.vision import features as ft
-from humanoid_vs_ros.vision import synthetic as sy
 from humanoid_vs_ros.vision.tracker import FeatureTracker, TrackerParams, TrackStatus
 import numpy as np
 import pytest

@@ -2,7 +2,7 @@
 
 import json
 
-from humanoid_vs_ros import bench_wpg
+from humanoid_vs_ros.tools.bench import wpg as bench_wpg
 
 
 def test_proxsuite_agrees_with_quadprog_and_daqp(tmp_path):

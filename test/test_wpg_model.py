@@ -1,6 +1,6 @@
 """Unit checks of the model (1), the prediction matrices, geometry helpers and swing curves."""
 
-from humanoid_vs_ros import nao
+from humanoid_vs_ros.robot import nao
 from humanoid_vs_ros.walking import footsteps as fs
 from humanoid_vs_ros.walking import gait, lipm, swing
 import numpy as np

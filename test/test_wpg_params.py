@@ -4,8 +4,8 @@ from dataclasses import fields
 from pathlib import Path
 import re
 
-from humanoid_vs_ros import nao
 from humanoid_vs_ros.errors import InvalidParameterError
+from humanoid_vs_ros.robot import nao
 from humanoid_vs_ros.walking import load_wpg_params, WPGParams
 from humanoid_vs_ros.walking.params import params_from_dict
 import pytest

@@ -1,6 +1,6 @@
 """Start from standing, walk, stop back to standing with the feet side by side."""
 
-from humanoid_vs_ros import nao
+from humanoid_vs_ros.robot import nao
 from humanoid_vs_ros.walking import WalkingPatternGenerator, WPGStatus
 import numpy as np
 import pytest

@@ -6,7 +6,7 @@ ZMP, the NAO step table for footsteps, numpy integrals of the reference for velo
 ``p = c x`` with ``c`` written out here, and a fine RK4 cart-table integration for the dynamics.
 """
 
-from humanoid_vs_ros import nao
+from humanoid_vs_ros.robot import nao
 from humanoid_vs_ros.walking import WalkingPatternGenerator, WPGStatus
 import numpy as np
 import pytest

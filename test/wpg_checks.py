@@ -5,7 +5,7 @@ Foot outlines come straight from the NAO numbers (``nao.FOOT_OUTLINE_LEFT``, mir
 from scipy, yaw integrals from numpy: none of it reuses the generator's own geometry code.
 """
 
-from humanoid_vs_ros import nao
+from humanoid_vs_ros.robot import nao
 import numpy as np
 from scipy.spatial import ConvexHull
 

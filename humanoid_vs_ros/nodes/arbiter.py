@@ -1,12 +1,12 @@
 """
 TBG-hierarchy arbiter node: visual task (+ obstacle) in, nu_c and ``/cmd_vel`` out.
 
-Runs the core :class:`humanoid_vs_ros.arbiter.Arbiter` once per control tick (``/clock`` ticks in
-simulation, a wall timer on a real robot): the TBG law (22)-(24) or the exponential law (7)/(14)
+Runs the core :class:`humanoid_vs_ros.core.arbiter.Arbiter` once per control tick (``/clock`` ticks
+in simulation, a wall timer on a real robot): the TBG law (22)-(24) or the exponential law (7)/(14)
 for the visual task, combined with the obstacle task by switching (24)/(38) or by the smooth
 transition (39)-(40). The result is the robot twist nu_m; ``/cmd_vel`` carries its walking-
-generator part (4): ``linear.x = v_x``, ``linear.y = v_y``, ``angular.z = w_z`` (base frame,
-x forward, y left) -- the topic and type NAO's own ROS 2 driver (naoqi_driver) takes, so this node
+generator part (4): ``linear.x = v_x``, ``linear.y = v_y``, ``angular.z = w_z`` (base frame, x
+forward, y left) -- the topic and type NAO's own ROS 2 driver (naoqi_driver) takes, so this node
 drives a real NAO's walk engine unchanged with ``tick_source:=timer use_sim_time:=false``.
 ``/vs/camera_twist`` is nu_c = M nu_m, the twist in the task's frame (head camera eye-in-hand).
 
@@ -18,7 +18,7 @@ to respect ``max_linear``/``max_angular`` (the direction is kept). Decision: the
 (t0 = now, tf = t0 + tbg_duration) each time the task becomes valid after having been invalid,
 so a run that lost the target converges in finite time again after reacquisition.
 ``task_filter_window`` > 0 replaces e by its moving average over that many seconds (one gait
-cycle, 1.4 s, removes the head camera's gait sway; :mod:`humanoid_vs_ros.task_filter`) before the
+cycle, 1.4 s, removes the head camera's gait sway; :mod:`humanoid_vs_ros.core.filters`) before the
 law; the average restarts with the TBG. 0 (default) is the paper's law on the measured e.
 ``law: external`` replaces the visual task by a robot twist from ``external_twist_topic``
 (teleoperation or another controller) with the same checks.
@@ -28,15 +28,15 @@ import math
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, Twist, TwistStamped
-from humanoid_vs_ros import arbiter as core
-from humanoid_vs_ros import tbg
+from humanoid_vs_ros.core import arbiter as core
+from humanoid_vs_ros.core import tbg
+from humanoid_vs_ros.core.filters import MovingAverage
+from humanoid_vs_ros.core.hierarchy import visual_jacobian
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
-from humanoid_vs_ros.hierarchy import visual_jacobian
 from humanoid_vs_ros.nodes.servo_controller import unpack_task
 from humanoid_vs_ros.ros import conversions as cv
 from humanoid_vs_ros.ros.params import ParamSpec
 from humanoid_vs_ros.ros.runner import make_ticker, run_node, setup_node_params
-from humanoid_vs_ros.task_filter import MovingAverage
 import numpy as np
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
@@ -82,9 +82,9 @@ SPECS = (
     ParamSpec('transition_duration', 'float', 'smooth transition duration', 's', low=0.0,
               high=600.0, low_open=True),
     ParamSpec('task_filter_time_constant', 'float', 'tau of the task-error low-pass fed to the '
-              'laws, 0 = off (humanoid_vs_ros.arbiter)', 's', low=0.0, high=60.0),
+              'laws, 0 = off (humanoid_vs_ros.core.arbiter)', 's', low=0.0, high=60.0),
     ParamSpec('obstacle_filter_time_constant', 'float', 'tau of the obstacle-position low-pass, '
-              '0 = off (humanoid_vs_ros.arbiter)', 's', low=0.0, high=60.0),
+              '0 = off (humanoid_vs_ros.core.arbiter)', 's', low=0.0, high=60.0),
     ParamSpec('activation_margin', 'float', 'smooth ramp starts at x_o <= d_s + margin', 'm',
               low=0.0, high=10.0),
     ParamSpec('slide_gain', 'float', 'slide speed along the circle / approach speed', '-',

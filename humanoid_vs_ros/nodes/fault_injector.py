@@ -4,26 +4,26 @@ Fault injector node (hvs-fault-injector, issue 8): corrupts the bridge's sensor 
 It sits between the sim bridge and perception, and plays a foreign publisher of malformed
 messages.
 
-The experiment remaps the bridge's ``/camera/front/image_raw``, ``/camera/front/camera_info``
-and ``/camera/depth/image_raw`` to ``*_clean`` (``remap:`` key of the experiment YAML); this
-node subscribes to those and republishes on the original names with the faults of its
-``faults`` schedule (a YAML list parsed as data by :func:`humanoid_vs_ros.faults.parse_schedule`)
-applied by the pure functions of :mod:`humanoid_vs_ros.faults`. It is a lockstep participant:
-frames received for tick ``t_k`` are republished in its tick ``t_k`` (delayed frames at the first
-tick at or after ``stamp + delay``, with their original stamp) before it acknowledges, so a
-tracker with ``upstream: [fault_injector]`` sees them in the same tick. ``malformed`` faults
-publish, on every tick while active, an image with a wrong encoding or a data size that does
-not match height * step, or a /cmd_vel Twist with NaN. One warning line names each fault when it
-starts and one info line when it ends. ``phantom_obstacle`` publishes an obstacle point on
-``/obstacle`` (robot frame) every tick while active.
+The experiment remaps the bridge's ``/camera/front/image_raw``, ``/camera/front/camera_info`` and
+``/camera/depth/image_raw`` to ``*_clean`` (``remap:`` key of the experiment YAML); this node
+subscribes to those and republishes on the original names with the faults of its ``faults``
+schedule (a YAML list parsed as data by :func:`humanoid_vs_ros.testing.faults.parse_schedule`)
+applied by the pure functions of :mod:`humanoid_vs_ros.testing.faults`. It is a lockstep
+participant: frames received for tick ``t_k`` are republished in its tick ``t_k`` (delayed frames
+at the first tick at or after ``stamp + delay``, with their original stamp) before it acknowledges,
+so a tracker with ``upstream: [fault_injector]`` sees them in the same tick. ``malformed`` faults
+publish, on every tick while active, an image with a wrong encoding or a data size that does not
+match height * step, or a /cmd_vel Twist with NaN. One warning line names each fault when it starts
+and one info line when it ends. ``phantom_obstacle`` publishes an obstacle point on ``/obstacle``
+(robot frame) every tick while active.
 """
 
 from geometry_msgs.msg import PointStamped, Twist
-from humanoid_vs_ros import faults as F
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
 from humanoid_vs_ros.ros import conversions as cv
 from humanoid_vs_ros.ros.params import ParamSpec
 from humanoid_vs_ros.ros.runner import make_ticker, run_node, setup_node_params
+from humanoid_vs_ros.testing import faults as F
 import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image

@@ -41,14 +41,14 @@ import math
 import cv2
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, PoseStamped
+from humanoid_vs_ros.core.spatial import pose_matrix
 from humanoid_vs_ros.errors import InvalidInputError
 from humanoid_vs_ros.nodes.servo_controller import head_camera_pose
 from humanoid_vs_ros.nodes.tracker import make_image_ticker
 from humanoid_vs_ros.ros import conversions as cv
 from humanoid_vs_ros.ros.params import ParamSpec
-from humanoid_vs_ros.ros.runner import (check_image_tick, IMAGE_TICK_SPECS, log_at_level,
-                                        run_node, setup_node_params)
-from humanoid_vs_ros.spatial import pose_matrix
+from humanoid_vs_ros.ros.runner import (check_image_tick, IMAGE_TICK_SPECS, log_at_level, run_node,
+                                        setup_node_params)
 from humanoid_vs_ros.vision.config import load_vision_config, VisionConfig
 from humanoid_vs_ros.vision.eye_to_hand import detect_color_obstacle, detect_dots
 from humanoid_vs_ros.vision.eye_to_hand import DotDetection, robot_on_ground, RobotOnGround

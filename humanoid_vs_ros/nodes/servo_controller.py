@@ -11,7 +11,7 @@ Topics (standard types only):
   ``/vs/interaction_matrix`` (label ``L_hat``, 6x6), ``/vs/task`` (label ``task_e_Lhat_M``,
   13x6: row 0 is e, rows 1-6 L_hat, rows 7-12 M, published atomically for the arbiter, with
   J_v = L_hat M the task Jacobian w.r.t. the robot twist nu_m, see
-  :func:`humanoid_vs_ros.hierarchy.visual_jacobian`), ``/vs/status``
+  :func:`humanoid_vs_ros.core.hierarchy.visual_jacobian`), ``/vs/status``
   (diagnostic_msgs/DiagnosticStatus: OK / WARN target lost / ERROR bad input).
 
 The computation (:func:`servo_task`) is ROS-free: H = (K^-1 G K)^-1 is the current -> target
@@ -25,8 +25,8 @@ of (19)). Decision: eye-to-hand IBVS also decomposes H, only to build M.
 
 Beyond the paper, ``walking_projection`` (default false = the paper's law): the e sent on /vs/task
 is replaced by its row-weighted projection on what walking can do,
-:func:`humanoid_vs_ros.control_laws.walking_projection` with ``walking_projection_weights``, so
-the arbiter's law (24) becomes a least-squares fit over (v_x, v_y, w_z) of eq. (4) instead of a
+:func:`humanoid_vs_ros.core.control_laws.walking_projection` with ``walking_projection_weights``,
+so the arbiter's law (24) becomes a least-squares fit over (v_x, v_y, w_z) of eq. (4) instead of a
 square 6-D solve whose roll/pitch/height components are dropped afterwards. /vs/task_error keeps
 the task error e of (11)/(20) as measured.
 """
@@ -34,14 +34,14 @@ the task error e of (11)/(20) as measured.
 from dataclasses import dataclass, field
 
 from diagnostic_msgs.msg import DiagnosticStatus
-from humanoid_vs_ros import homography as hg
-from humanoid_vs_ros import task_functions as tf
-from humanoid_vs_ros.control_laws import Configuration, walking_projection
+from humanoid_vs_ros.core import homography as hg
+from humanoid_vs_ros.core import task_functions as tf
+from humanoid_vs_ros.core.control_laws import Configuration, walking_projection
+from humanoid_vs_ros.core.spatial import adjoint, pose_matrix
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
 from humanoid_vs_ros.ros import conversions as cv
 from humanoid_vs_ros.ros.params import ParamSpec
 from humanoid_vs_ros.ros.runner import log_at_level, make_ticker, run_node, setup_node_params
-from humanoid_vs_ros.spatial import adjoint, pose_matrix
 import numpy as np
 from rclpy.node import Node
 from scipy.spatial.transform import Rotation

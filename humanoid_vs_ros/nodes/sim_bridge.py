@@ -47,6 +47,7 @@ import time
 from geometry_msgs.msg import Pose, PoseArray, PoseStamped
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
 from humanoid_vs_ros.nodes import clock as clock_node
+from humanoid_vs_ros.robot.walking_types import Support, WalkingSample
 from humanoid_vs_ros.ros import conversions as cv
 from humanoid_vs_ros.ros import fastdds
 from humanoid_vs_ros.ros.params import ParamSpec
@@ -57,7 +58,6 @@ from humanoid_vs_ros.sim.executor import WalkingExecutor
 from humanoid_vs_ros.sim.scene import FIXED_CAMERA
 from humanoid_vs_ros.sim.simulator import NaoSim, STAND_COM_HEIGHT, STAND_HALF_SPACING
 from humanoid_vs_ros.walking import footsteps as fs
-from humanoid_vs_ros.walking_types import Support, WalkingSample
 import numpy as np
 from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy

@@ -46,6 +46,7 @@ from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, Twist
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
 from humanoid_vs_ros.nodes.sim_bridge import stand_sample
+from humanoid_vs_ros.robot.walking_types import Support, WalkingSample
 from humanoid_vs_ros.ros import conversions as cv
 from humanoid_vs_ros.ros.lockstep import LockstepParticipant
 from humanoid_vs_ros.ros.params import ParamSpec
@@ -55,7 +56,6 @@ from humanoid_vs_ros.sim import model as robot_model
 from humanoid_vs_ros.sim import scene as scene_mod
 from humanoid_vs_ros.walking import footsteps as fs
 from humanoid_vs_ros.walking import load_wpg_params, WalkingPatternGenerator, WPGStatus
-from humanoid_vs_ros.walking_types import Support, WalkingSample
 from nav_msgs.msg import Odometry, Path
 import numpy as np
 from rclpy.node import Node

@@ -52,8 +52,8 @@ from humanoid_vs_ros.ros.conversions import time_to_ns
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.parameter import Parameter
-from rclpy.qos import (DurabilityPolicy, HistoryPolicy, qos_check_compatible,
-                       QoSCompatibility, QoSProfile, ReliabilityPolicy)
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, qos_check_compatible, QoSCompatibility,
+                       QoSProfile, ReliabilityPolicy)
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Header
 

@@ -4,10 +4,10 @@ Run metrics computed from the recorded bag (no rclpy: the bag is the single sour
 Every metric is ``None`` when the topics it needs are absent from the bag (e.g. no simulator in
 the graph yet). Times are bag timestamps (simulation time with ``use_sim_time``) in seconds.
 
-These are the graph-level metrics (what the nodes said, read with rosbags); the metrics that
-need ground truth (final pose errors, fall, obstacle clearance, /cmd_vel jump, CoP excursion) are
-computed once, by :func:`humanoid_vs_ros.metrics.compute_metrics`, and hvs-experiment merges both
-into ``metrics.json``.
+These are the graph-level metrics (what the nodes said, read with rosbags); the metrics that need
+ground truth (final pose errors, fall, obstacle clearance, /cmd_vel jump, CoP excursion) are
+computed once, by :func:`humanoid_vs_ros.analysis.metrics.compute_metrics`, and hvs-experiment
+merges both into ``metrics.json``.
 
 Definitions (decisions where issue 6 leaves room):
 

@@ -19,8 +19,8 @@ from enum import Enum
 import math
 
 from humanoid_vs_ros.errors import InvalidParameterError
+from humanoid_vs_ros.robot.walking_types import WalkingSample
 from humanoid_vs_ros.sim import model as robot_model
-from humanoid_vs_ros.walking_types import WalkingSample
 import numpy as np
 
 

@@ -26,7 +26,7 @@ seen from the ankle, then the hip angles from a ZXY Euler decomposition.
 from dataclasses import dataclass
 import math
 
-from humanoid_vs_ros import nao
+from humanoid_vs_ros.robot import nao
 from humanoid_vs_ros.sim import model as robot_model
 import mujoco
 import numpy as np

@@ -3,8 +3,8 @@ MJCF of a NAO-dimensioned humanoid, generated in Python from primitive shapes.
 
 Dimensions, masses and joint limits are those of the ``nao_description`` URDF/xacro of the
 ros-naoqi ``nao_robot`` repository (BSD licence, University of Freiburg), via
-:mod:`humanoid_vs_ros.nao`. No mesh is used and no other project's model is copied: every link is
-a box, capsule or sphere whose mass is the URDF link mass (inertia from the shape).
+:mod:`humanoid_vs_ros.robot.nao`. No mesh is used and no other project's model is copied: every
+link is a box, capsule or sphere whose mass is the URDF link mass (inertia from the shape).
 
 Model decisions:
   * Root body ``torso`` (free joint) whose frame is NAO's torso link frame.
@@ -38,8 +38,8 @@ Model decisions:
 from dataclasses import dataclass
 import math
 
-from humanoid_vs_ros import nao
 from humanoid_vs_ros.errors import InvalidParameterError
+from humanoid_vs_ros.robot import nao
 
 LEG_JOINT_SUFFIXES = ('HipYawPitch', 'HipRoll', 'HipPitch', 'KneePitch', 'AnklePitch',
                       'AnkleRoll')

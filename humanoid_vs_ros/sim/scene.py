@@ -3,11 +3,11 @@ Configurable scenes (``config/scenes/<name>.yaml``) and the full MJCF they build
 
 A scene file uses the ROS 2 parameter layout (``mujoco_sim: ros__parameters: {...}``) with nested
 dictionaries only, so that the same file can be handed to the bridge node. It describes the robot's
-initial pose, a textured poster on a wall (texture from :func:`humanoid_vs_ros.texture.poster`,
+initial pose, a textured poster on a wall (texture from :func:`humanoid_vs_ros.sim.texture.poster`,
 generated at build time and passed to MuJoCo as an in-memory asset; nothing is downloaded), the
-eye-to-hand dot pattern mounted on the robot (:func:`humanoid_vs_ros.texture.dot_pattern`), named
-obstacles (cylinders such as the paper's 0.44 m tube, boxes) and a fixed camera looking down at the
-walking area.
+eye-to-hand dot pattern mounted on the robot (:func:`humanoid_vs_ros.sim.texture.dot_pattern`),
+named obstacles (cylinders such as the paper's 0.44 m tube, boxes) and a fixed camera looking down
+at the walking area.
 
 Texture mapping (verified by rendering, see ``test/test_sim_sensors.py``): a textured box shows the
 image on its local +z face with pixel column u along local +x and row v along local -y, the image
@@ -21,9 +21,9 @@ import math
 import os
 
 import cv2
-from humanoid_vs_ros import texture
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.sim import model as robot_model
+from humanoid_vs_ros.sim import texture
 import mujoco
 import numpy as np
 import yaml

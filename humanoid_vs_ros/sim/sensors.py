@@ -26,8 +26,8 @@ sum equal to ``F`` (the cell lifted off).
 from dataclasses import dataclass
 import math
 
-from humanoid_vs_ros import nao
 from humanoid_vs_ros.errors import InvalidInputError
+from humanoid_vs_ros.robot import nao
 import mujoco
 import numpy as np
 

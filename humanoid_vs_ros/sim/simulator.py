@@ -7,8 +7,8 @@ reflections are off (see :mod:`.scene`).
 
 import math
 
-from humanoid_vs_ros import nao
 from humanoid_vs_ros.errors import InvalidInputError
+from humanoid_vs_ros.robot import nao
 from humanoid_vs_ros.sim import ik as wbik
 from humanoid_vs_ros.sim import model as robot_model
 from humanoid_vs_ros.sim import scene as scene_mod
@@ -93,8 +93,9 @@ class NaoSim:
         Reset time and put the robot in a standing posture (feet on the floor, servos on).
 
         Without ``sample`` the posture is :meth:`stand_pose` at the scene's initial pose; with a
-        :class:`~humanoid_vs_ros.walking_types.WalkingSample` (e.g. the walking generator's first
-        one) it is that sample's CoM, soles and trunk yaw, so that execution starts without a jump.
+        :class:`~humanoid_vs_ros.robot.walking_types.WalkingSample` (e.g. the walking
+        generator's first one) it is that sample's CoM, soles and trunk yaw, so that execution
+        starts without a jump.
         """
         mujoco.mj_resetData(self.model, self.data)
         if sample is None:

@@ -13,8 +13,8 @@ Two kinds of checks, as the package's bad-input policy asks:
 from typing import Optional, Tuple
 
 import cv2
+from humanoid_vs_ros.core.homography import check_intrinsics
 from humanoid_vs_ros.errors import InvalidInputError
-from humanoid_vs_ros.homography import check_intrinsics
 import numpy as np
 
 

@@ -5,7 +5,7 @@ In the paper's eye-to-hand experiments (§5.2.1, Fig. 8) a fixed camera observes
 dots carried by the robot; the position-based scheme uses the homography between the current
 and the desired pattern images (eq. (15)). This module gives:
 
-* ``detect_dots``: the dot centres of ``humanoid_vs_ros.texture.dot_pattern(rows, cols)``,
+* ``detect_dots``: the dot centres of ``humanoid_vs_ros.sim.texture.dot_pattern(rows, cols)``,
   ordered like the pattern (row-major, dot (i, j) at index i * cols + j), with
   ``cv2.findCirclesGrid`` (symmetric grid, clustering first as it copes with small dots and
   extra blobs, ``cv2.SimpleBlobDetector``) and, when the grid

@@ -38,9 +38,9 @@ import enum
 from typing import Optional, Tuple
 
 import cv2
+from humanoid_vs_ros.core.homography import normalize_homography
 from humanoid_vs_ros.errors import DegenerateGeometryError, InvalidInputError
 from humanoid_vs_ros.errors import InvalidParameterError
-from humanoid_vs_ros.homography import normalize_homography
 from humanoid_vs_ros.vision import features as ft
 from humanoid_vs_ros.vision.checks import gray_from_image, local_normalize
 from humanoid_vs_ros.vision.checks import validate_intrinsics

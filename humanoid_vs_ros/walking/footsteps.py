@@ -21,7 +21,7 @@ Decisions (the paper and Herdt et al. 2010 leave them open):
 from dataclasses import dataclass
 import math
 
-from humanoid_vs_ros import nao
+from humanoid_vs_ros.robot import nao
 import numpy as np
 
 

@@ -2,7 +2,7 @@
 The walking pattern generator: gait state machine + Herdt MPC + swing trajectories.
 
 ``WalkingPatternGenerator.step(v_ref_base)`` advances one control period and returns a
-:class:`~humanoid_vs_ros.walking_types.WalkingSample`; every ``sampling_period`` it re-plans
+:class:`~humanoid_vs_ros.robot.walking_types.WalkingSample`; every ``sampling_period`` it re-plans
 (orientation first, then the position QP of eq. (2)). Between re-plans the CoM follows the
 model (1) exactly with the first planned jerk (the model is exact at any sub-period).
 
@@ -23,6 +23,7 @@ import math
 from typing import Optional
 
 from humanoid_vs_ros.errors import InvalidInputError
+from humanoid_vs_ros.robot.walking_types import Footstep, Support, WalkingSample
 from humanoid_vs_ros.walking import footsteps as fs
 from humanoid_vs_ros.walking.gait import (advance, build_schedule, first_swing_side, FootRef,
                                           is_side_by_side, Phase, PhaseState)
@@ -30,7 +31,6 @@ from humanoid_vs_ros.walking.lipm import transition, zmp_row
 from humanoid_vs_ros.walking.mpc import HerdtQP
 from humanoid_vs_ros.walking.params import WPGParams
 from humanoid_vs_ros.walking.swing import lift_height, quintic_to_rest
-from humanoid_vs_ros.walking_types import Footstep, Support, WalkingSample
 import numpy as np
 
 

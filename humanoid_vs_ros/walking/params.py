@@ -13,8 +13,8 @@ from pathlib import Path
 import sys
 from typing import Optional
 
-from humanoid_vs_ros import nao
 from humanoid_vs_ros.errors import InvalidParameterError
+from humanoid_vs_ros.robot import nao
 import yaml
 
 NODE_NAME = 'walking_generator'

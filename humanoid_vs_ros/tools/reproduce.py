@@ -3,13 +3,13 @@
 
 For each experiment (default: every experiment of :data:`PAPER`, i.e. §5.1 from three starts,
 §5.2.1 switching / smooth, §5.2.2 switching / smooth / with obstacle memory, and the
-beyond-the-paper runs) it runs ``hvs-experiment NAME --out DIR/NAME`` (the graph, each node in
-its own process), draws the per-run figures into ``DIR/NAME/figures``
-(:func:`humanoid_vs_ros.figures.run_figures`), the side-by-side comparisons of :data:`GROUPS`
-into ``DIR/comparisons`` (switching vs smooth, the three starts of Fig. 7, exponential vs TBG),
-and writes the results table ``DIR/results.md`` (Markdown) and ``DIR/results.json``: one row
-per experiment with the paper's reported figure beside ours and the command that reproduces
-the row.
+beyond-the-paper runs) it runs ``hvs-experiment NAME --out DIR/NAME`` (the graph, each node in its
+own process), draws the per-run figures into ``DIR/NAME/figures``
+(:func:`humanoid_vs_ros.analysis.figures.run_figures`), the side-by-side comparisons of
+:data:`GROUPS` into ``DIR/comparisons`` (switching vs smooth, the three starts of Fig. 7,
+exponential vs TBG), and writes the results table ``DIR/results.md`` (Markdown) and
+``DIR/results.json``: one row per experiment with the paper's reported figure beside ours and the
+command that reproduces the row.
 
 ``--short`` runs each experiment for ``SHORT_DURATION_S`` of simulation time with the TBG
 shortened to ``SHORT_TBG_S`` (a smoke test of the whole chain, not a reproduction).
@@ -25,11 +25,11 @@ from pathlib import Path
 import sys
 import time
 
-from humanoid_vs_ros import experiment as exp
-from humanoid_vs_ros import figures
+from humanoid_vs_ros.analysis import figures
+from humanoid_vs_ros.analysis.bag import load_bag
+from humanoid_vs_ros.analysis.metrics import compute_metrics
 from humanoid_vs_ros.errors import InvalidParameterError
-from humanoid_vs_ros.metrics import compute_metrics
-from humanoid_vs_ros.record import load_bag
+from humanoid_vs_ros.tools.experiment import orchestrator as exp
 
 SHORT_DURATION_S = 3.0
 SHORT_TBG_S = 6.0
@@ -249,7 +249,7 @@ def reproduce(names: list, out: Path, short: bool = False, reuse: bool = False,
 
 
 def recompute_metrics(run_dir) -> dict:
-    """Return :func:`humanoid_vs_ros.metrics.compute_metrics` of ``run_dir/bag`` (no wall time)."""
+    """Return the metrics of ``run_dir/bag`` (no wall time)."""
     return compute_metrics(load_bag(Path(run_dir) / 'bag'))
 
 

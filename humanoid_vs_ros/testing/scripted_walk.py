@@ -13,9 +13,9 @@ from the discrete Riccati equation), so the CoM reference is dynamically consist
 from dataclasses import dataclass
 import math
 
-from humanoid_vs_ros import nao
 from humanoid_vs_ros.errors import InvalidParameterError
-from humanoid_vs_ros.walking_types import Footstep, Support, WalkingSample
+from humanoid_vs_ros.robot import nao
+from humanoid_vs_ros.robot.walking_types import Footstep, Support, WalkingSample
 import numpy as np
 import scipy.linalg
 

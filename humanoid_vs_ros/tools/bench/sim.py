@@ -20,9 +20,9 @@ import time
 
 from humanoid_vs_ros.sim import model as robot_model
 from humanoid_vs_ros.sim import scene as scene_mod
-from humanoid_vs_ros.sim import scripted_walk as sw
 from humanoid_vs_ros.sim.executor import WalkingExecutor
 from humanoid_vs_ros.sim.simulator import NaoSim
+from humanoid_vs_ros.testing import scripted_walk as sw
 
 
 def _walk_plan(seconds: float) -> sw.ScriptedWalk:

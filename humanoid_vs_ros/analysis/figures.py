@@ -10,8 +10,8 @@ points), Figs. 9/14 (``/cmd_vel`` with h_t), Figs. 10-11/15-16 (frontal and late
 
 from pathlib import Path
 
-from humanoid_vs_ros import tbg
-from humanoid_vs_ros.record import RunRecord
+from humanoid_vs_ros.analysis.bag import RunRecord
+from humanoid_vs_ros.core import tbg
 import numpy as np
 
 
@@ -219,8 +219,8 @@ def main(argv=None) -> int:
     import json
     import sys
 
-    from humanoid_vs_ros.metrics import compute_metrics
-    from humanoid_vs_ros.record import load_bag
+    from humanoid_vs_ros.analysis.bag import load_bag
+    from humanoid_vs_ros.analysis.metrics import compute_metrics
 
     parser = argparse.ArgumentParser(prog='hvs-figures', description=main.__doc__)
     parser.add_argument('bags', nargs='+', type=Path, help='rosbag2 directories')

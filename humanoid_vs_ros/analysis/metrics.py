@@ -7,7 +7,7 @@ and the recorded commands otherwise. Units: metres, radians, seconds, m/s.
 
 import math
 
-from humanoid_vs_ros.record import RunRecord
+from humanoid_vs_ros.analysis.bag import RunRecord
 import numpy as np
 
 FALL_HEIGHT_FRACTION = 0.6  # base below this fraction of its initial height = fallen

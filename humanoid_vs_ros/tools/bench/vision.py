@@ -28,10 +28,10 @@ for _var in ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'):
     os.environ.setdefault(_var, '1')
 
 import cv2  # noqa: E402
-from humanoid_vs_ros import nao  # noqa: E402
-from humanoid_vs_ros.texture import poster  # noqa: E402
+from humanoid_vs_ros.robot import nao  # noqa: E402
+from humanoid_vs_ros.sim.texture import poster  # noqa: E402
+from humanoid_vs_ros.testing import synthetic as sy  # noqa: E402
 from humanoid_vs_ros.vision import features as ft  # noqa: E402
-from humanoid_vs_ros.vision import synthetic as sy  # noqa: E402
 from humanoid_vs_ros.vision.checks import local_normalize  # noqa: E402
 from humanoid_vs_ros.vision.obstacle_depth import detect_obstacle  # noqa: E402
 from humanoid_vs_ros.vision.tracker import FeatureTracker, TrackerParams  # noqa: E402

@@ -1,8 +1,8 @@
 """
 Ground-truth synthetic views for the vision tests and the benchmark (no simulator needed).
 
-* A planar poster (``humanoid_vs_ros.texture.poster()``) seen by a pinhole camera at a known pose,
-  rendered with ``cv2.warpPerspective``; the ground-truth homography follows eq. (10).
+* A planar poster (``humanoid_vs_ros.sim.texture.poster()``) seen by a pinhole camera at a known
+  pose, rendered with ``cv2.warpPerspective``; the ground-truth homography follows eq. (10).
 * A gait-like camera trajectory (bobbing, sway, head oscillation) approaching the poster.
 * Image degradations: motion blur, brightness steps, noise, occlusion.
 * Depth images computed in closed form: ray-plane (floor, wall) and ray-cylinder (tube).
@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from typing import Iterable, List, Tuple
 
 import cv2
-from humanoid_vs_ros import nao
+from humanoid_vs_ros.robot import nao
 import numpy as np
 
 

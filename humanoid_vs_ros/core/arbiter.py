@@ -4,8 +4,8 @@ The TBG-hierarchy arbiter: which law drives the robot at each control tick (§3-
 Laws: the TBG law (24) or the exponential baseline (7)/(14) for the visual task alone; with an
 obstacle, either the paper's switching between (24) and (38) ("switching"), or the smooth
 transition (39)-(40) ("smooth"), or no obstacle handling ("none"). Everything is expressed for the
-robot twist nu_m (see :mod:`humanoid_vs_ros.hierarchy`), and the walking-generator input follows
-from eq. (4).
+robot twist nu_m (see :mod:`humanoid_vs_ros.core.hierarchy`), and the walking-generator input
+follows from eq. (4).
 
 Decisions where the paper is silent:
 * Switching: (38) while e_o <= 0, (24) otherwise, exactly as §4 states.
@@ -31,7 +31,7 @@ Decisions where the paper is silent:
   switching-vs-smooth difference of Fig. 9. The filter spreads each new measurement over the
   control ticks. It is a lag of tau inside the loop: with the largest TBG gain lambda_max the
   loop lambda / (s (1 + tau s)) keeps a phase margin of 90 deg - atan(lambda_max tau) (69 deg
-  for tau = 0.3 s). :class:`humanoid_vs_ros.task_filter.LowPass` implements the filter.
+  for tau = 0.3 s). :class:`humanoid_vs_ros.core.filters.LowPass` implements the filter.
 * Obstacle filter (``obstacle_filter_time_constant``, 0 = off): the same low-pass applied to the
   obstacle position x_o (2,) of (33) in the robot frame, reset when the obstacle is lost. Why:
   the position comes with each image and the torso carrying the eye-to-hand pattern sways
@@ -54,9 +54,9 @@ Decisions where the paper is silent:
 * Slide (beyond the paper, ``slide_gain``, default 0 = the paper's one-row task): with the goal
   behind the obstacle, (38) leaves the visual law only its small tangential component and the
   robot stalls on the circle. With ``slide_gain`` > 0 both modes use the two-row obstacle task
-  of :func:`humanoid_vs_ros.hierarchy.slide_law` (radial row of (32)-(36) plus the circle's
+  of :func:`humanoid_vs_ros.core.hierarchy.slide_law` (radial row of (32)-(36) plus the circle's
   tangent at v_t = t_o . v + slide_gain * (blocked approach speed)) in place of (38) / (39). The
-  side (:func:`humanoid_vs_ros.hierarchy.slide_side`: away from the obstacle's side of the
+  side (:func:`humanoid_vs_ros.core.hierarchy.slide_side`: away from the obstacle's side of the
   forward axis) is chosen when the visual law starts approaching the obstacle and kept while it
   approaches (afterwards v_t t_o does not depend on the side).
 """
@@ -65,12 +65,12 @@ from dataclasses import dataclass, field, replace
 from enum import Enum
 from typing import Optional
 
-from humanoid_vs_ros import hierarchy
-from humanoid_vs_ros import tbg as tbg_mod
-from humanoid_vs_ros.control_laws import Configuration
+from humanoid_vs_ros.core import hierarchy
+from humanoid_vs_ros.core import tbg as tbg_mod
+from humanoid_vs_ros.core.control_laws import Configuration
+from humanoid_vs_ros.core.filters import LowPass
+from humanoid_vs_ros.core.spatial import as_matrix
 from humanoid_vs_ros.errors import InvalidParameterError
-from humanoid_vs_ros.spatial import as_matrix
-from humanoid_vs_ros.task_filter import LowPass
 import numpy as np
 
 

@@ -58,12 +58,12 @@ class Case:
     One row of the matrix.
 
     Fields: ``name``; ``description``; ``faults`` (fault-injector schedule entries, see
-    :func:`humanoid_vs_ros.faults.parse_schedule`); ``params`` (node -> parameter overrides);
-    ``action`` ('' | 'sigint' | 'kill' | 'stall') at sim time ``action_at`` (s) on ``target``
-    (node name); ``restart`` (node -> restarts allowed); ``nan_exempt`` (topics flooded with
-    NaN on purpose); ``duration`` (s); ``expect_invalid`` (the parameter the start-up must name);
-    ``remap`` (node -> extra topic remappings); ``cmd_topic`` (the arbiter's command topic, on
-    which the zero-on-loss check is made).
+    :func:`humanoid_vs_ros.testing.faults.parse_schedule`); ``params`` (node -> parameter
+    overrides); ``action`` ('' | 'sigint' | 'kill' | 'stall') at sim time ``action_at`` (s) on
+    ``target`` (node name); ``restart`` (node -> restarts allowed); ``nan_exempt`` (topics flooded
+    with NaN on purpose); ``duration`` (s); ``expect_invalid`` (the parameter the start-up must
+    name); ``remap`` (node -> extra topic remappings); ``cmd_topic`` (the arbiter's command topic,
+    on which the zero-on-loss check is made).
     """
 
     name: str
@@ -267,7 +267,8 @@ class _Runner:
         self.lines: list[str] = []
         self.action_done_at: float | None = None
         self.proc = subprocess.Popen(
-            [sys.executable, '-m', 'humanoid_vs_ros.experiment', str(exp_path), '--out',
+            [sys.executable, '-m', 'humanoid_vs_ros.tools.experiment.orchestrator', str(exp_path),
+             '--out',
              str(out)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
             start_new_session=True)
         self._reader = threading.Thread(target=self._read, daemon=True)

@@ -1,11 +1,11 @@
 """
 Euclidean homography: estimation from pixels, normalisation by K, decomposition (§2.3.1).
 
-Convention (eq. (10)): a homography ``H`` maps normalized points of a frame A to a frame B,
-m_B ~ H m_A, with H = R + (t / d) n^T where X_B = R X_A + t for every 3D point, ``n`` is the
-plane's unit normal expressed in A and ``d`` > 0 the plane's distance from A's origin (n^T X_A = d
-on the plane). This is also the convention of ``cv2.decomposeHomographyMat``. For the servo, A is
-the current view and B the target view (see :mod:`humanoid_vs_ros.task_functions`); the tracker's
+Convention (eq. (10)): a homography ``H`` maps normalized points of a frame A to a frame B, m_B ~ H
+m_A, with H = R + (t / d) n^T where X_B = R X_A + t for every 3D point, ``n`` is the plane's unit
+normal expressed in A and ``d`` > 0 the plane's distance from A's origin (n^T X_A = d on the
+plane). This is also the convention of ``cv2.decomposeHomographyMat``. For the servo, A is the
+current view and B the target view (see :mod:`humanoid_vs_ros.core.task_functions`); the tracker's
 pixel homography maps the target image to the current one and is inverted there.
 """
 
@@ -13,8 +13,8 @@ from dataclasses import dataclass
 from typing import Optional
 
 import cv2
+from humanoid_vs_ros.core.spatial import as_matrix
 from humanoid_vs_ros.errors import DegenerateGeometryError, InvalidInputError
-from humanoid_vs_ros.spatial import as_matrix
 import numpy as np
 
 _MIN_SINGULAR = 1e-9

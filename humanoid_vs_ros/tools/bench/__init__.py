@@ -1,7 +1,7 @@
 """
 ``hvs-bench``: benchmarks of the hot paths (timings live here, never in tests).
 
-Each sub-command is a module ``humanoid_vs_ros.bench_<name>`` exposing ``main(argv) -> int``.
+Each sub-command is a module ``humanoid_vs_ros.tools.bench.<name>`` exposing ``main(argv) -> int``.
 """
 
 import argparse
@@ -17,16 +17,16 @@ SUBCOMMANDS = {
 
 
 def main(argv=None) -> int:
-    """Dispatch ``hvs-bench NAME [options]`` to ``humanoid_vs_ros.bench_NAME.main``."""
+    """Dispatch ``hvs-bench NAME [options]`` to ``humanoid_vs_ros.tools.bench.NAME.main``."""
     argv = sys.argv[1:] if argv is None else list(argv)
     parser = argparse.ArgumentParser(prog='hvs-bench', description=__doc__)
     parser.add_argument('name', choices=sorted(SUBCOMMANDS),
                         help='; '.join(f'{k}: {v}' for k, v in sorted(SUBCOMMANDS.items())))
     args, rest = parser.parse_known_args(argv[:1])
     try:
-        module = importlib.import_module(f'humanoid_vs_ros.bench_{args.name}')
+        module = importlib.import_module(f'humanoid_vs_ros.tools.bench.{args.name}')
     except ModuleNotFoundError as exc:
-        if exc.name != f'humanoid_vs_ros.bench_{args.name}':
+        if exc.name != f'humanoid_vs_ros.tools.bench.{args.name}':
             raise
         print(f'hvs-bench: benchmark {args.name!r} is not available in this build',
               file=sys.stderr)

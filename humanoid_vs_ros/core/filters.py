@@ -27,8 +27,8 @@ which the exact discrete update is x_f += (1 - exp(-dt / tau)) (x - x_f), dt the
 previous update: the result is the continuous filter's whatever the update instants. Decisions: the
 filter starts at the first input (no transient from zero); tau = 0 passes the input through; time
 going backwards (a restarted clock) restarts the filter at the input. Used by
-:mod:`humanoid_vs_ros.arbiter` for the task error fed to the laws (24), (38), (39)-(40) and for the
-obstacle position of (33).
+:mod:`humanoid_vs_ros.core.arbiter` for the task error fed to the laws (24), (38), (39)-(40) and
+for the obstacle position of (33).
 """
 
 from collections import deque

@@ -1,8 +1,8 @@
 """
 Data exchanged between the walking pattern generator and the whole-body execution (sim/IK).
 
-Frames and conventions are those of :mod:`humanoid_vs_ros.nao` (world z up; foot poses are sole
-frames). This module only defines containers; it has no behaviour.
+Frames and conventions are those of :mod:`humanoid_vs_ros.robot.nao` (world z up; foot poses are
+sole frames). This module only defines containers; it has no behaviour.
 """
 
 from dataclasses import dataclass

@@ -4,9 +4,9 @@ Visual task functions and their interaction matrices: PBVS (8)/(16), IBVS (11)/(
 Decisions (the paper leaves frames and directions implicit; these make its printed laws (9), (12),
 (17), (21), (24) stable with the printed signs, and the tests check them by finite differences):
 
-* The task homography maps the CURRENT view A to the TARGET view B, m_B ~ H m_A, with
-  H = R + (t/d) n^T and X_B = R X_A + t (:mod:`humanoid_vs_ros.homography`). The tracker's pixel
-  homography (target -> current) is inverted before use.
+* The task homography maps the CURRENT view A to the TARGET view B, m_B ~ H m_A, with H = R + (t/d)
+  n^T and X_B = R X_A + t (:mod:`humanoid_vs_ros.core.homography`). The tracker's pixel homography
+  (target -> current) is inverted before use.
 * Eye-in-hand: A is the current camera F, B the target camera F*, so (R, t) is the pose of F in F*
   (t "expressed in F*", §2.3.1). nu is the camera twist [v; w] in F. Then e_dot = +L nu, eq. (6).
 * Eye-to-hand: A and B are the fixed camera C observing the robot's pattern at its current and its
@@ -19,9 +19,9 @@ is the paper's blockdiag(I, L_theta_a) near the goal (R -> I); IBVS L is given i
 below.
 """
 
+from humanoid_vs_ros.core.homography import HomographyDecomposition
+from humanoid_vs_ros.core.spatial import as_matrix, l_theta_u, rotation_to_theta_u, skew, vex
 from humanoid_vs_ros.errors import InvalidInputError
-from humanoid_vs_ros.homography import HomographyDecomposition
-from humanoid_vs_ros.spatial import as_matrix, l_theta_u, rotation_to_theta_u, skew, vex
 import numpy as np
 
 
@@ -76,7 +76,7 @@ def ibvs_error(H, m_star) -> np.ndarray:
     Return the IBVS task e = [e_v; e_w] (6,) of eq. (11) / (20).
 
     e_v = (H - I) m*, [e_w]x = H - H^T. ``H`` (3, 3) is the Euclidean task homography (current ->
-    target, scaled, :func:`humanoid_vs_ros.homography.scale_euclidean`); ``m_star`` (3,) a
+    target, scaled, :func:`humanoid_vs_ros.core.homography.scale_euclidean`); ``m_star`` (3,) a
     normalized target point [x, y, 1] on the plane. e = 0 if and only if H = I.
     """
     H = as_matrix(H, (3, 3), 'H')

@@ -16,10 +16,10 @@ m. A rotation of m leaves the robot-obstacle distance unchanged, which is why J_
 
 from dataclasses import dataclass
 
-from humanoid_vs_ros.control_laws import Configuration
+from humanoid_vs_ros.core.control_laws import Configuration
+from humanoid_vs_ros.core.spatial import as_matrix
 from humanoid_vs_ros.errors import (DegenerateGeometryError, InvalidInputError,
                                     InvalidParameterError)
-from humanoid_vs_ros.spatial import as_matrix
 import numpy as np
 
 _RCOND = 1e-10

@@ -67,7 +67,7 @@ REGISTRY = {
     'arbiter': ('humanoid_vs_ros.nodes.arbiter', 'participant'),
     'twist_source': ('humanoid_vs_ros.nodes.twist_source', 'participant'),
     'fault_injector': ('humanoid_vs_ros.nodes.fault_injector', 'participant'),
-    'recorder': ('humanoid_vs_ros.ros.bag', 'recorder'),
+    'recorder': ('humanoid_vs_ros.ros.bag_writer', 'recorder'),
 }
 ROLES = ('clock_master', 'participant', 'passive', 'recorder')
 MONITOR_NAME = 'hvs_experiment'
@@ -250,12 +250,12 @@ class _Monitor:
     """The orchestrator's own rclpy node: progress, convergence, zero /cmd_vel."""
 
     def __init__(self, context, settings: dict) -> None:
+        from diagnostic_msgs.msg import DiagnosticStatus
         from geometry_msgs.msg import Twist
+        from humanoid_vs_ros.ros.lockstep import LOCKSTEP_QOS
         import rclpy
         from rosgraph_msgs.msg import Clock
-        from diagnostic_msgs.msg import DiagnosticStatus
         from std_msgs.msg import Float64MultiArray, String
-        from humanoid_vs_ros.ros.lockstep import LOCKSTEP_QOS
         self._twist = Twist
         self._string = String
         self.tbg_t0 = None
@@ -643,8 +643,8 @@ class Orchestrator:
                 tbg_duration=arb.get('tbg_duration') if arb.get('law') == 'tbg' else None,
                 security_distance=arb.get('security_distance'),
                 convergence_ratio=self.spec.settings['convergence_ratio']))
-            from humanoid_vs_ros import metrics as run_metrics
-            from humanoid_vs_ros.record import load_bag
+            from humanoid_vs_ros.analysis import metrics as run_metrics
+            from humanoid_vs_ros.analysis.bag import load_bag
             rec = load_bag(self.out / 'bag')
             if rec.has('/ground_truth/odom'):
                 metrics.update(run_metrics.compute_metrics(rec, wall_time_s=run_wall or 0.0))

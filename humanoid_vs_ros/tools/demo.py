@@ -13,13 +13,13 @@ import json
 from pathlib import Path
 import sys
 
-from humanoid_vs_ros import tbg
-from humanoid_vs_ros.control_laws import Configuration, exponential_law, tbg_law
-from humanoid_vs_ros.homography import decompose_homography, homography_from_pose
-from humanoid_vs_ros.spatial import pose_matrix, se3_exp, theta_u_to_rotation
-from humanoid_vs_ros.task_functions import (ibvs_error, ibvs_interaction_at_goal,
-                                            metric_translation, pbvs_error,
-                                            pbvs_interaction_matrix)
+from humanoid_vs_ros.core import tbg
+from humanoid_vs_ros.core.control_laws import Configuration, exponential_law, tbg_law
+from humanoid_vs_ros.core.homography import decompose_homography, homography_from_pose
+from humanoid_vs_ros.core.spatial import pose_matrix, se3_exp, theta_u_to_rotation
+from humanoid_vs_ros.core.task_functions import (ibvs_error, ibvs_interaction_at_goal,
+                                                 metric_translation, pbvs_error,
+                                                 pbvs_interaction_matrix)
 import numpy as np
 
 N_STAR = np.array([0.0, 0.0, 1.0])  # target plane normal in the target camera frame F*

@@ -1,8 +1,8 @@
 """
 ``hvs-bench loop``: real-time factor and image -> command latency of a whole experiment.
 
-Runs an experiment with :mod:`humanoid_vs_ros.experiment` (each node in its own process, or
-``--in-process``) and reports
+Runs an experiment with :mod:`humanoid_vs_ros.tools.experiment.orchestrator` (each node in its own
+process, or ``--in-process``) and reports
 
 * the real-time factor: simulation time over wall time from the first tick;
 * the tick -> command latency measured by the orchestrator's monitor: wall time from a ``/clock``
@@ -24,7 +24,7 @@ import tempfile
 import threading
 import time
 
-from humanoid_vs_ros import experiment as hx
+from humanoid_vs_ros.tools.experiment import orchestrator as hx
 import numpy as np
 
 

@@ -9,10 +9,10 @@ loop is e_dot = -gain L L_hat^-1 e (25) in both configurations.
 
 from enum import Enum
 
-from humanoid_vs_ros import tbg
+from humanoid_vs_ros.core import tbg
+from humanoid_vs_ros.core.spatial import as_matrix, skew
 from humanoid_vs_ros.errors import (DegenerateGeometryError, InvalidInputError,
                                     InvalidParameterError)
-from humanoid_vs_ros.spatial import as_matrix, skew
 import numpy as np
 
 

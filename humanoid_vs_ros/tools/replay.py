@@ -39,8 +39,8 @@ from pathlib import Path
 import sys
 import time
 
+from humanoid_vs_ros.analysis.bag import load_bag
 from humanoid_vs_ros.errors import InvalidParameterError
-from humanoid_vs_ros.record import load_bag
 from humanoid_vs_ros.ros import params as hvs_params
 import numpy as np
 import yaml
@@ -208,9 +208,9 @@ def render_target_image(config: dict):
     Mirrors :class:`humanoid_vs_ros.nodes.sim_bridge.SimBridgeNode`: warm-up, robot standing at
     ``goal_pose``, the head (``target_view: head``) or fixed camera. Returns a sensor_msgs/Image.
     """
-    import humanoid_vs_ros.sim  # noqa: F401 - sets MUJOCO_GL before mujoco is imported
     from humanoid_vs_ros.nodes.sim_bridge import FRAMES, stand_sample
     from humanoid_vs_ros.ros import conversions as cv
+    import humanoid_vs_ros.sim  # noqa: F401 - sets MUJOCO_GL before mujoco is imported
     from humanoid_vs_ros.sim import model as robot_model
     from humanoid_vs_ros.sim.scene import FIXED_CAMERA
     from humanoid_vs_ros.sim.simulator import NaoSim
@@ -296,7 +296,7 @@ def replay(bag, out, overrides: dict | None = None, ack_timeout: float = 2.0,
     import importlib
 
     from humanoid_vs_ros.nodes.tracker import TARGET_QOS
-    from humanoid_vs_ros.ros.bag import message_class, RecorderNode
+    from humanoid_vs_ros.ros.bag_writer import message_class, RecorderNode
     from humanoid_vs_ros.ros.graph_env import reserve_domain_id
     from humanoid_vs_ros.ros.lockstep import LockstepClock, wait_until
     import rclpy
