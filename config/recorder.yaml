@@ -1,8 +1,9 @@
-# Rosbag2 recorder (humanoid_vs_ros.ros.bag, console script hvs-recorder).
+# humanoid_vs_ros.nodes.recorder: Recorder node (``hvs-recorder``): the run's topics into a crash-safe rosbag2.
+# Generated from the node's parameter specs by `python -m humanoid_vs_ros.tools.node_params`: edit the specs, not this file.
 recorder:
   ros__parameters:
-    use_sim_time: true          # stamp messages with simulation time from /clock [-]
-    # Topics to record, "/name:package/msg/Type" [-]. The issue-6 list; absent topics are fine.
+    use_sim_time: true  # follow /clock [-]
+    # topics to record, each "/name:package/msg/Type" [-]
     topics:
       - /clock:rosgraph_msgs/msg/Clock
       - /camera/front/image_raw:sensor_msgs/msg/Image
@@ -32,6 +33,6 @@ recorder:
       - /experiment/config:std_msgs/msg/String
       - /wpg/support_foot:geometry_msgs/msg/PointStamped
       - /ground_truth/obstacles:geometry_msgs/msg/PoseArray
-    out: ''                     # bag directory to create; '' = ./bag_<date>_<time> [path]
-    flush_period: 0.5           # wall-clock period of commits to disk [s], range [0.01, 60]
-    status_period: 1.0          # wall-clock period of /recorder/status (received, flushed) [s], range [0.01, 60]
+    out: ''             # bag directory to create (must not exist; empty: ./bag_<time>) [path]
+    flush_period: 0.5   # wall-clock period of commits to disk [s], [0.01, 60]
+    status_period: 1.0  # wall-clock period of /recorder/status (received, flushed) [s], [0.01, 60]

@@ -1,29 +1,26 @@
-# Homography-servo controller (humanoid_vs_ros.nodes.servo_controller, hvs-servo-controller).
-# In:  /vs/homography (std_msgs/Float64MultiArray, 3x3 pixel homography G, target -> current,
-#      layout label G_cur_from_ref_px; empty data = target lost), camera_info_topic (K).
-# Out: /vs/task_error (6-vector e), /vs/interaction_matrix (L_hat 6x6), /vs/task (13x6: e; L_hat;
-#      M with J_v = L_hat M), /vs/status (diagnostic_msgs/DiagnosticStatus).
+# humanoid_vs_ros.nodes.servo_controller: Homography-servo controller node: tracker homography in, task error e and L_hat out.
+# Generated from the node's parameter specs by `python -m humanoid_vs_ros.tools.node_params`: edit the specs, not this file.
 servo_controller:
   ros__parameters:
-    use_sim_time: true                # follow /clock [-]
-    configuration: eye_in_hand        # eye_in_hand | eye_to_hand (Fig. 1) [-]
-    scheme: pbvs                      # pbvs (8)/(16) | ibvs (11)/(20) [-]
-    homography_topic: /vs/homography  # input homography topic [-]
-    camera_info_topic: /camera/front/camera_info  # intrinsics of the camera that sees the target [-]
-    d_target: 1.0                     # plane distance from the camera at the target view [m], (0, 100]
-    normal_prior: [0.0, 0.0, 1.0]     # expected plane normal in the current view (decomposition rule) [-]
-    target_normal: [0.0, 0.0, 1.0]    # plane normal in the target view (IBVS at_goal L_hat) [-]
-    m_star: [0.0, 0.0]                # normalized target-image point (x, y) of eq. (11) [-], [-5, 5]
-    ibvs_interaction: identity        # IBVS L_hat: identity (eq. (12)) | at_goal (exact at H = I) [-]
-    walking_projection: false         # law gets e projected on the walking twist (v_x, v_y, w_z) of (4), weighted LS; false = the paper's e [-]
-    walking_projection_weights: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]  # row weights of e = (e_v, e_w) for walking_projection (>= 0, at least 3 > 0) [-]
-    camera_position_base: [0.0587, 0.0, 0.502]  # head camera optical centre in the base frame, standing (MuJoCo NAO; test_configs_consistency) [m]
-    camera_pitch: 0.0209              # head camera pitch, positive looking down [rad], [-1.6, 1.6]
-    pattern_position_base: [0.0, 0.0, 0.55]   # eye-to-hand pattern origin in the base frame [m]
-    pattern_rpy_base: [0.0, 0.0, 0.0]         # eye-to-hand pattern orientation in base, roll-pitch-yaw [rad]
-    desired_pattern_position_camera: [0.0, 0.0, 2.0]  # t*: desired pattern origin in the fixed camera [m]
-    desired_pattern_rpy_camera: [3.14159265, 0.0, 0.0]  # R*: desired pattern orientation in the fixed camera, rpy [rad]
-    tick_source: clock                # clock (sim, /clock ticks) | timer (wall clock, real robot) [-]
-    control_period: 0.0               # minimum time between two task computations; 0 = every tick [s], [0, 1]
-    upstream: []                      # nodes whose lockstep ack for the same tick is awaited first, e.g. [tracker] [-]
-    ready_timeout: 0.5                # longest wait for upstream acks per tick (wall) [s], (0, 10]
+    use_sim_time: true                                          # follow /clock [-]
+    configuration: eye_in_hand                                  # camera configuration (Fig. 1) [-], one of ['eye_in_hand', 'eye_to_hand']
+    scheme: pbvs                                                # visual task: PBVS (8)/(16) or IBVS (11)/(20) [-], one of ['pbvs', 'ibvs']
+    d_target: 1.0                                               # plane distance from the camera at the target view [m], (0, 100]
+    normal_prior: [0.0, 0.0, 1.0]                               # expected plane normal in the current view (decomposition rule) [-], 3 values each in [-1, 1]
+    target_normal: [0.0, 0.0, 1.0]                              # plane normal in the target view (IBVS at_goal L_hat) [-], 3 values each in [-1, 1]
+    m_star: [0.0, 0.0]                                          # normalized target point (x, y) of eq. (11) [-], 2 values each in [-5, 5]
+    ibvs_interaction: identity                                  # IBVS L_hat: identity (eq. (12)) | at_goal (exact at H = I) [-], one of ['identity', 'at_goal']
+    walking_projection: false                                   # send the law the row-weighted projection of e on the walking twist (v_x, v_y, w_z) of (4) instead of e (false: the paper) [-]
+    walking_projection_weights: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]  # row weights of e = (e_v, e_w) for walking_projection (at least 3 > 0) [-], 6 values each in [0, 1e+06]
+    camera_position_base: [0.0587, 0.0, 0.502]                  # head camera optical centre in the base frame, standing [m], 3 values each in [-2, 2]
+    camera_pitch: 0.0209                                        # head camera pitch, positive looking down [rad], [-1.6, 1.6]
+    pattern_position_base: [0.0, 0.0, 0.55]                     # eye-to-hand pattern origin in the base frame [m], 3 values each in [-2, 2]
+    pattern_rpy_base: [0.0, 0.0, 0.0]                           # eye-to-hand pattern roll-pitch-yaw in the base frame [rad], 3 values each in [-7, 7]
+    desired_pattern_position_camera: [0.0, 0.0, 2.0]            # t*: desired pattern origin in the fixed camera [m], 3 values each in [-50, 50]
+    desired_pattern_rpy_camera: [3.14159265, 0.0, 0.0]          # R*: desired pattern roll-pitch-yaw in the fixed camera [rad], 3 values each in [-7, 7]
+    homography_topic: /vs/homography                            # input homography topic [-]
+    camera_info_topic: /camera/front/camera_info                # CameraInfo of the camera that sees the target [-]
+    tick_source: clock                                          # what drives the node: clock (sim, /clock ticks) | timer (wall clock, real robot) [-], one of ['clock', 'timer']
+    control_period: 0.0                                         # minimum time between two runs of the node (0: every tick; timer mode needs > 0) [s], [0, 1]
+    upstream: []                                                # nodes whose lockstep ack for the same tick is awaited first [-]
+    ready_timeout: 0.5                                          # longest wall wait per tick for the upstream acks and inputs [s], (0, 10]

@@ -1,15 +1,19 @@
-"""Shared fixtures: a reserved ROS_DOMAIN_ID per test module, and a one-context node graph."""
+"""
+Shared fixtures: a reserved ROS_DOMAIN_ID per test module, and a one-context node graph.
 
-from humanoid_vs_ros.ros.graph_env import isolate_this_process
-from humanoid_vs_ros.ros.runner import make_executor
+rclpy is imported inside the fixtures only, so the ROS-free suites (``test/core``,
+``test/vision``, ``test/walking``, ``test/sim``, ``test/analysis``) run where ROS is absent.
+"""
+
 import pytest
-import rclpy
-import rclpy.utilities
 
 
 @pytest.fixture(scope='module')
 def domain():
     """Reserve a free ROS_DOMAIN_ID (LOCALHOST discovery) for one test module; yield its id."""
+    from humanoid_vs_ros.ros import fastdds
+    from humanoid_vs_ros.ros.graph_env import isolate_this_process
+    fastdds.use_profile()  # as every node process, before the tests' rclpy.init
     res = isolate_this_process()
     yield res.domain_id
     res.release()
@@ -18,6 +22,10 @@ def domain():
 @pytest.fixture
 def graph(domain):
     """Yield ``(make, executor)``: ``make(name)`` adds a node to one fresh context's executor."""
+    import rclpy
+    import rclpy.utilities
+
+    from humanoid_vs_ros.ros.executors import make_executor
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain)
     ex = make_executor(ctx)

@@ -1,8 +1,8 @@
 # Beyond the paper: eye-to-hand IBVS (20) with the TBG (tf = 39 s) and the smooth law (39)
 # in the §5.2.1 setting (see s521_pbvs_eye_to_hand_smooth.yaml for the frames and the filters).
-# Beyond the paper's printed law (test/test_e2h_loop_gain.py checks each by finite differences):
+# Beyond the paper's printed law (test/core/test_e2h_loop_gain.py checks each by finite differences):
 # * normal_prior / target_normal [0, 0, 1]: the pattern plane's normal in the convention of
-#   humanoid_vs_ros.homography (n^T X = d > 0, from the camera looking down to the plane). With
+#   humanoid_vs_ros.core.homography (n^T X = d > 0, from the camera looking down to the plane). With
 #   [0, 0, -1] the decomposition took the other solution (robot pose in C, hence the twist
 #   transform M of (18)-(19), off by the whole distance at the start), and L(H = I) built with it
 #   would flip the translation rows (loop eigenvalue -1).
@@ -40,26 +40,20 @@ experiment:
     - /vs/correspondences:std_msgs/msg/Float64MultiArray   # Figs. 8 / 13 (image points)
     - /camera/depth/camera_info:sensor_msgs/msg/CameraInfo
     - /obstacle/status:diagnostic_msgs/msg/DiagnosticStatus
-  scene:                     # run configuration recorded on /experiment/config (figures, metrics)
-    scene: eye_to_hand
-    start_pose: [0.0, 0.0, 0.0]
-    goal_pose: [1.6, 0.0, 0.0]
-    obstacles:               # ground truth for metrics/figures (position [m], radius [m])
-      - {name: block, position: [0.8, 0.1], radius: 0.07}
+geometry:                  # stated once; hvs-experiment gives each to the nodes that take it
+  scene: eye_to_hand
+  start_pose: [0.0, 0.0, 0.0]          # x, y, yaw in the world [m, m, rad]
+  goal_pose: [1.6, 0.0, 0.0]          # x, y, yaw in the world [m, m, rad]
+  obstacles:               # ground truth for metrics/figures (position [m], radius [m])
+    - {name: block, position: [0.8, 0.1], radius: 0.07}
 nodes:
   sim_bridge:
     params:
-      scene: eye_to_hand
-      start_pose: [0.0, 0.0, 0.0]      # [m, m, rad]
-      goal_pose: [1.6, 0.0, 0.0]         # [m, m, rad]
       target_view: fixed                 # reference image: fixed camera with the robot at the goal
       camera_rate: 2.0                   # head camera unused here: recorded at 2 Hz only [Hz]
       depth_rate: 0.0                    # no depth sensor in eye-to-hand [Hz]
       fixed_camera_rate: 12.0            # fixed top camera [Hz]
   walking_generator:
-    params:
-      scene: eye_to_hand
-      start_pose: [0.0, 0.0, 0.0]      # must equal the bridge's
   tracker:
     params:
       configuration: eye_to_hand         # dots of the pattern on the robot, fixed camera

@@ -19,25 +19,19 @@ experiment:
     - /vs/correspondences:std_msgs/msg/Float64MultiArray   # Figs. 8 / 13 (image points)
     - /camera/depth/camera_info:sensor_msgs/msg/CameraInfo
     - /obstacle/status:diagnostic_msgs/msg/DiagnosticStatus
-  scene:                     # run configuration recorded on /experiment/config (figures, metrics)
-    scene: poster
-    start_pose: [0.0, -0.3, 0.17]
-    goal_pose: [1.0, 0.0, 0.0]
-    obstacles: []
-    depth_hfov: 1.0123       # depth camera horizontal FOV (58 deg) for the figures' cones [rad]
+geometry:                  # stated once; hvs-experiment gives each to the nodes that take it
+  scene: poster
+  start_pose: [0.0, -0.3, 0.17]          # x, y, yaw in the world [m, m, rad]
+  goal_pose: [1.0, 0.0, 0.0]          # x, y, yaw in the world [m, m, rad]
+  obstacles: []
+  depth_hfov: 1.0123       # depth camera horizontal FOV (58 deg) for the figures' cones [rad]
 nodes:
   sim_bridge:
     params:
-      scene: poster
-      start_pose: [0.0, -0.3, 0.17]      # [m, m, rad]
-      goal_pose: [1.0, 0.0, 0.0]         # [m, m, rad]
       target_view: head                  # reference image: head camera with the robot at the goal
       camera_rate: 12.0                  # the paper's frame rate [Hz]
       depth_rate: 2.0                   # depth camera rate [Hz]
   walking_generator:
-    params:
-      scene: poster
-      start_pose: [0.0, -0.3, 0.17]      # must equal the bridge's
   tracker:
     params:
       configuration: eye_in_hand
@@ -46,7 +40,7 @@ nodes:
       configuration: eye_in_hand
       scheme: pbvs
       ibvs_interaction: identity         # eq. (12) (IBVS only)
-      d_target: 1.512                    # camera-poster distance at the goal [m] (scene geometry: test_configs_consistency)
+      d_target: 1.512                    # camera-poster distance at the goal [m] (the scene at the goal: test/sim/test_configs_consistency.py)
       upstream: [tracker]                # same-tick pipeline: the homography of the image of t_k at t_k
       ready_timeout: 1.0                 # wait for the tracker's ack (determinism) [s]
   arbiter:

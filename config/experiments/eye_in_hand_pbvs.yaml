@@ -1,9 +1,8 @@
-# Closed loop of Fig. 2, eye-in-hand PBVS with the TBG law. Needs the sim bridge, walking
-# generator and tracker nodes (being written from the simulation, walking and vision modules);
-# until they exist, hvs-experiment reports "module ... is not available in this build".
+# Closed loop of Fig. 2, eye-in-hand PBVS with the TBG law (22)-(24) toward the poster, with the
+# nodes' default parameters (scene eye_in_hand, config/<node>.yaml): the smallest complete graph.
 # See open_loop_walk.yaml for the format.
 experiment:
-  description: eye-in-hand PBVS + TBG (22)-(24) toward the poster (needs sim, wpg, tracker)
+  description: eye-in-hand PBVS + TBG (22)-(24) toward the poster, default parameters
   mode: lockstep
   tick_period: 0.01
   duration: 45.0

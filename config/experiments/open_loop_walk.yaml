@@ -5,23 +5,31 @@
 #   hvs-experiment --list                                        # list config/experiments/*.yaml
 #
 # "experiment": run settings (all optional, defaults shown in comments).
+# "geometry" (optional): the scene and the poses, stated once; hvs-experiment gives each to every
+#   node that takes it (sim_bridge: scene, start_pose, goal_pose; walking_generator: scene,
+#   start_pose), and a node that states one again is an error:
+#     scene:      scene name in config/scenes (or a YAML path) [-]
+#     start_pose: [x, y, yaw] initial base pose in the world [m, m, rad]
+#     goal_pose:  [x, y, yaw] desired base pose in the world (reference view, ground truth) [m, m, rad]
+#     obstacles:  [{name, position: [x, y], radius}] ground-truth footprints for metrics/figures
+#     depth_hfov: depth camera horizontal field of view for the figures [rad]
 # "nodes": one entry per node; the key is the ROS node name (and the name in logs/params files).
-#   entry:    name in humanoid_vs_ros.experiment.REGISTRY (default: the key). Known entries:
-#             clock, sim_bridge, walking_generator, tracker, obstacle_detector,
-#             servo_controller, arbiter, twist_source. Anything else: give "module:" (a Python
+#   entry:    name in humanoid_vs_ros.tools.experiment.spec.REGISTRY (default: the key). Known:
+#             clock, sim_bridge, walking_generator, tracker, obstacle_detector, servo_controller,
+#             arbiter, twist_source, fault_injector. Anything else: give "module:" (a Python
 #             module with NODE, SPECS and main) and "role:" (clock_master | participant | passive).
-#   params:   overrides of config/<entry>.yaml (validated before anything starts; an invalid
-#             value stops here with a message naming the node, parameter and valid range).
+#   params:   overrides of the node's defaults (config/<entry>.yaml; validated before anything
+#             starts: an invalid value stops here naming the node, parameter and valid range).
 #   required: if true (default) the run stops when this node dies; the robot is stopped anyway.
 #   restart:  how many times hvs-experiment restarts the node if it dies (default 0).
 #   restart_delay: wall time between the death and the restart [s] (default 0; like launch's
 #             respawn_delay: the rest of the graph sees the node absent for at least this long).
 #   remap:    topic remappings {from: to}, passed as --ros-args -r from:=to (e.g. the fault
 #             injector between the bridge and perception, see hvs-faults).
-# Exactly one clock master (clock, or sim_bridge once it exists). hvs-experiment adds the
-# recorder itself (config/recorder.yaml topics + "record"), fills the clock master's
-# "participants" with every participant node, and writes DIR/bag, DIR/metrics.json,
-# DIR/params/<node>.yaml, DIR/logs/<node>.log and DIR/graph.json (domain id, pids).
+# Exactly one clock master (clock or sim_bridge). hvs-experiment adds the recorder itself (its
+# default topics + "record"), fills the clock master's "participants" with every participant
+# node, and writes DIR/bag, DIR/metrics.json, DIR/params/<node>.yaml, DIR/logs/<node>.log and
+# DIR/graph.json (domain id, pids).
 # ---------------------------------------------------------------------------------------------
 experiment:
   description: open-loop walk command through the arbiter (no simulator; graph smoke test)

@@ -1,29 +1,11 @@
-# Paper §5.1: visual control with the TBG, eye-in-hand IBVS, no obstacle. The head camera
-# (12 Hz, 640 x 480) servoes on the poster; the reference image is the head camera's view with
-# the robot standing at the goal (rendered by the sim bridge, /vs/target_image). TBG t0 = 0
-# (the task is valid from the first image at t = 0), tf = 39 s, delta = 0.001; camera velocities
-# from (24) with the IBVS task (11), L_hat = L(H = I). See open_loop_walk.yaml for the format.
-#
-# Start pose A (decision: the paper does not print its three initial poses): 1.04 m behind the
-# goal along x, 0.3 m to its right and turned 0.17 rad (10 deg) to the left -- the pose A of
-# hvs-demo (camera 1.2 m back, 0.3 m aside, 0.17 rad) shortened so that the poster stays well
-# inside the view. Goal: base at x = 1.0 m facing the poster (x = 2.6 m): the head camera is then
-# 1.55 m from the poster plane, the paper's reference distance (§5.2.2).
-#
-# Tuning decisions (measured with the full run, lockstep, deterministic):
-# * L_hat = I (eq. (12), the paper's choice) ended 0.11 m off: L L_hat^-1 then has a slow
-#   eigenvalue (~0.27 near the goal; the sideways offset and the yaw error nearly cancel in
-#   e_v,x), which the TBG gain (22) does not compensate, so ||e(tf)||/||e0|| ~ 0.2. Now L_hat is
-#   the exact L at the goal (servo_controller ibvs_interaction: at_goal) and the law gets the
-#   1.4 s (one gait cycle) moving average of e (arbiter task_filter_window): near tf the TBG gain
-#   had turned the head camera's +-6-8 cm gait sway into +-0.09 m/s lateral commands. Same
-#   settings and pose as s51_ibvs_eye_in_hand_start_a.yaml (measured there: 0.8 cm, see its
-#   header); (12) and task_filter_window 0 remain available.
+# Paper §5.1: visual control with the TBG, eye-in-hand IBVS, no obstacle, from start A (the same
+# start, laws and settings as s51_ibvs_eye_in_hand_start_a.yaml, whose header gives the
+# decisions), with the walking generator waiting for the arbiter's command of the same tick
+# (walking_generator upstream: [arbiter]). The head camera (12 Hz, 640 x 480) servoes on the
+# poster; the reference image is its view with the robot standing at the goal (/vs/target_image).
 # * /cmd_vel saturation: arbiter max_linear 0.1 m/s, max_angular 0.5 rad/s (NAO walking); the
-#   WPG saturates again to its step limits (capability_factor 0.9 of config/wpg.yaml).
-# * walking_generator dead band (config/walking_generator.yaml: 2 mm/s, 5 mrad/s): after t_f
-#   lambda = lambda_0 leaves a ~1 mm/s command that would keep the robot stepping in place.
-# * tracker: config/vision.yaml unchanged (tracks the whole walk from pose A, 250 inliers).
+#   WPG saturates again to its step limits (capability_factor of config/wpg.yaml).
+# See open_loop_walk.yaml for the format.
 experiment:
   description: §5.1 IBVS eye-in-hand + TBG (t0 = 0, tf = 39 s, delta = 0.001) from pose A to the goal view
   mode: lockstep
@@ -40,25 +22,20 @@ experiment:
     - /wpg/status:diagnostic_msgs/msg/DiagnosticStatus
     - /vs/tracker_status:diagnostic_msgs/msg/DiagnosticStatus
     - /camera/depth/camera_info:sensor_msgs/msg/CameraInfo
-  scene:                     # run configuration recorded on /experiment/config (figures, metrics)
-    scene: poster
-    start_pose: [0.0, -0.3, 0.17]
-    goal_pose: [1.0, 0.0, 0.0]
-    obstacles: []
-    depth_hfov: 1.0123       # depth camera horizontal FOV (58 deg) for the figures' cones [rad]
+geometry:                  # stated once; hvs-experiment gives each to the nodes that take it
+  scene: poster
+  start_pose: [0.0, -0.3, 0.17]          # x, y, yaw in the world [m, m, rad]
+  goal_pose: [1.0, 0.0, 0.0]          # x, y, yaw in the world [m, m, rad]
+  obstacles: []
+  depth_hfov: 1.0123       # depth camera horizontal FOV (58 deg) for the figures' cones [rad]
 nodes:
   sim_bridge:
     params:
-      scene: poster
-      start_pose: [0.0, -0.3, 0.17]      # pose A [m, m, rad]
-      goal_pose: [1.0, 0.0, 0.0]         # [m, m, rad]
       target_view: head
       camera_rate: 12.0                  # the paper's frame rate [Hz]
       depth_rate: 2.0                    # no obstacle here: depth only recorded, at 2 Hz to save ~9 ms renders [Hz]
   walking_generator:
     params:
-      scene: poster
-      start_pose: [0.0, -0.3, 0.17]      # must equal the bridge's
       upstream: [arbiter]                # same-tick /cmd_vel (deterministic lockstep)
       ready_timeout: 5.0                 # the tracker's first frame (target set-up) can take > 1 s on a loaded machine [s]
   tracker:
@@ -69,7 +46,7 @@ nodes:
       configuration: eye_in_hand
       scheme: ibvs
       ibvs_interaction: at_goal          # exact L at H = I (eq. (12) = identity: slow mode)
-      d_target: 1.512                    # camera-poster distance at the goal [m] (scene geometry: test_configs_consistency)
+      d_target: 1.512                    # camera-poster distance at the goal [m] (the scene at the goal: test/sim/test_configs_consistency.py)
       upstream: [tracker]                # same-tick pipeline: the homography of the image of t_k at t_k
       ready_timeout: 5.0                 # wait for the tracker's ack: determinism. The tracker's first frame (target
                                          # set-up + first match) takes 0.4 s on the idle machine but 1.5 s under heavy

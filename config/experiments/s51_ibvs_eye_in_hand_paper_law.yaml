@@ -1,7 +1,7 @@
 # Paper §5.1, start A, with the paper's IBVS law exactly as printed: L_hat = I (eq. (12)) and the
 # task error as measured (no gait-cycle average). The ablation of s51_ibvs_eye_in_hand_start_a:
 # with L_hat = I the loop (24) through (3) and (4) has a slow sideways/yaw mode (eigenvalue 0.28,
-# test/test_ibvs_loop_gain.py) that the TBG does not bring to zero at tf, and the head camera's gait
+# test/core/test_ibvs_loop_gain.py) that the TBG does not bring to zero at tf, and the head camera's gait
 # sway reaches /cmd_vel near tf. Everything else equals start A.
 # See open_loop_walk.yaml for the format.
 experiment:
@@ -22,25 +22,19 @@ experiment:
     - /vs/correspondences:std_msgs/msg/Float64MultiArray   # Figs. 8 / 13 (image points)
     - /camera/depth/camera_info:sensor_msgs/msg/CameraInfo
     - /obstacle/status:diagnostic_msgs/msg/DiagnosticStatus
-  scene:                     # run configuration recorded on /experiment/config (figures, metrics)
-    scene: poster
-    start_pose: [0.0, -0.3, 0.17]
-    goal_pose: [1.0, 0.0, 0.0]
-    obstacles: []
-    depth_hfov: 1.0123       # depth camera horizontal FOV (58 deg) for the figures' cones [rad]
+geometry:                  # stated once; hvs-experiment gives each to the nodes that take it
+  scene: poster
+  start_pose: [0.0, -0.3, 0.17]          # x, y, yaw in the world [m, m, rad]
+  goal_pose: [1.0, 0.0, 0.0]          # x, y, yaw in the world [m, m, rad]
+  obstacles: []
+  depth_hfov: 1.0123       # depth camera horizontal FOV (58 deg) for the figures' cones [rad]
 nodes:
   sim_bridge:
     params:
-      scene: poster
-      start_pose: [0.0, -0.3, 0.17]      # [m, m, rad]
-      goal_pose: [1.0, 0.0, 0.0]         # [m, m, rad]
       target_view: head                  # reference image: head camera with the robot at the goal
       camera_rate: 12.0                  # the paper's frame rate [Hz]
       depth_rate: 2.0                   # depth camera rate [Hz]
   walking_generator:
-    params:
-      scene: poster
-      start_pose: [0.0, -0.3, 0.17]      # must equal the bridge's
   tracker:
     params:
       configuration: eye_in_hand
@@ -49,7 +43,7 @@ nodes:
       configuration: eye_in_hand
       scheme: ibvs
       ibvs_interaction: identity         # eq. (12) as printed
-      d_target: 1.512                    # camera-poster distance at the goal [m] (scene geometry: test_configs_consistency)
+      d_target: 1.512                    # camera-poster distance at the goal [m] (the scene at the goal: test/sim/test_configs_consistency.py)
       upstream: [tracker]                # same-tick pipeline: the homography of the image of t_k at t_k
       ready_timeout: 1.0                 # wait for the tracker's ack (determinism) [s]
   arbiter:

@@ -1,30 +1,6 @@
-# SHORT variant of s51_ibvs_eye_in_hand.yaml for the tests and hvs-bench loop (4 s, tf = 8 s).
-# Paper §5.1: visual control with the TBG, eye-in-hand IBVS, no obstacle. The head camera
-# (12 Hz, 640 x 480) servoes on the poster; the reference image is the head camera's view with
-# the robot standing at the goal (rendered by the sim bridge, /vs/target_image). TBG t0 = 0
-# (the task is valid from the first image at t = 0), tf = 39 s, delta = 0.001; camera velocities
-# from (12) (IBVS, L_hat = I). See open_loop_walk.yaml for the format.
-#
-# Start pose A (decision: the paper does not print its three initial poses): 1.04 m behind the
-# goal along x, 0.3 m to its right and turned 0.17 rad (10 deg) to the left -- the pose A of
-# hvs-demo (camera 1.2 m back, 0.3 m aside, 0.17 rad) shortened so that the poster stays well
-# inside the view. Goal: base at x = 1.0 m facing the poster (x = 2.6 m): the head camera is then
-# 1.55 m from the poster plane, the paper's reference distance (§5.2.2).
-#
-# Tuning decisions (measured with the full run, lockstep, deterministic):
-# * L_hat = I (eq. (12), the paper's choice): final position error 0.11 m, yaw 0.011 rad, no
-#   fall, ||e|| 0.44 -> 0.079 (18 %) with the current WPG (0.067 m with the previous one).
-#   The exact L at the goal (servo_controller.
-#   ibvs_interaction: at_goal) was not better (0.09 m in an earlier run), so (12) is kept, as in
-#   the paper. The residual is lateral: the image error of a
-#   sideways offset is largely cancelled by the yaw error early on (e_v,x ~ t_x/d + sin(theta)),
-#   so the sideways correction happens late, near t_f, where the walking robot's lateral speed
-#   (~0.04 m/s) and its +-6 cm gait sway (seen by the head camera) limit it.
-# * /cmd_vel saturation: arbiter max_linear 0.1 m/s, max_angular 0.5 rad/s (NAO walking); the
-#   WPG saturates again to its step limits (capability_factor 0.9 of config/wpg.yaml).
-# * walking_generator dead band (config/walking_generator.yaml: 2 mm/s, 5 mrad/s): after t_f
-#   lambda = lambda_0 leaves a ~1 mm/s command that would keep the robot stepping in place.
-# * tracker: config/vision.yaml unchanged (tracks the whole walk from pose A, 250 inliers).
+# SHORT variant of s51_ibvs_eye_in_hand.yaml for the tests and hvs-bench loop: 4 s of sim time,
+# tf = 8 s, the paper's IBVS law (12) (L_hat = I), start A.
+# See open_loop_walk.yaml for the format.
 experiment:
   description: §5.1 IBVS eye-in-hand + TBG (t0 = 0, tf = 8 s) SHORT, 4 s of the walk from pose A (tests)
   mode: lockstep
@@ -41,25 +17,20 @@ experiment:
     - /wpg/status:diagnostic_msgs/msg/DiagnosticStatus
     - /vs/tracker_status:diagnostic_msgs/msg/DiagnosticStatus
     - /camera/depth/camera_info:sensor_msgs/msg/CameraInfo
-  scene:                     # run configuration recorded on /experiment/config (figures, metrics)
-    scene: poster
-    start_pose: [0.0, -0.3, 0.17]
-    goal_pose: [1.0, 0.0, 0.0]
-    obstacles: []
-    depth_hfov: 1.0123       # depth camera horizontal FOV (58 deg) for the figures' cones [rad]
+geometry:                  # stated once; hvs-experiment gives each to the nodes that take it
+  scene: poster
+  start_pose: [0.0, -0.3, 0.17]          # x, y, yaw in the world [m, m, rad]
+  goal_pose: [1.0, 0.0, 0.0]          # x, y, yaw in the world [m, m, rad]
+  obstacles: []
+  depth_hfov: 1.0123       # depth camera horizontal FOV (58 deg) for the figures' cones [rad]
 nodes:
   sim_bridge:
     params:
-      scene: poster
-      start_pose: [0.0, -0.3, 0.17]      # pose A [m, m, rad]
-      goal_pose: [1.0, 0.0, 0.0]         # [m, m, rad]
       target_view: head
       camera_rate: 12.0                  # the paper's frame rate [Hz]
       depth_rate: 2.0                    # no obstacle here: depth only recorded, at 2 Hz to save ~9 ms renders [Hz]
   walking_generator:
     params:
-      scene: poster
-      start_pose: [0.0, -0.3, 0.17]      # must equal the bridge's
       upstream: [arbiter]                # same-tick /cmd_vel (deterministic lockstep)
       ready_timeout: 5.0                 # the tracker's first frame (target set-up) can take > 1 s on a loaded machine [s]
   tracker:
@@ -70,7 +41,7 @@ nodes:
       configuration: eye_in_hand
       scheme: ibvs
       ibvs_interaction: identity         # eq. (12)
-      d_target: 1.512                    # camera-poster distance at the goal [m] (scene geometry: test_configs_consistency)
+      d_target: 1.512                    # camera-poster distance at the goal [m] (the scene at the goal: test/sim/test_configs_consistency.py)
       upstream: [tracker]                # same-tick pipeline: the homography of the image of t_k at t_k
       ready_timeout: 5.0                 # wait for the tracker's ack: determinism. The tracker's first frame (target
                                          # set-up + first match) takes 0.4 s on the idle machine but 1.5 s under heavy

@@ -1,23 +1,15 @@
 # Paper §5.1, start a: visual control with the TBG, eye-in-hand IBVS, no obstacle (Figs. 6, 7).
-# Same structure as s51_ibvs_eye_in_hand.yaml (start A, by the loop helper); this file is one of
-# the three starts of Fig. 7 run by hvs-reproduce (start a = that file's pose A). TBG t0 = 0,
-# tf = 39 s, delta = 0.001; camera velocities from (24) with the IBVS task (11) and L_hat the
-# exact interaction matrix at the goal (servo_controller ibvs_interaction: at_goal), the TBG law
-# fed with the gait-cycle average of e (arbiter task_filter_window: 1.4 s). Scene "poster";
-# goal: base at x = 1.0 m facing the poster (head camera 1.55 m from it).
-# Start A (decision: the paper does not print its initial poses): the loop helper's pose A, 1.0 m behind, 0.3 m right, 10 deg left.
-# Decisions (measured, full lockstep runs; the acc helper):
-# * L_hat = I of eq. (12) leaves L L_hat^-1 with a slow eigenvalue (~0.27 near the goal: the
-#   sideways offset and the yaw error nearly cancel in e_v,x, and the TBG's 1/(1-h) only
-#   compensates an eigenvalue of 1), so ||e(tf)|| / ||e0|| ~ (delta/(1+delta))^0.27 ~ 0.16-0.2
-#   and the robot ended 0.10-0.11 m off. With L_hat = L(H = I) every mode converges at tf.
-# * The head camera sways +-6-8 cm with the 1.4 s gait cycle; near tf the TBG gain (~1.3 1/s)
-#   turned that into +-0.09 m/s lateral commands in phase with the sway. A causal 1.4 s boxcar
-#   of e (humanoid_vs_ros.task_filter) removes it; the law (24) itself is unchanged.
-# * identity (eq. (12)) and task_filter_window: 0 remain available to reproduce the paper's law.
-# * Measured (this file, lockstep): final position error 0.8 cm, yaw 0.003 rad,
-#   ||e(end)||/||e0|| = 1.0 %, 2 % time 40.4 s (the robot stops ~1.5 s after tf;
-#   the raw e carries the sway until then); with (12) and no filter: 0.10-0.11 m.
+# One of the three starts of Fig. 7 (hvs-reproduce). TBG t0 = 0, tf = 39 s, delta = 0.001; camera
+# velocities from (24) with the IBVS task (11). Scene "poster"; goal: base at x = 1.0 m facing
+# the poster. Decisions (README, decisions):
+# * start A: 1.0 m behind the goal, 0.3 m to its right, turned 10 deg left (the paper does not print its initial poses).
+# * L_hat = L(H = I) (servo_controller ibvs_interaction: at_goal): with (12)'s L_hat = I the loop
+#   keeps a slow sideways/yaw mode that the TBG does not bring to zero at tf.
+# * the law gets the gait-cycle average of e (arbiter task_filter_window: 1.4 s = 2 x (0.5 + 0.2) s
+#   of config/wpg.yaml): it removes the head camera's gait sway, which the TBG gain near tf would
+#   turn into lateral commands.
+# * identity (eq. (12)) and task_filter_window: 0 reproduce the paper's law
+#   (s51_ibvs_eye_in_hand_paper_law.yaml).
 # See open_loop_walk.yaml for the format.
 experiment:
   description: '§5.1 IBVS eye-in-hand + TBG (tf = 39 s) from start A'
@@ -37,25 +29,19 @@ experiment:
     - /vs/correspondences:std_msgs/msg/Float64MultiArray   # Figs. 8 / 13 (image points)
     - /camera/depth/camera_info:sensor_msgs/msg/CameraInfo
     - /obstacle/status:diagnostic_msgs/msg/DiagnosticStatus
-  scene:                     # run configuration recorded on /experiment/config (figures, metrics)
-    scene: poster
-    start_pose: [0.0, -0.3, 0.17]
-    goal_pose: [1.0, 0.0, 0.0]
-    obstacles: []
-    depth_hfov: 1.0123       # depth camera horizontal FOV (58 deg) for the figures' cones [rad]
+geometry:                  # stated once; hvs-experiment gives each to the nodes that take it
+  scene: poster
+  start_pose: [0.0, -0.3, 0.17]          # x, y, yaw in the world [m, m, rad]
+  goal_pose: [1.0, 0.0, 0.0]          # x, y, yaw in the world [m, m, rad]
+  obstacles: []
+  depth_hfov: 1.0123       # depth camera horizontal FOV (58 deg) for the figures' cones [rad]
 nodes:
   sim_bridge:
     params:
-      scene: poster
-      start_pose: [0.0, -0.3, 0.17]      # [m, m, rad]
-      goal_pose: [1.0, 0.0, 0.0]         # [m, m, rad]
       target_view: head                  # reference image: head camera with the robot at the goal
       camera_rate: 12.0                  # the paper's frame rate [Hz]
       depth_rate: 2.0                   # depth camera rate [Hz]
   walking_generator:
-    params:
-      scene: poster
-      start_pose: [0.0, -0.3, 0.17]      # must equal the bridge's
   tracker:
     params:
       configuration: eye_in_hand
@@ -64,7 +50,7 @@ nodes:
       configuration: eye_in_hand
       scheme: ibvs
       ibvs_interaction: at_goal          # exact L at H = I (eq. (12) = identity: slow mode, see above)
-      d_target: 1.512                    # camera-poster distance at the goal [m] (scene geometry: test_configs_consistency)
+      d_target: 1.512                    # camera-poster distance at the goal [m] (the scene at the goal: test/sim/test_configs_consistency.py)
       upstream: [tracker]                # same-tick pipeline: the homography of the image of t_k at t_k
       ready_timeout: 1.0                 # wait for the tracker's ack (determinism) [s]
   arbiter:

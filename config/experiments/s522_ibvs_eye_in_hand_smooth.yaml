@@ -25,26 +25,20 @@ experiment:
     - /vs/correspondences:std_msgs/msg/Float64MultiArray   # Figs. 8 / 13 (image points)
     - /camera/depth/camera_info:sensor_msgs/msg/CameraInfo
     - /obstacle/status:diagnostic_msgs/msg/DiagnosticStatus
-  scene:                     # run configuration recorded on /experiment/config (figures, metrics)
-    scene: eye_in_hand_s522
-    start_pose: [0.0, 0.0, 0.0]
-    goal_pose: [1.55, 0.0, 0.17453]
-    obstacles:               # ground truth for metrics/figures (position [m], radius [m])
-      - {name: tube, position: [0.9, 0.12], radius: 0.05}
-    depth_hfov: 1.0123       # depth camera horizontal FOV (58 deg) for the figures' cones [rad]
+geometry:                  # stated once; hvs-experiment gives each to the nodes that take it
+  scene: eye_in_hand_s522
+  start_pose: [0.0, 0.0, 0.0]          # x, y, yaw in the world [m, m, rad]
+  goal_pose: [1.55, 0.0, 0.17453]          # x, y, yaw in the world [m, m, rad]
+  obstacles:               # ground truth for metrics/figures (position [m], radius [m])
+    - {name: tube, position: [0.9, 0.12], radius: 0.05}
+  depth_hfov: 1.0123       # depth camera horizontal FOV (58 deg) for the figures' cones [rad]
 nodes:
   sim_bridge:
     params:
-      scene: eye_in_hand_s522
-      start_pose: [0.0, 0.0, 0.0]      # [m, m, rad]
-      goal_pose: [1.55, 0.0, 0.17453]         # [m, m, rad]
       target_view: head                  # reference image: head camera with the robot at the goal
       camera_rate: 12.0                  # the paper's frame rate [Hz]
       depth_rate: 12.0                   # depth camera rate [Hz]
   walking_generator:
-    params:
-      scene: eye_in_hand_s522
-      start_pose: [0.0, 0.0, 0.0]      # must equal the bridge's
   tracker:
     params:
       configuration: eye_in_hand
@@ -57,7 +51,7 @@ nodes:
       configuration: eye_in_hand
       scheme: ibvs
       ibvs_interaction: at_goal          # exact L at H = I, as §5.1 (eq. (12) leaves a slow mode)
-      d_target: 1.512                    # camera-poster distance at the goal [m] (scene geometry: test_configs_consistency)
+      d_target: 1.512                    # camera-poster distance at the goal [m] (the scene at the goal: test/sim/test_configs_consistency.py)
       upstream: [tracker]                # same-tick pipeline: the homography of the image of t_k at t_k
       ready_timeout: 1.0                 # wait for the tracker's ack (determinism) [s]
   arbiter:

@@ -1,16 +1,20 @@
 """
-Read a run's rosbag2 into numpy time series (no rclpy: rosbags does the CDR decoding).
+The one reader of a run's rosbag2 (no rclpy: rosbags does the CDR decoding).
 
-Every series is indexed by simulation time. Messages with a header use its stamp; the others
+:func:`messages` iterates a bag's messages (every tool that reads bags uses it);
+:func:`load_bag` turns a run's bag into numpy time series, a :class:`RunRecord`. Every series
+is indexed by simulation time. Messages with a header use its stamp; the others
 (``/cmd_vel`` is a bare Twist) are placed on the simulation clock by interpolating their bag
 timestamp against the recorded ``/clock`` messages. A bag without ``/clock`` falls back to bag
 time. The experiment's configuration travels in the bag as YAML on ``/experiment/config``
 (std_msgs/String), so figures and metrics can be made from any bag alone.
 """
 
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 import math
 from pathlib import Path
+from typing import Iterable, Iterator, NamedTuple
 
 import numpy as np
 from rosbags.highlevel import AnyReader
@@ -18,13 +22,71 @@ from rosbags.typesys import get_typestore, Stores
 import yaml
 
 
+@contextmanager
+def open_bag(path):
+    """Yield an open ``rosbags`` reader of the bag directory ``path`` (ROS 2 Jazzy types)."""
+    with AnyReader([Path(path)], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        yield reader
+
+
+def topic_types(path) -> dict[str, str]:
+    """Return ``{topic: message type}`` of the bag at ``path``."""
+    with open_bag(path) as reader:
+        return {c.topic: c.msgtype for c in reader.connections}
+
+
+class BagMessage(NamedTuple):
+    """One recorded message: topic, type, bag time (ns), CDR bytes and, if asked, the message."""
+
+    topic: str
+    msgtype: str
+    t_bag_ns: int
+    raw: bytes
+    msg: object
+
+
+def messages(path, topics: Iterable[str] | None = None, deserialize: bool = True,
+             images: bool | Iterable[str] = True) -> Iterator[BagMessage]:
+    """
+    Yield the messages of the bag at ``path`` in bag order (all topics, or ``topics``).
+
+    ``deserialize`` False leaves ``msg`` None (the raw CDR bytes only). ``images``: True yields
+    every image, False none, or the image topics to yield (an image is ~95 % of a bag's bytes).
+    """
+    wanted = None if topics is None else set(topics)
+    image_topics = None if isinstance(images, bool) else set(images)
+    with open_bag(path) as reader:
+        conns = [c for c in reader.connections if wanted is None or c.topic in wanted]
+        for conn, t_bag, raw in reader.messages(connections=conns):
+            if conn.msgtype.endswith('/Image') and (
+                    images is False or (image_topics is not None
+                                        and conn.topic not in image_topics)):
+                continue
+            msg = reader.deserialize(raw, conn.msgtype) if deserialize else None
+            yield BagMessage(conn.topic, conn.msgtype, int(t_bag), raw, msg)
+
+
+_TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+
+
+def deserialize(m: BagMessage):
+    """Return the message of a :class:`BagMessage` read with ``deserialize=False``."""
+    return m.msg if m.msg is not None else _TYPESTORE.deserialize_cdr(m.raw, m.msgtype)
+
+
 @dataclass
 class Series:
-    """A time series: ``t`` (N,) simulation time (s), ``data`` (N, k) values, ``ragged`` extras."""
+    """
+    A time series of one topic.
+
+    ``t`` (N,) simulation time (s), ``data`` (N, k) values, ``ragged`` per-message extras
+    (matrices, paths, status values), ``t_bag`` (N,) the recorder's time of each message (s).
+    """
 
     t: np.ndarray
     data: np.ndarray
     ragged: list = field(default_factory=list)
+    t_bag: np.ndarray | None = None
 
 
 def _yaw(q) -> float:
@@ -69,6 +131,10 @@ def _flatten(msg, msgtype: str):
                             ).reshape(-1, 3)
     if name == 'Clock':
         return [msg.clock.sec + 1e-9 * msg.clock.nanosec], None
+    if name == 'DiagnosticStatus':
+        level = msg.level if isinstance(msg.level, int) else int.from_bytes(bytes(msg.level),
+                                                                            'little')
+        return [float(level)], {kv.key: kv.value for kv in msg.values}
     return None, None
 
 
@@ -92,27 +158,23 @@ class RunRecord:
 
 def load_bag(path, topics=None) -> RunRecord:
     """Load a rosbag2 directory into a RunRecord (images skipped unless listed in ``topics``)."""
-    path = Path(path)
     raw = {}
     config = {}
     clock_bag, clock_sim = [], []
-    with AnyReader([path], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
-        conns = [c for c in reader.connections if topics is None or c.topic in topics
-                 or c.topic in ('/clock', '/experiment/config')]
-        for conn, t_bag, rawdata in reader.messages(connections=conns):
-            if conn.msgtype.endswith('/Image') and (topics is None or conn.topic not in topics):
-                continue
-            msg = reader.deserialize(rawdata, conn.msgtype)
-            if conn.topic == '/experiment/config':
-                config = yaml.safe_load(msg.data) or {}
-                continue
-            vals, item = _flatten(msg, conn.msgtype)
-            if vals is None and item is None:
-                continue
-            if conn.topic == '/clock':
-                clock_bag.append(t_bag * 1e-9)
-                clock_sim.append(vals[0])
-            raw.setdefault(conn.topic, []).append((t_bag * 1e-9, _stamp(msg), vals, item))
+    wanted = None if topics is None else set(topics) | {'/clock', '/experiment/config'}
+    for m in messages(path, wanted, images=set(topics or ())):
+        msg = m.msg
+        if m.topic == '/experiment/config':
+            config = yaml.safe_load(msg.data) or {}
+            continue
+        vals, item = _flatten(msg, m.msgtype)
+        if vals is None and item is None:
+            continue
+        t_bag = m.t_bag_ns
+        if m.topic == '/clock':
+            clock_bag.append(t_bag * 1e-9)
+            clock_sim.append(vals[0])
+        raw.setdefault(m.topic, []).append((t_bag * 1e-9, _stamp(msg), vals, item))
     clock_bag = np.asarray(clock_bag)
     clock_sim = np.asarray(clock_sim)
 
@@ -130,5 +192,6 @@ def load_bag(path, topics=None) -> RunRecord:
         width = max(len(v) for _, _, v, _ in rows)
         data = np.array([v if len(v) == width else [np.nan] * width for _, _, v, _ in rows],
                         dtype=float).reshape(len(rows), width)
-        series[topic] = Series(t=t, data=data, ragged=[it for _, _, _, it in rows])
+        series[topic] = Series(t=t, data=data, ragged=[it for _, _, _, it in rows],
+                               t_bag=np.array([b for b, _, _, _ in rows]))
     return RunRecord(series=series, config=config)

@@ -1,13 +1,23 @@
 """
-Run metrics (issue: node graph / reproduce the paper), computed from a :class:`RunRecord`.
+The metrics of a run, computed from its bag (:class:`~humanoid_vs_ros.analysis.bag.RunRecord`).
 
-All metrics use ground truth where the issue asks for it (final errors, obstacle distance, fall)
-and the recorded commands otherwise. Units: metres, radians, seconds, m/s.
+:func:`compute_metrics` is the one entry point (``metrics.json``, ``hvs-figures``,
+``hvs-reproduce``): :func:`graph_metrics` (what the graph's own topics say) and, when the bag has
+ground truth, :func:`run_metrics` (final errors, obstacle distance and fall from ground truth).
+Units: metres, radians, seconds, m/s. Decisions:
+
+* convergence: :func:`settling_time`, the first time after which a signal stays within a fraction
+  of its first valid value until the end; a lost sample (empty task error: NaN) is not within.
+* TBG t0: the first ``/vs/arbiter_status`` whose law is not ``stopped`` (graph), or the run
+  configuration's (ground truth); tf = t0 + ``tbg_duration``.
+* perceived obstacle distance: min ||(x, y)|| of ``/obstacle`` (robot frame), as the detector saw
+  it; the ground-truth clearance is ``min_obstacle_distance_m``.
 """
 
 import math
 
 from humanoid_vs_ros.analysis.bag import RunRecord
+from humanoid_vs_ros.core.control_laws import WALKING_COLUMNS
 import numpy as np
 
 FALL_HEIGHT_FRACTION = 0.6  # base below this fraction of its initial height = fallen
@@ -19,22 +29,28 @@ def wrap_angle(a):
     return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
 
 
-def settling_time(t, err_norm, frac: float = 0.02) -> float:
+def settling_time(t, values, frac: float = 0.02) -> float | None:
     """
-    Return the first time after which ``err_norm`` stays below ``frac`` of its first value.
+    Return the first time after which ``values`` stay within ``frac`` of the first valid value.
 
-    NaN if it never does (or the series is empty).
+    ``t`` (N,) s, ``values`` (N,) >= 0 (norms); None or NaN entries are lost samples, never
+    within. None when it never settles (or there is no positive first value).
     """
-    t = np.asarray(t, dtype=float)
-    err_norm = np.asarray(err_norm, dtype=float)
-    if len(t) == 0 or not err_norm[0] > 0:
-        return float('nan')
-    above = np.nonzero(err_norm > frac * err_norm[0])[0]
-    if len(above) == 0:
+    v = np.array([np.nan if x is None else x for x in values], dtype=float)
+    valid = v[np.isfinite(v)]
+    if not len(valid) or not valid[0] > 0:
+        return None
+    inside = np.isfinite(v) & (v <= frac * valid[0])
+    outside = np.nonzero(~inside)[0]
+    if len(outside) == 0:
         return float(t[0])
-    if above[-1] == len(t) - 1:
-        return float('nan')
-    return float(t[above[-1] + 1])
+    if outside[-1] == len(v) - 1:
+        return None
+    return float(t[outside[-1] + 1])
+
+
+def _nan(x: float | None) -> float:
+    return float('nan') if x is None else float(x)
 
 
 def max_consecutive_jump(values) -> float:
@@ -50,7 +66,7 @@ def _distance_to(rec: RunRecord, topic: str) -> np.ndarray:
     Return the horizontal distance (N,) in m from ``/cop`` to ``topic`` at the CoP's times.
 
     Two references (the paper plots the CoP, Figs. 10-11 and 15-16, without a scalar):
-    ``/wpg/support_foot``, the centre of the planned support polygon (issue 6's "CoP excursion
+    ``/wpg/support_foot``, the centre of the planned support polygon (the "CoP excursion
     from the support-foot centre"; it includes the CoP's legitimate travel between the feet in
     double support and any lag of the real contacts behind the plan), and ``/wpg/zmp``, the
     planned ZMP of eq. (1) (``*_cop_zmp_deviation_m``: how far the real balance strays from the
@@ -63,8 +79,8 @@ def _distance_to(rec: RunRecord, topic: str) -> np.ndarray:
     return np.hypot(cop.data[:, 0] - rx, cop.data[:, 1] - ry)
 
 
-def compute_metrics(rec: RunRecord, wall_time_s: float = float('nan')) -> dict:
-    """Return the metrics dict of a run (keys documented in the README's results section)."""
+def run_metrics(rec: RunRecord, wall_time_s: float = float('nan')) -> dict:
+    """Return the ground-truth metrics of a run (keys in the README's results section)."""
     cfg = rec.config or {}
     out = {}
     odom = rec.get('/ground_truth/odom')
@@ -74,12 +90,13 @@ def compute_metrics(rec: RunRecord, wall_time_s: float = float('nan')) -> dict:
         out['final_position_error_m'] = float(np.linalg.norm(xy[-1] - tgt[:2]))
         # the physical counterpart of the 2 % time: the task error also holds components the
         # walking robot cannot change (eye-to-hand pattern height and tilt, the head's gait sway)
-        out['position_convergence_time_2pct_s'] = settling_time(
-            odom.t, np.linalg.norm(xy - tgt[:2], axis=1))
+        out['position_convergence_time_2pct_s'] = _nan(settling_time(
+            odom.t, np.linalg.norm(xy - tgt[:2], axis=1)))
         out['final_yaw_error_rad'] = float(abs(wrap_angle(odom.data[-1, 3] - tgt[3])))
     if rec.has('/vs/task_error'):
         te = rec.get('/vs/task_error')
-        out['convergence_time_2pct_s'] = settling_time(te.t, np.linalg.norm(te.data, axis=1))
+        out['convergence_time_2pct_s'] = _nan(settling_time(
+            te.t, np.linalg.norm(te.data, axis=1)))
         out['initial_task_error_norm'] = float(np.linalg.norm(te.data[0]))
         out['final_task_error_norm'] = float(np.linalg.norm(te.data[-1]))
     tbg = cfg.get('tbg', {})
@@ -99,9 +116,10 @@ def compute_metrics(rec: RunRecord, wall_time_s: float = float('nan')) -> dict:
     else:
         out['min_obstacle_distance_m'] = float('nan')
     if rec.has('/cmd_vel'):
-        out['max_cmd_vel_jump'] = max_consecutive_jump(rec.get('/cmd_vel').data[:, [0, 1, 5]])
+        out['max_cmd_vel_jump'] = max_consecutive_jump(
+            rec.get('/cmd_vel').data[:, list(WALKING_COLUMNS)])
     if rec.has('/cop') and rec.has('/wpg/support_foot'):
-        # issue 6's definition: from the centre of the planned support (foot or feet)
+        # from the centre of the planned support (foot or feet)
         out['peak_cop_excursion_m'] = float(np.max(_distance_to(rec, '/wpg/support_foot')))
     if rec.has('/cop') and rec.has('/wpg/zmp'):
         dev = _distance_to(rec, '/wpg/zmp')
@@ -115,4 +133,55 @@ def compute_metrics(rec: RunRecord, wall_time_s: float = float('nan')) -> dict:
     out['sim_duration_s'] = sim_duration
     out['real_time_factor'] = (sim_duration / wall_time_s
                                if wall_time_s and math.isfinite(wall_time_s) else float('nan'))
+    return out
+
+
+def graph_metrics(rec: RunRecord, tbg_duration: float | None = None,
+                  security_distance: float | None = None,
+                  convergence_ratio: float = 0.02) -> dict:
+    """
+    Return the metrics of the graph's own topics (no ground truth).
+
+    ``convergence_time_s`` (``||e||`` within ``convergence_ratio`` of its first value),
+    ``task_error_initial`` / ``_final``, ``tbg_t0_s`` / ``tbg_tf_s`` (None unless
+    ``tbg_duration``), ``min_perceived_obstacle_distance_m``, ``security_distance_m``,
+    ``cmd_vel_count``, ``last_cmd_vel`` (v_x, v_y, w_z) and ``sim_time_s``.
+    """
+    m: dict = {}
+    norms: list = []
+    times = np.zeros(0)
+    if rec.has('/vs/task_error'):
+        te = rec.get('/vs/task_error')
+        times = te.t
+        norms = [None if r.size == 0 or not np.all(np.isfinite(r)) else
+                 float(np.linalg.norm(r)) for r in te.data]
+    m['convergence_time_s'] = settling_time(times, norms, convergence_ratio)
+    m['task_error_initial'] = next((n for n in norms if n is not None), None)
+    m['task_error_final'] = norms[-1] if norms else None
+    t0 = None
+    if tbg_duration and rec.has('/vs/arbiter_status'):
+        st = rec.get('/vs/arbiter_status')
+        t0 = next((float(t) for t, v in zip(st.t, st.ragged)
+                   if v.get('law') and v.get('law') != 'stopped'), None)
+    m['tbg_t0_s'] = t0
+    m['tbg_tf_s'] = t0 + tbg_duration if (t0 is not None and tbg_duration) else None
+    m['min_perceived_obstacle_distance_m'] = (
+        min(math.hypot(x, y) for x, y in rec.get('/obstacle').data[:, :2].tolist())
+        if rec.has('/obstacle') else None)
+    m['security_distance_m'] = security_distance
+    cmds = rec.get('/cmd_vel').data[:, list(WALKING_COLUMNS)] if rec.has('/cmd_vel') else \
+        np.zeros((0, 3))
+    m['cmd_vel_count'] = int(len(cmds))
+    m['last_cmd_vel'] = cmds[-1].tolist() if len(cmds) else None
+    m['sim_time_s'] = float(rec.get('/clock').data[-1, 0]) if rec.has('/clock') else None
+    return m
+
+
+def compute_metrics(rec: RunRecord, wall_time_s: float = float('nan'),
+                    tbg_duration: float | None = None, security_distance: float | None = None,
+                    convergence_ratio: float = 0.02) -> dict:
+    """Return :func:`graph_metrics` updated with :func:`run_metrics` when there is ground truth."""
+    out = graph_metrics(rec, tbg_duration, security_distance, convergence_ratio)
+    if rec.has('/ground_truth/odom'):
+        out.update(run_metrics(rec, wall_time_s))
     return out

@@ -1,77 +1,113 @@
 """
-The TBG-hierarchy arbiter: which law drives the robot at each control tick (§3-§4).
+The TBG-hierarchy arbiter: everything from the measured task e to the robot twist nu_m (§3-§4).
 
-Laws: the TBG law (24) or the exponential baseline (7)/(14) for the visual task alone; with an
-obstacle, either the paper's switching between (24) and (38) ("switching"), or the smooth
-transition (39)-(40) ("smooth"), or no obstacle handling ("none"). Everything is expressed for the
-robot twist nu_m (see :mod:`humanoid_vs_ros.core.hierarchy`), and the walking-generator input
-follows from eq. (4).
+:class:`Arbiter` selects the law at each control tick: the TBG law (24) or the exponential
+baseline (7)/(14) for the visual task alone; with an obstacle, the paper's switching between (24)
+and (38) (``switching``), the smooth transition (39)-(40) (``smooth``) or no obstacle handling
+(``none``). Everything is written for the robot twist nu_m (:mod:`humanoid_vs_ros.core.hierarchy`);
+the walking-generator input follows from eq. (4). :class:`ServoArbiter` wraps it with what a
+controller needs between the measurements and the command: the task's arrival and staleness, the
+TBG restart, both filters and the saturation; its nodes only convert messages.
 
-Decisions where the paper is silent:
-* Switching: (38) while e_o <= 0, (24) otherwise, exactly as §4 states.
-* Smooth: h_t ramps from its current value to 1 over ``transition_duration`` with the TBG shape
-  (23) from the instant the robot is inside the circle (e_o <= 0) while the visual law alone would
-  bring it closer (J_o nu_visual < 0). The obstacle error is used one-sided, min(e_o, 0), so the
-  avoidance task never pulls the robot toward the obstacle (beyond the paper, ``approach_limit``:
-  e_eff = min(e_o, max(-J_o nu_visual, 0) / lambda_o), :func:`hierarchy.barrier_error`, which
-  outside the circle lets the robot approach at the visual law's speed, but no faster than
-  e_o_dot = -lambda_o e_o; used with ``activation_margin`` in §5.2.2). As soon
-  as either condition fails (outside the circle, or the visual law itself now leads away), h_t
-  ramps back to 0 over the same duration, where (39) equals the visual law again: no jump either
-  way, and no robot parked on the circle, which a two-sided e_o would do. If the obstacle is lost
-  while h_t > 0 the last known obstacle task is used for the ramp down.
-* Task filter (``task_filter_time_constant`` tau, 0 = off): the laws (24), (38), (39)-(40)
-  are fed with a first-order low-pass of the measured task, e_f_dot = (e - e_f) / tau, and the
-  same for each entry of J_v (an outlier image gives an outlier pose, hence L_hat and M, too),
-  discretised exactly for a piecewise-constant input (e_f += (1 - exp(-dt / tau)) (e - e_f), dt
-  the time since the previous step) and started at the first e (no transient from zero). Why: the
-  TBG gain (22) grows to ~2 / (t_f - t) near t_f (about 1.3 1/s for t_f - t0 = 39 s,
-  delta = 0.001), so the frame-to-frame measurement noise of a new image (12 Hz; eye-to-hand the
-  pattern is ~30 px wide) reached /cmd_vel as steps of up to the 0.1 m/s saturation, hiding the
-  switching-vs-smooth difference of Fig. 9. The filter spreads each new measurement over the
-  control ticks. It is a lag of tau inside the loop: with the largest TBG gain lambda_max the
-  loop lambda / (s (1 + tau s)) keeps a phase margin of 90 deg - atan(lambda_max tau) (69 deg
-  for tau = 0.3 s). :class:`humanoid_vs_ros.core.filters.LowPass` implements the filter.
-* Obstacle filter (``obstacle_filter_time_constant``, 0 = off): the same low-pass applied to the
-  obstacle position x_o (2,) of (33) in the robot frame, reset when the obstacle is lost. Why:
-  the position comes with each image and the torso carrying the eye-to-hand pattern sways
-  +/-0.04 m with the gait, so with h_t near 1 every new image moved nu'_o of (39) by a step
-  (0.02-0.03 m/s measured in §5.2.1, smooth) and the sway alone made the switching law cross
-  e_o = 0 at every step. It does not smooth the switching law: at the crossing e_o = 0 the
-  jump of (24) -> (38) is the visual velocity's component along J_o, which stays. The lag is
-  tau times the robot speed (0.03 m at 0.1 m/s, tau = 0.3 s), against d_s = 0.5 m.
-* Smooth, activation margin (beyond the paper, ``activation_margin``, default 0 = the paper):
-  the ramp starts when the robot is within d_s + margin (x_o <= d_s + margin) instead of d_s.
-  Outside the circle, at h_t = 1, the approach is limited to e_o_dot >= -lambda_o e_o, so the
-  robot reaches the circle only asymptotically. Started at d_s, the 9 s ramp lets the robot walk
-  about int (1 - h_t) |J_o nu_visual| dt into the circle (0.15 m in §5.2.2); a margin at least
-  that large keeps it outside (:func:`approach_during_ramp`).
-* Clearance (beyond the paper, ``clearance_margin``, default 0 = the paper): the obstacle task
-  (32) is built with d_s + clearance_margin, so the robot is regulated to that distance; d_s stays
-  the security distance a run is judged by. A walking robot's base sways by a few centimetres
-  about its mean path at the step frequency (about 5 cm when stepping sideways in §5.2.2), which a
-  task regulated to exactly d_s crosses; the clearance absorbs that sway and the WPG's lag.
-* Slide (beyond the paper, ``slide_gain``, default 0 = the paper's one-row task): with the goal
-  behind the obstacle, (38) leaves the visual law only its small tangential component and the
-  robot stalls on the circle. With ``slide_gain`` > 0 both modes use the two-row obstacle task
-  of :func:`humanoid_vs_ros.core.hierarchy.slide_law` (radial row of (32)-(36) plus the circle's
-  tangent at v_t = t_o . v + slide_gain * (blocked approach speed)) in place of (38) / (39). The
-  side (:func:`humanoid_vs_ros.core.hierarchy.slide_side`: away from the obstacle's side of the
-  forward axis) is chosen when the visual law starts approaching the obstacle and kept while it
-  approaches (afterwards v_t t_o does not depend on the side).
+Decisions where the paper is silent (measurements behind them: README, decisions):
+
+* Switching: (38) while e_o <= 0, (24) otherwise, as §4 states.
+* Smooth: h_t ramps to 1 over ``transition_duration`` with the TBG shape (23) while the robot is
+  inside the circle (e_o <= 0) and the visual law alone approaches (J_o nu_visual < 0), else back
+  to 0, where (39) equals the visual law: no jump either way.
+* Smooth: the obstacle error is one-sided, min(e_o, 0), so the robot is never parked on the
+  circle; ``approach_limit`` (beyond the paper) uses :func:`hierarchy.barrier_error` instead.
+* Smooth: an obstacle lost while h_t > 0 keeps its last task for the ramp down.
+* ``task_filter_time_constant`` tau (0 = off): the laws see a first-order low-pass of e and of J_v
+  (:class:`~humanoid_vs_ros.core.filters.LowPass`), a lag that keeps a phase margin of
+  90 deg - atan(lambda_max tau) with the TBG gain (22).
+* ``obstacle_filter_time_constant`` (0 = off): the same low-pass on x_o of (33), reset when the
+  obstacle is lost.
+* ``activation_margin`` (beyond the paper, 0 = the paper): the smooth ramp starts at
+  x_o <= d_s + margin; :func:`approach_during_ramp` bounds the margin needed.
+* ``clearance_margin`` (beyond the paper, 0 = the paper): the task (32) regulates x_o to
+  d_s + margin (absorbs the gait sway); d_s stays the distance a run is judged by.
+* ``slide_gain`` (beyond the paper, 0 = the paper): both modes use the two-row task of
+  :func:`hierarchy.slide_law` (radial row of (32)-(36) and the circle's tangent) in place of
+  (38)/(39); the side (:func:`hierarchy.slide_side`) is kept while the visual law approaches.
+* :class:`ServoArbiter`: the TBG restarts (t0 = now, tf = t0 + ``tbg_duration``) each time the
+  task becomes valid after being invalid, so a run that lost the target converges in finite time
+  after reacquisition.
+* :class:`ServoArbiter`: a task, obstacle or external twist counts from the control tick that
+  first uses it (its time stamp is that tick's time), not from its arrival: the same inputs give
+  the same commands whatever the transport's timing.
+* :class:`ServoArbiter`: ``task_filter_window`` > 0 replaces e, on arrival, by its moving average
+  over that window (:class:`~humanoid_vs_ros.core.filters.MovingAverage`, one gait cycle removes
+  the head camera's sway); it restarts with the TBG.
+* :class:`ServoArbiter`: the robot stops (zero nu_m) when the task is missing, older than
+  ``stale_timeout``, malformed, or when a law fails; the twist is scaled uniformly to
+  ``max_linear`` / ``max_angular`` (:func:`~humanoid_vs_ros.core.control_laws.saturate`).
 """
 
 from dataclasses import dataclass, field, replace
 from enum import Enum
-from typing import Optional
+import math
+from typing import Mapping, Optional
 
+from humanoid_vs_ros.config import defaults, ParamSpec, spec_table
 from humanoid_vs_ros.core import hierarchy
 from humanoid_vs_ros.core import tbg as tbg_mod
-from humanoid_vs_ros.core.control_laws import Configuration
-from humanoid_vs_ros.core.filters import LowPass
+from humanoid_vs_ros.core.control_laws import Configuration, saturate, wpg_input
+from humanoid_vs_ros.core.filters import LowPass, MovingAverage
 from humanoid_vs_ros.core.spatial import as_matrix
-from humanoid_vs_ros.errors import InvalidParameterError
+from humanoid_vs_ros.errors import InvalidInputError
 import numpy as np
+
+#: The arbiter's parameters (the arbiter node declares the same specs).
+ARBITER_SPECS = (
+    ParamSpec('configuration', 'str', 'camera configuration: sign of (24)',
+              choices=('eye_in_hand', 'eye_to_hand'), default='eye_in_hand'),
+    ParamSpec('law', 'str', 'tbg (22)-(24) | exponential (7)/(14) | external (twist in)',
+              choices=('tbg', 'exponential', 'external'), default='tbg'),
+    ParamSpec('obstacle_mode', 'str', 'none | switching (24)<->(38) | smooth (39)-(40)',
+              choices=('none', 'switching', 'smooth'), default='smooth'),
+    ParamSpec('tbg_duration', 'float', 't_f - t_0 of the TBG, t_0 = activation of the task',
+              's', low=0.0, high=3600.0, low_open=True, default=39.0),
+    ParamSpec('tbg_delta', 'float', 'delta of eq. (22)', '-', low=0.0, high=0.0999,
+              low_open=True, default=0.001),
+    ParamSpec('tbg_lambda0', 'float', 'lambda_0 of eq. (22)', '1/s', low=0.0, high=10.0,
+              low_open=True, default=0.01),
+    ParamSpec('lambda_exponential', 'float', 'gain of the exponential law (7)', '1/s',
+              low=0.0, high=10.0, low_open=True, default=0.15),
+    ParamSpec('security_distance', 'float', 'd_s of eq. (32)', 'm', low=0.0, high=10.0,
+              low_open=True, default=0.5),
+    ParamSpec('lambda_o', 'float', 'obstacle-task gain of (38)-(40)', '1/s', low=0.0,
+              high=10.0, low_open=True, default=0.7),
+    ParamSpec('transition_duration', 'float', 'duration of the smooth transition h_t', 's',
+              low=0.0, high=600.0, low_open=True, default=9.0),
+    ParamSpec('task_filter_time_constant', 'float', 'tau of the low-pass of e and J_v fed to '
+              'the laws, 0 = off', 's', low=0.0, high=60.0, default=0.0),
+    ParamSpec('obstacle_filter_time_constant', 'float', 'tau of the low-pass of the obstacle '
+              'position x_o of (33), 0 = off', 's', low=0.0, high=60.0, default=0.0),
+    ParamSpec('activation_margin', 'float', 'smooth law: the h_t ramp starts at x_o <= d_s + '
+              'margin; 0 = the paper', 'm', low=0.0, high=10.0, default=0.0),
+    ParamSpec('slide_gain', 'float', '> 0: two-row obstacle task (radial and tangent) in place '
+              'of (38)/(39); 0 = the paper', '-', low=0.0, high=10.0, default=0.0),
+    ParamSpec('clearance_margin', 'float', 'the obstacle task (32) uses d_s + margin; 0 = the '
+              'paper', 'm', low=0.0, high=10.0, default=0.0),
+    ParamSpec('approach_limit', 'bool', 'smooth law: outside the circle limit the approach to '
+              'e_o_dot >= -lambda_o e_o instead of min(e_o, 0)', default=False),
+    ParamSpec('stale_timeout', 'float', 'task older than this stops the robot', 's', low=0.0,
+              high=10.0, low_open=True, default=0.1),
+    ParamSpec('obstacle_timeout', 'float', 'obstacle older than this is forgotten', 's',
+              low=0.0, high=10.0, low_open=True, default=0.3),
+    ParamSpec('max_linear', 'float', 'saturation of |(v_x, v_y)| (scales the whole twist)',
+              'm/s', low=0.0, high=1.0, low_open=True, default=0.1),
+    ParamSpec('max_angular', 'float', 'saturation of |w_z| (scales the whole twist)', 'rad/s',
+              low=0.0, high=5.0, low_open=True, default=0.5),
+    ParamSpec('task_filter_window', 'float', 'moving average of e before the law (gait sway), '
+              '0 = off', 's', low=0.0, high=10.0, default=0.0),
+)
+_SPEC = spec_table(ARBITER_SPECS)
+
+
+def _default(name: str):
+    return _SPEC[name].default
 
 
 class VisualLaw(str, Enum):
@@ -91,38 +127,32 @@ class ObstacleMode(str, Enum):
 
 @dataclass(frozen=True)
 class ArbiterParams:
-    """Arbiter parameters (SI units). See module docstring for the behaviour."""
+    """Parameters of :class:`Arbiter` (SI units; defaults and ranges: :data:`ARBITER_SPECS`)."""
 
-    configuration: Configuration = Configuration.EYE_IN_HAND
+    configuration: Configuration = Configuration(_default('configuration'))
     visual_law: VisualLaw = VisualLaw.TBG
     tbg: tbg_mod.TBGParams = field(default_factory=tbg_mod.TBGParams)
-    lambda_exponential: float = 0.15  # 1/s
-    obstacle_mode: ObstacleMode = ObstacleMode.SMOOTH
-    security_distance: float = 0.5    # d_s (m)
-    lambda_o: float = 0.7             # 1/s
-    transition_duration: float = 9.0  # t_t,f - t_t,0 (s)
-    task_filter_time_constant: float = 0.0  # tau of the task-error low-pass (s), 0 = off
-    obstacle_filter_time_constant: float = 0.0  # tau of the obstacle-position low-pass (s)
-    activation_margin: float = 0.0    # smooth ramp starts at x_o <= d_s + margin (m)
-    slide_gain: float = 0.0           # tangential speed / approach speed of the slide task (-)
-    clearance_margin: float = 0.0     # the obstacle task regulates x_o to d_s + margin (m)
-    approach_limit: bool = False      # smooth: barrier_error outside the circle, not min(e_o, 0)
+    lambda_exponential: float = _default('lambda_exponential')
+    obstacle_mode: ObstacleMode = ObstacleMode(_default('obstacle_mode'))
+    security_distance: float = _default('security_distance')
+    lambda_o: float = _default('lambda_o')
+    transition_duration: float = _default('transition_duration')
+    task_filter_time_constant: float = _default('task_filter_time_constant')
+    obstacle_filter_time_constant: float = _default('obstacle_filter_time_constant')
+    activation_margin: float = _default('activation_margin')
+    slide_gain: float = _default('slide_gain')
+    clearance_margin: float = _default('clearance_margin')
+    approach_limit: bool = _default('approach_limit')
 
     def __post_init__(self):
-        """Validate ranges; the enums accept their string values."""
+        """Validate with :data:`ARBITER_SPECS`; the enums accept their string values."""
         object.__setattr__(self, 'configuration', Configuration(self.configuration))
         object.__setattr__(self, 'visual_law', VisualLaw(self.visual_law))
         object.__setattr__(self, 'obstacle_mode', ObstacleMode(self.obstacle_mode))
-        for name in ('lambda_exponential', 'security_distance', 'lambda_o', 'transition_duration'):
-            val = getattr(self, name)
-            if not (np.isfinite(val) and val > 0):
-                raise InvalidParameterError(f'{name} must be finite and > 0, got {val}')
-        for name in ('task_filter_time_constant', 'obstacle_filter_time_constant'):
-            LowPass(getattr(self, name), name)  # validates the range [0, 60] s
-        for name in ('activation_margin', 'slide_gain', 'clearance_margin'):
-            val = getattr(self, name)
-            if not (np.isfinite(val) and val >= 0):
-                raise InvalidParameterError(f'{name} must be finite and >= 0, got {val}')
+        for name in ('lambda_exponential', 'security_distance', 'lambda_o', 'transition_duration',
+                     'task_filter_time_constant', 'obstacle_filter_time_constant',
+                     'activation_margin', 'slide_gain', 'clearance_margin', 'approach_limit'):
+            _SPEC[name].validate(getattr(self, name))
 
 
 @dataclass(frozen=True)
@@ -245,5 +275,193 @@ class Arbiter:
                     nu = hierarchy.smooth_transition_law(e, J_v, one_sided, p.lambda_o, lam,
                                                          h_t, cfg)
                 law = 'smooth'
-        return ArbiterOutput(nu_m=nu, cmd=nu[[0, 1, 5]].copy(), lambda_v=lam, h_t=h_t, law=law,
-                             obstacle=task)
+        return ArbiterOutput(nu_m=nu, cmd=wpg_input(nu, check=False), lambda_v=lam, h_t=h_t,
+                             law=law, obstacle=task)
+
+
+def arbiter_params(p: Mapping, t0: float) -> ArbiterParams:
+    """Return the :class:`ArbiterParams` of validated :data:`ARBITER_SPECS` values, TBG from t0."""
+    return ArbiterParams(
+        configuration=p['configuration'],
+        visual_law=('exponential' if p['law'] == 'exponential' else 'tbg'),
+        tbg=tbg_mod.TBGParams(t0=t0, tf=t0 + p['tbg_duration'], delta=p['tbg_delta'],
+                              lambda0=p['tbg_lambda0']),
+        lambda_exponential=p['lambda_exponential'], obstacle_mode=p['obstacle_mode'],
+        security_distance=p['security_distance'], lambda_o=p['lambda_o'],
+        transition_duration=p['transition_duration'],
+        task_filter_time_constant=p['task_filter_time_constant'],
+        obstacle_filter_time_constant=p['obstacle_filter_time_constant'],
+        activation_margin=p['activation_margin'], slide_gain=p['slide_gain'],
+        clearance_margin=p['clearance_margin'], approach_limit=p['approach_limit'])
+
+
+@dataclass(frozen=True)
+class ArbiterCommand:
+    """
+    One control tick of :class:`ServoArbiter`.
+
+    ``nu_m`` (6,) the saturated robot twist (zeros when stopped), ``cmd`` (3,) its (v_x, v_y, w_z)
+    of eq. (4), ``nu_task`` (6,) = M nu_m the twist in the task's frame (zeros when stopped),
+    ``law`` (``visual``, ``hierarchical``, ``smooth``, ``external`` or ``stopped``), ``lambda_v``,
+    ``h_t``, ``h`` and ``h_dot`` of eqs. (22), (23), (40), ``reason`` why the robot is stopped
+    (empty while moving), and ``activated``: True at the tick the TBG (re)started.
+    """
+
+    nu_m: np.ndarray
+    cmd: np.ndarray
+    nu_task: np.ndarray
+    law: str
+    lambda_v: float = 0.0
+    h_t: float = 0.0
+    h: float = 0.0
+    h_dot: float = 0.0
+    reason: str = ''
+    activated: bool = False
+
+    @property
+    def stopped(self) -> bool:
+        """Return True when the robot must stand still."""
+        return self.law == 'stopped'
+
+
+class ServoArbiter:
+    """
+    From measured tasks and obstacles to the robot twist, one :meth:`step` per control tick.
+
+    Configure once with validated :data:`ARBITER_SPECS` values (missing ones take the spec
+    defaults); feed inputs as they arrive (:meth:`set_task`, :meth:`lose_task`,
+    :meth:`set_obstacle`, :meth:`set_external`, ...) and call :meth:`step` at every tick. The
+    decisions are in the module docstring.
+    """
+
+    def __init__(self, params: Mapping | None = None) -> None:
+        """Validate the parameters (InvalidParameterError names the wrong one)."""
+        p = defaults(ARBITER_SPECS)
+        p.update(params or {})
+        for spec in ARBITER_SPECS:
+            p[spec.name] = spec.validate(p[spec.name])
+        arbiter_params(p, 0.0)  # fails now on inconsistent values, not at the first task
+        self.p = p
+        self.core: Optional[Arbiter] = None
+        self._filter = MovingAverage(p['task_filter_window'])
+        self._task = None           # (e, L_hat, M) used by the laws, or None
+        self._task_time = None      # time of the tick that first used it (s)
+        self._pending_task = None
+        self._obstacle = None
+        self._obstacle_time = None
+        self._pending_obstacle = None
+        self._ext = None
+        self._ext_time = None
+        self._pending_ext = None
+        self.reason = 'no task yet'
+
+    # --- inputs ---------------------------------------------------------------------------
+
+    def set_task(self, e, L_hat, M) -> None:
+        """Take a new task e (6,), L_hat (6, 6), M (6, 6), used from the next :meth:`step`."""
+        self._pending_task = (np.asarray(e, float), np.asarray(L_hat, float),
+                              np.asarray(M, float))
+
+    def lose_task(self, reason: str) -> None:
+        """No task (target lost, malformed message): stop now, until a new task arrives."""
+        self._pending_task = None
+        self._task = None
+        self._invalidate(reason)
+
+    def set_obstacle(self, p_base) -> None:
+        """Take a new obstacle position x_o (2,) in the robot frame, used from the next step."""
+        self._pending_obstacle = np.asarray(p_base, float)[:2].copy()
+
+    def lose_obstacle(self) -> None:
+        """Forget the obstacle (malformed message)."""
+        self._pending_obstacle = None
+        self._obstacle = None
+
+    def set_external(self, nu_m) -> None:
+        """Take a new external robot twist nu_m (6,) (law ``external``) for the next step."""
+        self._pending_ext = np.asarray(nu_m, float)
+
+    def lose_external(self, reason: str) -> None:
+        """No external twist (malformed message): stop now."""
+        self._pending_ext = None
+        self._ext = None
+        self._invalidate(reason)
+
+    def _invalidate(self, reason: str) -> None:
+        self.core = None
+        self.reason = reason
+
+    # --- tick -----------------------------------------------------------------------------
+
+    def _consume(self, t: float) -> None:
+        if self._pending_task is not None:
+            e, L_hat, M = self._pending_task
+            self._pending_task = None
+            if self.core is None:
+                self._filter.reset()  # the average restarts with the TBG
+            try:
+                self._task = (self._filter.update(t, e), L_hat, M)
+                self._task_time = t
+            except InvalidInputError as exc:
+                self._filter.reset()
+                self._task = None
+                self._invalidate(f'task filter rejected the task: {exc}')
+        if self._pending_obstacle is not None:
+            self._obstacle, self._obstacle_time = self._pending_obstacle, t
+            self._pending_obstacle = None
+        if self._pending_ext is not None:
+            self._ext, self._ext_time = self._pending_ext, t
+            self._pending_ext = None
+
+    @staticmethod
+    def _fresh(stamp: float | None, now: float, timeout: float) -> bool:
+        return stamp is not None and now - stamp <= timeout + 1e-9
+
+    def _stopped(self) -> ArbiterCommand:
+        z = np.zeros(6)
+        return ArbiterCommand(nu_m=z, cmd=np.zeros(3), nu_task=z.copy(), law='stopped',
+                              reason=self.reason)
+
+    def step(self, t: float) -> ArbiterCommand:
+        """Return the command of the control tick at time ``t`` (s); never raises on data."""
+        self._consume(t)
+        p = self.p
+        activated = False
+        try:
+            if p['law'] == 'external':
+                if self._ext is None or not self._fresh(self._ext_time, t, p['stale_timeout']):
+                    if self._ext is not None:
+                        self.reason = 'external twist is stale'
+                    return self._stopped()
+                nu_m, M, lam, h_t, law = self._ext.copy(), np.eye(6), 0.0, 0.0, 'external'
+            else:
+                if self._task is None or not self._fresh(self._task_time, t,
+                                                         p['stale_timeout']):
+                    if self._task is not None:
+                        self.reason = f'task is stale (older than {p["stale_timeout"]:g} s)'
+                    self.core = None
+                    return self._stopped()
+                e, L_hat, M = self._task
+                if self.core is None:
+                    self.core = Arbiter(arbiter_params(p, t))
+                    activated = True
+                obstacle = None
+                if self._obstacle is not None and self._fresh(self._obstacle_time, t,
+                                                              p['obstacle_timeout']):
+                    obstacle = self._obstacle
+                out = self.core.step(t, e, hierarchy.visual_jacobian(L_hat, M), obstacle)
+                if not np.all(np.isfinite(out.nu_m)) or not math.isfinite(out.lambda_v):
+                    raise InvalidInputError('control law produced a non-finite twist')
+                nu_m, lam, h_t, law = out.nu_m, out.lambda_v, out.h_t, out.law
+        except (InvalidInputError, np.linalg.LinAlgError) as exc:
+            self._invalidate(f'control law failed: {exc}')
+            return self._stopped()
+        nu_m = saturate(nu_m, p['max_linear'], p['max_angular'])
+        h = h_dot = 0.0
+        if self.core is not None and self.core.params.visual_law is VisualLaw.TBG:
+            h = float(tbg_mod.h(t, self.core.params.tbg))
+            h_dot = float(tbg_mod.h_dot(t, self.core.params.tbg))
+        self.reason = ''
+        return ArbiterCommand(nu_m=nu_m, cmd=wpg_input(nu_m, check=False), nu_task=M @ nu_m,
+                              law=law, lambda_v=lam, h_t=h_t, h=h, h_dot=h_dot,
+                              activated=activated)

@@ -69,20 +69,35 @@ def spatial_motion_transform(R, t) -> np.ndarray:
     return T
 
 
-def wpg_input(nu_m) -> np.ndarray:
+#: Columns of nu_m realised by walking, eq. (4): v_x, v_y, w_z.
+WALKING_COLUMNS = (0, 1, 5)
+
+
+def wpg_input(nu_m, check: bool = True) -> np.ndarray:
     """
     Return the walking-generator input (v_x, v_y, w_z) (3,) selected from nu_m by eq. (4).
 
     ``nu_m`` is the robot-frame twist (x forward, y left, z up), e.g. ``spatial_motion_transform @
     nu_c``. The other three components cannot be realised by walking on flat ground and are
-    dropped.
+    dropped. The one place of the package that makes this selection; ``check`` False skips the
+    finiteness check (a caller that reports a NaN itself).
     """
-    nu_m = as_matrix(nu_m, (6,), 'nu_m')
-    return nu_m[[0, 1, 5]].copy()
+    nu_m = as_matrix(nu_m, (6,), 'nu_m') if check else np.asarray(nu_m, dtype=float)
+    return nu_m[list(WALKING_COLUMNS)].copy()
 
 
-#: Columns of nu_m realised by walking, eq. (4): v_x, v_y, w_z.
-WALKING_COLUMNS = (0, 1, 5)
+def saturate(nu_m: np.ndarray, max_linear: float, max_angular: float) -> np.ndarray:
+    """
+    Return nu_m (6,) scaled by one factor k <= 1 so that the walking limits hold.
+
+    |(v_x, v_y)| <= max_linear (m/s) and |w_z| <= max_angular (rad/s) of eq. (4)'s components;
+    decision: the whole twist is scaled, so its direction is kept.
+    """
+    vx, vy, wz = wpg_input(nu_m, check=False)
+    lin = float(np.hypot(vx, vy))
+    ang = abs(float(wz))
+    k = min(1.0, max_linear / lin if lin > 0 else 1.0, max_angular / ang if ang > 0 else 1.0)
+    return nu_m * k
 
 
 def walking_projection(e, J_v, weights) -> np.ndarray:

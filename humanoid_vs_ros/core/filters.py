@@ -1,34 +1,20 @@
 """
 Filters of the measured task and obstacle signals fed to the laws (the paper has none).
 
-Two filters, both off by default (the paper's laws on the measurements as they come):
-:class:`MovingAverage` (arbiter ``task_filter_window``, the gait-cycle average of e) and
-:class:`LowPass` (arbiter ``task_filter_time_constant`` on e and J_v, and
-``obstacle_filter_time_constant`` on x_o).
+Both are off by default (the paper's laws on the measurements as they come):
 
-**MovingAverage.** The head camera of a walking humanoid sways with the gait: the NAO's body moves
-+-6 to 8 cm sideways once per gait cycle (two steps, 2 x (0.5 s single + 0.2 s double support) =
-1.4 s with ``config/wpg.yaml``), and the image error e of eq. (11) follows it. Fed to the TBG law
-(24), whose gain lambda(t) of eq. (22) grows to ~1.3 1/s just before t_f, that oscillation becomes
-a lateral command in phase with the sway which (measured in §5.1) enlarges the sway and leaves the
-robot wherever the last steps put it when lambda falls back to lambda_0 at t_f.
-
-:class:`MovingAverage` is a causal boxcar over the last ``window`` seconds of the piecewise-linear
-interpolation of the samples (trapezoidal integral). A boxcar of length W has zeros at every
-multiple of 1/W, so with W = one gait cycle it removes the sway and its harmonics; a linear signal
-comes out delayed by exactly W/2. Decisions: the average covers only the history received since the
-last :meth:`MovingAverage.reset` (the first sample is returned unchanged), so it is defined from
-the first image on; ``window = 0`` disables the filter (the paper's law, e used as measured). Only
-e is filtered; L_hat and M are taken from the latest task.
-
-**LowPass**: first-order, discretised exactly for irregular sampling. x_f_dot = (x - x_f) / tau.
-Between two updates the input is taken constant (zero-order hold of the latest measurement), for
-which the exact discrete update is x_f += (1 - exp(-dt / tau)) (x - x_f), dt the time since the
-previous update: the result is the continuous filter's whatever the update instants. Decisions: the
-filter starts at the first input (no transient from zero); tau = 0 passes the input through; time
-going backwards (a restarted clock) restarts the filter at the input. Used by
-:mod:`humanoid_vs_ros.core.arbiter` for the task error fed to the laws (24), (38), (39)-(40) and
-for the obstacle position of (33).
+* :class:`MovingAverage` (arbiter ``task_filter_window``): a causal boxcar over the last
+  ``window`` seconds of the piecewise-linear interpolation of the samples (trapezoidal integral).
+  Decision: with ``window`` = one gait cycle (2 x (0.5 + 0.2) s of ``config/wpg.yaml``) its zeros
+  at every multiple of 1/W remove the head camera's gait sway from e of eq. (11) before the TBG
+  law (24), whose gain (22) near t_f would amplify it; a linear signal comes out delayed by W/2.
+  Decisions: the average covers only the history since the last :meth:`MovingAverage.reset` (the
+  first sample is returned unchanged); ``window`` 0 passes e through; only e is filtered.
+* :class:`LowPass` (arbiter ``task_filter_time_constant`` on e and J_v,
+  ``obstacle_filter_time_constant`` on x_o of (33)): first order, x_f_dot = (x - x_f) / tau,
+  discretised exactly for a zero-order hold of the latest input, x_f += (1 - exp(-dt / tau))
+  (x - x_f), whatever the update instants. Decisions: it starts at the first input (no transient
+  from zero); tau 0 passes the input through; time going backwards restarts it at the input.
 """
 
 from collections import deque

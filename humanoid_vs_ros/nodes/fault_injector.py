@@ -1,5 +1,5 @@
 """
-Fault injector node (hvs-fault-injector, issue 8): corrupts the bridge's sensor streams.
+Fault injector node (hvs-fault-injector): corrupts the sim bridge's sensor streams.
 
 It sits between the sim bridge and perception, and plays a foreign publisher of malformed
 messages.
@@ -7,7 +7,7 @@ messages.
 The experiment remaps the bridge's ``/camera/front/image_raw``, ``/camera/front/camera_info`` and
 ``/camera/depth/image_raw`` to ``*_clean`` (``remap:`` key of the experiment YAML); this node
 subscribes to those and republishes on the original names with the faults of its ``faults``
-schedule (a YAML list parsed as data by :func:`humanoid_vs_ros.testing.faults.parse_schedule`)
+schedule (a YAML list parsed as data by :func:`humanoid_vs_ros.testing.faults.load_schedule`)
 applied by the pure functions of :mod:`humanoid_vs_ros.testing.faults`. It is a lockstep
 participant: frames received for tick ``t_k`` are republished in its tick ``t_k`` (delayed frames
 at the first tick at or after ``stamp + delay``, with their original stamp) before it acknowledges,
@@ -19,40 +19,36 @@ and one info line when it ends. ``phantom_obstacle`` publishes an obstacle point
 """
 
 from geometry_msgs.msg import PointStamped, Twist
-from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
-from humanoid_vs_ros.ros import conversions as cv
-from humanoid_vs_ros.ros.params import ParamSpec
-from humanoid_vs_ros.ros.runner import make_ticker, run_node, setup_node_params
-from humanoid_vs_ros.testing import faults as F
+from humanoid_vs_ros.config import ParamSpec
+from humanoid_vs_ros.errors import InvalidInputError
+from humanoid_vs_ros.ros import conversions as msgs
+from humanoid_vs_ros.ros import interfaces
+from humanoid_vs_ros.ros.params import setup_node_params
+from humanoid_vs_ros.ros.runner import run_node
+from humanoid_vs_ros.ros.ticker import make_ticker
+from humanoid_vs_ros.testing import faults
 import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image
-import yaml
 
 SPECS = (
-    ParamSpec('faults', 'str', 'fault schedule: YAML list of {type, start, duration, ...}'),
-    ParamSpec('seed', 'int', 'seed of the random faults', low=0, high=2 ** 31 - 1),
-    ParamSpec('image_in', 'str', 'clean head-camera image topic'),
-    ParamSpec('image_out', 'str', 'faulty head-camera image topic'),
-    ParamSpec('info_in', 'str', 'clean head-camera CameraInfo topic'),
-    ParamSpec('info_out', 'str', 'faulty head-camera CameraInfo topic'),
-    ParamSpec('depth_in', 'str', 'clean depth image topic'),
-    ParamSpec('depth_out', 'str', 'faulty depth image topic'),
+    ParamSpec('faults', 'str', 'fault schedule: YAML list of {type: ..., start: s, duration: s, '
+              '...} (humanoid_vs_ros.testing.faults)', default='[]'),
+    ParamSpec('seed', 'int', 'seed of the random faults (noise, drops, holes, jitter)', low=0,
+              high=2 ** 31 - 1, default=0),
+    ParamSpec('image_in', 'str', 'clean head-camera image from the bridge',
+              default=interfaces.CAMERAS['front'][0] + '_clean'),
+    ParamSpec('image_out', 'str', 'faulty head-camera image for perception',
+              default=interfaces.CAMERAS['front'][0]),
+    ParamSpec('info_in', 'str', 'clean head-camera CameraInfo',
+              default=interfaces.CAMERAS['front'][1] + '_clean'),
+    ParamSpec('info_out', 'str', 'CameraInfo with the intrinsics faults',
+              default=interfaces.CAMERAS['front'][1]),
+    ParamSpec('depth_in', 'str', 'clean depth image (32FC1, m)',
+              default=interfaces.CAMERAS['depth'][0] + '_clean'),
+    ParamSpec('depth_out', 'str', 'depth image with holes and NaNs',
+              default=interfaces.CAMERAS['depth'][0]),
 )
-
-
-def load_schedule(text: str) -> tuple:
-    """Parse the ``faults`` parameter (YAML, data only) into fault objects, or raise."""
-    try:
-        entries = yaml.safe_load(text or '[]')
-    except yaml.YAMLError as exc:
-        raise InvalidParameterError(f'parameter "faults": not valid YAML: {exc}') from None
-    if entries is None:
-        entries = []
-    if not isinstance(entries, list):
-        raise InvalidParameterError(f'parameter "faults": expected a YAML list, got '
-                                    f'{type(entries).__name__}')
-    return F.parse_schedule(entries)
 
 
 class FaultInjectorNode(Node):
@@ -62,8 +58,8 @@ class FaultInjectorNode(Node):
         """Declare parameters, parse the schedule, wire the topics."""
         super().__init__(name, context=context, cli_args=cli_args,
                          use_global_arguments=cli_args is None)
-        self.p = p = setup_node_params(self, SPECS, 'fault_injector')
-        self.schedule = load_schedule(p['faults'])
+        self.p = p = setup_node_params(self, SPECS)
+        self.schedule = faults.load_schedule(p['faults'])
         self.seed = p['seed']
         self._queue: list[tuple[float, object, object]] = []
         self._pub_img = self.create_publisher(Image, p['image_out'], 5)
@@ -74,46 +70,46 @@ class FaultInjectorNode(Node):
         self.create_subscription(Image, p['depth_in'], self._on_depth, 5)
         self._foreign = {}
         for f in self.schedule:
-            if isinstance(f, F.Malformed) and f.topic_name() not in self._foreign:
+            if isinstance(f, faults.Malformed) and f.topic_name() not in self._foreign:
                 kind = Twist if f.what.endswith('_twist') else Image
                 self._foreign[f.topic_name()] = self.create_publisher(kind, f.topic_name(), 10)
         self._pub_obstacle = None
-        if any(isinstance(f, F.PhantomObstacle) for f in self.schedule):
-            self._pub_obstacle = self.create_publisher(PointStamped, '/obstacle', 10)
+        if any(isinstance(f, faults.PhantomObstacle) for f in self.schedule):
+            self._pub_obstacle = self.create_publisher(PointStamped, interfaces.OBSTACLE, 10)
         self._started: set[int] = set()
         self._ended: set[int] = set()
         self.published = {'image': 0, 'dropped': 0, 'info': 0, 'depth': 0, 'malformed': 0}
         self._last_image: Image | None = None
-        self.ticker = make_ticker(self, self.on_tick, 0.0, 'clock')
+        self.ticker = make_ticker(self, self.on_tick, 'clock', 0.0)
         self.get_logger().info(f'fault schedule: {len(self.schedule)} fault(s): '
                                + '; '.join(f.describe() for f in self.schedule))
 
     # --- inputs ---------------------------------------------------------------------------
 
     def _on_image(self, msg: Image) -> None:
-        t = cv.time_to_sec(msg.header.stamp)
+        t = msgs.time_to_sec(msg.header.stamp)
         self._last_image = msg
         try:
-            img = cv.image_to_numpy(msg)
+            img = msgs.image_to_numpy(msg)
         except InvalidInputError as exc:
             self.get_logger().error(f'clean image rejected: {exc}')
             return
-        out = F.apply_image_faults(img, t, self.schedule, self.seed)
+        out = faults.apply_image_faults(img, t, self.schedule, self.seed)
         if out is None:
             self.published['dropped'] += 1
             return
-        new = cv.numpy_to_image(out, msg.encoding, t, msg.header.frame_id)
+        new = msgs.numpy_to_image(out, msg.encoding, t, msg.header.frame_id)
         new.header = msg.header
         self._enqueue(t, self._pub_img, new)
 
     def _on_info(self, msg: CameraInfo) -> None:
-        t = cv.time_to_sec(msg.header.stamp)
+        t = msgs.time_to_sec(msg.header.stamp)
         try:
-            K = cv.camera_info_k(msg)
+            K = msgs.camera_info_k(msg)
         except InvalidInputError as exc:
             self.get_logger().error(f'clean CameraInfo rejected: {exc}')
             return
-        K2 = F.apply_camera_info_faults(K, t, self.schedule)
+        K2 = faults.apply_camera_info_faults(K, t, self.schedule)
         if not np.array_equal(K, K2):
             k = [float(v) for v in K2.ravel()]
             msg.k = k
@@ -124,22 +120,22 @@ class FaultInjectorNode(Node):
         self._enqueue(t, self._pub_info, msg, delayed=False)
 
     def _on_depth(self, msg: Image) -> None:
-        t = cv.time_to_sec(msg.header.stamp)
+        t = msgs.time_to_sec(msg.header.stamp)
         if msg.encoding != '32FC1':
             self._enqueue(t, self._pub_depth, msg, delayed=False)
             return
         try:
-            depth = cv.image_to_numpy(msg, '32FC1')
+            depth = msgs.image_to_numpy(msg, '32FC1')
         except InvalidInputError as exc:
             self.get_logger().error(f'clean depth image rejected: {exc}')
             return
-        out = F.apply_depth_faults(depth, t, self.schedule, self.seed)
-        new = cv.numpy_to_image(out.astype(np.float32), '32FC1', t, msg.header.frame_id)
+        out = faults.apply_depth_faults(depth, t, self.schedule, self.seed)
+        new = msgs.numpy_to_image(out.astype(np.float32), '32FC1', t, msg.header.frame_id)
         new.header = msg.header
         self._enqueue(t, self._pub_depth, new, delayed=False)
 
     def _enqueue(self, t: float, pub, msg, delayed: bool = True) -> None:
-        release = t + (F.frame_delay(t, self.schedule, self.seed) if delayed else 0.0)
+        release = t + (faults.frame_delay(t, self.schedule, self.seed) if delayed else 0.0)
         self._queue.append((release, pub, msg))
 
     # --- tick -----------------------------------------------------------------------------
@@ -163,14 +159,14 @@ class FaultInjectorNode(Node):
             self.published['image' if pub is self._pub_img else
                            'info' if pub is self._pub_info else 'depth'] += 1
         for f in self.schedule:
-            if isinstance(f, F.Malformed) and f.active(t):
+            if isinstance(f, faults.Malformed) and f.active(t):
                 self._foreign[f.topic_name()].publish(self._malformed(f, t))
                 self.published['malformed'] += 1
-            elif isinstance(f, F.PhantomObstacle) and f.active(t):
-                self._pub_obstacle.publish(cv.numpy_to_point_stamped([f.x, f.y, 0.0], t,
-                                                                     'base_link'))
+            elif isinstance(f, faults.PhantomObstacle) and f.active(t):
+                self._pub_obstacle.publish(msgs.numpy_to_point_stamped([f.x, f.y, 0.0], t,
+                                                                       'base_link'))
 
-    def _malformed(self, f: F.Malformed, t: float):
+    def _malformed(self, f: faults.Malformed, t: float):
         """Return the malformed message of ``f`` at ``t``."""
         if f.what == 'nan_twist':
             msg = Twist()
@@ -184,7 +180,7 @@ class FaultInjectorNode(Node):
             return msg
         src = self._last_image
         w, h = (src.width, src.height) if src is not None else (640, 480)
-        msg = Image(header=cv.header(t, 'camera_front_optical'), width=w, height=h,
+        msg = Image(header=msgs.header(t, 'camera_front_optical'), width=w, height=h,
                     is_bigendian=0)
         if f.what == 'wrong_encoding':
             msg.encoding, msg.step = 'bgr16', w * 6

@@ -1,8 +1,9 @@
 """
 MuJoCo NAO sim bridge: joint targets in; cameras, depth, joints, CoP/FSR, ground truth, /clock.
 
-The bridge is the graph's clock master (it replaces :mod:`humanoid_vs_ros.nodes.clock` and takes
-the same clock parameters, filled by ``hvs-experiment``). At tick ``t_k`` it integrates the
+The bridge is the graph's clock master (:mod:`humanoid_vs_ros.ros.clock_master`: it replaces
+:mod:`humanoid_vs_ros.nodes.clock` and takes the same clock parameters, filled by
+``hvs-experiment``). At tick ``t_k`` it integrates the
 physics from ``t_(k-1)`` to ``t_k`` with the latest joint targets (position servos), publishes
 the cameras due at ``t_k`` (stamped ``t_k``), then ``/clock = t_k``, then the other sensors
 stamped ``t_k`` (joint states, CoP, FSR, ground truth: read by no participant, so they are
@@ -29,181 +30,101 @@ Topics (standard types only; frames: ``world`` z up, optical frames x right, y d
   the torso frame); ``/ground_truth/target`` (PoseStamped, the torso pose of the robot standing
   at ``goal_pose``, :func:`goal_torso_pose`, so that it compares with ``/ground_truth/odom``);
   ``/ground_truth/obstacles`` (PoseArray, obstacle centres in the world); and
-  ``/vs/target_image`` once (transient_local): eye-in-hand (``target_view: head``) the head
-  camera's image with the robot standing at ``goal_pose``, eye-to-hand (``target_view: fixed``)
-  the fixed camera's image with the robot at ``goal_pose``.
+  ``/vs/target_image`` once (transient_local): the reference view of
+  :func:`~humanoid_vs_ros.sim.target_view.render_target_view` (``target_view: head`` or
+  ``fixed``) with the robot standing at ``goal_pose``.
 
-Decisions: sensor rates are realised on the tick grid (image n at the first tick at or after
-n / rate), so 12 Hz on 10 ms ticks alternates 8- and 9-tick gaps and averages exactly 12 Hz.
-In lockstep, each image and CameraInfo publisher waits (``wait_for_all_acked``) until every
-subscriber has received the message before ``/clock`` goes out, so the tracker of the same tick
-always sees it (and the first tick waits likewise for the target image to be delivered).
+Decisions: sensor rates are realised on the tick grid
+(:class:`~humanoid_vs_ros.ros.ticker.RateSchedule`). In lockstep, each image and CameraInfo
+publisher waits (``wait_for_all_acked``) until every subscriber has received the message before
+``/clock`` goes out, so the tracker of the same tick always sees it (and the first tick waits
+likewise for the target image to be delivered).
 Rendering happens on the node's single executor thread (MuJoCo's GL context is not shared).
 """
 
 import math
 import time
 
-from geometry_msgs.msg import Pose, PoseArray, PoseStamped
+from geometry_msgs.msg import PointStamped, Pose, PoseArray, PoseStamped
+from humanoid_vs_ros.config import ParamSpec
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
-from humanoid_vs_ros.nodes import clock as clock_node
-from humanoid_vs_ros.robot.walking_types import Support, WalkingSample
-from humanoid_vs_ros.ros import conversions as cv
-from humanoid_vs_ros.ros import fastdds
-from humanoid_vs_ros.ros.params import ParamSpec
+from humanoid_vs_ros.ros import conversions as msgs
+from humanoid_vs_ros.ros import interfaces
+from humanoid_vs_ros.ros.clock_master import CLOCK_SPECS, ClockMaster
+from humanoid_vs_ros.ros.params import setup_node_params
 from humanoid_vs_ros.ros.runner import run_node
+from humanoid_vs_ros.ros.ticker import RateSchedule
 from humanoid_vs_ros.sim import model as robot_model
 from humanoid_vs_ros.sim import sensors
 from humanoid_vs_ros.sim.executor import WalkingExecutor
 from humanoid_vs_ros.sim.scene import FIXED_CAMERA
-from humanoid_vs_ros.sim.simulator import NaoSim, STAND_COM_HEIGHT, STAND_HALF_SPACING
-from humanoid_vs_ros.walking import footsteps as fs
+from humanoid_vs_ros.sim.simulator import NaoSim
+from humanoid_vs_ros.sim.standing import goal_torso_pose, stand_sample
+from humanoid_vs_ros.sim.target_view import camera_image, ENCODINGS, render_target_view
+from nav_msgs.msg import Odometry
 import numpy as np
 from rclpy.duration import Duration
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Float64MultiArray
 
-# Fast DDS: 2 ms writer heartbeats, so that ``wait_for_all_acked`` of the image publishers
-# returns within milliseconds (see humanoid_vs_ros.ros.fastdds); before rclpy.init.
-fastdds.use_profile(writer_heartbeat=True)
-
-TARGET_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                        reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: Name of the synthetic lockstep participant "joint targets of this tick have arrived".
 JOINT_TARGETS_ACK = '__joint_targets__'
-FSR_LABEL = 'fsr_N'
-FRAMES = {'front': 'camera_front_optical', 'depth': 'camera_depth_optical',
-          'fixed': 'fixed_camera_optical'}
+#: Simulator camera of each camera stream of :data:`humanoid_vs_ros.ros.interfaces.CAMERAS`.
+SIM_CAMERAS = {'front': robot_model.CAMERA_TOP, 'depth': robot_model.CAMERA_DEPTH,
+               'fixed': FIXED_CAMERA}
 
-SPECS = clock_node.SPECS + (
-    ParamSpec('scene', 'str', 'scene name (config/scenes) or YAML path'),
-    ParamSpec('start_pose', 'float_list', 'initial base pose x, y, yaw in the world (empty: '
-              'the robot pose of the scene)', 'm, m, rad', low=-100.0, high=100.0),
-    ParamSpec('goal_pose', 'float_list', 'desired base pose x, y, yaw in the world', 'm, m, rad',
-              low=-100.0, high=100.0, length=3),
-    ParamSpec('target_view', 'str', 'reference image published on /vs/target_image',
-              choices=('head', 'fixed', 'none')),
-    ParamSpec('camera_rate', 'float', 'head camera frame rate (0 = off)', 'Hz', low=0.0,
-              high=100.0),
+SPECS = CLOCK_SPECS + (
+    ParamSpec('scene', 'str', 'scene name in config/scenes (or a YAML path)',
+              default='eye_in_hand'),
+    ParamSpec('start_pose', 'float_list', 'initial base pose x, y, yaw in the world (empty: the '
+              "scene's robot pose)", 'm, m, rad', low=-100.0, high=100.0, default=[]),
+    ParamSpec('goal_pose', 'float_list', 'desired base pose x, y, yaw in the world (ground '
+              'truth, reference view)', 'm, m, rad', low=-100.0, high=100.0, length=3,
+              default=[1.0, 0.0, 0.0]),
+    ParamSpec('target_view', 'str', 'reference image on /vs/target_image: head (eye-in-hand) | '
+              'fixed (eye-to-hand) | none', choices=('head', 'fixed', 'none'), default='head'),
+    ParamSpec('camera_rate', 'float', "head camera frame rate, the paper's 12 Hz (0 = off)",
+              'Hz', low=0.0, high=100.0, default=12.0),
     ParamSpec('depth_rate', 'float', 'depth camera frame rate (0 = off)', 'Hz', low=0.0,
-              high=100.0),
-    ParamSpec('fixed_camera_rate', 'float', 'fixed camera frame rate (0 = off)', 'Hz', low=0.0,
-              high=100.0),
-    ParamSpec('fixed_camera_always', 'bool', 'publish the fixed camera without a dot pattern'),
+              high=100.0, default=12.0),
+    ParamSpec('fixed_camera_rate', 'float', 'fixed top camera frame rate, scenes with the dot '
+              'pattern (0 = off)', 'Hz', low=0.0, high=100.0, default=12.0),
+    ParamSpec('fixed_camera_always', 'bool', 'publish the fixed camera also in scenes without '
+              'the dot pattern', default=False),
     ParamSpec('image_encoding', 'str', 'encoding of the head / fixed camera images',
-              choices=('rgb8', 'mono8')),
-    ParamSpec('ground_truth_period', 'float', 'period of target / obstacle ground truth', 's',
-              low=0.0, high=10.0, low_open=True),
-    ParamSpec('await_joint_targets', 'bool', 'lockstep: also wait for /joint_targets stamped '
-              'with the tick'),
-    ParamSpec('joint_targets_topic', 'str', 'joint target input topic'),
-    ParamSpec('settle_time', 'float', 'wall time between all participants on /clock and the '
-              'first tick (discovery of the other endpoints, e.g. the recorder)', 's', low=0.0,
-              high=60.0),
-    ParamSpec('head_pitch', 'float', 'head pitch held by the servo (down positive)', 'rad',
-              low=-0.6, high=0.5),
+              choices=ENCODINGS, default='rgb8'),
+    ParamSpec('ground_truth_period', 'float', 'period of /ground_truth/target and '
+              '/ground_truth/obstacles (odom: every tick)', 's', low=0.0, high=10.0,
+              low_open=True, default=0.1),
+    ParamSpec('await_joint_targets', 'bool', 'lockstep: the next tick also waits for '
+              '/joint_targets stamped with this tick', default=True),
+    ParamSpec('joint_targets_topic', 'str', 'joint target input topic',
+              default=interfaces.JOINT_TARGETS),
+    ParamSpec('settle_time', 'float', 'wall time from all participants on /clock to the first '
+              'tick (lets the recorder match every publisher)', 's', low=0.0, high=60.0,
+              default=2.0),
+    ParamSpec('head_pitch', 'float', 'head pitch target held by the servo, positive looking '
+              'down', 'rad', low=-0.6, high=0.5, default=0.0),
 )
 
 
-def stand_sample(x: float, y: float, yaw: float) -> WalkingSample:
-    """
-    Return the standing WalkingSample (feet side by side) of a base pose in the world.
-
-    The CoM is above the centre of the double-support region (the soles' support-rectangle
-    centres), where the walking generator starts from: so the bridge's initial state and the
-    first sample of the generator agree and nothing jumps at t = 0.
-    """
-    c, s = math.cos(yaw), math.sin(yaw)
-    h = STAND_HALF_SPACING
-    z = np.zeros(3)
-    centre = fs.rotation(yaw) @ fs.support_centre()
-    com = np.array([x + centre[0], y + centre[1], STAND_COM_HEIGHT])
-    return WalkingSample(t=0.0, com_pos=com, com_vel=z, com_acc=z, zmp=com[:2].copy(),
-                         left_foot=np.array([x - s * h, y + c * h, 0.0, yaw]),
-                         right_foot=np.array([x + s * h, y - c * h, 0.0, yaw]),
-                         trunk_yaw=float(yaw), support=Support.DOUBLE)
-
-
-def goal_torso_pose(sim, goal) -> np.ndarray:
-    """
-    Return the torso pose (x, y, z, yaw) (4,) of the robot standing at ``goal`` (x, y, yaw).
-
-    ``goal_pose`` (like ``start_pose``) places the feet (:func:`stand_sample`): the CoM, and with
-    it the torso that ``/ground_truth/odom`` reports, stand above the soles' support centre, about
-    3 cm ahead of the ankles. Decision: ``/ground_truth/target`` is this torso pose -- where the
-    torso is when the head camera sees the reference image -- so that the final position error
-    compares torso with torso (comparing the torso with ``goal_pose`` itself read a robot standing
-    exactly at the goal as ~2.8 cm off). Leaves ``sim`` reset to the goal posture.
-    """
-    sim.reset(stand_sample(*goal))
-    x, y, yaw = sim.base_pose2d()
-    return np.array([x, y, float(sim.torso_pose()[2, 3]), yaw])
-
-
-def joint_vector(names, positions, previous: np.ndarray) -> tuple[np.ndarray | None, str]:
-    """
-    Return the (14,) ALL_JOINTS target vector of a JointState's names/positions, or a reason.
-
-    Every actuated joint must be named; RHipYawPitch follows LHipYawPitch; unnamed head joints
-    keep their ``previous`` value. Returns (None, reason) for bad input (never raises).
-    """
-    names, positions = list(names), list(positions)
-    if len(names) != len(positions):
-        return None, f'{len(names)} names but {len(positions)} positions'
-    try:
-        pos = np.asarray(positions, dtype=float)
-    except (TypeError, ValueError):
-        return None, 'positions are not numeric'
-    if not np.all(np.isfinite(pos)):
-        return None, 'non-finite joint target'
-    given = dict(zip(names, pos))
-    unknown = sorted(set(given) - set(robot_model.ALL_JOINTS))
-    if unknown:
-        return None, f'unknown joint names {unknown}'
-    legs = [n for n in robot_model.ACTUATED_JOINTS if n not in robot_model.HEAD_JOINTS]
-    missing = [n for n in legs if n not in given]
-    if missing:
-        return None, f'missing joints {missing}'
-    q = np.array(previous, dtype=float)
-    for i, n in enumerate(robot_model.ALL_JOINTS):
-        if n in given and n != 'RHipYawPitch':
-            q[i] = given[n]
-    q[robot_model.ALL_JOINTS.index('RHipYawPitch')] = given['LHipYawPitch']
-    return q, ''
-
-
-class _Rate:
-    """Sensor schedule on the tick grid: frame n is due at the first tick >= n / rate."""
-
-    def __init__(self, rate: float) -> None:
-        self.rate = rate
-        self.next_n = 0
-
-    def due(self, t_ns: int) -> bool:
-        if self.rate <= 0:
-            return False
-        if t_ns * self.rate + 1e3 >= self.next_n * 1e9:
-            self.next_n = int(math.floor(t_ns * self.rate / 1e9 + 1e-6)) + 1
-            return True
-        return False
-
-
-class SimBridgeNode(clock_node.ClockNode):
+class SimBridgeNode(Node):
     """The MuJoCo simulation as the clock master of the graph (see module docstring)."""
 
     def __init__(self, *, context=None, name: str = 'sim_bridge', cli_args=None) -> None:
         """Declare parameters, build the simulation, publish the target image."""
-        super().__init__(context=context, name=name, cli_args=cli_args, on_tick=self._on_tick,
-                         config_name='sim_bridge', specs=SPECS, after_tick=self._after_tick)
-        p = self.p
+        super().__init__(name, context=context, cli_args=cli_args,
+                         use_global_arguments=cli_args is None)
+        self.p = p = setup_node_params(self, SPECS, use_sim_time=False)
+        self.master = ClockMaster(self, p, on_tick=self._on_tick, after_tick=self._after_tick,
+                                  settle_time=p['settle_time'])
+        self.clock = self.master.clock
         if p['start_pose'] and len(p['start_pose']) != 3:
             raise InvalidParameterError(f'parameter {name}.start_pose: expected empty or 3 '
                                         f'values x, y, yaw, got {p["start_pose"]}')
         try:
-            self.sim = NaoSim(p['scene'], cameras=(robot_model.CAMERA_TOP,
-                                                   robot_model.CAMERA_DEPTH, FIXED_CAMERA))
+            self.sim = NaoSim(p['scene'], cameras=tuple(SIM_CAMERAS.values()))
         except InvalidParameterError as exc:
             raise InvalidParameterError(f'parameter {name}.scene: {exc}') from None
         sc = self.sim.scene
@@ -215,31 +136,26 @@ class SimBridgeNode(clock_node.ClockNode):
         self._encoding = p['image_encoding']
         self._fixed_on = p['fixed_camera_rate'] > 0 and (sc.pattern is not None
                                                          or p['fixed_camera_always'])
-        self._rates = {'front': _Rate(p['camera_rate']), 'depth': _Rate(p['depth_rate']),
-                       'fixed': _Rate(p['fixed_camera_rate'] if self._fixed_on else 0.0)}
-        self._cams = {'front': robot_model.CAMERA_TOP, 'depth': robot_model.CAMERA_DEPTH,
-                      'fixed': FIXED_CAMERA}
+        self._rates = {'front': RateSchedule(p['camera_rate']),
+                       'depth': RateSchedule(p['depth_rate']),
+                       'fixed': RateSchedule(p['fixed_camera_rate'] if self._fixed_on else 0.0)}
+        self._cams = SIM_CAMERAS
         self._K = {k: self.sim.intrinsics(c) for k, c in self._cams.items()}
         self._size = {k: (int(self.sim.model.cam_resolution[self.sim.model.camera(c).id][0]),
                           int(self.sim.model.cam_resolution[self.sim.model.camera(c).id][1]))
                       for k, c in self._cams.items()}
-        self._img_pub = {
-            'front': self.create_publisher(Image, '/camera/front/image_raw', 5),
-            'depth': self.create_publisher(Image, '/camera/depth/image_raw', 5),
-            'fixed': self.create_publisher(Image, '/fixed_camera/image_raw', 5)}
-        self._info_pub = {
-            'front': self.create_publisher(CameraInfo, '/camera/front/camera_info', 5),
-            'depth': self.create_publisher(CameraInfo, '/camera/depth/camera_info', 5),
-            'fixed': self.create_publisher(CameraInfo, '/fixed_camera/camera_info', 5)}
-        from geometry_msgs.msg import PointStamped
-        from nav_msgs.msg import Odometry
+        self._img_pub = {k: self.create_publisher(Image, interfaces.CAMERAS[k][0], 5)
+                         for k in self._cams}
+        self._info_pub = {k: self.create_publisher(CameraInfo, interfaces.CAMERAS[k][1], 5)
+                          for k in self._cams}
         self._pub_js = self.create_publisher(JointState, '/joint_states', 10)
         self._pub_cop = self.create_publisher(PointStamped, '/cop', 10)
         self._pub_fsr = self.create_publisher(Float64MultiArray, '/fsr', 10)
         self._pub_odom = self.create_publisher(Odometry, '/ground_truth/odom', 10)
         self._pub_target = self.create_publisher(PoseStamped, '/ground_truth/target', 10)
         self._pub_obst = self.create_publisher(PoseArray, '/ground_truth/obstacles', 10)
-        self._pub_ref = self.create_publisher(Image, '/vs/target_image', TARGET_QOS)
+        self._pub_ref = self.create_publisher(Image, interfaces.TARGET_IMAGE,
+                                              interfaces.TARGET_QOS)
         self.create_subscription(JointState, p['joint_targets_topic'], self._on_targets, 10)
         # The synthetic participant joins at the first tick (it never subscribes to /clock, so
         # it must not be awaited by the start-up check).
@@ -260,18 +176,11 @@ class SimBridgeNode(clock_node.ClockNode):
                       'after_clock_s': 0.0}
         self._tick_ok = False
         self.sim.warmup()
-        self._goal_torso = goal_torso_pose(self.sim, self.goal)  # leaves the robot at the goal
+        self._goal_torso = goal_torso_pose(self.sim, self.goal)
         self._publish_target_image()
         self.sim.reset(stand_sample(*self.start))
         self.executor_ = WalkingExecutor(self.sim)
         self.executor_.set_head(0.0, p['head_pitch'])
-
-    def _try_start(self) -> None:
-        """Start like the clock node, after ``settle_time`` (not 0.5 s) of quiet discovery."""
-        if self._settled_at is not None and (self._steady.now().nanoseconds - self._settled_at) \
-                * 1e-9 < self.p['settle_time']:
-            return
-        super()._try_start()
 
     # --- reference image ------------------------------------------------------------------
 
@@ -280,28 +189,26 @@ class SimBridgeNode(clock_node.ClockNode):
         view = self.p['target_view']
         if view == 'none':
             return
-        self.sim.set_joint_targets(self.sim.joint_positions())
+        image = render_target_view(self.sim, self.goal, view, self._encoding)
         key = 'front' if view == 'head' else 'fixed'
-        self._pub_ref.publish(self._image_msg(key, 0.0))
+        self._pub_ref.publish(msgs.numpy_to_image(image, self._encoding, 0.0,
+                                                  interfaces.FRAMES[key]))
         self.get_logger().info(f'target image ({view} camera, robot at goal {self.goal}) '
                                'published on /vs/target_image')
 
     def _image_msg(self, key: str, t: float) -> Image:
         if key == 'depth':
-            return cv.numpy_to_image(self.sim.render_depth(self._cams[key]).astype(np.float32),
-                                     '32FC1', t, FRAMES[key])
-        rgb = self.sim.render_rgb(self._cams[key])
-        if self._encoding == 'mono8':
-            import cv2
-            return cv.numpy_to_image(cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY), 'mono8', t,
-                                     FRAMES[key])
-        return cv.numpy_to_image(rgb, 'rgb8', t, FRAMES[key])
+            return msgs.numpy_to_image(
+                self.sim.render_depth(self._cams[key]).astype(np.float32), '32FC1', t,
+                interfaces.FRAMES[key])
+        return msgs.numpy_to_image(camera_image(self.sim, self._cams[key], self._encoding),
+                                   self._encoding, t, interfaces.FRAMES[key])
 
     # --- inputs ---------------------------------------------------------------------------
 
     def _on_targets(self, msg: JointState) -> None:
-        stamp_ns = cv.time_to_ns(msg.header.stamp)
-        q, reason = joint_vector(msg.name, msg.position, self.executor_.targets)
+        stamp_ns = msgs.time_to_ns(msg.header.stamp)
+        q, reason = robot_model.joint_vector(msg.name, msg.position, self.executor_.targets)
         if q is None:
             self.rejected += 1
             if reason not in self._reject_reasons:
@@ -310,12 +217,11 @@ class SimBridgeNode(clock_node.ClockNode):
                                         'last posture')
         else:
             self.executor_.apply_joint_targets(q)
-        if self._await and self.clock._current_ns is not None and \
-                stamp_ns == self.clock._current_ns:
+        if self._await and self.clock.current_ns is not None and \
+                stamp_ns == self.clock.current_ns:
             # Counts as this tick's "joint targets arrived" ack, also when rejected (the robot
             # then holds its posture) so that a bad publisher never stalls the simulation.
-            from std_msgs.msg import Header
-            self.clock._on_ack(Header(stamp=msg.header.stamp, frame_id=JOINT_TARGETS_ACK))
+            self.clock.acknowledge(JOINT_TARGETS_ACK, stamp_ns)
 
     # --- tick -----------------------------------------------------------------------------
 
@@ -366,8 +272,8 @@ class SimBridgeNode(clock_node.ClockNode):
                 msg = self._image_msg(key, t)
                 self.stats['render_s'] += time.perf_counter() - r0
                 w, h = self._size[key]
-                self._info_pub[key].publish(cv.camera_info_from_k(self._K[key], w, h, t,
-                                                                  FRAMES[key]))
+                self._info_pub[key].publish(msgs.camera_info_from_k(self._K[key], w, h, t,
+                                                                    interfaces.FRAMES[key]))
                 self._img_pub[key].publish(msg)
                 sent.append(key)
         if self.p['lockstep_mode'] == 'lockstep':
@@ -402,7 +308,7 @@ class SimBridgeNode(clock_node.ClockNode):
 
     def _publish_state(self, t: float, t_ns: int) -> None:
         sim = self.sim
-        js = JointState(header=cv.header(t, 'base_link'), name=self._joint_names,
+        js = JointState(header=msgs.header(t, 'base_link'), name=self._joint_names,
                         position=sim.joint_positions().tolist(),
                         velocity=sim.joint_velocities().tolist(),
                         effort=sim.joint_efforts().tolist())
@@ -410,21 +316,21 @@ class SimBridgeNode(clock_node.ClockNode):
         feet = sim.foot_forces()  # read once: the CoP and the FSR come from the same contacts
         cop = sensors.total_cop(feet)
         if np.all(np.isfinite(cop)):
-            self._pub_cop.publish(cv.numpy_to_point_stamped([cop[0], cop[1], 0.0], t, 'world'))
+            self._pub_cop.publish(msgs.numpy_to_point_stamped([cop[0], cop[1], 0.0], t, 'world'))
         fsr = np.concatenate([feet['left'].fsr, feet['right'].fsr])
-        self._pub_fsr.publish(cv.numpy_to_float64_array(fsr, FSR_LABEL))
+        self._pub_fsr.publish(msgs.numpy_to_float64_array(fsr, interfaces.FSR_LABEL))
         T = sim.torso_pose()
         tw = sim.torso_twist()
         R = T[:3, :3]
-        self._pub_odom.publish(cv.numpy_to_odometry(
+        self._pub_odom.publish(msgs.numpy_to_odometry(
             R, T[:3, 3], np.concatenate([R.T @ tw[:3], R.T @ tw[3:]]), t, 'world', 'base_link'))
         if t_ns >= self._next_gt_ns:
             self._next_gt_ns = t_ns + self._gt_period_ns
             gx, gy, gz, gyaw = self._goal_torso
             c, s = math.cos(gyaw), math.sin(gyaw)
             Rg = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-            self._pub_target.publish(cv.numpy_to_pose_stamped(Rg, [gx, gy, gz], t, 'world'))
-            arr = PoseArray(header=cv.header(t, 'world'))
+            self._pub_target.publish(msgs.numpy_to_pose_stamped(Rg, [gx, gy, gz], t, 'world'))
+            arr = PoseArray(header=msgs.header(t, 'world'))
             for To in sim.obstacle_poses().values():
                 pose = Pose()
                 pose.position.x, pose.position.y, pose.position.z = (float(v) for v in To[:3, 3])
@@ -433,7 +339,7 @@ class SimBridgeNode(clock_node.ClockNode):
 
     def on_shutdown(self) -> None:
         """Stop ticking, log where the bridge's wall time went, release the renderer."""
-        super().on_shutdown()
+        self.master.stop()
         per = {k: f'{1e3 * v / max(1, self.ticks):.2f}' for k, v in self.stats.items()}
         self.get_logger().info(f'{self.ticks} ticks; wall ms per tick: {per}; '
                                f'{self.rejected} joint target messages rejected; '
@@ -446,7 +352,7 @@ NODE = SimBridgeNode
 
 def main(argv=None) -> int:
     """Console script ``hvs-sim-bridge``."""
-    return run_node(SimBridgeNode, argv)
+    return run_node(SimBridgeNode, argv, writer_heartbeat=True)
 
 
 if __name__ == '__main__':

@@ -11,12 +11,9 @@ publishes them stamped with the tick.
 Topics (standard types only):
 
 * in ``/cmd_vel`` (geometry_msgs/Twist). A non-finite twist is replaced by zero (the robot
-  stops walking; logged once per episode); no message for more than ``stale_timeout`` s of
-  node time (sim time) also means zero, and so does a reference inside the dead band
-  (``min_linear`` and ``min_angular``: NAO's walk engine does not walk at a few mm/s either;
-  without it the robot keeps stepping in place, swaying +-6 cm, after the TBG's t_f where
-  lambda = lambda_0 leaves a residual command of ~1 mm/s). The reference is then saturated by
-  the WPG itself to NAO's step limits (``capability_factor`` of config/wpg.yaml).
+  stops walking; logged once per episode); a stale command or one inside the dead band means
+  zero too (:class:`humanoid_vs_ros.walking.reference.VelocityReference`). The reference is then
+  saturated by the WPG itself to NAO's step limits (``capability_factor`` of config/wpg.yaml).
 * out ``/joint_targets`` (sensor_msgs/JointState): the 11 actuated leg joints (HipYawPitch
   once, as ``LHipYawPitch``; the head is left to the bridge), rad, every tick, also when the IK
   fails (then the previous targets: the robot holds its posture).
@@ -29,87 +26,48 @@ Topics (standard types only):
   (CoM ground point and trunk yaw, twist in the base frame), for the obstacle memory;
   ``/wpg/status`` (diagnostic_msgs/DiagnosticStatus) at every re-plan.
 
-Lockstep decision (determinism): with ``upstream: [arbiter]`` the node runs tick t_k once the
-arbiter has acknowledged t_k *and* a /cmd_vel has arrived since the previous tick, so it always
-uses the arbiter's command of the same tick (the arbiter publishes one per tick). Without it, the
-command of t_(k-1) or of t_k could be used depending on the transport's timing, and two runs of
-the same experiment would differ.
-
-Decision: the ground frame of the plan is the simulation's world frame (the WPG starts from the
-same ``start_pose`` as the bridge), so the plan's /odom is directly comparable with the ground
-truth; on a real robot it is the usual odometry frame fixed at start-up.
+Decisions: with ``upstream: [arbiter]`` tick t_k runs once the arbiter has acknowledged t_k and
+a /cmd_vel has arrived since the previous tick, so it uses the command of the same tick (without
+it, the command of t_(k-1) or of t_k, whichever the transport delivered). The ground frame of the
+plan is the simulation's world frame (the WPG starts from the same ``start_pose`` as the bridge),
+so /odom compares with the ground truth; on a real robot it is the odometry frame at start-up.
 """
 
 import math
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, Twist
+from humanoid_vs_ros.config import ParamSpec
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
-from humanoid_vs_ros.nodes.sim_bridge import stand_sample
-from humanoid_vs_ros.robot.walking_types import Support, WalkingSample
-from humanoid_vs_ros.ros import conversions as cv
-from humanoid_vs_ros.ros.lockstep import LockstepParticipant
-from humanoid_vs_ros.ros.params import ParamSpec
-from humanoid_vs_ros.ros.runner import make_ticker, run_node, setup_node_params
+from humanoid_vs_ros.robot.walking_types import WalkingSample
+from humanoid_vs_ros.ros import conversions as msgs
+from humanoid_vs_ros.ros import interfaces
+from humanoid_vs_ros.ros.params import setup_node_params
+from humanoid_vs_ros.ros.runner import run_node
+from humanoid_vs_ros.ros.ticker import make_ticker, poke, tick_specs
 from humanoid_vs_ros.sim import ik as wbik
 from humanoid_vs_ros.sim import model as robot_model
 from humanoid_vs_ros.sim import scene as scene_mod
-from humanoid_vs_ros.walking import footsteps as fs
+from humanoid_vs_ros.sim.standing import stand_sample
 from humanoid_vs_ros.walking import load_wpg_params, WalkingPatternGenerator, WPGStatus
+from humanoid_vs_ros.walking.footsteps import support_centre_world
+from humanoid_vs_ros.walking.reference import REFERENCE_SPECS, VelocityReference
 from nav_msgs.msg import Odometry, Path
 import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-#: Joints published on /joint_targets (actuated leg joints; RHipYawPitch is coupled).
-LEG_TARGET_JOINTS = tuple(n for n in robot_model.ACTUATED_JOINTS
-                          if n not in robot_model.HEAD_JOINTS)
-
 SPECS = (
-    ParamSpec('scene', 'str', 'scene whose robot model the IK uses (config/scenes or path)'),
-    ParamSpec('start_pose', 'float_list', "initial base pose x, y, yaw (empty: the scene's)",
-              'm, m, rad', low=-100.0, high=100.0),
-    ParamSpec('wpg_config', 'str', 'walking generator parameter file (empty: config/wpg.yaml)'),
-    ParamSpec('cmd_vel_topic', 'str', 'input velocity reference topic'),
-    ParamSpec('joint_targets_topic', 'str', 'output joint target topic'),
-    ParamSpec('stale_timeout', 'float', '/cmd_vel older than this means zero', 's', low=0.0,
-              high=10.0, low_open=True),
-    ParamSpec('min_linear', 'float', 'dead band: |(v_x, v_y)| below this (and |w_z| below '
-              'min_angular) means stop', 'm/s', low=0.0, high=0.1),
-    ParamSpec('min_angular', 'float', 'dead band on |w_z| (with min_linear)', 'rad/s', low=0.0,
-              high=0.5),
-    ParamSpec('tick_source', 'str', 'what drives the node', choices=('clock', 'timer')),
-    ParamSpec('upstream', 'str_list', 'nodes whose lockstep ack is awaited each tick'),
-    ParamSpec('ready_timeout', 'float', 'longest wait for upstream acks per tick', 's',
-              low=0.0, high=10.0, low_open=True),
-)
-
-
-def twist_reference(msg: Twist) -> tuple[np.ndarray | None, str]:
-    """Return the WPG reference (v_x, v_y, w_z) (3,) of a /cmd_vel Twist, eq. (4), or a reason."""
-    v = np.array([msg.linear.x, msg.linear.y, msg.angular.z], dtype=float)
-    if not np.all(np.isfinite(v)):
-        return None, f'non-finite /cmd_vel {v.tolist()}'
-    return v, ''
-
-
-def support_centre_world(sample: WalkingSample) -> np.ndarray:
-    """
-    Return the centre (2,) of the support polygon of a sample, world frame.
-
-    Single support: the stance sole's support-rectangle centre (the WPG's ZMP reference);
-    double support: the mean of both soles' centres.
-    """
-    centre = fs.support_centre()
-
-    def of(pose) -> np.ndarray:
-        return np.asarray(pose[:2], float) + fs.rotation(float(pose[3])) @ centre
-
-    if sample.support == Support.LEFT:
-        return of(sample.left_foot)
-    if sample.support == Support.RIGHT:
-        return of(sample.right_foot)
-    return 0.5 * (of(sample.left_foot) + of(sample.right_foot))
+    ParamSpec('scene', 'str', 'scene whose robot model the whole-body IK uses (config/scenes or '
+              'a YAML path)', default='eye_in_hand'),
+    ParamSpec('start_pose', 'float_list', 'initial base pose x, y, yaw in the world (empty: the '
+              "scene's robot pose)", 'm, m, rad', low=-100.0, high=100.0, default=[]),
+    ParamSpec('wpg_config', 'str', 'walking generator parameter file (empty: config/wpg.yaml)',
+              default=''),
+    ParamSpec('cmd_vel_topic', 'str', 'velocity reference input', default=interfaces.CMD_VEL),
+    ParamSpec('joint_targets_topic', 'str', 'joint target output',
+              default=interfaces.JOINT_TARGETS),
+) + REFERENCE_SPECS + tick_specs(control_period=None, ready_timeout=0.05)
 
 
 class WalkingGeneratorNode(Node):
@@ -119,7 +77,7 @@ class WalkingGeneratorNode(Node):
         """Declare parameters, build the WPG and the IK, wire topics."""
         super().__init__(name, context=context, cli_args=cli_args,
                          use_global_arguments=cli_args is None)
-        self.p = p = setup_node_params(self, SPECS, 'walking_generator')
+        self.p = p = setup_node_params(self, SPECS)
         if p['start_pose'] and len(p['start_pose']) != 3:
             raise InvalidParameterError(f'parameter {name}.start_pose: expected empty or 3 '
                                         f'values x, y, yaw, got {p["start_pose"]}')
@@ -134,10 +92,9 @@ class WalkingGeneratorNode(Node):
         st = stand_sample(*start)
         self.wpg.reset(st.left_foot, st.right_foot)
         self.ik = wbik.WholeBodyIK(scene_mod.build_model(scene))
-        self._idx = [robot_model.ALL_JOINTS.index(n) for n in LEG_TARGET_JOINTS]
+        self._idx = [robot_model.ALL_JOINTS.index(n) for n in robot_model.LEG_TARGET_JOINTS]
         self._q = None
-        self._ref = np.zeros(3)
-        self._ref_time = None
+        self.ref = VelocityReference(p['stale_timeout'], p['min_linear'], p['min_angular'])
         self._bad_logged = False
         self._stale_logged = False
         self._last_t = None
@@ -153,27 +110,16 @@ class WalkingGeneratorNode(Node):
         self._pub_odom = self.create_publisher(Odometry, '/odom', 10)
         self._pub_status = self.create_publisher(DiagnosticStatus, '/wpg/status', 10)
         self._cmd_count = 0
-        upstream = [u for u in p['upstream'] if u]
-        if p['tick_source'] == 'clock' and upstream:
-            self.ticker = LockstepParticipant(
-                self, self.on_tick, ready=lambda t: self._ready(t, upstream),
-                ready_timeout=p['ready_timeout'])
-        else:
-            self.ticker = make_ticker(self, self.on_tick, 0.0 if p['tick_source'] == 'clock'
-                                      else self.dt, p['tick_source'], (), p['ready_timeout'])
-
-    def _ready(self, t: float, upstream) -> bool:
-        """Lockstep: the upstream nodes acked ``t`` and a /cmd_vel arrived since the last tick."""
-        return self._cmd_count > 0 and all(self.ticker.peer_acked(u, t) for u in upstream)
-
-    def _now(self) -> float:
-        return self.get_clock().now().nanoseconds * 1e-9
+        upstream = [u for u in p['upstream'] if u] if p['tick_source'] == 'clock' else []
+        self.ticker = make_ticker(
+            self, self.on_tick, p['tick_source'], 0.0 if p['tick_source'] == 'clock'
+            else self.dt, upstream, p['ready_timeout'],
+            (lambda t: self._cmd_count > 0) if upstream else None)
 
     def _on_cmd(self, msg: Twist) -> None:
         self._cmd_count += 1
-        if isinstance(self.ticker, LockstepParticipant):
-            self.ticker.poke()
-        v, reason = twist_reference(msg)
+        poke(self.ticker)
+        v, reason = msgs.walking_reference(msg)
         if v is None:
             if not self._bad_logged:
                 self.get_logger().error(f'{reason}: zero reference, the robot stops')
@@ -181,22 +127,15 @@ class WalkingGeneratorNode(Node):
             v = np.zeros(3)
         else:
             self._bad_logged = False
-        self._ref, self._ref_time = v, self._now()
+        self.ref.command(v)
 
     def reference(self, t: float) -> np.ndarray:
         """Return the reference used at time ``t``: the latest /cmd_vel, zero when stale."""
-        if self._ref_time is None:
-            return np.zeros(3)
-        if t - self._ref_time > self.p['stale_timeout'] + 1e-9:
-            if not self._stale_logged:
-                self.get_logger().warning(f'/cmd_vel stale (> {self.p["stale_timeout"]:g} s): '
-                                          'zero reference')
-                self._stale_logged = True
-            return np.zeros(3)
-        self._stale_logged = False
-        v = self._ref
-        if math.hypot(v[0], v[1]) < self.p['min_linear'] and abs(v[2]) < self.p['min_angular']:
-            return np.zeros(3)
+        v = self.ref.at(t)
+        if self.ref.stale and not self._stale_logged:
+            self.get_logger().warning(f'/cmd_vel stale (> {self.p["stale_timeout"]:g} s): '
+                                      'zero reference')
+        self._stale_logged = self.ref.stale
         return v
 
     def on_tick(self, t: float) -> None:
@@ -227,25 +166,25 @@ class WalkingGeneratorNode(Node):
 
     def _publish(self, t: float, s: WalkingSample) -> None:
         if self._q is not None:
-            self._pub_q.publish(JointState(header=cv.header(t, 'base_link'),
-                                           name=list(LEG_TARGET_JOINTS),
+            self._pub_q.publish(JointState(header=msgs.header(t, 'base_link'),
+                                           name=list(robot_model.LEG_TARGET_JOINTS),
                                            position=[float(self._q[i]) for i in self._idx]))
-        self._pub_com.publish(cv.numpy_to_point_stamped(s.com_pos, t, 'world'))
-        self._pub_zmp.publish(cv.numpy_to_point_stamped([s.zmp[0], s.zmp[1], 0.0], t, 'world'))
+        self._pub_com.publish(msgs.numpy_to_point_stamped(s.com_pos, t, 'world'))
+        self._pub_zmp.publish(msgs.numpy_to_point_stamped([s.zmp[0], s.zmp[1], 0.0], t, 'world'))
         c = support_centre_world(s)
-        self._pub_sup.publish(cv.numpy_to_point_stamped([c[0], c[1], 0.0], t, 'world'))
+        self._pub_sup.publish(msgs.numpy_to_point_stamped([c[0], c[1], 0.0], t, 'world'))
         yaw = float(s.trunk_yaw)
         cy, sy = math.cos(yaw), math.sin(yaw)
         R = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
         v_base = R.T @ np.asarray(s.com_vel, float)
-        self._pub_odom.publish(cv.numpy_to_odometry(
+        self._pub_odom.publish(msgs.numpy_to_odometry(
             R, [s.com_pos[0], s.com_pos[1], 0.0], [v_base[0], v_base[1], 0.0, 0.0, 0.0, 0.0],
             t, 'world', 'base_link'))
         plan = self.wpg.plan
         if plan is not None and plan is not self._plan:
             self._plan = plan
             steps = np.array([[f.x, f.y, f.yaw] for f in s.footsteps]).reshape(-1, 3)
-            self._pub_steps.publish(cv.numpy_to_path(steps, t, 'world'))
+            self._pub_steps.publish(msgs.numpy_to_path(steps, t, 'world'))
             st = self.wpg.status
             level = (DiagnosticStatus.OK if st in (WPGStatus.OK, WPGStatus.SATURATED)
                      else DiagnosticStatus.WARN)

@@ -1,5 +1,5 @@
 """
-Crash-safe rosbag2 recording with the ``rosbags`` library (sqlite3 storage, format v9).
+Crash-safe rosbag2 writing with the ``rosbags`` library (sqlite3 storage, format v9).
 
 :class:`CrashSafeBagWriter` wraps ``rosbags.rosbag2.Writer``: every topic is registered at open
 (message definitions from the ``Stores.ROS2_JAZZY`` typestore), the sqlite database is switched
@@ -11,42 +11,25 @@ process afterwards (SIGKILL, segfault, power to the process cut): the database f
 changed by checkpoints and readers open it immutable. A clean stop (Ctrl-C, SIGTERM) flushes and
 closes normally with everything received.
 
-:class:`RecorderNode` (console script ``hvs-recorder``) subscribes to a list of
-``name:type`` topics with raw (serialized CDR) subscriptions, so nothing is deserialized on
-the hot path, timestamps each message with the node clock (simulation time with
-``use_sim_time``), and publishes ``diagnostic_msgs/DiagnosticStatus`` on ``/recorder/status``
-(values ``received`` and ``flushed``) every ``status_period`` seconds.
+The recorder node (:mod:`humanoid_vs_ros.nodes.recorder`) writes with it.
 """
 
 import importlib
 import os
 from pathlib import Path
 import sqlite3
-import time
 from typing import Iterable
 
-from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from humanoid_vs_ros.errors import InvalidParameterError
-from humanoid_vs_ros.ros.params import ParamSpec
-from humanoid_vs_ros.ros.runner import run_node, setup_node_params
-from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import get_typestore, Stores
 import yaml
 
 BAG_VERSION = 9
-STATUS_TOPIC = '/recorder/status'
 
 #: libyaml's emitter when available: metadata.yaml is rewritten at every flush (every 0.5 s),
 #: and the pure-Python emitter cost ~45 ms of the recorder's CPU per rewrite (same text out).
 _YAML_DUMPER = getattr(yaml, 'CSafeDumper', yaml.SafeDumper)
-
-#: QoS of the recorder's subscriptions: reliable and deep, so bursts are not dropped.
-RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=500,
-                        reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.VOLATILE)
 
 
 def parse_topic(entry: str) -> tuple[str, str]:
@@ -163,71 +146,3 @@ class CrashSafeBagWriter:
         self._writer.close()
         self.flushed = self.received
         self._closed = True
-
-
-SPECS = (
-    ParamSpec('topics', 'str_list', 'topics to record, each "/name:package/msg/Type"'),
-    ParamSpec('out', 'str', 'bag directory to create (must not exist; empty = ./bag_<time>)'),
-    ParamSpec('flush_period', 'float', 'wall-clock period of commits to disk', 's',
-              low=0.01, high=60.0),
-    ParamSpec('status_period', 'float', 'wall-clock period of /recorder/status', 's',
-              low=0.01, high=60.0),
-)
-
-
-class RecorderNode(Node):
-    """Raw-subscription recorder writing a crash-safe rosbag2 (see module docstring)."""
-
-    def __init__(self, *, context=None, name: str = 'recorder', cli_args=None) -> None:
-        """Declare parameters, open the bag, subscribe to every topic."""
-        super().__init__(name, context=context, cli_args=cli_args,
-                         use_global_arguments=cli_args is None)
-        p = setup_node_params(self, SPECS, 'recorder')
-        topics = [parse_topic(t) for t in p['topics']]
-        if not topics:
-            raise InvalidParameterError(f'parameter {name + ".topics"!r} is empty; '
-                                        'list at least one "/name:package/msg/Type"')
-        out = p['out'] or f'bag_{time.strftime("%Y%m%d_%H%M%S")}'
-        classes = {t: message_class(m) for t, m in topics}
-        self.bag = CrashSafeBagWriter(out, topics)
-        # /clock last: clock masters wait for the recorder on /clock, so by then every other
-        # subscription of the recorder exists.
-        order = sorted(topics, key=lambda tm: tm[0] == '/clock')
-        self._subs = [
-            self.create_subscription(classes[t], t, self._make_cb(t), RECORD_QOS, raw=True)
-            for t, _ in order]
-        self._status = self.create_publisher(DiagnosticStatus, STATUS_TOPIC, 10)
-        steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._timer = self.create_timer(p['flush_period'], self.bag.flush, clock=steady)
-        self._status_timer = self.create_timer(p['status_period'], self._publish_status,
-                                               clock=steady)
-        self.get_logger().info(f'recording {len(topics)} topics to {self.bag.path}')
-
-    def _make_cb(self, topic: str):
-        def cb(data: bytes) -> None:
-            self.bag.write(topic, self.get_clock().now().nanoseconds, data)
-        return cb
-
-    def _publish_status(self) -> None:
-        self._status.publish(DiagnosticStatus(
-            level=DiagnosticStatus.OK, name=self.get_name(), message=str(self.bag.path),
-            hardware_id='rosbag2',
-            values=[KeyValue(key='received', value=str(self.bag.received)),
-                    KeyValue(key='flushed', value=str(self.bag.flushed))]))
-
-    def on_shutdown(self) -> None:
-        """Close the bag (called on Ctrl-C / SIGTERM and by the orchestrator)."""
-        self.bag.close()
-        self.get_logger().info(f'bag closed: {self.bag.path} ({self.bag.received} messages)')
-
-
-NODE = RecorderNode
-
-
-def main(argv=None) -> int:
-    """Console script ``hvs-recorder``."""
-    return run_node(RecorderNode, argv)
-
-
-if __name__ == '__main__':
-    raise SystemExit(main())

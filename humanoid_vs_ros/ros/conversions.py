@@ -7,18 +7,22 @@ Every ``*_to_numpy`` function validates the message (encoding, sizes, finiteness
 
 Matrices on ``std_msgs/Float64MultiArray`` are row-major with two layout dimensions
 ``[(label, rows, rows*cols), ('cols', cols, cols)]``; the first label names the quantity
-(e.g. ``G_cur_from_ref_px`` for the tracker homography, ``L_hat`` for the interaction matrix)
-and is checked on reception. Vectors use one dimension ``[(label, n, n)]``. An array with no
-data and the right label means "not available" (e.g. target lost) and is returned as ``None``.
+(:mod:`humanoid_vs_ros.ros.interfaces`: ``G_cur_from_ref_px`` for the tracker homography,
+``L_hat`` for the interaction matrix, ...) and is checked on reception. Vectors use one dimension
+``[(label, n, n)]``. An array with no data and the right label means "not available" (e.g.
+target lost) and is returned as ``None``. Every message codec of the package lives here.
 """
 
 import math
 from typing import Sequence
 
 from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import Point, PointStamped, Pose, PoseStamped, Quaternion, Twist
 from geometry_msgs.msg import TwistStamped, Vector3
+from humanoid_vs_ros.core.control_laws import wpg_input
 from humanoid_vs_ros.errors import InvalidInputError
+from humanoid_vs_ros.ros.interfaces import CORRESPONDENCES_LABEL, HOMOGRAPHY_LABEL, TASK_LABEL
 from nav_msgs.msg import Odometry, Path
 import numpy as np
 from sensor_msgs.msg import CameraInfo, Image
@@ -32,9 +36,6 @@ ENCODINGS = {
     '32FC1': (np.float32, 1),
     '16UC1': (np.uint16, 1),
 }
-
-#: Layout label of the tracker homography (pixel, current ~ G @ reference), see core_api.
-HOMOGRAPHY_LABEL = 'G_cur_from_ref_px'
 
 
 def time_from_sec(t: float) -> Time:
@@ -351,3 +352,104 @@ def path_to_numpy(msg: Path) -> np.ndarray:
         R, p = _pose_to_numpy(ps.pose)
         rows.append([p[0], p[1], math.atan2(R[1, 0], R[0, 0])])
     return np.array(rows, dtype=float).reshape(-1, 3)
+
+
+# --- the graph's own layouts --------------------------------------------------------------
+
+def task_to_msg(e: np.ndarray | None, L_hat: np.ndarray | None = None,
+                M: np.ndarray | None = None) -> Float64MultiArray:
+    """Return the /vs/task message (13, 6): e; L_hat; M (empty when ``e`` is None)."""
+    if e is None:
+        return numpy_to_float64_array(None, TASK_LABEL, (13, 6))
+    return numpy_to_float64_array(np.vstack([np.asarray(e, float)[None, :], L_hat, M]),
+                                  TASK_LABEL)
+
+
+def msg_to_task(msg: Float64MultiArray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """Return (e (6,), L_hat (6, 6), M (6, 6)) of a /vs/task message, or None if empty."""
+    a = float64_array_to_numpy(msg, TASK_LABEL, (13, 6))
+    if a is None:
+        return None
+    return a[0].copy(), a[1:7].copy(), a[7:13].copy()
+
+
+def correspondences_to_msg(points_target: np.ndarray | None,
+                           points_current: np.ndarray | None) -> Float64MultiArray:
+    """Return the /vs/correspondences array (N, 4): [u_t, v_t, u_c, v_c] rows (N may be 0)."""
+    if points_target is None or len(points_target) == 0:
+        return numpy_to_float64_array(np.zeros((0, 4)), CORRESPONDENCES_LABEL)
+    rows = np.hstack([np.asarray(points_target, float).reshape(-1, 2),
+                      np.asarray(points_current, float).reshape(-1, 2)])
+    return numpy_to_float64_array(rows, CORRESPONDENCES_LABEL)
+
+
+def msg_to_correspondences(msg: Float64MultiArray) -> np.ndarray:
+    """Return the (N, 4) rows of a /vs/correspondences message (N = 0 when lost)."""
+    dims = msg.layout.dim
+    if len(dims) != 2 or dims[0].label != CORRESPONDENCES_LABEL or dims[1].size != 4:
+        raise InvalidInputError('not a correspondences array (label '
+                                f'{CORRESPONDENCES_LABEL!r}, [N, 4])')
+    n = int(dims[0].size)
+    a = float64_array_to_numpy(msg, CORRESPONDENCES_LABEL, (n, 4))
+    return np.zeros((0, 4)) if a is None else a
+
+
+def _check_size(msg: Image, size: tuple[int, int] | None, what: str) -> None:
+    if size is not None and (int(msg.width), int(msg.height)) != tuple(size):
+        raise InvalidInputError(f'{what} size {msg.width}x{msg.height} differs from the '
+                                f'CameraInfo size {size[0]}x{size[1]}')
+
+
+def camera_image_to_numpy(msg: Image, size: tuple[int, int] | None,
+                          encodings: Sequence[str] = ('rgb8', 'bgr8', 'mono8')) -> np.ndarray:
+    """
+    Return a camera image as RGB (h, w, 3) or mono (h, w) uint8 (bgr8 is reordered to RGB).
+
+    ``size`` = (width, height) announced by CameraInfo (None: not checked). Raises
+    InvalidInputError naming the problem (encoding, layout, size mismatch).
+    """
+    if msg.encoding not in encodings:
+        raise InvalidInputError(f'image encoding {msg.encoding!r} is not one of '
+                                f'{list(encodings)}')
+    _check_size(msg, size, 'image')
+    a = image_to_numpy(msg)
+    if msg.encoding == 'bgr8':
+        a = np.ascontiguousarray(a[..., ::-1])
+    return a
+
+
+def depth_to_numpy(msg: Image, size: tuple[int, int] | None) -> np.ndarray:
+    """
+    Return a depth image (h, w) float32 in metres (NaN / 0 = no return).
+
+    32FC1 is metres, 16UC1 millimetres (0 = no return), as the NAO driver sends. ``size`` =
+    (width, height) of CameraInfo (None: not checked). Raises InvalidInputError naming the problem.
+    """
+    if msg.encoding not in ('32FC1', '16UC1'):
+        raise InvalidInputError(f'depth encoding {msg.encoding!r} is not 32FC1 (m) or '
+                                '16UC1 (mm)')
+    _check_size(msg, size, 'depth image')
+    a = image_to_numpy(msg)
+    if msg.encoding == '16UC1':
+        return (a.astype(np.float32) * np.float32(1e-3))
+    return a.astype(np.float32, copy=False)
+
+
+def walking_reference(msg: Twist) -> tuple[np.ndarray | None, str]:
+    """Return the WPG reference (v_x, v_y, w_z) (3,) of a /cmd_vel Twist, eq. (4), or a reason."""
+    v = wpg_input([msg.linear.x, msg.linear.y, msg.linear.z,
+                   msg.angular.x, msg.angular.y, msg.angular.z], check=False)
+    if not np.all(np.isfinite(v)):
+        return None, f'non-finite /cmd_vel {v.tolist()}'
+    return v, ''
+
+
+def cmd_vel(nu_m: Sequence[float]) -> Twist:
+    """Return the /cmd_vel Twist of eq. (4): (v_x, v_y, w_z) of the robot twist nu_m (6,)."""
+    vx, vy, wz = (float(x) for x in wpg_input(nu_m))
+    return numpy_to_twist([vx, vy, 0.0, 0.0, 0.0, wz])
+
+
+def diagnostic_level(level: int) -> bytes:
+    """Return the DiagnosticStatus level (OK, WARN, ERROR) of a core status level 0, 1, 2."""
+    return (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR)[int(level)]

@@ -3,25 +3,18 @@ Fast DDS profiles of this package's processes (timing only: no effect on what is
 
 Fast DDS reads the XML file named by ``FASTDDS_DEFAULT_PROFILES_FILE`` (or the older
 ``FASTRTPS_DEFAULT_PROFILES_FILE``) when a process creates its DDS participant (``rclpy.init``),
-so :func:`use_profile` must run before that; node modules call it at import.
+so :func:`use_profile` runs right before that (:func:`humanoid_vs_ros.ros.runner.run_node`, the
+orchestrator, the replay, the test fixtures), never at import. Decisions (measurements: README):
 
-* Every process: a shared-memory transport with a 4 MB segment (messages up to 2 MB) next to
-  UDPv4. Fast DDS's default 512 kB segment cannot hold a 640 x 480 rgb8 image (0.9 MB), so
-  every image went out in fragments (and over UDP); the sim bridge waits in lockstep until every
-  reader has acknowledged each camera image (``wait_for_all_acked``), which cost ~6 ms of wall
-  time per image on the critical path, 0.5-1 ms with the large segment (one process to another,
-  loaded 2-core machine). With ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` rmw_fastrtps adds
-  its own default SHM and UDP transports (and the discovery settings) on top: discovery stays
-  as configured.
-* Every process: reliable readers answer a writer's HEARTBEAT at once
-  (``heartbeatResponseDelay`` 0 instead of Fast DDS's 5 ms), which halved the image wait
-  above with fragmented images.
-* The sim bridge (``writer_heartbeat=True``): its writers send periodic heartbeats every 2 ms
-  (default 3 s) while samples are unacknowledged, so that ``wait_for_all_acked`` returns within
-  milliseconds, not after the next periodic heartbeat (~0.25 s per wait with the default).
-
-A profile file chosen by the user (either variable set to a file not written here) is left
-alone.
+* every process: a shared-memory transport with a 4 MB segment (messages up to 2 MB) next to
+  UDPv4, so a 640 x 480 rgb8 image (0.9 MB) is not fragmented (Fast DDS's default segment is
+  512 kB); with ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` discovery stays as configured;
+* every process: reliable readers answer a writer's HEARTBEAT at once
+  (``heartbeatResponseDelay`` 0 instead of 5 ms);
+* a clock master (``writer_heartbeat=True``): periodic heartbeats every 2 ms (default 3 s) while
+  samples are unacknowledged, so that ``wait_for_all_acked`` returns within milliseconds;
+* a profile file chosen by the user (either variable set to a file not written here) is left
+  alone.
 """
 
 import os

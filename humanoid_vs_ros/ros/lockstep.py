@@ -21,7 +21,7 @@ Protocol (every message is a standard type, so any ROS tool can watch it):
    (steady clock) whatever the acks; late acks are only counted (``late_acks``).
 
 Decision: with the EventsExecutor (the package default, see
-:func:`humanoid_vs_ros.ros.runner.executor_kind`) callbacks run in arrival order, so messages
+:func:`humanoid_vs_ros.ros.executors.executor_kind`) callbacks run in arrival order, so messages
 received before ``/clock`` are processed before the tick. With rclpy's SingleThreadedExecutor a
 participant's tick is run from a guard condition triggered by the ``/clock`` callback, so messages
 already received are processed first (it serves subscriptions before guards). A participant may
@@ -49,6 +49,7 @@ from typing import Callable, Iterable
 from builtin_interfaces.msg import Time
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.ros.conversions import time_to_ns
+from humanoid_vs_ros.ros.executors import executor_kind
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.parameter import Parameter
@@ -214,17 +215,30 @@ class LockstepClock:
                 self._node.get_logger().error(
                     f'after_tick at t={t_ns * 1e-9:.3f} s raised {exc!r}')
 
-    def _on_ack(self, msg: Header) -> None:
-        name = msg.frame_id.lstrip('/')
+    @property
+    def current_ns(self) -> int | None:
+        """Time of the current tick in integer nanoseconds (None before start)."""
+        return self._current_ns
+
+    def acknowledge(self, name: str, stamp_ns: int) -> None:
+        """Count ``name``'s acknowledgement of the tick at ``stamp_ns`` (as one on the topic)."""
+        name = name.lstrip('/')
         if name not in self.participants:
             return
-        if time_to_ns(msg.stamp) != self._current_ns:
+        if stamp_ns != self._current_ns:
             self.late_acks += 1
             return
         self._acked.add(name)
         if self.mode == 'lockstep' and self._running and self._acked >= self.participants:
             self._last_missing = ()
             self._advance()
+
+    def all_acked(self) -> bool:
+        """Return True once every participant has acknowledged the current tick."""
+        return self._acked >= self.participants
+
+    def _on_ack(self, msg: Header) -> None:
+        self.acknowledge(msg.frame_id, time_to_ns(msg.stamp))
 
     def _on_timer(self) -> None:
         if not self._running:
@@ -264,11 +278,10 @@ class LockstepParticipant:
         Subscribe to ``/clock`` (and to acks, for :meth:`peer_acked`) on ``node``.
 
         ``defer`` runs the tick from a guard condition (SingleThreadedExecutor, see the module
-        docstring); None chooses it from :func:`humanoid_vs_ros.ros.runner.executor_kind`
+        docstring); None chooses it from :func:`humanoid_vs_ros.ros.executors.executor_kind`
         (the EventsExecutor serves callbacks in arrival order and has no guard conditions).
         """
         if defer is None:
-            from humanoid_vs_ros.ros.runner import executor_kind
             defer = executor_kind() == 'single'
         self._node = node
         self._on_tick = on_tick

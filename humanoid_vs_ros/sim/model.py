@@ -40,6 +40,7 @@ import math
 
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.robot import nao
+import numpy as np
 
 LEG_JOINT_SUFFIXES = ('HipYawPitch', 'HipRoll', 'HipPitch', 'KneePitch', 'AnklePitch',
                       'AnkleRoll')
@@ -48,6 +49,8 @@ RIGHT_LEG_JOINTS = tuple('R' + s for s in LEG_JOINT_SUFFIXES)
 HEAD_JOINTS = ('HeadYaw', 'HeadPitch')
 ACTUATED_JOINTS = LEFT_LEG_JOINTS + RIGHT_LEG_JOINTS[1:] + HEAD_JOINTS
 ALL_JOINTS = LEFT_LEG_JOINTS + RIGHT_LEG_JOINTS + HEAD_JOINTS
+#: Joints the walking generator drives (actuated leg joints; RHipYawPitch is coupled).
+LEG_TARGET_JOINTS = tuple(n for n in ACTUATED_JOINTS if n not in HEAD_JOINTS)
 FOOT_GEOMS = {'left': 'l_sole', 'right': 'r_sole'}
 FOOT_BODIES = {'left': 'l_ankle', 'right': 'r_ankle'}
 SOLE_SITES = {'left': 'l_sole', 'right': 'r_sole'}
@@ -286,3 +289,35 @@ def robot_actuators(params: RobotParams) -> str:
     <joint name="hip_yaw_pitch_coupling" joint1="RHipYawPitch" joint2="LHipYawPitch"
            polycoef="0 1 0 0 0" solref="0.004 1"/>
   </equality>"""
+
+
+def joint_vector(names, positions, previous: np.ndarray) -> tuple[np.ndarray | None, str]:
+    """
+    Return the (14,) :data:`ALL_JOINTS` target vector of joint names/positions, or a reason.
+
+    Every actuated leg joint must be named; RHipYawPitch follows LHipYawPitch (coupled as on
+    NAO); unnamed head joints keep their ``previous`` value. Returns (None, reason) for bad input
+    (never raises).
+    """
+    names, positions = list(names), list(positions)
+    if len(names) != len(positions):
+        return None, f'{len(names)} names but {len(positions)} positions'
+    try:
+        pos = np.asarray(positions, dtype=float)
+    except (TypeError, ValueError):
+        return None, 'positions are not numeric'
+    if not np.all(np.isfinite(pos)):
+        return None, 'non-finite joint target'
+    given = dict(zip(names, pos))
+    unknown = sorted(set(given) - set(ALL_JOINTS))
+    if unknown:
+        return None, f'unknown joint names {unknown}'
+    missing = [n for n in LEG_TARGET_JOINTS if n not in given]
+    if missing:
+        return None, f'missing joints {missing}'
+    q = np.array(previous, dtype=float)
+    for i, n in enumerate(ALL_JOINTS):
+        if n in given and n != 'RHipYawPitch':
+            q[i] = given[n]
+    q[ALL_JOINTS.index('RHipYawPitch')] = given['LHipYawPitch']
+    return q, ''

@@ -8,15 +8,34 @@ the same frames rendered without switching. Here one context and one offscreen f
 by ``<visual><global offwidth/offheight>``) serve every camera: each frame renders into the
 lower-left ``W x H`` viewport of the camera's resolution and reads it back.
 
+Decisions: the GL back-end is ``MUJOCO_GL`` when the user set it, else EGL (headless, Mesa's CPU
+renderer here), chosen when the first renderer is made, never at import; Mesa renders with one
+thread unless ``LP_NUM_THREADS`` is set (on the shared 2-core machine 640 x 480 takes ~8 ms with
+one thread against ~12 ms with two contending ones, ``hvs-bench sim``).
+
 Depth: MuJoCo renders with a reversed-Z float depth buffer; the readings are converted to metres
 along the optical axis with the same float64 formula as ``mujoco.Renderer`` (exact to about a
 micrometre at 3.5 m, see ``test/test_sim_sensors.py``). Depth frames use the segmentation flags
 (no lighting or texturing), which gives the same z-buffer for less work.
 """
 
+import os
+
 from humanoid_vs_ros.errors import InvalidInputError
 import mujoco
 import numpy as np
+
+
+def gl_context(width: int, height: int):
+    """Return an offscreen GL context: ``MUJOCO_GL``'s back-end if set, else EGL (module doc)."""
+    os.environ.setdefault('LP_NUM_THREADS', '1')
+    if os.environ.get('MUJOCO_GL'):
+        return mujoco.GLContext(width, height)
+    try:
+        from mujoco.egl import GLContext
+    except (ImportError, OSError):
+        return mujoco.GLContext(width, height)
+    return GLContext(width, height)
 
 
 class CameraRenderer:
@@ -28,13 +47,13 @@ class CameraRenderer:
         w, h = int(model.vis.global_.offwidth), int(model.vis.global_.offheight)
         self._size = (w, h)
         try:
-            self._gl = mujoco.GLContext(w, h)
+            self._gl = gl_context(w, h)
             self._gl.make_current()
             self._ctx = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100.value)
         except Exception as exc:  # noqa: B902 - GL back-ends raise assorted types
             raise RuntimeError(
-                'no headless OpenGL context: set MUJOCO_GL=egl before mujoco is first imported '
-                '(importing humanoid_vs_ros.sim first does it)') from exc
+                'no offscreen OpenGL context: install EGL (Mesa) or set MUJOCO_GL to a working '
+                'back-end before mujoco is first imported') from exc
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN.value, self._ctx)
         self._ctx.readDepthMap = mujoco.mjtDepthMap.mjDEPTH_ZEROFAR
         self._scene = mujoco.MjvScene(model, maxgeom=max_geom)

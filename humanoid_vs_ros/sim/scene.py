@@ -21,6 +21,7 @@ import math
 import os
 
 import cv2
+from humanoid_vs_ros.config import config_dirs
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.sim import model as robot_model
 from humanoid_vs_ros.sim import texture
@@ -30,18 +31,11 @@ import yaml
 
 FIXED_CAMERA = 'FixedTop'
 NODE_NAME = 'mujoco_sim'
-_PKG_ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
 def scene_dirs() -> list:
     """Return the directories searched for ``<name>.yaml`` scene files (source tree, install)."""
-    dirs = [os.path.join(_PKG_ROOT, 'config', 'scenes')]
-    try:
-        from ament_index_python.packages import get_package_share_directory  # noqa: I900
-        dirs.append(os.path.join(get_package_share_directory('humanoid_vs_ros'), 'config',
-                                 'scenes'))
-    except Exception:  # noqa: B902 - ament index is optional outside ROS
-        pass
+    dirs = [str(d / 'scenes') for d in config_dirs()]
     return [d for d in dirs if os.path.isdir(d)]
 
 

@@ -1,7 +1,7 @@
 """
 The simulation facade: a scene with the NAO model, its state, sensors and ground truth.
 
-Rendering is headless (``MUJOCO_GL=egl``, set by the package ``__init__`` when unset). Shadows and
+Rendering is headless (EGL unless ``MUJOCO_GL`` says otherwise, :mod:`.render`). Shadows and
 reflections are off (see :mod:`.scene`).
 """
 

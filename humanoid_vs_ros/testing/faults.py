@@ -1,5 +1,5 @@
 """
-Sensor and input faults for the fault matrix (issue 8): parameters and pure functions, no ROS.
+Sensor and input faults for the fault matrix: parameters and pure functions, no ROS.
 
 Every fault is a frozen dataclass with a time window ``[start, start + duration)`` in simulation
 seconds and validated parameters (:class:`~humanoid_vs_ros.errors.InvalidParameterError` names
@@ -7,7 +7,7 @@ the parameter and its valid range). The functions below apply the active faults 
 one frame; random faults draw from ``numpy.random.default_rng([seed, stamp_ns, index])``, so the
 same seed and the same sim time always give the same corrupted frame (deterministic runs).
 
-Decisions (the issue gives only magnitudes):
+Decisions (magnitudes as the fault matrix asks for them):
 
 * pixel noise: additive Gaussian of standard deviation ``sigma`` grey levels, rounded and clipped
   to [0, 255];
@@ -41,6 +41,7 @@ from typing import Any, Iterable, Mapping
 import cv2
 from humanoid_vs_ros.errors import InvalidParameterError
 import numpy as np
+import yaml
 
 #: Largest duration accepted (a fault "until the end of the run").
 FOREVER = 1e9
@@ -490,3 +491,17 @@ def apply_depth_faults(depth: np.ndarray, t: float, faults: Iterable[Fault],
             out = depth_holes(out, f.hole_fraction, f.hole_size, f.nan_fraction,
                               rng_for(seed, stamp_ns, i))
     return out
+
+
+def load_schedule(text: str) -> tuple[Fault, ...]:
+    """Parse a schedule given as YAML text (data only, a list of mappings), or raise naming it."""
+    try:
+        entries = yaml.safe_load(text or '[]')
+    except yaml.YAMLError as exc:
+        raise InvalidParameterError(f'parameter "faults": not valid YAML: {exc}') from None
+    if entries is None:
+        entries = []
+    if not isinstance(entries, list):
+        raise InvalidParameterError(f'parameter "faults": expected a YAML list, got '
+                                    f'{type(entries).__name__}')
+    return parse_schedule(entries)

@@ -388,3 +388,18 @@ def gait_degradation(img, k: int, rng):
         x0 = 140 + 3 * (k - 110)
         img = occlude(img, x0, 120, x0 + 110, 330)
     return add_noise(img, 3.0, rng)
+
+
+def pose_pixel_homography(K: np.ndarray, R: np.ndarray, t: np.ndarray, n_target: np.ndarray,
+                          d_target: float) -> np.ndarray:
+    """
+    Return the tracker's pixel homography G (3, 3), target -> current, of a known camera pose.
+
+    (R, t) is the pose of the current camera in the target camera's frame, X* = R X + t; the
+    plane is n*^T X* = d* in the target frame, so n = R^T n* and d = d* - n*^T t in the current
+    one, and the current -> target Euclidean homography is H = R + t n^T / d (eq. (10)).
+    """
+    n = R.T @ n_target
+    d = d_target - n_target @ t
+    H_cur_to_tgt = R + np.outer(t, n) / d
+    return K @ np.linalg.inv(H_cur_to_tgt) @ np.linalg.inv(K)

@@ -13,6 +13,7 @@ import json
 from pathlib import Path
 import sys
 
+from humanoid_vs_ros.analysis.metrics import settling_time
 from humanoid_vs_ros.core import tbg
 from humanoid_vs_ros.core.control_laws import Configuration, exponential_law, tbg_law
 from humanoid_vs_ros.core.homography import decompose_homography, homography_from_pose
@@ -56,10 +57,10 @@ def simulate(T0: np.ndarray, kind: str, law, t_end: float, dt: float = 0.01) -> 
     return np.array(out)
 
 
-def settling_time(t: np.ndarray, err_norm: np.ndarray, frac: float = 0.02) -> float:
-    """Return the first time after which ||e|| stays below ``frac`` of its initial value."""
-    above = np.nonzero(err_norm > frac * err_norm[0])[0]
-    return float(t[min(above[-1] + 1, len(t) - 1)]) if len(above) else float(t[0])
+def _settling(t: np.ndarray, err_norm: np.ndarray) -> float:
+    """2 % settling time of ||e|| (:func:`humanoid_vs_ros.analysis.metrics.settling_time`)."""
+    ts = settling_time(t, err_norm)
+    return float('nan') if ts is None else ts
 
 
 def run(out_dir: Path, tf: float = 39.0) -> dict:
@@ -103,7 +104,7 @@ def run(out_dir: Path, tf: float = 39.0) -> dict:
                 results[f'{kind}/{law_name}/{name}'] = {
                     'e0_norm': float(norm[0]),
                     'e_tf_over_e0': float(norm[i_tf] / norm[0]),
-                    'settling_time_2pct_s': settling_time(t, norm),
+                    'settling_time_2pct_s': _settling(t, norm),
                 }
                 style = '-' if law_name == 'tbg' else ':'
                 axes[col].semilogy(t, norm / norm[0], style, label=f'{law_name} {name}')

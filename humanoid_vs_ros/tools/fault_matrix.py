@@ -1,5 +1,5 @@
 """
-``hvs-faults [NAMES...] [--json FILE] [--list] [--out DIR]``: the fault matrix of issue 8.
+``hvs-faults [NAMES...] [--json FILE] [--list] [--out DIR]``: the fault matrix.
 
 Each case runs ``hvs-experiment`` (a subprocess, so Ctrl-C, kills and stalls are real signals)
 on the short §5.1 experiment (``s51_ibvs_eye_in_hand_short``: IBVS eye-in-hand + TBG, 4 s) with a
@@ -8,7 +8,7 @@ bridge's camera topics remapped to ``*_clean``) and the case's overlay: a fault 
 parameters, or an action on a process at a sim time (SIGINT to hvs-experiment, SIGKILL of a
 node, SIGSTOP/SIGCONT of the bridge). The baseline ``none`` has the injector but no fault.
 
-Columns (decisions; the issue names them but not their exact meaning):
+Columns (decisions):
 
 * survived: hvs-experiment did not crash (exit 0, or 130 for the Ctrl-C case, or 2 with the
   parameter and range named for the invalid-parameter case), no NaN in any float field of any
@@ -41,7 +41,8 @@ import sys
 import threading
 import time
 
-from humanoid_vs_ros.ros.params import find_config
+from humanoid_vs_ros.analysis.bag import deserialize, messages
+from humanoid_vs_ros.config import find_config
 import yaml
 
 BASE_EXPERIMENT = 's51_ibvs_eye_in_hand_short'
@@ -186,36 +187,34 @@ def scan_bag(bag: Path, cmd_topic: str = '/cmd_vel') -> dict:
     from /obstacle), 'laws': {arbiter law: count}, 'wpg': {WPG status: count}}``; bag times in s.
     Raises on an unreadable bag.
     """
-    from rosbags.highlevel import AnyReader
-    from rosbags.typesys import get_typestore, Stores
     out = {'nan': {}, 'last_clock': None, 'task': [], 'cmd': [], 'messages': 0,
            'obstacle_min': None, 'laws': {}, 'wpg': {}}
-    with AnyReader([Path(bag)], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
-        for conn, t_bag, raw in reader.messages():
-            out['messages'] += 1
-            if conn.msgtype.endswith('/Image'):
-                continue
-            msg = reader.deserialize(raw, conn.msgtype)
-            if conn.topic not in out['nan']:
-                for path, v in _float_fields(msg):
-                    if not math.isfinite(v):
-                        out['nan'][conn.topic] = path
-                        break
-            if conn.topic == '/clock':
-                out['last_clock'] = msg.clock.sec + 1e-9 * msg.clock.nanosec
-            elif conn.topic == '/vs/task_error':
-                out['task'].append((t_bag * 1e-9, len(msg.data) == 0))
-            elif conn.topic == cmd_topic:
-                out['cmd'].append((t_bag * 1e-9, (msg.linear.x, msg.linear.y, msg.angular.z)))
-            elif conn.topic == '/obstacle':
-                d = math.hypot(msg.point.x, msg.point.y)
-                if math.isfinite(d):
-                    out['obstacle_min'] = min(d, out['obstacle_min'] or math.inf)
-            elif conn.topic in ('/vs/arbiter_status', '/wpg/status'):
-                key = 'laws' if conn.topic == '/vs/arbiter_status' else 'wpg'
-                value = {kv.key: kv.value for kv in msg.values}.get(
-                    'law' if key == 'laws' else 'status', '?')
-                out[key][value] = out[key].get(value, 0) + 1
+    for m in messages(bag, images=True, deserialize=False):
+        out['messages'] += 1
+        if m.msgtype.endswith('/Image'):
+            continue
+        msg = deserialize(m)
+        t_bag = m.t_bag_ns
+        if m.topic not in out['nan']:
+            for path, v in _float_fields(msg):
+                if not math.isfinite(v):
+                    out['nan'][m.topic] = path
+                    break
+        if m.topic == '/clock':
+            out['last_clock'] = msg.clock.sec + 1e-9 * msg.clock.nanosec
+        elif m.topic == '/vs/task_error':
+            out['task'].append((t_bag * 1e-9, len(msg.data) == 0))
+        elif m.topic == cmd_topic:
+            out['cmd'].append((t_bag * 1e-9, (msg.linear.x, msg.linear.y, msg.angular.z)))
+        elif m.topic == '/obstacle':
+            d = math.hypot(msg.point.x, msg.point.y)
+            if math.isfinite(d):
+                out['obstacle_min'] = min(d, out['obstacle_min'] or math.inf)
+        elif m.topic in ('/vs/arbiter_status', '/wpg/status'):
+            key = 'laws' if m.topic == '/vs/arbiter_status' else 'wpg'
+            value = {kv.key: kv.value for kv in msg.values}.get(
+                'law' if key == 'laws' else 'status', '?')
+            out[key][value] = out[key].get(value, 0) + 1
     return out
 
 
@@ -267,8 +266,7 @@ class _Runner:
         self.lines: list[str] = []
         self.action_done_at: float | None = None
         self.proc = subprocess.Popen(
-            [sys.executable, '-m', 'humanoid_vs_ros.tools.experiment.orchestrator', str(exp_path),
-             '--out',
+            [sys.executable, '-m', 'humanoid_vs_ros.tools.experiment', str(exp_path), '--out',
              str(out)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
             start_new_session=True)
         self._reader = threading.Thread(target=self._read, daemon=True)

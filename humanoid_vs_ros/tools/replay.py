@@ -39,9 +39,9 @@ from pathlib import Path
 import sys
 import time
 
-from humanoid_vs_ros.analysis.bag import load_bag
+from humanoid_vs_ros.analysis.bag import load_bag, messages, topic_types
+from humanoid_vs_ros.config import defaults, dump_params_file, validate_params
 from humanoid_vs_ros.errors import InvalidParameterError
-from humanoid_vs_ros.ros import params as hvs_params
 import numpy as np
 import yaml
 
@@ -205,36 +205,27 @@ def render_target_image(config: dict):
     """
     Render the reference image the sim bridge published, or return None if there was none.
 
-    Mirrors :class:`humanoid_vs_ros.nodes.sim_bridge.SimBridgeNode`: warm-up, robot standing at
-    ``goal_pose``, the head (``target_view: head``) or fixed camera. Returns a sensor_msgs/Image.
+    The same function as the bridge's (:func:`humanoid_vs_ros.sim.target_view.render_target_view`,
+    after the same warm-up) with the recorded scene, ``goal_pose``, view and encoding. Returns a
+    sensor_msgs/Image.
     """
-    from humanoid_vs_ros.nodes.sim_bridge import FRAMES, stand_sample
-    from humanoid_vs_ros.ros import conversions as cv
-    import humanoid_vs_ros.sim  # noqa: F401 - sets MUJOCO_GL before mujoco is imported
-    from humanoid_vs_ros.sim import model as robot_model
-    from humanoid_vs_ros.sim.scene import FIXED_CAMERA
+    from humanoid_vs_ros.nodes import sim_bridge
+    from humanoid_vs_ros.ros import conversions as msgs
+    from humanoid_vs_ros.ros.interfaces import FRAMES
     from humanoid_vs_ros.sim.simulator import NaoSim
+    from humanoid_vs_ros.sim.target_view import render_target_view
     bridge = ((config.get('nodes') or {}).get('sim_bridge') or {}).get('params') or {}
-    p = {**hvs_params.load_yaml_params(hvs_params.find_config('sim_bridge.yaml'), 'sim_bridge'),
-         **bridge}
+    p = {**defaults(sim_bridge.SPECS), **bridge}
     if p['target_view'] == 'none':
         return None
-    sim = NaoSim(p['scene'], cameras=(robot_model.CAMERA_TOP, robot_model.CAMERA_DEPTH,
-                                      FIXED_CAMERA))
+    sim = NaoSim(p['scene'], cameras=tuple(sim_bridge.SIM_CAMERAS.values()))
     try:
         sim.warmup()
-        sim.reset(stand_sample(*p['goal_pose']))
-        sim.set_joint_targets(sim.joint_positions())
-        key, cam = (('front', robot_model.CAMERA_TOP) if p['target_view'] == 'head'
-                    else ('fixed', FIXED_CAMERA))
-        rgb = sim.render_rgb(cam)
+        image = render_target_view(sim, p['goal_pose'], p['target_view'], p['image_encoding'])
     finally:
         sim.close()
-    if p.get('image_encoding') == 'mono8':
-        import cv2
-        return cv.numpy_to_image(cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY), 'mono8', 0.0,
-                                 FRAMES[key])
-    return cv.numpy_to_image(rgb, 'rgb8', 0.0, FRAMES[key])
+    key = 'front' if p['target_view'] == 'head' else 'fixed'
+    return msgs.numpy_to_image(image, p['image_encoding'], 0.0, FRAMES[key])
 
 
 def _stamp_ns(msg) -> int | None:
@@ -246,23 +237,18 @@ class _BagStream:
     """The recorded inputs in bag order, as (stamp_ns, topic, raw CDR bytes)."""
 
     def __init__(self, bag: Path, topics) -> None:
-        from rosbags.highlevel import AnyReader
-        from rosbags.typesys import get_typestore, Stores
-        self._reader = AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY))
-        self._reader.open()
-        self.connections = [c for c in self._reader.connections if c.topic in topics]
-        self.types = {c.topic: c.msgtype for c in self.connections}
-        self._it = self._reader.messages(connections=self.connections)
+        self.types = {t: m for t, m in topic_types(bag).items() if t in topics}
+        self._it = self._read(bag, topics)
         self._next = None
         self._advance()
 
+    def _read(self, bag: Path, topics):
+        for m in messages(bag, topics):
+            stamp = _stamp_ns(m.msg)
+            yield (m.t_bag_ns if stamp is None else stamp, m.topic, bytes(m.raw))
+
     def _advance(self) -> None:
-        for conn, t_bag, raw in self._it:
-            msg = self._reader.deserialize(raw, conn.msgtype)
-            stamp = _stamp_ns(msg)
-            self._next = (t_bag if stamp is None else stamp, conn.topic, bytes(raw))
-            return
-        self._next = None
+        self._next = next(self._it, None)
 
     def until(self, t_ns: int) -> list:
         """Pop every message stamped at or before ``t_ns`` (in bag order)."""
@@ -274,7 +260,7 @@ class _BagStream:
 
     def close(self) -> None:
         """Close the reader."""
-        self._reader.close()
+        self._it.close()
 
 
 def _clock_grid(bag: Path) -> np.ndarray:
@@ -295,9 +281,11 @@ def replay(bag, out, overrides: dict | None = None, ack_timeout: float = 2.0,
     """
     import importlib
 
-    from humanoid_vs_ros.nodes.tracker import TARGET_QOS
-    from humanoid_vs_ros.ros.bag_writer import message_class, RecorderNode
+    from humanoid_vs_ros.nodes.recorder import DEFAULT_TOPICS, RecorderNode
+    from humanoid_vs_ros.ros import fastdds
+    from humanoid_vs_ros.ros.bag_writer import message_class
     from humanoid_vs_ros.ros.graph_env import reserve_domain_id
+    from humanoid_vs_ros.ros.interfaces import TARGET_QOS
     from humanoid_vs_ros.ros.lockstep import LockstepClock, wait_until
     import rclpy
     from rclpy.duration import Duration
@@ -321,29 +309,27 @@ def replay(bag, out, overrides: dict | None = None, ack_timeout: float = 2.0,
     specs_files = []
     for name, module_name, params in nodes:
         module = importlib.import_module(module_name)
-        values = hvs_params.validate_params(module.SPECS, params, name, require_all=False)
+        values = validate_params(module.SPECS, params, name, require_all=False)
         values['use_sim_time'] = True
         values = {k: v for k, v in values.items() if v != []}
         path = out / 'params' / f'{name}.yaml'
-        hvs_params.dump_params_file(path, name, values)
+        dump_params_file(path, name, values)
         specs_files.append((name, module, path))
     tracker_params = next((p for _, m, p in nodes if m.endswith('.tracker')), None)
     target = None
     if tracker_params is not None and not tracker_params.get('target_image_file') \
             and not tracker_params.get('desired_dots_px'):
         target = render_target_image(original.config)
-    recorder_defaults = hvs_params.load_yaml_params(hvs_params.find_config('recorder.yaml'),
-                                                    'recorder')
     extra = ['/vs/correspondences:std_msgs/msg/Float64MultiArray',
              '/vs/tracker_status:diagnostic_msgs/msg/DiagnosticStatus',
              '/obstacle/status:diagnostic_msgs/msg/DiagnosticStatus']
-    topics = [t for t in recorder_defaults['topics'] if not t.endswith('/Image')] + extra
+    topics = [t for t in DEFAULT_TOPICS if not t.endswith('/Image')] + extra
     rec_params = out / 'params' / 'recorder.yaml'
-    hvs_params.dump_params_file(rec_params, 'recorder', {'out': str(out / 'bag'),
-                                                         'topics': topics,
-                                                         'use_sim_time': True})
+    dump_params_file(rec_params, 'recorder', {'out': str(out / 'bag'), 'topics': topics,
+                                              'use_sim_time': True})
     reservation = reserve_domain_id()
     context = rclpy.Context()
+    fastdds.use_profile(writer_heartbeat=True)  # the replay is the clock master
     rclpy.init(context=context, domain_id=reservation.domain_id,
                signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     executor = SingleThreadedExecutor(context=context)

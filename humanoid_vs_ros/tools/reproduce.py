@@ -29,7 +29,8 @@ from humanoid_vs_ros.analysis import figures
 from humanoid_vs_ros.analysis.bag import load_bag
 from humanoid_vs_ros.analysis.metrics import compute_metrics
 from humanoid_vs_ros.errors import InvalidParameterError
-from humanoid_vs_ros.tools.experiment import orchestrator as exp
+from humanoid_vs_ros.tools.experiment.orchestrator import Orchestrator
+from humanoid_vs_ros.tools.experiment.spec import ExperimentSpec, load_experiment, resolve
 
 SHORT_DURATION_S = 3.0
 SHORT_TBG_S = 6.0
@@ -66,7 +67,7 @@ PAPER = (
              'converges at tf = 46 s; smaller /cmd_vel jump and CoP excursion than switching '
              '(Figs. 14-17b)'),
     PaperRow('s522_ibvs_eye_in_hand_smooth_memory', '§5.2.2 smooth + memory',
-             '(not in the paper; issue target: no longer enters the security circle)'),
+             '(not in the paper; target: no longer enters the security circle)'),
     PaperRow('beyond_pbvs_eye_in_hand', 'beyond: PBVS eye-in-hand', '-'),
     PaperRow('beyond_ibvs_eye_to_hand', 'beyond: IBVS eye-to-hand', '-'),
     PaperRow('beyond_exponential_eye_in_hand', 'beyond: exponential law (7)',
@@ -94,8 +95,8 @@ SMOOTH_PAIRS = (('s521_pbvs_eye_to_hand_switching', 's521_pbvs_eye_to_hand_smoot
                 ('s522_ibvs_eye_in_hand_switching', 's522_ibvs_eye_in_hand_smooth'))
 
 
-def shorten(spec: exp.ExperimentSpec, duration: float = SHORT_DURATION_S,
-            tbg: float = SHORT_TBG_S) -> exp.ExperimentSpec:
+def shorten(spec: ExperimentSpec, duration: float = SHORT_DURATION_S,
+            tbg: float = SHORT_TBG_S) -> ExperimentSpec:
     """Return ``spec`` cut to ``duration`` s of sim time, the arbiter's TBG to ``tbg`` s."""
     spec.settings['duration'] = min(duration, spec.settings['duration'])
     for n in spec.nodes:
@@ -107,10 +108,10 @@ def shorten(spec: exp.ExperimentSpec, duration: float = SHORT_DURATION_S,
 
 def run_experiment(name: str, out: Path, short: bool = False, quiet: bool = False) -> int:
     """Run one experiment into ``out`` (its bag and metrics.json); return the exit code."""
-    spec = exp.load_experiment(exp.resolve(name))
+    spec = load_experiment(resolve(name))
     if short:
         spec = shorten(spec)
-    return exp.Orchestrator(spec, out, quiet=quiet).run()
+    return Orchestrator(spec, out, quiet=quiet).run()
 
 
 def _num(m: dict, key: str) -> float:

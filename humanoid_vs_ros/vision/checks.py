@@ -10,11 +10,12 @@ Two kinds of checks, as the package's bad-input policy asks:
   raise.
 """
 
+from pathlib import Path
 from typing import Optional, Tuple
 
 import cv2
 from humanoid_vs_ros.core.homography import check_intrinsics
-from humanoid_vs_ros.errors import InvalidInputError
+from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
 import numpy as np
 
 
@@ -94,3 +95,11 @@ def local_normalize(gray: np.ndarray, window_px: int = 15, floor: float = 4.0) -
     np.maximum(var, 0.0, out=var)
     out = (g - mu) / (np.sqrt(var) + floor)
     return cv2.convertScaleAbs(out, alpha=32.0, beta=128.0)
+
+
+def load_image_file(path: str, name: str = 'target_image_file') -> np.ndarray:
+    """Return an image file as RGB uint8 (h, w, 3); raise InvalidParameterError naming ``name``."""
+    img = cv2.imread(str(path), cv2.IMREAD_COLOR) if Path(path).is_file() else None
+    if img is None:
+        raise InvalidParameterError(f'parameter {name} = {path!r}: not a readable image file')
+    return cv2.cvtColor(img, cv2.COLOR_BGR2RGB)

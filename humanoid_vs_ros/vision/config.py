@@ -9,9 +9,9 @@ onto one frozen parameter dataclass, whose defaults mirror the file. Unknown nam
 from dataclasses import dataclass, fields
 import os
 from pathlib import Path
-import sys
 from typing import Optional
 
+from humanoid_vs_ros.config import find_config
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.vision.eye_to_hand import DotPatternParams, FixedObstacleParams
 from humanoid_vs_ros.vision.obstacle_depth import DepthObstacleParams
@@ -40,11 +40,8 @@ class VisionConfig:
 
 
 def default_config_path() -> Path:
-    """``config/vision.yaml`` of the source tree, else the installed share directory."""
-    src = Path(__file__).resolve().parents[2] / 'config' / 'vision.yaml'
-    if src.is_file():
-        return src
-    return Path(sys.prefix) / 'share' / 'humanoid_vs_ros' / 'config' / 'vision.yaml'
+    """``config/vision.yaml`` (:func:`humanoid_vs_ros.config.find_config`)."""
+    return find_config('vision.yaml')
 
 
 def build(cls, values: dict, where: str):

@@ -20,6 +20,11 @@ and the desired pattern images (eq. (15)). This module gives:
   robot's and the obstacle's ground positions from the fixed camera's K and pose.
 * ``detect_color_obstacle``: the obstacle as the largest blob of a colour range, located on the
   ground plane.
+* :class:`DotPatternTracker`: the eye-to-hand tracker, G from the desired dot image to the
+  current one frame after frame. Decision: each frame's dots are ordered against the previous
+  frame's detection; at the first frame and after a loss without a reference (the canonical
+  ordering, the same rule as for the desired image), which pairs the right dots while the
+  pattern's in-image orientation is within +-90 degrees of the desired one.
 """
 
 from dataclasses import dataclass
@@ -28,7 +33,9 @@ from typing import Optional, Sequence, Tuple
 
 import cv2
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
+from humanoid_vs_ros.vision import features as ft
 from humanoid_vs_ros.vision.checks import gray_from_image, validate_intrinsics, validate_pose
+from humanoid_vs_ros.vision.results import bad_input, FrameResult, Level
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
@@ -376,3 +383,53 @@ def _ro(a):
     a = np.array(a, np.float64)
     a.flags.writeable = False
     return a
+
+
+class DotPatternTracker:
+    """
+    Eye-to-hand tracker: G from the desired dot image to the current one (module docstring).
+
+    ``desired_px`` (rows * cols, 2): ordered desired dot centres (pixels). ``update(image)``
+    never raises on data; ``rms_px`` is the residual of the least-squares G on all dots.
+    """
+
+    def __init__(self, desired_px: np.ndarray, params: DotPatternParams,
+                 min_contrast: float) -> None:
+        """Keep the desired dots; no previous detection yet."""
+        n = params.rows * params.cols
+        desired = np.asarray(desired_px, float)
+        if desired.shape != (n, 2) or not np.all(np.isfinite(desired)):
+            raise InvalidInputError(f'desired dots must be {n} finite (u, v) pairs, got '
+                                    f'shape {desired.shape}')
+        self.desired_px = desired
+        self.params = params
+        self.min_contrast = min_contrast
+        self._previous = None
+
+    @classmethod
+    def from_target_image(cls, image: np.ndarray, params: DotPatternParams,
+                          min_contrast: float) -> 'DotPatternTracker':
+        """Detect the desired dots in the target image; InvalidInputError if not found."""
+        det = detect_dots(image, params)
+        if not det.ok:
+            raise InvalidInputError(f'dot pattern not found in the target image: {det.reason}')
+        return cls(det.points_px, params, min_contrast)
+
+    def update(self, image: np.ndarray) -> FrameResult:
+        """Detect the dots in ``image`` and return G desired -> current (or a status)."""
+        gray, reason = gray_from_image(image, None, self.min_contrast)
+        if gray is None:
+            self._previous = None
+            return bad_input(reason)
+        det = detect_dots(gray, self.params, self._previous)
+        if not det.ok:
+            self._previous = None
+            return FrameResult(Level.WARN, 'lost', reason=f'dot pattern not found: {det.reason}')
+        G = pattern_homography(self.desired_px, det.points_px)
+        if G is None:
+            self._previous = None
+            return FrameResult(Level.WARN, 'lost', reason='degenerate dot homography')
+        self._previous = det.points_px
+        return FrameResult(Level.OK, 'ok', G=G, points_target=self.desired_px,
+                           points_current=np.array(det.points_px),
+                           rms_px=ft.reprojection_rms(G, self.desired_px, det.points_px))

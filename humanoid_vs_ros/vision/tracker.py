@@ -44,6 +44,7 @@ from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.vision import features as ft
 from humanoid_vs_ros.vision.checks import gray_from_image, local_normalize
 from humanoid_vs_ros.vision.checks import validate_intrinsics
+from humanoid_vs_ros.vision.results import bad_input, FrameResult, Level
 import numpy as np
 
 
@@ -468,3 +469,20 @@ class FeatureTracker:
         lost = hard or self._fails >= self.params.lost_after_frames
         status = TrackStatus.LOST if lost else TrackStatus.REINITIALISING
         return TrackerOutput(status=status, frame_index=self._frame, reason=reason)
+
+
+def track_frame(tracker: FeatureTracker, image: np.ndarray) -> FrameResult:
+    """Run one tracker update on an RGB or mono image and return its :class:`FrameResult`."""
+    p = tracker.params
+    gray, reason = gray_from_image(image, (p.image_width, p.image_height), p.min_contrast)
+    if gray is None:
+        tracker.reset_tracks()
+        return bad_input(reason)
+    out = tracker.update(gray, validated=True)  # gray passed the tracker's own checks
+    if out.ok:
+        return FrameResult(Level.OK, 'ok', G=np.array(out.G),
+                           points_target=np.array(out.points_target),
+                           points_current=np.array(out.points_current), rms_px=out.rms_px,
+                           reinitialised=out.reinitialised, reason='tracking')
+    state = 'lost' if out.status is TrackStatus.LOST else 'reinitialising'
+    return FrameResult(Level.WARN, state, reason=out.reason)

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import math
 
 from humanoid_vs_ros.robot import nao
+from humanoid_vs_ros.robot.walking_types import Support
 import numpy as np
 
 
@@ -153,3 +154,22 @@ def saturate_reference(v_ref_base, params) -> tuple:
     v_sat = (vx * scale, vy * scale, wz_s)
     changed = max(abs(v_sat[0] - vx), abs(v_sat[1] - vy), abs(wz_s - wz)) > 1e-12
     return np.array(v_sat), changed
+
+
+def support_centre_world(sample) -> np.ndarray:
+    """
+    Return the centre (2,) of a WalkingSample's support polygon in the world frame.
+
+    Single support: the stance sole's support-rectangle centre (the WPG's ZMP reference);
+    double support: the mean of both soles' centres.
+    """
+    centre = support_centre()
+
+    def of(pose) -> np.ndarray:
+        return np.asarray(pose[:2], float) + rotation(float(pose[3])) @ centre
+
+    if sample.support == Support.LEFT:
+        return of(sample.left_foot)
+    if sample.support == Support.RIGHT:
+        return of(sample.right_foot)
+    return 0.5 * (of(sample.left_foot) + of(sample.right_foot))

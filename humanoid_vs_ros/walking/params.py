@@ -10,9 +10,9 @@ from dataclasses import dataclass, fields
 from functools import cached_property
 import math
 from pathlib import Path
-import sys
 from typing import Optional
 
+from humanoid_vs_ros.config import find_config
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.robot import nao
 import yaml
@@ -161,13 +161,11 @@ class WPGParams:
 
 
 def default_config_path() -> Optional[Path]:
-    """Locate ``wpg.yaml``: the source tree's ``config/`` or the installed ``share/`` copy."""
-    candidates = [Path(__file__).resolve().parents[2] / 'config' / 'wpg.yaml',
-                  Path(sys.prefix) / 'share' / 'humanoid_vs_ros' / 'config' / 'wpg.yaml']
-    for path in candidates:
-        if path.is_file():
-            return path
-    return None
+    """Locate ``wpg.yaml`` (:func:`humanoid_vs_ros.config.find_config`), None if absent."""
+    try:
+        return find_config('wpg.yaml')
+    except FileNotFoundError:
+        return None
 
 
 def params_from_dict(values: dict) -> WPGParams:

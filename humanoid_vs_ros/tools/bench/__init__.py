@@ -6,14 +6,17 @@ Each sub-command is a module ``humanoid_vs_ros.tools.bench.<name>`` exposing ``m
 
 import argparse
 import importlib
+import os
 import sys
 
 SUBCOMMANDS = {
-    'wpg': 'walking pattern generator QP solvers (issue: walking generator)',
+    'wpg': 'walking pattern generator QP solvers',
     'sim': 'MuJoCo physics and rendering real-time factors',
     'vision': 'feature tracking, re-initialisation and obstacle detection per frame',
     'loop': 'full closed loop: real-time factor and image -> /cmd_vel latency',
 }
+#: sub-commands that measure one core
+SINGLE_THREAD = ('vision',)
 
 
 def main(argv=None) -> int:
@@ -23,6 +26,10 @@ def main(argv=None) -> int:
     parser.add_argument('name', choices=sorted(SUBCOMMANDS),
                         help='; '.join(f'{k}: {v}' for k, v in sorted(SUBCOMMANDS.items())))
     args, rest = parser.parse_known_args(argv[:1])
+    if args.name in SINGLE_THREAD:
+        # one core measured: BLAS threads set before numpy first loads (a no-op once loaded)
+        for var in ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'):
+            os.environ.setdefault(var, '1')
     try:
         module = importlib.import_module(f'humanoid_vs_ros.tools.bench.{args.name}')
     except ModuleNotFoundError as exc:

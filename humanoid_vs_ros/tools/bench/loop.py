@@ -24,7 +24,8 @@ import tempfile
 import threading
 import time
 
-from humanoid_vs_ros.tools.experiment import orchestrator as hx
+from humanoid_vs_ros.tools.experiment.orchestrator import EXIT_OK, Orchestrator
+from humanoid_vs_ros.tools.experiment.spec import load_experiment, resolve
 import numpy as np
 
 
@@ -120,7 +121,7 @@ def main(argv=None) -> int:
                         help='override the clock mode')
     parser.add_argument('--json', type=Path, default=None)
     args = parser.parse_args(argv)
-    spec = hx.load_experiment(hx.resolve(args.experiment))
+    spec = load_experiment(resolve(args.experiment))
     if args.duration:
         spec.settings['duration'] = args.duration
     if args.mode:
@@ -130,7 +131,7 @@ def main(argv=None) -> int:
         observer = _Observer(out)
         observer.start()
         try:
-            code = hx.Orchestrator(spec, out, in_process=args.in_process, quiet=True).run()
+            code = Orchestrator(spec, out, in_process=args.in_process, quiet=True).run()
         finally:
             observer.stop.set()
             observer.join(timeout=10.0)
@@ -149,7 +150,7 @@ def main(argv=None) -> int:
         print(f'{k:24s} {v:.3f}' if isinstance(v, float) else f'{k:24s} {v}')
     if args.json:
         args.json.write_text(json.dumps(result, indent=1))
-    return 0 if code == hx.EXIT_OK else code
+    return 0 if code == EXIT_OK else code
 
 
 if __name__ == '__main__':

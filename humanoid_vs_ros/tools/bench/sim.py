@@ -5,7 +5,7 @@ Measures (wall-clock, this machine): the physics real-time factor (dynamic mode,
 ``mj_step``), the real-time factor of dynamic walking (scripted plan through the whole-body IK at
 100 Hz, no rendering), ms per head-camera RGB frame (640 x 480) and per depth frame (320 x 240),
 and the real-time factor of dynamic walking while rendering the head camera RGB + depth at 12 Hz
-and at 30 Hz. Targets (issue): physics RTF >= 20; walking with 12 Hz RGB + depth RTF >= 5.
+and at 30 Hz. Targets: physics RTF >= 20; walking with 12 Hz RGB + depth RTF >= 5.
 
 The machine is shared: besides the wall-clock RTF each run also reports ``*_cpu`` figures from
 this process's CPU time (all its threads), which do not depend on what else is running.

@@ -14,8 +14,8 @@ timed):
   matcher's own outliers and with 40 % extra random outliers;
 * robustness of the degraded 20 s gait sequence (blur, brightness steps, occlusion, noise).
 
-``cv2.setNumThreads(1)``; BLAS threads are limited to one through the environment when numpy
-has not been imported yet. Targets (issue 5): tracking >= 100 Hz median, re-init < 60 ms.
+``cv2.setNumThreads(1)``; ``hvs-bench`` limits BLAS to one thread before this module loads.
+Targets: tracking >= 100 Hz median, re-initialisation < 60 ms.
 """
 
 import argparse
@@ -24,18 +24,15 @@ import os
 import sys
 import time
 
-for _var in ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'):
-    os.environ.setdefault(_var, '1')
-
-import cv2  # noqa: E402
-from humanoid_vs_ros.robot import nao  # noqa: E402
-from humanoid_vs_ros.sim.texture import poster  # noqa: E402
-from humanoid_vs_ros.testing import synthetic as sy  # noqa: E402
-from humanoid_vs_ros.vision import features as ft  # noqa: E402
-from humanoid_vs_ros.vision.checks import local_normalize  # noqa: E402
-from humanoid_vs_ros.vision.obstacle_depth import detect_obstacle  # noqa: E402
-from humanoid_vs_ros.vision.tracker import FeatureTracker, TrackerParams  # noqa: E402
-import numpy as np  # noqa: E402
+import cv2
+from humanoid_vs_ros.robot import nao
+from humanoid_vs_ros.sim.texture import poster
+from humanoid_vs_ros.testing import synthetic as sy
+from humanoid_vs_ros.vision import features as ft
+from humanoid_vs_ros.vision.checks import local_normalize
+from humanoid_vs_ros.vision.obstacle_depth import detect_obstacle
+from humanoid_vs_ros.vision.tracker import FeatureTracker, TrackerParams
+import numpy as np
 
 
 class _Timer:

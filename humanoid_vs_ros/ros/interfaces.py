@@ -1,0 +1,62 @@
+"""
+The graph's interfaces: topic names, QoS profiles, frames and array layouts (standard types only).
+
+Matrices travel on ``std_msgs/Float64MultiArray`` with a labelled layout (see
+:mod:`humanoid_vs_ros.ros.conversions`); the labels below name the quantity and are checked on
+reception. Every node and tool takes these names from here.
+"""
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+# --- topics -------------------------------------------------------------------------------
+CMD_VEL = '/cmd_vel'
+JOINT_TARGETS = '/joint_targets'
+TARGET_IMAGE = '/vs/target_image'
+HOMOGRAPHY = '/vs/homography'
+CORRESPONDENCES = '/vs/correspondences'
+TRACKER_STATUS = '/vs/tracker_status'
+TASK = '/vs/task'
+TASK_ERROR = '/vs/task_error'
+INTERACTION_MATRIX = '/vs/interaction_matrix'
+SERVO_STATUS = '/vs/status'
+CAMERA_TWIST = '/vs/camera_twist'
+ARBITER_STATUS = '/vs/arbiter_status'
+TBG = '/vs/tbg'
+OBSTACLE = '/obstacle'
+OBSTACLE_STATUS = '/obstacle/status'
+EXPERIMENT_CONFIG = '/experiment/config'
+
+#: Camera streams of the sim bridge: key -> (image topic, camera_info topic, optical frame).
+CAMERAS = {
+    'front': ('/camera/front/image_raw', '/camera/front/camera_info', 'camera_front_optical'),
+    'depth': ('/camera/depth/image_raw', '/camera/depth/camera_info', 'camera_depth_optical'),
+    'fixed': ('/fixed_camera/image_raw', '/fixed_camera/camera_info', 'fixed_camera_optical'),
+}
+#: Optical frame of each camera stream (the frame_id of its images).
+FRAMES = {key: frame for key, (_, _, frame) in CAMERAS.items()}
+
+# --- array layouts (label of the first dimension) -----------------------------------------
+#: tracker homography G (3, 3), p_cur ~ G p_ref in pixels
+HOMOGRAPHY_LABEL = 'G_cur_from_ref_px'
+#: /vs/task (13, 6): row 0 e, rows 1-6 L_hat, rows 7-12 M
+TASK_LABEL = 'task_e_Lhat_M'
+#: /vs/task_error (6,)
+ERROR_LABEL = 'e'
+#: /vs/interaction_matrix (6, 6)
+L_LABEL = 'L_hat'
+#: /vs/correspondences (N, 4): u_target, v_target, u_current, v_current (px)
+CORRESPONDENCES_LABEL = 'uv_ref_uv_cur_px'
+#: /vs/tbg (4,): h, dh/dt, lambda_v, h_t of eqs. (22), (23), (40)
+TBG_LABEL = 'tbg'
+#: /fsr (8,): left then right foot, N
+FSR_LABEL = 'fsr_N'
+
+# --- QoS ----------------------------------------------------------------------------------
+#: The target image: published once, kept for late subscribers.
+TARGET_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: The recorder's subscriptions: reliable and deep, so bursts are not dropped.
+RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=500,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE)

@@ -1,0 +1,137 @@
+"""
+What drives a node's ``on_tick(t)``: the one tick builder and the tick parameters of every node.
+
+* ``tick_source: clock`` (simulation, lockstep or real time): a
+  :class:`~humanoid_vs_ros.ros.lockstep.LockstepParticipant`. It may wait, per tick, for the
+  ``upstream`` nodes' acknowledgement of the same tick and for an input of the tick
+  (``input_ready(t)``, e.g. :func:`image_ready`), at most ``ready_timeout`` wall seconds.
+* ``tick_source: timer`` (a real robot, no ``/clock``): a steady wall timer of ``period``.
+
+:func:`tick_specs` declares the tick parameters once for every node (per-node defaults only);
+:class:`RateSchedule` realises a sensor rate on the tick grid.
+"""
+
+import math
+from typing import Callable, Sequence
+
+from humanoid_vs_ros.config import ParamSpec
+from humanoid_vs_ros.errors import InvalidParameterError
+from humanoid_vs_ros.ros.lockstep import LockstepParticipant
+import rclpy.clock
+
+
+def tick_specs(control_period: float | None = 0.0, ready_timeout: float = 0.5,
+               image: bool = False) -> tuple[ParamSpec, ...]:
+    """
+    Return the tick parameters of a node, with its defaults.
+
+    ``control_period`` None: the node has no such parameter (its period is its own, e.g. the
+    walking generator's re-plan period). ``image``: add ``image_period`` (wait for the camera
+    image of each tick).
+    """
+    specs = [ParamSpec('tick_source', 'str', 'what drives the node: clock (sim, /clock ticks) | '
+                       'timer (wall clock, real robot)', choices=('clock', 'timer'),
+                       default='clock')]
+    if control_period is not None:
+        specs.append(ParamSpec('control_period', 'float', 'minimum time between two runs of '
+                               'the node (0: every tick; timer mode needs > 0)', 's', low=0.0,
+                               high=1.0, default=control_period))
+    if image:
+        specs.append(ParamSpec('image_period', 'float', 'camera period: > 0 makes each lockstep '
+                               'tick wait for its image (stamped in sim time)', 's', low=0.0,
+                               high=10.0, default=0.0))
+    specs += [ParamSpec('upstream', 'str_list', 'nodes whose lockstep ack for the same tick is '
+                        'awaited first', default=[]),
+              ParamSpec('ready_timeout', 'float', 'longest wall wait per tick for the upstream '
+                        'acks and inputs', 's', low=0.0, high=10.0, low_open=True,
+                        default=ready_timeout)]
+    return tuple(specs)
+
+
+def check_tick_params(p: dict, node_name: str) -> None:
+    """Raise InvalidParameterError if timer mode is asked for without a control period."""
+    if p['tick_source'] == 'timer' and p.get('control_period', 1.0) <= 0:
+        raise InvalidParameterError(f'parameter {node_name}.control_period must be > 0 s with '
+                                    'tick_source timer; valid range: (0, 1] s')
+
+
+def image_ready(last_image_stamp: Callable[[], float | None],
+                image_period: float) -> Callable[[float], bool] | None:
+    """
+    Return the "image of tick t has arrived" predicate, or None when ``image_period`` <= 0.
+
+    True once an image stamped after t - image_period has arrived; before the first image it does
+    not wait. The camera's stamps must be simulation time (the sim bridge stamps them t_k), which
+    makes lockstep runs independent of transport delays.
+    """
+    if image_period <= 0:
+        return None
+
+    def ready(t: float) -> bool:
+        s = last_image_stamp()
+        return s is None or s > t - image_period + 1e-6
+    return ready
+
+
+def make_ticker(node, on_tick: Callable[[float], None], tick_source: str, period: float,
+                upstream: Sequence[str] = (), ready_timeout: float = 0.5,
+                input_ready: Callable[[float], bool] | None = None):
+    """
+    Return what drives ``on_tick(t)`` every ``period`` s (0 in clock mode: every tick).
+
+    Clock mode: a :class:`LockstepParticipant` whose tick t waits (at most ``ready_timeout``
+    wall seconds) until every ``upstream`` node has acknowledged t and ``input_ready(t)`` holds.
+    Timer mode: a steady wall timer; ``on_tick`` receives the node's clock time.
+    """
+    if tick_source == 'timer':
+        steady = rclpy.clock.Clock(clock_type=rclpy.clock.ClockType.STEADY_TIME)
+        return node.create_timer(period, lambda: on_tick(node.get_clock().now().nanoseconds
+                                                         * 1e-9), clock=steady)
+    names = [u for u in upstream if u]
+    holder = []
+    checks = []
+    if input_ready is not None:
+        checks.append(input_ready)
+    if names:
+        checks.append(lambda t: all(holder[0].peer_acked(u, t) for u in names))
+
+    def ready(t: float) -> bool:
+        return all(c(t) for c in checks)
+
+    participant = LockstepParticipant(node, on_tick, period=period,
+                                      ready=ready if checks else None,
+                                      ready_timeout=ready_timeout)
+    holder.append(participant)
+    return participant
+
+
+def poke(ticker) -> None:
+    """Re-check a waiting tick now (call from the input callbacks a ``ready`` depends on)."""
+    fn = getattr(ticker, 'poke', None)
+    if fn is not None:
+        fn()
+
+
+class RateSchedule:
+    """
+    A sensor rate on the tick grid: frame n is due at the first tick at or after n / rate.
+
+    Decision: 12 Hz on 10 ms ticks alternates 8- and 9-tick gaps and averages exactly 12 Hz;
+    rate 0 is never due.
+    """
+
+    def __init__(self, rate: float) -> None:
+        """Start at frame 0 (due at the first tick); ``rate`` in Hz, >= 0."""
+        if not (math.isfinite(rate) and rate >= 0):
+            raise InvalidParameterError(f'sensor rate must be finite and >= 0 Hz, got {rate}')
+        self.rate = rate
+        self.next_n = 0
+
+    def due(self, t_ns: int) -> bool:
+        """Return True if a frame is due at the tick ``t_ns`` (and count it)."""
+        if self.rate <= 0:
+            return False
+        if t_ns * self.rate + 1e3 >= self.next_n * 1e9:
+            self.next_n = int(math.floor(t_ns * self.rate / 1e9 + 1e-6)) + 1
+            return True
+        return False

@@ -1,0 +1,71 @@
+"""Servo controller node: the /vs/task codec and the node's wiring (real rclpy)."""
+
+from humanoid_vs_ros.core.servo_task import ServoOutput
+from humanoid_vs_ros.nodes import servo_controller as sc
+from humanoid_vs_ros.ros import conversions as msgs
+from humanoid_vs_ros.ros.executors import make_executor
+from humanoid_vs_ros.ros.lockstep import LockstepClock, wait_until
+from humanoid_vs_ros.testing.synthetic import pose_pixel_homography
+import numpy as np
+import rclpy
+import rclpy.utilities
+from scipy.spatial.transform import Rotation
+from sensor_msgs.msg import CameraInfo
+from std_msgs.msg import Float64MultiArray
+
+K = np.array([[550.0, 0.0, 320.0], [0.0, 550.0, 240.0], [0.0, 0.0, 1.0]])
+
+
+def test_task_message_round_trip_and_empty():
+    out = ServoOutput(e=np.arange(6.0), L_hat=np.eye(6) * 2, M=np.eye(6) * 3,
+                      decomposition=None)
+    e, L, M = msgs.msg_to_task(msgs.task_to_msg(out.e, out.L_hat, out.M))
+    np.testing.assert_array_equal(e, out.e)
+    np.testing.assert_array_equal(L, out.L_hat)
+    np.testing.assert_array_equal(M, out.M)
+    assert msgs.msg_to_task(msgs.task_to_msg(None)) is None
+
+
+def test_servo_node_publishes_task_error_and_empty_on_loss(domain):
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    ex = make_executor(ctx)
+    node = sc.ServoControllerNode(context=ctx, cli_args=['--ros-args', '-p', 'd_target:=1.5'])
+    other = rclpy.create_node('other', context=ctx)
+    for n in (node, other):
+        ex.add_node(n)
+    R = Rotation.from_rotvec([0.0, 0.2, 0.0]).as_matrix()
+    t = np.array([0.1, 0.0, -0.3])
+    G = pose_pixel_homography(K, R, t, np.array([0.0, 0.0, 1.0]), 1.5)
+    pub_h = other.create_publisher(Float64MultiArray, '/vs/homography', 10)
+    pub_k = other.create_publisher(CameraInfo, '/camera/front/camera_info', 10)
+    got = []
+    other.create_subscription(Float64MultiArray, '/vs/task_error',
+                              lambda m: got.append(msgs.float64_array_to_numpy(m, 'e', (6,))), 10)
+
+    def script(t):
+        k = round(t / 0.01)
+        pub_k.publish(msgs.camera_info_from_k(K, 640, 480, t, 'cam'))
+        if k in (2, 3):
+            pub_h.publish(msgs.homography_to_msg(G))
+        elif k == 6:
+            pub_h.publish(msgs.homography_to_msg(None))
+        return True
+
+    clock = LockstepClock(other, 0.01, script, participants=['servo_controller'],
+                          ack_timeout=5.0, t_end=0.1)
+    try:
+        for p in (pub_h, pub_k, clock._pub):
+            assert wait_until(ex, lambda: p.get_subscription_count() > 0, 20.0)
+        clock.start()
+        assert wait_until(ex, lambda: clock.finished, 30.0)
+        wait_until(ex, lambda: False, 0.1)
+        # two homographies (ticks 2, 3; one may be merged into the next tick), then the loss
+        assert len(got) in (2, 3) and got[-1] is None
+        for e in got[:-1]:
+            np.testing.assert_allclose(e, np.r_[t, 0.0, 0.2, 0.0], atol=1e-8)
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+        other.destroy_node()
+        rclpy.utilities.try_shutdown(context=ctx)
