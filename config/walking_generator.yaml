@@ -8,6 +8,7 @@ walking_generator:
     wpg_config: ''                       # walking generator parameter file (empty: config/wpg.yaml) [-]
     cmd_vel_topic: /cmd_vel              # velocity reference input [-]
     joint_targets_topic: /joint_targets  # joint target output [-]
+    command_source: arbiter              # lockstep: the node that publishes /cmd_vel, whose acks date its commands (empty: the latest /cmd_vel) [-]
     stale_timeout: 0.5                   # /cmd_vel older than this (sim time) means a zero reference [s], (0, 10]
     min_linear: 0.002                    # dead band: |(v_x, v_y)| below this and |w_z| below min_angular means stop [m/s], [0, 0.1]
     min_angular: 0.005                   # dead band on |w_z| (together with min_linear) [rad/s], [0, 0.5]

@@ -23,6 +23,7 @@ Topics (standard types only):
   ``x_m``, ``y_m``, ``distance_m``, ``radius_m``, ``age_s``, ``reason``, ``image_stamp``.
 """
 
+from collections import deque
 import math
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
@@ -111,7 +112,7 @@ class ObstacleDetectorNode(Node):
         self._size = None
         self._info_error = ''
         self._image = None
-        self._odom = None          # (x, y, yaw) in the odom frame, its stamp (s)
+        self._odoms = deque(maxlen=3)  # ((x, y, yaw) in the odom frame, its stamp s), newest last
         self._last_log = None
         self.results: list[ObstacleResult] = []
         if self.eye_to_hand:
@@ -174,8 +175,7 @@ class ObstacleDetectorNode(Node):
         except InvalidInputError as exc:
             self.get_logger().error(f'odometry rejected: {exc}')
             return
-        # its stamp, not its arrival: the same run gives the same memory whatever the transport
-        self._odom = (np.array([p[0], p[1], math.atan2(R[1, 0], R[0, 0])]), stamp)
+        self._odoms.append((np.array([p[0], p[1], math.atan2(R[1, 0], R[0, 0])]), stamp))
 
     def _on_image(self, msg: Image) -> None:
         self._image = msg
@@ -199,9 +199,12 @@ class ObstacleDetectorNode(Node):
                                          f'{exc} (the obstacle is found by its colour)')
             return self.fixed.update(image, self._K)
         size = self._size or (int(msg.width), int(msg.height))
+        # the odometry of an earlier tick, by its stamp: the same run gives the same memory
+        # whatever the transport delivered first (the odometry of tick t may arrive before it)
         odom = None
-        if self._odom is not None and t - self._odom[1] <= self.p['odom_timeout'] + 1e-9:
-            odom = self._odom[0]
+        last = next((o for o in reversed(self._odoms) if o[1] < t - 1e-9), None)
+        if last is not None and t - last[1] <= self.p['odom_timeout'] + 1e-9:
+            odom = last[0]
         try:
             depth = msgs.depth_to_numpy(msg, self._size)
         except InvalidInputError as exc:

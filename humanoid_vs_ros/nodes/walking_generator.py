@@ -26,13 +26,22 @@ Topics (standard types only):
   (CoM ground point and trunk yaw, twist in the base frame), for the obstacle memory;
   ``/wpg/status`` (diagnostic_msgs/DiagnosticStatus) at every re-plan.
 
-Decisions: with ``upstream: [arbiter]`` tick t_k runs once the arbiter has acknowledged t_k and
-a /cmd_vel has arrived since the previous tick, so it uses the command of the same tick (without
-it, the command of t_(k-1) or of t_k, whichever the transport delivered). The ground frame of the
-plan is the simulation's world frame (the WPG starts from the same ``start_pose`` as the bridge),
-so /odom compares with the ground truth; on a real robot it is the odometry frame at start-up.
+Decisions (lockstep, ``command_source`` the node that publishes /cmd_vel, the arbiter):
+
+* with the source in ``upstream``, tick t_k runs once the source has acknowledged t_k and a
+  /cmd_vel has arrived since the previous tick: it uses the command of the same tick;
+* otherwise it uses the source's command of the previous tick: the last /cmd_vel received before
+  the source acknowledged t_(k-1), waiting for that ack if it is late. Either way the command of
+  a tick does not depend on the transport's timing (two runs give the same walk); a command's time
+  is the tick it was computed for;
+* without a source in the graph (a foreign or a test publisher) the latest /cmd_vel is used.
+
+Decision: the ground frame of the plan is the simulation's world frame (the WPG starts from the
+same ``start_pose`` as the bridge), so /odom compares with the ground truth; on a real robot it is
+the odometry frame at start-up.
 """
 
+from collections import deque
 import math
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
@@ -67,6 +76,8 @@ SPECS = (
     ParamSpec('cmd_vel_topic', 'str', 'velocity reference input', default=interfaces.CMD_VEL),
     ParamSpec('joint_targets_topic', 'str', 'joint target output',
               default=interfaces.JOINT_TARGETS),
+    ParamSpec('command_source', 'str', 'lockstep: the node that publishes /cmd_vel, whose '
+              'acks date its commands (empty: the latest /cmd_vel)', default='arbiter'),
 ) + REFERENCE_SPECS + tick_specs(control_period=None, ready_timeout=0.05)
 
 
@@ -109,16 +120,46 @@ class WalkingGeneratorNode(Node):
         self._pub_steps = self.create_publisher(Path, '/wpg/footsteps', 10)
         self._pub_odom = self.create_publisher(Odometry, '/odom', 10)
         self._pub_status = self.create_publisher(DiagnosticStatus, '/wpg/status', 10)
-        self._cmd_count = 0
-        upstream = [u for u in p['upstream'] if u] if p['tick_source'] == 'clock' else []
+        self._cmd_count = 0          # commands received since the previous tick
+        self._cmd = None             # the latest command (3,), zero if it was not finite
+        self._cmd_seq = 0            # commands received so far
+        self._latches = deque(maxlen=4)   # (source ack stamp ns, command, its seq)
+        self._applied_seq = 0
+        clock = p['tick_source'] == 'clock'
+        upstream = [u for u in p['upstream'] if u] if clock else []
+        self._source = p['command_source'] if clock else ''
+        self._source_present = False
+        self._mode = ('same_tick' if self._source and self._source in upstream else
+                      'latched' if self._source else 'latest')
+        ready = None
+        if upstream:
+            ready = (lambda t: self._cmd_count > 0)
+        elif self._mode == 'latched':
+            ready = self._source_acked_previous_tick
         self.ticker = make_ticker(
-            self, self.on_tick, p['tick_source'], 0.0 if p['tick_source'] == 'clock'
-            else self.dt, upstream, p['ready_timeout'],
-            (lambda t: self._cmd_count > 0) if upstream else None)
+            self, self.on_tick, p['tick_source'], 0.0 if clock else self.dt, upstream,
+            p['ready_timeout'], ready,
+            on_peer_ack=self._on_peer_ack if self._mode == 'latched' else None)
+
+    def _source_acked_previous_tick(self, t: float) -> bool:
+        """Latched mode: the source has acknowledged this node's previous tick (if present)."""
+        last = self.ticker.last_tick
+        if last is None:
+            return True
+        if not self._source_present:
+            subs = self.get_subscriptions_info_by_topic('/clock')
+            self._source_present = any(i.node_name == self._source for i in subs)
+        return not self._source_present or self.ticker.peer_acked(self._source, last)
+
+    def _on_peer_ack(self, name: str, stamp_ns: int) -> None:
+        if name == self._source:
+            self._source_present = True
+            latched = self._latches[-1][2] if self._latches else 0
+            if self._cmd is not None and self._cmd_seq > latched:
+                self._latches.append((stamp_ns, self._cmd, self._cmd_seq))
 
     def _on_cmd(self, msg: Twist) -> None:
         self._cmd_count += 1
-        poke(self.ticker)
         v, reason = msgs.walking_reference(msg)
         if v is None:
             if not self._bad_logged:
@@ -127,7 +168,22 @@ class WalkingGeneratorNode(Node):
             v = np.zeros(3)
         else:
             self._bad_logged = False
-        self.ref.command(v)
+        self._cmd = v
+        self._cmd_seq += 1
+        if self._mode == 'latest' or (self._mode == 'latched' and not self._source_present):
+            self.ref.command(v, self.get_clock().now().nanoseconds * 1e-9)
+        poke(self.ticker)
+
+    def _take_command(self, t: float) -> None:
+        """Give the reference this tick's command (module docstring, decisions)."""
+        if self._mode == 'same_tick' and self._cmd_count > 0:
+            self.ref.command(self._cmd, t)
+        elif self._mode == 'latched':
+            t_ns = int(round(t * 1e9))
+            latch = next((la for la in reversed(self._latches) if la[0] < t_ns), None)
+            if latch is not None and latch[2] > self._applied_seq:
+                self.ref.command(latch[1], latch[0] * 1e-9)
+                self._applied_seq = latch[2]
 
     def reference(self, t: float) -> np.ndarray:
         """Return the reference used at time ``t``: the latest /cmd_vel, zero when stale."""
@@ -144,6 +200,7 @@ class WalkingGeneratorNode(Node):
         if self._last_t is not None:
             n = max(0, int(round((t - self._last_t) / self.dt)))
             n = min(n, 10)
+        self._take_command(t)
         self._cmd_count = 0
         if n == 0:
             return

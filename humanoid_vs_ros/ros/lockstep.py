@@ -273,9 +273,13 @@ class LockstepParticipant:
     def __init__(self, node, on_tick: Callable[[float], None], period: float = 0.0,
                  ready: Callable[[float], bool] | None = None,
                  ready_timeout: float = 0.5, defer: bool | None = None,
-                 await_timeout: float = AWAIT_TIMEOUT) -> None:
+                 await_timeout: float = AWAIT_TIMEOUT,
+                 on_peer_ack: Callable[[str, int], None] | None = None) -> None:
         """
         Subscribe to ``/clock`` (and to acks, for :meth:`peer_acked`) on ``node``.
+
+        ``on_peer_ack(name, stamp_ns)`` (optional) is called for every other node's ack, in
+        arrival order (a node can latch what a peer published before acknowledging a tick).
 
         ``defer`` runs the tick from a guard condition (SingleThreadedExecutor, see the module
         docstring); None chooses it from :func:`humanoid_vs_ros.ros.executors.executor_kind`
@@ -295,7 +299,8 @@ class LockstepParticipant:
         # Peer acks are only needed by a ready() predicate (peer_acked); without one, skip the
         # subscription: with n participants it would cost n deliveries per tick per node.
         self._peer_sub = None
-        if ready is not None:
+        self._on_peer_ack_cb = on_peer_ack
+        if ready is not None or on_peer_ack is not None:
             self._peer_sub = node.create_subscription(Header, ACK_TOPIC, self._on_peer_ack,
                                                       LOCKSTEP_QOS)
         self._defer = defer
@@ -342,7 +347,10 @@ class LockstepParticipant:
 
     def _on_peer_ack(self, msg: Header) -> None:
         name = msg.frame_id.lstrip('/')
-        self._peer_acks[name] = max(self._peer_acks.get(name, -1), time_to_ns(msg.stamp))
+        stamp_ns = time_to_ns(msg.stamp)
+        self._peer_acks[name] = max(self._peer_acks.get(name, -1), stamp_ns)
+        if self._on_peer_ack_cb is not None and name != self.name:
+            self._on_peer_ack_cb(name, stamp_ns)
         if self._pending_ns is not None and self._ready is not None:
             self._kick()
 

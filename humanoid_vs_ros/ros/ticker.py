@@ -75,13 +75,15 @@ def image_ready(last_image_stamp: Callable[[], float | None],
 
 def make_ticker(node, on_tick: Callable[[float], None], tick_source: str, period: float,
                 upstream: Sequence[str] = (), ready_timeout: float = 0.5,
-                input_ready: Callable[[float], bool] | None = None):
+                input_ready: Callable[[float], bool] | None = None,
+                on_peer_ack: Callable[[str, int], None] | None = None):
     """
     Return what drives ``on_tick(t)`` every ``period`` s (0 in clock mode: every tick).
 
     Clock mode: a :class:`LockstepParticipant` whose tick t waits (at most ``ready_timeout``
     wall seconds) until every ``upstream`` node has acknowledged t and ``input_ready(t)`` holds.
-    Timer mode: a steady wall timer; ``on_tick`` receives the node's clock time.
+    ``on_peer_ack(name, stamp_ns)`` sees every other participant's ack (clock mode). Timer mode:
+    a steady wall timer; ``on_tick`` receives the node's clock time.
     """
     if tick_source == 'timer':
         steady = rclpy.clock.Clock(clock_type=rclpy.clock.ClockType.STEADY_TIME)
@@ -100,7 +102,7 @@ def make_ticker(node, on_tick: Callable[[float], None], tick_source: str, period
 
     participant = LockstepParticipant(node, on_tick, period=period,
                                       ready=ready if checks else None,
-                                      ready_timeout=ready_timeout)
+                                      ready_timeout=ready_timeout, on_peer_ack=on_peer_ack)
     holder.append(participant)
     return participant
 

@@ -4,7 +4,8 @@ The walking generator's velocity reference: the latest command of eq. (4), with 
 Decisions: a command older than ``stale_timeout`` means zero (the robot stops); so does one
 inside the dead band (|(v_x, v_y)| < ``min_linear`` and |w_z| < ``min_angular``: NAO's walk engine
 does not walk at a few mm/s either, and the TBG's residual command after t_f would otherwise keep
-the robot stepping in place). A command's time is the tick that first uses it.
+the robot stepping in place). A command's time is given with it (the node decides: the tick it
+was computed for, in lockstep).
 """
 
 import math
@@ -32,22 +33,19 @@ class VelocityReference:
         self.min_angular = min_angular
         self._v = np.zeros(3)
         self._time = None
-        self._pending = None
         self.stale = False
 
     @property
     def time(self) -> float | None:
-        """Time (s) of the tick that first used the latest command (None: no command yet)."""
+        """Time (s) of the latest command (None: no command yet)."""
         return self._time
 
-    def command(self, v) -> None:
-        """Take the latest /cmd_vel reference (3,) (finite), used from the next :meth:`at`."""
-        self._pending = np.asarray(v, float)
+    def command(self, v, t: float) -> None:
+        """Take the latest /cmd_vel reference (3,) (finite), of time ``t`` (s)."""
+        self._v, self._time = np.asarray(v, float), float(t)
 
     def at(self, t: float) -> np.ndarray:
         """Return the reference at tick ``t``: the latest command, zero when stale or tiny."""
-        if self._pending is not None:
-            self._v, self._time, self._pending = self._pending, t, None
         self.stale = False
         if self._time is None:
             return np.zeros(3)
