@@ -10,7 +10,7 @@ with what the law (24) assumes, L_hat M. With L_hat = L(H = I) the loop matrix i
 import math
 
 from humanoid_vs_ros.core import homography as hg
-from humanoid_vs_ros.core import task_functions as tf
+from humanoid_vs_ros.core import task_functions
 from humanoid_vs_ros.core.servo_task import head_camera_pose
 from humanoid_vs_ros.core.spatial import adjoint, pose_matrix
 import numpy as np
@@ -34,7 +34,7 @@ def _error(q):
     wall = T_wcs[0, 3] + D_GOAL
     n_cur = T_wc[:3, :3].T @ np.array([1.0, 0.0, 0.0])
     H = hg.homography_from_pose(T[:3, :3], T[:3, 3], n_cur, wall - T_wc[0, 3])
-    return tf.ibvs_error(hg.scale_euclidean(H), M_STAR)
+    return task_functions.ibvs_error(hg.scale_euclidean(H), M_STAR)
 
 
 def _loop_matrix(L_hat):
@@ -47,7 +47,7 @@ def _loop_matrix(L_hat):
 
 
 def test_l_hat_at_the_goal_makes_every_mode_converge_at_tf():
-    L_goal = tf.ibvs_interaction_at_goal(np.array([0.0, 0.0, 1.0]) / D_GOAL, M_STAR)
+    L_goal = task_functions.ibvs_interaction_at_goal(np.array([0.0, 0.0, 1.0]) / D_GOAL, M_STAR)
     np.testing.assert_allclose(_loop_matrix(L_goal), np.eye(3), atol=1e-6)
 
 
