@@ -16,7 +16,7 @@ mujoco_sim:
       yaw: 3.141592653589793   # world yaw of the face normal (rad); pi faces the -x direction
       width: 1.2               # poster width (m)
       height: 0.9              # poster height (m)
-      seed: 7                  # texture seed of humanoid_vs_ros.texture.poster (-)
+      seed: 7                  # texture seed of humanoid_vs_ros.sim.texture.poster (-)
       wall: true               # put a grey wall behind the poster (-)
     fixed_camera:
       x: 1.0                   # fixed top camera position x (m)
