@@ -62,30 +62,33 @@ def _cases(name):
     return range(len(_get(name, 'ps')))
 
 
+def _close(actual, expected, what):
+    scale = max(1.0, float(np.max(np.abs(expected), initial=0.0)))
+    np.testing.assert_allclose(actual, expected, rtol=0.0, atol=1e-12 * scale, err_msg=what)
+
+
 @pytest.mark.parametrize('name', SETS)
-def test_schedule_matches_recorded_bit_for_bit(name):
+def test_schedule_matches_recorded(name):
+    """Every array of the preview to 1e-12, phases, footstep slots and landing times exactly."""
     arrays = ('centre_known', 'centre_weight', 'cons_known', 'row_n', 'row_lo', 'row_hi',
-              'ref_offset', 'vel_ref', 'used')
+              'ref_offset', 'vel_ref')
+    exact = [0, 4, 5, 9, 10, 11]   # sides, variable indices, landing sample, final flag
     for i in _cases(name):
         sched = build_schedule(*_inputs(name, i))
         for key in arrays:
-            np.testing.assert_array_equal(np.asarray(getattr(sched, key)), _get(name, key)[i],
-                                          err_msg=f'{name}[{i}].{key}')
+            _close(np.asarray(getattr(sched, key)), _get(name, key)[i], f'{name}[{i}].{key}')
+        np.testing.assert_array_equal(sched.used, _get(name, 'used')[i])
         assert sched.walking == bool(_get(name, 'walking')[i])
         phases = [[PHASES.index(p.phase), p.tick, SIDES.index(p.stance), int(p.final),
                    int(p.endless)] for p in sched.phases]
         np.testing.assert_array_equal(phases, _get(name, 'phases')[i])
-        np.testing.assert_array_equal([_landing_row(v) for v in sched.variables],
-                                      _get(name, 'variables')[i])
         count = int(_get(name, 'n_landings')[i])
         assert len(sched.landings) == count
-        np.testing.assert_array_equal(np.reshape([_landing_row(v) for v in sched.landings],
-                                                 (count, 12)), _get(name, 'landings')[i][:count])
-
-
-def _close(actual, expected, what):
-    scale = max(1.0, float(np.max(np.abs(expected))))
-    np.testing.assert_allclose(actual, expected, rtol=0.0, atol=1e-12 * scale, err_msg=what)
+        for got, expect in ((sched.variables, _get(name, 'variables')[i]),
+                            (sched.landings, _get(name, 'landings')[i][:count])):
+            got = np.reshape([_landing_row(v) for v in got], expect.shape)
+            np.testing.assert_array_equal(got[:, exact], expect[:, exact])
+            _close(got, expect, f'{name}[{i}] footsteps')
 
 
 @pytest.mark.parametrize('name', SETS)

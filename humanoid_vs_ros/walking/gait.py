@@ -26,7 +26,7 @@ supporting until the horizon ends (decision; with the defaults it never happens)
 from dataclasses import dataclass, field
 from enum import Enum
 import math
-from typing import List, Optional
+from typing import List, Optional, Sequence
 
 from humanoid_vs_ros.walking import footsteps as fs
 import numpy as np
@@ -142,10 +142,11 @@ class Schedule:
     ``ROWS`` rows ``row_n (N, ROWS, 2)``, with ``c_i = cons_known + centre_weight @ f``
     (sliding rectangles) or ``c_i = c_a`` (hull of two feet on the ground with one yaw);
     unused rows have ``n = 0`` and infinite bounds. ``vel_ref (N, 2)``:
-    world CoM velocity reference. ``variables``: the m variable landings (unused ones flagged).
+    world CoM velocity reference. ``variables``: the m variable landings (unused ones flagged);
+    ``nominal (m, 2)``: their nominal positions.
     """
 
-    phases: List[PhaseState]
+    phases: Sequence[PhaseState]
     centre_known: np.ndarray
     centre_weight: np.ndarray
     cons_known: np.ndarray
@@ -158,6 +159,7 @@ class Schedule:
     used: np.ndarray
     landings: List[Landing] = field(default_factory=list)
     walking: bool = True
+    nominal: Optional[np.ndarray] = None
 
 
 def _zonotope_rows(yaw: float, delta: np.ndarray, rect: tuple) -> tuple:
@@ -189,11 +191,280 @@ def _zonotope_rows(yaw: float, delta: np.ndarray, rect: tuple) -> tuple:
     return tuple(normals), tuple(lo), tuple(hi)
 
 
+@dataclass(frozen=True)
+class _Preview:
+    """
+    The discrete part of a horizon preview: it depends only on the starting phase and flags.
+
+    Feet are numbered slots: 0 left, 1 right, 2 the current target (if any), then the footsteps
+    placed within the horizon (``new_refs``: ``(swing side, stance side, prev slot, landing
+    sample, var)``) and the unused variable slots (``dummies``: ``(side, last slot, var)``).
+    Per sample: the slots ``a``, ``b`` of the transfer centre ``(1-s) c_a + s c_b``, the weights
+    ``w_a``, ``w_b`` (N, 4) applied to a slot's ``[x, y, offset_x, offset_y]`` (the known part
+    of the centre, then the support-centre offset), ``b_rows`` (``b``, or ``a`` at a landing
+    instant), ``hull_ok`` (both feet on the ground and known: the zonotope applies if their yaws
+    agree), ``box`` (0 the shared rectangle, 1/2 the left/right outline) and ``pair`` (index
+    into ``pairs``, the slot pairs whose yaw equality decides the rows; -1 when ``a = b_rows``).
+    """
+
+    phases: tuple
+    new_refs: tuple
+    dummies: tuple
+    variables: tuple
+    landings: tuple
+    a: np.ndarray
+    b: np.ndarray
+    w_a: np.ndarray
+    w_b: np.ndarray
+    b_rows: tuple
+    hull_ok: tuple
+    box: tuple
+    pairs: tuple
+    pair: tuple
+    centre_weight: np.ndarray
+    used: np.ndarray
+
+
 def _nominal(prev: FootRef, side: str, v_base, params) -> np.ndarray:
     """Nominal footstep: the reference displacement of one step period beside ``prev``."""
-    d = np.array([v_base[0], v_base[1]]) * params.step_period
-    local = np.array([d[0], fs.side_sign(side) * params.foot_spacing + d[1]])
-    return prev.xy + fs.rotation(prev.yaw) @ local
+    ts = params.step_period
+    dx, dy = v_base[0] * ts, fs.side_sign(side) * params.foot_spacing + v_base[1] * ts
+    c, s = math.cos(prev.yaw), math.sin(prev.yaw)
+    return np.array((prev.xy[0] + (c * dx - s * dy), prev.xy[1] + (s * dx + c * dy)))
+
+
+def _preview(key: tuple, params) -> _Preview:
+    """
+    Walk the gait state machine over the horizon on foot slots, without positions.
+
+    The result is eq. (2)'s selection of known feet and variable footsteps and each sample's
+    ZMP region layout. ``key = (phase, tick, stance, final, endless, target, target_final,
+    walking)`` with ``target = None`` or ``(side, var)``.
+    """
+    phase, tick, stance, final, endless, target, target_final, walking = key
+    n, m = params.horizon, params.n_footsteps
+    ps = PhaseState(phase, tick, stance, final, endless)
+    refs = {'left': 0, 'right': 1}
+    side_of, var_of = ['left', 'right'], [-1, -1]
+    variables, landings, new_refs = [], [], []
+    current = None
+    if target is not None:
+        side_of.append(target[0])
+        var_of.append(target[1])
+        current = 2
+        if target[1] >= 0:
+            variables.append((2, refs[ps.stance], params.n_single - ps.tick))
+        landings.append((2, refs[ps.stance], params.n_single - ps.tick, target_final))
+
+    def new_target(stance_side: str, tick_now: int):
+        if walking and len(variables) >= m:
+            return None
+        swing = fs.other_side(stance_side)
+        slot, prev = len(side_of), refs[stance_side]
+        var = len(variables) if walking else -1
+        side_of.append(swing)
+        var_of.append(var)
+        t_land = tick_now + params.n_single
+        new_refs.append((swing, stance_side, prev, t_land, var))
+        if walking:
+            variables.append((slot, prev, t_land))
+        landings.append((slot, prev, t_land, not walking))
+        return slot
+
+    centre_weight = np.zeros((n, m))
+    a_slots, b_slots, weights, b_rows, hull_ok, box, pairs, pair, phases = ([] for _ in range(9))
+    for i in range(1, n + 1):
+        landing_final = ps.phase == Phase.SINGLE and landings and landings[-1][3]
+        nxt = advance(ps, params, final_landing=bool(landing_final))
+        if ps.phase == Phase.SINGLE and nxt.phase == Phase.DOUBLE:
+            refs[fs.other_side(ps.stance)] = current
+        if nxt.phase == Phase.SINGLE and nxt.tick == 0:
+            current = new_target(nxt.stance, i)
+            if current is None:
+                nxt = PhaseState(Phase.SINGLE, 0, nxt.stance, endless=True)
+        ps = nxt
+        phases.append(ps)
+        a, b, s = transfer(ps, params)
+        ra, rb = refs[a], refs[b]
+        ka, kb = var_of[ra] < 0, var_of[rb] < 0
+        for slot, w in ((ra, 1.0 - s), (rb, s)):
+            if var_of[slot] >= 0:
+                centre_weight[i - 1, var_of[slot]] += w
+        a_slots.append(ra)
+        b_slots.append(rb)
+        weights.append((ka * (1.0 - s), kb * s, 1.0 - s, s))
+        landing = ps.phase == Phase.DOUBLE and ps.tick == 0
+        # The landing instant closes a single-support period: the ZMP is still on the old
+        # stance foot (a); the transfer starts after it.
+        rows_b = ra if landing else rb
+        b_rows.append(rows_b)
+        hull_ok.append(ps.phase != Phase.SINGLE and not landing and var_of[ra] < 0
+                       and var_of[rows_b] < 0)
+        # Single support: the stance foot's own outline; transfer: the shared rectangle.
+        box.append(1 + ('left', 'right').index(a) if (ps.phase == Phase.SINGLE or landing)
+                   else 0)
+        if ra == rows_b:
+            pair.append(-1)
+        else:
+            if (ra, rows_b) not in pairs:
+                pairs.append((ra, rows_b))
+            pair.append(pairs.index((ra, rows_b)))
+    used = np.zeros(m, dtype=bool)
+    used[:len(variables)] = True
+    # Unused variable slots: dummy steps chained after the last placement (constrained, only
+    # regularised), so the QP keeps a constant size and a unique solution.
+    dummies = []
+    while len(variables) < m:
+        last = variables[-1][0] if variables else (
+            current if current is not None else refs[ps.stance])
+        slot, side = len(side_of), fs.other_side(side_of[last])
+        side_of.append(side)
+        var_of.append(len(variables))
+        dummies.append((side, last, len(variables)))
+        variables.append((slot, last, n + 1))
+    w = np.array(weights)
+    w_a = np.repeat(w[:, 0::2], 2, axis=1)
+    w_b = np.repeat(w[:, 1::2], 2, axis=1)
+    for arr in (centre_weight, used, w_a, w_b):
+        arr.flags.writeable = False
+    return _Preview(tuple(phases), tuple(new_refs), tuple(dummies), tuple(variables),
+                    tuple(landings), np.array(a_slots), np.array(b_slots), w_a, w_b,
+                    tuple(b_rows), tuple(hull_ok), tuple(box), tuple(pairs), tuple(pair),
+                    centre_weight, used)
+
+
+class ScheduleBuilder:
+    """
+    Horizon previews (:class:`Schedule`) for one parameter set, the discrete part cached.
+
+    Decision: the gait state machine's walk over the horizon (phases, which foot supports
+    which sample, which footsteps are variables) depends only on the starting phase and a few
+    flags, so it is computed once per such key (:func:`_preview`); a call then only places the
+    feet and fills the arrays, a few vector operations instead of a loop over the samples.
+    """
+
+    def __init__(self, params):
+        """Precompute the support rectangles of ``params``."""
+        self.params = params
+        margin = params.zmp_margin
+        self._boxes = (fs.support_rectangle(margin), fs.foot_rectangle('left', margin),
+                       fs.foot_rectangle('right', margin))
+        self._centre = tuple(float(v) for v in fs.support_centre())
+        self._k = np.arange(1, params.horizon + 1)
+        self._previews = {}
+        self._layouts = {}
+
+    def build(self, ps: PhaseState, feet: dict, target: Optional[FootRef], target_final: bool,
+              walking: bool, v_base, trunk_yaw: float) -> Schedule:
+        """Preview the gait over the horizon from phase ``ps``; see :func:`build_schedule`."""
+        params = self.params
+        key = (ps.phase, ps.tick, ps.stance, ps.final, ps.endless,
+               None if target is None else (target.side, target.var), target_final, walking)
+        pv = self._previews.get(key)
+        if pv is None:
+            pv = self._previews[key] = _preview(key, params)
+        left, right = feet['left'], feet['right']
+        refs = [FootRef('left', np.asarray(left[:2], dtype=float), float(left[-1])),
+                FootRef('right', np.asarray(right[:2], dtype=float), float(right[-1]))]
+        if target is not None:
+            refs.append(target)
+        wz = v_base[2] if walking else 0.0
+        for swing, stance, prev_slot, t_land, var in pv.new_refs:
+            prev = refs[prev_slot]
+            if walking:
+                yaw_ref = trunk_yaw + wz * t_land * params.sampling_period
+                yaw = fs.plan_yaw(prev.yaw, yaw_ref, params.step_turn_max)
+                refs.append(FootRef(swing, _nominal(prev, swing, v_base, params), yaw, var))
+            else:
+                pose = fs.side_by_side([prev.xy[0], prev.xy[1], prev.yaw], stance,
+                                       params.foot_spacing)
+                refs.append(FootRef(swing, pose[:2], float(pose[2])))
+        v_dummy = v_base if walking else (0.0, 0.0, 0.0)
+        for side, last_slot, var in pv.dummies:
+            last = refs[last_slot]
+            refs.append(FootRef(side, _nominal(last, side, v_dummy, params), last.yaw, var))
+        variables = [Landing(refs[slot], refs[prev], tick, False)
+                     for slot, prev, tick in pv.variables]
+        landings = [Landing(refs[slot], refs[prev], tick, final)
+                    for slot, prev, tick, final in pv.landings]
+        # Per foot slot: position, support-centre offset R(yaw) c (the ZMP reference is the
+        # transfer of both), and the rows of eq. (2)'s ZMP constraint.
+        cx, cy = self._centre
+        yaws, cos, sin, slot_rows = [], [], [], []
+        for r in refs:
+            c, s = math.cos(r.yaw), math.sin(r.yaw)
+            yaws.append(r.yaw)
+            cos.append(c)
+            sin.append(s)
+            slot_rows.append((r.xy[0], r.xy[1], c * cx - s * cy, s * cx + c * cy))
+        table = np.array(slot_rows)
+        ta = table.take(pv.a, 0)
+        mixed = pv.w_a * ta + pv.w_b * table.take(pv.b, 0)
+        centre_known, ref_offset = mixed[:, :2], mixed[:, 2:]
+        # ZMP rows: one row set per distinct (slots, layout), gathered per sample.
+        same = tuple(abs(math.remainder(yaws[i] - yaws[j], 2 * math.pi)) < 1e-9
+                     for i, j in pv.pairs)
+        layout = self._layouts.get((key, same))
+        if layout is None:
+            layout = self._layouts[(key, same)] = self._layout(pv, same)
+        combos, index, hull = layout
+        rows = []
+        for kind, ia, ib, box in combos:
+            if kind == 0:
+                rn, rl, rh = _zonotope_rows(yaws[ia], refs[ib].xy - refs[ia].xy, self._boxes[0])
+                rows.append(rn + rl + rh)
+                continue
+            x0, x1, y0, y1 = self._boxes[box]
+            c_a, s_a = cos[ia], sin[ia]
+            if kind == 1:
+                rows.append((c_a, s_a, -s_a, c_a, 0.0, 0.0, 0.0, 0.0,
+                             x0, y0, -INF, -INF, x1, y1, INF, INF))
+            else:
+                c_b, s_b = cos[ib], sin[ib]
+                rows.append((c_a, s_a, -s_a, c_a, c_b, s_b, -s_b, c_b,
+                             x0, y0, x0, y0, x1, y1, x1, y1))
+        n = params.horizon
+        rows = np.array(rows).take(index, 0)
+        row_n = rows[:, :2 * ROWS].reshape(n, ROWS, 2)
+        row_lo, row_hi = rows[:, 2 * ROWS:3 * ROWS], rows[:, 3 * ROWS:]
+        cons_known = centre_known if hull is None else np.where(hull, ta[:, :2], centre_known)
+        vel_ref = np.zeros((n, 2))
+        if walking:
+            yaws_ref = trunk_yaw + wz * params.sampling_period * self._k
+            c, s_ = np.cos(yaws_ref), np.sin(yaws_ref)
+            vel_ref[:, 0] = c * v_base[0] - s_ * v_base[1]
+            vel_ref[:, 1] = s_ * v_base[0] + c * v_base[1]
+        nominal = np.array([v.foot.xy for v in variables])
+        return Schedule(pv.phases, centre_known, pv.centre_weight, cons_known, row_n, row_lo,
+                        row_hi, ref_offset, vel_ref, variables, pv.used, landings, walking,
+                        nominal)
+
+    @staticmethod
+    def _layout(pv: _Preview, same: tuple) -> tuple:
+        """
+        Per-sample row layout for the yaw equalities ``same`` of ``pv.pairs``.
+
+        Returns ``(combos, index (N,), hull (N, 1) bool or None)``; a combo is ``(kind, slot a,
+        slot b, box)`` with kind 0 the hull of two feet with one yaw (rectangle (+) segment
+        ``[c_a, c_b]``, a zonotope), 1 one rectangle (one yaw), 2 the intersection of two
+        rectangles (sliding rectangles of eq. (2) with two yaws).
+        """
+        combos, index, hull = [], [], []
+        for i, (a, b) in enumerate(zip(pv.a.tolist(), pv.b_rows)):
+            one_yaw = pv.pair[i] < 0 or same[pv.pair[i]]
+            if pv.hull_ok[i] and one_yaw:
+                combo = (0, a, b, 0)
+            else:
+                combo = (1 if one_yaw else 2, a, b, pv.box[i])
+            if combo not in combos:
+                combos.append(combo)
+            index.append(combos.index(combo))
+            hull.append(combo[0] == 0)
+        hull = np.array(hull)[:, None] if any(hull) else None
+        return combos, np.array(index), hull
+
+
+_BUILDERS = {}
 
 
 def build_schedule(ps: PhaseState, feet: dict, target: Optional[FootRef], target_final: bool,
@@ -206,126 +477,11 @@ def build_schedule(ps: PhaseState, feet: dict, target: Optional[FootRef], target
     swing target (SINGLE only), known or a variable (``var = 0``); ``target_final`` tells that
     the current landing ends the walk; ``walking`` that the reference is non-zero; ``v_base`` is
     the saturated (vx, vy, wz); ``trunk_yaw`` the current trunk yaw (rad); ``params`` WPGParams.
+    One :class:`ScheduleBuilder` per distinct parameter set is kept.
     """
-    n, m = params.horizon, params.n_footsteps
-    wz = v_base[2] if walking else 0.0
-    refs = {side: FootRef(side, np.asarray(feet[side][:2], dtype=float), float(feet[side][-1]))
-            for side in ('left', 'right')}
-    variables: List[Landing] = []
-    landings: List[Landing] = []
-    current_target = target
-    if current_target is not None and current_target.var >= 0:
-        variables.append(Landing(current_target, refs[ps.stance],
-                                 params.n_single - ps.tick, False))
-    if current_target is not None:
-        landings.append(Landing(current_target, refs[ps.stance], params.n_single - ps.tick,
-                                target_final))
-
-    def new_target(stance: str, tick_now: int) -> Optional[FootRef]:
-        swing = fs.other_side(stance)
-        t_land = tick_now + params.n_single
-        prev = refs[stance]
-        if walking:
-            if len(variables) >= m:
-                return None
-            yaw_ref = trunk_yaw + wz * t_land * params.sampling_period
-            yaw = fs.plan_yaw(prev.yaw, yaw_ref, params.step_turn_max)
-            ref = FootRef(swing, _nominal(FootRef(stance, prev.xy, prev.yaw), swing, v_base,
-                                          params), yaw, len(variables))
-            variables.append(Landing(ref, prev, t_land, False))
-        else:
-            pose = fs.side_by_side([prev.xy[0], prev.xy[1], prev.yaw], stance,
-                                   params.foot_spacing)
-            ref = FootRef(swing, pose[:2], float(pose[2]))
-        landings.append(Landing(ref, prev, t_land, not walking))
-        return ref
-
-    centre_weight = np.zeros((n, m))
-    centre_known, cons_known, ref_offset, row_n, row_lo, row_hi = [], [], [], [], [], []
-    rect = fs.support_rectangle(params.zmp_margin)
-    rect_side = {side: fs.foot_rectangle(side, params.zmp_margin) for side in ('left', 'right')}
-    zonotopes = {}
-    phases = []
-    cx_local, cy_local = fs.support_centre()
-    no_rows = (0.0, 0.0, 0.0, 0.0)
-    for i in range(1, n + 1):
-        final = ps.phase == Phase.SINGLE and landings and landings[-1].final
-        nxt = advance(ps, params, final_landing=bool(final))
-        if ps.phase == Phase.SINGLE and nxt.phase == Phase.DOUBLE:
-            swing = fs.other_side(ps.stance)
-            refs[swing] = current_target
-        if nxt.phase == Phase.SINGLE and nxt.tick == 0:
-            current_target = new_target(nxt.stance, i)
-            if current_target is None:
-                nxt = PhaseState(Phase.SINGLE, 0, nxt.stance, endless=True)
-        ps = nxt
-        phases.append(ps)
-        a, b, s = transfer(ps, params)
-        ra, rb = refs[a], refs[b]
-        kx = ky = 0.0
-        for ref, w in ((ra, 1.0 - s), (rb, s)):
-            if ref.var >= 0:
-                centre_weight[i - 1, ref.var] += w
-            else:
-                kx += w * ref.xy[0]
-                ky += w * ref.xy[1]
-        centre_known.append((kx, ky))
-        ca, sa, cb, sb = math.cos(ra.yaw), math.sin(ra.yaw), math.cos(rb.yaw), math.sin(rb.yaw)
-        mc, ms = (1.0 - s) * ca + s * cb, (1.0 - s) * sa + s * sb
-        ref_offset.append((mc * cx_local - ms * cy_local, ms * cx_local + mc * cy_local))
-        landing = ps.phase == Phase.DOUBLE and ps.tick == 0
-        if landing:
-            # The landing instant closes a single-support period: the ZMP is still on the old
-            # stance foot (a); the transfer starts after it.
-            rb = ra
-            b = a
-        same_yaw = abs(math.remainder(ra.yaw - rb.yaw, 2 * math.pi)) < 1e-9
-        if ps.phase != Phase.SINGLE and not landing and ra.var < 0 and rb.var < 0 and same_yaw:
-            # Both feet on the ground with one yaw: the hull of their support rectangles,
-            # rectangle (+) segment [c_a, c_b] (a zonotope: 3 pairs of parallel edges).
-            cons_known.append((ra.xy[0], ra.xy[1]))
-            key = (id(ra), id(rb))
-            if key not in zonotopes:
-                zonotopes[key] = _zonotope_rows(ra.yaw, rb.xy - ra.xy, rect)
-            rn, rl, rh = zonotopes[key]
-        else:
-            cons_known.append((kx, ky))
-            # Single support: the stance foot's own outline; transfer: the shared rectangle.
-            box = rect_side[a] if (ps.phase == Phase.SINGLE or landing) else rect
-            if same_yaw:
-                rn = (ca, sa, -sa, ca) + no_rows
-                rl = (box[0], box[2], -INF, -INF)
-                rh = (box[1], box[3], INF, INF)
-            else:
-                rn = (ca, sa, -sa, ca, cb, sb, -sb, cb)
-                rl = (box[0], box[2], box[0], box[2])
-                rh = (box[1], box[3], box[1], box[3])
-        row_n.append(rn)
-        row_lo.append(rl)
-        row_hi.append(rh)
-    centre_known = np.array(centre_known)
-    cons_known = np.array(cons_known)
-    ref_offset = np.array(ref_offset)
-    row_n = np.array(row_n).reshape(n, ROWS, 2)
-    row_lo = np.array(row_lo)
-    row_hi = np.array(row_hi)
-    used = np.zeros(m, dtype=bool)
-    used[:len(variables)] = True
-    # Unused variable slots: dummy steps chained after the last placement (constrained, only
-    # regularised), so the QP keeps a constant size and a unique solution.
-    while len(variables) < m:
-        last = variables[-1].foot if variables else (
-            current_target if current_target is not None else refs[ps.stance])
-        side = fs.other_side(last.side)
-        ref = FootRef(side, _nominal(last, side, v_base if walking else (0.0, 0.0, 0.0), params),
-                      last.yaw, len(variables))
-        variables.append(Landing(ref, last, n + 1, False))
-    if walking:
-        yaws = trunk_yaw + wz * params.sampling_period * np.arange(1, n + 1)
-        c, s_ = np.cos(yaws), np.sin(yaws)
-        vel_ref = np.stack([c * v_base[0] - s_ * v_base[1], s_ * v_base[0] + c * v_base[1]], 1)
-    else:
-        vel_ref = np.zeros((n, 2))
-    return Schedule(phases, centre_known, centre_weight, cons_known, row_n, row_lo, row_hi,
-                    ref_offset, vel_ref,
-                    variables, used, landings, walking)
+    builder = _BUILDERS.get(params)
+    if builder is None:
+        if len(_BUILDERS) >= 16:
+            _BUILDERS.clear()
+        builder = _BUILDERS[params] = ScheduleBuilder(params)
+    return builder.build(ps, feet, target, target_final, walking, v_base, trunk_yaw)
