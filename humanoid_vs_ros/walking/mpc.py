@@ -28,10 +28,11 @@ footstep, so the constraint set is never empty: the QP is feasible by constructi
 """
 
 from dataclasses import dataclass
+import math
 import time
 
 from humanoid_vs_ros.walking import footsteps as fs
-from humanoid_vs_ros.walking.gait import INF, ROWS
+from humanoid_vs_ros.walking.gait import ROWS
 from humanoid_vs_ros.walking.lipm import prediction_matrices
 import numpy as np
 import proxsuite
@@ -159,7 +160,7 @@ class HerdtQP:
     """Builds the QP of eq. (2) from a gait schedule and solves it with warm-started ProxSuite."""
 
     def __init__(self, params):
-        """Precompute the prediction matrices and the constant Hessian blocks."""
+        """Precompute the prediction matrices, the cost's linear maps and the Hessian blocks."""
         self.params = params
         n, m = params.horizon, params.n_footsteps
         self.n, self.m = n, m
@@ -169,6 +170,7 @@ class HerdtQP:
         # Gait-cycle averaged velocity while walking: (c_i - c_(i-L)) / (L T); c_(i-L) is a
         # future sample (rows i > L), the present CoM (i = L) or a past one (i < L, history).
         L = params.n_velocity_window
+        LT = L * params.sampling_period
         self.window = L
         D = np.eye(n)
         now = np.zeros((n, 3))
@@ -177,8 +179,8 @@ class HerdtQP:
                 D[r, r - L] = -1.0
             elif r - L == -1:
                 now[r, 0] = 1.0
-        self.avg_u = D @ p.pos_u / (L * params.sampling_period)
-        self.avg_s = (D @ p.pos_s - now) / (L * params.sampling_period)
+        self.avg_u = D @ p.pos_u / LT
+        self.avg_s = (D @ p.pos_s - now) / LT
         self.hist_rows = np.arange(n) < L - 1      # rows whose window starts in the past
         self.q_uu_walk = (params.alpha * np.eye(n) + params.beta * self.avg_u.T @ self.avg_u
                           + params.gamma * p.zmp_u.T @ p.zmp_u)
@@ -190,21 +192,83 @@ class HerdtQP:
         self.ix_f = slice(n, n + m)
         self.iy_u = slice(n + m, 2 * n + m)
         self.iy_f = slice(2 * n + m, 2 * n + 2 * m)
-        self.H = np.zeros((self.n_var, self.n_var))
-        self.H[self.ix_u, self.ix_u] = self.q_uu
-        self.H[self.iy_u, self.iy_u] = self.q_uu
-        self.g = np.zeros(self.n_var)
-        self.C = np.zeros((self.n_in, self.n_var))
-        self.lo = np.zeros(self.n_in)
-        self.hi = np.zeros(self.n_in)
+        # The gradient of eq. (2) is linear in the stacked data Z = [state (3), past references
+        # (L-1), references (N), past CoM (L-1), known centre (N), centre offset (N), nominal
+        # footsteps (m)] (one column per axis): g = (G Z)' flattened; the jerk rows of G depend
+        # only on the walking flag, the footstep rows on the centre weights W.
+        bet, gam = params.beta, params.gamma
+        mean_hist = np.zeros((n, L - 1))     # window mean of the reference, past periods
+        mean_ref = np.zeros((n, n))          # ... and horizon periods
+        for i in range(1, n + 1):
+            for q in range(i - L + 1, i + 1):
+                if q >= 1:
+                    mean_ref[i - 1, q - 1] += 1.0 / L
+                else:
+                    mean_hist[i - 1, q + L - 2] += 1.0 / L
+        past = np.zeros((n, L - 1))
+        past[np.flatnonzero(self.hist_rows), np.flatnonzero(self.hist_rows)] = 1.0 / LT
+        zu_t = gam * p.zmp_u.T
+        self._g_jerk = {
+            True: np.hstack([bet * self.avg_u.T @ self.avg_s + zu_t @ p.zmp_s,
+                             -bet * self.avg_u.T @ mean_hist, -bet * self.avg_u.T @ mean_ref,
+                             -bet * self.avg_u.T @ past, -zu_t, -zu_t, np.zeros((n, m))]),
+            False: np.hstack([bet * p.vel_u.T @ p.vel_s + zu_t @ p.zmp_s, np.zeros((n, L - 1)),
+                              -bet * p.vel_u.T, np.zeros((n, L - 1)), -zu_t, -zu_t,
+                              np.zeros((n, m))])}
         self.rows_of_sample = np.repeat(np.arange(n), ROWS)
         self.zmp_u_rows = p.zmp_u[self.rows_of_sample]
+        self._step_box = {}
+        for side in ('left', 'right'):
+            b = fs.step_bounds(side, params)
+            self._step_box[side] = (b.forward, b.lateral)
+        self._by_weight = {}
+        self.C = np.zeros((self.n_in, self.n_var))
+        self._C_zmp = self.C[:ROWS * n].reshape(ROWS * n, 2, n + m)
+        self.lo = np.zeros(self.n_in)
+        self.hi = np.zeros(self.n_in)
         self.qp = None
         self._prev = None
         self.timing = {'proxsuite_s': 0.0, 'polish_s': 0.0}
         self.retries = 0
         self.last_status = None
         self.last_x = None
+
+    def _weight_terms(self, walking: bool, W: np.ndarray) -> tuple:
+        """
+        Return the parts of eq. (2) fixed by the support phase (centre weights ``W``).
+
+        ``(H, G, B)``: ``H`` the Hessian (read-only, shared by every QP of this phase;
+        decision: only a handful of phases occur, so it is built once each), ``G`` the gradient
+        map (see ``__init__``), ``B`` the ZMP-row coefficients ``[[Pzu, -W], [Pzu, -W]]`` per
+        row (x, y) before the normals.
+        """
+        key = (walking, W.tobytes())
+        terms = self._by_weight.get(key)
+        if terms is not None:
+            return terms
+        prm, p = self.params, self.pred
+        n, m = self.n, self.m
+        gam, eps = prm.gamma, prm.footstep_regularization
+        h_uf = -gam * p.zmp_u.T @ W
+        h_ff = gam * W.T @ W + eps * np.eye(m)
+        q_uu = self.q_uu_walk if walking else self.q_uu
+        H = np.zeros((self.n_var, self.n_var))
+        for iu, jf in ((self.ix_u, self.ix_f), (self.iy_u, self.iy_f)):
+            H[iu, iu] = q_uu
+            H[iu, jf] = h_uf
+            H[jf, iu] = h_uf.T
+            H[jf, jf] = h_ff
+        g_foot = np.hstack([-gam * W.T @ p.zmp_s, np.zeros((m, 2 * (self.window - 1) + n)),
+                            gam * W.T, gam * W.T, -eps * np.eye(m)])
+        G = np.vstack([self._g_jerk[walking], g_foot])
+        Wr = W[self.rows_of_sample]
+        B = np.hstack([self.zmp_u_rows, -Wr, self.zmp_u_rows, -Wr]).reshape(-1, 2, n + m)
+        for arr in (H, G, B):
+            arr.flags.writeable = False
+        if len(self._by_weight) >= 64:
+            self._by_weight.clear()
+        terms = self._by_weight[key] = (H, G, B)
+        return terms
 
     def build(self, state: np.ndarray, sched, hist_com=None, hist_ref=None) -> QPProblem:
         """
@@ -214,76 +278,41 @@ class HerdtQP:
         (L-1, 2)``: world reference velocities of the past periods ending at ``t_(2-L) .. t_0``
         (both default to standing still at the present CoM).
         """
-        prm, p = self.params, self.pred
-        n, m = self.n, self.m
-        gam, bet, eps = prm.gamma, prm.beta, prm.footstep_regularization
-        W = sched.centre_weight
-        # Hessian: only the footstep blocks change.
-        h_uf = -gam * p.zmp_u.T @ W
-        h_ff = gam * W.T @ W + eps * np.eye(m)
-        H = self.H
-        q_uu = self.q_uu_walk if sched.walking else self.q_uu
-        H[self.ix_u, self.ix_u] = q_uu
-        H[self.iy_u, self.iy_u] = q_uu
-        H[self.ix_u, self.ix_f] = h_uf
-        H[self.ix_f, self.ix_u] = h_uf.T
-        H[self.ix_f, self.ix_f] = h_ff
-        H[self.iy_u, self.iy_f] = h_uf
-        H[self.iy_f, self.iy_u] = h_uf.T
-        H[self.iy_f, self.iy_f] = h_ff
-        # Gradient.
-        zs = p.zmp_s @ state            # (N, 2) free ZMP response
-        vs = p.vel_s @ state            # (N, 2)
-        k = sched.centre_known + sched.ref_offset
-        nominal = np.array([v.foot.xy for v in sched.variables])  # (m, 2)
-        dz = zs - k
-        if sched.walking:
-            L = self.window
-            if hist_com is None:
-                hist_com = np.repeat(state[:1], L - 1, axis=0)
-            if hist_ref is None:
-                hist_ref = np.zeros((L - 1, 2))
-            seq = np.vstack([hist_ref, sched.vel_ref])           # periods 2-L .. N
-            csum = np.vstack([np.zeros((1, 2)), np.cumsum(seq, axis=0)])
-            ref_mean = (csum[L:L + n] - csum[:n]) / L            # window means, (N, 2)
-            resid = self.avg_s @ state - ref_mean
-            past = hist_com[np.arange(n)[self.hist_rows]]        # c_(i-L), i < L
-            resid[self.hist_rows] -= past / (L * prm.sampling_period)
-            gu = bet * self.avg_u.T @ resid + gam * p.zmp_u.T @ dz
-        else:
-            gu = bet * p.vel_u.T @ (vs - sched.vel_ref) + gam * p.zmp_u.T @ dz
-        gf = -gam * W.T @ dz - eps * nominal
-        g = self.g
-        g[self.ix_u], g[self.iy_u] = gu[:, 0], gu[:, 1]
-        g[self.ix_f], g[self.iy_f] = gf[:, 0], gf[:, 1]
-        # ZMP rows: row_lo <= n . (p_i - c_i) <= row_hi (gait.Schedule).
-        nx = sched.row_n[:, :, 0].ravel()
-        ny = sched.row_n[:, :, 1].ravel()
-        idx = self.rows_of_sample
+        n = self.n
+        H, G, B = self._weight_terms(sched.walking, sched.centre_weight)
+        if hist_com is None:
+            hist_com = np.repeat(state[:1], self.window - 1, axis=0)
+        if hist_ref is None:
+            hist_ref = np.zeros((self.window - 1, 2))
+        nominal = sched.nominal
+        if nominal is None:
+            nominal = np.array([v.foot.xy for v in sched.variables])
+        Z = np.concatenate([state, hist_ref, sched.vel_ref, hist_com, sched.centre_known,
+                            sched.ref_offset, nominal])
+        g = (G @ Z).T.ravel()
+        # ZMP rows: row_lo <= n . (p_i - c_i) <= row_hi (gait.Schedule), p_i = Pzs x + Pzu u.
+        # Disabled rows keep their +-INF bounds: the offset is far below INF's float spacing.
         C = self.C
-        r = slice(0, ROWS * n)
-        Wr = W[idx]
-        C[r, self.ix_u] = nx[:, None] * self.zmp_u_rows
-        C[r, self.iy_u] = ny[:, None] * self.zmp_u_rows
-        C[r, self.ix_f] = -nx[:, None] * Wr
-        C[r, self.iy_f] = -ny[:, None] * Wr
-        dc = zs - sched.cons_known
-        offset = nx * dc[idx, 0] + ny * dc[idx, 1]
-        self.lo[r] = np.maximum(sched.row_lo.ravel() - offset, -INF)
-        self.hi[r] = np.minimum(sched.row_hi.ravel() - offset, INF)
+        r = ROWS * n
+        np.multiply(B, sched.row_n.reshape(r, 2, 1), out=self._C_zmp)
+        dc = self.pred.zmp_s @ state - sched.cons_known
+        offset = (sched.row_n @ dc[:, :, None]).ravel()
+        np.subtract(sched.row_lo.ravel(), offset, out=self.lo[:r])
+        np.subtract(sched.row_hi.ravel(), offset, out=self.hi[:r])
         # Footstep rows: box of each footstep in its previous foot's frame.
-        C[ROWS * n:, :] = 0.0
+        C[r:] = 0.0
+        col_y = n + self.m
         for j, land in enumerate(sched.variables):
             prev = land.prev
-            c, s = np.cos(prev.yaw), np.sin(prev.yaw)
-            b = fs.step_bounds(land.foot.side, prm)
-            for q, (ax, ay, bounds) in enumerate(((c, s, b.forward), (-s, c, b.lateral))):
-                row = ROWS * n + 2 * j + q
+            c, s = math.cos(prev.yaw), math.sin(prev.yaw)
+            forward, lateral = self._step_box[land.foot.side]
+            for q, (ax, ay, bounds) in enumerate(((c, s, forward), (-s, c, lateral))):
+                row = r + 2 * j + q
                 C[row, n + j] = ax
-                C[row, 2 * n + m + j] = ay
+                C[row, col_y + n + j] = ay
                 if prev.var >= 0:
                     C[row, n + prev.var] -= ax
-                    C[row, 2 * n + m + prev.var] -= ay
+                    C[row, col_y + n + prev.var] -= ay
                     shift = 0.0
                 else:
                     shift = ax * prev.xy[0] + ay * prev.xy[1]
