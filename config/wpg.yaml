@@ -27,6 +27,10 @@ walking_generator:
     swing_height: 0.02             # swing-foot lift height at mid-swing, m
     capability_factor: 0.9         # references saturated to this fraction of the step limits, 1
     zero_velocity_threshold: 1.0e-4  # |reference| below this (m/s, rad/s) means stop, m/s
-    qp_eps_abs: 1.0e-9             # ProxSuite absolute tolerance, 1 (QP units)
+    qp_eps_abs: 1.0e-10            # ProxSuite absolute tolerance on the residuals, 1 (QP units)
     qp_max_iter: 1000              # ProxSuite iteration limit, count
-    qp_polish: true                # refine ProxSuite's answer on its active set (exact KKT solve), bool
+    qp_polish: false               # refine the answer on its active set (exact KKT solve), bool
+    qp_duality_gap: 1.0e-10        # ProxSuite tolerance on the duality gap (optimality), 1 (QP units)
+    qp_mu_in: 1.0e-6               # ProxSuite initial proximal step of the duals, 1 (QP units)
+    qp_rho: 1.0e-9                 # ProxSuite primal proximal parameter, 1 (QP units)
+    qp_preconditioner: false       # Ruiz equilibration of each QP before solving, bool

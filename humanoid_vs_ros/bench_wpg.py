@@ -116,7 +116,7 @@ def run_solvers(rec: dict, params: WPGParams) -> dict:
     xs, xs_raw, ts, ts_solve = [], [], [], []
     for p in probs:
         t0 = time.perf_counter()
-        qp = make_solver(p, params.qp_eps_abs, params.qp_max_iter, warm=False)
+        qp = make_solver(p, params)
         t1 = time.perf_counter()
         qp.solve()
         x, ok = checker._check(qp, p)

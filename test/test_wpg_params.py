@@ -47,6 +47,8 @@ def test_nao_defaults():
     ('single_support', 0.55), ('zmp_margin', 0.05), ('foot_spacing', 0.2),
     ('step_lateral_max', 0.05), ('freeze_time', 0.5), ('alpha', -1.0), ('gamma', float('nan')),
     ('velocity_window', 2.0), ('capability_factor', 1.5), ('qp_max_iter', 0),
+    ('qp_duality_gap', 0.0), ('qp_mu_in', -1e-6), ('qp_rho', float('inf')),
+    ('qp_preconditioner', 1),
 ])
 def test_invalid_values_name_the_parameter(name, value):
     with pytest.raises(InvalidParameterError, match=name):

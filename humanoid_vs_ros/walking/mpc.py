@@ -28,14 +28,18 @@ footstep, so the constraint set is never empty: the QP is feasible by constructi
 """
 
 from dataclasses import dataclass
+import functools
 import math
 import time
+from typing import Optional
 
 from humanoid_vs_ros.walking import footsteps as fs
 from humanoid_vs_ros.walking.gait import ROWS
 from humanoid_vs_ros.walking.lipm import prediction_matrices
 import numpy as np
 import proxsuite
+
+_SOLVED = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
 
 
 @dataclass
@@ -54,27 +58,50 @@ class QPProblem:
                          self.u.copy())
 
 
-def make_solver(problem: QPProblem, eps_abs: float, max_iter: int, warm: bool):
-    """Create and initialise a ProxSuite dense QP for ``problem``'s dimensions."""
+def make_solver(problem: QPProblem, params, max_iter: Optional[int] = None,
+                eps_abs: Optional[float] = None):
+    """
+    Create a ProxSuite dense QP for ``problem`` with the settings of ``params`` (WPGParams).
+
+    Decisions, measured on the benchmark walk's QPs: no Ruiz equilibration (a preconditioner
+    computed for one QP is stale for the next, and slower than none); a small ``rho`` and
+    initial ``mu_in`` (ProxSuite's warm start restarts from ``default_mu_in``, 0.1 unless set,
+    which throws away most of the warm start); ``eps_rel = 0`` so the tolerances are absolute;
+    and the duality gap in the stopping test, since residuals below ``eps_abs`` alone admit a
+    wrong active set. The infeasibility test is made strict: the QP is feasible by
+    construction, and a warm start from a shifted solution can trip its default threshold.
+    """
     n, n_in = problem.H.shape[0], problem.C.shape[0]
     qp = proxsuite.proxqp.dense.QP(n, 0, n_in)
-    qp.settings.eps_abs = eps_abs
-    qp.settings.eps_rel = 0.0
-    qp.settings.max_iter = max_iter
-    qp.settings.verbose = False
-    # The QP is feasible by construction; warm starts from a previous problem whose row meaning
-    # shifted by one sample can trip ProxSuite's early infeasibility test, so make it strict.
-    qp.settings.eps_primal_inf = 1e-14
-    qp.settings.initial_guess = (
-        proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT if warm
-        else proxsuite.proxqp.InitialGuess.NO_INITIAL_GUESS)
-    qp.init(problem.H, problem.g, None, None, problem.C, problem.l, problem.u)
+    st = qp.settings
+    st.eps_abs = params.qp_eps_abs if eps_abs is None else eps_abs
+    st.eps_rel = 0.0
+    st.max_iter = params.qp_max_iter if max_iter is None else max_iter
+    st.verbose = False
+    st.eps_primal_inf = 1e-14
+    st.default_mu_in = params.qp_mu_in
+    st.check_duality_gap = True
+    st.eps_duality_gap_abs = max(params.qp_duality_gap, st.eps_abs)
+    st.eps_duality_gap_rel = 0.0
+    st.initial_guess = proxsuite.proxqp.InitialGuess.NO_INITIAL_GUESS
+    qp.init(problem.H, problem.g, None, None, problem.C, problem.l, problem.u,
+            compute_preconditioner=params.qp_preconditioner, rho=params.qp_rho)
     return qp
 
 
 def variable_keys(sched, k_now: int) -> list:
     """Identify each footstep variable by ``(side, absolute landing sample)``."""
     return [(v.foot.side, k_now + v.tick) for v in sched.variables]
+
+
+@functools.lru_cache(maxsize=8)
+def _shift_index(n: int, m: int) -> np.ndarray:
+    """Index of the shifted jerks: ``x0 = x_prev[index]`` (footstep entries are overwritten)."""
+    index = np.arange(2 * (n + m))
+    for start in (0, n + m):
+        index[start:start + n - 1] += 1
+    index.flags.writeable = False
+    return index
 
 
 def shift_guess(x_prev, z_prev, keys_prev, keys, nominal, n: int, m: int) -> tuple:
@@ -85,21 +112,18 @@ def shift_guess(x_prev, z_prev, keys_prev, keys, nominal, n: int, m: int) -> tup
     has zero duals); footstep coordinates and their row duals follow their ``keys``; new
     footsteps start at ``nominal (m, 2)`` with zero duals. Returns ``(x0, z0)``.
     """
-    x0 = np.empty_like(x_prev)
+    x0 = x_prev.take(_shift_index(n, m))
     z0 = np.zeros_like(z_prev)
-    for start in (0, n + m):
-        x0[start:start + n - 1] = x_prev[start + 1:start + n]
-        x0[start + n - 1] = x_prev[start + n - 1]
     z0[:ROWS * (n - 1)] = z_prev[ROWS:ROWS * n]
-    where = {key: j for j, key in enumerate(keys_prev)}
     for j, key in enumerate(keys):
-        i = where.get(key)
-        if i is None:
+        try:
+            i = keys_prev.index(key)
+        except ValueError:
             x0[n + j], x0[2 * n + m + j] = nominal[j]
-        else:
-            x0[n + j], x0[2 * n + m + j] = x_prev[n + i], x_prev[2 * n + m + i]
-            new, old = ROWS * n + 2 * j, ROWS * n + 2 * i
-            z0[new:new + 2] = z_prev[old:old + 2]
+            continue
+        x0[n + j], x0[2 * n + m + j] = x_prev[n + i], x_prev[2 * n + m + i]
+        new, old = ROWS * n + 2 * j, ROWS * n + 2 * i
+        z0[new:new + 2] = z_prev[old:old + 2]
     return x0, z0
 
 
@@ -227,9 +251,13 @@ class HerdtQP:
         self.lo = np.zeros(self.n_in)
         self.hi = np.zeros(self.n_in)
         self.qp = None
+        self._qp_H = None
         self._prev = None
+        self._z = None
         self.timing = {'proxsuite_s': 0.0, 'polish_s': 0.0}
         self.retries = 0
+        self.last_retried = False
+        self.last_iterations = 0
         self.last_status = None
         self.last_x = None
 
@@ -327,29 +355,49 @@ class HerdtQP:
         Warm start (decision): the previous solution shifted by one sample (jerks, ZMP-row
         duals) with the footsteps and their duals matched by (side, landing sample), so
         ProxSuite starts next to the new optimum. Without a previous solution (first call, after
-        a failure) it starts cold. A failed solve is retried once cold on the same instance
-        (counted in ``retries``). ``sched`` and ``k_now`` (the re-plan index) enable the shift.
+        a failure) it starts cold. ``sched`` and ``k_now`` (the re-plan index) enable the shift.
         """
-        prm = self.params
-        self.timing = {'proxsuite_s': 0.0, 'polish_s': 0.0}
         keys = None if sched is None else variable_keys(sched, k_now)
-        t0 = time.perf_counter()
-        if self.qp is None:
-            self.qp = make_solver(problem, prm.qp_eps_abs, prm.qp_max_iter, warm=True)
-        else:
-            self.qp.update(H=problem.H, g=problem.g, C=problem.C, l=problem.l, u=problem.u)
-        self.timing['proxsuite_s'] += time.perf_counter() - t0
         guess = None
         if keys is not None and self._prev is not None and self._prev[3] == k_now - 1:
             x_prev, z_prev, keys_prev, _ = self._prev
-            nominal = np.array([v.foot.xy for v in sched.variables])
+            nominal = sched.nominal
+            if nominal is None:
+                nominal = np.array([v.foot.xy for v in sched.variables])
             guess = shift_guess(x_prev, z_prev, keys_prev, keys, nominal, self.n, self.m)
+        x, ok = self.solve_from(problem, guess)
+        self._prev = (x, self._z, keys, k_now) if (ok and keys is not None) else None
+        return x, ok
+
+    def solve_from(self, problem: QPProblem, guess=None) -> tuple:
+        """
+        Solve ``problem`` from ``guess = (x0, z0)`` (or cold); return ``(x, ok)``.
+
+        A warm solve that fails the acceptance test (:meth:`_check`) is retried once cold on
+        the same instance (counted in ``retries``, flagged in ``last_retried``). The Hessian is
+        passed to ProxSuite only when it is another array than the previous solve's, or a
+        writable one (the builder's are read-only and shared per support phase).
+        """
+        self.timing = {'proxsuite_s': 0.0, 'polish_s': 0.0}
+        t0 = time.perf_counter()
+        H = problem.H
+        if self.qp is None:
+            self.qp = make_solver(problem, self.params)
+        elif H is self._qp_H and not H.flags.writeable:
+            self.qp.update(g=problem.g, C=problem.C, l=problem.l, u=problem.u)
+        else:
+            self.qp.update(H=H, g=problem.g, C=problem.C, l=problem.l, u=problem.u)
+        self._qp_H = H
+        self.timing['proxsuite_s'] = time.perf_counter() - t0
         x, ok = self._run(problem, guess)
-        if not ok:
+        iterations = self.qp.results.info.iter
+        self.last_retried = False
+        if not ok and guess is not None:
             self.retries += 1
+            self.last_retried = True
             x, ok = self._run(problem, None)
-        self._prev = (x.copy(), np.array(self.qp.results.z), keys, k_now) if (
-            ok and keys is not None) else None
+            iterations += self.qp.results.info.iter
+        self.last_iterations = iterations
         return x, ok
 
     def reset_warm_start(self) -> None:
@@ -358,35 +406,43 @@ class HerdtQP:
 
     def _run(self, problem: QPProblem, guess):
         """One ProxSuite solve from ``guess = (x0, z0)`` or cold; returns ``_check``."""
-        IG = proxsuite.proxqp.InitialGuess
+        qp = self.qp
         t0 = time.perf_counter()
         if guess is None:
-            self.qp.settings.initial_guess = IG.NO_INITIAL_GUESS
-            self.qp.solve()
+            qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.NO_INITIAL_GUESS
+            qp.solve()
         else:
-            self.qp.settings.initial_guess = IG.WARM_START
-            self.qp.solve(guess[0], None, guess[1])
+            qp.solve(guess[0], None, guess[1])      # ProxSuite's WARM_START
         self.timing['proxsuite_s'] += time.perf_counter() - t0
-        return self._check(self.qp, problem)
+        return self._check(qp, problem)
 
     def solve_fallback(self, problem: QPProblem):
         """Cold solve with a fresh ProxSuite instance and generous limits; ``(x, ok)``."""
-        qp = make_solver(problem, max(self.params.qp_eps_abs, 1e-8), 100_000, warm=False)
+        qp = make_solver(problem, self.params, max_iter=100_000,
+                         eps_abs=max(self.params.qp_eps_abs, 1e-8))
         qp.solve()
         return self._check(qp, problem)
 
     def _check(self, qp, problem: QPProblem):
-        """Accept a result only if ProxSuite solved it, it is finite and it is feasible."""
-        x = np.array(qp.results.x, dtype=float)
-        self.last_status = qp.results.info.status
-        ok = (qp.results.info.status == proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
-              and x.shape == (self.n_var,) and bool(np.all(np.isfinite(x))))
-        if ok:
-            cx = problem.C @ x
-            ok = bool(np.all(cx <= problem.u + 1e-6) and np.all(cx >= problem.l - 1e-6))
+        """
+        Accept a result only if it is verified optimal to the instance's tolerances.
+
+        ProxSuite must report it solved with primal and dual residuals within ``eps_abs`` and a
+        duality gap within ``eps_duality_gap_abs`` (the KKT conditions of eq. (2)'s QP; checked
+        here whatever the instance's own stopping test); a NaN anywhere fails every comparison.
+        """
+        res = qp.results
+        info = res.info
+        st = qp.settings
+        self.last_status = info.status
+        x = np.array(res.x)
+        self._z = np.array(res.z)
+        ok = (info.status == _SOLVED and info.pri_res <= st.eps_abs
+              and info.dua_res <= st.eps_abs
+              and abs(info.duality_gap) <= st.eps_duality_gap_abs)
         if ok and self.params.qp_polish:
             t0 = time.perf_counter()
-            x = polish(problem, x, np.asarray(qp.results.z))
+            x = polish(problem, x, self._z)
             self.timing['polish_s'] = self.timing.get('polish_s', 0.0) + time.perf_counter() - t0
         if ok:
             self.last_x = x

@@ -19,7 +19,7 @@ import yaml
 
 NODE_NAME = 'walking_generator'
 _INT_FIELDS = ('horizon', 'n_footsteps', 'qp_max_iter')
-_BOOL_FIELDS = ('qp_polish',)
+_BOOL_FIELDS = ('qp_polish', 'qp_preconditioner')
 
 
 def _check(name: str, value: float, low: float, high: float, *, open_low: bool = False) -> None:
@@ -70,9 +70,13 @@ class WPGParams:
     swing_height: float = 0.02
     capability_factor: float = 0.9
     zero_velocity_threshold: float = 1e-4
-    qp_eps_abs: float = 1e-9
+    qp_eps_abs: float = 1e-10
     qp_max_iter: int = 1000
-    qp_polish: bool = True
+    qp_polish: bool = False
+    qp_duality_gap: float = 1e-10
+    qp_mu_in: float = 1e-6
+    qp_rho: float = 1e-9
+    qp_preconditioner: bool = False
 
     def __post_init__(self):
         """Validate every field; raise InvalidParameterError naming the first bad one."""
@@ -123,6 +127,9 @@ class WPGParams:
         _check('zero_velocity_threshold', self.zero_velocity_threshold, 0.0, 0.1)
         _check('qp_eps_abs', self.qp_eps_abs, 0.0, 1e-3, open_low=True)
         _check('qp_max_iter', self.qp_max_iter, 1, 1_000_000)
+        _check('qp_duality_gap', self.qp_duality_gap, 0.0, 1e-3, open_low=True)
+        _check('qp_mu_in', self.qp_mu_in, 0.0, 1.0, open_low=True)
+        _check('qp_rho', self.qp_rho, 0.0, 1.0, open_low=True)
 
     @cached_property
     def ticks_per_sample(self) -> int:
