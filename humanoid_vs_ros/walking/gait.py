@@ -33,6 +33,8 @@ import numpy as np
 
 ROWS = 4    # two-sided ZMP constraint rows per sample
 INF = 1e20  # bound of disabled rows
+_FEATURES = 7          # per foot slot: x, y, cos, sin, offset x, offset y, 1
+_OUT = 6 + 4 * ROWS    # per sample: centres (3 x 2), row normals (2 ROWS), bounds (2 ROWS)
 
 
 class Phase(str, Enum):
@@ -143,7 +145,9 @@ class Schedule:
     (sliding rectangles) or ``c_i = c_a`` (hull of two feet on the ground with one yaw);
     unused rows have ``n = 0`` and infinite bounds. ``vel_ref (N, 2)``:
     world CoM velocity reference. ``variables``: the m variable landings (unused ones flagged);
-    ``nominal (m, 2)``: their nominal positions.
+    ``nominal (m, 2)``: their nominal positions; ``var_keys``: their ``(side, landing sample)``
+    and ``var_keys_next`` the same as the next sampling period names them (sample - 1);
+    ``phase_names``: the :class:`Phase` of each sample.
     """
 
     phases: Sequence[PhaseState]
@@ -160,6 +164,9 @@ class Schedule:
     landings: List[Landing] = field(default_factory=list)
     walking: bool = True
     nominal: Optional[np.ndarray] = None
+    var_keys: Optional[tuple] = None
+    var_keys_next: Optional[tuple] = None
+    phase_names: Optional[tuple] = None
 
 
 def _zonotope_rows(yaw: float, delta: np.ndarray, rect: tuple) -> tuple:
@@ -223,6 +230,9 @@ class _Preview:
     pair: tuple
     centre_weight: np.ndarray
     used: np.ndarray
+    var_keys: tuple
+    var_keys_next: tuple
+    phase_names: tuple
 
 
 def _nominal(prev: FootRef, side: str, v_base, params) -> np.ndarray:
@@ -327,10 +337,12 @@ def _preview(key: tuple, params) -> _Preview:
     w_b = np.repeat(w[:, 1::2], 2, axis=1)
     for arr in (centre_weight, used, w_a, w_b):
         arr.flags.writeable = False
+    keys = tuple((side_of[slot], tick) for slot, _, tick in variables)
     return _Preview(tuple(phases), tuple(new_refs), tuple(dummies), tuple(variables),
                     tuple(landings), np.array(a_slots), np.array(b_slots), w_a, w_b,
                     tuple(b_rows), tuple(hull_ok), tuple(box), tuple(pairs), tuple(pair),
-                    centre_weight, used)
+                    centre_weight, used, keys, tuple((side, tick - 1) for side, tick in keys),
+                    tuple(p.phase for p in phases))
 
 
 class ScheduleBuilder:
@@ -387,81 +399,96 @@ class ScheduleBuilder:
                      for slot, prev, tick in pv.variables]
         landings = [Landing(refs[slot], refs[prev], tick, final)
                     for slot, prev, tick, final in pv.landings]
-        # Per foot slot: position, support-centre offset R(yaw) c (the ZMP reference is the
-        # transfer of both), and the rows of eq. (2)'s ZMP constraint.
+        # Per foot slot the features [x, y, cos, sin, offset_x, offset_y, 1] (offset: the
+        # support-centre R(yaw) c); every per-sample array is linear in them except the rows
+        # of a two-feet hull, so one sparse product fills them (layout cached per key).
         cx, cy = self._centre
-        yaws, cos, sin, slot_rows = [], [], [], []
+        yaws, features = [], []
         for r in refs:
             c, s = math.cos(r.yaw), math.sin(r.yaw)
             yaws.append(r.yaw)
-            cos.append(c)
-            sin.append(s)
-            slot_rows.append((r.xy[0], r.xy[1], c * cx - s * cy, s * cx + c * cy))
-        table = np.array(slot_rows)
-        ta = table.take(pv.a, 0)
-        mixed = pv.w_a * ta + pv.w_b * table.take(pv.b, 0)
-        centre_known, ref_offset = mixed[:, :2], mixed[:, 2:]
-        # ZMP rows: one row set per distinct (slots, layout), gathered per sample.
+            features.append((r.xy[0], r.xy[1], c, s, c * cx - s * cy, s * cx + c * cy, 1.0))
         same = tuple(abs(math.remainder(yaws[i] - yaws[j], 2 * math.pi)) < 1e-9
                      for i, j in pv.pairs)
         layout = self._layouts.get((key, same))
         if layout is None:
             layout = self._layouts[(key, same)] = self._layout(pv, same)
-        combos, index, hull = layout
-        rows = []
-        for kind, ia, ib, box in combos:
-            if kind == 0:
-                rn, rl, rh = _zonotope_rows(yaws[ia], refs[ib].xy - refs[ia].xy, self._boxes[0])
-                rows.append(rn + rl + rh)
-                continue
-            x0, x1, y0, y1 = self._boxes[box]
-            c_a, s_a = cos[ia], sin[ia]
-            if kind == 1:
-                rows.append((c_a, s_a, -s_a, c_a, 0.0, 0.0, 0.0, 0.0,
-                             x0, y0, -INF, -INF, x1, y1, INF, INF))
-            else:
-                c_b, s_b = cos[ib], sin[ib]
-                rows.append((c_a, s_a, -s_a, c_a, c_b, s_b, -s_b, c_b,
-                             x0, y0, x0, y0, x1, y1, x1, y1))
+        rows, cols, vals, length, hulls = layout
+        out = np.bincount(rows, weights=vals * np.array(features).take(cols), minlength=length)
         n = params.horizon
-        rows = np.array(rows).take(index, 0)
-        row_n = rows[:, :2 * ROWS].reshape(n, ROWS, 2)
-        row_lo, row_hi = rows[:, 2 * ROWS:3 * ROWS], rows[:, 3 * ROWS:]
-        cons_known = centre_known if hull is None else np.where(hull, ta[:, :2], centre_known)
-        vel_ref = np.zeros((n, 2))
+        per_sample = out[:n * _OUT].reshape(n, _OUT)
+        for i, ia, ib in hulls:     # the hull of two feet with one yaw: a zonotope
+            rn, rl, rh = _zonotope_rows(yaws[ia], refs[ib].xy - refs[ia].xy, self._boxes[0])
+            per_sample[i, 6:] = rn + rl + rh
+        centre_known, ref_offset = per_sample[:, 0:2], per_sample[:, 2:4]
+        cons_known = per_sample[:, 4:6]
+        row_n = per_sample[:, 6:6 + 2 * ROWS].reshape(n, ROWS, 2)
+        row_lo = per_sample[:, 6 + 2 * ROWS:6 + 3 * ROWS]
+        row_hi = per_sample[:, 6 + 3 * ROWS:]
+        nominal = out[n * _OUT:].reshape(-1, 2)
         if walking:
+            # World reference R(theta_k) v at theta_k = theta + wz T k, as complex products.
             yaws_ref = trunk_yaw + wz * params.sampling_period * self._k
-            c, s_ = np.cos(yaws_ref), np.sin(yaws_ref)
-            vel_ref[:, 0] = c * v_base[0] - s_ * v_base[1]
-            vel_ref[:, 1] = s_ * v_base[0] + c * v_base[1]
-        nominal = np.array([v.foot.xy for v in variables])
+            vel_ref = (np.exp(1j * yaws_ref) * complex(v_base[0], v_base[1])).view(float)
+            vel_ref = vel_ref.reshape(n, 2)
+        else:
+            vel_ref = np.zeros((n, 2))
         return Schedule(pv.phases, centre_known, pv.centre_weight, cons_known, row_n, row_lo,
                         row_hi, ref_offset, vel_ref, variables, pv.used, landings, walking,
-                        nominal)
+                        nominal, pv.var_keys, pv.var_keys_next, pv.phase_names)
 
-    @staticmethod
-    def _layout(pv: _Preview, same: tuple) -> tuple:
+    def _layout(self, pv: _Preview, same: tuple) -> tuple:
         """
-        Per-sample row layout for the yaw equalities ``same`` of ``pv.pairs``.
+        Build the sparse map from foot-slot features to the per-sample arrays.
 
-        Returns ``(combos, index (N,), hull (N, 1) bool or None)``; a combo is ``(kind, slot a,
-        slot b, box)`` with kind 0 the hull of two feet with one yaw (rectangle (+) segment
-        ``[c_a, c_b]``, a zonotope), 1 one rectangle (one yaw), 2 the intersection of two
-        rectangles (sliding rectangles of eq. (2) with two yaws).
+        ``same``: the yaw equalities of ``pv.pairs``. Each sample has ``_OUT`` outputs: known
+        centre (2), centre offset (2), constraint centre (2), ZMP row normals (8), lower (4)
+        and upper (4) bounds; then the nominal footsteps (2 m). The rows of a sample take one
+        of three forms (eq. (2)'s support region): one rectangle (one yaw), the intersection
+        of two rectangles (sliding rectangles with two yaws) or, both feet on the ground with
+        one yaw, their hull (rectangle (+) segment ``[c_a, c_b]``), which is not linear in the
+        features and is left to ``hulls``. Returns ``(rows, cols, vals, length, hulls)``:
+        ``out = bincount(rows, vals * features[cols])``, ``hulls`` the ``(sample, slot a,
+        slot b)`` to fill.
         """
-        combos, index, hull = [], [], []
-        for i, (a, b) in enumerate(zip(pv.a.tolist(), pv.b_rows)):
+        nf = _FEATURES
+        entries, hulls = [], []
+        one = 6             # column of the constant feature (slot 0)
+        for i, (a, b, b_rows) in enumerate(zip(pv.a.tolist(), pv.b.tolist(), pv.b_rows)):
+            o = i * _OUT
+            wka, wkb, oms, s = pv.w_a[i, 0], pv.w_b[i, 0], pv.w_a[i, 2], pv.w_b[i, 2]
             one_yaw = pv.pair[i] < 0 or same[pv.pair[i]]
-            if pv.hull_ok[i] and one_yaw:
-                combo = (0, a, b, 0)
+            hull = pv.hull_ok[i] and one_yaw
+            for q in range(2):
+                entries += [(o + q, a * nf + q, wka), (o + q, b * nf + q, wkb),
+                            (o + 2 + q, a * nf + 4 + q, oms), (o + 2 + q, b * nf + 4 + q, s)]
+                if hull:
+                    entries.append((o + 4 + q, a * nf + q, 1.0))
+                else:
+                    entries += [(o + 4 + q, a * nf + q, wka), (o + 4 + q, b * nf + q, wkb)]
+            if hull:
+                hulls.append((i, a, b_rows))
+                continue
+            x0, x1, y0, y1 = self._boxes[pv.box[i]]
+            c_a, s_a, c_b, s_b = a * nf + 2, a * nf + 3, b_rows * nf + 2, b_rows * nf + 3
+            entries += [(o + 6, c_a, 1.0), (o + 7, s_a, 1.0), (o + 8, s_a, -1.0),
+                        (o + 9, c_a, 1.0)]
+            if one_yaw:
+                lo, hi = (x0, y0, -INF, -INF), (x1, y1, INF, INF)
             else:
-                combo = (1 if one_yaw else 2, a, b, pv.box[i])
-            if combo not in combos:
-                combos.append(combo)
-            index.append(combos.index(combo))
-            hull.append(combo[0] == 0)
-        hull = np.array(hull)[:, None] if any(hull) else None
-        return combos, np.array(index), hull
+                entries += [(o + 10, c_b, 1.0), (o + 11, s_b, 1.0), (o + 12, s_b, -1.0),
+                            (o + 13, c_b, 1.0)]
+                lo, hi = (x0, y0, x0, y0), (x1, y1, x1, y1)
+            entries += [(o + 14 + q, one, lo[q]) for q in range(ROWS)]
+            entries += [(o + 18 + q, one, hi[q]) for q in range(ROWS)]
+        base = len(pv.a) * _OUT
+        for j, (slot, _, _) in enumerate(pv.variables):
+            entries += [(base + 2 * j, slot * nf, 1.0), (base + 2 * j + 1, slot * nf + 1, 1.0)]
+        entries = [e for e in entries if e[2] != 0.0]
+        rows, cols, vals = (np.array(v) for v in zip(*entries))
+        for arr in (rows, cols, vals):
+            arr.flags.writeable = False
+        return rows, cols, vals, base + 2 * len(pv.variables), tuple(hulls)
 
 
 _BUILDERS = {}
