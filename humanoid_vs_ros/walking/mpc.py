@@ -94,14 +94,35 @@ def variable_keys(sched, k_now: int) -> list:
     return [(v.foot.side, k_now + v.tick) for v in sched.variables]
 
 
-@functools.lru_cache(maxsize=8)
-def _shift_index(n: int, m: int) -> np.ndarray:
-    """Index of the shifted jerks: ``x0 = x_prev[index]`` (footstep entries are overwritten)."""
-    index = np.arange(2 * (n + m))
+@functools.lru_cache(maxsize=256)
+def shift_map(keys_prev: tuple, keys: tuple, n: int, m: int) -> tuple:
+    """
+    Index maps of the one-sample shift of a solution between two consecutive re-plans.
+
+    Footstep variable ``j`` continues the previous plan's variable ``i`` when
+    ``keys_prev[i] == keys[j]`` (the last such ``i``). Returns ``(ix, iz, new)``:
+    ``x0 = x_prev[ix]``, ``z0 = [z_prev, 0][iz]`` (index ``n_in`` is the appended zero), and
+    the new footsteps ``new``.
+    """
+    n_in = ROWS * n + 2 * m
+    ix = np.arange(2 * (n + m))
     for start in (0, n + m):
-        index[start:start + n - 1] += 1
-    index.flags.writeable = False
-    return index
+        ix[start:start + n - 1] += 1
+    iz = np.full(n_in, n_in)
+    iz[:ROWS * (n - 1)] = np.arange(ROWS, ROWS * n)
+    where = {key: i for i, key in enumerate(keys_prev)}
+    new = []
+    for j, key in enumerate(keys):
+        i = where.get(key)
+        if i is None:
+            new.append(j)
+            continue
+        ix[n + j], ix[2 * n + m + j] = n + i, 2 * n + m + i
+        r_new, r_old = ROWS * n + 2 * j, ROWS * n + 2 * i
+        iz[r_new:r_new + 2] = (r_old, r_old + 1)
+    for arr in (ix, iz):
+        arr.flags.writeable = False
+    return ix, iz, tuple(new)
 
 
 def shift_guess(x_prev, z_prev, keys_prev, keys, nominal, n: int, m: int) -> tuple:
@@ -110,21 +131,16 @@ def shift_guess(x_prev, z_prev, keys_prev, keys, nominal, n: int, m: int) -> tup
 
     Jerks and the ZMP-row duals move one sample earlier (the last sample repeats the jerk and
     has zero duals); footstep coordinates and their row duals follow their ``keys``; new
-    footsteps start at ``nominal (m, 2)`` with zero duals. Returns ``(x0, z0)``.
+    footsteps start at ``nominal (m, 2)`` with zero duals. ``z_prev`` may carry one trailing
+    zero already (``n_in + 1`` entries). Returns ``(x0, z0)``.
     """
-    x0 = x_prev.take(_shift_index(n, m))
-    z0 = np.zeros_like(z_prev)
-    z0[:ROWS * (n - 1)] = z_prev[ROWS:ROWS * n]
-    for j, key in enumerate(keys):
-        try:
-            i = keys_prev.index(key)
-        except ValueError:
-            x0[n + j], x0[2 * n + m + j] = nominal[j]
-            continue
-        x0[n + j], x0[2 * n + m + j] = x_prev[n + i], x_prev[2 * n + m + i]
-        new, old = ROWS * n + 2 * j, ROWS * n + 2 * i
-        z0[new:new + 2] = z_prev[old:old + 2]
-    return x0, z0
+    ix, iz, new = shift_map(tuple(keys_prev), tuple(keys), n, m)
+    x0 = x_prev.take(ix)
+    for j in new:
+        x0[n + j], x0[2 * n + m + j] = nominal[j]
+    if len(z_prev) == len(iz):
+        z_prev = np.append(z_prev, 0.0)
+    return x0, z_prev.take(iz)
 
 
 def polish(problem: QPProblem, x: np.ndarray, z: np.ndarray, tol: float = 1e-9) -> np.ndarray:
@@ -241,6 +257,8 @@ class HerdtQP:
                               np.zeros((n, m))])}
         self.rows_of_sample = np.repeat(np.arange(n), ROWS)
         self.zmp_u_rows = p.zmp_u[self.rows_of_sample]
+        self._preview_s = np.vstack([p.pos_s, p.vel_s, p.acc_s, p.zmp_s])
+        self._preview_u = np.vstack([p.pos_u, p.vel_u, p.acc_u, p.zmp_u])
         self._step_box = {}
         for side in ('left', 'right'):
             b = fs.step_bounds(side, params)
@@ -253,7 +271,9 @@ class HerdtQP:
         self.qp = None
         self._qp_H = None
         self._prev = None
-        self._z = None
+        self._dual_decimals = max(0, math.ceil(-math.log10(params.qp_eps_abs)))
+        self._z_store = np.zeros(self.n_in + 1)      # duals and the zero of shift_map
+        self._iterations = 0
         self.timing = {'proxsuite_s': 0.0, 'polish_s': 0.0}
         self.retries = 0
         self.last_retried = False
@@ -354,19 +374,35 @@ class HerdtQP:
 
         Warm start (decision): the previous solution shifted by one sample (jerks, ZMP-row
         duals) with the footsteps and their duals matched by (side, landing sample), so
-        ProxSuite starts next to the new optimum. Without a previous solution (first call, after
+        ProxSuite starts next to the new optimum (the landing samples count from each re-plan
+        index ``k_now``). The duals are kept rounded to ``qp_eps_abs`` (decision: ProxSuite
+        starts from every row with a non-zero dual as active, one factorisation update each,
+        and leaves most inactive rows with a dual of 1e-300 .. 1e-12, which the rounding
+        zeroes). Without a previous solution (first call, after
         a failure) it starts cold. ``sched`` and ``k_now`` (the re-plan index) enable the shift.
         """
-        keys = None if sched is None else variable_keys(sched, k_now)
+        if sched is None:
+            keys = keys_next = None
+        else:
+            keys, keys_next = sched.var_keys, sched.var_keys_next
+            if keys is None:
+                keys = tuple((v.foot.side, v.tick) for v in sched.variables)
+                keys_next = tuple((side, tick - 1) for side, tick in keys)
         guess = None
-        if keys is not None and self._prev is not None and self._prev[3] == k_now - 1:
-            x_prev, z_prev, keys_prev, _ = self._prev
+        prev = self._prev
+        if keys is not None and prev is not None and prev[3] == k_now - 1:
             nominal = sched.nominal
             if nominal is None:
                 nominal = np.array([v.foot.xy for v in sched.variables])
-            guess = shift_guess(x_prev, z_prev, keys_prev, keys, nominal, self.n, self.m)
+            guess = shift_guess(prev[0], prev[1], prev[2], keys, nominal, self.n, self.m)
         x, ok = self.solve_from(problem, guess)
-        self._prev = (x, self._z, keys, k_now) if (ok and keys is not None) else None
+        # Keys as the next re-plan names them: a landing one sample closer.
+        if ok and keys is not None:
+            # One buffer: the next guess is taken from it before the next solve overwrites it.
+            np.round(self.qp.results.z, self._dual_decimals, out=self._z_store[:-1])
+            self._prev = (x, self._z_store, keys_next, k_now)
+        else:
+            self._prev = None
         return x, ok
 
     def solve_from(self, problem: QPProblem, guess=None) -> tuple:
@@ -383,6 +419,8 @@ class HerdtQP:
         H = problem.H
         if self.qp is None:
             self.qp = make_solver(problem, self.params)
+            st = self.qp.settings
+            self._qp_tol = (st.eps_abs, st.eps_duality_gap_abs)
         elif H is self._qp_H and not H.flags.writeable:
             self.qp.update(g=problem.g, C=problem.C, l=problem.l, u=problem.u)
         else:
@@ -390,13 +428,13 @@ class HerdtQP:
         self._qp_H = H
         self.timing['proxsuite_s'] = time.perf_counter() - t0
         x, ok = self._run(problem, guess)
-        iterations = self.qp.results.info.iter
+        iterations = self._iterations
         self.last_retried = False
         if not ok and guess is not None:
             self.retries += 1
             self.last_retried = True
             x, ok = self._run(problem, None)
-            iterations += self.qp.results.info.iter
+            iterations += self._iterations
         self.last_iterations = iterations
         return x, ok
 
@@ -433,16 +471,19 @@ class HerdtQP:
         """
         res = qp.results
         info = res.info
-        st = qp.settings
-        self.last_status = info.status
-        x = np.array(res.x)
-        self._z = np.array(res.z)
-        ok = (info.status == _SOLVED and info.pri_res <= st.eps_abs
-              and info.dua_res <= st.eps_abs
-              and abs(info.duality_gap) <= st.eps_duality_gap_abs)
+        if qp is self.qp:
+            eps, gap = self._qp_tol
+        else:
+            st = qp.settings
+            eps, gap = st.eps_abs, st.eps_duality_gap_abs
+        status = self.last_status = info.status
+        self._iterations = info.iter
+        x = res.x.copy()                   # ProxSuite's arrays are views of its workspace
+        ok = (status == _SOLVED and info.pri_res <= eps and info.dua_res <= eps
+              and abs(info.duality_gap) <= gap)
         if ok and self.params.qp_polish:
             t0 = time.perf_counter()
-            x = polish(problem, x, self._z)
+            x = polish(problem, x, res.z)
             self.timing['polish_s'] = self.timing.get('polish_s', 0.0) + time.perf_counter() - t0
         if ok:
             self.last_x = x
@@ -456,8 +497,7 @@ class HerdtQP:
 
     def preview(self, state: np.ndarray, jerk: np.ndarray) -> dict:
         """Previewed CoM position/velocity/acceleration and ZMP (each (N, 2)) for ``jerk``."""
-        p = self.pred
-        return {'com_pos': p.pos_s @ state + p.pos_u @ jerk,
-                'com_vel': p.vel_s @ state + p.vel_u @ jerk,
-                'com_acc': p.acc_s @ state + p.acc_u @ jerk,
-                'zmp': p.zmp_s @ state + p.zmp_u @ jerk}
+        n = self.n
+        out = self._preview_s @ state + self._preview_u @ jerk
+        return {'com_pos': out[:n], 'com_vel': out[n:2 * n], 'com_acc': out[2 * n:3 * n],
+                'zmp': out[3 * n:]}
