@@ -24,31 +24,39 @@ class Quintic:
     def evaluate(self, t: float) -> tuple:
         """Return ``(q, q_dot, q_ddot)`` at ``t`` (clamped to the segment), each shape (D,)."""
         tau = min(max(t - self.t0, 0.0), self.duration)
-        c = self.coef
-        powers = tau ** np.arange(6)
-        q = powers @ c
-        dq = (np.arange(1, 6) * powers[:5]) @ c[1:]
-        ddq = (np.array([2.0, 6.0, 12.0, 20.0]) * powers[:4]) @ c[2:]
-        return q, dq, ddq
+        q, dq, ddq = [], [], []
+        for c0, c1, c2, c3, c4, c5 in self.coef.T.tolist():   # Horner, per component
+            q.append(c0 + tau * (c1 + tau * (c2 + tau * (c3 + tau * (c4 + tau * c5)))))
+            dq.append(c1 + tau * (2.0 * c2 + tau * (3.0 * c3 + tau * (4.0 * c4 + tau * 5.0 * c5))))
+            ddq.append(2.0 * c2 + tau * (6.0 * c3 + tau * (12.0 * c4 + tau * 20.0 * c5)))
+        return np.array(q), np.array(dq), np.array(ddq)
 
 
 def quintic_to_rest(t0: float, duration: float, q0, v0, a0, q1) -> Quintic:
-    """Quintic from state ``(q0, v0, a0)`` at ``t0`` to ``q1`` at rest after ``duration`` s."""
+    """
+    Quintic from state ``(q0, v0, a0)`` at ``t0`` to ``q1`` at rest after ``duration`` s.
+
+    ``c3..c5`` solve ``q(T) = q1, q'(T) = 0, q''(T) = 0``, in closed form: with the remaining
+    ``d = q1 - q0 - v0 T - a0 T^2 / 2``, ``e = -(v0 + a0 T)``, ``f = -a0``,
+    ``c3 = (10 d - 4 e T + f T^2 / 2) / T^3``, ``c4 = (-15 d + 7 e T - f T^2) / T^4``,
+    ``c5 = (6 d - 3 e T + f T^2 / 2) / T^5``.
+    """
     q0, v0, a0, q1 = (np.atleast_1d(np.asarray(v, dtype=float)) for v in (q0, v0, a0, q1))
     T = float(duration)
-    coef = np.zeros((6, q0.size))
-    coef[0], coef[1], coef[2] = q0, v0, a0 / 2.0
     if T <= 0.0:
-        coef[:] = 0.0
+        coef = np.zeros((6, q0.size))
         coef[0] = q1
         return Quintic(t0, 0.0, coef)
-    # Solve for c3..c5 from q(T) = q1, q'(T) = 0, q''(T) = 0.
-    M = np.array([[T ** 3, T ** 4, T ** 5],
-                  [3 * T ** 2, 4 * T ** 3, 5 * T ** 4],
-                  [6 * T, 12 * T ** 2, 20 * T ** 3]])
-    rhs = np.vstack([q1 - (q0 + v0 * T + a0 * T * T / 2.0), -(v0 + a0 * T), -a0])
-    coef[3:] = np.linalg.solve(M, rhs)
-    return Quintic(t0, T, coef)
+    T2 = T * T
+    rows = []
+    for p0, p1, p2, p3 in zip(q0.tolist(), v0.tolist(), a0.tolist(), q1.tolist()):
+        d = p3 - (p0 + p1 * T + p2 * T2 / 2.0)
+        e = -(p1 + p2 * T)
+        f = -p2
+        rows.append((p0, p1, p2 / 2.0, (10.0 * d - 4.0 * e * T + f * T2 / 2.0) / (T2 * T),
+                     (-15.0 * d + 7.0 * e * T - f * T2) / (T2 * T2),
+                     (6.0 * d - 3.0 * e * T + f * T2 / 2.0) / (T2 * T2 * T)))
+    return Quintic(t0, T, np.array(rows).T.copy())
 
 
 def lift_height(phase: float, height: float) -> float:
