@@ -24,8 +24,8 @@ from typing import Optional
 
 from humanoid_vs_ros.errors import InvalidInputError
 from humanoid_vs_ros.walking import footsteps as fs
-from humanoid_vs_ros.walking.gait import (advance, build_schedule, first_swing_side, FootRef,
-                                          is_side_by_side, Phase, PhaseState)
+from humanoid_vs_ros.walking.gait import (advance, first_swing_side, FootRef, is_side_by_side,
+                                          Phase, PhaseState, ScheduleBuilder)
 from humanoid_vs_ros.walking.lipm import transition, zmp_row
 from humanoid_vs_ros.walking.mpc import HerdtQP
 from humanoid_vs_ros.walking.params import WPGParams
@@ -89,8 +89,11 @@ class WalkingPatternGenerator:
         """Create the generator standing at the default pose (feet at ``y = +-spacing/2``)."""
         self.params = WPGParams() if params is None else params
         self.mpc = HerdtQP(self.params)
+        self.schedules = ScheduleBuilder(self.params)
         self._c = zmp_row(self.params.com_height, self.params.gravity)
-        self._a_dt = {}
+        self._tick_model = transition(self.params.control_period)
+        self._preview_offsets = self.params.sampling_period * np.arange(1, self.params.horizon + 1)
+        self._saturation = (None, None, False)
         half = self.params.foot_spacing / 2.0
         self.reset([0.0, half, 0.0], [0.0, -half, 0.0])
 
@@ -130,6 +133,7 @@ class WalkingPatternGenerator:
         self.target = None          # FootRef of the current swing target
         self.target_final = False
         self.swing_traj = None
+        self._swing_goal = None
         self.swing_start_tick = 0
         self.v_valid = np.zeros(3)
         self.applied_reference = np.zeros(3)
@@ -202,7 +206,7 @@ class WalkingPatternGenerator:
     def _integrate(self) -> None:
         """Advance the CoM (model (1) with the held jerk) and the trunk yaw by one tick."""
         dt = self.params.control_period
-        A, B = transition(dt)
+        A, B = self._tick_model
         self.state = A @ self.state + np.outer(B, self.jerk)
         wz = self.applied_reference[2] if self._walking else 0.0
         self.trunk_yaw += wz * dt
@@ -265,19 +269,25 @@ class WalkingPatternGenerator:
     def _replan(self, v_in: np.ndarray) -> bool:
         """Orientation + position re-plan; return True if the reference was saturated."""
         prm = self.params
-        v, saturated = fs.saturate_reference(v_in, prm)
+        key = (float(v_in[0]), float(v_in[1]), float(v_in[2]))
+        if key == self._saturation[0]:      # a held reference saturates as before
+            v, saturated = self._saturation[1].copy(), self._saturation[2]
+        else:
+            v, saturated = fs.saturate_reference(v_in, prm)
+            self._saturation = (key, v.copy(), saturated)
         if self.fault:
             v = np.zeros(3)
             saturated = False
-        walking = bool(np.max(np.abs(v)) > prm.zero_velocity_threshold)
+        walking = bool(max(abs(v[0]), abs(v[1]), abs(v[2])) > prm.zero_velocity_threshold)
         self._decide(walking, v)
         if self.phase.phase == Phase.DOUBLE and self.phase.final:
             walking = False     # a landed stop step is committed: stand, then START again
         self._walking = walking
         self.applied_reference = v if walking else np.zeros(3)
         ps = self.phase
-        sched = build_schedule(ps, self.feet, self.target if ps.phase == Phase.SINGLE else None,
-                               self.target_final, walking, v, self.trunk_yaw, prm)
+        sched = self.schedules.build(ps, self.feet,
+                                     self.target if ps.phase == Phase.SINGLE else None,
+                                     self.target_final, walking, v, self.trunk_yaw)
         problem = self.mpc.build(self.state, sched, self.hist_com, self.hist_ref)
         self.last_problem = problem
         x, ok = self._safe_solve(problem, sched)
@@ -287,17 +297,21 @@ class WalkingPatternGenerator:
                                    'safely, reset() to resume')
             return self._replan(v_in)
         if ok:
-            jerk, feet_xy = self.mpc.split(x)
+            per_axis = x.reshape(2, -1).T       # (N + m, 2): jerks, then footsteps
+            jerk, feet_xy = per_axis[:prm.horizon], per_axis[prm.horizon:]
         elif self._period_jerks is not None and len(self._period_jerks) > 1:
             jerk = np.vstack([self._period_jerks[1:], np.zeros((1, 2))])
-            feet_xy = np.array([v.foot.xy for v in sched.variables])
+            feet_xy = sched.nominal
         else:
             jerk = np.zeros((prm.horizon, 2))
-            feet_xy = np.array([v.foot.xy for v in sched.variables])
+            feet_xy = sched.nominal
         self._period_jerks = jerk
         self.jerk = jerk[0].copy()
-        self.hist_com = np.vstack([self.hist_com[1:], self.state[:1]])
-        self.hist_ref = np.vstack([self.hist_ref[1:], sched.vel_ref[:1]])
+        if len(self.hist_com):                  # shift the histories in place, oldest out
+            self.hist_com[:-1] = self.hist_com[1:]
+            self.hist_com[-1] = self.state[0]
+            self.hist_ref[:-1] = self.hist_ref[1:]
+            self.hist_ref[-1] = sched.vel_ref[0]
         self.replan_count += 1
         self._update_swing(sched, feet_xy)
         self._store_plan(sched, jerk, feet_xy, v)
@@ -345,26 +359,29 @@ class WalkingPatternGenerator:
             goal[2] = start[2] + math.remainder(goal[2] - start[2], 2 * math.pi)
             self.swing_traj = quintic_to_rest(now, remaining, start, np.zeros(3), np.zeros(3),
                                               goal)
+            self._swing_goal = goal
             return
-        q, dq, ddq = self.swing_traj.evaluate(now)
-        old_goal = self.swing_traj.evaluate(self.swing_traj.t0 + self.swing_traj.duration)[0]
-        if np.max(np.abs(old_goal - goal)) > 1e-12:
+        if np.max(np.abs(self._swing_goal - goal)) > 1e-12:
+            q, dq, ddq = self.swing_traj.evaluate(now)
             self.swing_traj = quintic_to_rest(now, remaining, q, dq, ddq, goal)
+            self._swing_goal = goal
 
     def _store_plan(self, sched, jerk, feet_xy, v) -> None:
         """Record the previews and the future footsteps with their landing times."""
         prm = self.params
         pv = self.mpc.preview(self.state, jerk)
-        times = self.t + prm.sampling_period * np.arange(1, prm.horizon + 1)
+        times = self.t + self._preview_offsets
         steps = []
         for land in sched.landings:
             xy = feet_xy[land.foot.var] if land.foot.var >= 0 else land.foot.xy
             steps.append(Footstep(land.foot.side, float(xy[0]), float(xy[1]),
                                   float(land.foot.yaw),
                                   self.t + land.tick * prm.sampling_period))
+        phases = sched.phase_names
+        if phases is None:
+            phases = tuple(p.phase for p in sched.phases)
         self.plan = WalkingPlan(self.t, times, pv['com_pos'], pv['com_vel'], pv['com_acc'],
-                                pv['zmp'], tuple(steps), tuple(p.phase for p in sched.phases),
-                                np.array(v, dtype=float))
+                                pv['zmp'], tuple(steps), phases, np.array(v, dtype=float))
 
     # ------------------------------------------------------------------ output
     def sample(self) -> WalkingSample:
