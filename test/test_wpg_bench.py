@@ -11,6 +11,12 @@ def test_proxsuite_agrees_with_quadprog_and_daqp(tmp_path):
     figures = json.loads(out.read_text())
     assert figures['n_qp'] == 40
     assert figures['targets']['all_agree'] and figures['targets']['all_agree_preview_m']
-    for name in ('proxsuite_warm', 'proxsuite_cold', 'quadprog'):
-        assert figures['solvers'][name]['max_dx'] <= 1e-5   # against daqp, independently
-    assert figures['solvers']['proxsuite_warm']['retries'] == 0
+    assert figures['targets']['all_verified']
+    solvers = figures['solvers']
+    for name in ('proxsuite_warm', 'proxsuite_cold', 'quadprog_direct', 'quadprog_qpsolvers'):
+        assert solvers[name]['max_dx'] <= 1e-5   # against daqp, independently
+    warm = solvers['proxsuite_warm']
+    assert warm['retries'] == 0 and warm['retry_cases'] == []
+    assert warm['verified'] == 40 and warm['max_abs_duality_gap'] <= 1e-10
+    assert warm['iterations']['max'] >= warm['iterations']['median'] >= 1
+    assert len(figures['generator']) and figures['generator']['retries'] == 0
