@@ -24,6 +24,7 @@ supporting until the horizon ends (decision; with the defaults it never happens)
 """
 
 from dataclasses import dataclass, field
+import cmath
 from enum import Enum
 import math
 from typing import List, Optional, Sequence
@@ -363,6 +364,7 @@ class ScheduleBuilder:
                        fs.foot_rectangle('right', margin))
         self._centre = tuple(float(v) for v in fs.support_centre())
         self._k = np.arange(1, params.horizon + 1)
+        self._turns = {}
         self._previews = {}
         self._layouts = {}
 
@@ -427,10 +429,15 @@ class ScheduleBuilder:
         row_hi = per_sample[:, 6 + 3 * ROWS:]
         nominal = out[n * _OUT:].reshape(-1, 2)
         if walking:
-            # World reference R(theta_k) v at theta_k = theta + wz T k, as complex products.
-            yaws_ref = trunk_yaw + wz * params.sampling_period * self._k
-            vel_ref = (np.exp(1j * yaws_ref) * complex(v_base[0], v_base[1])).view(float)
-            vel_ref = vel_ref.reshape(n, 2)
+            # World reference R(theta + wz T k) v as complex products, exp(i wz T k) kept per
+            # wz (a held reference turns at one rate).
+            turn = self._turns.get(wz)
+            if turn is None:
+                if len(self._turns) >= 64:
+                    self._turns.clear()
+                turn = self._turns[wz] = np.exp(1j * wz * params.sampling_period * self._k)
+            start = cmath.exp(1j * trunk_yaw) * complex(v_base[0], v_base[1])
+            vel_ref = (turn * start).view(float).reshape(n, 2)
         else:
             vel_ref = np.zeros((n, 2))
         return Schedule(pv.phases, centre_known, pv.centre_weight, cons_known, row_n, row_lo,

@@ -34,6 +34,9 @@ from humanoid_vs_ros.walking_types import Footstep, Support, WalkingSample
 import numpy as np
 
 
+_REST = (0.0, 0.0, 0.0)
+
+
 class WPGStatus(str, Enum):
     """Outcome of the latest ``step`` (most severe first)."""
 
@@ -350,18 +353,17 @@ class WalkingPatternGenerator:
         if self.target.var >= 0:
             self.target = FootRef(self.target.side, feet_xy[self.target.var].copy(),
                                   self.target.yaw, var=0)
-        goal = np.array([self.target.xy[0], self.target.xy[1], self.target.yaw])
+        goal = (float(self.target.xy[0]), float(self.target.xy[1]), float(self.target.yaw))
         now = self.t
         remaining = (prm.n_single - ps.tick) * prm.sampling_period
         if ps.tick == 0 or self.swing_traj is None:
             self.swing_start_tick = self.tick
             start = self.feet[fs.other_side(ps.stance)]
-            goal[2] = start[2] + math.remainder(goal[2] - start[2], 2 * math.pi)
-            self.swing_traj = quintic_to_rest(now, remaining, start, np.zeros(3), np.zeros(3),
-                                              goal)
+            goal = (goal[0], goal[1], start[2] + math.remainder(goal[2] - start[2], 2 * math.pi))
+            self.swing_traj = quintic_to_rest(now, remaining, start, _REST, _REST, goal)
             self._swing_goal = goal
             return
-        if np.max(np.abs(self._swing_goal - goal)) > 1e-12:
+        if max(abs(a - b) for a, b in zip(self._swing_goal, goal)) > 1e-12:
             q, dq, ddq = self.swing_traj.evaluate(now)
             self.swing_traj = quintic_to_rest(now, remaining, q, dq, ddq, goal)
             self._swing_goal = goal
