@@ -23,8 +23,8 @@ If the horizon would need more than ``n_footsteps`` new footsteps, the last prev
 supporting until the horizon ends (decision; with the defaults it never happens).
 """
 
-from dataclasses import dataclass, field
 import cmath
+from dataclasses import dataclass, field
 from enum import Enum
 import math
 from typing import List, Optional, Sequence

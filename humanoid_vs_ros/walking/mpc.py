@@ -287,8 +287,8 @@ class HerdtQP:
 
         ``(H, G, B)``: ``H`` the Hessian (read-only, shared by every QP of this phase;
         decision: only a handful of phases occur, so it is built once each), ``G`` the gradient
-        map (see ``__init__``), ``B`` the ZMP-row coefficients ``[[Pzu, -W], [Pzu, -W]]`` per
-        row (x, y) before the normals.
+        map (see ``__init__``) transposed, ``B`` the ZMP-row coefficients
+        ``[[Pzu, -W], [Pzu, -W]]`` per row (x, y) before the normals.
         """
         key = (walking, W.tobytes())
         terms = self._by_weight.get(key)
@@ -308,7 +308,7 @@ class HerdtQP:
             H[jf, jf] = h_ff
         g_foot = np.hstack([-gam * W.T @ p.zmp_s, np.zeros((m, 2 * (self.window - 1) + n)),
                             gam * W.T, gam * W.T, -eps * np.eye(m)])
-        G = np.vstack([self._g_jerk[walking], g_foot])
+        G = np.vstack([self._g_jerk[walking], g_foot]).T.copy()
         Wr = W[self.rows_of_sample]
         B = np.hstack([self.zmp_u_rows, -Wr, self.zmp_u_rows, -Wr]).reshape(-1, 2, n + m)
         for arr in (H, G, B):
@@ -337,7 +337,7 @@ class HerdtQP:
             nominal = np.array([v.foot.xy for v in sched.variables])
         Z = np.concatenate([state, hist_ref, sched.vel_ref, hist_com, sched.centre_known,
                             sched.ref_offset, nominal])
-        g = (G @ Z).T.ravel()
+        g = (Z.T @ G).ravel()            # G is stored transposed: (x, y) rows, contiguous
         # ZMP rows: row_lo <= n . (p_i - c_i) <= row_hi (gait.Schedule), p_i = Pzs x + Pzu u.
         # Disabled rows keep their +-INF bounds: the offset is far below INF's float spacing.
         C = self.C
@@ -349,23 +349,28 @@ class HerdtQP:
         np.subtract(sched.row_hi.ravel(), offset, out=self.hi[:r])
         # Footstep rows: box of each footstep in its previous foot's frame.
         C[r:] = 0.0
-        col_y = n + self.m
+        lo, hi = self.lo, self.hi
+        col_x, col_y = n, 2 * n + self.m
         for j, land in enumerate(sched.variables):
             prev = land.prev
             c, s = math.cos(prev.yaw), math.sin(prev.yaw)
-            forward, lateral = self._step_box[land.foot.side]
-            for q, (ax, ay, bounds) in enumerate(((c, s, forward), (-s, c, lateral))):
-                row = r + 2 * j + q
-                C[row, n + j] = ax
-                C[row, col_y + n + j] = ay
-                if prev.var >= 0:
-                    C[row, n + prev.var] -= ax
-                    C[row, col_y + n + prev.var] -= ay
-                    shift = 0.0
-                else:
-                    shift = ax * prev.xy[0] + ay * prev.xy[1]
-                self.lo[row] = bounds[0] + shift
-                self.hi[row] = bounds[1] + shift
+            (f_lo, f_hi), (l_lo, l_hi) = self._step_box[land.foot.side]
+            row = r + 2 * j
+            C[row, col_x + j] = c       # forward: (c, s) . (f_j - f_prev)
+            C[row, col_y + j] = s
+            C[row + 1, col_x + j] = -s  # lateral: (-s, c) . (f_j - f_prev)
+            C[row + 1, col_y + j] = c
+            if prev.var >= 0:
+                C[row, col_x + prev.var] = -c
+                C[row, col_y + prev.var] = -s
+                C[row + 1, col_x + prev.var] = s
+                C[row + 1, col_y + prev.var] = -c
+                forward = lateral = 0.0
+            else:
+                x, y = prev.xy[0], prev.xy[1]
+                forward, lateral = c * x + s * y, -s * x + c * y
+            lo[row], hi[row] = f_lo + forward, f_hi + forward
+            lo[row + 1], hi[row + 1] = l_lo + lateral, l_hi + lateral
         return QPProblem(H, g, C, self.lo, self.hi)
 
     def solve(self, problem: QPProblem, sched=None, k_now: int = 0):
