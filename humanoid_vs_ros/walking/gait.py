@@ -419,9 +419,9 @@ class ScheduleBuilder:
         out = np.bincount(rows, weights=vals * np.array(features).take(cols), minlength=length)
         n = params.horizon
         per_sample = out[:n * _OUT].reshape(n, _OUT)
-        for i, ia, ib in hulls:     # the hull of two feet with one yaw: a zonotope
+        for ia, ib, samples in hulls:   # the hull of two feet with one yaw: a zonotope
             rn, rl, rh = _zonotope_rows(yaws[ia], refs[ib].xy - refs[ia].xy, self._boxes[0])
-            per_sample[i, 6:] = rn + rl + rh
+            per_sample[samples, 6:] = rn + rl + rh
         centre_known, ref_offset = per_sample[:, 0:2], per_sample[:, 2:4]
         cons_known = per_sample[:, 4:6]
         row_n = per_sample[:, 6:6 + 2 * ROWS].reshape(n, ROWS, 2)
@@ -455,11 +455,11 @@ class ScheduleBuilder:
         of two rectangles (sliding rectangles with two yaws) or, both feet on the ground with
         one yaw, their hull (rectangle (+) segment ``[c_a, c_b]``), which is not linear in the
         features and is left to ``hulls``. Returns ``(rows, cols, vals, length, hulls)``:
-        ``out = bincount(rows, vals * features[cols])``, ``hulls`` the ``(sample, slot a,
-        slot b)`` to fill.
+        ``out = bincount(rows, vals * features[cols])``, ``hulls`` the ``(slot a, slot b,
+        samples)`` to fill.
         """
         nf = _FEATURES
-        entries, hulls = [], []
+        entries, hulls = [], {}
         one = 6             # column of the constant feature (slot 0)
         for i, (a, b, b_rows) in enumerate(zip(pv.a.tolist(), pv.b.tolist(), pv.b_rows)):
             o = i * _OUT
@@ -474,7 +474,7 @@ class ScheduleBuilder:
                 else:
                     entries += [(o + 4 + q, a * nf + q, wka), (o + 4 + q, b * nf + q, wkb)]
             if hull:
-                hulls.append((i, a, b_rows))
+                hulls.setdefault((a, b_rows), []).append(i)
                 continue
             x0, x1, y0, y1 = self._boxes[pv.box[i]]
             c_a, s_a, c_b, s_b = a * nf + 2, a * nf + 3, b_rows * nf + 2, b_rows * nf + 3
@@ -495,7 +495,8 @@ class ScheduleBuilder:
         rows, cols, vals = (np.array(v) for v in zip(*entries))
         for arr in (rows, cols, vals):
             arr.flags.writeable = False
-        return rows, cols, vals, base + 2 * len(pv.variables), tuple(hulls)
+        hulls = tuple((a, b, np.array(samples)) for (a, b), samples in hulls.items())
+        return rows, cols, vals, base + 2 * len(pv.variables), hulls
 
 
 _BUILDERS = {}

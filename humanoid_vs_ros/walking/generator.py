@@ -17,10 +17,11 @@ Inputs and failures never raise inside ``step``; they set :attr:`status`:
     re-solved cold by a fresh solver, and if that fails too the previous plan's jerks are used.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from enum import Enum
+from functools import cached_property
 import math
-from typing import Optional
+from typing import Callable, Optional
 
 from humanoid_vs_ros.errors import InvalidInputError
 from humanoid_vs_ros.walking import footsteps as fs
@@ -51,20 +52,46 @@ class WalkingPlan:
     """
     The latest re-plan: previews at ``times`` (N,) s, world frame.
 
-    ``com_pos, com_vel, com_acc, zmp``: shape (N, 2). ``footsteps``: future landings with their
-    planned times (current swing target first). ``phases``: gait phase at each preview sample.
-    ``reference``: the (saturated) base-frame reference used, (3,).
+    ``com_pos, com_vel, com_acc, zmp``: shape (N, 2), eq. (1)'s prediction from the CoM state
+    ``state (3, 2)`` with the planned ``jerk (N, 2)``. ``footsteps``: future landings with
+    their planned times (current swing target first). ``phases``: gait phase at each preview
+    sample. ``reference``: the (saturated) base-frame reference used, (3,). Decision: the
+    previews are computed when first read (the control loop reads only the footsteps).
     """
 
     t: float
     times: np.ndarray
-    com_pos: np.ndarray
-    com_vel: np.ndarray
-    com_acc: np.ndarray
-    zmp: np.ndarray
     footsteps: tuple
     phases: tuple
     reference: np.ndarray
+    state: np.ndarray
+    jerk: np.ndarray
+    predict: Callable = field(repr=False, compare=False)
+
+    @cached_property
+    def _preview(self) -> dict:
+        """Return the four previews, by name (computed once)."""
+        return self.predict(self.state, self.jerk)
+
+    @property
+    def com_pos(self) -> np.ndarray:
+        """Previewed CoM position, (N, 2) m."""
+        return self._preview['com_pos']
+
+    @property
+    def com_vel(self) -> np.ndarray:
+        """Previewed CoM velocity, (N, 2) m/s."""
+        return self._preview['com_vel']
+
+    @property
+    def com_acc(self) -> np.ndarray:
+        """Previewed CoM acceleration, (N, 2) m/s^2."""
+        return self._preview['com_acc']
+
+    @property
+    def zmp(self) -> np.ndarray:
+        """Previewed ZMP, (N, 2) m."""
+        return self._preview['zmp']
 
 
 @dataclass(frozen=True)
@@ -369,9 +396,8 @@ class WalkingPatternGenerator:
             self._swing_goal = goal
 
     def _store_plan(self, sched, jerk, feet_xy, v) -> None:
-        """Record the previews and the future footsteps with their landing times."""
+        """Record the plan (previews computed when read) and the future footsteps' landings."""
         prm = self.params
-        pv = self.mpc.preview(self.state, jerk)
         times = self.t + self._preview_offsets
         steps = []
         for land in sched.landings:
@@ -382,8 +408,8 @@ class WalkingPatternGenerator:
         phases = sched.phase_names
         if phases is None:
             phases = tuple(p.phase for p in sched.phases)
-        self.plan = WalkingPlan(self.t, times, pv['com_pos'], pv['com_vel'], pv['com_acc'],
-                                pv['zmp'], tuple(steps), phases, np.array(v, dtype=float))
+        self.plan = WalkingPlan(self.t, times, tuple(steps), phases, np.array(v, dtype=float),
+                                self.state.copy(), jerk, self.mpc.preview)
 
     # ------------------------------------------------------------------ output
     def sample(self) -> WalkingSample:

@@ -257,8 +257,8 @@ class HerdtQP:
                               np.zeros((n, m))])}
         self.rows_of_sample = np.repeat(np.arange(n), ROWS)
         self.zmp_u_rows = p.zmp_u[self.rows_of_sample]
-        self._preview_su = np.hstack([np.vstack([p.pos_s, p.vel_s, p.acc_s, p.zmp_s]),
-                                      np.vstack([p.pos_u, p.vel_u, p.acc_u, p.zmp_u])])
+        self._preview_s = np.vstack([p.pos_s, p.vel_s, p.acc_s, p.zmp_s])
+        self._preview_u = np.vstack([p.pos_u, p.vel_u, p.acc_u, p.zmp_u])
         self._step_box = {}
         for side in ('left', 'right'):
             b = fs.step_bounds(side, params)
@@ -503,6 +503,6 @@ class HerdtQP:
     def preview(self, state: np.ndarray, jerk: np.ndarray) -> dict:
         """Previewed CoM position/velocity/acceleration and ZMP (each (N, 2)) for ``jerk``."""
         n = self.n
-        out = self._preview_su @ np.vstack([state, jerk])
+        out = self._preview_s @ state + self._preview_u @ jerk
         return {'com_pos': out[:n], 'com_vel': out[n:2 * n], 'com_acc': out[2 * n:3 * n],
                 'zmp': out[3 * n:]}
