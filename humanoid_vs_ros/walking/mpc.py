@@ -7,7 +7,9 @@ horizon and the positions of the m previewed footsteps. Cost:
 ``p_ref`` the support-region centre (selection of eq. (2): known feet and variable footsteps).
 The small ``eps`` term (decision) makes the solution unique when a footstep is not yet seen by
 any ZMP sample. x and y costs are decoupled and share the Hessian block; the blocks
-``alpha I + beta P'P + gamma Pzu'Pzu`` are built once.
+``alpha I + beta P'P + gamma Pzu'Pzu`` are built once, the rest of the Hessian, the gradient's
+linear map and the ZMP-row coefficients once per support phase (they depend only on the centre
+weights, and a handful of phases occur).
 
 Decision on the velocity term while walking: ``v`` is the CoM velocity averaged over
 ``velocity_window`` (one gait cycle, two steps), ``(c_i - c_(i-L)) / (L T)`` (past CoM samples
@@ -25,6 +27,12 @@ two feet on the ground with one yaw; unused rows are zero with infinite bounds),
 footstep (forward and lateral bounds in the previous foot's frame). Every row
 involves its own sample's jerk with a non-zero coefficient (``T^3/6 - h T / g``) or its own
 footstep, so the constraint set is never empty: the QP is feasible by construction.
+
+Solver: ProxSuite's dense QP, warm-started from the previous solution shifted by one sample.
+A solution is accepted only with primal and dual residuals within ``qp_eps_abs`` and the
+duality gap within ``qp_duality_gap`` (decision: residuals alone admit a wrong active set, the
+gap does not); a failed warm start is retried cold. No active-set polish by default
+(``qp_polish``): at ``eps_abs = 1e-10`` the solution agrees with active-set solvers to 1e-5.
 """
 
 from dataclasses import dataclass
@@ -383,8 +391,8 @@ class HerdtQP:
         index ``k_now``). The duals are kept rounded to ``qp_eps_abs`` (decision: ProxSuite
         starts from every row with a non-zero dual as active, one factorisation update each,
         and leaves most inactive rows with a dual of 1e-300 .. 1e-12, which the rounding
-        zeroes). Without a previous solution (first call, after
-        a failure) it starts cold. ``sched`` and ``k_now`` (the re-plan index) enable the shift.
+        zeroes). Without a previous solution (first call, after a failure) it starts cold.
+        ``sched`` and ``k_now`` (the re-plan index) enable the shift.
         """
         if sched is None:
             keys = keys_next = None
@@ -404,7 +412,7 @@ class HerdtQP:
         # Keys as the next re-plan names them: a landing one sample closer.
         if ok and keys is not None:
             # One buffer: the next guess is taken from it before the next solve overwrites it.
-            np.round(self.qp.results.z, self._dual_decimals, out=self._z_store[:-1])
+            self.qp.results.z.round(self._dual_decimals, out=self._z_store[:-1])
             self._prev = (x, self._z_store, keys_next, k_now)
         else:
             self._prev = None
