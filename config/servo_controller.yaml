@@ -20,6 +20,7 @@ servo_controller:
     desired_pattern_rpy_camera: [3.14159265, 0.0, 0.0]          # R*: desired pattern roll-pitch-yaw in the fixed camera [rad], 3 values each in [-7, 7]
     homography_topic: /vs/homography                            # input homography topic [-]
     camera_info_topic: /camera/front/camera_info                # CameraInfo of the camera that sees the target [-]
+    tracker_status_topic: /vs/tracker_status                    # tracker status (state reinitialising = a missing frame, not a lost target) [-]
     tick_source: clock                                          # what drives the node: clock (sim, /clock ticks) | timer (wall clock, real robot) [-], one of ['clock', 'timer']
     control_period: 0.0                                         # minimum time between two runs of the node (0: every tick; timer mode needs > 0) [s], [0, 1]
     upstream: []                                                # nodes whose lockstep ack for the same tick is awaited first [-]

@@ -9,7 +9,13 @@ Units: metres, radians, seconds, m/s. Decisions:
 * convergence: :func:`settling_time`, the first time after which a signal stays within a fraction
   of its first valid value until the end; a lost sample (empty task error: NaN) is not within.
 * TBG t0: the first ``/vs/arbiter_status`` whose law is not ``stopped`` (graph), or the run
-  configuration's (ground truth); tf = t0 + ``tbg_duration``.
+  configuration's (ground truth); tf = t0 + ``tbg_duration``, or the status' own ``tbg_tf``.
+* holds and restarts (:func:`hold_metrics`, from ``/vs/arbiter_status``): ``tbg_restarts`` the
+  TBG (re)starts after the first (a stopped tick followed by a moving one: every stop ends the
+  TBG), ``tbg_tf_kept`` whether the last tf is the first one; a frame arrives at a tick whose
+  ``task_age`` is 0, and ``held_frames`` counts the frames missing between two arrivals while
+  the robot kept moving (gap / median gap, rounded, minus 1), ``longest_hold_s`` the largest task
+  age commanded from.
 * perceived obstacle distance: min ||(x, y)|| of ``/obstacle`` (robot frame), as the detector saw
   it; the ground-truth clearance is ``min_obstacle_distance_m``.
 """
@@ -136,6 +142,56 @@ def run_metrics(rec: RunRecord, wall_time_s: float = float('nan')) -> dict:
     return out
 
 
+def _float(text, default=float('nan')) -> float:
+    try:
+        return float(text)
+    except (TypeError, ValueError):
+        return default
+
+
+def hold_metrics(rec: RunRecord) -> dict:
+    """
+    Return the arbiter's holds and TBG restarts of a run (module doc), {} without a status.
+
+    Keys: ``tbg_restarts``, ``tbg_tf_first_s``, ``tbg_tf_final_s``, ``tbg_tf_kept`` (None
+    without a TBG), ``held_frames``, ``hold_episodes`` (runs of ticks on a predicted task),
+    ``longest_hold_s``, ``stopped_ticks``, ``tbg_h_max`` (largest h of ``/vs/tbg``).
+    """
+    if not rec.has('/vs/arbiter_status'):
+        return {}
+    st = rec.get('/vs/arbiter_status')
+    values = [v or {} for v in st.ragged]
+    moving = np.array([v.get('law', 'stopped') != 'stopped' for v in values])
+    age = np.array([_float(v.get('task_age')) for v in values])
+    held = np.array([v.get('held') == 'true' for v in values])
+    tfs = [x for x in (_float(v.get('tbg_tf')) for v, m in zip(values, moving) if m)
+           if math.isfinite(x)]
+    starts = int(np.sum(moving[1:] & ~moving[:-1]) + (moving[0] if len(moving) else 0))
+    out = {'tbg_restarts': max(starts - 1, 0),
+           'tbg_tf_first_s': tfs[0] if tfs else None,
+           'tbg_tf_final_s': tfs[-1] if tfs else None,
+           'tbg_tf_kept': (abs(tfs[-1] - tfs[0]) < 1e-6) if tfs else None,
+           'hold_episodes': int(np.sum(held[1:] & ~held[:-1]) + (held[0] if len(held) else 0)),
+           'longest_hold_s': float(np.nanmax(age[moving])) if np.any(moving & np.isfinite(age))
+           else None,
+           'stopped_ticks': int(np.sum(~moving))}
+    # Frame arrivals: moving ticks whose task is new (age 0); the gap to the previous arrival
+    # is the previous tick's age plus one tick, if the robot moved on every tick in between.
+    tick = float(np.median(np.diff(st.t))) if len(st.t) > 1 else 0.0
+    gaps = []
+    for i in range(1, len(values)):
+        if moving[i] and moving[i - 1] and age[i] == 0.0 and np.isfinite(age[i - 1]):
+            gaps.append(age[i - 1] + tick)
+    if gaps:
+        period = float(np.median(gaps))
+        out['held_frames'] = int(sum(max(int(round(g / period)) - 1, 0) for g in gaps))
+    else:
+        out['held_frames'] = 0
+    if rec.has('/vs/tbg'):
+        out['tbg_h_max'] = float(np.nanmax(rec.get('/vs/tbg').data[:, 0]))
+    return out
+
+
 def graph_metrics(rec: RunRecord, tbg_duration: float | None = None,
                   security_distance: float | None = None,
                   convergence_ratio: float = 0.02) -> dict:
@@ -165,6 +221,7 @@ def graph_metrics(rec: RunRecord, tbg_duration: float | None = None,
                    if v.get('law') and v.get('law') != 'stopped'), None)
     m['tbg_t0_s'] = t0
     m['tbg_tf_s'] = t0 + tbg_duration if (t0 is not None and tbg_duration) else None
+    m.update(hold_metrics(rec))
     m['min_perceived_obstacle_distance_m'] = (
         min(math.hypot(x, y) for x, y in rec.get('/obstacle').data[:, :2].tolist())
         if rec.has('/obstacle') else None)

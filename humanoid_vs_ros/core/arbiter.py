@@ -30,18 +30,32 @@ Decisions where the paper is silent (measurements behind them: README, decisions
 * ``slide_gain`` (beyond the paper, 0 = the paper): both modes use the two-row task of
   :func:`hierarchy.slide_law` (radial row of (32)-(36) and the circle's tangent) in place of
   (38)/(39); the side (:func:`hierarchy.slide_side`) is kept while the visual law approaches.
-* :class:`ServoArbiter`: the TBG restarts (t0 = now, tf = t0 + ``tbg_duration``) each time the
-  task becomes valid after being invalid, so a run that lost the target converges in finite time
-  after reacquisition.
+* :class:`ServoArbiter`, a missing frame is not a lost target: a task older than
+  ``stale_timeout`` (frames missed) is held up to ``hold_time``: the TBG clock runs on and the law
+  gets e + de, de the integral since the task's tick of e_dot = -/+ J_v nu_w of (6)/(13)
+  (:func:`predicted_error_rate`; J_v = L_hat M, nu_w the walking part (4) of the saturated
+  command, held over each tick); the next task resumes with its own e, no restart. Until
+  ``stale_timeout`` the task is used as is, so on-time frames give the paper's law unchanged.
+* :class:`ServoArbiter`, after a stop (declared loss, a gap beyond ``hold_time``, a failure) the
+  next task starts the TBG again; ``reacquisition: keep_tf`` re-anchors it on the current error:
+  t0 = now, h0 = the h at which the first start's closed form (31) has ||e||
+  (:func:`reanchor_progress`), so that with tf kept (31) still ends at the planned residual; tf
+  is kept when tf - now >= max(T_need, T_floor), T_need the shortest duration whose closed-form
+  peak speed stays within ``max_linear`` / ``max_angular`` (:func:`reanchor_duration`), T_floor
+  the shortest TBG the loop's delays allow (:func:`reanchor_floor`), else tf = now + that
+  (:class:`Activation` says which and why).
+  ``restart`` is the paper's t0 = now, tf = now + ``tbg_duration``.
 * :class:`ServoArbiter`: a task, obstacle or external twist counts from the control tick that
   first uses it (its time stamp is that tick's time), not from its arrival: the same inputs give
   the same commands whatever the transport's timing.
 * :class:`ServoArbiter`: ``task_filter_window`` > 0 replaces e, on arrival, by its moving average
   over that window (:class:`~humanoid_vs_ros.core.filters.MovingAverage`, one gait cycle removes
-  the head camera's sway); it restarts with the TBG.
-* :class:`ServoArbiter`: the robot stops (zero nu_m) when the task is missing, older than
-  ``stale_timeout``, malformed, or when a law fails; the twist is scaled uniformly to
-  ``max_linear`` / ``max_angular`` (:func:`~humanoid_vs_ros.core.control_laws.saturate`).
+  the head camera's sway); it restarts with the TBG, not after a hold (its trapezoid bridges the
+  gap).
+* :class:`ServoArbiter`: the robot stops (zero nu_m) when the task is declared lost
+  (:meth:`ServoArbiter.lose_task`), older than max(``stale_timeout``, ``hold_time``), malformed,
+  or when a law fails; the twist is scaled uniformly to ``max_linear`` / ``max_angular``
+  (:func:`~humanoid_vs_ros.core.control_laws.saturate`).
 """
 
 from dataclasses import dataclass, field, replace
@@ -92,8 +106,18 @@ ARBITER_SPECS = (
               'paper', 'm', low=0.0, high=10.0, default=0.0),
     ParamSpec('approach_limit', 'bool', 'smooth law: outside the circle limit the approach to '
               'e_o_dot >= -lambda_o e_o instead of min(e_o, 0)', default=False),
-    ParamSpec('stale_timeout', 'float', 'task older than this stops the robot', 's', low=0.0,
-              high=10.0, low_open=True, default=0.1),
+    ParamSpec('stale_timeout', 'float', 'a task older than this is late (frames missed): its e '
+              'is predicted until hold_time, then the robot stops; an external twist older '
+              'than this stops the robot', 's', low=0.0, high=10.0, low_open=True, default=0.1),
+    ParamSpec('hold_time', 'float', 'longest a late task is held (predicted with the commanded '
+              'twist) before the robot stops; <= stale_timeout: stop at stale_timeout', 's',
+              low=0.0, high=10.0, default=0.5),
+    ParamSpec('reacquisition', 'str', 'the TBG on the first task after a stop: keep_tf '
+              '(re-anchored on the current error, tf kept when feasible) | restart (t0 = now, '
+              'tf = now + tbg_duration)', choices=('keep_tf', 'restart'), default='keep_tf'),
+    ParamSpec('tbg_min_duration', 'float', 'shortest tf - t0 of a re-anchored TBG (and 20 x the '
+              'delay of the filters on e; at most tbg_duration)', 's', low=0.0, high=3600.0,
+              low_open=True, default=5.0),
     ParamSpec('obstacle_timeout', 'float', 'obstacle older than this is forgotten', 's',
               low=0.0, high=10.0, low_open=True, default=0.3),
     ParamSpec('max_linear', 'float', 'saturation of |(v_x, v_y)| (scales the whole twist)',
@@ -296,6 +320,28 @@ def arbiter_params(p: Mapping, t0: float) -> ArbiterParams:
 
 
 @dataclass(frozen=True)
+class Activation:
+    """
+    How the TBG (re)started at one tick of :class:`ServoArbiter` (module doc, re-anchoring).
+
+    ``kind``: ``start`` (first task), ``restart`` (t0 = t, tf = t + ``tbg_duration``: the paper,
+    or a law without TBG), ``reanchor`` (after a loss, ``reacquisition: keep_tf``). ``tbg`` the new
+    profile (t0 = now, tf, h0), ``tf_kept`` whether tf is the one planned at the first start,
+    ``required_duration`` the shortest tf - t0 within the walking limits (s, inf: none),
+    ``peak_speed`` the bound on |(v_x, v_y)| of the re-anchored closed form (m/s), ``note`` one
+    line for the log.
+    """
+
+    kind: str
+    t: float
+    tbg: tbg_mod.TBGParams
+    tf_kept: bool = True
+    required_duration: float = 0.0
+    peak_speed: float = 0.0
+    note: str = ''
+
+
+@dataclass(frozen=True)
 class ArbiterCommand:
     """
     One control tick of :class:`ServoArbiter`.
@@ -304,7 +350,10 @@ class ArbiterCommand:
     of eq. (4), ``nu_task`` (6,) = M nu_m the twist in the task's frame (zeros when stopped),
     ``law`` (``visual``, ``hierarchical``, ``smooth``, ``external`` or ``stopped``), ``lambda_v``,
     ``h_t``, ``h`` and ``h_dot`` of eqs. (22), (23), (40), ``reason`` why the robot is stopped
-    (empty while moving), and ``activated``: True at the tick the TBG (re)started.
+    (empty while moving), ``activated``: True at the tick the TBG (re)started (``activation``
+    says how), ``task_age`` the age of the task used (s, NaN without one), ``held``: True when
+    that task is late and its e was predicted (module doc), ``e`` (6,) the e the law used (None
+    when stopped), ``tbg_t0`` / ``tbg_tf`` of the running TBG (NaN without one).
     """
 
     nu_m: np.ndarray
@@ -317,11 +366,95 @@ class ArbiterCommand:
     h_dot: float = 0.0
     reason: str = ''
     activated: bool = False
+    activation: Optional[Activation] = None
+    task_age: float = math.nan
+    held: bool = False
+    e: Optional[np.ndarray] = None
+    tbg_t0: float = math.nan
+    tbg_tf: float = math.nan
 
     @property
     def stopped(self) -> bool:
         """Return True when the robot must stand still."""
         return self.law == 'stopped'
+
+
+def predicted_error_rate(J_v, nu_m, config: Configuration) -> np.ndarray:
+    """
+    Return e_dot (6,) of the task under the robot twist nu_m (6,): -/+ J_v nu_m of (6)/(13).
+
+    With J_v = L_hat M (6, 6) and nu_task = M nu_m, eye-in-hand e_dot = +L nu (6) and eye-to-hand
+    e_dot = -L nu_bar (13): e_dot = -sign J_v nu_m with the sign of
+    :class:`~humanoid_vs_ros.core.control_laws.Configuration` (-1 / +1).
+    """
+    return -Configuration(config).sign * (as_matrix(J_v, (6, 6), 'J_v')
+                                          @ as_matrix(nu_m, (6,), 'nu_m'))
+
+
+def walking_part(nu_m) -> np.ndarray:
+    """Return nu_m (6,) with the components walking cannot realise set to 0 (eq. (4))."""
+    out = np.zeros(6)
+    cols = [0, 1, 5]
+    out[cols] = np.asarray(nu_m, dtype=float)[cols]
+    return out
+
+
+def reanchor_progress(e_norm: float, e0_norm: float, t: float, plan: tbg_mod.TBGParams) -> float:
+    """
+    Return h_hat: the h at which the planned closed form (31) has the error ``e_norm``.
+
+    (31) from ``plan`` (t0, delta, lambda0) and ||e(t0)|| = ``e0_norm``: ||e(t)|| = e0_norm
+    exp(-lambda0 (t - t0)) (1 - h / (1 + delta)), solved for h at time ``t``; clipped to
+    [0, 1 - delta] (an error larger than the first one re-anchors at 0, one below the planned
+    residual near 1). A TBG re-anchored at (t, h_hat) with tf kept ends at the planned residual
+    e0_norm exp(-lambda0 (tf - t0)) delta / (1 + delta) (:func:`tbg.closed_form_error`).
+    """
+    if not e0_norm > 0.0:
+        return 0.0
+    r = e_norm / e0_norm * math.exp(plan.lambda0 * (t - plan.t0))
+    return float(min(max((1.0 + plan.delta) * (1.0 - r), 0.0), 1.0 - plan.delta))
+
+
+def reanchor_duration(unit_twist, h0: float, delta: float, lambda0: float, max_linear: float,
+                      max_angular: float) -> tuple[float, float]:
+    """
+    Return (shortest feasible tf - t0 (s), speed factor) of a TBG re-anchored at h0.
+
+    ``unit_twist`` (6,) is the law's twist at unit gain, nu_1 = -/+ J_v^-1 e (m, rad: the
+    displacement of the linear model). The re-anchored closed form (31), e(t) = e(t0) g(t) with
+    g = exp(-lambda0 s) (1 + delta - h(t)) / (1 + delta - h0), asks nu(t) = nu_1 |g_dot(t)|, and
+    |g_dot| <= lambda0 + max h_dot / (1 + delta - h0) = lambda0 + c / T with c = (1 - h0) pi / 2
+    / (1 + delta - h0) for a duration T (h_dot of (23) peaks at (1 - h0) pi / (2 T)). Feasible
+    when the walking components of eq. (4) stay within ``max_linear`` (|(v_x, v_y)|, m/s) and
+    ``max_angular`` (|w_z|, rad/s): T >= c / (k_max - lambda0), k_max = min(max_linear / |(v_x,
+    v_y)|, max_angular / |w_z|) of nu_1. Returns (inf, k_max) when even lambda0 saturates.
+    """
+    vx, vy, wz = wpg_input(unit_twist, check=False)
+    lin, ang = float(np.hypot(vx, vy)), abs(float(wz))
+    k_max = min(max_linear / lin if lin > 0 else math.inf,
+                max_angular / ang if ang > 0 else math.inf)
+    if not k_max > lambda0:
+        return math.inf, k_max
+    c = (1.0 - h0) * 0.5 * math.pi / (1.0 + delta - h0)
+    return c / (k_max - lambda0), k_max
+
+
+#: A re-anchored TBG lasts at least this many loop delays (see :func:`reanchor_floor`).
+DELAY_FACTOR = 20.0
+
+
+def reanchor_floor(p: Mapping) -> float:
+    """
+    Return the shortest duration (s) of a re-anchored TBG for validated arbiter values ``p``.
+
+    max(``tbg_min_duration``, DELAY_FACTOR tau_d), at most ``tbg_duration``; tau_d =
+    ``task_filter_window`` / 2 + ``task_filter_time_constant`` is the delay of the filters on e.
+    Decision: whatever its duration T, the TBG's gain (22) exceeds 1 / tau_d during its last
+    ~2 tau_d, which a loop delayed by tau_d cannot follow, and (31) enters that phase with the
+    fraction ~ (pi tau_d / T)^2 of its error: T >= 20 tau_d keeps it below 2.5 %.
+    """
+    tau_d = 0.5 * p['task_filter_window'] + p['task_filter_time_constant']
+    return min(max(p['tbg_min_duration'], DELAY_FACTOR * tau_d), p['tbg_duration'])
 
 
 class ServoArbiter:
@@ -342,6 +475,7 @@ class ServoArbiter:
             p[spec.name] = spec.validate(p[spec.name])
         arbiter_params(p, 0.0)  # fails now on inconsistent values, not at the first task
         self.p = p
+        self.config = Configuration(p['configuration'])
         self.core: Optional[Arbiter] = None
         self._filter = MovingAverage(p['task_filter_window'])
         self._task = None           # (e, L_hat, M) used by the laws, or None
@@ -353,6 +487,14 @@ class ServoArbiter:
         self._ext = None
         self._ext_time = None
         self._pending_ext = None
+        self._de = np.zeros(6)      # predicted change of e since the task's time (hold)
+        self._nu_walk = np.zeros(6)  # walking part of the last command (zeros when stopped)
+        self._last_t = None         # time of the last step (s)
+        self._plan = None           # (TBGParams of the first start, ||e(t0)||)
+        self.activations: list[Activation] = []
+        self.holds = 0              # hold episodes: late tasks commanded from (predicted)
+        self._holding = False
+        self.longest_hold = 0.0     # largest task age commanded from (s)
         self.reason = 'no task yet'
 
     # --- inputs ---------------------------------------------------------------------------
@@ -363,7 +505,7 @@ class ServoArbiter:
                               np.asarray(M, float))
 
     def lose_task(self, reason: str) -> None:
-        """No task (target lost, malformed message): stop now, until a new task arrives."""
+        """Target declared lost (empty task, malformed message): stop now, until a new task."""
         self._pending_task = None
         self._task = None
         self._invalidate(reason)
@@ -389,9 +531,18 @@ class ServoArbiter:
 
     def _invalidate(self, reason: str) -> None:
         self.core = None
+        self._nu_walk = np.zeros(6)
         self.reason = reason
 
     # --- tick -----------------------------------------------------------------------------
+
+    def _predict(self, t: float) -> None:
+        """Integrate the last command over [last step, t] into the predicted change of e."""
+        if self._task is not None and self._last_t is not None and t > self._last_t:
+            J_v = hierarchy.visual_jacobian(self._task[1], self._task[2])
+            self._de = self._de + predicted_error_rate(J_v, self._nu_walk, self.config) * (
+                t - self._last_t)
+        self._last_t = t
 
     def _consume(self, t: float) -> None:
         if self._pending_task is not None:
@@ -402,6 +553,7 @@ class ServoArbiter:
             try:
                 self._task = (self._filter.update(t, e), L_hat, M)
                 self._task_time = t
+                self._de = np.zeros(6)
             except InvalidInputError as exc:
                 self._filter.reset()
                 self._task = None
@@ -419,14 +571,66 @@ class ServoArbiter:
 
     def _stopped(self) -> ArbiterCommand:
         z = np.zeros(6)
+        self._nu_walk = z.copy()
+        self._holding = False
         return ArbiterCommand(nu_m=z, cmd=np.zeros(3), nu_task=z.copy(), law='stopped',
                               reason=self.reason)
 
+    def _activate(self, t: float, e: np.ndarray, J_v: np.ndarray) -> Activation:
+        """Start the TBG on the task e (6,), J_v (6, 6) at t: first start, restart or re-anchor."""
+        p = self.p
+        base = arbiter_params(p, t)
+        plan = self._plan
+        e_norm = float(np.linalg.norm(e))
+        if plan is None or p['reacquisition'] == 'restart' or p['law'] != 'tbg':
+            kind = 'start' if plan is None else 'restart'
+            act = Activation(kind, t, base.tbg, tf_kept=plan is None,
+                             note=f'TBG {kind} at t={t:.3f} s: t0={t:.3f} s, '
+                                  f'tf={base.tbg.tf:.3f} s')
+            if plan is None:
+                self._plan = (base.tbg, e_norm)
+        else:
+            first, e0_norm = plan
+            h0 = reanchor_progress(e_norm, e0_norm, t, first)
+            unit = hierarchy.visual_law(e, J_v, 1.0, self.config)
+            needed, k_max = reanchor_duration(unit, h0, first.delta, first.lambda0,
+                                              p['max_linear'], p['max_angular'])
+            floor = reanchor_floor(p)
+            needed_eff = max(needed, floor)
+            remaining = first.tf - t
+            lin = float(np.hypot(*wpg_input(unit, check=False)[:2]))
+            if math.isinf(needed):
+                tf, kept = t + p['tbg_duration'], False
+                why = (f'no tf is feasible (lambda0 alone exceeds the walking limits, k_max='
+                       f'{k_max:.3g} 1/s): tf = t + tbg_duration')
+            elif remaining >= needed_eff - 1e-9:
+                tf, kept = first.tf, True
+                why = (f'tf kept: remaining {remaining:.2f} s >= needed {needed_eff:.2f} s')
+            else:
+                tf, kept = t + needed_eff, False
+                why = (f'remaining {remaining:.2f} s < needed {needed_eff:.2f} s (walking '
+                       f'limits {p["max_linear"]:g} m/s, {p["max_angular"]:g} rad/s: '
+                       f'{needed:.2f} s; shortest TBG {floor:.2f} s): chose tf={tf:.3f} s')
+            prof = replace(base.tbg, tf=tf, h0=h0)
+            c = (1.0 - h0) * 0.5 * math.pi / (1.0 + prof.delta - h0)
+            speed = lin * (prof.lambda0 + c / (tf - t))
+            act = Activation('reanchor', t, prof, tf_kept=kept, required_duration=needed_eff,
+                             peak_speed=speed,
+                             note=f'TBG re-anchored at t={t:.3f} s on |e|={e_norm:.4g} '
+                                  f'(|e0|={e0_norm:.4g}): h0={h0:.4f}, tf={tf:.3f} s, peak '
+                                  f'speed {speed:.3g} m/s; {why}')
+            base = replace(base, tbg=prof)
+        self.core = Arbiter(base)
+        self.activations.append(act)
+        return act
+
     def step(self, t: float) -> ArbiterCommand:
         """Return the command of the control tick at time ``t`` (s); never raises on data."""
+        self._predict(t)
         self._consume(t)
         p = self.p
-        activated = False
+        activation = None
+        age, held = math.nan, False
         try:
             if p['law'] == 'external':
                 if self._ext is None or not self._fresh(self._ext_time, t, p['stale_timeout']):
@@ -434,34 +638,51 @@ class ServoArbiter:
                         self.reason = 'external twist is stale'
                     return self._stopped()
                 nu_m, M, lam, h_t, law = self._ext.copy(), np.eye(6), 0.0, 0.0, 'external'
+                e_used = None
             else:
-                if self._task is None or not self._fresh(self._task_time, t,
-                                                         p['stale_timeout']):
+                limit = max(p['stale_timeout'], p['hold_time'])
+                if self._task is None or not self._fresh(self._task_time, t, limit):
                     if self._task is not None:
-                        self.reason = f'task is stale (older than {p["stale_timeout"]:g} s)'
+                        self.reason = (f'no new task for {t - self._task_time:.3f} s '
+                                       f'(stale_timeout {p["stale_timeout"]:g} s, hold_time '
+                                       f'{p["hold_time"]:g} s)')
                     self.core = None
                     return self._stopped()
                 e, L_hat, M = self._task
+                J_v = hierarchy.visual_jacobian(L_hat, M)
+                age = t - self._task_time
+                held = not self._fresh(self._task_time, t, p['stale_timeout'])
+                if held:
+                    e = e + self._de  # predicted with the commanded twist, (6)/(13)
                 if self.core is None:
-                    self.core = Arbiter(arbiter_params(p, t))
-                    activated = True
+                    activation = self._activate(t, e, J_v)
                 obstacle = None
                 if self._obstacle is not None and self._fresh(self._obstacle_time, t,
                                                               p['obstacle_timeout']):
                     obstacle = self._obstacle
-                out = self.core.step(t, e, hierarchy.visual_jacobian(L_hat, M), obstacle)
+                out = self.core.step(t, e, J_v, obstacle)
                 if not np.all(np.isfinite(out.nu_m)) or not math.isfinite(out.lambda_v):
                     raise InvalidInputError('control law produced a non-finite twist')
                 nu_m, lam, h_t, law = out.nu_m, out.lambda_v, out.h_t, out.law
+                e_used = e
         except (InvalidInputError, np.linalg.LinAlgError) as exc:
             self._invalidate(f'control law failed: {exc}')
             return self._stopped()
         nu_m = saturate(nu_m, p['max_linear'], p['max_angular'])
+        self._nu_walk = walking_part(nu_m)
+        if held and not self._holding:
+            self.holds += 1
+        self._holding = held
+        if math.isfinite(age):
+            self.longest_hold = max(self.longest_hold, age)
         h = h_dot = 0.0
+        t0 = tf = math.nan
         if self.core is not None and self.core.params.visual_law is VisualLaw.TBG:
-            h = float(tbg_mod.h(t, self.core.params.tbg))
-            h_dot = float(tbg_mod.h_dot(t, self.core.params.tbg))
+            prof = self.core.params.tbg
+            h, h_dot = float(tbg_mod.h(t, prof)), float(tbg_mod.h_dot(t, prof))
+            t0, tf = prof.t0, prof.tf
         self.reason = ''
         return ArbiterCommand(nu_m=nu_m, cmd=wpg_input(nu_m, check=False), nu_task=M @ nu_m,
                               law=law, lambda_v=lam, h_t=h_t, h=h, h_dot=h_dot,
-                              activated=activated)
+                              activated=activation is not None, activation=activation,
+                              task_age=age, held=held, e=e_used, tbg_t0=t0, tbg_tf=tf)

@@ -13,11 +13,14 @@ Topics (standard types only):
 * out ``/cmd_vel`` (geometry_msgs/Twist: ``linear.x = v_x``, ``linear.y = v_y``,
   ``angular.z = w_z`` of eq. (4), base frame x forward, y left: the topic and type NAO's own ROS 2
   driver takes), ``/vs/camera_twist`` (TwistStamped nu_c = M nu_m in ``task_frame``, one per
-  tick), ``/vs/arbiter_status`` (DiagnosticStatus: law, lambda_v, h_t) and ``/vs/tbg``
+  tick), ``/vs/arbiter_status`` (DiagnosticStatus: law, lambda_v, h_t, task_age (s), held
+  (true while a late task is predicted), tbg_t0 / tbg_tf (s) of the running TBG) and ``/vs/tbg``
   (Float64MultiArray [h, dh/dt, lambda_v, h_t] of eqs. (22), (23), (40), for Figs. 5, 9, 14).
 
 Safety: ``/cmd_vel`` is zero -- at once in the input callback, and on every tick -- while the
-task is missing (empty /vs/task), stale, malformed (wrong layout, NaN/inf) or the core fails.
+target is declared lost (an empty /vs/task), the task is older than the hold time, malformed
+(wrong layout, NaN/inf) or the core fails. Missing frames (no /vs/task at all) are held and
+predicted by the core up to ``hold_time``.
 """
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
@@ -129,14 +132,18 @@ class ArbiterNode(Node):
             name=self.get_name(), message=cmd.reason if cmd.stopped else cmd.law,
             values=[KeyValue(key='law', value=cmd.law),
                     KeyValue(key='lambda_v', value=f'{cmd.lambda_v:.6g}'),
-                    KeyValue(key='h_t', value=f'{cmd.h_t:.6g}')]))
+                    KeyValue(key='h_t', value=f'{cmd.h_t:.6g}'),
+                    KeyValue(key='task_age', value=f'{cmd.task_age:.6g}'),
+                    KeyValue(key='held', value=str(cmd.held).lower()),
+                    KeyValue(key='tbg_t0', value=f'{cmd.tbg_t0:.9g}'),
+                    KeyValue(key='tbg_tf', value=f'{cmd.tbg_tf:.9g}')]))
 
     def on_tick(self, t: float) -> None:
         """Compute and publish one command (never raises)."""
         cmd = self.arbiter.step(t)
         if cmd.activated:
-            self.get_logger().info(f'visual task activated at t={t:.3f} s (TBG t0={t:.3f} s, '
-                                   f'tf={t + self.p["tbg_duration"]:.3f} s)')
+            log = self.get_logger().info if cmd.activation.tf_kept else self.get_logger().warning
+            log(f'visual task activated: {cmd.activation.note}')
         self._pub_cmd.publish(msgs.cmd_vel(cmd.nu_m))
         self._pub_cam.publish(msgs.numpy_to_twist_stamped(cmd.nu_task, max(t, 0.0),
                                                           self.p['task_frame']))

@@ -9,11 +9,21 @@ Topics (standard types only):
   row-major, layout label ``G_cur_from_ref_px``; p_cur ~ G p_ref as ``cv2.findHomography(ref,
   cur)`` returns). An array with the label and no data means "target lost".
 * in ``camera_info_topic`` (sensor_msgs/CameraInfo): K of the camera that sees the target.
+* in ``tracker_status_topic`` (``/vs/tracker_status``, diagnostic_msgs/DiagnosticStatus with a
+  ``state`` value): tells a missing frame from a lost target (below).
 * out ``/vs/task_error`` (Float64MultiArray, label ``e``, the 6-vector e; empty = no task),
   ``/vs/interaction_matrix`` (label ``L_hat``, 6x6), ``/vs/task`` (label ``task_e_Lhat_M``,
   13x6: row 0 the e of the law, rows 1-6 L_hat, rows 7-12 M, published atomically for the
   arbiter), ``/vs/status`` (diagnostic_msgs/DiagnosticStatus: OK / WARN target lost / ERROR bad
   input).
+
+A homography-less frame is a missing frame, not a lost target, when the tracker's status of that
+frame (received after its homography: the tracker publishes the homography first) says
+``reinitialising`` (:class:`humanoid_vs_ros.vision.tracker.TrackStatus`: re-detection runs, fewer
+than ``lost_after_frames`` failures): the empty ``/vs/task_error`` records it, but nothing goes on
+``/vs/task``, so the arbiter holds its last task. Any other frame without a task (tracker state
+``lost`` or ``no_target``, no status, bad input, a task that cannot be computed) publishes the
+empty ``/vs/task``: a declared loss, on which the arbiter stops at once.
 """
 
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -34,7 +44,11 @@ SPECS = SERVO_SPECS + (
     ParamSpec('homography_topic', 'str', 'input homography topic', default=topics.HOMOGRAPHY),
     ParamSpec('camera_info_topic', 'str', 'CameraInfo of the camera that sees the target',
               default=topics.CAMERAS['front'][1]),
+    ParamSpec('tracker_status_topic', 'str', 'tracker status (state reinitialising = a missing '
+              'frame, not a lost target)', default=topics.TRACKER_STATUS),
 ) + tick_specs(control_period=0.0, ready_timeout=0.5)
+#: Tracker state of a frame without a homography that is a missing frame, not a lost target.
+MISSING_FRAME_STATE = 'reinitialising'
 
 
 class ServoControllerNode(Node):
@@ -52,8 +66,11 @@ class ServoControllerNode(Node):
         self._G = None
         self._lost = False
         self._fresh = False
+        self._missing_frame = False  # the tracker said "reinitialising" after this homography
         self._last_status = None
         self.create_subscription(Float64MultiArray, p['homography_topic'], self._on_h, 10)
+        self.create_subscription(DiagnosticStatus, p['tracker_status_topic'],
+                                 self._on_tracker_status, 10)
         self.create_subscription(CameraInfo, p['camera_info_topic'], self._on_info, 10)
         self._pub_task = self.create_publisher(Float64MultiArray, topics.TASK, 10)
         self._pub_e = self.create_publisher(Float64MultiArray, topics.TASK_ERROR, 10)
@@ -74,9 +91,16 @@ class ServoControllerNode(Node):
             G = msgs.msg_to_homography(msg)
         except InvalidInputError as exc:
             self._G, self._fresh, self._lost = None, True, True
+            self._missing_frame = False
             self._status(DiagnosticStatus.ERROR, f'bad homography message: {exc}')
             return
         self._G, self._fresh, self._lost = G, True, G is None
+        self._missing_frame = False
+
+    def _on_tracker_status(self, msg: DiagnosticStatus) -> None:
+        if self._fresh:
+            state = next((kv.value for kv in msg.values if kv.key == 'state'), '')
+            self._missing_frame = state == MISSING_FRAME_STATE
 
     def _status(self, level, text: str) -> None:
         if (level, text) != self._last_status:
@@ -94,8 +118,14 @@ class ServoControllerNode(Node):
         if not self._fresh:
             return
         self._fresh = False
+        missing_frame, self._missing_frame = self._missing_frame, False
         if self._G is None:
             self.task.reset()
+            if self._lost and missing_frame:
+                self._pub_e.publish(msgs.numpy_to_float64_array(None, topics.ERROR_LABEL, (6,)))
+                self._status(DiagnosticStatus.WARN, 'tracker reinitialising: a frame without '
+                             'a task (not a lost target)')
+                return
             self._publish_none()
             if self._lost:
                 self._status(DiagnosticStatus.WARN, 'target lost: no task')

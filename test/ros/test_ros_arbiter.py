@@ -1,4 +1,4 @@
-"""Arbiter node on a real rclpy graph: law values, and zero /cmd_vel on NaN and stale input."""
+"""Arbiter node on a real rclpy graph: law values, zero /cmd_vel on NaN input, beyond the hold."""
 
 import math
 
@@ -117,7 +117,7 @@ def test_nan_twist_from_foreign_publisher_zeroes_cmd_vel(domain):
         rig.close()
 
 
-def test_tbg_law_values_then_zero_on_nan_task_and_on_stale_task(domain):
+def test_tbg_law_values_then_zero_on_nan_task_and_beyond_the_hold_time(domain):
     e = np.array([0.4, -0.1, 0.3, 0.02, -0.05, 0.1])
     task = msgs.task_to_msg(e, np.eye(6), np.eye(6))
     nan_task = msgs.task_to_msg(e, np.eye(6), np.eye(6))
@@ -130,8 +130,9 @@ def test_tbg_law_values_then_zero_on_nan_task_and_on_stale_task(domain):
         elif k == 20:
             rig.pub_task.publish(nan_task)
 
-    stale = 0.05
-    rig = Rig(domain, ['law:=tbg', f'stale_timeout:={stale}', 'tbg_duration:=2.0',
+    stale, hold = 0.05, 0.12
+    rig = Rig(domain, ['law:=tbg', f'stale_timeout:={stale}', f'hold_time:={hold}',
+                       'tbg_duration:=2.0',
                        'max_linear:=1.0', 'max_angular:=5.0', 'obstacle_mode:=none'],
               script, t_end=0.5)
     try:
@@ -161,14 +162,15 @@ def test_tbg_law_values_then_zero_on_nan_task_and_on_stale_task(domain):
         # across publishers DDS does not order the task before /clock), and no fallback to the
         # older valid task until a new one arrives (tick 0.25).
         assert all(np.all(rig.cam[round(0.01 * k, 6)] == 0.0) for k in range(21, 25))
-        # task resumes at k = 25..29, then stops: zero once older than stale_timeout.
+        # task resumes at k = 25..29, then stops: held (moving) while younger than hold_time,
+        # zero once older.
         assert not np.all(rig.cam[0.26] == 0.0)
         last = 0.29
         for k in range(30, 51):
             t = round(0.01 * k, 6)
-            if t > last + stale + PERIOD + 1e-9:
+            if t > last + hold + PERIOD + 1e-9:
                 assert np.all(rig.cam[t] == 0.0), t
-            if t < last + stale - PERIOD - 1e-9:
+            if t < last + hold - PERIOD - 1e-9:
                 assert not np.all(rig.cam[t] == 0.0), t
         cmds = [msgs.twist_to_numpy(m) for m in rig.cmd]
         assert np.all(cmds[-1] == 0.0) and all(np.all(np.isfinite(c)) for c in cmds)

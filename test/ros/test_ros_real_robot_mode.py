@@ -10,7 +10,8 @@ Independent checks: the servo's PBVS task e of eq. (8) against the camera pose t
 reports (the current camera in the target camera's frame); ``/cmd_vel`` against eq. (4) applied
 to that ground-truth e by hand (PBVS eye-in-hand: nu = -lambda e, which for e = (t, theta u) of
 a camera behind the goal means walking forward); and, when the images stop, a zero ``/cmd_vel``
-within the arbiter's stale timeout (wall time), never a NaN.
+once the arbiter's hold time has passed (wall time; missing frames are held until then), never a
+NaN.
 """
 
 import math
@@ -37,6 +38,7 @@ from std_msgs.msg import Float64MultiArray
 GOAL = (1.0, 0.0, 0.0)          # base pose of the target view [m, m, rad]
 START = (0.75, 0.08, 0.06)      # the robot 0.25 m behind, 8 cm left, turned 3.4 deg left
 STALE = 0.3                     # arbiter stale_timeout [s] (wall time here)
+HOLD = 0.4                      # arbiter hold_time: a late task is predicted this long [s]
 WALL = ['-p', 'use_sim_time:=false', '-p', 'tick_source:=timer']
 
 
@@ -71,6 +73,7 @@ def test_timer_driven_nodes_without_clock_servo_toward_the_goal_and_stop(domain,
         arb_node.ArbiterNode(context=ctx, cli_args=['--ros-args', *WALL, '-p', 'law:=exponential',
                                                     '-p', 'lambda_exponential:=0.15', '-p',
                                                     f'stale_timeout:={STALE}', '-p',
+                                                    f'hold_time:={HOLD}', '-p',
                                                     'max_linear:=1.0', '-p', 'max_angular:=5.0']),
     ]
     driver = rclpy.create_node('driver', context=ctx)
@@ -112,13 +115,13 @@ def test_timer_driven_nodes_without_clock_servo_toward_the_goal_and_stop(domain,
         assert vx == pytest.approx(-lam * e_true[2], abs=0.003) and vx > 0.03  # toward the poster
         assert vy == pytest.approx(lam * e_true[0], abs=0.003) and vy < 0.0    # right, to the axis
         assert wz == pytest.approx(lam * e_true[4], abs=0.0015) and wz < 0.0   # turns back right
-        # the driver stops publishing: zero /cmd_vel within the stale timeout (+ ticks)
+        # the driver stops publishing: zero /cmd_vel once the hold time is over (+ ticks)
         sending[0] = False
         t_stop = time.monotonic()
         assert wait_until(ex, lambda: cmd[-1][0] > t_stop and cmd[-1][1:] == (0.0, 0.0, 0.0),
                           10.0)
         first_zero = next(c[0] for c in cmd if c[0] > t_stop and c[1:] == (0.0, 0.0, 0.0))
-        assert first_zero - t_stop <= STALE + 0.3, first_zero - t_stop
+        assert first_zero - t_stop <= HOLD + 0.3, first_zero - t_stop
         wait_until(ex, lambda: False, 0.3)
         assert cmd[-1][1:] == (0.0, 0.0, 0.0)             # and stays stopped
     finally:
