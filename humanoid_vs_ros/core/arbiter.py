@@ -539,9 +539,12 @@ class ServoArbiter:
     def _predict(self, t: float) -> None:
         """Integrate the last command over [last step, t] into the predicted change of e."""
         if self._task is not None and self._last_t is not None and t > self._last_t:
-            J_v = hierarchy.visual_jacobian(self._task[1], self._task[2])
-            self._de = self._de + predicted_error_rate(J_v, self._nu_walk, self.config) * (
-                t - self._last_t)
+            try:
+                J_v = hierarchy.visual_jacobian(self._task[1], self._task[2])
+                self._de = self._de + predicted_error_rate(J_v, self._nu_walk, self.config) * (
+                    t - self._last_t)
+            except InvalidInputError:
+                self._de = np.zeros(6)  # a bad J_v: the law fails on it too and stops the robot
         self._last_t = t
 
     def _consume(self, t: float) -> None:

@@ -141,9 +141,10 @@ class ArbiterNode(Node):
     def on_tick(self, t: float) -> None:
         """Compute and publish one command (never raises)."""
         cmd = self.arbiter.step(t)
-        if cmd.activated:
-            log = self.get_logger().info if cmd.activation.tf_kept else self.get_logger().warning
-            log(f'visual task activated: {cmd.activation.note}')
+        if cmd.activated and cmd.activation.tf_kept:
+            self.get_logger().info(f'visual task activated: {cmd.activation.note}')
+        elif cmd.activated:  # a new tf (rclpy wants one severity per call site)
+            self.get_logger().warning(f'visual task activated: {cmd.activation.note}')
         self._pub_cmd.publish(msgs.cmd_vel(cmd.nu_m))
         self._pub_cam.publish(msgs.numpy_to_twist_stamped(cmd.nu_task, max(t, 0.0),
                                                           self.p['task_frame']))

@@ -238,6 +238,16 @@ def test_a_declared_loss_stops_at_once_and_hold_time_zero_is_the_old_stop():
     assert not arb.step(0.0).stopped and not arb.step(0.25).stopped
     c = arb.step(0.26)
     assert c.stopped and 'stale_timeout 0.25' in c.reason
+    # a non-finite task while holding: a stop, never an exception or a NaN command
+    arb = _arbiter()
+    arb.set_task(np.full(6, 0.1), np.eye(6), np.eye(6))
+    arb.step(0.0)
+    L_bad = np.eye(6)
+    L_bad[2, 2] = np.nan
+    arb.set_task(np.full(6, 0.1), L_bad, np.eye(6))
+    for k in range(1, 40):
+        c = arb.step(k * DT)
+        assert c.stopped and np.all(c.nu_m == 0.0)
 
 
 # --- re-anchoring: feasibility -------------------------------------------------------------

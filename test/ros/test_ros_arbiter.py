@@ -158,6 +158,8 @@ def test_tbg_law_values_then_zero_on_nan_task_and_beyond_the_hold_time(domain):
                                        atol=1e-12)
         assert t0 is not None and t0 <= 0.02
         assert len(rig.tbg) == len(rig.cam_all)
+        # one command per tick, also at the re-anchoring (tick 0.25: a new tf, logged)
+        assert sorted(rig.cam) == [round(0.01 * k, 6) for k in range(51)]
         # NaN task published at tick 0.2: zero at that tick or the next (within one period;
         # across publishers DDS does not order the task before /clock), and no fallback to the
         # older valid task until a new one arrives (tick 0.25).

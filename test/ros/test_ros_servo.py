@@ -1,5 +1,6 @@
 """Servo controller node: the /vs/task codec and the node's wiring (real rclpy)."""
 
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from humanoid_vs_ros.core.servo_task import ServoOutput
 from humanoid_vs_ros.nodes import servo_controller as sc
 from humanoid_vs_ros.ros import conversions as msgs
@@ -64,6 +65,60 @@ def test_servo_node_publishes_task_error_and_empty_on_loss(domain):
         assert len(got) in (2, 3) and got[-1] is None
         for e in got[:-1]:
             np.testing.assert_allclose(e, np.r_[t, 0.0, 0.2, 0.0], atol=1e-8)
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+        other.destroy_node()
+        rclpy.utilities.try_shutdown(context=ctx)
+
+
+def test_servo_node_tells_a_reinitialising_frame_from_a_lost_target(domain):
+    """
+    No homography and the tracker "reinitialising": a missing frame (no /vs/task; empty e).
+
+    Tracker "lost", or no status at all: a declared loss (an empty /vs/task).
+    """
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    ex = make_executor(ctx)
+    node = sc.ServoControllerNode(context=ctx, cli_args=['--ros-args', '-p', 'd_target:=1.5'])
+    other = rclpy.create_node('other', context=ctx)
+    for n in (node, other):
+        ex.add_node(n)
+    G = pose_pixel_homography(K, np.eye(3), np.array([0.1, 0.0, -0.3]),
+                              np.array([0.0, 0.0, 1.0]), 1.5)
+    pub_h = other.create_publisher(Float64MultiArray, '/vs/homography', 10)
+    pub_s = other.create_publisher(DiagnosticStatus, '/vs/tracker_status', 10)
+    pub_k = other.create_publisher(CameraInfo, '/camera/front/camera_info', 10)
+    tasks, errors = [], []
+    other.create_subscription(Float64MultiArray, '/vs/task',
+                              lambda m: tasks.append(msgs.msg_to_task(m)), 10)
+    other.create_subscription(Float64MultiArray, '/vs/task_error',
+                              lambda m: errors.append(msgs.float64_array_to_numpy(m, 'e', (6,))),
+                              10)
+    frames = {2: (G, 'ok'), 4: (None, 'reinitialising'), 6: (None, 'lost'), 8: (None, None)}
+
+    def script(t):
+        k = round(t / 0.01)
+        pub_k.publish(msgs.camera_info_from_k(K, 640, 480, t, 'cam'))
+        if k in frames:
+            H, state = frames[k]
+            pub_h.publish(msgs.homography_to_msg(H))     # the tracker's order: H, then status
+            if state is not None:
+                pub_s.publish(DiagnosticStatus(values=[KeyValue(key='state', value=state)]))
+        return True
+
+    clock = LockstepClock(other, 0.01, script, participants=['servo_controller'],
+                          ack_timeout=5.0, t_end=0.1)
+    try:
+        for p in (pub_h, pub_s, pub_k, clock._pub):
+            assert wait_until(ex, lambda: p.get_subscription_count() > 0, 20.0)
+        clock.start()
+        assert wait_until(ex, lambda: clock.finished, 30.0)
+        wait_until(ex, lambda: False, 0.1)
+        assert len(errors) == 4 and errors[0] is not None and errors[1:] == [None] * 3
+        # the re-initialising frame publishes no task: the arbiter holds its last one
+        assert len(tasks) == 3 and tasks[0] is not None and tasks[1:] == [None, None]
     finally:
         ex.shutdown()
         node.destroy_node()
