@@ -66,7 +66,8 @@ from typing import Mapping, Optional
 from humanoid_vs_ros.config import defaults, ParamSpec, spec_table
 from humanoid_vs_ros.core import hierarchy
 from humanoid_vs_ros.core import tbg as tbg_mod
-from humanoid_vs_ros.core.control_laws import Configuration, saturate, wpg_input
+from humanoid_vs_ros.core.control_laws import (Configuration, saturate, WALKING_COLUMNS,
+                                               wpg_input)
 from humanoid_vs_ros.core.filters import LowPass, MovingAverage
 from humanoid_vs_ros.core.spatial import as_matrix
 from humanoid_vs_ros.errors import InvalidInputError
@@ -394,7 +395,7 @@ def predicted_error_rate(J_v, nu_m, config: Configuration) -> np.ndarray:
 def walking_part(nu_m) -> np.ndarray:
     """Return nu_m (6,) with the components walking cannot realise set to 0 (eq. (4))."""
     out = np.zeros(6)
-    cols = [0, 1, 5]
+    cols = list(WALKING_COLUMNS)
     out[cols] = np.asarray(nu_m, dtype=float)[cols]
     return out
 

@@ -49,7 +49,7 @@ def test_noise_drops_and_wrong_intrinsics_end_near_the_goal(tmp_path):
 
 @pytest.mark.slow
 def test_a_three_second_loss_converges_by_tf_or_names_the_new_tf(tmp_path):
-    """Total loss t = 20-23 s: zero /cmd_vel while lost, then converged by tf + 3 s (or tf said)."""
+    """Total loss t = 20-23 s: /cmd_vel zero while lost, then converged by tf + 3 s or tf named."""
     row, m, run = _run(tmp_path, 'target_loss')
     assert row['survived'], row                       # includes the zero-within-a-period check
     assert m['tbg_restarts'] == 1
