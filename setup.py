@@ -44,6 +44,8 @@ TEST = [
     'flake8-import-order==0.19.2',
     'flake8-quotes==3.4.0',
     'pydocstyle==6.3.0',
+    # the reference MCAP reader, an independent check of the recorder's MCAP files
+    'mcap==1.6.0',
     # benchmark comparison solvers (hvs-bench wpg)
     'qpsolvers==4.13.0',
     'quadprog==0.1.14',

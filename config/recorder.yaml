@@ -1,4 +1,4 @@
-# humanoid_vs_ros.nodes.recorder: Recorder node (``hvs-recorder``): the run's topics into a crash-safe rosbag2.
+# humanoid_vs_ros.nodes.recorder: Recorder node (``hvs-recorder``): the run's topics into a crash-safe rosbag2 (MCAP or sqlite3).
 # Generated from the node's parameter specs by `python -m humanoid_vs_ros.tools.node_params`: edit the specs, not this file.
 recorder:
   ros__parameters:
@@ -34,5 +34,7 @@ recorder:
       - /wpg/support_foot:geometry_msgs/msg/PointStamped
       - /ground_truth/obstacles:geometry_msgs/msg/PoseArray
     out: ''             # bag directory to create (must not exist; empty: ./bag_<time>) [path]
+    storage: mcap       # rosbag2 storage: mcap (Jazzy's default, opened by Foxglove) | sqlite3 [-], one of ['mcap', 'sqlite3']
+    compression: zstd   # MCAP chunk compression (zstd: level 1) [-], one of ['zstd', 'lz4', 'none']
     flush_period: 0.5   # wall-clock period of commits to disk [s], [0.01, 60]
     status_period: 1.0  # wall-clock period of /recorder/status (received, flushed) [s], [0.01, 60]

@@ -1,5 +1,5 @@
 """
-The one reader of a run's rosbag2 (no rclpy: rosbags does the CDR decoding).
+The one reader of a run's rosbag2, MCAP or sqlite3 (no rclpy: rosbags does the CDR decoding).
 
 :func:`messages` iterates a bag's messages (every tool that reads bags uses it);
 :func:`load_bag` turns a run's bag into numpy time series, a :class:`RunRecord`. Every series
@@ -8,23 +8,45 @@ is indexed by simulation time. Messages with a header use its stamp; the others
 timestamp against the recorded ``/clock`` messages. A bag without ``/clock`` falls back to bag
 time. The experiment's configuration travels in the bag as YAML on ``/experiment/config``
 (std_msgs/String), so figures and metrics can be made from any bag alone.
+
+Decision: an MCAP file left without its footer by a writer killed during a flush is repaired in
+place when the bag is opened (:func:`~humanoid_vs_ros.analysis.bag_files.recover_bag`; one line
+on stderr says what was kept): every reader then sees the messages up to the last complete flush.
 """
 
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 import math
 from pathlib import Path
+import sys
 from typing import Iterable, Iterator, NamedTuple
 
+from humanoid_vs_ros.analysis.bag_files import recover_bag, recover_mcap
 import numpy as np
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import get_typestore, Stores
 import yaml
 
 
+def recover(path) -> list:
+    """Repair an MCAP bag (directory or ``.mcap`` file) killed mid-flush; return what was done."""
+    path = Path(path)
+    done = recover_bag(path) if path.is_dir() else (
+        [r for r in [recover_mcap(path)] if r is not None] if path.suffix == '.mcap' else [])
+    for r in done:
+        print(f'recovered {r.path}: kept {r.messages} messages in {r.chunks} chunks, cut '
+              f'{r.cut_bytes} bytes of an incomplete write', file=sys.stderr)
+    return done
+
+
 @contextmanager
 def open_bag(path):
-    """Yield an open ``rosbags`` reader of the bag directory ``path`` (ROS 2 Jazzy types)."""
+    """
+    Yield an open ``rosbags`` reader of the bag at ``path`` (ROS 2 Jazzy types).
+
+    ``path``: a rosbag2 directory (MCAP or sqlite3 storage) or a single ``.mcap`` file.
+    """
+    recover(path)
     with AnyReader([Path(path)], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
         yield reader
 

@@ -1,5 +1,5 @@
 """
-Recorder node (``hvs-recorder``): the run's topics into a crash-safe rosbag2.
+Recorder node (``hvs-recorder``): the run's topics into a crash-safe rosbag2 (MCAP or sqlite3).
 
 Subscribes to a list of ``/name:package/msg/Type`` topics with raw (serialized CDR)
 subscriptions, so nothing is deserialized on the hot path, stamps each message with the node
@@ -12,9 +12,11 @@ clock (simulation time with ``use_sim_time``) and writes it with
 import time
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from humanoid_vs_ros.analysis.bag_files import COMPRESSIONS
 from humanoid_vs_ros.config import ParamSpec
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.ros.bag_writer import CrashSafeBagWriter, message_class, parse_topic
+from humanoid_vs_ros.ros.bag_writer import STORAGES
 from humanoid_vs_ros.ros.interfaces import RECORD_QOS
 from humanoid_vs_ros.ros.params import setup_node_params
 from humanoid_vs_ros.ros.runner import run_node
@@ -59,6 +61,10 @@ SPECS = (
               default=list(DEFAULT_TOPICS)),
     ParamSpec('out', 'str', 'bag directory to create (must not exist; empty: ./bag_<time>)',
               'path', default=''),
+    ParamSpec('storage', 'str', "rosbag2 storage: mcap (Jazzy's default, opened by Foxglove) | "
+              'sqlite3', choices=STORAGES, default='mcap'),
+    ParamSpec('compression', 'str', 'MCAP chunk compression (zstd: level 1)',
+              choices=COMPRESSIONS, default='zstd'),
     ParamSpec('flush_period', 'float', 'wall-clock period of commits to disk', 's',
               low=0.01, high=60.0, default=0.5),
     ParamSpec('status_period', 'float', 'wall-clock period of /recorder/status (received, '
@@ -80,7 +86,7 @@ class RecorderNode(Node):
                                         'list at least one "/name:package/msg/Type"')
         out = p['out'] or f'bag_{time.strftime("%Y%m%d_%H%M%S")}'
         classes = {t: message_class(m) for t, m in topics}
-        self.bag = CrashSafeBagWriter(out, topics)
+        self.bag = CrashSafeBagWriter(out, topics, p['storage'], p['compression'])
         # /clock last: clock masters wait for the recorder on /clock, so by then every other
         # subscription of the recorder exists.
         order = sorted(topics, key=lambda tm: tm[0] == '/clock')
@@ -102,7 +108,7 @@ class RecorderNode(Node):
     def _publish_status(self) -> None:
         self._status.publish(DiagnosticStatus(
             level=DiagnosticStatus.OK, name=self.get_name(), message=str(self.bag.path),
-            hardware_id='rosbag2',
+            hardware_id=f'rosbag2 {self.bag.storage}',
             values=[KeyValue(key='received', value=str(self.bag.received)),
                     KeyValue(key='flushed', value=str(self.bag.flushed))]))
 

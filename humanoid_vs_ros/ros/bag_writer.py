@@ -1,15 +1,20 @@
 """
-Crash-safe rosbag2 writing with the ``rosbags`` library (sqlite3 storage, format v9).
+Crash-safe rosbag2 writing: MCAP (default) or sqlite3 storage, format v9.
 
-:class:`CrashSafeBagWriter` wraps ``rosbags.rosbag2.Writer``: every topic is registered at open
-(message definitions from the ``Stores.ROS2_JAZZY`` typestore), the sqlite database is switched
-to write-ahead logging, and :meth:`CrashSafeBagWriter.flush` (called every ``flush_period``
-seconds) commits, checkpoints the log into the database file and rewrites ``metadata.yaml``
-atomically (write to a temporary file, then rename). So at any moment the directory on disk is
-a complete, readable bag holding every message up to the last flush, whatever happens to the
-process afterwards (SIGKILL, segfault, power to the process cut): the database file is only
-changed by checkpoints and readers open it immutable. A clean stop (Ctrl-C, SIGTERM) flushes and
-closes normally with everything received.
+:class:`CrashSafeBagWriter` registers every topic at open (message definitions from the
+``Stores.ROS2_JAZZY`` typestore of ``rosbags``) and :meth:`CrashSafeBagWriter.flush` (called
+every ``flush_period`` seconds) makes everything received so far durable and rewrites
+``metadata.yaml`` atomically (write to a temporary file, then rename). So at any moment the
+directory on disk is a complete, readable bag holding every message up to the last flush,
+whatever happens to the process afterwards (SIGKILL, segfault, power to the process cut). A
+clean stop (Ctrl-C, SIGTERM) flushes and closes normally with everything received.
+
+* ``mcap`` (what Jazzy's ``ros2 bag`` writes by default and Foxglove opens):
+  :class:`~humanoid_vs_ros.analysis.bag_files.McapFile`, one compressed chunk and a new summary
+  and footer per flush; a kill during a flush is repaired when the bag is opened
+  (:func:`~humanoid_vs_ros.analysis.bag_files.recover_mcap`).
+* ``sqlite3``: ``rosbags.rosbag2.Writer`` with the database in write-ahead logging; a flush
+  commits and checkpoints the log into the database file, which readers open immutable.
 
 The recorder node (:mod:`humanoid_vs_ros.nodes.recorder`) writes with it.
 """
@@ -20,16 +25,12 @@ from pathlib import Path
 import sqlite3
 from typing import Iterable
 
+from humanoid_vs_ros.analysis.bag_files import COMPRESSIONS, McapFile, write_metadata
 from humanoid_vs_ros.errors import InvalidParameterError
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import get_typestore, Stores
-import yaml
 
-BAG_VERSION = 9
-
-#: libyaml's emitter when available: metadata.yaml is rewritten at every flush (every 0.5 s),
-#: and the pure-Python emitter cost ~45 ms of the recorder's CPU per rewrite (same text out).
-_YAML_DUMPER = getattr(yaml, 'CSafeDumper', yaml.SafeDumper)
+STORAGES = ('mcap', 'sqlite3')
 
 
 def parse_topic(entry: str) -> tuple[str, str]:
@@ -52,34 +53,73 @@ def message_class(msgtype: str):
 
 
 class CrashSafeBagWriter:
-    """A rosbag2 (sqlite3, v9) writer whose directory stays readable after any process fault."""
+    """A rosbag2 (MCAP or sqlite3, v9) writer whose directory stays readable after any fault."""
 
-    def __init__(self, path: str | os.PathLike, topics: Iterable[tuple[str, str]]) -> None:
-        """Create the bag at ``path`` (must not exist) with the (topic, type) connections."""
+    def __init__(self, path: str | os.PathLike, topics: Iterable[tuple[str, str]],
+                 storage: str = 'mcap', compression: str = 'zstd') -> None:
+        """
+        Create the bag at ``path`` (must not exist) with the (topic, type) connections.
+
+        ``storage`` one of :data:`STORAGES`; ``compression`` (MCAP chunks) one of
+        :data:`~humanoid_vs_ros.analysis.bag_files.COMPRESSIONS`.
+        """
+        if storage not in STORAGES:
+            raise InvalidParameterError(f'storage {storage!r} is not one of {list(STORAGES)}')
+        if compression not in COMPRESSIONS:
+            raise InvalidParameterError(f'compression {compression!r} is not one of '
+                                        f'{list(COMPRESSIONS)}')
         self.path = Path(path)
+        self.storage = storage
         self._typestore = get_typestore(Stores.ROS2_JAZZY)
-        self._writer = Writer(self.path, version=BAG_VERSION,
-                              storage_plugin=StoragePlugin.SQLITE3)
+        topics = list(topics)
+        seen = set()
+        for topic, msgtype in topics:
+            if topic in seen:
+                raise InvalidParameterError(f'topic {topic!r} listed twice')
+            seen.add(topic)
+            if msgtype not in self._typestore.types:
+                raise InvalidParameterError(f'message type {msgtype!r} unknown to rosbags '
+                                            f'typestore ROS2_JAZZY')
+        if self.path.exists():
+            raise InvalidParameterError(f'bag directory {self.path} exists already')
+        self._connections = {}
+        self.received = 0
+        self.flushed = 0
+        self._closed = False
+        if storage == 'mcap':
+            self._open_mcap(topics, compression)
+        else:
+            self._open_sqlite(topics)
+        self.flush()
+
+    def _open_mcap(self, topics, compression: str) -> None:
+        self.path.mkdir(parents=True)
+        self._file_name = f'{self.path.name}_0.mcap'
+        self._mcap = McapFile(self.path / self._file_name, compression=compression)
+        schemas = {}
+        self._rows = []
+        for topic, msgtype in topics:
+            if msgtype not in schemas:
+                text, _ = self._typestore.generate_msgdef(msgtype, ros_version=2)
+                encoding = 'ros2idl' if text.startswith('=' * 80 + '\nIDL: ') else 'ros2msg'
+                schemas[msgtype] = self._mcap.add_schema(msgtype, encoding, text)
+            cid = self._mcap.add_channel(topic, schemas[msgtype], 'cdr',
+                                         {'offered_qos_profiles': ''})
+            self._connections[topic] = cid
+            self._rows.append((topic, msgtype, self._typestore.hash_rihs01(msgtype), cid))
+
+    def _open_sqlite(self, topics) -> None:
+        self._writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.SQLITE3)
         self._writer.open()
         storage = self._writer.storage
         self._conn: sqlite3.Connection = storage.conn
         self._conn.commit()
         self._conn.execute('PRAGMA journal_mode=WAL')
         self._conn.execute('PRAGMA synchronous=NORMAL')
-        self._db_name = storage.path.name
-        self._connections = {}
+        self._file_name = storage.path.name
         for topic, msgtype in topics:
-            if topic in self._connections:
-                raise InvalidParameterError(f'topic {topic!r} listed twice')
-            if msgtype not in self._typestore.types:
-                raise InvalidParameterError(f'message type {msgtype!r} unknown to rosbags '
-                                            f'typestore ROS2_JAZZY')
             self._connections[topic] = self._writer.add_connection(
                 topic, msgtype, typestore=self._typestore)
-        self.received = 0
-        self.flushed = 0
-        self._closed = False
-        self.flush()
 
     @property
     def topics(self) -> list[str]:
@@ -88,61 +128,46 @@ class CrashSafeBagWriter:
 
     def write(self, topic: str, timestamp_ns: int, data: bytes) -> None:
         """Append one serialized message (CDR bytes) received at ``timestamp_ns``."""
-        self._writer.write(self._connections[topic], int(timestamp_ns), data)
+        if self.storage == 'mcap':
+            self._mcap.write(self._connections[topic], int(timestamp_ns), data)
+        else:
+            self._writer.write(self._connections[topic], int(timestamp_ns), data)
         self.received += 1
 
     def flush(self) -> None:
-        """Commit, checkpoint the WAL into the database file and rewrite metadata.yaml."""
+        """Make every message received so far durable and rewrite metadata.yaml."""
         if self._closed:
             return
-        self._conn.commit()
-        self._conn.execute('PRAGMA wal_checkpoint(TRUNCATE)')
+        if self.storage == 'mcap':
+            self._mcap.flush()
+        else:
+            self._conn.commit()
+            self._conn.execute('PRAGMA wal_checkpoint(TRUNCATE)')
         self._write_metadata()
         self.flushed = self.received
 
     def _write_metadata(self) -> None:
-        w = self._writer
-        count = sum(w.counts.values())
-        start = w.min_timestamp if count else 0
-        duration = max(0, w.max_timestamp - w.min_timestamp) if count else 0
-        info = {
-            'version': BAG_VERSION,
-            'storage_identifier': 'sqlite3',
-            'relative_file_paths': [self._db_name],
-            'duration': {'nanoseconds': duration},
-            'starting_time': {'nanoseconds_since_epoch': start},
-            'message_count': count,
-            'topics_with_message_count': [
-                {'topic_metadata': {'name': c.topic, 'type': c.msgtype,
-                                    'serialization_format': 'cdr',
-                                    'offered_qos_profiles': [],
-                                    'type_description_hash': c.digest},
-                 'message_count': w.counts[c.id]}
-                for c in w.connections],
-            'compression_format': '',
-            'compression_mode': '',
-            'files': [{'path': self._db_name,
-                       'starting_time': {'nanoseconds_since_epoch': start},
-                       'duration': {'nanoseconds': duration},
-                       'message_count': count}],
-            'custom_data': None,
-            'ros_distro': 'rosbags',
-        }
-        tmp = self.path / 'metadata.yaml.tmp'
-        with open(tmp, 'w', encoding='utf-8') as fh:
-            yaml.dump({'rosbag2_bagfile_information': info}, fh, Dumper=_YAML_DUMPER,
-                      sort_keys=False)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, self.path / 'metadata.yaml')
+        if self.storage == 'mcap':
+            m = self._mcap
+            rows = [(t, ty, digest, m.counts[cid]) for t, ty, digest, cid in self._rows]
+            start, end = m.start_ns, m.end_ns
+        else:
+            w = self._writer
+            rows = [(c.topic, c.msgtype, c.digest, w.counts[c.id]) for c in w.connections]
+            start, end = w.min_timestamp, w.max_timestamp
+        write_metadata(self.path, self.storage, [self._file_name], rows, start, end - start)
 
     def close(self) -> None:
         """Flush everything and close the bag normally (idempotent)."""
         if self._closed:
             return
-        self._conn.commit()
-        self._conn.execute('PRAGMA wal_checkpoint(TRUNCATE)')
-        self._conn.execute('PRAGMA journal_mode=DELETE')
-        self._writer.close()
+        if self.storage == 'mcap':
+            self._mcap.close()
+            self._write_metadata()
+        else:
+            self._conn.commit()
+            self._conn.execute('PRAGMA wal_checkpoint(TRUNCATE)')
+            self._conn.execute('PRAGMA journal_mode=DELETE')
+            self._writer.close()
         self.flushed = self.received
         self._closed = True

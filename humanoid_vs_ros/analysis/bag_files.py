@@ -1,0 +1,598 @@
+"""
+The files of a rosbag2 directory, ROS-free: ``metadata.yaml`` and a crash-safe MCAP storage file.
+
+:class:`McapFile` writes the MCAP format (https://mcap.dev/spec, profile ``ros2``, messages in
+CDR) so that the file on disk is a complete, indexed MCAP after every :meth:`McapFile.flush`:
+the data section (header, schemas, channels, then one chunk with its message indexes per flush)
+is followed by a data-end record, a summary (schemas, channels, chunk indexes, statistics,
+summary offsets) and the footer. The next flush writes its chunk over the old summary and a new
+summary after it, in one ``pwrite`` at the end of the data section, then ``fsync``.
+
+Decisions:
+
+* After SIGKILL between two flushes (nearly always: a flush is one system call), the file is a
+  valid indexed MCAP holding every message up to the last flush; no reader needs anything else.
+* A kill during that write leaves an incomplete tail (no footer). :func:`recover_mcap` (called
+  by :func:`humanoid_vs_ros.analysis.bag.open_bag`) scans the data section, keeps every chunk
+  whose records and CRC are complete, rebuilds a missing message index from the chunk itself,
+  cuts the rest and writes a summary and footer: the file then holds every message up to the
+  last complete flush. It changes only the unreadable tail.
+* Chunks carry the CRC-32 of their uncompressed records; compression ``zstd`` (default), ``lz4``
+  or none, all three read by rosbags, Foxglove and the ``mcap`` library.
+* ``metadata.yaml`` (rosbag2 format 9) is written by :func:`write_metadata`, atomically (a
+  temporary file renamed over it), for both storages.
+"""
+
+from dataclasses import dataclass, field
+import io
+import os
+from pathlib import Path
+import struct
+import sys
+from typing import Iterable
+import zlib
+
+import yaml
+
+MAGIC = b'\x89MCAP0\r\n'
+PROFILE = 'ros2'
+LIBRARY = 'humanoid_vs_ros'
+BAG_VERSION = 9
+COMPRESSIONS = ('zstd', 'lz4', 'none')
+
+#: libyaml's emitter when available: metadata.yaml is rewritten at every flush (every 0.5 s),
+#: and the pure-Python emitter cost ~45 ms of the recorder's CPU per rewrite (same text out).
+_YAML_DUMPER = getattr(yaml, 'CSafeDumper', yaml.SafeDumper)
+
+# record opcodes of the MCAP specification
+OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE = 0x01, 0x02, 0x03, 0x04, 0x05
+OP_CHUNK, OP_MESSAGE_INDEX, OP_CHUNK_INDEX, OP_STATISTICS = 0x06, 0x07, 0x08, 0x0B
+OP_SUMMARY_OFFSET, OP_DATA_END = 0x0E, 0x0F
+
+
+class McapError(ValueError):
+    """An MCAP file that cannot be read or recovered (the message says why)."""
+
+
+def _compressor(name: str):
+    """Return (mcap compression string, compress function) of ``name`` (COMPRESSIONS)."""
+    if name == 'none':
+        return '', bytes
+    if name == 'lz4':
+        import lz4.frame
+        return 'lz4', lz4.frame.compress
+    if name == 'zstd':
+        zstd = _zstd()
+        return 'zstd', lambda data: zstd.compress(data, level=1)
+    raise McapError(f'compression {name!r} is not one of {list(COMPRESSIONS)}')
+
+
+def _zstd():
+    if sys.version_info >= (3, 14):
+        from compression import zstd
+    else:
+        from backports import zstd
+    return zstd
+
+
+def _decompress(compression: str, data: bytes, size: int) -> bytes:
+    """Return the records of a chunk; McapError if they cannot be decompressed."""
+    if compression == '':
+        return data
+    try:
+        if compression == 'zstd':
+            return _zstd().decompress(data)
+        if compression == 'lz4':
+            import lz4.frame
+            return lz4.frame.decompress(data)
+    except Exception as exc:  # noqa: B902 - each codec has its own error type
+        raise McapError(f'{compression} chunk cannot be decompressed: {exc}') from None
+    raise McapError(f'unsupported chunk compression {compression!r}')
+
+
+# --- primitives -----------------------------------------------------------------------------
+
+def _str(s: str) -> bytes:
+    b = s.encode()
+    return struct.pack('<I', len(b)) + b
+
+
+def _bytes(b: bytes) -> bytes:
+    return struct.pack('<I', len(b)) + b
+
+
+def _record(op: int, body: bytes) -> bytes:
+    return struct.pack('<BQ', op, len(body)) + body
+
+
+def _map_str(d: dict) -> bytes:
+    body = b''.join(_str(k) + _str(v) for k, v in d.items())
+    return _bytes(body)
+
+
+class _Cursor:
+    """A read position in a bytes object; short reads raise McapError."""
+
+    def __init__(self, data: bytes, pos: int = 0) -> None:
+        self.data, self.pos = data, pos
+
+    def take(self, n: int) -> bytes:
+        if n < 0 or self.pos + n > len(self.data):
+            raise McapError(f'truncated record at offset {self.pos}')
+        out = self.data[self.pos:self.pos + n]
+        self.pos += n
+        return out
+
+    def u(self, fmt: str) -> int:
+        return struct.unpack('<' + fmt, self.take(struct.calcsize('<' + fmt)))[0]
+
+    def string(self) -> str:
+        return self.take(self.u('I')).decode()
+
+
+# --- the file ---------------------------------------------------------------------------------
+
+@dataclass
+class _Chunk:
+    """What the summary says of one written chunk (a Chunk Index record's fields)."""
+
+    start_ns: int
+    end_ns: int
+    offset: int
+    length: int
+    index_offsets: dict
+    index_length: int
+    compression: str
+    compressed_size: int
+    uncompressed_size: int
+
+
+@dataclass
+class _Pending:
+    """The chunk being filled: its records, time range and message index entries."""
+
+    buf: io.BytesIO = field(default_factory=io.BytesIO)
+    start_ns: int = 2 ** 63 - 1
+    end_ns: int = 0
+    index: dict = field(default_factory=dict)   # channel id -> [(log_time, offset)]
+
+
+class McapFile:
+    """
+    A crash-safe MCAP writer (module docstring): ``write`` buffers, ``flush`` makes it durable.
+
+    ``compression`` one of :data:`COMPRESSIONS`; a chunk is also flushed once its records exceed
+    ``chunk_size`` bytes.
+    """
+
+    def __init__(self, path, compression: str = 'zstd', chunk_size: int = 8 * 2 ** 20,
+                 _recovering: bool = False) -> None:
+        """Create the file at ``path`` (it must not exist) with its header and an empty tail."""
+        self.path = Path(path)
+        self.compression, self._compress = _compressor(compression)
+        self.chunk_size = int(chunk_size)
+        self.schemas: dict[int, tuple[str, str, bytes]] = {}
+        self.channels: dict[int, tuple[int, str, str, dict]] = {}
+        self.counts: dict[int, int] = {}
+        self.start_ns, self.end_ns = 2 ** 63 - 1, 0
+        self.chunks: list[_Chunk] = []
+        self._pending = _Pending()
+        self._top = bytearray()   # top-level records (schemas, channels) not yet on disk
+        self._closed = False
+        if _recovering:
+            return
+        self._fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_EXCL, 0o644)
+        self._data_end = 0
+        self._top += MAGIC + _record(OP_HEADER, _str(PROFILE) + _str(LIBRARY))
+        self.flush(force=True)
+
+    # --- writing ----------------------------------------------------------------------------
+
+    def add_schema(self, name: str, encoding: str, data: str) -> int:
+        """Register a schema (``ros2msg`` text of the type); return its id."""
+        sid = len(self.schemas) + 1
+        self.schemas[sid] = (name, encoding, data.encode())
+        self._top += self._schema_record(sid)
+        return sid
+
+    def add_channel(self, topic: str, schema_id: int, message_encoding: str = 'cdr',
+                    metadata: dict | None = None) -> int:
+        """Register a channel (one topic) of schema ``schema_id``; return its id."""
+        if schema_id not in self.schemas:
+            raise McapError(f'schema id {schema_id} unknown')
+        cid = len(self.channels) + 1
+        self.channels[cid] = (schema_id, topic, message_encoding, dict(metadata or {}))
+        self.counts[cid] = 0
+        self._top += self._channel_record(cid)
+        return cid
+
+    def write(self, channel_id: int, log_time_ns: int, data: bytes) -> None:
+        """Append one message (``log_time_ns`` also its publish time) to the pending chunk."""
+        p = self._pending
+        seq = self.counts[channel_id]
+        p.index.setdefault(channel_id, []).append((log_time_ns, p.buf.tell()))
+        p.buf.write(_record(OP_MESSAGE, struct.pack('<HIQQ', channel_id, seq & 0xFFFFFFFF,
+                                                    log_time_ns, log_time_ns) + bytes(data)))
+        p.start_ns = min(p.start_ns, log_time_ns)
+        p.end_ns = max(p.end_ns, log_time_ns)
+        self.counts[channel_id] = seq + 1
+        self.start_ns = min(self.start_ns, log_time_ns)
+        self.end_ns = max(self.end_ns, log_time_ns)
+        if p.buf.tell() >= self.chunk_size:
+            self.flush()
+
+    @property
+    def message_count(self) -> int:
+        """Return the number of messages written (flushed or not)."""
+        return sum(self.counts.values())
+
+    def flush(self, force: bool = False) -> None:
+        """Write the pending chunk and a new summary and footer in one write, then fsync."""
+        if self._closed or (not force and not self._top and not self._pending.index):
+            return
+        body = bytes(self._top)
+        if self._pending.index:
+            body += self._chunk_bytes(self._data_end + len(body))
+        tail = self._tail(self._data_end + len(body))
+        os.pwrite(self._fd, body + tail, self._data_end)
+        os.ftruncate(self._fd, self._data_end + len(body) + len(tail))
+        os.fsync(self._fd)
+        self._data_end += len(body)
+        self._top = bytearray()
+        self._pending = _Pending()
+
+    def close(self) -> None:
+        """Flush and close the file (idempotent)."""
+        if self._closed:
+            return
+        self.flush()
+        os.close(self._fd)
+        self._closed = True
+
+    # --- records ----------------------------------------------------------------------------
+
+    def _schema_record(self, sid: int) -> bytes:
+        name, encoding, data = self.schemas[sid]
+        return _record(OP_SCHEMA, struct.pack('<H', sid) + _str(name) + _str(encoding)
+                       + _bytes(data))
+
+    def _channel_record(self, cid: int) -> bytes:
+        sid, topic, enc, meta = self.channels[cid]
+        return _record(OP_CHANNEL, struct.pack('<HH', cid, sid) + _str(topic) + _str(enc)
+                       + _map_str(meta))
+
+    def _chunk_bytes(self, offset: int) -> bytes:
+        """Return the pending chunk and its message indexes, to be written at ``offset``."""
+        p = self._pending
+        raw = p.buf.getvalue()
+        packed = self._compress(raw)
+        chunk = _record(OP_CHUNK, struct.pack('<QQQI', p.start_ns, p.end_ns, len(raw),
+                                              zlib.crc32(raw)) + _str(self.compression)
+                        + struct.pack('<Q', len(packed)) + packed)
+        out = [chunk]
+        index_offsets = {}
+        pos = offset + len(chunk)
+        for cid in sorted(p.index):
+            rec = _message_index(cid, p.index[cid])
+            index_offsets[cid] = pos
+            pos += len(rec)
+            out.append(rec)
+        self.chunks.append(_Chunk(p.start_ns, p.end_ns, offset, len(chunk), index_offsets,
+                                  pos - offset - len(chunk), self.compression, len(packed),
+                                  len(raw)))
+        return b''.join(out)
+
+    def _tail(self, data_end: int) -> bytes:
+        """Return data end, summary and footer for a data section ending at ``data_end``."""
+        out = bytearray(_record(OP_DATA_END, struct.pack('<I', 0)))
+        summary_start = data_end + len(out)
+        groups = []
+
+        def group(op: int, records: list[bytes]) -> None:
+            if records:
+                groups.append((op, data_end + len(out), sum(len(r) for r in records)))
+                out.extend(b''.join(records))
+
+        group(OP_SCHEMA, [self._schema_record(s) for s in sorted(self.schemas)])
+        group(OP_CHANNEL, [self._channel_record(c) for c in sorted(self.channels)])
+        group(OP_CHUNK_INDEX, [_chunk_index(c) for c in self.chunks])
+        counts = b''.join(struct.pack('<HQ', c, n) for c, n in sorted(self.counts.items()))
+        n = self.message_count
+        group(OP_STATISTICS, [_record(OP_STATISTICS, struct.pack(
+            '<QHIIIIQQ', n, len(self.schemas), len(self.channels), 0, 0, len(self.chunks),
+            self.start_ns if n else 0, self.end_ns if n else 0) + _bytes(counts))])
+        offsets_start = data_end + len(out)
+        for op, start, length in groups:
+            out.extend(_record(OP_SUMMARY_OFFSET, struct.pack('<BQQ', op, start, length)))
+        footer = struct.pack('<BQQQ', OP_FOOTER, 20, summary_start, offsets_start)
+        crc = zlib.crc32(bytes(out[summary_start - data_end:]) + footer)
+        out.extend(footer + struct.pack('<I', crc) + MAGIC)
+        return bytes(out)
+
+
+def _message_index(cid: int, entries: list) -> bytes:
+    body = b''.join(struct.pack('<QQ', t, o) for t, o in entries)
+    return _record(OP_MESSAGE_INDEX, struct.pack('<H', cid) + _bytes(body))
+
+
+def _chunk_index(c: _Chunk) -> bytes:
+    offsets = b''.join(struct.pack('<HQ', k, v) for k, v in sorted(c.index_offsets.items()))
+    return _record(OP_CHUNK_INDEX, struct.pack('<QQQQ', c.start_ns, c.end_ns, c.offset, c.length)
+                   + _bytes(offsets) + struct.pack('<Q', c.index_length) + _str(c.compression)
+                   + struct.pack('<QQ', c.compressed_size, c.uncompressed_size))
+
+
+# --- reading the tail, recovery -------------------------------------------------------------
+
+def mcap_complete(path) -> bool:
+    """
+    Return True if the MCAP file ends with a footer whose summary is intact.
+
+    The footer's CRC covers the summary: a flush killed after overwriting part of the previous
+    summary (its footer still in place) is detected here.
+    """
+    with open(path, 'rb') as fh:
+        fh.seek(0, os.SEEK_END)
+        size = fh.tell()
+        if size < len(MAGIC) * 2 + 37:
+            return False
+        fh.seek(size - 37)
+        tail = fh.read(37)
+        if tail[-8:] != MAGIC or tail[0] != OP_FOOTER or \
+                struct.unpack_from('<Q', tail, 1)[0] != 20:
+            return False
+        summary_start, _, crc = struct.unpack_from('<QQI', tail, 9)
+        if not crc:
+            return True
+        if not len(MAGIC) <= summary_start <= size - 37:
+            return False
+        fh.seek(summary_start)
+        summary = fh.read(size - 12 - summary_start)
+    return zlib.crc32(summary) == crc
+
+
+@dataclass(frozen=True)
+class Recovery:
+    """What :func:`recover_mcap` did: chunks and messages kept, bytes cut from the tail."""
+
+    path: str
+    chunks: int
+    messages: int
+    cut_bytes: int
+    rebuilt_index: bool
+
+
+def _parse_chunk(body: _Cursor, channels: dict, schemas: dict):
+    """Return (start, end, raw size, compression, compressed size, {cid: [(t, offset)]})."""
+    start, end, size, crc = body.u('Q'), body.u('Q'), body.u('Q'), body.u('I')
+    compression = body.string()
+    packed = body.take(body.u('Q'))
+    raw = _decompress(compression, packed, size)
+    if len(raw) != size or (crc and zlib.crc32(raw) != crc):
+        raise McapError('chunk size or CRC mismatch')
+    index: dict[int, list] = {}
+    cur = _Cursor(raw)
+    while cur.pos < len(raw):
+        op, length = cur.u('B'), cur.u('Q')
+        at = cur.pos - 9
+        rec = _Cursor(cur.take(length))
+        if op == OP_MESSAGE:
+            cid, _, log_time = rec.u('H'), rec.u('I'), rec.u('Q')
+            index.setdefault(cid, []).append((log_time, at))
+        elif op == OP_SCHEMA:
+            sid = rec.u('H')
+            schemas[sid] = (rec.string(), rec.string(), rec.take(rec.u('I')))
+        elif op == OP_CHANNEL:
+            _read_channel(rec, channels)
+    return start, end, size, compression, len(packed), index
+
+
+def _read_channel(rec: _Cursor, channels: dict) -> None:
+    cid, sid = rec.u('H'), rec.u('H')
+    topic, enc = rec.string(), rec.string()
+    meta_c = _Cursor(rec.take(rec.u('I')))
+    meta = {}
+    while meta_c.pos < len(meta_c.data):
+        k = meta_c.string()
+        meta[k] = meta_c.string()
+    channels[cid] = (sid, topic, enc, meta)
+
+
+def recover_mcap(path) -> Recovery | None:
+    """
+    Make an MCAP file whose writer died during a flush readable again (module docstring).
+
+    Returns None when the file is already complete, else what was kept. Raises McapError if
+    the file is not an MCAP of this package's layout (no valid header).
+    """
+    path = Path(path)
+    if mcap_complete(path):
+        return None
+    data = path.read_bytes()
+    if not data.startswith(MAGIC):
+        raise McapError(f'{path}: not an MCAP file (bad magic)')
+    f = McapFile(path, compression='none', _recovering=True)
+    cur = _Cursor(data, len(MAGIC))
+    good_end = None
+    rebuild = None      # (chunk, its message index entries) whose indexes are written anew
+    while cur.pos < len(data):
+        at = cur.pos
+        try:
+            op, length = cur.u('B'), cur.u('Q')
+            body = _Cursor(cur.take(length))
+            if op == OP_HEADER:
+                if body.string() != PROFILE:
+                    raise McapError(f'{path}: profile is not {PROFILE!r}')
+            elif op == OP_SCHEMA:
+                sid = body.u('H')
+                f.schemas[sid] = (body.string(), body.string(), body.take(body.u('I')))
+            elif op == OP_CHANNEL:
+                _read_channel(body, f.channels)
+            elif op == OP_CHUNK:
+                start, end, size, comp, packed_n, index = _parse_chunk(
+                    body, f.channels, f.schemas)
+                chunk_end = cur.pos
+                offsets, pos, intact = {}, chunk_end, True
+                for cid in sorted(index):       # the message indexes the writer put after it
+                    rec = _message_index(cid, index[cid])
+                    if data[pos:pos + len(rec)] != rec:
+                        intact = False
+                        break
+                    offsets[cid] = pos
+                    pos += len(rec)
+                chunk = _Chunk(start, end, at, chunk_end - at, offsets, pos - chunk_end, comp,
+                               packed_n, size)
+                f.chunks.append(chunk)
+                _count(f, index)
+                if not intact:                  # cut here and write them anew below
+                    good_end, rebuild = chunk_end, (chunk, index)
+                    break
+                cur.pos = pos
+            elif op == OP_DATA_END:
+                cur.pos = at
+                break
+            elif op in (OP_MESSAGE_INDEX,):
+                raise McapError('message index without its chunk')
+        except (McapError, struct.error, UnicodeDecodeError, RuntimeError, OSError,
+                ValueError) as exc:
+            if at <= len(MAGIC):
+                raise McapError(f'{path}: no valid MCAP header ({exc})') from None
+            cur.pos = at
+            break
+        good_end = cur.pos
+    end = good_end if good_end is not None else cur.pos
+    extra = b''
+    if rebuild is not None:
+        c, index = rebuild
+        c.index_offsets = {}
+        for cid in sorted(index):
+            c.index_offsets[cid] = end + len(extra)
+            extra += _message_index(cid, index[cid])
+        c.index_length = len(extra)
+    for cid in f.channels:
+        f.counts.setdefault(cid, 0)
+    tail = f._tail(end + len(extra))
+    with open(path, 'r+b') as fh:
+        fh.seek(end)
+        fh.write(extra + tail)
+        fh.truncate()
+        fh.flush()
+        os.fsync(fh.fileno())
+    return Recovery(str(path), len(f.chunks), f.message_count, len(data) - end,
+                    rebuild is not None)
+
+
+def _count(f: McapFile, index: dict) -> None:
+    """Add a recovered chunk's messages to the file's statistics."""
+    for cid, entries in index.items():
+        f.counts[cid] = f.counts.get(cid, 0) + len(entries)
+        f.start_ns = min(f.start_ns, min(t for t, _ in entries))
+        f.end_ns = max(f.end_ns, max(t for t, _ in entries))
+
+
+def mcap_summary(path) -> tuple[dict[str, int], int, int]:
+    """Return ({topic: message count}, first, last log time ns) of a complete MCAP file."""
+    data = Path(path).read_bytes()
+    if not mcap_complete(path):
+        raise McapError(f'{path}: incomplete MCAP (no footer)')
+    summary_start = struct.unpack_from('<Q', data, len(data) - 37 + 9)[0]
+    cur = _Cursor(data, summary_start)
+    channels: dict = {}
+    counts: dict[int, int] = {}
+    first = last = 0
+    while cur.pos < len(data) - 37:
+        op, length = cur.u('B'), cur.u('Q')
+        body = _Cursor(cur.take(length))
+        if op == OP_CHANNEL:
+            _read_channel(body, channels)
+        elif op == OP_STATISTICS:
+            first, last = struct.unpack_from('<QQ', body.take(struct.calcsize('<QHIIIIQQ')), 26)
+            cm = _Cursor(body.take(body.u('I')))
+            while cm.pos < len(cm.data):
+                cid = cm.u('H')
+                counts[cid] = cm.u('Q')
+        elif op == OP_SUMMARY_OFFSET:
+            break
+    return {ch[1]: counts.get(cid, 0) for cid, ch in channels.items()}, first, last
+
+
+# --- metadata.yaml ----------------------------------------------------------------------------
+
+def write_metadata(bag_dir, storage: str, files: Iterable[str],
+                   topics: Iterable[tuple[str, str, str, int]], start_ns: int,
+                   duration_ns: int) -> None:
+    """
+    Write ``bag_dir/metadata.yaml`` (rosbag2 v9) atomically.
+
+    ``storage`` ``mcap`` or ``sqlite3``; ``files`` the storage file names; ``topics`` rows of
+    (name, type, RIHS01 type hash, message count).
+    """
+    files = list(files)
+    rows = list(topics)
+    count = sum(r[3] for r in rows)
+    start = start_ns if count else 0
+    duration = max(0, duration_ns) if count else 0
+    info = {
+        'version': BAG_VERSION,
+        'storage_identifier': storage,
+        'relative_file_paths': files,
+        'duration': {'nanoseconds': duration},
+        'starting_time': {'nanoseconds_since_epoch': start},
+        'message_count': count,
+        'topics_with_message_count': [
+            {'topic_metadata': {'name': name, 'type': msgtype, 'serialization_format': 'cdr',
+                                'offered_qos_profiles': [], 'type_description_hash': digest},
+             'message_count': n}
+            for name, msgtype, digest, n in rows],
+        'compression_format': '',
+        'compression_mode': '',
+        'files': [{'path': name, 'starting_time': {'nanoseconds_since_epoch': start},
+                   'duration': {'nanoseconds': duration}, 'message_count': count}
+                  for name in files[:1]],
+        'custom_data': None,
+        'ros_distro': 'rosbags',
+    }
+    bag_dir = Path(bag_dir)
+    tmp = bag_dir / 'metadata.yaml.tmp'
+    with open(tmp, 'w', encoding='utf-8') as fh:
+        yaml.dump({'rosbag2_bagfile_information': info}, fh, Dumper=_YAML_DUMPER,
+                  sort_keys=False)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, bag_dir / 'metadata.yaml')
+
+
+def recover_bag(bag_dir) -> list[Recovery]:
+    """
+    Recover every incomplete MCAP file of a rosbag2 directory and make metadata.yaml agree.
+
+    A kill between a flush's MCAP write and its metadata.yaml leaves counts that lag the file;
+    they are rewritten from the files' statistics. Returns the recoveries (empty when every file
+    was complete). Other storages are left alone.
+    """
+    bag_dir = Path(bag_dir)
+    meta_path = bag_dir / 'metadata.yaml'
+    if not meta_path.exists():
+        return []
+    meta = (yaml.safe_load(meta_path.read_text(encoding='utf-8')) or {}).get(
+        'rosbag2_bagfile_information', {})
+    if meta.get('storage_identifier') != 'mcap':
+        return []
+    files = [name for name in meta.get('relative_file_paths', []) if (bag_dir / name).exists()]
+    done = [r for r in (recover_mcap(bag_dir / name) for name in files) if r is not None]
+    counts: dict[str, int] = {}
+    first, last = 2 ** 63 - 1, 0
+    for name in files:
+        per_topic, t0, t1 = mcap_summary(bag_dir / name)
+        if sum(per_topic.values()):
+            first, last = min(first, t0), max(last, t1)
+        for topic, n in per_topic.items():
+            counts[topic] = counts.get(topic, 0) + n
+    topics = meta.get('topics_with_message_count', [])
+    if done or any(counts.get(t['topic_metadata']['name'], 0) != t.get('message_count')
+                   for t in topics):
+        rows = [(t['topic_metadata']['name'], t['topic_metadata']['type'],
+                 t['topic_metadata'].get('type_description_hash', ''),
+                 counts.get(t['topic_metadata']['name'], 0)) for t in topics]
+        write_metadata(bag_dir, 'mcap', files, rows, first, last - first)
+    return done
