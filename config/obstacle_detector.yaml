@@ -11,7 +11,7 @@ obstacle_detector:
     depth_camera_yaw: 0.0                                  # depth camera yaw, positive to the left [rad], [-3.2, 3.2]
     depth_camera_pose_topic: ''                            # PoseStamped of the depth optical frame in base_frame, overriding the three above (empty: off) [-]
     memory: false                                          # keep an obstacle that left the field of view, moved with the odometry (beyond the paper) [-]
-    odom_topic: /odom                                      # robot odometry for the memory [-]
+    odom_topic: /odom                                      # robot odometry (world frame) for the memory and the perceived obstacle on /vs/scene [-]
     odom_timeout: 0.5                                      # odometry older than this cannot move the memory (the remembered obstacle is dropped) [s], (0, 10]
     fixed_image_topic: /fixed_camera/image_raw             # eye-to-hand fixed camera image topic [-]
     fixed_info_topic: /fixed_camera/camera_info            # eye-to-hand fixed camera CameraInfo topic [-]

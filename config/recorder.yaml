@@ -33,6 +33,8 @@ recorder:
       - /experiment/config:std_msgs/msg/String
       - /wpg/support_foot:geometry_msgs/msg/PointStamped
       - /ground_truth/obstacles:geometry_msgs/msg/PoseArray
+      - /vs/scene:visualization_msgs/msg/MarkerArray
+      - /vs/overlay:sensor_msgs/msg/Image
     out: ''             # bag directory to create (must not exist; empty: ./bag_<time>) [path]
     storage: mcap       # rosbag2 storage: mcap (Jazzy's default, opened by Foxglove) | sqlite3 [-], one of ['mcap', 'sqlite3']
     compression: zstd   # MCAP chunk compression (zstd: level 1) [-], one of ['zstd', 'lz4', 'none']

@@ -23,4 +23,6 @@ sim_bridge:
     await_joint_targets: true            # lockstep: the next tick also waits for /joint_targets stamped with this tick [-]
     joint_targets_topic: /joint_targets  # joint target input topic [-]
     settle_time: 2.0                     # wall time from all participants on /clock to the first tick (lets the recorder match every publisher) [s], [0, 60]
+    scene_rate: 12.0                     # rate of /vs/scene (robot bodies, CoM and ZMP trails; 0 = off) [Hz], [0, 100]
+    security_distance: 0.0               # d_s of the circles drawn around the obstacles on /vs/scene (hvs-experiment sets the arbiter's; 0 = none) [m], [0, 10]
     head_pitch: 0.0                      # head pitch target held by the servo, positive looking down [rad], [-0.6, 0.5]

@@ -10,6 +10,7 @@ tracker:
     target_image_file: ''                 # target image file (png, jpg) used instead of the topic (empty: the topic) [-]
     desired_dots_px: []                   # eye-to-hand desired dot centres u0, v0, u1, ... row-major (empty: detected in the target image) [px], [-100000, 100000]
     vision_config: ''                     # vision parameter file (empty: config/vision.yaml) [-]
+    overlay: true                         # publish /vs/overlay (the image with the points and status) [-]
     tick_source: clock                    # what drives the node: clock (sim, /clock ticks) | timer (wall clock, real robot) [-], one of ['clock', 'timer']
     control_period: 0.0                   # minimum time between two runs of the node (0: every tick; timer mode needs > 0) [s], [0, 1]
     image_period: 0.0                     # camera period: > 0 makes each lockstep tick wait for its image (stamped in sim time) [s], [0, 10]

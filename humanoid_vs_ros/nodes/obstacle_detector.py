@@ -17,6 +17,10 @@ Topics (standard types only):
 * out ``/obstacle`` (geometry_msgs/PointStamped, ``base_frame``, z = 0: the obstacle centre
   x_o of eq. (33) on the floor), published ONLY while an obstacle is known (seen this frame or
   remembered), once per processed frame.
+* out ``/vs/scene`` (visualization_msgs/MarkerArray, namespace ``perceived_obstacle``, frame
+  ``world``), once per processed frame: the obstacle as perceived, placed in the world with the
+  odometry of ``odom_topic`` (of an earlier tick, by stamp, as the memory); remembered ones grey
+  and translucent; deleted while nothing is known or without odometry.
 * out ``/obstacle/status`` (diagnostic_msgs/DiagnosticStatus): ``message`` starts with
   ``visible``, ``remembered``, ``not visible`` or ``bad input``; level OK, except bad input
   (ERROR) and, eye-to-hand, robot pattern not found (WARN); ``values`` hold ``state``,
@@ -38,6 +42,7 @@ from humanoid_vs_ros.ros.params import setup_node_params
 from humanoid_vs_ros.ros.runner import log_at_level, run_node
 from humanoid_vs_ros.ros.ticker import check_tick_params, image_ready, make_ticker, poke
 from humanoid_vs_ros.ros.ticker import tick_specs
+from humanoid_vs_ros.sim.scene_markers import perceived_obstacle_items
 from humanoid_vs_ros.vision.config import load_vision_config, VisionConfig
 from humanoid_vs_ros.vision.obstacle_detector import depth_camera_pose, DEPTH_CAMERA_SPECS
 from humanoid_vs_ros.vision.obstacle_detector import DepthObstacleDetector
@@ -47,6 +52,7 @@ from nav_msgs.msg import Odometry
 import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image
+from visualization_msgs.msg import MarkerArray
 
 SPECS = (
     ParamSpec('configuration', 'str', 'eye_in_hand (head depth camera) | eye_to_hand (fixed '
@@ -61,7 +67,8 @@ SPECS = (
               'base_frame, overriding the three above (empty: off)', default=''),
     ParamSpec('memory', 'bool', 'keep an obstacle that left the field of view, moved with the '
               'odometry (beyond the paper)', default=False),
-    ParamSpec('odom_topic', 'str', 'robot odometry for the memory', default='/odom'),
+    ParamSpec('odom_topic', 'str', 'robot odometry (world frame) for the memory and the '
+              'perceived obstacle on /vs/scene', default='/odom'),
     ParamSpec('odom_timeout', 'float', 'odometry older than this cannot move the memory (the '
               'remembered obstacle is dropped)', 's', low=0.0, high=10.0, low_open=True,
               default=0.5),
@@ -127,9 +134,9 @@ class ObstacleDetectorNode(Node):
             if p['depth_camera_pose_topic']:
                 self.create_subscription(PoseStamped, p['depth_camera_pose_topic'],
                                          self._on_depth_pose, 10)
-            if p['memory']:
-                self.create_subscription(Odometry, p['odom_topic'], self._on_odom, 20)
+        self.create_subscription(Odometry, p['odom_topic'], self._on_odom, 20)
         self._pub_o = self.create_publisher(PointStamped, interfaces.OBSTACLE, 10)
+        self._pub_scene = self.create_publisher(MarkerArray, interfaces.SCENE, 5)
         self._pub_s = self.create_publisher(DiagnosticStatus, interfaces.OBSTACLE_STATUS, 10)
         self._image_stamp = None
         self.ticker = make_ticker(self, self.on_tick, p['tick_source'], p['control_period'],
@@ -199,17 +206,24 @@ class ObstacleDetectorNode(Node):
                                          f'{exc} (the obstacle is found by its colour)')
             return self.fixed.update(image, self._K)
         size = self._size or (int(msg.width), int(msg.height))
-        # the odometry of an earlier tick, by its stamp: the same run gives the same memory
-        # whatever the transport delivered first (the odometry of tick t may arrive before it)
-        odom = None
-        last = next((o for o in reversed(self._odoms) if o[1] < t - 1e-9), None)
-        if last is not None and t - last[1] <= self.p['odom_timeout'] + 1e-9:
-            odom = last[0]
+        odom = self._odom_before(t)
         try:
             depth = msgs.depth_to_numpy(msg, self._size)
         except InvalidInputError as exc:
             return self.depth.update(None, self._K, size, t, odom, str(exc))
         return self.depth.update(depth, self._K, size, t, odom)
+
+    def _odom_before(self, t: float) -> np.ndarray | None:
+        """
+        Return the odometry (x, y, yaw) of an earlier tick than ``t`` if fresh, else None.
+
+        By its stamp: the same run gives the same memory whatever the transport delivered first
+        (the odometry of tick t may arrive before it).
+        """
+        last = next((o for o in reversed(self._odoms) if o[1] < t - 1e-9), None)
+        if last is not None and t - last[1] <= self.p['odom_timeout'] + 1e-9:
+            return last[0]
+        return None
 
     def on_tick(self, t: float) -> None:
         """Process the latest image received since the previous tick and publish."""
@@ -223,6 +237,19 @@ class ObstacleDetectorNode(Node):
             self._pub_o.publish(msgs.numpy_to_point_stamped(res.position_base, stamp,
                                                             self.p['base_frame']))
         self._publish_status(res, stamp)
+        self._publish_scene(res, t, stamp)
+
+    def _publish_scene(self, res: ObstacleResult, t: float, stamp: float) -> None:
+        """Publish the perceived obstacle in the world (base frame composed with the odometry)."""
+        odom = self._odom_before(t)
+        world = None
+        if res.position_base is not None and odom is not None:
+            c, s = math.cos(odom[2]), math.sin(odom[2])
+            bx, by = (float(v) for v in res.position_base[:2])
+            world = (odom[0] + c * bx - s * by, odom[1] + s * bx + c * by)
+        self._pub_scene.publish(msgs.scene_to_cdr(
+            perceived_obstacle_items(world, res.radius_m, res.state == 'remembered'), stamp,
+            interfaces.SCENE_FRAME))
 
     def _publish_status(self, res: ObstacleResult, stamp: float) -> None:
         key = (res.state, res.reason if res.level != Level.OK else '')

@@ -54,6 +54,8 @@ DEFAULT_TOPICS = (
     '/experiment/config:std_msgs/msg/String',
     '/wpg/support_foot:geometry_msgs/msg/PointStamped',
     '/ground_truth/obstacles:geometry_msgs/msg/PoseArray',
+    '/vs/scene:visualization_msgs/msg/MarkerArray',
+    '/vs/overlay:sensor_msgs/msg/Image',
 )
 
 SPECS = (

@@ -32,7 +32,10 @@ Topics (standard types only; frames: ``world`` z up, optical frames x right, y d
   ``/ground_truth/obstacles`` (PoseArray, obstacle centres in the world); and
   ``/vs/target_image`` once (transient_local): the reference view of
   :func:`~humanoid_vs_ros.sim.target_view.render_target_view` (``target_view: head`` or
-  ``fixed``) with the robot standing at ``goal_pose``.
+  ``fixed``) with the robot standing at ``goal_pose``; ``/vs/scene``
+  (visualization_msgs/MarkerArray, frame ``world``) at ``scene_rate``: the robot's bodies, the
+  CoM and ZMP trails and, every second, the fixed world, the security circles and the goal
+  (:class:`~humanoid_vs_ros.sim.scene_markers.SceneModel`).
 
 Decisions: sensor rates are realised on the tick grid
 (:class:`~humanoid_vs_ros.ros.ticker.RateSchedule`). In lockstep, each image and CameraInfo
@@ -40,6 +43,9 @@ publisher waits (``wait_for_all_acked``) until every subscriber has received the
 ``/clock`` goes out, so the tracker of the same tick always sees it (and the first tick waits
 likewise for the target image to be delivered).
 Rendering happens on the node's single executor thread (MuJoCo's GL context is not shared).
+The scene is published after ``/clock`` with the other recorder-only sensors, encoded straight to
+CDR (:func:`~humanoid_vs_ros.ros.conversions.scene_to_cdr`); the fixed world only once a second
+(its 4600-vertex poster is most of the bytes).
 """
 
 import math
@@ -58,6 +64,7 @@ from humanoid_vs_ros.sim import model as robot_model
 from humanoid_vs_ros.sim import sensors
 from humanoid_vs_ros.sim.executor import WalkingExecutor
 from humanoid_vs_ros.sim.scene import FIXED_CAMERA
+from humanoid_vs_ros.sim.scene_markers import SceneModel, Trails
 from humanoid_vs_ros.sim.simulator import NaoSim
 from humanoid_vs_ros.sim.standing import goal_torso_pose, stand_sample
 from humanoid_vs_ros.sim.target_view import camera_image, ENCODINGS, render_target_view
@@ -67,12 +74,15 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Float64MultiArray
+from visualization_msgs.msg import MarkerArray
 
 #: Name of the synthetic lockstep participant "joint targets of this tick have arrived".
 JOINT_TARGETS_ACK = '__joint_targets__'
 #: Simulator camera of each camera stream of :data:`humanoid_vs_ros.ros.interfaces.CAMERAS`.
 SIM_CAMERAS = {'front': robot_model.CAMERA_TOP, 'depth': robot_model.CAMERA_DEPTH,
                'fixed': FIXED_CAMERA}
+#: Period of the fixed part of /vs/scene (world geoms, poster texture, circles, goal), in s.
+STATIC_SCENE_PERIOD = 1.0
 
 SPECS = CLOCK_SPECS + (
     ParamSpec('scene', 'str', 'scene name in config/scenes (or a YAML path)',
@@ -104,6 +114,11 @@ SPECS = CLOCK_SPECS + (
     ParamSpec('settle_time', 'float', 'wall time from all participants on /clock to the first '
               'tick (lets the recorder match every publisher)', 's', low=0.0, high=60.0,
               default=2.0),
+    ParamSpec('scene_rate', 'float', 'rate of /vs/scene (robot bodies, CoM and ZMP trails; 0 = '
+              'off)', 'Hz', low=0.0, high=100.0, default=12.0),
+    ParamSpec('security_distance', 'float', 'd_s of the circles drawn around the obstacles on '
+              "/vs/scene (hvs-experiment sets the arbiter's; 0 = none)", 'm', low=0.0,
+              high=10.0, default=0.0),
     ParamSpec('head_pitch', 'float', 'head pitch target held by the servo, positive looking '
               'down', 'rad', low=-0.6, high=0.5, default=0.0),
 )
@@ -156,6 +171,11 @@ class SimBridgeNode(Node):
         self._pub_obst = self.create_publisher(PoseArray, '/ground_truth/obstacles', 10)
         self._pub_ref = self.create_publisher(Image, interfaces.TARGET_IMAGE,
                                               interfaces.TARGET_QOS)
+        self._pub_scene = self.create_publisher(MarkerArray, interfaces.SCENE, 5)
+        self._scene_rate = RateSchedule(p['scene_rate'])
+        self._next_static_ns = 0
+        self._trails = Trails()
+        self._cop = None
         self.create_subscription(JointState, p['joint_targets_topic'], self._on_targets, 10)
         # The synthetic participant joins at the first tick (it never subscribes to /clock, so
         # it must not be awaited by the start-up check).
@@ -173,7 +193,7 @@ class SimBridgeNode(Node):
         #: (cameras, before /clock, render_s and ack_wait_s included) and after_clock_s (the
         #: other sensors, published after /clock while the participants compute)
         self.stats = {'physics_s': 0.0, 'render_s': 0.0, 'ack_wait_s': 0.0, 'sensors_s': 0.0,
-                      'after_clock_s': 0.0}
+                      'after_clock_s': 0.0, 'scene_s': 0.0}
         self._tick_ok = False
         self.sim.warmup()
         self._goal_torso = goal_torso_pose(self.sim, self.goal)
@@ -181,6 +201,7 @@ class SimBridgeNode(Node):
         self.sim.reset(stand_sample(*self.start))
         self.executor_ = WalkingExecutor(self.sim)
         self.executor_.set_head(0.0, p['head_pitch'])
+        self.scene_model = SceneModel(self.sim, p['security_distance'], self.goal)
 
     # --- reference image ------------------------------------------------------------------
 
@@ -257,11 +278,26 @@ class SimBridgeNode(Node):
         if not self._tick_ok:
             return
         s0 = time.perf_counter()
+        t_ns = int(round(t * 1e9))
         try:
-            self._publish_state(t, int(round(t * 1e9)))
+            self._publish_state(t, t_ns)
+            if self._scene_rate.due(t_ns):
+                c0 = time.perf_counter()
+                self._publish_scene(t, t_ns)
+                self.stats['scene_s'] += time.perf_counter() - c0
         except (InvalidInputError, ValueError, ArithmeticError) as exc:
             self.get_logger().error(f'sim sensors at t={t:.3f} s failed: {exc!r}')
         self.stats['after_clock_s'] += time.perf_counter() - s0
+
+    def _publish_scene(self, t: float, t_ns: int) -> None:
+        """Publish /vs/scene: robot and trails, and the fixed world once a second."""
+        sm = self.scene_model
+        self._trails.add(self.sim.com(), self._cop)
+        items = sm.robot_items() + self._trails.items()
+        if t_ns >= self._next_static_ns:
+            self._next_static_ns = t_ns + int(STATIC_SCENE_PERIOD * 1e9)
+            items += sm.static_items()
+        self._pub_scene.publish(msgs.scene_to_cdr(items, t, interfaces.SCENE_FRAME))
 
     def _publish_cameras(self, t: float, t_ns: int) -> None:
         sent = []
@@ -314,7 +350,7 @@ class SimBridgeNode(Node):
                         effort=sim.joint_efforts().tolist())
         self._pub_js.publish(js)
         feet = sim.foot_forces()  # read once: the CoP and the FSR come from the same contacts
-        cop = sensors.total_cop(feet)
+        cop = self._cop = sensors.total_cop(feet)
         if np.all(np.isfinite(cop)):
             self._pub_cop.publish(msgs.numpy_to_point_stamped([cop[0], cop[1], 0.0], t, 'world'))
         fsr = np.concatenate([feet['left'].fsr, feet['right'].fsr])

@@ -20,6 +20,10 @@ Topics (standard types only):
   data means "target lost" (also for bad input and while no target is known).
 * out ``/vs/correspondences`` (Float64MultiArray, layout [N, 4], label ``uv_ref_uv_cur_px``):
   one row [u_target, v_target, u_current, v_current] (pixels) per inlier; N = 0 when lost.
+* out ``/vs/overlay`` (sensor_msgs/Image rgb8, with ``overlay``): each processed image with the
+  current points, their desired positions, the track lines and the status
+  (:func:`humanoid_vs_ros.vision.overlay.draw_overlay`); ||e|| from ``/vs/task_error``, h and h_t
+  from ``/vs/tbg``.
 * out ``/vs/tracker_status`` (diagnostic_msgs/DiagnosticStatus): level OK (tracking), WARN
   (re-initialising, lost, waiting for the target or CameraInfo), ERROR (bad input: encoding,
   size mismatch with CameraInfo, empty or black image, unusable target image); ``message`` is
@@ -32,6 +36,10 @@ t_k; the servo controller waits for that ack (its ``upstream: [tracker]``). Bad 
 raises in a callback and never yields a homography: the "lost" array is published and one log
 line names the problem (once per change of state or problem).
 
+Decision (overlay): the overlay of the image of t_k is drawn after the next tick's ack, off the
+tick's critical path, with the ||e||, h and h_t received by the start of that tick: in the
+lockstep pipeline (servo upstream tracker, arbiter upstream servo) those of the task computed
+from this very image, which the servo and the arbiter published before acknowledging t_k.
 """
 
 from dataclasses import replace
@@ -50,9 +58,11 @@ from humanoid_vs_ros.ros.ticker import tick_specs
 from humanoid_vs_ros.vision.checks import load_image_file
 from humanoid_vs_ros.vision.config import load_vision_config, VisionConfig
 from humanoid_vs_ros.vision.eye_to_hand import DotPatternTracker
+from humanoid_vs_ros.vision.overlay import draw_overlay, ServoStatus
 from humanoid_vs_ros.vision.results import bad_input, FrameResult, Level
 from humanoid_vs_ros.vision.tracker import FeatureTracker, track_frame
 import numpy as np
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import Float64MultiArray
@@ -80,6 +90,8 @@ SPECS = (
               default=[]),
     ParamSpec('vision_config', 'str', 'vision parameter file (empty: config/vision.yaml)',
               default=''),
+    ParamSpec('overlay', 'bool', 'publish /vs/overlay (the image with the points and status)',
+              default=True),
 ) + tick_specs(control_period=0.0, ready_timeout=0.05, image=True)
 
 
@@ -120,6 +132,17 @@ class TrackerNode(Node):
         self._pub_h = self.create_publisher(Float64MultiArray, interfaces.HOMOGRAPHY, 10)
         self._pub_c = self.create_publisher(Float64MultiArray, interfaces.CORRESPONDENCES, 10)
         self._pub_s = self.create_publisher(DiagnosticStatus, interfaces.TRACKER_STATUS, 10)
+        self._rgb = None           # the pixels of the image being processed
+        self._pending = None       # (pixels, result, stamp) of the last image, overlay not drawn
+        self._ready = None         # the same with its ServoStatus, drawn after this tick's ack
+        self._servo = {'e_norm': None, 'h': None, 'h_t': None}
+        if p['overlay']:
+            self._pub_overlay = self.create_publisher(Image, interfaces.OVERLAY, 5)
+            self.create_subscription(Float64MultiArray, interfaces.TASK_ERROR, self._on_error, 10)
+            self.create_subscription(Float64MultiArray, interfaces.TBG, self._on_tbg, 10)
+            self._overlay_timer = self.create_timer(
+                1e-4, self._draw_overlay, clock=Clock(clock_type=ClockType.STEADY_TIME))
+            self._overlay_timer.cancel()
         self._image_stamp = None
         self.ticker = make_ticker(self, self.on_tick, p['tick_source'], p['control_period'],
                                   p['upstream'], p['ready_timeout'],
@@ -148,6 +171,20 @@ class TrackerNode(Node):
             self._target = None
             self._core_error = f'bad target image message: {exc}'
         self._core = None
+
+    def _on_error(self, msg: Float64MultiArray) -> None:
+        try:
+            e = msgs.float64_array_to_numpy(msg, interfaces.ERROR_LABEL, (6,))
+        except InvalidInputError:
+            e = None
+        self._servo['e_norm'] = None if e is None else float(np.linalg.norm(e))
+
+    def _on_tbg(self, msg: Float64MultiArray) -> None:
+        try:
+            v = msgs.float64_array_to_numpy(msg, interfaces.TBG_LABEL, (4,))
+        except InvalidInputError:
+            v = None
+        self._servo['h'], self._servo['h_t'] = (None, None) if v is None else (v[0], v[3])
 
     def _on_image(self, msg: Image) -> None:
         self._image = msg
@@ -204,6 +241,7 @@ class TrackerNode(Node):
             if not self.eye_to_hand:
                 self._core.reset_tracks()
             return bad_input(str(exc))
+        self._rgb = image
         try:
             if self.eye_to_hand:
                 return self._core.update(image)
@@ -214,14 +252,37 @@ class TrackerNode(Node):
 
     def on_tick(self, t: float) -> None:
         """Process the latest image received since the previous tick and publish."""
+        if self._pending is not None:
+            # the servo's and arbiter's outputs of the pending image are in: draw after the ack
+            self._ready = self._pending + (ServoStatus(t=self._pending[2], **self._servo),)
+            self._pending = None
+            self._overlay_timer.reset()
         msg, self._image = self._image, None
         if msg is None:
             return
+        self._rgb = None
         res = self.process(msg)
         self.results = (self.results + [res])[-50:]
         self._pub_h.publish(msgs.homography_to_msg(res.G if res.state == 'ok' else None))
         self._pub_c.publish(msgs.correspondences_to_msg(res.points_target, res.points_current))
-        self._publish_status(res, msgs.time_to_sec(msg.header.stamp))
+        stamp = msgs.time_to_sec(msg.header.stamp)
+        self._publish_status(res, stamp)
+        if self.p['overlay'] and self._rgb is not None:
+            self._pending = (self._rgb, res, stamp)
+
+    def _draw_overlay(self) -> None:
+        """Publish the pending overlay (a one-shot timer: runs after the tick's ack)."""
+        self._overlay_timer.cancel()
+        ready, self._ready = self._ready, None
+        if ready is None:
+            return
+        rgb, res, stamp, status = ready
+        ref = None
+        if not self.eye_to_hand and self._target is not None:
+            ref = (self._target.shape[1], self._target.shape[0])
+        frame = interfaces.FRAMES['fixed' if self.eye_to_hand else 'front']
+        self._pub_overlay.publish(msgs.numpy_to_image(draw_overlay(rgb, res, status, ref),
+                                                      'rgb8', stamp, frame))
 
     def _publish_status(self, res: FrameResult, stamp: float) -> None:
         key = (res.state, res.reason if res.state in ('bad_input', 'no_target') else '')

@@ -22,9 +22,10 @@ Topics (standard types only):
   support polygon (the stance sole's support-rectangle centre in single support, the mean of
   both in double support; the CoP metrics compare `/cop` with it and with `/wpg/zmp`);
   ``/wpg/footsteps`` (nav_msgs/Path, world): the previewed footsteps [x, y, yaw], published at
-  every re-plan; ``/odom`` (nav_msgs/Odometry, frame ``world``): the robot odometry of the plan
-  (CoM ground point and trunk yaw, twist in the base frame), for the obstacle memory;
-  ``/wpg/status`` (diagnostic_msgs/DiagnosticStatus) at every re-plan.
+  every re-plan, and as sole outlines on ``/vs/scene`` (visualization_msgs/MarkerArray,
+  namespace ``footsteps``); ``/odom`` (nav_msgs/Odometry, frame ``world``): the robot odometry
+  of the plan (CoM ground point and trunk yaw, twist in the base frame), for the obstacle
+  memory; ``/wpg/status`` (diagnostic_msgs/DiagnosticStatus) at every re-plan.
 
 Decisions (lockstep, ``command_source`` the node that publishes /cmd_vel, the arbiter):
 
@@ -57,6 +58,7 @@ from humanoid_vs_ros.ros.ticker import make_ticker, poke, tick_specs
 from humanoid_vs_ros.sim import ik as wbik
 from humanoid_vs_ros.sim import model as robot_model
 from humanoid_vs_ros.sim import scene as scene_mod
+from humanoid_vs_ros.sim.scene_markers import footstep_items
 from humanoid_vs_ros.sim.standing import stand_sample
 from humanoid_vs_ros.walking import load_wpg_params, WalkingPatternGenerator, WPGStatus
 from humanoid_vs_ros.walking.footsteps import support_centre_world
@@ -65,6 +67,7 @@ from nav_msgs.msg import Odometry, Path
 import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
+from visualization_msgs.msg import MarkerArray
 
 SPECS = (
     ParamSpec('scene', 'str', 'scene whose robot model the whole-body IK uses (config/scenes or '
@@ -120,6 +123,7 @@ class WalkingGeneratorNode(Node):
         self._pub_steps = self.create_publisher(Path, '/wpg/footsteps', 10)
         self._pub_odom = self.create_publisher(Odometry, '/odom', 10)
         self._pub_status = self.create_publisher(DiagnosticStatus, '/wpg/status', 10)
+        self._pub_scene = self.create_publisher(MarkerArray, interfaces.SCENE, 5)
         self._cmd_count = 0          # commands received since the previous tick
         self._cmd = None             # the latest command (3,), zero if it was not finite
         self._cmd_seq = 0            # commands received so far
@@ -242,6 +246,8 @@ class WalkingGeneratorNode(Node):
             self._plan = plan
             steps = np.array([[f.x, f.y, f.yaw] for f in s.footsteps]).reshape(-1, 3)
             self._pub_steps.publish(msgs.numpy_to_path(steps, t, 'world'))
+            self._pub_scene.publish(msgs.scene_to_cdr(footstep_items(s.footsteps), t,
+                                                      interfaces.SCENE_FRAME))
             st = self.wpg.status
             level = (DiagnosticStatus.OK if st in (WPGStatus.OK, WPGStatus.SATURATED)
                      else DiagnosticStatus.WARN)

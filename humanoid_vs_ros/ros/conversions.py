@@ -11,9 +11,16 @@ Matrices on ``std_msgs/Float64MultiArray`` are row-major with two layout dimensi
 ``L_hat`` for the interaction matrix, ...) and is checked on reception. Vectors use one dimension
 ``[(label, n, n)]``. An array with no data and the right label means "not available" (e.g.
 target lost) and is returned as ``None``. Every message codec of the package lives here.
+
+The scene (``visualization_msgs/MarkerArray`` of
+:class:`~humanoid_vs_ros.sim.scene_markers.SceneItem`) is encoded straight to CDR bytes
+(:func:`scene_to_cdr`, published raw): building rclpy ``Point`` objects for a 4600-vertex poster
+or a long trail costs milliseconds per message; rclpy deserializes the bytes to the items' fields
+(``test/ros/test_ros_scene.py``).
 """
 
 import math
+import struct
 from typing import Sequence
 
 from builtin_interfaces.msg import Time
@@ -453,3 +460,83 @@ def cmd_vel(nu_m: Sequence[float]) -> Twist:
 def diagnostic_level(level: int) -> bytes:
     """Return the DiagnosticStatus level (OK, WARN, ERROR) of a core status level 0, 1, 2."""
     return (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR)[int(level)]
+
+
+# --- the scene: visualization_msgs/MarkerArray as CDR ----------------------------------------
+
+#: visualization_msgs/Marker type of each SceneItem shape.
+MARKER_TYPES = {'arrow': 0, 'box': 1, 'sphere': 2, 'cylinder': 3, 'line_strip': 4,
+                'line_list': 5, 'points': 8, 'text': 9, 'triangles': 11, 'delete': 0}
+MARKER_ADD, MARKER_DELETE = 0, 2
+
+
+def _text(s: str) -> bytes:
+    """Return a CDR string: uint32 length (with the terminating NUL), the bytes, NUL."""
+    b = s.encode() + b'\x00'
+    return struct.pack('<I', len(b)) + b
+
+
+def _pad(buf: bytearray, n: int) -> None:
+    """Align ``buf`` to ``n`` bytes after the 4-byte encapsulation header."""
+    buf += bytes(-(len(buf) - 4) % n)
+
+
+#: Marker fields after ``colors`` and before ``text``, starting 4-byte aligned: texture_resource
+#: '', texture (CompressedImage: header stamp 0, frame_id '', format '', data []) and
+#: uv_coordinates [] (every field 4-byte aligned at most, so the bytes are fixed).
+_MARKER_MIDDLE = (_text('') + b'\x00' * 3 + struct.pack('<iI', 0, 0) + _text('') + b'\x00' * 3
+                  + _text('') + b'\x00' * 3 + struct.pack('<II', 0, 0))
+
+
+def scene_to_cdr(items, t: float, frame_id: str = 'world') -> bytes:
+    """
+    Return the CDR bytes of a visualization_msgs/MarkerArray of scene items stamped ``t``.
+
+    ``items``: :class:`~humanoid_vs_ros.sim.scene_markers.SceneItem`; ``delete`` items become
+    DELETE markers. Lifetime 0 (until replaced), not frame-locked. Raises InvalidInputError on a
+    non-finite number (no NaN leaves a node).
+    """
+    stamp = time_from_sec(t)
+    header = struct.pack('<iI', stamp.sec, stamp.nanosec) + _text(frame_id)
+    items = list(items)
+    buf = bytearray(b'\x00\x01\x00\x00')
+    buf += struct.pack('<I', len(items))
+    for it in items:
+        _pad(buf, 4)
+        buf += header
+        _pad(buf, 4)
+        buf += _text(it.ns)
+        delete = it.shape == 'delete'
+        _pad(buf, 4)
+        buf += struct.pack('<iii', it.marker_id, MARKER_TYPES[it.shape],
+                           MARKER_DELETE if delete else MARKER_ADD)
+        T = np.asarray(it.pose, dtype=float)
+        floats = [*T[:3, 3].tolist(), *_quat_from_R(T[:3, :3]).tolist(),
+                  *(float(v) for v in it.scale)]
+        rgba = [float(v) for v in it.rgba]
+        if not all(math.isfinite(v) for v in floats + rgba):
+            raise InvalidInputError(f'scene item {it.ns}/{it.marker_id}: NaN or inf in pose, '
+                                    'scale or colour')
+        _pad(buf, 8)
+        buf += struct.pack('<10d4fiI?', *floats, *rgba, 0, 0, False)
+        for arr, dtype, width in ((it.points, '<f8', 3), (it.colors, '<f4', 4)):
+            _pad(buf, 4)
+            if delete or arr is None or len(arr) == 0:
+                buf += b'\x00\x00\x00\x00'
+                continue
+            a = np.ascontiguousarray(np.asarray(arr, dtype=dtype).reshape(-1, width))
+            if not np.all(np.isfinite(a)):
+                raise InvalidInputError(f'scene item {it.ns}/{it.marker_id}: NaN or inf in points')
+            buf += struct.pack('<I', len(a))
+            _pad(buf, a.itemsize)
+            buf += a.tobytes()
+        _pad(buf, 4)
+        buf += _MARKER_MIDDLE
+        buf += _text(it.text)          # then mesh_resource '', mesh_file ('', []), a bool
+        _pad(buf, 4)
+        buf += _text('')
+        _pad(buf, 4)
+        buf += _text('')
+        _pad(buf, 4)
+        buf += b'\x00\x00\x00\x00\x00'
+    return bytes(buf)

@@ -24,6 +24,12 @@ ARBITER_STATUS = '/vs/arbiter_status'
 TBG = '/vs/tbg'
 OBSTACLE = '/obstacle'
 OBSTACLE_STATUS = '/obstacle/status'
+#: the 3-D scene (visualization_msgs/MarkerArray, frame world; sim/scene_markers.py namespaces)
+SCENE = '/vs/scene'
+#: the servo overlay (sensor_msgs/Image rgb8, one per processed camera image)
+OVERLAY = '/vs/overlay'
+#: the frame of every scene marker
+SCENE_FRAME = 'world'
 EXPERIMENT_CONFIG = '/experiment/config'
 
 #: Camera streams of the sim bridge: key -> (image topic, camera_info topic, optical frame).

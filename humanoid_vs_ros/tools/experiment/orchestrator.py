@@ -88,6 +88,7 @@ def prepare(spec: ExperimentSpec, out: Path) -> list:
     nodes.append(NodeSpec(name='recorder', module=REGISTRY['recorder'][0], role='recorder',
                           params={'out': str(out / 'bag'), 'topics': topics}))
     participants = [n.name for n in nodes if n.role == 'participant']
+    _scene_security_distance(nodes)
     (out / 'params').mkdir(parents=True, exist_ok=True)
     (out / 'logs').mkdir(exist_ok=True)
     for n in nodes:
@@ -108,6 +109,19 @@ def prepare(spec: ExperimentSpec, out: Path) -> list:
         values = {k: v for k, v in values.items() if v != []}  # rcl cannot type empty lists
         dump_params_file(out / 'params' / f'{n.name}.yaml', n.name, values)
     return nodes
+
+
+def _scene_security_distance(nodes: list) -> None:
+    """Give the sim bridge the arbiter's d_s (when it avoids obstacles) for /vs/scene."""
+    arb = next((n for n in nodes if n.module.endswith('.arbiter')), None)
+    if arb is None:
+        return
+    values = {**defaults(node_module(arb).SPECS), **arb.params}
+    if values.get('obstacle_mode', 'none') == 'none':
+        return
+    for n in nodes:
+        if n.module.endswith('.sim_bridge'):
+            n.params.setdefault('security_distance', values['security_distance'])
 
 
 class Orchestrator:

@@ -1,0 +1,89 @@
+"""
+The servo overlay on images rendered by the MuJoCo NAO: the desired points against eq. (10).
+
+The desired position of a feature is where it is seen from the goal. Eq. (10) with the simulator's
+camera poses and the poster plane maps each tracked current point to the goal view: that must be
+the overlay's desired point; and with the robot at the goal (H = I) current and desired coincide.
+"""
+
+from humanoid_vs_ros.sim.simulator import NaoSim
+from humanoid_vs_ros.sim.standing import stand_sample
+from humanoid_vs_ros.sim.target_view import render_target_view
+from humanoid_vs_ros.vision.overlay import CURRENT_RGB, DESIRED_RGB, draw_overlay
+from humanoid_vs_ros.vision.overlay import overlay_points, ServoStatus
+from humanoid_vs_ros.vision.results import bad_input
+from humanoid_vs_ros.vision.tracker import FeatureTracker, track_frame
+import numpy as np
+import pytest
+
+GOAL = (1.0, 0.0, 0.0)
+CAM = 'CameraTop'
+
+
+@pytest.fixture(scope='module')
+def scene():
+    s = NaoSim('poster', cameras=(CAM,))
+    target = render_target_view(s, GOAL, 'head')
+    T_w_goal = s.camera_pose(CAM)
+    yield s, target, T_w_goal
+    s.close()
+
+
+def _plane_in(T_w_cam, corners_world):
+    """Return (n, d) of the poster plane in a camera frame: n^T X = d > 0."""
+    X = (corners_world - T_w_cam[:3, 3]) @ T_w_cam[:3, :3]
+    n = np.cross(X[1] - X[0], X[3] - X[0])
+    n /= np.linalg.norm(n)
+    d = float(n @ X[0])
+    return (n, d) if d > 0 else (-n, -d)
+
+
+def _eq10(K, T_w_goal, T_w_cur, corners, px):
+    """Map current pixels (N, 2) to the goal view by eq. (10): m* ~ (R + t n^T / d) m."""
+    T = np.linalg.inv(T_w_goal) @ T_w_cur                 # X_goal = R X_cur + t
+    n, d = _plane_in(T_w_cur, corners)
+    H = T[:3, :3] + np.outer(T[:3, 3], n) / d
+    G = K @ H @ np.linalg.inv(K)
+    q = np.c_[px, np.ones(len(px))] @ G.T
+    return q[:, :2] / q[:, 2:]
+
+
+@pytest.mark.parametrize('pose', [(0.7, -0.15, 0.10), (0.85, 0.10, -0.08)])
+def test_desired_points_are_the_current_ones_seen_from_the_goal(scene, pose):
+    s, target, T_w_goal = scene
+    K = s.intrinsics(CAM)
+    s.reset(stand_sample(*pose))
+    current = s.render_rgb(CAM)
+    res = track_frame(FeatureTracker(target, K), current)
+    assert res.state == 'ok' and res.inliers >= 30
+    cur, des = overlay_points(res)
+    err = np.linalg.norm(_eq10(K, T_w_goal, s.camera_pose(CAM), s.poster_corners_world(), cur)
+                         - des, axis=1)
+    assert np.median(err) < 0.5 and np.percentile(err, 95) < 1.5, (np.median(err), err.max())
+    assert np.median(np.linalg.norm(cur - des, axis=1)) > 10     # away from the goal here
+    out = draw_overlay(current, res, ServoStatus(e_norm=0.4, h=0.2, h_t=0.0, t=1.0),
+                       (target.shape[1], target.shape[0]))
+    assert out.shape == current.shape and out.dtype == np.uint8
+    inside = [(int(round(u)), int(round(v))) for u, v in des if 0 <= u < 640 and 30 <= v < 480]
+    red = [tuple(out[v, u]) == DESIRED_RGB for u, v in inside]
+    assert len(inside) > 20 and np.mean(red) > 0.8
+    assert np.any(np.all(out[:22] == (40, 230, 40), axis=2))    # the status text, green: ok
+    assert np.any(np.all(out == CURRENT_RGB, axis=2))
+
+
+def test_at_the_goal_current_and_desired_points_coincide(scene):
+    s, target, _ = scene
+    s.reset(stand_sample(*GOAL))
+    res = track_frame(FeatureTracker(target, s.intrinsics(CAM)), s.render_rgb(CAM))
+    cur, des = overlay_points(res)
+    assert res.state == 'ok' and len(cur) >= 30
+    assert np.max(np.linalg.norm(cur - des, axis=1)) < 0.5      # H = I in eq. (10)
+
+
+def test_a_lost_frame_shows_its_state_and_no_points(scene):
+    _, target, _ = scene
+    res = bad_input('all black image')
+    out = draw_overlay(np.zeros_like(target), res, ServoStatus())
+    assert overlay_points(res)[0].shape == (0, 2)
+    assert not np.any(np.all(out == DESIRED_RGB, axis=2))
+    assert np.any(out[:22] > 0) and np.any(out[-20:] > 0)          # state and reason written
