@@ -18,7 +18,8 @@ def _random_items(rng, n=40):
         npts = int(rng.integers(0, 7)) if shape in lines else 0
         ns = 'ns' * int(rng.integers(0, 4)) + 'x' * int(rng.integers(0, 4))
         items.append(SceneItem(
-            ns, int(rng.integers(-5, 99)), shape, yaw_pose(*rng.normal(size=3), rng.uniform(-3, 3)),
+            ns, int(rng.integers(-5, 99)), shape,
+            yaw_pose(*rng.normal(size=3), rng.uniform(-3, 3)),
             tuple(rng.uniform(0.01, 2, 3)), tuple(rng.uniform(0, 1, 4)),
             rng.normal(size=(npts, 3)) if npts else None,
             rng.uniform(0, 1, (npts, 4)) if npts and rng.integers(2) else None,
