@@ -90,6 +90,7 @@ setup(
             'hvs-reproduce = humanoid_vs_ros.tools.reproduce:main',
             'hvs-fault-injector = humanoid_vs_ros.nodes.fault_injector:main',
             'hvs-faults = humanoid_vs_ros.tools.fault_matrix:main',
+            'hvs-video = humanoid_vs_ros.tools.video:main',
         ],
     },
 )

@@ -91,6 +91,35 @@ def messages(path, topics: Iterable[str] | None = None, deserialize: bool = True
 _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
 
+def topic_counts(path) -> dict[str, int]:
+    """Return ``{topic: message count}`` of the bag at ``path``."""
+    with open_bag(path) as reader:
+        counts: dict[str, int] = {}
+        for c in reader.connections:
+            counts[c.topic] = counts.get(c.topic, 0) + c.msgcount
+        return counts
+
+
+def image_rgb(msg) -> np.ndarray:
+    """
+    Return the pixels of a recorded sensor_msgs/Image as RGB (h, w, 3) uint8.
+
+    rgb8, bgr8 and mono8 (what the cameras and the overlay publish); ValueError naming the
+    encoding otherwise, or when the data does not fill height * step.
+    """
+    channels = {'rgb8': 3, 'bgr8': 3, 'mono8': 1}.get(msg.encoding)
+    if channels is None:
+        raise ValueError(f'image encoding {msg.encoding!r} is not rgb8, bgr8 or mono8')
+    h, w, step = int(msg.height), int(msg.width), int(msg.step)
+    data = np.frombuffer(bytes(msg.data), np.uint8)
+    if step < w * channels or data.size != h * step:
+        raise ValueError(f'image data {data.size} B does not fit {w}x{h}, step {step}')
+    a = data.reshape(h, step)[:, :w * channels].reshape(h, w, channels)
+    if channels == 1:
+        return np.repeat(a, 3, axis=2)
+    return np.ascontiguousarray(a[..., ::-1] if msg.encoding == 'bgr8' else a)
+
+
 def deserialize(m: BagMessage):
     """Return the message of a :class:`BagMessage` read with ``deserialize=False``."""
     return m.msg if m.msg is not None else _TYPESTORE.deserialize_cdr(m.raw, m.msgtype)

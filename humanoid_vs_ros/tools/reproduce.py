@@ -5,7 +5,8 @@ For each experiment (default: every experiment of :data:`PAPER`, i.e. §5.1 from
 §5.2.1 switching / smooth, §5.2.2 switching / smooth / with obstacle memory, and the
 beyond-the-paper runs) it runs ``hvs-experiment NAME --out DIR/NAME`` (the graph, each node in its
 own process), draws the per-run figures into ``DIR/NAME/figures``
-(:func:`humanoid_vs_ros.analysis.figures.run_figures`), the side-by-side comparisons of
+(:func:`humanoid_vs_ros.analysis.figures.run_figures`) and its video ``DIR/NAME/run.mp4``
+(:func:`humanoid_vs_ros.tools.video.make_video`), the side-by-side comparisons of
 :data:`GROUPS` into ``DIR/comparisons`` (switching vs smooth, the three starts of Fig. 7,
 exponential vs TBG), and writes the results table ``DIR/results.md`` (Markdown) and
 ``DIR/results.json``: one row per experiment with the paper's reported figure beside ours and the
@@ -31,6 +32,7 @@ from humanoid_vs_ros.analysis.metrics import compute_metrics
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.tools.experiment.orchestrator import Orchestrator
 from humanoid_vs_ros.tools.experiment.spec import ExperimentSpec, load_experiment, resolve
+from humanoid_vs_ros.tools.video import make_video
 
 SHORT_DURATION_S = 3.0
 SHORT_TBG_S = 6.0
@@ -215,7 +217,7 @@ def reproduce(names: list, out: Path, short: bool = False, reuse: bool = False,
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    codes, all_metrics, written = {}, {}, []
+    codes, all_metrics, written, videos = {}, {}, [], []
     for name in names:
         run_dir = out / name
         if not (reuse and (run_dir / 'metrics.json').exists()):
@@ -238,6 +240,7 @@ def reproduce(names: list, out: Path, short: bool = False, reuse: bool = False,
                 written += draw(name, run_dir)
         except (OSError, ValueError, KeyError) as exc:
             print(f'[hvs-reproduce] {name}: no figures ({exc!r})', file=sys.stderr)
+        videos += _video(name, run_dir, reuse, quiet)
     written += comparisons(out, set(all_metrics))
     rows = [r for r in PAPER if r.name in all_metrics]
     rows += [PaperRow(n, n, '-') for n in names if n not in {r.name for r in PAPER}]
@@ -245,8 +248,24 @@ def reproduce(names: list, out: Path, short: bool = False, reuse: bool = False,
     (out / 'results.md').write_text('# Results (hvs-reproduce)\n\n' + table)
     (out / 'results.json').write_text(json.dumps(
         {'metrics': all_metrics, 'figures': [str(p) for p in written], 'exit_codes': codes,
-         'short': short}, indent=1, default=str))
-    return {'metrics': all_metrics, 'figures': written, 'table': table, 'exit_codes': codes}
+         'videos': [str(p) for p in videos], 'short': short}, indent=1, default=str))
+    return {'metrics': all_metrics, 'figures': written, 'table': table, 'exit_codes': codes,
+            'videos': videos}
+
+
+def _video(name: str, run_dir: Path, reuse: bool, quiet: bool) -> list:
+    """Make ``run_dir/run.mp4`` (hvs-video) of the run; return [its path] or [] (logged)."""
+    video = run_dir / 'run.mp4'
+    if not (run_dir / 'bag').exists():
+        return []
+    if reuse and video.exists() and (run_dir / 'metrics.json').exists() and \
+            video.stat().st_mtime >= (run_dir / 'metrics.json').stat().st_mtime:
+        return [video]
+    try:
+        return [Path(make_video(run_dir / 'bag', video, progress=not quiet)['path'])]
+    except (OSError, ValueError) as exc:
+        print(f'[hvs-reproduce] {name}: no video ({exc!r})', file=sys.stderr)
+        return []
 
 
 def recompute_metrics(run_dir) -> dict:
@@ -275,7 +294,7 @@ def main(argv=None) -> int:
         print(f'hvs-reproduce: {exc}', file=sys.stderr)
         return 2
     print(res['table'])
-    for p in res['figures']:
+    for p in res['figures'] + res['videos']:
         print(p)
     return 0 if all(c == 0 for c in res['exit_codes'].values()) else 3
 

@@ -146,3 +146,60 @@ def test_two_lockstep_runs_give_identical_metrics(two_runs):
     n = min(len(wa), len(wb))
     assert n >= 0.9 * DURATION / 0.01
     assert np.array_equal(wa[:n], wb[:n])
+
+
+def _stamp(msg) -> float:
+    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+
+
+def test_scene_torso_marker_is_the_ground_truth_torso_and_the_scene_is_deterministic(two_runs):
+    """/vs/scene: the torso box = /ground_truth/odom composed with its geom offset, every frame."""
+    import mujoco
+    from humanoid_vs_ros.sim.simulator import NaoSim
+    sim = NaoSim('poster')
+    g = mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_GEOM, 'torso')
+    T_geom = np.eye(4)
+    R = np.zeros(9)
+    mujoco.mju_quat2Mat(R, sim.model.geom_quat[g])
+    T_geom[:3, :3], T_geom[:3, 3] = R.reshape(3, 3), sim.model.geom_pos[g]
+    sim.close()
+    scenes = []
+    for out, _ in two_runs:
+        msgs = _read(out / 'bag', ['/vs/scene', '/ground_truth/odom'])
+        odom = {round(_stamp(m), 6): m.pose.pose for m in msgs['/ground_truth/odom']}
+        torso = [(round(_stamp(k), 6), k) for m in msgs['/vs/scene'] for k in m.markers
+                 if k.ns == 'robot' and k.id == 3 * g]
+        assert len(torso) >= 12 * DURATION - 1                   # the camera rate
+        for t, k in torso:
+            p, q = odom[t].position, odom[t].orientation
+            T = np.eye(4)
+            Rq = np.zeros(9)
+            mujoco.mju_quat2Mat(Rq, np.array([q.w, q.x, q.y, q.z]))
+            T[:3, :3], T[:3, 3] = Rq.reshape(3, 3), [p.x, p.y, p.z]
+            want = (T @ T_geom)[:3, 3]
+            got = k.pose.position
+            np.testing.assert_allclose([got.x, got.y, got.z], want, atol=1e-6)
+        namespaces = {k.ns for m in msgs['/vs/scene'] for k in m.markers}
+        assert {'robot', 'world', 'goal', 'com_trail', 'zmp_trail', 'footsteps'} <= namespaces
+        scenes.append([(k.ns, k.id, k.pose.position.x, k.pose.position.y, len(k.points))
+                       for m in msgs['/vs/scene'] for k in m.markers if k.ns != 'footsteps'])
+    n = min(len(s) for s in scenes)
+    assert n > 0 and scenes[0][:n] == scenes[1][:n]
+
+
+def test_overlay_one_per_camera_image_with_the_tracked_points(two_runs):
+    """/vs/overlay: one per image (the last one may be cut by the stop), same image pixels."""
+    overlays = []
+    for out, _ in two_runs:
+        msgs = _read(out / 'bag', ['/vs/overlay', '/camera/front/image_raw'])
+        cams = {round(_stamp(m), 6) for m in msgs['/camera/front/image_raw']}
+        ovl = msgs['/vs/overlay']
+        assert len(cams) - 1 <= len(ovl) <= len(cams)
+        assert {round(_stamp(m), 6) for m in ovl} <= cams
+        assert all(m.encoding == 'rgb8' and (m.width, m.height) == (640, 480) for m in ovl)
+        overlays.append(ovl)
+    # below the status bar the overlay is the tracker's own output: identical in both runs
+    for a, b in zip(*overlays):
+        pa = np.frombuffer(bytes(a.data), np.uint8).reshape(480, 640, 3)[24:]
+        pb = np.frombuffer(bytes(b.data), np.uint8).reshape(480, 640, 3)[24:]
+        assert np.array_equal(pa, pb)

@@ -72,6 +72,37 @@ def test_reproduce_writes_bag_metrics_figures_and_table(run):
     assert f'| {err:.3g} |' in row[0]
 
 
+def test_the_video_has_one_decodable_frame_per_overlay_image(run, tmp_path):
+    """hvs-reproduce's run.mp4 and hvs-video on the same MCAP bag: frames = overlays."""
+    import cv2
+    from humanoid_vs_ros.analysis.bag import image_rgb, messages, topic_counts
+    from humanoid_vs_ros.tools import video
+    out, result = run
+    bag = out / SHORT / 'bag'
+    assert (bag / 'metadata.yaml').read_text().count('storage_identifier: mcap') == 1
+    n = topic_counts(bag)['/vs/overlay']
+    assert n >= 12 * 2
+    assert video.main([str(bag), '--out', str(tmp_path / 'v.mp4'), '--quiet']) == 0
+    overlays = [image_rgb(m.msg) for m in messages(bag, ['/vs/overlay'])]
+    for path in (out / SHORT / 'run.mp4', tmp_path / 'v.mp4'):
+        cap = cv2.VideoCapture(str(path))
+        fps = cap.get(cv2.CAP_PROP_FPS)
+        frames = []
+        while True:
+            ok, frame = cap.read()
+            if not ok:
+                break
+            frames.append(frame[..., ::-1])
+        cap.release()
+        assert len(frames) == n, path
+        assert frames[0].shape == (480, 640 + 480, 3)
+        assert fps == pytest.approx(12.0, abs=0.01)          # the camera rate
+        # the left half is the overlay (lossy codec: a few grey levels on average)
+        diff = np.abs(frames[n // 2][:, :640].astype(int) - overlays[n // 2].astype(int))
+        assert diff.mean() < 8
+    assert str(out / SHORT / 'run.mp4') in [str(p) for p in result['videos']]
+
+
 def test_metrics_recomputed_from_the_bag_equal_metrics_json(run):
     out, _ = run
     stored = json.loads((out / SHORT / 'metrics.json').read_text())
