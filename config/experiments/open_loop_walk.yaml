@@ -41,6 +41,7 @@ experiment:
   convergence_ratio: 0.02   # converged when ||e|| <= ratio * ||e(t0)|| [-]
   convergence_hold: 0.0     # ... for this long (sim time) stops the run early; 0 = never [s]
   record: []                # extra topics to record, "/name:package/msg/Type" [-]
+  storage: mcap             # rosbag2 storage of DIR/bag: mcap (Foxglove opens it) | sqlite3 [-]
 nodes:
   clock:
     entry: clock

@@ -39,6 +39,8 @@ PROFILE = 'ros2'
 LIBRARY = 'humanoid_vs_ros'
 BAG_VERSION = 9
 COMPRESSIONS = ('zstd', 'lz4', 'none')
+#: rosbag2 storages the recorder writes and every tool reads
+STORAGES = ('mcap', 'sqlite3')
 
 #: libyaml's emitter when available: metadata.yaml is rewritten at every flush (every 0.5 s),
 #: and the pure-Python emitter cost ~45 ms of the recorder's CPU per rewrite (same text out).

@@ -12,11 +12,10 @@ clock (simulation time with ``use_sim_time``) and writes it with
 import time
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
-from humanoid_vs_ros.analysis.bag_files import COMPRESSIONS
+from humanoid_vs_ros.analysis.bag_files import COMPRESSIONS, STORAGES
 from humanoid_vs_ros.config import ParamSpec
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.ros.bag_writer import CrashSafeBagWriter, message_class, parse_topic
-from humanoid_vs_ros.ros.bag_writer import STORAGES
 from humanoid_vs_ros.ros.interfaces import RECORD_QOS
 from humanoid_vs_ros.ros.params import setup_node_params
 from humanoid_vs_ros.ros.runner import run_node

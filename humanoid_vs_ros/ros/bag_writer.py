@@ -25,12 +25,11 @@ from pathlib import Path
 import sqlite3
 from typing import Iterable
 
-from humanoid_vs_ros.analysis.bag_files import COMPRESSIONS, McapFile, write_metadata
+from humanoid_vs_ros.analysis.bag_files import COMPRESSIONS, McapFile, STORAGES
+from humanoid_vs_ros.analysis.bag_files import write_metadata
 from humanoid_vs_ros.errors import InvalidParameterError
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import get_typestore, Stores
-
-STORAGES = ('mcap', 'sqlite3')
 
 
 def parse_topic(entry: str) -> tuple[str, str]:

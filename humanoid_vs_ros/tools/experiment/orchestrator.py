@@ -86,7 +86,8 @@ def prepare(spec: ExperimentSpec, out: Path) -> list:
     nodes = list(spec.nodes)
     topics = list(recorder.DEFAULT_TOPICS) + [t for t in s['record'] if t]
     nodes.append(NodeSpec(name='recorder', module=REGISTRY['recorder'][0], role='recorder',
-                          params={'out': str(out / 'bag'), 'topics': topics}))
+                          params={'out': str(out / 'bag'), 'topics': topics,
+                                  'storage': s['storage']}))
     participants = [n.name for n in nodes if n.role == 'participant']
     _scene_security_distance(nodes)
     (out / 'params').mkdir(parents=True, exist_ok=True)

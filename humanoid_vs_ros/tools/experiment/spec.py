@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 import os
 from pathlib import Path
 
+from humanoid_vs_ros.analysis.bag_files import STORAGES
 from humanoid_vs_ros.config import find_config, load_yaml, ParamSpec, validate_params
 from humanoid_vs_ros.errors import InvalidParameterError
 
@@ -56,6 +57,7 @@ EXPERIMENT_SPECS = (
     ParamSpec('convergence_hold', 'float', 'time below the threshold to stop early, 0 = never',
               's', low=0.0, high=1e5, default=0.0),
     ParamSpec('record', 'str_list', 'extra "/topic:pkg/msg/Type" to record', default=[]),
+    ParamSpec('storage', 'str', 'rosbag2 storage of DIR/bag', choices=STORAGES, default='mcap'),
 )
 GEOMETRY_SPECS = (
     ParamSpec('scene', 'str', 'scene name in config/scenes (or a YAML path)'),
