@@ -4,10 +4,15 @@ Configurable scenes (``config/scenes/<name>.yaml``) and the full MJCF they build
 A scene file uses the ROS 2 parameter layout (``mujoco_sim: ros__parameters: {...}``) with nested
 dictionaries only, so that the same file can be handed to the bridge node. It describes the robot's
 initial pose, a textured poster on a wall (texture from :func:`humanoid_vs_ros.sim.texture.poster`,
-generated at build time and passed to MuJoCo as an in-memory asset; nothing is downloaded), the
-eye-to-hand dot pattern mounted on the robot (:func:`humanoid_vs_ros.sim.texture.dot_pattern`),
-named obstacles (cylinders such as the paper's 0.44 m tube, boxes) and a fixed camera looking down
-at the walking area.
+generated at build time and passed to MuJoCo as an in-memory asset; nothing is downloaded; or the
+user's own PNG/JPEG ``poster.image``), the eye-to-hand dot pattern mounted on the robot
+(:func:`humanoid_vs_ros.sim.texture.dot_pattern`), named obstacles (cylinders such as the paper's
+0.44 m tube, boxes) and a fixed camera looking down at the walking area.
+
+Poster image decisions: ``poster.width`` is the physical width and the height follows from the
+image's aspect (a stated ``height`` is replaced); a relative path is relative to the scene file's
+directory; the texture is the image resampled (area) to at most :data:`POSTER_MAX_TEXTURE_PX` on
+its long side; a derived height that puts the lower edge below the floor is an error.
 
 Texture mapping (verified by rendering, see ``test/test_sim_sensors.py``): a textured box shows the
 image on its local +z face with pixel column u along local +x and row v along local -y, the image
@@ -31,6 +36,13 @@ import yaml
 
 FIXED_CAMERA = 'FixedTop'
 NODE_NAME = 'mujoco_sim'
+#: Longest side of a poster image texture (px); larger images are resampled down to it.
+POSTER_MAX_TEXTURE_PX = 2048
+#: Smallest poster image side accepted (px).
+POSTER_MIN_IMAGE_PX = 16
+POSTER_IMAGE_SUFFIXES = ('.png', '.jpg', '.jpeg')
+#: Keys of one obstacle entry of a scene file.
+OBSTACLE_KEYS = ('shape', 'x', 'y', 'yaw', 'size')
 
 
 def scene_dirs() -> list:
@@ -59,9 +71,38 @@ def _finite(name: str, value, lo=-1e3, hi=1e3) -> float:
     return v
 
 
+def read_poster_image(path: str) -> np.ndarray:
+    """
+    Return the RGB pixels (h, w, 3) uint8 of a PNG or JPEG poster image.
+
+    Raises InvalidParameterError naming ``poster.image`` when the file is missing, not PNG/JPEG,
+    unreadable or smaller than :data:`POSTER_MIN_IMAGE_PX` on a side.
+    """
+    if not isinstance(path, str) or not path:
+        raise InvalidParameterError(f'poster.image={path!r}: expected a PNG or JPEG file path')
+    if not path.lower().endswith(POSTER_IMAGE_SUFFIXES):
+        raise InvalidParameterError(f'poster.image={path!r}: expected a PNG or JPEG file '
+                                    f'({", ".join(POSTER_IMAGE_SUFFIXES)})')
+    if not os.path.isfile(path):
+        raise InvalidParameterError(f'poster.image={path!r}: no such file')
+    bgr = cv2.imread(path, cv2.IMREAD_COLOR)
+    if bgr is None:
+        raise InvalidParameterError(f'poster.image={path!r}: not a readable PNG or JPEG image')
+    h, w = bgr.shape[:2]
+    if min(h, w) < POSTER_MIN_IMAGE_PX:
+        raise InvalidParameterError(f'poster.image={path!r}: {w} x {h} px, each side must be '
+                                    f'at least {POSTER_MIN_IMAGE_PX} px')
+    return np.ascontiguousarray(bgr[..., ::-1])
+
+
 @dataclass(frozen=True)
 class PosterConfig:
-    """Textured poster: face centre (m), face normal yaw (rad), size (m), texture seed."""
+    """
+    Textured poster: face centre (m), face normal yaw (rad), size (m), texture seed or image.
+
+    With ``image`` (a PNG/JPEG path) the texture is that image and ``height`` is
+    ``width * rows / cols`` (aspect kept); else the texture is ``texture.poster(seed=seed)``.
+    """
 
     x: float = 2.6
     y: float = 0.0
@@ -71,13 +112,38 @@ class PosterConfig:
     height: float = 0.75
     seed: int = 7
     wall: bool = True
+    image: str = ''
 
     def __post_init__(self):
-        """Validate sizes."""
+        """Validate sizes, the seed and the image; derive the height of an image poster."""
         _finite('poster.width', self.width, 0.05, 20.0)
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not (
+                0 <= self.seed < 2 ** 32):
+            raise InvalidParameterError(f'poster.seed={self.seed!r}: expected an integer in '
+                                        f'[0, 2^32)')
+        if self.image:
+            h, w = read_poster_image(self.image).shape[:2]
+            object.__setattr__(self, 'height', float(self.width) * h / w)
+            if self.z - self.height / 2 < 0.0:
+                raise InvalidParameterError(
+                    f'poster.image={self.image!r}: its aspect ({w} x {h} px) makes the '
+                    f'{self.width:g} m wide poster {self.height:.3f} m tall, so its lower edge '
+                    f'is {self.height / 2 - self.z:.3f} m below the floor at poster.z = '
+                    f'{self.z:g} m; give a smaller poster.width or a larger poster.z')
         _finite('poster.height', self.height, 0.05, 20.0)
         for k in ('x', 'y', 'z', 'yaw'):
             _finite(f'poster.{k}', getattr(self, k))
+
+    def texture(self) -> np.ndarray:
+        """Return the RGB pixels (h, w, 3) uint8: the image (long side <= 2048 px) or seed's."""
+        if not self.image:
+            return texture.poster(seed=self.seed)
+        img = read_poster_image(self.image)
+        scale = POSTER_MAX_TEXTURE_PX / max(img.shape[:2])
+        if scale < 1.0:
+            size = (max(1, round(img.shape[1] * scale)), max(1, round(img.shape[0] * scale)))
+            img = cv2.resize(img, size, interpolation=cv2.INTER_AREA)
+        return img
 
     def frame(self) -> tuple:
         """Return (centre (3,), R_world_poster (3,3)); columns: image right, image up, normal."""
@@ -229,14 +295,29 @@ def _section(params: dict, key: str, cls, **fixed):
     return cls(**sub, **fixed)
 
 
-def scene_from_dict(params: dict, name: str = 'custom') -> SceneConfig:
-    """Build a :class:`SceneConfig` from a ``ros__parameters`` dictionary."""
+def scene_from_dict(params: dict, name: str = 'custom', base_dir: str | None = None
+                    ) -> SceneConfig:
+    """
+    Build a :class:`SceneConfig` from a ``ros__parameters`` dictionary.
+
+    ``base_dir``: the directory a relative ``poster.image`` path is relative to (the scene
+    file's; None: the working directory).
+    """
     robot = params.get('robot', {}) or {}
+    poster = params.get('poster')
+    if isinstance(poster, dict) and poster.get('image') and base_dir is not None \
+            and isinstance(poster['image'], str) and not os.path.isabs(poster['image']):
+        params = dict(params, poster=dict(poster, image=os.path.join(base_dir,
+                                                                     poster['image'])))
     obstacles = []
     for oname in params.get('obstacle_names', []) or []:
         spec = dict((params.get('obstacles') or {}).get(oname) or {})
         if not spec:
             raise InvalidParameterError(f'obstacle {oname!r} listed but not described')
+        unknown = sorted(set(spec) - set(OBSTACLE_KEYS))
+        if unknown:
+            raise InvalidParameterError(f'obstacles.{oname}: unknown keys {unknown}; valid: '
+                                        f'{sorted(OBSTACLE_KEYS)}')
         obstacles.append(ObstacleConfig(name=oname, shape=spec.get('shape', 'box'),
                                         x=spec.get('x', 0.0), y=spec.get('y', 0.0),
                                         size=tuple(spec.get('size', ())),
@@ -267,9 +348,9 @@ def scene_from_flat(params: dict, name: str = 'custom') -> SceneConfig:
     return scene_from_dict(nested, name)
 
 
-def load_scene(name_or_path: str) -> SceneConfig:
+def scene_path(name_or_path: str) -> str:
     """
-    Load a scene by name (``config/scenes/<name>.yaml``) or by file path.
+    Return the file of a scene given by name (``config/scenes/<name>.yaml``) or by path.
 
     Raises InvalidParameterError listing the valid names when the scene does not exist.
     """
@@ -284,14 +365,44 @@ def load_scene(name_or_path: str) -> SceneConfig:
     if path is None:
         raise InvalidParameterError(
             f'unknown scene {name_or_path!r}; valid scenes: {", ".join(list_scenes())}')
+    return path
+
+
+def load_scene_params(name_or_path: str) -> tuple:
+    """Return (``ros__parameters`` dict, file path) of a scene given by name or path."""
+    path = scene_path(name_or_path)
     with open(path, encoding='utf-8') as f:
-        doc = yaml.safe_load(f) or {}
+        try:
+            doc = yaml.safe_load(f) or {}
+        except yaml.YAMLError as exc:
+            raise InvalidParameterError(f'{path}: not valid YAML: {exc}') from None
     try:
         params = doc[NODE_NAME]['ros__parameters']
     except (KeyError, TypeError):
         raise InvalidParameterError(
             f'{path}: expected "{NODE_NAME}: ros__parameters:" layout') from None
-    return scene_from_dict(params, os.path.splitext(os.path.basename(path))[0])
+    if not isinstance(params, dict):
+        raise InvalidParameterError(f'{path}: ros__parameters must be a mapping')
+    return params, path
+
+
+def write_scene(params: dict, path: str, header: str = '') -> None:
+    """Write a scene file (``mujoco_sim: ros__parameters: params``) with a comment header."""
+    text = yaml.safe_dump({NODE_NAME: {'ros__parameters': params}}, sort_keys=False)
+    lines = [f'# {line}' for line in header.splitlines()]
+    with open(path, 'w', encoding='utf-8') as f:
+        f.write('\n'.join(lines + [text]))
+
+
+def load_scene(name_or_path: str) -> SceneConfig:
+    """
+    Load a scene by name (``config/scenes/<name>.yaml``) or by file path.
+
+    Raises InvalidParameterError listing the valid names when the scene does not exist.
+    """
+    params, path = load_scene_params(name_or_path)
+    return scene_from_dict(params, os.path.splitext(os.path.basename(path))[0],
+                           base_dir=os.path.dirname(os.path.abspath(path)))
 
 
 def _png(img_rgb: np.ndarray) -> bytes:
@@ -319,7 +430,7 @@ def build_mjcf(scene: SceneConfig, robot: robot_model.RobotParams) -> tuple:
     world = []
     if scene.poster is not None:
         p = scene.poster
-        assets['poster.png'] = _png(texture.poster(seed=p.seed))
+        assets['poster.png'] = _png(p.texture())
         asset_xml.append('<texture name="poster" type="2d" file="poster.png"/>')
         asset_xml.append('<material name="poster" texture="poster" emission="0.6" '
                          'specular="0" shininess="0"/>')
