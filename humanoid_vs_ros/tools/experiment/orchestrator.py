@@ -41,7 +41,7 @@ from humanoid_vs_ros.ros import fastdds
 from humanoid_vs_ros.ros.executors import make_executor
 from humanoid_vs_ros.ros.graph_env import reserve_domain_id
 from humanoid_vs_ros.tools.experiment.monitor import Monitor, MONITOR_NAME
-from humanoid_vs_ros.tools.experiment.spec import ExperimentSpec, NodeSpec, REGISTRY
+from humanoid_vs_ros.tools.experiment.spec import ExperimentSpec, NodeSpec, REGISTRY, write_scene
 import numpy as np
 import rclpy
 from rclpy.node import Node
@@ -80,11 +80,16 @@ def prepare(spec: ExperimentSpec, out: Path) -> list:
     """
     Inject the orchestrator's parameters, validate every node's and write the params files.
 
-    Returns the node list with the recorder appended. Files go to ``out/params/<name>.yaml``.
+    Returns the node list with the recorder appended. Files go to ``out/params/<name>.yaml``
+    (and a derived scene to ``out/scene.yaml``). Without ``record_images`` the recorder skips
+    every ``sensor_msgs/msg/Image`` topic.
     """
     s = spec.settings
+    write_scene(spec, out)
     nodes = list(spec.nodes)
     topics = list(recorder.DEFAULT_TOPICS) + [t for t in s['record'] if t]
+    if not s['record_images']:
+        topics = [t for t in topics if not t.endswith(':sensor_msgs/msg/Image')]
     nodes.append(NodeSpec(name='recorder', module=REGISTRY['recorder'][0], role='recorder',
                           params={'out': str(out / 'bag'), 'topics': topics}))
     participants = [n.name for n in nodes if n.role == 'participant']
@@ -369,6 +374,8 @@ class Orchestrator:
                   'nodes': {n.name: {'module': n.module, 'role': n.role, 'params': n.params}
                             for n in self.nodes}}
         config.update(self.spec.geometry)
+        if self.spec.overrides:
+            config['overrides'] = dict(self.spec.overrides)
         if arb:
             config['security_distance'] = arb.get('security_distance')
             t0 = self.monitor.tbg_t0
