@@ -50,6 +50,11 @@ TEST = [
     'daqp==0.11.0',
 ]
 
+# Optional: hvs-sweep --backend ray (pip install -e ".[cluster]"); not in the CI install.
+CLUSTER = [
+    'ray==2.60.0',
+]
+
 setup(
     name=PACKAGE,
     version='0.1.0',
@@ -61,7 +66,7 @@ setup(
     package_data={PACKAGE: ['assets/*']},
     include_package_data=True,
     install_requires=['setuptools'],
-    extras_require={'core': CORE, 'ros': ROS, 'test': TEST},
+    extras_require={'core': CORE, 'ros': ROS, 'test': TEST, 'cluster': CLUSTER},
     python_requires='>=3.10',
     zip_safe=True,
     maintainer='humanoid_vs_ros maintainers',
@@ -88,6 +93,7 @@ setup(
             'hvs-reproduce = humanoid_vs_ros.tools.reproduce:main',
             'hvs-fault-injector = humanoid_vs_ros.nodes.fault_injector:main',
             'hvs-faults = humanoid_vs_ros.tools.fault_matrix:main',
+            'hvs-sweep = humanoid_vs_ros.tools.sweep.cli:main',
         ],
     },
 )

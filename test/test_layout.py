@@ -16,7 +16,7 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / 'humanoid_vs_ros'
 #: Sub-packages (and modules) that must work without ROS.
 ROS_FREE = ('core', 'robot', 'vision', 'walking', 'sim', 'analysis', 'testing', 'config',
-            'errors', 'tools/experiment/spec')
+            'errors', 'tools/experiment/spec', 'tools/sweep/spec', 'tools/sweep/report')
 ROS_FREE_TESTS = ('core', 'vision', 'walking', 'sim', 'analysis')
 
 
@@ -76,6 +76,7 @@ def test_the_ros_free_tests_are_collected_where_ros_is_absent():
 
 def test_nodes_never_import_nodes_and_the_core_never_imports_ros():
     imports = _imports()
+    ros_free = set(_ros_free_modules())
     for name, deps in imports.items():
         if name.startswith('humanoid_vs_ros.nodes.'):
             assert not {d for d in deps if d.startswith('humanoid_vs_ros.nodes')}, name
@@ -83,7 +84,7 @@ def test_nodes_never_import_nodes_and_the_core_never_imports_ros():
                name.startswith(f'humanoid_vs_ros.{e.replace("/", ".")}.') for e in ROS_FREE):
             bad = {d for d in deps if d.startswith(('humanoid_vs_ros.ros', 'humanoid_vs_ros.nodes',
                                                     'humanoid_vs_ros.tools.'))
-                   and d != 'humanoid_vs_ros.tools.experiment.spec'}
+                   and d not in ros_free}
             assert not bad, (name, bad)
 
 

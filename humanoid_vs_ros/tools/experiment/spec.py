@@ -282,6 +282,17 @@ def parse_overrides(items) -> dict:
     return out
 
 
+def format_overrides(overrides: dict) -> list[str]:
+    """Return the ``KEY=VALUE`` texts of ``overrides`` (YAML flow values, as parse_overrides)."""
+    out = []
+    for k, v in overrides.items():
+        text = yaml.safe_dump(v, default_flow_style=True, width=100000).strip()
+        if text.endswith('\n...') or text.endswith(' ...') or text == '...':
+            text = text[:-3].strip()
+        out.append(f'{k}={text}')
+    return out
+
+
 def override_target(key: str, node_names) -> tuple:
     """
     Return where override ``key`` goes: ``(section, path)`` (module docstring, in order).

@@ -1,0 +1,1 @@
+"""``hvs-sweep``: many runs of one experiment over starts, targets, obstacles and faults."""

@@ -1,0 +1,369 @@
+"""
+Run the samples of a sweep: each an ordinary ``hvs-experiment`` run, N at a time, resumable.
+
+Layout of the output directory ``DIR``: ``DIR/sweep.yaml`` (the sweep file as given),
+``DIR/runs/<id>/`` (one experiment output each: ``bag``, ``metrics.json``, ``params``, ``logs``,
+plus ``sample.json``, the run's overrides, ``hvs-experiment.log`` and ``done.json``, the exit code
+and wall time, written last), then ``DIR/sweep.json``, ``DIR/sweep.md`` and ``DIR/figures/``
+(:mod:`humanoid_vs_ros.tools.sweep.report`).
+
+Decisions:
+
+* a run is a subprocess ``python -m humanoid_vs_ros.tools.experiment BASE --out DIR/runs/<id>
+  --set ...`` (its own ROS domain, reserved by the orchestrator); it dies with the sweep
+  (``PR_SET_PDEATHSIG``), so a killed sweep leaves no run behind;
+* resume: a run with ``done.json`` and the same overrides is reused; any other run directory is
+  removed and run again (a directory of another sweep's sample is an error, not overwritten);
+  an interrupted run (exit 130) gets no ``done.json``;
+* images: unless ``keep_images``, every run gets ``experiment.record_images=false`` (images are
+  ~95 % of a bag);
+* backends: ``local`` (a thread per worker, each waiting on its subprocess) and ``ray`` (each
+  run a Ray task on a local Ray instance or the cluster at ``address``: the task runs the
+  experiment in a temporary directory of its node and returns it as a gzipped tar that is
+  unpacked into ``DIR/runs/<id>``; at most ``workers`` tasks in flight). No scheduler of our own:
+  Ray places the tasks.
+"""
+
+from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
+import io
+import json
+import os
+from pathlib import Path
+import shutil
+import signal
+import subprocess
+import sys
+import tarfile
+import tempfile
+import time
+
+from humanoid_vs_ros.analysis.sweep import judge
+from humanoid_vs_ros.errors import InvalidParameterError
+from humanoid_vs_ros.tools.experiment import spec as experiment_spec
+from humanoid_vs_ros.tools.sweep.report import DONE_FILE, LOG_FILE, RUNS, SAMPLE_FILE
+from humanoid_vs_ros.tools.sweep.spec import SweepSpec
+
+#: wall seconds a run may exceed its experiment's ``wall_timeout`` before it is killed
+KILL_MARGIN_S = 300.0
+EXIT_INTERRUPTED = 130
+
+
+def _die_with_parent() -> None:
+    """SIGTERM this child when the sweep dies (Linux ``prctl``; no-op elsewhere)."""
+    try:
+        import ctypes
+        ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGTERM))  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
+def run_overrides(overrides: dict, keep_images: bool) -> dict:
+    """Return the overrides a run gets: the sample's, and no images unless ``keep_images``."""
+    out = dict(overrides)
+    if keep_images:
+        out['experiment.record_images'] = True
+    else:
+        out.setdefault('experiment.record_images', False)
+    return out
+
+
+def validate_samples(spec: SweepSpec, keep_images: bool = False) -> None:
+    """
+    Validate every sample as its run would be (node parameters against the node specs).
+
+    Uses the orchestrator's own :func:`~humanoid_vs_ros.tools.experiment.orchestrator.prepare`
+    in a temporary directory; raises InvalidParameterError naming the sample and the key.
+    """
+    from humanoid_vs_ros.tools.experiment.orchestrator import prepare
+    with tempfile.TemporaryDirectory(prefix='hvs-sweep-check-') as tmp:
+        for s in spec.samples():
+            try:
+                exp = experiment_spec.load_experiment(
+                    spec.experiment_path, run_overrides(s.overrides, keep_images))
+                prepare(exp, Path(tmp) / s.sample_id)
+            except InvalidParameterError as exc:
+                raise InvalidParameterError(f'sample {s.sample_id} ({s.axes}): {exc}') from None
+
+
+def experiment_command(experiment: Path, out: Path, overrides: dict) -> list[str]:
+    """Return the command line of one run."""
+    cmd = [sys.executable, '-m', 'humanoid_vs_ros.tools.experiment', str(experiment),
+           '--out', str(out)]
+    items = experiment_spec.format_overrides(overrides)
+    return cmd + (['--set', *items] if items else [])
+
+
+def run_sample(experiment: Path, out: Path, overrides: dict, timeout: float) -> dict:
+    """
+    Run one experiment into ``out`` (log in ``out/hvs-experiment.log``); return its result.
+
+    ``{'exit_code', 'wall_time_s'}``; a run past ``timeout`` wall seconds is killed (exit code
+    -9). Raises KeyboardInterrupt after stopping the run when interrupted.
+    """
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    wall0 = time.monotonic()
+    with open(out / LOG_FILE, 'wb') as log:
+        proc = subprocess.Popen(experiment_command(experiment, out, overrides), stdout=log,
+                                stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                preexec_fn=_die_with_parent, start_new_session=True)
+        try:
+            code = proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            code = proc.wait()
+        except BaseException:
+            proc.send_signal(signal.SIGINT)
+            try:
+                proc.wait(timeout=30.0)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+            raise
+    return {'exit_code': code, 'wall_time_s': round(time.monotonic() - wall0, 2)}
+
+
+def run_packed(experiment_name: str, experiment_text: str, overrides: dict,
+               timeout: float) -> tuple:
+    """
+    Run one experiment in a temporary directory; return (result, gzipped tar of its output).
+
+    The Ray task body: the experiment travels as its file text (named as the base, so the run
+    has the same name), so a cluster node needs only the installed package.
+    """
+    tmp = Path(tempfile.mkdtemp(prefix='hvs-sweep-'))
+    try:
+        exp = tmp / f'{experiment_name}.yaml'
+        exp.write_text(experiment_text, encoding='utf-8')
+        out = tmp / 'run'
+        result = run_sample(exp, out, overrides, timeout)
+        result['node'] = os.uname().nodename
+        result['tmp_dir'] = str(out)
+        buf = io.BytesIO()
+        with tarfile.open(fileobj=buf, mode='w:gz') as tar:
+            tar.add(out, arcname='.')
+        return result, buf.getvalue()
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def unpack(blob: bytes, dest: Path, old_dir: str | None = None) -> None:
+    """Unpack a run's tar into ``dest``; text files naming ``old_dir`` get ``dest`` instead."""
+    dest.mkdir(parents=True, exist_ok=True)
+    with tarfile.open(fileobj=io.BytesIO(blob), mode='r:gz') as tar:
+        if hasattr(tarfile, 'data_filter'):
+            tar.extractall(dest, filter='data')
+        else:  # Python without extraction filters: our own task's archive
+            tar.extractall(dest)  # noqa: S202
+    if not old_dir:
+        return
+    for path in [*dest.glob('params/*.yaml'), dest / 'graph.json',
+                 dest / experiment_spec.SCENE_FILE]:
+        if path.is_file():
+            text = path.read_text(encoding='utf-8')
+            if old_dir in text:
+                path.write_text(text.replace(old_dir, str(dest.resolve())), encoding='utf-8')
+
+
+class Progress:
+    """A one-line progress bar with ETA on a terminal (a line per run elsewhere)."""
+
+    def __init__(self, total: int, reused: int, stream=None, width: int = 24) -> None:
+        """``total`` runs of which ``reused`` were finished already."""
+        self.total, self.reused, self.done, self.ok = total, reused, reused, 0
+        self.stream = stream or sys.stderr
+        self.width = width
+        self.t0 = time.monotonic()
+        self.tty = hasattr(self.stream, 'isatty') and self.stream.isatty()
+
+    @staticmethod
+    def _hms(s: float) -> str:
+        s = int(round(s))
+        return f'{s // 3600}:{s % 3600 // 60:02d}:{s % 60:02d}'
+
+    def line(self) -> str:
+        """Return the bar text."""
+        fresh = self.done - self.reused
+        elapsed = time.monotonic() - self.t0
+        left = self.total - self.done
+        eta = self._hms(elapsed / fresh * left) if fresh else '?'
+        n = int(self.width * self.done / self.total) if self.total else self.width
+        return (f'[{"#" * n}{"." * (self.width - n)}] {self.done}/{self.total} runs '
+                f'({self.reused} reused, {self.ok} ok) elapsed {self._hms(elapsed)} ETA {eta}')
+
+    def say(self, text: str) -> None:
+        """Print a message line above the bar."""
+        self.stream.write(('\r\033[K' if self.tty else '') + text + '\n')
+        self.draw()
+
+    def draw(self) -> None:
+        """Redraw the bar."""
+        self.stream.write(('\r\033[K' + self.line()) if self.tty else self.line() + '\n')
+        self.stream.flush()
+
+    def step(self, ok: bool) -> None:
+        """Count one finished run."""
+        self.done += 1
+        self.ok += bool(ok)
+
+
+def _jsonable(x):
+    return json.loads(json.dumps(x))
+
+
+def _write_json(path: Path, data) -> None:
+    tmp = path.with_suffix('.tmp')
+    tmp.write_text(json.dumps(data, indent=1, default=str), encoding='utf-8')
+    os.replace(tmp, path)
+
+
+def plan(spec: SweepSpec, out: Path) -> tuple[list, list]:
+    """
+    Return (samples to run, samples reused) for ``out``; clear unfinished run directories.
+
+    Raises InvalidParameterError when ``out/runs/<id>`` holds a run of other overrides.
+    """
+    todo, reused = [], []
+    for s in spec.samples():
+        d = out / RUNS / s.sample_id
+        if not d.exists():
+            todo.append(s)
+            continue
+        try:
+            old = json.loads((d / SAMPLE_FILE).read_text(encoding='utf-8'))
+        except (OSError, ValueError):
+            old = None
+        if old is not None and old.get('overrides') != _jsonable(s.overrides):
+            raise InvalidParameterError(
+                f'{d} holds a run with other overrides ({old.get("overrides")}, this sweep: '
+                f'{_jsonable(s.overrides)}); use another --out')
+        if old is not None and (d / DONE_FILE).is_file() and (d / 'metrics.json').is_file():
+            reused.append(s)
+            continue
+        shutil.rmtree(d)
+        todo.append(s)
+    return todo, reused
+
+
+def _finish(out: Path, s, result: dict, progress: Progress, criteria: dict) -> None:
+    d = out / RUNS / s.sample_id
+    if result['exit_code'] == EXIT_INTERRUPTED:
+        raise KeyboardInterrupt
+    _write_json(d / DONE_FILE, result)
+    try:
+        m = json.loads((d / 'metrics.json').read_text(encoding='utf-8'))
+    except (OSError, ValueError):
+        m = {}
+    ok, why = judge(m or {'status': 'missing'}, criteria)
+    progress.step(ok)
+    err = m.get('final_position_error_m')
+    progress.say(f'[hvs-sweep] {s.sample_id}: exit {result["exit_code"]}, final error '
+                 f'{"-" if err is None else f"{err:.4f} m"}, {result["wall_time_s"]:.0f} s wall, '
+                 + ('success' if ok else 'failed: ' + '; '.join(why)))
+
+
+def _start(out: Path, s, overrides: dict) -> Path:
+    d = out / RUNS / s.sample_id
+    d.mkdir(parents=True, exist_ok=True)
+    _write_json(d / SAMPLE_FILE, {'id': s.sample_id, 'overrides': _jsonable(s.overrides),
+                                  'axes': _jsonable(s.axes), 'run_overrides': _jsonable(
+                                      overrides)})
+    return d
+
+
+def run_local(spec, out, todo, workers, keep_images, timeout, progress) -> None:
+    """Run ``todo`` with ``workers`` runs at a time on this machine."""
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        futures = {}
+        queue = list(todo)
+        try:
+            while queue or futures:
+                while queue and len(futures) < workers:
+                    s = queue.pop(0)
+                    ov = run_overrides(s.overrides, keep_images)
+                    d = _start(out, s, ov)
+                    futures[pool.submit(run_sample, spec.experiment_path, d, ov, timeout)] = s
+                done, _ = wait(list(futures), return_when=FIRST_COMPLETED)
+                for f in done:
+                    _finish(out, futures.pop(f), f.result(), progress, spec.criteria)
+        except KeyboardInterrupt:
+            for f in futures:
+                f.cancel()
+            raise
+
+
+def run_ray(spec, out, todo, workers, keep_images, timeout, progress, address=None,
+            cpus_per_run: float = 1.0) -> None:
+    """Run ``todo`` as Ray tasks (module docstring), at most ``workers`` in flight."""
+    try:
+        import ray
+    except ImportError:
+        raise InvalidParameterError(
+            '--backend ray needs Ray: install the optional extra "cluster" '
+            '(pip install -e ".[cluster]")') from None
+    started = not ray.is_initialized()
+    if started:
+        if address:
+            ray.init(address=address, log_to_driver=False)
+        else:
+            ray.init(num_cpus=max(1, int(round(workers * cpus_per_run))),
+                     include_dashboard=False, log_to_driver=False)
+    text = spec.experiment_path.read_text(encoding='utf-8')
+    name = spec.experiment_path.stem
+    task = ray.remote(num_cpus=cpus_per_run, max_retries=0)(run_packed)
+    pending = {}
+    queue = list(todo)
+    try:
+        while queue or pending:
+            while queue and len(pending) < workers:
+                s = queue.pop(0)
+                ov = run_overrides(s.overrides, keep_images)
+                _start(out, s, ov)
+                pending[task.remote(name, text, ov, timeout)] = s
+            ready, _ = ray.wait(list(pending), num_returns=1)
+            for ref in ready:
+                s = pending.pop(ref)
+                result, blob = ray.get(ref)
+                unpack(blob, out / RUNS / s.sample_id, result.pop('tmp_dir', None))
+                _finish(out, s, result, progress, spec.criteria)
+    except KeyboardInterrupt:
+        for ref in pending:
+            ray.cancel(ref, force=True)
+        raise
+    finally:
+        if started:
+            ray.shutdown()
+
+
+def run_sweep(spec: SweepSpec, out: Path, workers: int = 1, backend: str = 'local',
+              address: str | None = None, keep_images: bool = False,
+              cpus_per_run: float = 1.0, stream=None) -> dict:
+    """
+    Run (or resume) the sweep into ``out`` and write its results; return ``sweep.json``'s data.
+
+    Raises InvalidParameterError before any run when a sample is invalid or ``out`` belongs to
+    another sweep.
+    """
+    from humanoid_vs_ros.tools.sweep import report
+    if backend not in ('local', 'ray'):
+        raise InvalidParameterError(f'--backend {backend!r}: expected local or ray')
+    if workers < 1:
+        raise InvalidParameterError(f'--workers {workers}: expected at least 1')
+    validate_samples(spec, keep_images)
+    out = Path(out)
+    (out / RUNS).mkdir(parents=True, exist_ok=True)
+    todo, reused = plan(spec, out)
+    shutil.copyfile(spec.path, out / 'sweep.yaml')
+    base = experiment_spec.load_experiment(spec.experiment_path)
+    timeout = float(base.settings['wall_timeout']) + KILL_MARGIN_S
+    progress = Progress(len(todo) + len(reused), len(reused), stream)
+    progress.say(f'[hvs-sweep] {spec.name}: {len(todo) + len(reused)} runs of '
+                 f'{spec.experiment} ({len(reused)} reused), {workers} at a time, {backend}')
+    if todo:
+        if backend == 'local':
+            run_local(spec, out, todo, workers, keep_images, timeout, progress)
+        else:
+            run_ray(spec, out, todo, workers, keep_images, timeout, progress, address,
+                    cpus_per_run)
+    if progress.tty:
+        progress.stream.write('\n')
+    return report.write_report(spec, out)
