@@ -2,7 +2,24 @@
 # Experiment files for hvs-experiment (this one doubles as the README of the format).
 #
 #   hvs-experiment open_loop_walk [--out DIR] [--in-process]     # run it
+#   hvs-experiment NAME --set KEY=VALUE [KEY=VALUE ...]          # run it with overrides
 #   hvs-experiment --list                                        # list config/experiments/*.yaml
+#
+# --set overrides (VALUE is YAML; 1e-3 is a number), validated exactly like the same value in
+# this file (the same error naming key and range); KEY is, in this order of precedence:
+#   experiment.<setting>          a run setting, e.g. experiment.duration=10
+#   geometry.<key> or <key>       scene, start_pose, goal_pose, depth_hfov, obstacles,
+#                                 e.g. start_pose=[0.1,-0.2,0.1]
+#   <node>.<param>                a parameter of a node of this file, e.g. arbiter.tbg_duration=30
+#   scene-file values             poster.<field> (x, y, z, yaw, width, height, seed, wall, image),
+#                                 pattern.<field>, fixed_camera.<field>, obstacles.<name>.<field>
+#                                 (shape, x, y, yaw, size), floor_texture; e.g. obstacles.tube.x=0.8,
+#                                 poster.seed=11, poster.image=my_poster.jpg (PNG or JPEG, any size:
+#                                 poster.width is its physical width, the height follows its aspect).
+#                                 They apply to the geometry.scene file and go to DIR/scene.yaml,
+#                                 which the nodes then load; obstacles.<name>.x/y/size also move the
+#                                 geometry.obstacles footprint of that name.
+# The effective configuration (with "overrides") is recorded on /experiment/config in the bag.
 #
 # "experiment": run settings (all optional, defaults shown in comments).
 # "geometry" (optional): the scene and the poses, stated once; hvs-experiment gives each to every
@@ -41,6 +58,7 @@ experiment:
   convergence_ratio: 0.02   # converged when ||e|| <= ratio * ||e(t0)|| [-]
   convergence_hold: 0.0     # ... for this long (sim time) stops the run early; 0 = never [s]
   record: []                # extra topics to record, "/name:package/msg/Type" [-]
+  record_images: true       # record the camera images (~95 % of a bag; hvs-sweep sets false) [-]
 nodes:
   clock:
     entry: clock

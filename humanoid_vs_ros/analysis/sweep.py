@@ -139,6 +139,7 @@ def summarize_rows(rows: list, criteria: dict) -> dict:
                 'never': sum(1 for c in conv if _finite(c) is None)},
             'min_obstacle_distance_m': _percentiles(
                 [r['metrics'].get('min_obstacle_distance_m') for r in rows]),
+            'run_wall_time_s': _percentiles([r.get('wall_time_s') for r in rows]),
             'failures': failures}
 
 
@@ -185,6 +186,9 @@ def markdown(info: dict, summary: dict, rows: list) -> str:
              f'{info["seed"]}. Success: {info["success_text"]}.', '',
              '## All runs', '', HEADER, '|---|---|---|---|---|---|---|',
              '| ' + _summary_cells(summary) + ' |', '']
+    wall = summary.get('run_wall_time_s') or {}
+    if wall.get('p50') is not None:
+        lines += [f'Wall time per run: median {wall["p50"]:.0f} s, max {wall["max"]:.0f} s.', '']
     if summary['failures']:
         lines += ['Failures by reason: ' + ', '.join(
             f'{k}: {v}' for k, v in sorted(summary['failures'].items())) + '.', '']

@@ -1,6 +1,8 @@
 """
-``--set`` against the edited file, and ``hvs-sweep`` with real runs: a killed two-run local sweep
-that resumes, its results against each run's own files, and (slow) the Ray backend.
+``--set`` against the edited file, and ``hvs-sweep`` with real runs.
+
+A killed two-run local sweep that resumes, its results against each run's own files, and (slow)
+the Ray backend.
 """
 
 import copy
