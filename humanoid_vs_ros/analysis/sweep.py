@@ -253,17 +253,23 @@ def draw_scene_top_view(ax, scene, goal_pose, obstacles, security_distance) -> N
 
 
 def basin_figure(rows: list, out: Path, scene=None, goal_pose=None, obstacles=(),
-                 security_distance=None, run_dirs: dict | None = None) -> Path:
+                 security_distance=None, run_dirs: dict | None = None,
+                 region: tuple | None = None) -> Path:
     """
     Draw the convergence basin: start poses on the scene's top view, by success and final error.
 
     Each start is an arrow of its heading; the marker colour is the final error (log scale), a
-    filled circle a success, a cross a failure; thin grey lines are the ground-truth paths.
+    filled circle a success, a cross a failure; thin grey lines are the ground-truth paths;
+    ``region`` = (low, high) start poses (x, y, yaw) draws the sampled box.
     """
     plt = _plt()
     from matplotlib.colors import LogNorm
     fig, ax = plt.subplots(figsize=(7.5, 6))
     draw_scene_top_view(ax, scene, goal_pose, obstacles, security_distance)
+    if region is not None:
+        (x0, y0), (x1, y1) = region[0][:2], region[1][:2]
+        ax.add_patch(plt.Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, ls=':',
+                                   color='tab:blue', label='sampled starts (x, y)'))
     starts = [(r, r['start_pose']) for r in rows if r.get('start_pose') is not None]
     for r, _ in starts:
         path = _path_of(run_dirs[r['id']]) if run_dirs and r['id'] in run_dirs else None

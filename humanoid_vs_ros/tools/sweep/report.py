@@ -26,7 +26,8 @@ DONE_FILE = 'done.json'
 LOG_FILE = 'hvs-experiment.log'
 
 
-def _read_json(path: Path) -> dict:
+def read_json(path: Path) -> dict:
+    """Return a JSON file's data, or {} when it is missing or broken."""
     try:
         return json.loads(path.read_text(encoding='utf-8'))
     except (OSError, ValueError):
@@ -39,8 +40,8 @@ def collect(spec: SweepSpec, out: Path) -> list:
     rows = []
     for s in spec.samples():
         d = Path(out) / RUNS / s.sample_id
-        metrics = _read_json(d / 'metrics.json') or {'status': 'missing', 'reason': 'not run'}
-        done = _read_json(d / DONE_FILE)
+        metrics = read_json(d / 'metrics.json') or {'status': 'missing', 'reason': 'not run'}
+        done = read_json(d / DONE_FILE)
         ok, why = sweep_analysis.judge(metrics, spec.criteria)
         start = next((s.overrides[k] for k in START_KEYS if k in s.overrides),
                      base.geometry.get('start_pose'))
@@ -78,10 +79,12 @@ def figures(spec: SweepSpec, rows: list, out: Path) -> list:
     written = [sweep_analysis.histogram_figure(rows, fig_dir, spec.criteria)]
     keys = [a.key for a in spec.axes]
     if any(k in START_KEYS for k in keys):
+        box = next(((a.low, a.high) for a in spec.axes if a.key in START_KEYS
+                    and a.kind == 'uniform' and isinstance(a.low, list)), None)
         written.append(sweep_analysis.basin_figure(
             rows, fig_dir, scene=scene, goal_pose=base.geometry.get('goal_pose'),
             obstacles=base.geometry.get('obstacles') or [], security_distance=d_s,
-            run_dirs={r['id']: r['dir'] for r in rows}))
+            run_dirs={r['id']: r['dir'] for r in rows}, region=box))
     obstacle_axes = [a for a in spec.axes if a.key.startswith('obstacles.') and _scalar(a)]
     if obstacle_axes:
         group = next((a.key for a in spec.axes if a.kind == 'values'

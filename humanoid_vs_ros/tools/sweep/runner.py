@@ -35,6 +35,7 @@ import subprocess
 import sys
 import tarfile
 import tempfile
+import threading
 import time
 
 from humanoid_vs_ros.analysis.sweep import judge
@@ -46,6 +47,10 @@ from humanoid_vs_ros.tools.sweep.spec import SweepSpec
 #: wall seconds a run may exceed its experiment's ``wall_timeout`` before it is killed
 KILL_MARGIN_S = 300.0
 EXIT_INTERRUPTED = 130
+#: the runs in flight (their subprocesses start their own session: Ctrl-C reaches only the sweep,
+#: which passes it on, so every run ends as an interrupted experiment)
+_LIVE: set = set()
+_LIVE_LOCK = threading.Lock()
 
 
 def _die_with_parent() -> None:
@@ -107,6 +112,8 @@ def run_sample(experiment: Path, out: Path, overrides: dict, timeout: float) -> 
         proc = subprocess.Popen(experiment_command(experiment, out, overrides), stdout=log,
                                 stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                                 preexec_fn=_die_with_parent, start_new_session=True)
+        with _LIVE_LOCK:
+            _LIVE.add(proc)
         try:
             code = proc.wait(timeout=timeout)
         except subprocess.TimeoutExpired:
@@ -119,6 +126,9 @@ def run_sample(experiment: Path, out: Path, overrides: dict, timeout: float) -> 
             except subprocess.TimeoutExpired:
                 os.killpg(proc.pid, signal.SIGKILL)
             raise
+        finally:
+            with _LIVE_LOCK:
+                _LIVE.discard(proc)
     return {'exit_code': code, 'wall_time_s': round(time.monotonic() - wall0, 2)}
 
 
@@ -288,7 +298,17 @@ def run_local(spec, out, todo, workers, keep_images, timeout, progress) -> None:
         except KeyboardInterrupt:
             for f in futures:
                 f.cancel()
+            interrupt_runs()
             raise
+
+
+def interrupt_runs() -> None:
+    """Send SIGINT to every run in flight (each stops, writes its metrics and exits 130)."""
+    with _LIVE_LOCK:
+        procs = list(_LIVE)
+    for proc in procs:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
 
 
 def run_ray(spec, out, todo, workers, keep_images, timeout, progress, address=None,
@@ -356,6 +376,8 @@ def run_sweep(spec: SweepSpec, out: Path, workers: int = 1, backend: str = 'loca
     base = experiment_spec.load_experiment(spec.experiment_path)
     timeout = float(base.settings['wall_timeout']) + KILL_MARGIN_S
     progress = Progress(len(todo) + len(reused), len(reused), stream)
+    progress.ok = sum(judge(report.read_json(out / RUNS / s.sample_id / 'metrics.json'),
+                            spec.criteria)[0] for s in reused)
     progress.say(f'[hvs-sweep] {spec.name}: {len(todo) + len(reused)} runs of '
                  f'{spec.experiment} ({len(reused)} reused), {workers} at a time, {backend}')
     if todo:
