@@ -52,6 +52,11 @@ TEST = [
     'daqp==0.11.0',
 ]
 
+# Optional: hvs-sweep --backend ray (pip install -e ".[cluster]"); not in the CI install.
+CLUSTER = [
+    'ray==2.60.0',
+]
+
 setup(
     name=PACKAGE,
     version='0.1.0',
@@ -63,7 +68,7 @@ setup(
     package_data={PACKAGE: ['assets/*']},
     include_package_data=True,
     install_requires=['setuptools'],
-    extras_require={'core': CORE, 'ros': ROS, 'test': TEST},
+    extras_require={'core': CORE, 'ros': ROS, 'test': TEST, 'cluster': CLUSTER},
     python_requires='>=3.10',
     zip_safe=True,
     maintainer='humanoid_vs_ros maintainers',
@@ -91,6 +96,7 @@ setup(
             'hvs-fault-injector = humanoid_vs_ros.nodes.fault_injector:main',
             'hvs-faults = humanoid_vs_ros.tools.fault_matrix:main',
             'hvs-video = humanoid_vs_ros.tools.video:main',
+            'hvs-sweep = humanoid_vs_ros.tools.sweep.cli:main',
         ],
     },
 )
