@@ -124,3 +124,14 @@ def test_package_xml_declares_every_ros_package_the_code_imports():
     ros = {n for n in used if n in ('rclpy', 'ament_index_python')
            or n.endswith(('_msgs', '_interfaces'))}
     assert ros and ros <= declared, sorted(ros - declared)
+
+
+def test_test_modules_have_unique_basenames():
+    """The rooms have no __init__.py: pytest imports each test module by its basename."""
+    seen: dict[str, Path] = {}
+    clashes = []
+    for path in sorted((ROOT / 'test').rglob('test_*.py')):
+        if path.name in seen:
+            clashes.append(f'{seen[path.name].relative_to(ROOT)} and {path.relative_to(ROOT)}')
+        seen.setdefault(path.name, path)
+    assert not clashes, f'test modules with the same basename: {clashes}'
