@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 import io
 import os
 from pathlib import Path
+import sqlite3
 import struct
 import sys
 from typing import Iterable
@@ -568,9 +569,9 @@ def recover_bag(bag_dir) -> list[Recovery]:
     """
     Recover every incomplete MCAP file of a rosbag2 directory and make metadata.yaml agree.
 
-    A kill between a flush's MCAP write and its metadata.yaml leaves counts that lag the file;
-    they are rewritten from the files' statistics. Returns the recoveries (empty when every file
-    was complete). Other storages are left alone.
+    A kill between a flush's storage write (MCAP chunk, sqlite3 commit) and its metadata.yaml
+    leaves counts that lag the file; they are rewritten from the files' statistics. Returns the
+    MCAP recoveries (empty when every file was complete).
     """
     bag_dir = Path(bag_dir)
     meta_path = bag_dir / 'metadata.yaml'
@@ -578,14 +579,18 @@ def recover_bag(bag_dir) -> list[Recovery]:
         return []
     meta = (yaml.safe_load(meta_path.read_text(encoding='utf-8')) or {}).get(
         'rosbag2_bagfile_information', {})
-    if meta.get('storage_identifier') != 'mcap':
+    storage = meta.get('storage_identifier')
+    if storage not in STORAGES:
         return []
     files = [name for name in meta.get('relative_file_paths', []) if (bag_dir / name).exists()]
-    done = [r for r in (recover_mcap(bag_dir / name) for name in files) if r is not None]
+    done = []
+    if storage == 'mcap':
+        done = [r for r in (recover_mcap(bag_dir / name) for name in files) if r is not None]
+    summary = mcap_summary if storage == 'mcap' else sqlite_summary
     counts: dict[str, int] = {}
     first, last = 2 ** 63 - 1, 0
     for name in files:
-        per_topic, t0, t1 = mcap_summary(bag_dir / name)
+        per_topic, t0, t1 = summary(bag_dir / name)
         if sum(per_topic.values()):
             first, last = min(first, t0), max(last, t1)
         for topic, n in per_topic.items():
@@ -596,5 +601,25 @@ def recover_bag(bag_dir) -> list[Recovery]:
         rows = [(t['topic_metadata']['name'], t['topic_metadata']['type'],
                  t['topic_metadata'].get('type_description_hash', ''),
                  counts.get(t['topic_metadata']['name'], 0)) for t in topics]
-        write_metadata(bag_dir, 'mcap', files, rows, first, last - first)
+        write_metadata(bag_dir, storage, files, rows, first, last - first)
     return done
+
+
+def sqlite_summary(path) -> tuple[dict[str, int], int, int]:
+    """
+    Return (messages per topic, first, last timestamp in ns) of a rosbag2 sqlite3 file.
+
+    Read as rosbags reads it (``immutable=1``: the database file without its write-ahead log).
+    """
+    conn = sqlite3.connect(f'file:{Path(path)}?immutable=1', uri=True)
+    try:
+        rows = conn.execute('SELECT topics.name, COUNT(messages.id), MIN(messages.timestamp), '
+                            'MAX(messages.timestamp) FROM topics LEFT JOIN messages '
+                            'ON messages.topic_id = topics.id GROUP BY topics.id').fetchall()
+    finally:
+        conn.close()
+    counts = {name: n for name, n, _, _ in rows}
+    stamps = [(t0, t1) for _, n, t0, t1 in rows if n]
+    if not stamps:
+        return counts, 0, 0
+    return counts, min(t0 for t0, _ in stamps), max(t1 for _, t1 in stamps)

@@ -110,6 +110,24 @@ def test_metadata_counts_lagging_the_file_are_rewritten(tmp_path):
         assert {c.topic: c.msgcount for c in reader.connections} == {'/a': 20}
 
 
+def test_sqlite3_metadata_counts_lagging_the_database_are_rewritten(tmp_path):
+    """A kill between a flush's commit and its metadata.yaml: counts from the database."""
+    from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+    bag = tmp_path / 'bag'
+    with Writer(bag, version=9, storage_plugin=StoragePlugin.SQLITE3) as writer:
+        conn = writer.add_connection('/a', HEADER, typestore=TS)
+        for i in range(20):
+            writer.write(conn, 1_000_000 * i, _header(i))
+    db = next(bag.glob('*.db3')).name
+    write_metadata(bag, 'sqlite3', [db], [('/a', HEADER, TS.hash_rihs01(HEADER), 10)], 0, 0)
+    with Reader(bag) as reader:
+        assert {c.topic: c.msgcount for c in reader.connections} == {'/a': 10}
+    assert _frames(bag) == list(range(20))
+    with Reader(bag) as reader:
+        assert {c.topic: c.msgcount for c in reader.connections} == {'/a': 20}
+        assert reader.duration == 19_000_000 + 1
+
+
 def test_a_file_that_is_not_mcap_is_refused_by_name(tmp_path):
     p = tmp_path / 'x.mcap'
     p.write_bytes(b'not an mcap file at all, just text' * 3)
