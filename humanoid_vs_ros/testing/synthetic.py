@@ -403,3 +403,16 @@ def pose_pixel_homography(K: np.ndarray, R: np.ndarray, t: np.ndarray, n_target:
     d = d_target - n_target @ t
     H_cur_to_tgt = R + np.outer(t, n) / d
     return K @ np.linalg.inv(H_cur_to_tgt) @ np.linalg.inv(K)
+
+
+def plane_in_camera(T_w_cam: np.ndarray, corners_world: np.ndarray):
+    """
+    Return (n, d) of a planar quad in a camera frame, n^T X = d > 0 (the convention of (10)).
+
+    ``T_w_cam`` [4, 4] camera pose in the world; ``corners_world`` [4, 3] in order round the quad.
+    """
+    X = (corners_world - T_w_cam[:3, 3]) @ T_w_cam[:3, :3]
+    n = np.cross(X[1] - X[0], X[3] - X[0])
+    n /= np.linalg.norm(n)
+    d = float(n @ X[0])
+    return (n, d) if d > 0 else (-n, -d)

@@ -9,6 +9,7 @@ the overlay's desired point; and with the robot at the goal (H = I) current and 
 from humanoid_vs_ros.sim.simulator import NaoSim
 from humanoid_vs_ros.sim.standing import stand_sample
 from humanoid_vs_ros.sim.target_view import render_target_view
+from humanoid_vs_ros.testing.synthetic import plane_in_camera
 from humanoid_vs_ros.vision.overlay import CURRENT_RGB, DESIRED_RGB, draw_overlay
 from humanoid_vs_ros.vision.overlay import overlay_points, ServoStatus
 from humanoid_vs_ros.vision.results import bad_input
@@ -29,19 +30,10 @@ def scene():
     s.close()
 
 
-def _plane_in(T_w_cam, corners_world):
-    """Return (n, d) of the poster plane in a camera frame: n^T X = d > 0."""
-    X = (corners_world - T_w_cam[:3, 3]) @ T_w_cam[:3, :3]
-    n = np.cross(X[1] - X[0], X[3] - X[0])
-    n /= np.linalg.norm(n)
-    d = float(n @ X[0])
-    return (n, d) if d > 0 else (-n, -d)
-
-
 def _eq10(K, T_w_goal, T_w_cur, corners, px):
     """Map current pixels (N, 2) to the goal view by eq. (10): m* ~ (R + t n^T / d) m."""
     T = np.linalg.inv(T_w_goal) @ T_w_cur                 # X_goal = R X_cur + t
-    n, d = _plane_in(T_w_cur, corners)
+    n, d = plane_in_camera(T_w_cur, corners)
     H = T[:3, :3] + np.outer(T[:3, 3], n) / d
     G = K @ H @ np.linalg.inv(K)
     q = np.c_[px, np.ones(len(px))] @ G.T

@@ -11,6 +11,7 @@ from humanoid_vs_ros.core.spatial import rotation_to_theta_u
 from humanoid_vs_ros.core.task_functions import metric_translation
 from humanoid_vs_ros.sim.simulator import NaoSim
 from humanoid_vs_ros.sim.standing import stand_sample
+from humanoid_vs_ros.testing.synthetic import plane_in_camera
 from humanoid_vs_ros.vision.tracker import FeatureTracker
 import numpy as np
 import pytest
@@ -28,15 +29,6 @@ def scene():
     s.close()
 
 
-def _plane_in(T_w_cam, corners_world):
-    """Return (n, d) of the poster plane in a camera frame: n^T X = d > 0."""
-    X = (corners_world - T_w_cam[:3, 3]) @ T_w_cam[:3, :3]
-    n = np.cross(X[1] - X[0], X[3] - X[0])
-    n /= np.linalg.norm(n)
-    d = float(n @ X[0])
-    return (n, d) if d > 0 else (-n, -d)
-
-
 @pytest.mark.parametrize('pose', [(0.7, -0.15, 0.10), (0.85, 0.10, -0.08), (0.8, 0.0, 0.0)])
 def test_rendered_homography_gives_pbvs_pose_within_1cm_and_half_a_degree(scene, pose):
     s, target, T_w_target = scene
@@ -48,8 +40,8 @@ def test_rendered_homography_gives_pbvs_pose_within_1cm_and_half_a_degree(scene,
     assert out.ok and out.inlier_count >= 30
     # Ground truth: the current camera's pose in the target frame (the servo's convention).
     T_target_cur = np.linalg.inv(T_w_target) @ T_w_cur
-    n_target, d_target = _plane_in(T_w_target, s.poster_corners_world())
-    n_cur, _ = _plane_in(T_w_cur, s.poster_corners_world())
+    n_target, d_target = plane_in_camera(T_w_target, s.poster_corners_world())
+    n_cur, _ = plane_in_camera(T_w_cur, s.poster_corners_world())
     H_task = invert_homography(out.H)  # current -> target
     dec = decompose_homography(H_task, normal_prior=n_cur)
     t_est = metric_translation(dec, d_target)
