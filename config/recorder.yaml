@@ -33,6 +33,12 @@ recorder:
       - /experiment/config:std_msgs/msg/String
       - /wpg/support_foot:geometry_msgs/msg/PointStamped
       - /ground_truth/obstacles:geometry_msgs/msg/PoseArray
+      - /lockstep/events:diagnostic_msgs/msg/DiagnosticStatus
+      - /cop/batch:nav_msgs/msg/Path
+      - /ground_truth/odom/batch:trajectory_msgs/msg/MultiDOFJointTrajectory
+      - /wpg/com/batch:nav_msgs/msg/Path
+      - /wpg/zmp/batch:nav_msgs/msg/Path
+      - /wpg/support_foot/batch:nav_msgs/msg/Path
     out: ''             # bag directory to create (must not exist; empty: ./bag_<time>) [path]
     flush_period: 0.5   # wall-clock period of commits to disk [s], [0.01, 60]
     status_period: 1.0  # wall-clock period of /recorder/status (received, flushed) [s], [0.01, 60]

@@ -28,7 +28,7 @@ import yaml
 PACKAGE = 'humanoid_vs_ros'
 KINDS = ('float', 'int', 'bool', 'str', 'float_list', 'str_list')
 #: parameters every node accepts besides its specs (declared by rclpy and the lockstep)
-COMMON_PARAMS = ('use_sim_time', 'lockstep_await')
+COMMON_PARAMS = ('use_sim_time', 'lockstep_await', 'lockstep_schedule', 'lockstep_mode')
 
 
 def _ament_share() -> Path | None:
@@ -193,7 +193,8 @@ def validate_params(specs: Iterable[ParamSpec], values: Mapping[str, Any],
     Validate a name -> value mapping against specs (unknown names are errors).
 
     Returns the coerced values. ``require_all`` demands a value for every spec.
-    ``use_sim_time`` and ``lockstep_await`` (:data:`COMMON_PARAMS`) are accepted for every node.
+    ``use_sim_time`` and the lockstep parameters (:data:`COMMON_PARAMS`) are accepted for every
+    node.
     """
     where = f'{node_name}.' if node_name else ''
     by_name = spec_table(specs)
@@ -212,12 +213,18 @@ def validate_params(specs: Iterable[ParamSpec], values: Mapping[str, Any],
         out[spec.name] = spec.validate(values[spec.name], where)
     if 'use_sim_time' in values:
         out['use_sim_time'] = bool(values['use_sim_time'])
-    if 'lockstep_await' in values:
-        names = values['lockstep_await']
-        if not isinstance(names, (list, tuple)) or not all(isinstance(x, str) for x in names):
-            raise InvalidParameterError(f'parameter {where}lockstep_await must be a list of '
-                                        f'node names, got {names!r}')
-        out['lockstep_await'] = list(names)
+    for key in ('lockstep_await', 'lockstep_schedule'):
+        if key in values:
+            names = values[key]
+            if not isinstance(names, (list, tuple)) or not all(isinstance(x, str) for x in names):
+                raise InvalidParameterError(f'parameter {where}{key} must be a list of strings, '
+                                            f'got {names!r}')
+            out[key] = list(names)
+    if 'lockstep_mode' in values:
+        if values['lockstep_mode'] not in ('lockstep', 'realtime'):
+            raise InvalidParameterError(f'parameter {where}lockstep_mode = '
+                                        f'{values["lockstep_mode"]!r}; valid: lockstep, realtime')
+        out['lockstep_mode'] = values['lockstep_mode']
     return out
 
 

@@ -7,7 +7,10 @@ is indexed by simulation time. Messages with a header use its stamp; the others
 (``/cmd_vel`` is a bare Twist) are placed on the simulation clock by interpolating their bag
 timestamp against the recorded ``/clock`` messages. A bag without ``/clock`` falls back to bag
 time. The experiment's configuration travels in the bag as YAML on ``/experiment/config``
-(std_msgs/String), so figures and metrics can be made from any bag alone.
+(std_msgs/String), so figures and metrics can be made from any bag alone. A high-rate signal
+recorded in batches (``<topic>/batch``: nav_msgs/Path of points, MultiDOFJointTrajectory of
+odometry, Float64MultiArray of stamped rows; every sample with its own stamp) is loaded as the
+series of ``<topic>`` at full resolution, in place of the topic's own (decimated) messages.
 """
 
 from contextlib import contextmanager
@@ -138,6 +141,37 @@ def _flatten(msg, msgtype: str):
     return None, None
 
 
+BATCH_SUFFIX = '/batch'
+
+
+def _sec(stamp) -> float:
+    return stamp.sec + 1e-9 * stamp.nanosec
+
+
+def _batch_rows(msg, msgtype: str) -> list:
+    """Return [(stamp s, values)] of a batch message (see module docstring); [] if unknown."""
+    name = msgtype.split('/')[-1]
+    if name == 'Path':
+        return [(_sec(ps.header.stamp), [ps.pose.position.x, ps.pose.position.y,
+                                         ps.pose.position.z]) for ps in msg.poses]
+    if name == 'MultiDOFJointTrajectory':
+        t0 = _sec(msg.header.stamp)
+        rows = []
+        for pt in msg.points:
+            tr, q, v = pt.transforms[0].translation, pt.transforms[0].rotation, pt.velocities[0]
+            tilt = math.acos(max(-1.0, min(1.0, 1 - 2 * (q.x * q.x + q.y * q.y))))
+            rows.append((t0 + _sec(pt.time_from_start),
+                         [tr.x, tr.y, tr.z, _yaw(q), v.linear.x, v.linear.y, v.angular.z, tilt]))
+        return rows
+    if name == 'Float64MultiArray':
+        dims = [d.size for d in msg.layout.dim]
+        a = np.asarray(msg.data, dtype=float)
+        if len(dims) != 2 or a.size != dims[0] * dims[1]:
+            return []
+        return [(float(r[0]), list(r[1:])) for r in a.reshape(dims)]
+    return []
+
+
 @dataclass
 class RunRecord:
     """The series of one run, keyed by topic name, and the experiment configuration (dict)."""
@@ -161,11 +195,16 @@ def load_bag(path, topics=None) -> RunRecord:
     raw = {}
     config = {}
     clock_bag, clock_sim = [], []
-    wanted = None if topics is None else set(topics) | {'/clock', '/experiment/config'}
+    wanted = None if topics is None else (set(topics) | {t + BATCH_SUFFIX for t in topics}
+                                          | {'/clock', '/experiment/config'})
     for m in messages(path, wanted, images=set(topics or ())):
         msg = m.msg
         if m.topic == '/experiment/config':
             config = yaml.safe_load(msg.data) or {}
+            continue
+        if m.topic.endswith(BATCH_SUFFIX):
+            for stamp, vals in _batch_rows(msg, m.msgtype):
+                raw.setdefault(m.topic, []).append((m.t_bag_ns * 1e-9, stamp, vals, None))
             continue
         vals, item = _flatten(msg, m.msgtype)
         if vals is None and item is None:
@@ -184,6 +223,8 @@ def load_bag(path, topics=None) -> RunRecord:
         return t_bag
 
     series = {}
+    for topic in [k for k in raw if k.endswith(BATCH_SUFFIX)]:
+        raw[topic].sort(key=lambda row: row[1])
     for topic, rows in raw.items():
         t = np.array([s if s is not None and (s > 0 or topic == '/clock') else to_sim(b)
                       for b, s, _, _ in rows])
@@ -194,4 +235,6 @@ def load_bag(path, topics=None) -> RunRecord:
                         dtype=float).reshape(len(rows), width)
         series[topic] = Series(t=t, data=data, ragged=[it for _, _, _, it in rows],
                                t_bag=np.array([b for b, _, _, _ in rows]))
+    for topic in [k for k in series if k.endswith(BATCH_SUFFIX)]:
+        series[topic[:-len(BATCH_SUFFIX)]] = series.pop(topic)
     return RunRecord(series=series, config=config)

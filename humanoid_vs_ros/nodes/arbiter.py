@@ -45,6 +45,16 @@ SPECS = ARBITER_SPECS + (
 ) + tick_specs(control_period=0.01, ready_timeout=0.5)
 
 
+def default_tick_on(p: dict) -> list[str]:
+    """
+    Return when the node runs (``tick_on: [auto]``): with its upstream nodes.
+
+    A new task or obstacle comes at the upstream nodes' instants; ``hvs-experiment`` adds the
+    re-plan instants of the node whose ``command_source`` it is. Without upstream: every tick.
+    """
+    return [f'node:{u}' for u in p['upstream'] if u] or ['*']
+
+
 class ArbiterNode(Node):
     """rclpy wrapper of :class:`ServoArbiter` (see module docstring)."""
 

@@ -10,8 +10,9 @@ Topics (standard types only):
 * eye-in-hand, in ``depth_topic`` (sensor_msgs/Image, 32FC1 metres or 16UC1 millimetres as the
   NAO driver sends; 0 / NaN = no return), ``depth_info_topic`` (CameraInfo), optionally
   ``depth_camera_pose_topic`` (geometry_msgs/PoseStamped, the depth optical frame in the base
-  frame; otherwise the fixed head-mount parameters) and ``odom_topic`` (nav_msgs/Odometry, used
-  only with ``memory: true`` to carry a remembered obstacle with the robot's motion).
+  frame; otherwise the fixed head-mount parameters) and ``odom_topic`` (nav_msgs/Odometry, and
+  its batch ``<odom_topic>/batch``, trajectory_msgs/MultiDOFJointTrajectory; used only with
+  ``memory: true`` to carry a remembered obstacle with the robot's motion).
 * eye-to-hand, in ``fixed_image_topic`` (Image rgb8 / bgr8), ``fixed_info_topic`` (CameraInfo),
   optionally ``fixed_camera_pose_topic`` (PoseStamped, the fixed optical frame in the world).
 * out ``/obstacle`` (geometry_msgs/PointStamped, ``base_frame``, z = 0: the obstacle centre
@@ -21,9 +22,13 @@ Topics (standard types only):
   ``visible``, ``remembered``, ``not visible`` or ``bad input``; level OK, except bad input
   (ERROR) and, eye-to-hand, robot pattern not found (WARN); ``values`` hold ``state``,
   ``x_m``, ``y_m``, ``distance_m``, ``radius_m``, ``age_s``, ``reason``, ``image_stamp``.
+
+The node is due at its camera's frames (``tick_on: [auto]``); ``latency_frames`` pipelines it as
+the tracker (:mod:`humanoid_vs_ros.nodes.tracker`): the obstacle of frame n, computed with the
+tick time of frame n, is published at the tick of frame n + k.
 """
 
-from collections import deque
+from bisect import bisect_left, insort
 import math
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
@@ -47,6 +52,10 @@ from nav_msgs.msg import Odometry
 import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image
+from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+#: odometry samples kept for the memory (0.4 s at 100 Hz)
+_ODOM_SAMPLES = 40
 
 SPECS = (
     ParamSpec('configuration', 'str', 'eye_in_hand (head depth camera) | eye_to_hand (fixed '
@@ -91,6 +100,11 @@ SPECS = (
 ) + tick_specs(control_period=0.0, ready_timeout=0.05, image=True)
 
 
+def default_tick_on(p: dict) -> list[str]:
+    """Return when the node runs (``tick_on: [auto]``): its configuration's camera frames."""
+    return ['camera:fixed' if p['configuration'] == 'eye_to_hand' else 'camera:depth']
+
+
 class ObstacleDetectorNode(Node):
     """rclpy wrapper of the depth / fixed-camera obstacle detectors (see module docstring)."""
 
@@ -112,7 +126,8 @@ class ObstacleDetectorNode(Node):
         self._size = None
         self._info_error = ''
         self._image = None
-        self._odoms = deque(maxlen=3)  # ((x, y, yaw) in the odom frame, its stamp s), newest last
+        self._odom_t: list[float] = []            # stamps (s) of the odometry samples
+        self._odom_pose: dict[float, np.ndarray] = {}  # stamp -> (x, y, yaw), odom frame
         self._last_log = None
         self.results: list[ObstacleResult] = []
         if self.eye_to_hand:
@@ -129,13 +144,20 @@ class ObstacleDetectorNode(Node):
                                          self._on_depth_pose, 10)
             if p['memory']:
                 self.create_subscription(Odometry, p['odom_topic'], self._on_odom, 20)
+                self.create_subscription(MultiDOFJointTrajectory,
+                                         interfaces.batch_topic(p['odom_topic']),
+                                         self._on_odom_batch, 20)
         self._pub_o = self.create_publisher(PointStamped, interfaces.OBSTACLE, 10)
         self._pub_s = self.create_publisher(DiagnosticStatus, interfaces.OBSTACLE_STATUS, 10)
         self._image_stamp = None
+        self._held: list[tuple[ObstacleResult, float]] = []   # results not yet published
         self.ticker = make_ticker(self, self.on_tick, p['tick_source'], p['control_period'],
                                   p['upstream'], p['ready_timeout'],
                                   image_ready(lambda: self._image_stamp, p['image_period'])
-                                  if p['tick_source'] == 'clock' else None)
+                                  if p['tick_source'] == 'clock' else None,
+                                  after_ack=self.after_ack)
+        self.latency = (p['latency_frames'] if p['tick_source'] == 'clock'
+                        and getattr(self.ticker, 'mode', '') == 'lockstep' else 0)
 
     # --- inputs -------------------------------------------------------------------------
 
@@ -169,13 +191,29 @@ class ObstacleDetectorNode(Node):
         if T is not None:
             self.fixed.T_world_fixed = T
 
+    def _add_odom(self, stamp: float, pose) -> None:
+        if stamp not in self._odom_pose:
+            insort(self._odom_t, stamp)
+        self._odom_pose[stamp] = np.asarray(pose, float)
+        while len(self._odom_t) > _ODOM_SAMPLES:
+            del self._odom_pose[self._odom_t.pop(0)]
+
     def _on_odom(self, msg: Odometry) -> None:
         try:
             R, p, _, stamp = msgs.odometry_to_numpy(msg)
         except InvalidInputError as exc:
             self.get_logger().error(f'odometry rejected: {exc}')
             return
-        self._odoms.append((np.array([p[0], p[1], math.atan2(R[1, 0], R[0, 0])]), stamp))
+        self._add_odom(stamp, [p[0], p[1], math.atan2(R[1, 0], R[0, 0])])
+
+    def _on_odom_batch(self, msg: MultiDOFJointTrajectory) -> None:
+        try:
+            times, poses = msgs.odometry_batch_to_numpy(msg)
+        except InvalidInputError as exc:
+            self.get_logger().error(f'odometry batch rejected: {exc}')
+            return
+        for t_ns, pose in zip(times, poses):
+            self._add_odom(t_ns * 1e-9, pose)
 
     def _on_image(self, msg: Image) -> None:
         self._image = msg
@@ -202,9 +240,9 @@ class ObstacleDetectorNode(Node):
         # the odometry of an earlier tick, by its stamp: the same run gives the same memory
         # whatever the transport delivered first (the odometry of tick t may arrive before it)
         odom = None
-        last = next((o for o in reversed(self._odoms) if o[1] < t - 1e-9), None)
-        if last is not None and t - last[1] <= self.p['odom_timeout'] + 1e-9:
-            odom = last[0]
+        i = bisect_left(self._odom_t, t - 1e-9)
+        if i and t - self._odom_t[i - 1] <= self.p['odom_timeout'] + 1e-9:
+            odom = self._odom_pose[self._odom_t[i - 1]]
         try:
             depth = msgs.depth_to_numpy(msg, self._size)
         except InvalidInputError as exc:
@@ -212,13 +250,27 @@ class ObstacleDetectorNode(Node):
         return self.depth.update(depth, self._K, size, t, odom)
 
     def on_tick(self, t: float) -> None:
-        """Process the latest image received since the previous tick and publish."""
+        """Publish the result due at this tick (tracker module docstring: latency_frames)."""
+        if self.latency == 0:
+            self._process_latest(t)
+        if self._held and len(self._held) >= max(1, self.latency):
+            self._publish_result(*self._held.pop(0))
+
+    def after_ack(self, t: float) -> None:
+        """With a latency, process the tick's image after its acknowledgement."""
+        if self.latency > 0:
+            self._process_latest(t)
+
+    def _process_latest(self, t: float) -> None:
+        """Process the latest image received since the previous tick; hold its result."""
         msg, self._image = self._image, None
         if msg is None:
             return
         res = self.process(msg, t)
         self.results = (self.results + [res])[-50:]
-        stamp = msgs.time_to_sec(msg.header.stamp) or t
+        self._held.append((res, msgs.time_to_sec(msg.header.stamp) or t))
+
+    def _publish_result(self, res: ObstacleResult, stamp: float) -> None:
         if res.position_base is not None:
             self._pub_o.publish(msgs.numpy_to_point_stamped(res.position_base, stamp,
                                                             self.p['base_frame']))

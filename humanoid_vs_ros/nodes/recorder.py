@@ -14,6 +14,7 @@ import time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from humanoid_vs_ros.config import ParamSpec
 from humanoid_vs_ros.errors import InvalidParameterError
+from humanoid_vs_ros.ros import interfaces
 from humanoid_vs_ros.ros.bag_writer import CrashSafeBagWriter, message_class, parse_topic
 from humanoid_vs_ros.ros.interfaces import RECORD_QOS
 from humanoid_vs_ros.ros.params import setup_node_params
@@ -52,7 +53,9 @@ DEFAULT_TOPICS = (
     '/experiment/config:std_msgs/msg/String',
     '/wpg/support_foot:geometry_msgs/msg/PointStamped',
     '/ground_truth/obstacles:geometry_msgs/msg/PoseArray',
-)
+    '/lockstep/events:diagnostic_msgs/msg/DiagnosticStatus',
+) + tuple(f'{interfaces.batch_topic(t)}:{m}' for t, m in interfaces.BATCHED.items()
+          if t in ('/cop', '/ground_truth/odom', '/wpg/com', '/wpg/zmp', '/wpg/support_foot'))
 
 SPECS = (
     ParamSpec('topics', 'str_list', 'topics to record, each "/name:package/msg/Type"',

@@ -14,6 +14,9 @@ Topics (standard types only):
   13x6: row 0 the e of the law, rows 1-6 L_hat, rows 7-12 M, published atomically for the
   arbiter), ``/vs/status`` (diagnostic_msgs/DiagnosticStatus: OK / WARN target lost / ERROR bad
   input).
+
+In lockstep the node is due with its upstream node (``tick_on: [auto]``: the tracker's frames)
+and processes the homography received since its previous tick.
 """
 
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -35,6 +38,11 @@ SPECS = SERVO_SPECS + (
     ParamSpec('camera_info_topic', 'str', 'CameraInfo of the camera that sees the target',
               default=topics.CAMERAS['front'][1]),
 ) + tick_specs(control_period=0.0, ready_timeout=0.5)
+
+
+def default_tick_on(p: dict) -> list[str]:
+    """Return when the node runs (``tick_on: [auto]``): with its upstream (the tracker)."""
+    return [f'node:{u}' for u in p['upstream'] if u] or ['node:tracker']
 
 
 class ServoControllerNode(Node):

@@ -3,45 +3,58 @@ MuJoCo NAO sim bridge: joint targets in; cameras, depth, joints, CoP/FSR, ground
 
 The bridge is the graph's clock master (:mod:`humanoid_vs_ros.ros.clock_master`: it replaces
 :mod:`humanoid_vs_ros.nodes.clock` and takes the same clock parameters, filled by
-``hvs-experiment``). At tick ``t_k`` it integrates the
-physics from ``t_(k-1)`` to ``t_k`` with the latest joint targets (position servos), publishes
-the cameras due at ``t_k`` (stamped ``t_k``), then ``/clock = t_k``, then the other sensors
-stamped ``t_k`` (joint states, CoP, FSR, ground truth: read by no participant, so they are
-published while the participants compute, off the tick's critical path). In ``lockstep``
-mode the next tick waits for every participant's ack and -- with ``await_joint_targets`` --
-for ``/joint_targets`` stamped ``t_k`` (so the physics of every tick uses the targets computed
-for it, whatever the transport's ordering: the run is deterministic). In ``realtime`` mode
-ticks follow the wall clock and the latest targets are used.
+``hvs-experiment``), multi-rate (:mod:`humanoid_vs_ros.ros.lockstep`): it publishes ``/clock``
+only at the instants where a participant or one of its cameras is due, and steps the physics
+through every tick in between at its own rate. For the instant ``t`` it integrates the physics
+from the previous instant to ``t``, tick by tick, each tick ``t_j`` with the joint targets of
+``t_j`` (the latest sample stamped at or before it) and renders the cameras due at ``t`` -- while
+the participants still work on the previous instant -- then, once they have acknowledged it,
+publishes the cameras (stamped ``t``), ``/clock = t`` and the state samples of the ticks since
+the previous batch. In ``lockstep`` mode with ``await_joint_targets`` the physics of a tick waits
+until a joint target sample stamped at that tick has arrived (a trajectory chunk covers the ticks
+up to the next re-plan), so every tick uses the targets computed for it, whatever the
+transport's ordering: the run is deterministic. In ``realtime`` mode instants follow the wall
+clock and the latest targets are used.
 
 Topics (standard types only; frames: ``world`` z up, optical frames x right, y down, z forward):
 
-* in ``/joint_targets`` (sensor_msgs/JointState): ``name`` = actuator names (``RHipYawPitch``
-  is accepted and ignored: it is coupled to ``LHipYawPitch`` as on NAO), ``position`` rad.
-  A message with a missing name, a length mismatch or a non-finite value is rejected: the robot
-  holds its last targets and one log line per distinct problem names it.
+* in ``/joint_trajectory`` (trajectory_msgs/JointTrajectory: ``joint_names`` = actuator names,
+  one point per tick at header stamp + ``time_from_start``, ``positions`` rad; the walking
+  generator's chunk up to its next re-plan) and ``/joint_targets`` (sensor_msgs/JointState: one
+  sample at its stamp). ``RHipYawPitch`` is accepted and ignored: it is coupled to
+  ``LHipYawPitch`` as on NAO. A message with a missing name, a length mismatch or a non-finite
+  value is rejected: the robot holds its last targets over its ticks and one log line per
+  distinct problem names it.
 * out ``/clock``; ``/camera/front/image_raw`` (rgb8 or mono8) + ``/camera/front/camera_info``
   (exact K of the simulated camera) at ``camera_rate``; ``/camera/depth/image_raw`` (32FC1, m
   along the optical axis, NaN = no return) + ``/camera/depth/camera_info`` at ``depth_rate``;
   ``/fixed_camera/image_raw`` + ``/fixed_camera/camera_info`` at ``fixed_camera_rate`` when the
-  scene has the eye-to-hand dot pattern (or ``fixed_camera_always``); ``/joint_states``
-  (position, velocity, effort of the 14 joints); ``/cop`` (PointStamped, world, z = 0; not
-  published while airborne); ``/fsr`` (Float64MultiArray, label ``fsr_N``, 8 readings in N:
-  left then right foot); ``/ground_truth/odom`` (nav_msgs/Odometry, torso in the world, twist in
-  the torso frame); ``/ground_truth/target`` (PoseStamped, the torso pose of the robot standing
-  at ``goal_pose``, :func:`goal_torso_pose`, so that it compares with ``/ground_truth/odom``);
-  ``/ground_truth/obstacles`` (PoseArray, obstacle centres in the world); and
-  ``/vs/target_image`` once (transient_local): the reference view of
+  scene has the eye-to-hand dot pattern (or ``fixed_camera_always``).
+* out, every tick's sample in a batch every ``batch_period`` (``<topic>/batch``, each sample
+  with its own stamp) and the latest sample on the topic itself at the same instants:
+  ``/joint_states`` (position, velocity, effort of the 14 joints; batch JointTrajectory);
+  ``/cop`` (PointStamped, world, z = 0; no sample while airborne; batch nav_msgs/Path);
+  ``/fsr`` (Float64MultiArray, label ``fsr_N``, 8 readings in N: left then right foot; batch
+  (N, 9) label ``fsr_batch``, column 0 the time in s); ``/ground_truth/odom``
+  (nav_msgs/Odometry, torso in the world, twist in the torso frame; batch
+  trajectory_msgs/MultiDOFJointTrajectory).
+* out ``/ground_truth/target`` (PoseStamped, the torso pose of the robot standing at
+  ``goal_pose``, :func:`goal_torso_pose`, so that it compares with ``/ground_truth/odom``) and
+  ``/ground_truth/obstacles`` (PoseArray, obstacle centres in the world) every
+  ``ground_truth_period``; ``/vs/target_image`` once (transient_local): the reference view of
   :func:`~humanoid_vs_ros.sim.target_view.render_target_view` (``target_view: head`` or
   ``fixed``) with the robot standing at ``goal_pose``.
 
 Decisions: sensor rates are realised on the tick grid
-(:class:`~humanoid_vs_ros.ros.ticker.RateSchedule`). In lockstep, each image and CameraInfo
-publisher waits (``wait_for_all_acked``) until every subscriber has received the message before
+(:class:`~humanoid_vs_ros.ros.schedule.RateSchedule`); the cameras' frames are instants of the
+clock. In lockstep, each image and CameraInfo publisher waits (``wait_for_all_acked``, logged
+every ``ack_timeout``, never given up) until every subscriber has received the message before
 ``/clock`` goes out, so the tracker of the same tick always sees it (and the first tick waits
 likewise for the target image to be delivered).
 Rendering happens on the node's single executor thread (MuJoCo's GL context is not shared).
 """
 
+from bisect import bisect_right, insort
 import math
 import time
 
@@ -53,7 +66,7 @@ from humanoid_vs_ros.ros import interfaces
 from humanoid_vs_ros.ros.clock_master import CLOCK_SPECS, ClockMaster
 from humanoid_vs_ros.ros.params import setup_node_params
 from humanoid_vs_ros.ros.runner import run_node
-from humanoid_vs_ros.ros.ticker import RateSchedule
+from humanoid_vs_ros.ros.schedule import RateSchedule, TickSchedule
 from humanoid_vs_ros.sim import model as robot_model
 from humanoid_vs_ros.sim import sensors
 from humanoid_vs_ros.sim.executor import WalkingExecutor
@@ -61,18 +74,23 @@ from humanoid_vs_ros.sim.scene import FIXED_CAMERA
 from humanoid_vs_ros.sim.simulator import NaoSim
 from humanoid_vs_ros.sim.standing import goal_torso_pose, stand_sample
 from humanoid_vs_ros.sim.target_view import camera_image, ENCODINGS, render_target_view
-from nav_msgs.msg import Odometry
+from nav_msgs.msg import Odometry, Path
 import numpy as np
 from rclpy.duration import Duration
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Float64MultiArray
+from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
 
-#: Name of the synthetic lockstep participant "joint targets of this tick have arrived".
-JOINT_TARGETS_ACK = '__joint_targets__'
 #: Simulator camera of each camera stream of :data:`humanoid_vs_ros.ros.interfaces.CAMERAS`.
 SIM_CAMERAS = {'front': robot_model.CAMERA_TOP, 'depth': robot_model.CAMERA_DEPTH,
                'fixed': FIXED_CAMERA}
+#: Camera rate parameter of each camera stream (the orchestrator reads them for the schedules).
+RATE_PARAMS = {'front': 'camera_rate', 'depth': 'depth_rate', 'fixed': 'fixed_camera_rate'}
+#: Label of the FSR batch: (N, 9), column 0 the sample time (s), then the 8 readings (N).
+FSR_BATCH_LABEL = 'fsr_batch'
+#: Joint targets older than this behind the physics are forgotten (ns).
+_KEEP_NS = 2_000_000_000
 
 SPECS = CLOCK_SPECS + (
     ParamSpec('scene', 'str', 'scene name in config/scenes (or a YAML path)',
@@ -95,18 +113,37 @@ SPECS = CLOCK_SPECS + (
     ParamSpec('image_encoding', 'str', 'encoding of the head / fixed camera images',
               choices=ENCODINGS, default='rgb8'),
     ParamSpec('ground_truth_period', 'float', 'period of /ground_truth/target and '
-              '/ground_truth/obstacles (odom: every tick)', 's', low=0.0, high=10.0,
-              low_open=True, default=0.1),
-    ParamSpec('await_joint_targets', 'bool', 'lockstep: the next tick also waits for '
-              '/joint_targets stamped with this tick', default=True),
-    ParamSpec('joint_targets_topic', 'str', 'joint target input topic',
+              '/ground_truth/obstacles', 's', low=0.0, high=10.0, low_open=True, default=0.1),
+    ParamSpec('batch_period', 'float', "period of the batches of every tick's state samples "
+              '(<topic>/batch) and of the latest sample on the state topics', 's', low=0.0,
+              high=10.0, low_open=True, default=0.1),
+    ParamSpec('await_joint_targets', 'bool', 'lockstep with participants: the physics of a tick '
+              'waits for a joint target sample stamped at that tick (hvs-experiment: true when '
+              'a walking generator is in the graph)', default=True),
+    ParamSpec('joint_targets_topic', 'str', 'joint target input topic (JointState)',
               default=interfaces.JOINT_TARGETS),
+    ParamSpec('joint_trajectory_topic', 'str', 'joint target chunk input topic '
+              '(JointTrajectory)', default=interfaces.JOINT_TRAJECTORY),
     ParamSpec('settle_time', 'float', 'wall time from all participants on /clock to the first '
               'tick (lets the recorder match every publisher)', 's', low=0.0, high=60.0,
               default=2.0),
     ParamSpec('head_pitch', 'float', 'head pitch target held by the servo, positive looking '
               'down', 'rad', low=-0.6, high=0.5, default=0.0),
 )
+
+
+class _CameraInstants:
+    """The clock master's own instants: the frames of its cameras (TickSchedule union)."""
+
+    def __init__(self, period_ns: int, rates) -> None:
+        rates = [(r, 0.0) for r in rates if r > 0]
+        self._sched = TickSchedule(period_ns, rates) if rates else None
+
+    def due(self, t_ns: int) -> bool:
+        return self._sched is not None and self._sched.due(t_ns)
+
+    def next_due(self, t_ns: int) -> int:
+        return self._sched.next_due(t_ns) if self._sched is not None else 2 ** 62
 
 
 class SimBridgeNode(Node):
@@ -117,9 +154,6 @@ class SimBridgeNode(Node):
         super().__init__(name, context=context, cli_args=cli_args,
                          use_global_arguments=cli_args is None)
         self.p = p = setup_node_params(self, SPECS, use_sim_time=False)
-        self.master = ClockMaster(self, p, on_tick=self._on_tick, after_tick=self._after_tick,
-                                  settle_time=p['settle_time'])
-        self.clock = self.master.clock
         if p['start_pose'] and len(p['start_pose']) != 3:
             raise InvalidParameterError(f'parameter {name}.start_pose: expected empty or 3 '
                                         f'values x, y, yaw, got {p["start_pose"]}')
@@ -131,14 +165,12 @@ class SimBridgeNode(Node):
         self.start = (tuple(p['start_pose']) if p['start_pose']
                       else (sc.robot_x, sc.robot_y, sc.robot_yaw))
         self.goal = tuple(p['goal_pose'])
-        self.executor_ = WalkingExecutor(self.sim)
-        self.executor_.set_head(0.0, p['head_pitch'])
         self._encoding = p['image_encoding']
         self._fixed_on = p['fixed_camera_rate'] > 0 and (sc.pattern is not None
                                                          or p['fixed_camera_always'])
-        self._rates = {'front': RateSchedule(p['camera_rate']),
-                       'depth': RateSchedule(p['depth_rate']),
-                       'fixed': RateSchedule(p['fixed_camera_rate'] if self._fixed_on else 0.0)}
+        rates = {'front': p['camera_rate'], 'depth': p['depth_rate'],
+                 'fixed': p['fixed_camera_rate'] if self._fixed_on else 0.0}
+        self._rates = {k: RateSchedule(r) for k, r in rates.items()}
         self._cams = SIM_CAMERAS
         self._K = {k: self.sim.intrinsics(c) for k, c in self._cams.items()}
         self._size = {k: (int(self.sim.model.cam_resolution[self.sim.model.camera(c).id][0]),
@@ -152,35 +184,53 @@ class SimBridgeNode(Node):
         self._pub_cop = self.create_publisher(PointStamped, '/cop', 10)
         self._pub_fsr = self.create_publisher(Float64MultiArray, '/fsr', 10)
         self._pub_odom = self.create_publisher(Odometry, '/ground_truth/odom', 10)
+        self._pub_js_b = self.create_publisher(JointTrajectory,
+                                               interfaces.batch_topic('/joint_states'), 10)
+        self._pub_cop_b = self.create_publisher(Path, interfaces.batch_topic('/cop'), 10)
+        self._pub_fsr_b = self.create_publisher(Float64MultiArray,
+                                                interfaces.batch_topic('/fsr'), 10)
+        self._pub_odom_b = self.create_publisher(MultiDOFJointTrajectory,
+                                                 interfaces.batch_topic('/ground_truth/odom'),
+                                                 10)
         self._pub_target = self.create_publisher(PoseStamped, '/ground_truth/target', 10)
         self._pub_obst = self.create_publisher(PoseArray, '/ground_truth/obstacles', 10)
         self._pub_ref = self.create_publisher(Image, interfaces.TARGET_IMAGE,
                                               interfaces.TARGET_QOS)
         self.create_subscription(JointState, p['joint_targets_topic'], self._on_targets, 10)
-        # The synthetic participant joins at the first tick (it never subscribes to /clock, so
-        # it must not be awaited by the start-up check).
-        self._await = (p['await_joint_targets'] and p['lockstep_mode'] == 'lockstep'
-                       and bool(self.clock.participants))
+        self.create_subscription(JointTrajectory, p['joint_trajectory_topic'],
+                                 self._on_trajectory, 10)
         self._joint_names = list(robot_model.ALL_JOINTS)
+        self._tick_ns = int(round(p['tick_period'] * 1e9))
         self._gt_period_ns = int(round(p['ground_truth_period'] * 1e9))
+        self._batch_ns = int(round(p['batch_period'] * 1e9))
         self._next_gt_ns = 0
+        self._next_batch_ns = 0
         self._prev_ns = None
+        #: joint target samples: sorted times (ns) and {time: q (14,)}
+        self._target_t: list[int] = []
+        self._target_q: dict[int, np.ndarray] = {}
+        self._await = None          # decided at the first instant (module docstring)
         self.rejected = 0
-        self.image_ack_timeouts = 0
         self._reject_reasons: set[str] = set()
+        self._frames: list[tuple[str, Image]] = []
+        self._state: list[tuple] = []     # samples since the last batch
         self.ticks = 0
-        #: wall seconds spent per activity (logged at shutdown; for hvs-bench loop): sensors_s
-        #: (cameras, before /clock, render_s and ack_wait_s included) and after_clock_s (the
-        #: other sensors, published after /clock while the participants compute)
-        self.stats = {'physics_s': 0.0, 'render_s': 0.0, 'ack_wait_s': 0.0, 'sensors_s': 0.0,
-                      'after_clock_s': 0.0}
-        self._tick_ok = False
+        #: wall seconds spent per activity (logged at shutdown; for hvs-bench loop)
+        self.stats = {'physics_s': 0.0, 'render_s': 0.0, 'ack_wait_s': 0.0, 'state_s': 0.0,
+                      'publish_s': 0.0}
         self.sim.warmup()
         self._goal_torso = goal_torso_pose(self.sim, self.goal)
         self._publish_target_image()
         self.sim.reset(stand_sample(*self.start))
         self.executor_ = WalkingExecutor(self.sim)
         self.executor_.set_head(0.0, p['head_pitch'])
+        self._substeps = max(1, int(round(p['tick_period'] / self.sim.timestep)))
+        # last: the clock's endpoints come after the data endpoints (discovery order, lockstep)
+        self.master = ClockMaster(self, p, on_tick=self._on_tick, after_tick=self._after_tick,
+                                  settle_time=p['settle_time'],
+                                  own=_CameraInstants(self._tick_ns, rates.values()),
+                                  pre_ready=self._targets_ready, before_clock=self._before_clock)
+        self.clock = self.master.clock
 
     # --- reference image ------------------------------------------------------------------
 
@@ -204,146 +254,207 @@ class SimBridgeNode(Node):
         return msgs.numpy_to_image(camera_image(self.sim, self._cams[key], self._encoding),
                                    self._encoding, t, interfaces.FRAMES[key])
 
-    # --- inputs ---------------------------------------------------------------------------
+    # --- joint targets --------------------------------------------------------------------
+
+    def _reject(self, reason: str) -> None:
+        self.rejected += 1
+        if reason not in self._reject_reasons:
+            self._reject_reasons.add(reason)
+            self.get_logger().error(f'joint targets rejected ({reason}); holding the last '
+                                    'posture')
+
+    def _add_targets(self, times_ns, rows, names) -> None:
+        """Store target samples (one per time; a rejected message holds the posture)."""
+        previous = self.executor_.targets
+        for t_ns, row in zip(times_ns, rows):
+            q = None
+            if row is not None:
+                q, reason = robot_model.joint_vector(names, row, previous)
+                if q is None:
+                    self._reject(reason)
+            if q is None:
+                # counts as the tick's targets: a bad publisher never stalls the simulation
+                q = self._target_q.get(self._latest_target(t_ns), previous)
+            if t_ns not in self._target_q:
+                insort(self._target_t, t_ns)
+            self._target_q[t_ns] = q
+            previous = q
+        self.clock.poke()
 
     def _on_targets(self, msg: JointState) -> None:
         stamp_ns = msgs.time_to_ns(msg.header.stamp)
-        q, reason = robot_model.joint_vector(msg.name, msg.position, self.executor_.targets)
-        if q is None:
-            self.rejected += 1
-            if reason not in self._reject_reasons:
-                self._reject_reasons.add(reason)
-                self.get_logger().error(f'joint targets rejected ({reason}); holding the '
-                                        'last posture')
-        else:
-            self.executor_.apply_joint_targets(q)
-        if self._await and self.clock.current_ns is not None and \
-                stamp_ns == self.clock.current_ns:
-            # Counts as this tick's "joint targets arrived" ack, also when rejected (the robot
-            # then holds its posture) so that a bad publisher never stalls the simulation.
-            self.clock.acknowledge(JOINT_TARGETS_ACK, stamp_ns)
+        self._add_targets([stamp_ns], [list(msg.position)], list(msg.name))
 
-    # --- tick -----------------------------------------------------------------------------
+    def _on_trajectory(self, msg: JointTrajectory) -> None:
+        try:
+            names, times, q = msgs.joint_trajectory_to_numpy(msg)
+        except InvalidInputError as exc:
+            self._reject(f'bad trajectory: {exc}')
+            t0 = msgs.time_to_ns(msg.header.stamp)
+            times = [t0 + i * self._tick_ns for i in range(max(1, len(msg.points)))]
+            self._add_targets(times, [None] * len(times), [])
+            return
+        self._add_targets(times, list(q), names)
+
+    def _latest_target(self, t_ns: int) -> int | None:
+        i = bisect_right(self._target_t, t_ns)
+        return self._target_t[i - 1] if i else None
+
+    def _targets_ready(self, t: float) -> bool:
+        """Lockstep: a target sample stamped at every tick from the previous instant to t."""
+        if self._await is None:
+            self._await = (self.p['await_joint_targets'] and self.p['lockstep_mode'] == 'lockstep'
+                           and bool(self.clock.participants))
+        if not self._await or self._prev_ns is None:
+            return True
+        t_ns = int(round(t * 1e9))
+        return all(tj in self._target_q for tj in range(self._prev_ns, t_ns, self._tick_ns))
+
+    # --- instants -------------------------------------------------------------------------
 
     def _on_tick(self, t: float) -> bool:
-        """Integrate up to ``t`` and publish the cameras due at ``t`` (never raises)."""
+        """Integrate tick by tick up to ``t``; render the cameras due at ``t`` (never raises)."""
         t_ns = int(round(t * 1e9))
-        if self._await and JOINT_TARGETS_ACK not in self.clock.participants:
-            self.clock.participants = self.clock.participants | {JOINT_TARGETS_ACK}
-        self._tick_ok = False
+        self._frames = []
         try:
-            if self._prev_ns is not None:
-                n = int(round((t_ns - self._prev_ns) * 1e-9 / self.sim.timestep))
-                if n > 0:
-                    p0 = time.perf_counter()
-                    self.sim.step(n)
-                    self.stats['physics_s'] += time.perf_counter() - p0
+            p0 = time.perf_counter()
+            if self._prev_ns is None:
+                self._sample_state(t_ns)
+            else:
+                for tj in range(self._prev_ns, t_ns, self._tick_ns):
+                    latest = self._latest_target(tj)
+                    if latest is not None:
+                        self.executor_.apply_joint_targets(self._target_q[latest])
+                    self.sim.step(self._substeps)
+                    self._sample_state(tj + self._tick_ns)
+                old = [x for x in self._target_t[:-1] if x < t_ns - _KEEP_NS]
+                for x in old:
+                    del self._target_q[x]
+                del self._target_t[:len(old)]
+            self.stats['physics_s'] += time.perf_counter() - p0
             self._prev_ns = t_ns
-            self._publish_cameras(t, t_ns)
-            self._tick_ok = True
+            r0 = time.perf_counter()
+            for key, rate in self._rates.items():
+                if rate.due(t_ns):
+                    self._frames.append((key, self._image_msg(key, t)))
+            self.stats['render_s'] += time.perf_counter() - r0
         except (InvalidInputError, ValueError, ArithmeticError) as exc:
             self.get_logger().error(f'sim tick at t={t:.3f} s failed: {exc!r}')
+            self._frames = []
         self.ticks += 1
         return True
 
-    def _after_tick(self, t: float) -> None:
-        """
-        Publish the sensors due at ``t`` that no participant reads, after ``/clock`` (t_k).
-
-        Joint states, CoP, FSR and ground truth go to the recorder (and to tools); publishing
-        them while the participants work takes them off the tick's critical path. The state is
-        still that of ``t``: the physics only advances in the next ``on_tick``.
-        """
-        if not self._tick_ok:
-            return
+    def _sample_state(self, t_ns: int) -> None:
+        """Record the state of the tick ``t_ns`` for the next batch."""
         s0 = time.perf_counter()
-        try:
-            self._publish_state(t, int(round(t * 1e9)))
-        except (InvalidInputError, ValueError, ArithmeticError) as exc:
-            self.get_logger().error(f'sim sensors at t={t:.3f} s failed: {exc!r}')
-        self.stats['after_clock_s'] += time.perf_counter() - s0
-
-    def _publish_cameras(self, t: float, t_ns: int) -> None:
-        sent = []
-        s0 = time.perf_counter()
-        for key, rate in self._rates.items():
-            if rate.due(t_ns):
-                r0 = time.perf_counter()
-                msg = self._image_msg(key, t)
-                self.stats['render_s'] += time.perf_counter() - r0
-                w, h = self._size[key]
-                self._info_pub[key].publish(msgs.camera_info_from_k(self._K[key], w, h, t,
-                                                                    interfaces.FRAMES[key]))
-                self._img_pub[key].publish(msg)
-                sent.append(key)
-        if self.p['lockstep_mode'] == 'lockstep':
-            w0 = time.perf_counter()
-            deadline = w0 + self.p['ack_timeout']   # one bound for the whole tick
-            if self.ticks == 0:
-                self._wait_acked(self._pub_ref, t, deadline)
-            for key in sent:
-                self._wait_acked(self._info_pub[key], t, deadline)
-                self._wait_acked(self._img_pub[key], t, deadline)
-            if sent:
-                self.stats['ack_wait_s'] += time.perf_counter() - w0
-        self.stats['sensors_s'] += time.perf_counter() - s0
-
-    def _wait_acked(self, pub, t: float, deadline: float) -> None:
-        """
-        Wait until every reader has the message just published on ``pub`` (until ``deadline``).
-
-        A participant that ran tick t before its image arrived would use the previous one: the
-        run would no longer be deterministic. So the tick's waits share the lockstep ack timeout
-        (a starved reader on a loaded machine can take more than 0.5 s, the bound used before),
-        and giving up is logged and counted (``image_ack_timeouts``), never silent.
-        """
-        left = max(deadline - time.perf_counter(), 0.0)
-        if pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
-            return
-        self.image_ack_timeouts += 1
-        self.get_logger().warning(
-            f'lockstep: {pub.topic_name} at t={t:.3f} s not acknowledged by every reader within '
-            f'{self.p["ack_timeout"]:g} s; going on (a participant may use an older message; '
-            f'{self.image_ack_timeouts} so far)')
-
-    def _publish_state(self, t: float, t_ns: int) -> None:
         sim = self.sim
-        js = JointState(header=msgs.header(t, 'base_link'), name=self._joint_names,
-                        position=sim.joint_positions().tolist(),
-                        velocity=sim.joint_velocities().tolist(),
-                        effort=sim.joint_efforts().tolist())
-        self._pub_js.publish(js)
         feet = sim.foot_forces()  # read once: the CoP and the FSR come from the same contacts
-        cop = sensors.total_cop(feet)
-        if np.all(np.isfinite(cop)):
-            self._pub_cop.publish(msgs.numpy_to_point_stamped([cop[0], cop[1], 0.0], t, 'world'))
-        fsr = np.concatenate([feet['left'].fsr, feet['right'].fsr])
-        self._pub_fsr.publish(msgs.numpy_to_float64_array(fsr, interfaces.FSR_LABEL))
         T = sim.torso_pose()
         tw = sim.torso_twist()
-        R = T[:3, :3]
-        self._pub_odom.publish(msgs.numpy_to_odometry(
-            R, T[:3, 3], np.concatenate([R.T @ tw[:3], R.T @ tw[3:]]), t, 'world', 'base_link'))
-        if t_ns >= self._next_gt_ns:
-            self._next_gt_ns = t_ns + self._gt_period_ns
-            gx, gy, gz, gyaw = self._goal_torso
-            c, s = math.cos(gyaw), math.sin(gyaw)
-            Rg = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-            self._pub_target.publish(msgs.numpy_to_pose_stamped(Rg, [gx, gy, gz], t, 'world'))
-            arr = PoseArray(header=msgs.header(t, 'world'))
-            for To in sim.obstacle_poses().values():
-                pose = Pose()
-                pose.position.x, pose.position.y, pose.position.z = (float(v) for v in To[:3, 3])
-                arr.poses.append(pose)
-            self._pub_obst.publish(arr)
+        self._state.append((t_ns, sim.joint_positions(), sim.joint_velocities(),
+                            sim.joint_efforts(), sensors.total_cop(feet),
+                            np.concatenate([feet['left'].fsr, feet['right'].fsr]), T, tw))
+        self.stats['state_s'] += time.perf_counter() - s0
+
+    def _before_clock(self, t: float) -> None:
+        """Publish the frames rendered for ``t`` and wait until every reader has them."""
+        sent = []
+        for key, msg in self._frames:
+            w, h = self._size[key]
+            self._info_pub[key].publish(msgs.camera_info_from_k(self._K[key], w, h, t,
+                                                                interfaces.FRAMES[key]))
+            self._img_pub[key].publish(msg)
+            sent.append(key)
+        self._frames = []
+        if self.p['lockstep_mode'] != 'lockstep':
+            return
+        w0 = time.perf_counter()
+        if self.clock.ticks == 0:
+            self._wait_acked(self._pub_ref, t)
+        for key in sent:
+            self._wait_acked(self._info_pub[key], t)
+            self._wait_acked(self._img_pub[key], t)
+        self.stats['ack_wait_s'] += time.perf_counter() - w0
+
+    def _wait_acked(self, pub, t: float) -> None:
+        """
+        Wait until every reader has the message just published on ``pub``.
+
+        A participant that ran tick t before its image arrived would use the previous one: the
+        run would no longer be deterministic. So the wait is never given up; every
+        ``ack_timeout`` it is logged and reported on /lockstep/events (a reader that died is
+        unmatched after its lease and ends the wait).
+        """
+        w0 = time.perf_counter()
+        step = Duration(nanoseconds=int(self.p['ack_timeout'] * 1e9))
+        while not pub.wait_for_all_acked(step):
+            self.clock.events.report(t, f'{pub.topic_name} delivery',
+                                     time.perf_counter() - w0, gave_up=False)
+
+    def _after_tick(self, t: float) -> None:
+        """Publish the state batches (and the latest samples) due at ``t``; ground truth."""
+        t_ns = int(round(t * 1e9))
+        s0 = time.perf_counter()
+        try:
+            if t_ns >= self._next_batch_ns and self._state:
+                self._next_batch_ns = t_ns + self._batch_ns
+                self._publish_state(self._state)
+                self._state = []
+            if t_ns >= self._next_gt_ns:
+                self._next_gt_ns = t_ns + self._gt_period_ns
+                self._publish_ground_truth(t)
+        except (InvalidInputError, ValueError, ArithmeticError) as exc:
+            self.get_logger().error(f'sim sensors at t={t:.3f} s failed: {exc!r}')
+            self._state = []
+        self.stats['publish_s'] += time.perf_counter() - s0
+
+    def _publish_state(self, samples: list) -> None:
+        times = [s[0] for s in samples]
+        tl, q, dq, tau, cop, fsr, T, tw = samples[-1]
+        t = tl * 1e-9
+        self._pub_js_b.publish(msgs.joint_trajectory(
+            self._joint_names, times, [s[1] for s in samples], [s[2] for s in samples],
+            [s[3] for s in samples]))
+        self._pub_js.publish(JointState(header=msgs.header(t, 'base_link'),
+                                        name=self._joint_names, position=q.tolist(),
+                                        velocity=dq.tolist(), effort=tau.tolist()))
+        grounded = [s for s in samples if np.all(np.isfinite(s[4]))]
+        if grounded:
+            self._pub_cop_b.publish(msgs.points_to_path(
+                [s[0] for s in grounded], [[s[4][0], s[4][1], 0.0] for s in grounded],
+                'world'))
+        if np.all(np.isfinite(cop)):
+            self._pub_cop.publish(msgs.numpy_to_point_stamped([cop[0], cop[1], 0.0], t, 'world'))
+        self._pub_fsr_b.publish(msgs.samples_array(times, [s[5] for s in samples],
+                                                   FSR_BATCH_LABEL))
+        self._pub_fsr.publish(msgs.numpy_to_float64_array(fsr, interfaces.FSR_LABEL))
+        Rs = np.array([s[6][:3, :3] for s in samples])
+        nus = np.array([np.concatenate([s[6][:3, :3].T @ s[7][:3], s[6][:3, :3].T @ s[7][3:]])
+                        for s in samples])
+        self._pub_odom_b.publish(msgs.odometry_batch(
+            times, Rs, [s[6][:3, 3] for s in samples], nus, 'world', 'base_link'))
+        self._pub_odom.publish(msgs.numpy_to_odometry(Rs[-1], T[:3, 3], nus[-1], t, 'world',
+                                                      'base_link'))
+
+    def _publish_ground_truth(self, t: float) -> None:
+        gx, gy, gz, gyaw = self._goal_torso
+        c, s = math.cos(gyaw), math.sin(gyaw)
+        Rg = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        self._pub_target.publish(msgs.numpy_to_pose_stamped(Rg, [gx, gy, gz], t, 'world'))
+        arr = PoseArray(header=msgs.header(t, 'world'))
+        for To in self.sim.obstacle_poses().values():
+            pose = Pose()
+            pose.position.x, pose.position.y, pose.position.z = (float(v) for v in To[:3, 3])
+            arr.poses.append(pose)
+        self._pub_obst.publish(arr)
 
     def on_shutdown(self) -> None:
         """Stop ticking, log where the bridge's wall time went, release the renderer."""
         self.master.stop()
         per = {k: f'{1e3 * v / max(1, self.ticks):.2f}' for k, v in self.stats.items()}
-        self.get_logger().info(f'{self.ticks} ticks; wall ms per tick: {per}; '
+        self.get_logger().info(f'{self.ticks} instants; wall ms per instant: {per}; '
                                f'{self.rejected} joint target messages rejected; '
-                               f'{self.image_ack_timeouts} image ack timeouts')
+                               f'{self.clock.stalls} stalls')
         self.sim.close()
 
 

@@ -26,11 +26,18 @@ Topics (standard types only):
   ``<state>: <reason>`` and ``values`` hold ``state``, ``inliers``, ``rms_px``, ``reason``,
   ``reinitialised`` and ``image_stamp`` (s, the header stamp of the processed image).
 
-One image is processed per tick (the latest one received since the previous tick), so in
-lockstep the homography of the image stamped t_k is published, and the tick acknowledged, at
-t_k; the servo controller waits for that ack (its ``upstream: [tracker]``). Bad input never
-raises in a callback and never yields a homography: the "lost" array is published and one log
-line names the problem (once per change of state or problem).
+One image is processed per tick (the latest one received since the previous tick; the node is
+due at its camera's frames, ``tick_on: [auto]``). Decision (pipelined perception, lockstep): with
+``latency_frames`` k > 0 the node acknowledges the tick of frame n at once, processes the image
+after the acknowledgement -- while the simulation renders the next frames on the other core --
+and publishes its result at its k-th next tick, before acknowledging that one: the homography of
+the image stamped t_n is used at the tick of frame n + k, whatever the wall time it took (a
+declared camera-to-command latency, deterministic). With k = 0 it is published, and the tick
+acknowledged, at t_n (the zero-latency pipeline); in real time and on a wall timer results are
+published as soon as they are computed. The servo controller waits for the tracker's ack (its
+``upstream: [tracker]``). Bad input never raises in a callback and never yields a homography:
+the "lost" array is published and one log line names the problem (once per change of state or
+problem).
 
 """
 
@@ -83,6 +90,11 @@ SPECS = (
 ) + tick_specs(control_period=0.0, ready_timeout=0.05, image=True)
 
 
+def default_tick_on(p: dict) -> list[str]:
+    """Return when the node runs (``tick_on: [auto]``): its configuration's camera frames."""
+    return ['camera:fixed' if p['configuration'] == 'eye_to_hand' else 'camera:front']
+
+
 class TrackerNode(Node):
     """rclpy wrapper of the feature / dot-pattern trackers (see module docstring)."""
 
@@ -121,10 +133,14 @@ class TrackerNode(Node):
         self._pub_c = self.create_publisher(Float64MultiArray, interfaces.CORRESPONDENCES, 10)
         self._pub_s = self.create_publisher(DiagnosticStatus, interfaces.TRACKER_STATUS, 10)
         self._image_stamp = None
+        self._held: list[tuple[FrameResult, float]] = []   # results not yet published
         self.ticker = make_ticker(self, self.on_tick, p['tick_source'], p['control_period'],
                                   p['upstream'], p['ready_timeout'],
                                   image_ready(lambda: self._image_stamp, p['image_period'])
-                                  if p['tick_source'] == 'clock' else None)
+                                  if p['tick_source'] == 'clock' else None,
+                                  after_ack=self.after_ack)
+        self.latency = (p['latency_frames'] if p['tick_source'] == 'clock'
+                        and getattr(self.ticker, 'mode', '') == 'lockstep' else 0)
 
     # --- inputs -------------------------------------------------------------------------
 
@@ -213,15 +229,30 @@ class TrackerNode(Node):
             return FrameResult(Level.WARN, 'lost', reason=f'tracking failed: {exc}')
 
     def on_tick(self, t: float) -> None:
-        """Process the latest image received since the previous tick and publish."""
+        """Publish the result due at this tick (module docstring: latency_frames)."""
+        if self.latency == 0:
+            self._process_latest()
+        if self._held and len(self._held) >= max(1, self.latency):
+            self._publish_result(*self._held.pop(0))
+
+    def after_ack(self, t: float) -> None:
+        """With a latency, process the tick's image after its acknowledgement."""
+        if self.latency > 0:
+            self._process_latest()
+
+    def _process_latest(self) -> None:
+        """Process the latest image received since the previous tick; hold its result."""
         msg, self._image = self._image, None
         if msg is None:
             return
         res = self.process(msg)
         self.results = (self.results + [res])[-50:]
+        self._held.append((res, msgs.time_to_sec(msg.header.stamp)))
+
+    def _publish_result(self, res: FrameResult, stamp: float) -> None:
         self._pub_h.publish(msgs.homography_to_msg(res.G if res.state == 'ok' else None))
         self._pub_c.publish(msgs.correspondences_to_msg(res.points_target, res.points_current))
-        self._publish_status(res, msgs.time_to_sec(msg.header.stamp))
+        self._publish_status(res, stamp)
 
     def _publish_status(self, res: FrameResult, stamp: float) -> None:
         key = (res.state, res.reason if res.state in ('bad_input', 'no_target') else '')

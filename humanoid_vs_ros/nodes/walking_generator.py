@@ -1,12 +1,17 @@
 """
-Walking generator node: ``/cmd_vel`` in; WPG + whole-body IK -> ``/joint_targets`` every tick.
+Walking generator node: ``/cmd_vel`` in; WPG + whole-body IK -> joint targets.
 
-Every control tick (``/clock`` in simulation, a wall timer otherwise) the node steps the
-ProxSuite walking pattern generator (:class:`humanoid_vs_ros.walking.WalkingPatternGenerator`,
-eqs. (1)-(2)) with the base-frame reference of eq. (4), ``(v_x, v_y, w_z)`` = ``/cmd_vel``
-(``linear.x``, ``linear.y``, ``angular.z``), turns its WalkingSample into joint angles with the
-simulation's :class:`~humanoid_vs_ros.sim.ik.WholeBodyIK` (the robot model of ``scene``) and
-publishes them stamped with the tick.
+The node steps the ProxSuite walking pattern generator
+(:class:`humanoid_vs_ros.walking.WalkingPatternGenerator`, eqs. (1)-(2)) with the base-frame
+reference of eq. (4), ``(v_x, v_y, w_z)`` = ``/cmd_vel`` (``linear.x``, ``linear.y``,
+``angular.z``), turns each WalkingSample into joint angles with the simulation's
+:class:`~humanoid_vs_ros.sim.ik.WholeBodyIK` (the robot model of ``scene``) and publishes them
+stamped with their tick. The WPG uses the reference only when it re-plans (every
+``sampling_period``), so with ``trajectory_chunk`` (lockstep, the default) the node runs only at
+its re-plan instants and publishes the targets of every control tick up to the next re-plan as
+one ``/joint_trajectory`` (trajectory_msgs/JointTrajectory, the ros2_control convention; the
+same targets as tick by tick), and the plan signals as batches; without it (and with a wall
+timer) it runs every control tick and publishes ``/joint_targets``.
 
 Topics (standard types only):
 
@@ -14,9 +19,10 @@ Topics (standard types only):
   stops walking; logged once per episode); a stale command or one inside the dead band means
   zero too (:class:`humanoid_vs_ros.walking.reference.VelocityReference`). The reference is then
   saturated by the WPG itself to NAO's step limits (``capability_factor`` of config/wpg.yaml).
-* out ``/joint_targets`` (sensor_msgs/JointState): the 11 actuated leg joints (HipYawPitch
-  once, as ``LHipYawPitch``; the head is left to the bridge), rad, every tick, also when the IK
-  fails (then the previous targets: the robot holds its posture).
+* out ``/joint_trajectory`` (trajectory_msgs/JointTrajectory, chunks) or ``/joint_targets``
+  (sensor_msgs/JointState, per tick): the 11 actuated leg joints (HipYawPitch once, as
+  ``LHipYawPitch``; the head is left to the bridge), rad, also when the IK fails (then the
+  previous targets: the robot holds its posture).
 * out ``/wpg/com``, ``/wpg/zmp`` (geometry_msgs/PointStamped, world): planned CoM (z = LIPM
   height) and ZMP (z = 0); ``/wpg/support_foot`` (PointStamped, world): centre of the current
   support polygon (the stance sole's support-rectangle centre in single support, the mean of
@@ -24,12 +30,18 @@ Topics (standard types only):
   ``/wpg/footsteps`` (nav_msgs/Path, world): the previewed footsteps [x, y, yaw], published at
   every re-plan; ``/odom`` (nav_msgs/Odometry, frame ``world``): the robot odometry of the plan
   (CoM ground point and trunk yaw, twist in the base frame), for the obstacle memory;
-  ``/wpg/status`` (diagnostic_msgs/DiagnosticStatus) at every re-plan.
+  ``/wpg/status`` (diagnostic_msgs/DiagnosticStatus) at every re-plan. With chunks, every
+  tick's sample of ``/wpg/com``, ``/wpg/zmp``, ``/wpg/support_foot`` (nav_msgs/Path) and
+  ``/odom`` (trajectory_msgs/MultiDOFJointTrajectory) goes in ``<topic>/batch`` at each re-plan,
+  each with its own stamp, and the topic itself carries the re-plan instant's sample.
 
 Decisions (lockstep, ``command_source`` the node that publishes /cmd_vel, the arbiter):
 
-* with the source in ``upstream``, tick t_k runs once the source has acknowledged t_k and a
-  /cmd_vel has arrived since the previous tick: it uses the command of the same tick;
+* with chunks, the re-plan at t_r uses the source's command of t_r: the last /cmd_vel received
+  before the source acknowledged its latest instant at or before t_r (``hvs-experiment`` makes
+  the source due at the re-plan instants), waiting for that ack;
+* tick by tick, with the source in ``upstream``, tick t_k runs once the source has acknowledged
+  t_k and a /cmd_vel has arrived since the previous tick: it uses the command of the same tick;
 * otherwise it uses the source's command of the previous tick: the last /cmd_vel received before
   the source acknowledged t_(k-1), waiting for that ack if it is late. Either way the command of
   a tick does not depend on the transport's timing (two runs give the same walk); a command's time
@@ -65,6 +77,7 @@ from nav_msgs.msg import Odometry, Path
 import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
 
 SPECS = (
     ParamSpec('scene', 'str', 'scene whose robot model the whole-body IK uses (config/scenes or '
@@ -76,9 +89,22 @@ SPECS = (
     ParamSpec('cmd_vel_topic', 'str', 'velocity reference input', default=interfaces.CMD_VEL),
     ParamSpec('joint_targets_topic', 'str', 'joint target output',
               default=interfaces.JOINT_TARGETS),
+    ParamSpec('joint_trajectory_topic', 'str', 'joint target chunk output',
+              default=interfaces.JOINT_TRAJECTORY),
+    ParamSpec('trajectory_chunk', 'bool', 'lockstep: run at the re-plan instants and publish the '
+              'targets up to the next re-plan as one JointTrajectory (false: every tick)',
+              default=True),
     ParamSpec('command_source', 'str', 'lockstep: the node that publishes /cmd_vel, whose '
               'acks date its commands (empty: the latest /cmd_vel)', default='arbiter'),
 ) + REFERENCE_SPECS + tick_specs(control_period=None, ready_timeout=0.05)
+
+
+def default_tick_on(p: dict) -> list[str]:
+    """Return when the node runs (``tick_on: [auto]``): its re-plan rate, or every tick."""
+    if not p['trajectory_chunk']:
+        return ['*']
+    wpg = load_wpg_params(p['wpg_config'] or None)
+    return [f'{1.0 / wpg.sampling_period:.12g}']
 
 
 class WalkingGeneratorNode(Node):
@@ -113,7 +139,22 @@ class WalkingGeneratorNode(Node):
         self.ik_failures = 0
         self.sample = None
         self.create_subscription(Twist, p['cmd_vel_topic'], self._on_cmd, 10)
-        self._pub_q = self.create_publisher(JointState, p['joint_targets_topic'], 10)
+        self._chunk = p['trajectory_chunk'] and p['tick_source'] == 'clock'
+        self._chunk_end_ns = None
+        self._tps = self.wpg.params.ticks_per_sample
+        self._dt_ns = int(round(self.dt * 1e9))
+        if self._chunk:
+            self._pub_traj = self.create_publisher(JointTrajectory, p['joint_trajectory_topic'],
+                                                   10)
+            self._pub_batch = {
+                '/wpg/com': self.create_publisher(Path, interfaces.batch_topic('/wpg/com'), 10),
+                '/wpg/zmp': self.create_publisher(Path, interfaces.batch_topic('/wpg/zmp'), 10),
+                '/wpg/support_foot': self.create_publisher(
+                    Path, interfaces.batch_topic('/wpg/support_foot'), 10),
+                '/odom': self.create_publisher(MultiDOFJointTrajectory,
+                                               interfaces.batch_topic('/odom'), 10)}
+        else:
+            self._pub_q = self.create_publisher(JointState, p['joint_targets_topic'], 10)
         self._pub_com = self.create_publisher(PointStamped, '/wpg/com', 10)
         self._pub_zmp = self.create_publisher(PointStamped, '/wpg/zmp', 10)
         self._pub_sup = self.create_publisher(PointStamped, '/wpg/support_foot', 10)
@@ -129,17 +170,32 @@ class WalkingGeneratorNode(Node):
         upstream = [u for u in p['upstream'] if u] if clock else []
         self._source = p['command_source'] if clock else ''
         self._source_present = False
-        self._mode = ('same_tick' if self._source and self._source in upstream else
+        self._mode = ('chunk' if self._source and self._chunk else
+                      'same_tick' if self._source and self._source in upstream else
                       'latched' if self._source else 'latest')
         ready = None
-        if upstream:
+        if self._mode == 'chunk':
+            upstream = [u for u in upstream if u != self._source]
+            ready = self._source_acked_this_instant
+        elif upstream:
             ready = (lambda t: self._cmd_count > 0)
         elif self._mode == 'latched':
             ready = self._source_acked_previous_tick
         self.ticker = make_ticker(
             self, self.on_tick, p['tick_source'], 0.0 if clock else self.dt, upstream,
             p['ready_timeout'], ready,
-            on_peer_ack=self._on_peer_ack if self._mode == 'latched' else None)
+            on_peer_ack=self._on_peer_ack if self._mode in ('latched', 'chunk') else None)
+
+    def _source_acked_this_instant(self, t: float) -> bool:
+        """Chunks: the source has acknowledged its latest instant <= t (if it is present)."""
+        tk = self.ticker
+        if tk.table:
+            self._source_present = self._source in tk.table
+            return tk.upstream_acked(self._source, t)
+        if not self._source_present:
+            subs = self.get_subscriptions_info_by_topic('/clock')
+            self._source_present = any(i.node_name == self._source for i in subs)
+        return not self._source_present or tk.peer_acked(self._source, t)
 
     def _source_acked_previous_tick(self, t: float) -> bool:
         """Latched mode: the source has acknowledged this node's previous tick (if present)."""
@@ -170,7 +226,8 @@ class WalkingGeneratorNode(Node):
             self._bad_logged = False
         self._cmd = v
         self._cmd_seq += 1
-        if self._mode == 'latest' or (self._mode == 'latched' and not self._source_present):
+        if self._mode == 'latest' or (self._mode in ('latched', 'chunk')
+                                      and not self._source_present):
             self.ref.command(v, self.get_clock().now().nanoseconds * 1e-9)
         poke(self.ticker)
 
@@ -178,9 +235,11 @@ class WalkingGeneratorNode(Node):
         """Give the reference this tick's command (module docstring, decisions)."""
         if self._mode == 'same_tick' and self._cmd_count > 0:
             self.ref.command(self._cmd, t)
-        elif self._mode == 'latched':
+        elif self._mode in ('latched', 'chunk'):
             t_ns = int(round(t * 1e9))
-            latch = next((la for la in reversed(self._latches) if la[0] < t_ns), None)
+            # latched: the source's previous tick; chunk: its latest instant <= t
+            late = 1 if self._mode == 'chunk' else 0
+            latch = next((la for la in reversed(self._latches) if la[0] < t_ns + late), None)
             if latch is not None and latch[2] > self._applied_seq:
                 self.ref.command(latch[1], latch[0] * 1e-9)
                 self._applied_seq = latch[2]
@@ -194,8 +253,24 @@ class WalkingGeneratorNode(Node):
         self._stale_logged = self.ref.stale
         return v
 
+    def _solve_ik(self, t: float, sample: WalkingSample) -> None:
+        """Set ``self._q`` from the IK of ``sample`` (kept on failure: hold the posture)."""
+        try:
+            sol = self.ik.solve(np.asarray(sample.com_pos, float),
+                                np.asarray(sample.left_foot, float),
+                                np.asarray(sample.right_foot, float), float(sample.trunk_yaw))
+            if not np.all(np.isfinite(sol.q)):
+                raise InvalidInputError('IK solution not finite')
+            self._q = sol.q
+        except (InvalidInputError, ValueError, ArithmeticError) as exc:
+            self.ik_failures += 1
+            self.get_logger().error(f'IK failed at t={t:.3f} s ({exc}); holding the posture')
+
     def on_tick(self, t: float) -> None:
-        """Step the WPG (catching up whole control periods), solve the IK, publish."""
+        """Step the WPG (one chunk, or catching up whole control periods), IK, publish."""
+        if self._chunk:
+            self._on_chunk(t)
+            return
         n = 1
         if self._last_t is not None:
             n = max(0, int(round((t - self._last_t) / self.dt)))
@@ -209,34 +284,73 @@ class WalkingGeneratorNode(Node):
         for _ in range(n):
             sample = self.wpg.step(v)
         self.sample = sample
-        try:
-            sol = self.ik.solve(np.asarray(sample.com_pos, float),
-                                np.asarray(sample.left_foot, float),
-                                np.asarray(sample.right_foot, float), float(sample.trunk_yaw))
-            if not np.all(np.isfinite(sol.q)):
-                raise InvalidInputError('IK solution not finite')
-            self._q = sol.q
-        except (InvalidInputError, ValueError, ArithmeticError) as exc:
-            self.ik_failures += 1
-            self.get_logger().error(f'IK failed at t={t:.3f} s ({exc}); holding the posture')
-        self._publish(t, sample)
-
-    def _publish(self, t: float, s: WalkingSample) -> None:
+        self._solve_ik(t, sample)
         if self._q is not None:
             self._pub_q.publish(JointState(header=msgs.header(t, 'base_link'),
                                            name=list(robot_model.LEG_TARGET_JOINTS),
                                            position=[float(self._q[i]) for i in self._idx]))
-        self._pub_com.publish(msgs.numpy_to_point_stamped(s.com_pos, t, 'world'))
-        self._pub_zmp.publish(msgs.numpy_to_point_stamped([s.zmp[0], s.zmp[1], 0.0], t, 'world'))
-        c = support_centre_world(s)
-        self._pub_sup.publish(msgs.numpy_to_point_stamped([c[0], c[1], 0.0], t, 'world'))
+        self._publish(t, sample)
+
+    def _on_chunk(self, t: float) -> None:
+        """
+        Re-plan at ``t`` and publish the targets of every tick up to the next re-plan.
+
+        The WPG steps to its next re-plan instant (a whole sampling period from a re-plan
+        instant); sample i is stamped t + i control periods, the tick over which the bridge
+        applies it (the same association as tick by tick).
+        """
+        t_ns = int(round(t * 1e9))
+        if self._chunk_end_ns is not None and t_ns < self._chunk_end_ns:
+            return  # this tick is covered by the chunk already sent
+        self._take_command(t)
+        self._cmd_count = 0
+        v = self.reference(t)
+        n = self._tps - self.wpg.tick % self._tps
+        times, rows, samples = [], [], []
+        for i in range(n):
+            sample = self.wpg.step(v)
+            self._solve_ik(t, sample)
+            if self._q is None:
+                continue
+            times.append(t_ns + i * self._dt_ns)
+            rows.append([float(self._q[k]) for k in self._idx])
+            samples.append(sample)
+        self._chunk_end_ns = t_ns + n * self._dt_ns
+        self._last_t = t
+        if not samples:
+            return
+        self.sample = samples[-1]
+        self._pub_traj.publish(msgs.joint_trajectory(robot_model.LEG_TARGET_JOINTS, times,
+                                                     rows))
+        com = [s.com_pos for s in samples]
+        self._pub_batch['/wpg/com'].publish(msgs.points_to_path(times, com, 'world'))
+        self._pub_batch['/wpg/zmp'].publish(msgs.points_to_path(
+            times, [[s.zmp[0], s.zmp[1], 0.0] for s in samples], 'world'))
+        sup = [support_centre_world(s) for s in samples]
+        self._pub_batch['/wpg/support_foot'].publish(msgs.points_to_path(
+            times, [[c[0], c[1], 0.0] for c in sup], 'world'))
+        poses = [self._odometry(s) for s in samples]
+        self._pub_batch['/odom'].publish(msgs.odometry_batch(
+            times, [o[0] for o in poses], [o[1] for o in poses], [o[2] for o in poses],
+            'world', 'base_link'))
+        self._publish(t, samples[0])
+
+    @staticmethod
+    def _odometry(s: WalkingSample) -> tuple:
+        """Return (R (3, 3), p (3,), twist (6,) in the base frame) of the plan's odometry."""
         yaw = float(s.trunk_yaw)
         cy, sy = math.cos(yaw), math.sin(yaw)
         R = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
         v_base = R.T @ np.asarray(s.com_vel, float)
-        self._pub_odom.publish(msgs.numpy_to_odometry(
-            R, [s.com_pos[0], s.com_pos[1], 0.0], [v_base[0], v_base[1], 0.0, 0.0, 0.0, 0.0],
-            t, 'world', 'base_link'))
+        return R, [s.com_pos[0], s.com_pos[1], 0.0], [v_base[0], v_base[1], 0.0, 0.0, 0.0, 0.0]
+
+    def _publish(self, t: float, s: WalkingSample) -> None:
+        self._pub_com.publish(msgs.numpy_to_point_stamped(s.com_pos, t, 'world'))
+        self._pub_zmp.publish(msgs.numpy_to_point_stamped([s.zmp[0], s.zmp[1], 0.0], t, 'world'))
+        c = support_centre_world(s)
+        self._pub_sup.publish(msgs.numpy_to_point_stamped([c[0], c[1], 0.0], t, 'world'))
+        R, p, nu = self._odometry(s)
+        self._pub_odom.publish(msgs.numpy_to_odometry(R, p, nu, t, 'world', 'base_link'))
         plan = self.wpg.plan
         if plan is not None and plan is not self._plan:
             self._plan = plan

@@ -16,10 +16,10 @@ target lost) and is returned as ``None``. Every message codec of the package liv
 import math
 from typing import Sequence
 
-from builtin_interfaces.msg import Time
+from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticStatus
-from geometry_msgs.msg import Point, PointStamped, Pose, PoseStamped, Quaternion, Twist
-from geometry_msgs.msg import TwistStamped, Vector3
+from geometry_msgs.msg import Point, PointStamped, Pose, PoseStamped, Quaternion, Transform
+from geometry_msgs.msg import Twist, TwistStamped, Vector3
 from humanoid_vs_ros.core.control_laws import wpg_input
 from humanoid_vs_ros.errors import InvalidInputError
 from humanoid_vs_ros.ros.interfaces import CORRESPONDENCES_LABEL, HOMOGRAPHY_LABEL, TASK_LABEL
@@ -27,6 +27,8 @@ from nav_msgs.msg import Odometry, Path
 import numpy as np
 from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import Float64MultiArray, Header, MultiArrayDimension, MultiArrayLayout
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
 #: Image encodings handled here: name -> (numpy dtype, channels).
 ENCODINGS = {
@@ -352,6 +354,147 @@ def path_to_numpy(msg: Path) -> np.ndarray:
         R, p = _pose_to_numpy(ps.pose)
         rows.append([p[0], p[1], math.atan2(R[1, 0], R[0, 0])])
     return np.array(rows, dtype=float).reshape(-1, 3)
+
+
+# --- trajectories and batches of stamped samples ------------------------------------------
+#
+# A batch carries the samples of one high-rate signal between two publications, each with its
+# own stamp: nav_msgs/Path (points: one PoseStamped per sample), trajectory_msgs/JointTrajectory
+# (joint targets and joint states: header stamp + time_from_start per point) and
+# trajectory_msgs/MultiDOFJointTrajectory (odometry: pose and twist per point).
+
+def _duration(ns: int) -> Duration:
+    return Duration(sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
+
+
+def _duration_ns(d) -> int:
+    return int(d.sec) * 1_000_000_000 + int(d.nanosec)
+
+
+def _sample_times(t_ns: Sequence[int]) -> list[int]:
+    t = [int(x) for x in t_ns]
+    if any(b <= a for a, b in zip(t, t[1:])) or (t and t[0] < 0):
+        raise InvalidInputError('batch sample times must be >= 0 and increasing')
+    return t
+
+
+def joint_trajectory(names: Sequence[str], t_ns: Sequence[int], positions: np.ndarray,
+                     velocities: np.ndarray | None = None, efforts: np.ndarray | None = None,
+                     frame_id: str = 'base_link') -> JointTrajectory:
+    """
+    Return a JointTrajectory with one point per sample time ``t_ns`` (N,) int ns.
+
+    ``positions`` (N, J) rad (``velocities`` rad/s, ``efforts`` N m, optional, same shape);
+    the header is stamped with the first sample time, each point's ``time_from_start`` is its
+    offset from it (the ros2_control convention).
+    """
+    t = _sample_times(t_ns)
+    q = _finite(np.asarray(positions, dtype=float).reshape(len(t), len(names)), 'positions')
+    extra = [None if a is None else _finite(np.asarray(a, dtype=float).reshape(q.shape), what)
+             for a, what in ((velocities, 'velocities'), (efforts, 'efforts'))]
+    msg = JointTrajectory(joint_names=list(names))
+    msg.header.frame_id = frame_id
+    if not t:
+        return msg
+    msg.header.stamp = Time(sec=t[0] // 1_000_000_000, nanosec=t[0] % 1_000_000_000)
+    for i, ti in enumerate(t):
+        pt = JointTrajectoryPoint(positions=q[i].tolist(), time_from_start=_duration(ti - t[0]))
+        if extra[0] is not None:
+            pt.velocities = extra[0][i].tolist()
+        if extra[1] is not None:
+            pt.effort = extra[1][i].tolist()
+        msg.points.append(pt)
+    return msg
+
+
+def joint_trajectory_to_numpy(msg: JointTrajectory) -> tuple[list[str], list[int], np.ndarray]:
+    """Return (joint names, sample times (N,) ns, positions (N, J)) of a JointTrajectory."""
+    names = list(msg.joint_names)
+    t0 = time_to_ns(msg.header.stamp)
+    times, rows = [], []
+    for pt in msg.points:
+        if len(pt.positions) != len(names):
+            raise InvalidInputError(f'trajectory point has {len(pt.positions)} positions for '
+                                    f'{len(names)} joints')
+        times.append(t0 + _duration_ns(pt.time_from_start))
+        rows.append(list(pt.positions))
+    q = np.array(rows, dtype=float).reshape(len(times), len(names))
+    _finite(q, 'trajectory positions')
+    _sample_times(times)
+    return names, times, q
+
+
+def points_to_path(t_ns: Sequence[int], points: np.ndarray, frame_id: str) -> Path:
+    """Return a nav_msgs/Path of stamped points (N, 3) m (identity orientations)."""
+    t = _sample_times(t_ns)
+    a = _finite(np.asarray(points, dtype=float).reshape(len(t), 3), 'points')
+    path = Path()
+    path.header.frame_id = frame_id
+    if t:
+        path.header.stamp = Time(sec=t[0] // 1_000_000_000, nanosec=t[0] % 1_000_000_000)
+    for ti, p in zip(t, a):
+        ps = PoseStamped()
+        ps.header.frame_id = frame_id
+        ps.header.stamp = Time(sec=ti // 1_000_000_000, nanosec=ti % 1_000_000_000)
+        ps.pose.position = Point(x=float(p[0]), y=float(p[1]), z=float(p[2]))
+        ps.pose.orientation.w = 1.0
+        path.poses.append(ps)
+    return path
+
+
+def odometry_batch(t_ns: Sequence[int], R: np.ndarray, p: np.ndarray, nu: np.ndarray,
+                   frame_id: str = 'world',
+                   child_frame_id: str = 'base_link') -> MultiDOFJointTrajectory:
+    """
+    Return a MultiDOFJointTrajectory of odometry samples: one point per time ``t_ns`` (N,).
+
+    ``R`` (N, 3, 3) and ``p`` (N, 3) the pose of ``child_frame_id`` in ``frame_id``, ``nu`` (N, 6)
+    its twist in the child frame (as in :func:`numpy_to_odometry`).
+    """
+    t = _sample_times(t_ns)
+    R = _finite(np.asarray(R, dtype=float).reshape(len(t), 3, 3), 'R')
+    p = _finite(np.asarray(p, dtype=float).reshape(len(t), 3), 'p')
+    nu = _finite(np.asarray(nu, dtype=float).reshape(len(t), 6), 'twist')
+    msg = MultiDOFJointTrajectory(joint_names=[child_frame_id])
+    msg.header.frame_id = frame_id
+    if t:
+        msg.header.stamp = Time(sec=t[0] // 1_000_000_000, nanosec=t[0] % 1_000_000_000)
+    for i, ti in enumerate(t):
+        q = _quat_from_R(R[i])
+        tf = Transform(translation=Vector3(x=float(p[i, 0]), y=float(p[i, 1]), z=float(p[i, 2])),
+                       rotation=Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]),
+                                           w=float(q[3])))
+        msg.points.append(MultiDOFJointTrajectoryPoint(
+            transforms=[tf], velocities=[numpy_to_twist(nu[i])],
+            time_from_start=_duration(ti - t[0])))
+    return msg
+
+
+def odometry_batch_to_numpy(msg: MultiDOFJointTrajectory) -> tuple[list[int], np.ndarray]:
+    """Return (sample times (N,) ns, planar poses (N, 3) [x, y, yaw]) of an odometry batch."""
+    t0 = time_to_ns(msg.header.stamp)
+    times, rows = [], []
+    for pt in msg.points:
+        if len(pt.transforms) != 1:
+            raise InvalidInputError(f'odometry batch point has {len(pt.transforms)} transforms, '
+                                    'expected 1')
+        tr, rot = pt.transforms[0].translation, pt.transforms[0].rotation
+        R = _R_from_quat([rot.x, rot.y, rot.z, rot.w])
+        times.append(t0 + _duration_ns(pt.time_from_start))
+        rows.append([tr.x, tr.y, math.atan2(R[1, 0], R[0, 0])])
+    out = _finite(np.array(rows, dtype=float).reshape(-1, 3), 'odometry batch')
+    return _sample_times(times), out
+
+
+def samples_array(t_ns: Sequence[int], values: np.ndarray, label: str) -> Float64MultiArray:
+    """
+    Return a Float64MultiArray (N, 1 + k) of stamped samples: column 0 the time (s), then values.
+
+    ``values`` (N, k); the layout's first label names the quantity (e.g. ``fsr_N``).
+    """
+    t = _sample_times(t_ns)
+    v = np.asarray(values, dtype=float).reshape(len(t), -1)
+    return numpy_to_float64_array(np.column_stack([np.asarray(t, float) * 1e-9, v]), label)
 
 
 # --- the graph's own layouts --------------------------------------------------------------

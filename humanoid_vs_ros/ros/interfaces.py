@@ -11,6 +11,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 # --- topics -------------------------------------------------------------------------------
 CMD_VEL = '/cmd_vel'
 JOINT_TARGETS = '/joint_targets'
+#: the walking generator's joint targets up to its next re-plan (trajectory_msgs/JointTrajectory)
+JOINT_TRAJECTORY = '/joint_trajectory'
 TARGET_IMAGE = '/vs/target_image'
 HOMOGRAPHY = '/vs/homography'
 CORRESPONDENCES = '/vs/correspondences'
@@ -25,6 +27,27 @@ TBG = '/vs/tbg'
 OBSTACLE = '/obstacle'
 OBSTACLE_STATUS = '/obstacle/status'
 EXPERIMENT_CONFIG = '/experiment/config'
+#: suffix of the batched form of a high-rate topic: every sample since the previous batch
+BATCH_SUFFIX = '/batch'
+
+
+def batch_topic(topic: str) -> str:
+    """Return the batched topic of ``topic`` (e.g. ``/cop`` -> ``/cop/batch``)."""
+    return topic + BATCH_SUFFIX
+
+
+#: The high-rate topics that have a batched form, and the batch's message type.
+BATCHED = {
+    '/joint_states': 'trajectory_msgs/msg/JointTrajectory',
+    '/cop': 'nav_msgs/msg/Path',
+    '/fsr': 'std_msgs/msg/Float64MultiArray',
+    '/ground_truth/odom': 'trajectory_msgs/msg/MultiDOFJointTrajectory',
+    '/wpg/com': 'nav_msgs/msg/Path',
+    '/wpg/zmp': 'nav_msgs/msg/Path',
+    '/wpg/support_foot': 'nav_msgs/msg/Path',
+    '/odom': 'trajectory_msgs/msg/MultiDOFJointTrajectory',
+}
+
 
 #: Camera streams of the sim bridge: key -> (image topic, camera_info topic, optical frame).
 CAMERAS = {

@@ -2,22 +2,29 @@
 What drives a node's ``on_tick(t)``: the one tick builder and the tick parameters of every node.
 
 * ``tick_source: clock`` (simulation, lockstep or real time): a
-  :class:`~humanoid_vs_ros.ros.lockstep.LockstepParticipant`. It may wait, per tick, for the
-  ``upstream`` nodes' acknowledgement of the same tick and for an input of the tick
-  (``input_ready(t)``, e.g. :func:`image_ready`), at most ``ready_timeout`` wall seconds.
+  :class:`~humanoid_vs_ros.ros.lockstep.LockstepParticipant`, due at the instants of its
+  ``lockstep_schedule`` entry. It waits, per tick, for each ``upstream`` node's
+  acknowledgement of that node's latest instant at or before the tick (the same tick when both
+  are due) and for an input of the tick (``input_ready(t)``, e.g. :func:`image_ready`): in
+  lockstep as long as it takes (logged every ``ready_timeout``), in real time at most
+  ``ready_timeout`` wall seconds.
 * ``tick_source: timer`` (a real robot, no ``/clock``): a steady wall timer of ``period``.
 
-:func:`tick_specs` declares the tick parameters once for every node (per-node defaults only);
-:class:`RateSchedule` realises a sensor rate on the tick grid.
+:func:`tick_specs` declares the tick parameters once for every node (per-node defaults only),
+among them ``tick_on``: when the node must run, which ``hvs-experiment`` turns into the
+schedule table (:mod:`humanoid_vs_ros.tools.experiment.schedule`).
 """
 
-import math
 from typing import Callable, Sequence
 
 from humanoid_vs_ros.config import ParamSpec
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.ros.lockstep import LockstepParticipant
 import rclpy.clock
+
+
+#: ``tick_on`` item: the node's own choice (its module's ``default_tick_on(params)``)
+AUTO = 'auto'
 
 
 def tick_specs(control_period: float | None = 0.0, ready_timeout: float = 0.5,
@@ -27,7 +34,7 @@ def tick_specs(control_period: float | None = 0.0, ready_timeout: float = 0.5,
 
     ``control_period`` None: the node has no such parameter (its period is its own, e.g. the
     walking generator's re-plan period). ``image``: add ``image_period`` (wait for the camera
-    image of each tick).
+    image of each tick) and ``latency_frames`` (the pipelined perception latency).
     """
     specs = [ParamSpec('tick_source', 'str', 'what drives the node: clock (sim, /clock ticks) | '
                        'timer (wall clock, real robot)', choices=('clock', 'timer'),
@@ -40,10 +47,19 @@ def tick_specs(control_period: float | None = 0.0, ready_timeout: float = 0.5,
         specs.append(ParamSpec('image_period', 'float', 'camera period: > 0 makes each lockstep '
                                'tick wait for its image (stamped in sim time)', 's', low=0.0,
                                high=10.0, default=0.0))
-    specs += [ParamSpec('upstream', 'str_list', 'nodes whose lockstep ack for the same tick is '
-                        'awaited first', default=[]),
-              ParamSpec('ready_timeout', 'float', 'longest wall wait per tick for the upstream '
-                        'acks and inputs', 's', low=0.0, high=10.0, low_open=True,
+        specs.append(ParamSpec('latency_frames', 'int', 'lockstep: the result of a frame is '
+                               "published at the node's k-th next tick (0: in the same tick); "
+                               'the node computes it while the simulation goes on', '-', low=0,
+                               high=10, default=1))
+    specs += [ParamSpec('tick_on', 'str_list', 'when the node runs in lockstep: auto (the '
+                        "node's choice) | * (every tick) | rate[@phase] (Hz[@s]) | "
+                        'camera:front|depth|fixed | node:<name> (with that node)',
+                        default=[AUTO]),
+              ParamSpec('upstream', 'str_list', 'nodes whose lockstep ack of their latest '
+                        'instant at or before the tick is awaited first', default=[]),
+              ParamSpec('ready_timeout', 'float', 'lockstep: wall time between two log lines '
+                        'while a tick waits for its upstream acks and inputs; realtime: the '
+                        'longest wait', 's', low=0.0, high=10.0, low_open=True,
                         default=ready_timeout)]
     return tuple(specs)
 
@@ -76,33 +92,41 @@ def image_ready(last_image_stamp: Callable[[], float | None],
 def make_ticker(node, on_tick: Callable[[float], None], tick_source: str, period: float,
                 upstream: Sequence[str] = (), ready_timeout: float = 0.5,
                 input_ready: Callable[[float], bool] | None = None,
-                on_peer_ack: Callable[[str, int], None] | None = None):
+                on_peer_ack: Callable[[str, int], None] | None = None,
+                after_ack: Callable[[float], None] | None = None):
     """
-    Return what drives ``on_tick(t)`` every ``period`` s (0 in clock mode: every tick).
+    Return what drives ``on_tick(t)`` every ``period`` s (0 in clock mode: every due tick).
 
-    Clock mode: a :class:`LockstepParticipant` whose tick t waits (at most ``ready_timeout``
-    wall seconds) until every ``upstream`` node has acknowledged t and ``input_ready(t)`` holds.
-    ``on_peer_ack(name, stamp_ns)`` sees every other participant's ack (clock mode). Timer mode:
-    a steady wall timer; ``on_tick`` receives the node's clock time.
+    Clock mode: a :class:`LockstepParticipant` whose tick t waits (module docstring) until every
+    ``upstream`` node has acknowledged its latest instant <= t and ``input_ready(t)`` holds;
+    ``after_ack(t)`` runs after the acknowledgement. ``on_peer_ack(name, stamp_ns)`` sees every
+    other participant's ack (clock mode). Timer mode: a steady wall timer; ``on_tick`` (then
+    ``after_ack``) receives the node's clock time.
     """
     if tick_source == 'timer':
         steady = rclpy.clock.Clock(clock_type=rclpy.clock.ClockType.STEADY_TIME)
-        return node.create_timer(period, lambda: on_tick(node.get_clock().now().nanoseconds
-                                                         * 1e-9), clock=steady)
+
+        def fire() -> None:
+            t = node.get_clock().now().nanoseconds * 1e-9
+            on_tick(t)
+            if after_ack is not None:
+                after_ack(t)
+        return node.create_timer(period, fire, clock=steady)
     names = [u for u in upstream if u]
     holder = []
     checks = []
     if input_ready is not None:
         checks.append(input_ready)
     if names:
-        checks.append(lambda t: all(holder[0].peer_acked(u, t) for u in names))
+        checks.append(lambda t: all(holder[0].upstream_acked(u, t) for u in names))
 
     def ready(t: float) -> bool:
         return all(c(t) for c in checks)
 
     participant = LockstepParticipant(node, on_tick, period=period,
                                       ready=ready if checks else None,
-                                      ready_timeout=ready_timeout, on_peer_ack=on_peer_ack)
+                                      ready_timeout=ready_timeout, on_peer_ack=on_peer_ack,
+                                      after_ack=after_ack)
     holder.append(participant)
     return participant
 
@@ -112,28 +136,3 @@ def poke(ticker) -> None:
     fn = getattr(ticker, 'poke', None)
     if fn is not None:
         fn()
-
-
-class RateSchedule:
-    """
-    A sensor rate on the tick grid: frame n is due at the first tick at or after n / rate.
-
-    Decision: 12 Hz on 10 ms ticks alternates 8- and 9-tick gaps and averages exactly 12 Hz;
-    rate 0 is never due.
-    """
-
-    def __init__(self, rate: float) -> None:
-        """Start at frame 0 (due at the first tick); ``rate`` in Hz, >= 0."""
-        if not (math.isfinite(rate) and rate >= 0):
-            raise InvalidParameterError(f'sensor rate must be finite and >= 0 Hz, got {rate}')
-        self.rate = rate
-        self.next_n = 0
-
-    def due(self, t_ns: int) -> bool:
-        """Return True if a frame is due at the tick ``t_ns`` (and count it)."""
-        if self.rate <= 0:
-            return False
-        if t_ns * self.rate + 1e3 >= self.next_n * 1e9:
-            self.next_n = int(math.floor(t_ns * self.rate / 1e9 + 1e-6)) + 1
-            return True
-        return False

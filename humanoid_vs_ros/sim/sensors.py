@@ -94,16 +94,23 @@ class FootForces:
     n_contacts: int
 
 
-def fsr_distribution(force: float, cop_sole: np.ndarray, side: str) -> np.ndarray:
-    """Return the four FSR readings (N) of a foot from its normal force and sole-frame CoP (2,)."""
+def _fsr_matrix(side: str) -> np.ndarray:
+    """Return P (4, 3) with f = P [F, F x, F y]: the least-norm FSR split of fsr_distribution."""
     pts = np.array(list(nao.FSR_LEFT.values()))
     if side == 'right':
         pts[:, 1] *= -1.0
+    A = np.vstack([np.ones(4), pts[:, 0], pts[:, 1]])
+    return A.T @ np.linalg.inv(A @ A.T)
+
+
+_FSR_MATRIX = {side: _fsr_matrix(side) for side in ('left', 'right')}
+
+
+def fsr_distribution(force: float, cop_sole: np.ndarray, side: str) -> np.ndarray:
+    """Return the four FSR readings (N) of a foot from its normal force and sole-frame CoP (2,)."""
     if force <= 0.0 or not np.all(np.isfinite(cop_sole)):
         return np.zeros(4)
-    A = np.vstack([np.ones(4), pts[:, 0], pts[:, 1]])
-    b = force * np.array([1.0, cop_sole[0], cop_sole[1]])
-    f = A.T @ np.linalg.solve(A @ A.T, b)
+    f = _FSR_MATRIX[side] @ (force * np.array([1.0, cop_sole[0], cop_sole[1]]))
     if np.any(f < 0.0):
         f = np.maximum(f, 0.0)
         f *= force / f.sum()
@@ -125,16 +132,18 @@ class ContactReader:
     def read(self, data: mujoco.MjData) -> dict:
         """Return {'left': FootForces, 'right': FootForces} for the current contacts."""
         acc = {s: [0.0, np.zeros(2), 0] for s in self.geom}
-        for i in range(data.ncon):
-            c = data.contact[i]
-            for side, g in self.geom.items():
-                if c.geom1 == g or c.geom2 == g:
-                    mujoco.mj_contactForce(self.model, data, i, self._f)
-                    fz = abs(float((c.frame.reshape(3, 3).T @ self._f[:3])[2]))
-                    a = acc[side]
-                    a[0] += fz
-                    a[1] += fz * c.pos[:2]
-                    a[2] += 1
+        n = data.ncon
+        con = data.contact
+        g1, g2 = con.geom1[:n], con.geom2[:n]
+        for side, g in self.geom.items():
+            a = acc[side]
+            for i in np.nonzero((g1 == g) | (g2 == g))[0]:
+                i = int(i)
+                mujoco.mj_contactForce(self.model, data, i, self._f)
+                fz = abs(float((con.frame[i].reshape(3, 3).T @ self._f[:3])[2]))
+                a[0] += fz
+                a[1] += fz * con.pos[i][:2]
+                a[2] += 1
         out = {}
         for side, (fz, m, n) in acc.items():
             cop = m / fz if fz > 1e-9 else np.full(2, np.nan)

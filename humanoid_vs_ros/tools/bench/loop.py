@@ -10,12 +10,18 @@ process, or ``--in-process``) and reports
 * the image -> command latency, measured by an observer node of this benchmark in the run's
   domain: wall time from the arrival of a head-camera image stamped t_k to the arrival of the
   arbiter's ``/vs/camera_twist`` stamped t_k (published together with ``/cmd_vel``, which has no
-  header), on image ticks only: tracker + servo controller + arbiter + two transport hops.
+  header), on image ticks only: tracker + servo controller + arbiter + two transport hops;
+* the CPU seconds each process used per simulated second (from the first tick to the end,
+  ``/proc`` accounting: unlike the wall time it hardly depends on other work on the machine),
+  the messages per simulated second of every recorded topic, and the load average.
+
+``--runs N`` repeats the run and reports the median real-time factor.
 
 Default experiment: the short closed loop ``s51_ibvs_eye_in_hand_short`` (all six nodes).
 """
 
 import argparse
+import copy
 import json
 from pathlib import Path
 import struct
@@ -111,6 +117,55 @@ def _stats(values_s: list[float]) -> dict:
             'samples': int(len(a))}
 
 
+def topic_rates(bag: Path, sim_time_s: float) -> dict[str, float]:
+    """Return the messages per simulated second of every topic of ``bag`` (raw, no decoding)."""
+    from humanoid_vs_ros.analysis.bag import messages
+    counts: dict[str, int] = {}
+    for m in messages(bag, deserialize=False):
+        counts[m.topic] = counts.get(m.topic, 0) + 1
+    return {t: n / sim_time_s for t, n in sorted(counts.items(), key=lambda kv: -kv[1])}
+
+
+def run_once(spec, in_process: bool, keep: Path | None = None) -> dict:
+    """Run ``spec`` once (in ``keep`` or a temporary directory); return its numbers."""
+    with tempfile.TemporaryDirectory(prefix='hvs_bench_loop_') as tmp:
+        out = keep if keep is not None else Path(tmp) / 'run'
+        observer = _Observer(out)
+        observer.start()
+        try:
+            code = Orchestrator(spec, out, in_process=in_process, quiet=True).run()
+        finally:
+            observer.stop.set()
+            observer.join(timeout=10.0)
+        metrics = json.loads((out / 'metrics.json').read_text())
+        sim = metrics.get('sim_time_s') or 0.0
+        rates = topic_rates(out / 'bag', sim) if sim > 0 else {}
+    tick = metrics.get('tick_to_command_latency_ms') or {}
+    image = _stats(observer.latencies)
+    return {'exit_code': code, 'sim_time_s': metrics.get('sim_time_s'),
+            'wall_time_s': metrics.get('wall_time_s'),
+            'real_time_factor': metrics.get('real_time_factor'),
+            'latency_median_ms': tick.get('median'), 'latency_p95_ms': tick.get('p95'),
+            'image_to_cmd_median_ms': image['median'], 'image_to_cmd_p95_ms': image['p95'],
+            'image_to_cmd_samples': image['samples'], 'observer_error': observer.error,
+            'status': metrics.get('status'), 'lockstep': metrics.get('lockstep'),
+            'load_average': metrics.get('load_average'),
+            'cpu_s_per_sim_s': metrics.get('cpu_s_per_sim_s') or {},
+            'messages_per_sim_s': rates, 'messages_per_sim_s_total': sum(rates.values())}
+
+
+def _print(result: dict) -> None:
+    for k, v in result.items():
+        if isinstance(v, dict):
+            print(f'{k}:')
+            for kk, vv in v.items():
+                print(f'  {kk:30s} {vv:.3f}' if isinstance(vv, float) else f'  {kk:30s} {vv}')
+        elif isinstance(v, float):
+            print(f'{k:26s} {v:.3f}')
+        else:
+            print(f'{k:26s} {v}')
+
+
 def main(argv=None) -> int:
     """Run the benchmark; print a table; ``--json FILE`` writes the numbers."""
     parser = argparse.ArgumentParser(prog='hvs-bench loop', description=__doc__.split('\n')[1])
@@ -120,37 +175,33 @@ def main(argv=None) -> int:
     parser.add_argument('--mode', choices=('lockstep', 'realtime'), default=None,
                         help='override the clock mode')
     parser.add_argument('--json', type=Path, default=None)
+    parser.add_argument('--runs', type=int, default=1, help='repeat; report the median RTF')
+    parser.add_argument('--keep', type=Path, default=None,
+                        help='keep the run directories under this directory')
     args = parser.parse_args(argv)
     spec = load_experiment(resolve(args.experiment))
     if args.duration:
         spec.settings['duration'] = args.duration
     if args.mode:
         spec.settings['mode'] = args.mode
-    with tempfile.TemporaryDirectory(prefix='hvs_bench_loop_') as tmp:
-        out = Path(tmp) / 'run'
-        observer = _Observer(out)
-        observer.start()
-        try:
-            code = Orchestrator(spec, out, in_process=args.in_process, quiet=True).run()
-        finally:
-            observer.stop.set()
-            observer.join(timeout=10.0)
-        metrics = json.loads((out / 'metrics.json').read_text())
-    tick = metrics.get('tick_to_command_latency_ms') or {}
-    image = _stats(observer.latencies)
+    runs = []
+    for i in range(max(1, args.runs)):
+        keep = None if args.keep is None else args.keep / f'run{i}'
+        runs.append(run_once(copy.deepcopy(spec), args.in_process, keep))
+        if args.runs > 1:
+            print(f'run {i}: RTF {runs[-1]["real_time_factor"]}, load '
+                  f'{runs[-1]["load_average"]}', flush=True)
+    rtfs = [r['real_time_factor'] for r in runs if r['real_time_factor']]
+    by_rtf = sorted(runs, key=lambda r: r['real_time_factor'] or 0.0)
     result = {'experiment': args.experiment, 'in_process': args.in_process,
-              'nodes': len(spec.nodes) + 1, 'mode': spec.settings['mode'],
-              'sim_time_s': metrics.get('sim_time_s'),
-              'real_time_factor': metrics.get('real_time_factor'),
-              'latency_median_ms': tick.get('median'), 'latency_p95_ms': tick.get('p95'),
-              'image_to_cmd_median_ms': image['median'], 'image_to_cmd_p95_ms': image['p95'],
-              'image_to_cmd_samples': image['samples'], 'observer_error': observer.error,
-              'status': metrics.get('status')}
-    for k, v in result.items():
-        print(f'{k:24s} {v:.3f}' if isinstance(v, float) else f'{k:24s} {v}')
+              'nodes': len(spec.nodes) + 1, 'mode': spec.settings['mode'], 'runs': len(runs),
+              'real_time_factor_median': float(np.median(rtfs)) if rtfs else None,
+              'real_time_factors': rtfs, **by_rtf[len(runs) // 2]}
+    _print(result)
     if args.json:
-        args.json.write_text(json.dumps(result, indent=1))
-    return 0 if code == EXIT_OK else code
+        args.json.write_text(json.dumps({**result, 'all_runs': runs}, indent=1))
+    codes = [r['exit_code'] for r in runs]
+    return next((c for c in codes if c != EXIT_OK), EXIT_OK)
 
 
 if __name__ == '__main__':

@@ -10,7 +10,7 @@ import time
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import Twist, TwistStamped
 from humanoid_vs_ros.ros import interfaces
-from humanoid_vs_ros.ros.lockstep import ACK_TOPIC, CLOCK_TOPIC, LOCKSTEP_QOS
+from humanoid_vs_ros.ros.lockstep import ACK_TOPIC, CLOCK_TOPIC, EVENTS_TOPIC, LOCKSTEP_QOS
 import rclpy
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray, Header, String
@@ -45,7 +45,27 @@ class Monitor:
         self.acks: dict[str, float] = {}
         self.node.create_subscription(Header, ACK_TOPIC, self._on_ack, LOCKSTEP_QOS)
         self.latencies: list[float] = []
+        #: lockstep waits reported on /lockstep/events: [(node, t, waiting_for, waited_s,
+        #: gave_up)]
+        self.events: list[tuple] = []
+        self.node.create_subscription(DiagnosticStatus, EVENTS_TOPIC, self._on_event,
+                                      LOCKSTEP_QOS)
+        self.last_tick_wall = None
         self.config_pub = self.node.create_publisher(String, interfaces.EXPERIMENT_CONFIG, 10)
+
+    def _on_event(self, msg) -> None:
+        v = {kv.key: kv.value for kv in msg.values}
+        self.events.append((msg.name, float(v.get('t', 'nan')), v.get('waiting_for', ''),
+                            float(v.get('waited_s', 'nan')), v.get('gave_up') == 'true'))
+
+    def lockstep_summary(self) -> dict:
+        """Return the lockstep waits of the run: stalls logged, waits given up, the longest."""
+        gave = [e for e in self.events if e[4]]
+        return {'stall_events': len(self.events) - len(gave), 'gave_up': len(gave),
+                'longest_wait_s': max((e[3] for e in self.events), default=0.0),
+                'deterministic': not gave,
+                'by_node': {n: sum(1 for e in self.events if e[0] == n)
+                            for n in sorted({e[0] for e in self.events})}}
 
     def _on_ack(self, msg) -> None:
         self.acks[msg.frame_id.lstrip('/')] = msg.stamp.sec + msg.stamp.nanosec * 1e-9
@@ -72,8 +92,9 @@ class Monitor:
         if len(self._tick_wall) > 1000:
             for k in sorted(self._tick_wall)[:500]:
                 del self._tick_wall[k]
+        self.last_tick_wall = time.monotonic()
         if self.first_tick_wall is None:
-            self.first_tick_wall = time.monotonic()
+            self.first_tick_wall = self.last_tick_wall
 
     def _on_e(self, msg) -> None:
         if not len(msg.data):

@@ -19,7 +19,10 @@ built as ``NODE(context=, name=, cli_args=)``), ``SPECS`` (its
 orchestrator injects: a ``clock_master`` receives ``participants``, ``wait_for``,
 ``lockstep_mode``, ``tick_period``, ``ack_timeout`` and ``t_end``; a ``participant``
 acknowledges every tick.
-Exit codes: 0 finished or converged, 2 invalid experiment/parameter, 3 a node died, 130 Ctrl-C.
+Exit codes: 0 finished or converged, 2 invalid experiment/parameter, 3 a node died, 4 the lockstep
+stalled (no new tick for ``stall_timeout`` wall seconds), 130 Ctrl-C. ``metrics.json`` says
+how many lockstep waits were logged and given up (``lockstep``: a run with ``gave_up`` > 0 is
+not deterministic), the CPU seconds per simulated second of every process and the load average.
 """
 
 import importlib
@@ -34,13 +37,18 @@ from typing import Any
 
 from humanoid_vs_ros.analysis.bag import load_bag
 from humanoid_vs_ros.analysis.metrics import compute_metrics
-from humanoid_vs_ros.config import defaults, dump_params_file, load_yaml_params, validate_params
+from humanoid_vs_ros.config import defaults, dump_params_file, load_yaml_params, spec_table
+from humanoid_vs_ros.config import validate_params
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.nodes import recorder
 from humanoid_vs_ros.ros import fastdds
 from humanoid_vs_ros.ros.executors import make_executor
 from humanoid_vs_ros.ros.graph_env import reserve_domain_id
+from humanoid_vs_ros.ros.interfaces import batch_topic, BATCHED
+from humanoid_vs_ros.ros.lockstep import format_schedule_table, schedule_table
+from humanoid_vs_ros.ros.ticker import AUTO
 from humanoid_vs_ros.tools.experiment.monitor import Monitor, MONITOR_NAME
+from humanoid_vs_ros.tools.experiment.schedule import EVERY, resolve_schedules
 from humanoid_vs_ros.tools.experiment.spec import ExperimentSpec, NodeSpec, REGISTRY
 import numpy as np
 import rclpy
@@ -48,7 +56,7 @@ from rclpy.node import Node
 import rclpy.signals
 import rclpy.utilities
 
-EXIT_OK, EXIT_INVALID, EXIT_NODE_DIED, EXIT_INTERRUPTED = 0, 2, 3, 130
+EXIT_OK, EXIT_INVALID, EXIT_NODE_DIED, EXIT_STALLED, EXIT_INTERRUPTED = 0, 2, 3, 4, 130
 
 
 def _die_with_parent() -> None:
@@ -65,6 +73,16 @@ def _die_with_parent() -> None:
         pass
 
 
+def process_cpu_s(pid: int) -> float | None:
+    """Return the CPU time (user + system, s) of process ``pid`` so far (None if unreadable)."""
+    try:
+        with open(f'/proc/{pid}/stat', encoding='ascii') as f:
+            fields = f.read().rsplit(')', 1)[1].split()
+    except (OSError, IndexError):
+        return None
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
 def node_module(spec: NodeSpec):
     """Import a node's module; InvalidParameterError if it is not part of this build."""
     try:
@@ -76,37 +94,101 @@ def node_module(spec: NodeSpec):
         raise
 
 
+def _full_params(module, values: dict) -> dict:
+    """Return a node's validated values over its specs' defaults."""
+    specs = getattr(module, 'SPECS', None)
+    return {**(defaults(specs) if specs is not None else {}), **values}
+
+
+def lockstep_schedule(spec: ExperimentSpec, nodes: list, values: dict) -> dict[str, str]:
+    """
+    Return ``{participant: schedule text}`` of the experiment (:mod:`.schedule`).
+
+    ``values`` maps node names to their validated parameters. A participant whose module has no
+    ``tick_on`` parameter is due at every tick.
+    """
+    master = next(n for n in nodes if n.role == 'clock_master')
+    mp = _full_params(node_module(master), values[master.name])
+    rate_params = getattr(node_module(master), 'RATE_PARAMS', {})
+    cameras = {k: float(mp.get(v, 0.0)) for k, v in rate_params.items()}
+    tick_on, sources = {}, {}
+    for n in nodes:
+        if n.role != 'participant':
+            continue
+        module = node_module(n)
+        p = _full_params(module, values[n.name])
+        items = list(p.get('tick_on') or [EVERY])
+        if spec.settings['timing'] == 'every_tick':
+            items = [EVERY]
+        if AUTO in items:
+            fn = getattr(module, 'default_tick_on', None)
+            auto = fn(p) if fn is not None else [EVERY]
+            items = [i for i in items if i != AUTO] + list(auto)
+        tick_on[n.name] = items
+        if p.get('command_source') and p.get('tick_source', 'clock') == 'clock':
+            sources[n.name] = p['command_source']
+    return resolve_schedules(tick_on, cameras, sources)
+
+
 def prepare(spec: ExperimentSpec, out: Path) -> list:
     """
     Inject the orchestrator's parameters, validate every node's and write the params files.
 
     Returns the node list with the recorder appended. Files go to ``out/params/<name>.yaml``.
+    The participants and the clock master get the lockstep schedule table
+    (:func:`lockstep_schedule`) and the clock mode; each participant's first tick waits until its
+    publishers have matched the readers of every other lockstep node (``lockstep_await``).
     """
     s = spec.settings
     nodes = list(spec.nodes)
     topics = list(recorder.DEFAULT_TOPICS) + [t for t in s['record'] if t]
+    # a recorded high-rate topic is recorded with its batch (every tick's sample)
+    bases = {t.split(':', 1)[0] for t in topics}
+    topics += [f'{batch_topic(b)}:{m}' for b, m in BATCHED.items()
+               if b in bases and batch_topic(b) not in bases]
     nodes.append(NodeSpec(name='recorder', module=REGISTRY['recorder'][0], role='recorder',
                           params={'out': str(out / 'bag'), 'topics': topics}))
     participants = [n.name for n in nodes if n.role == 'participant']
+    lockstep_nodes = [n.name for n in nodes if n.role in ('participant', 'clock_master',
+                                                          'recorder')]
+    walking = any(n.module.endswith('.walking_generator') for n in nodes)
     (out / 'params').mkdir(parents=True, exist_ok=True)
     (out / 'logs').mkdir(exist_ok=True)
+    values = {}
     for n in nodes:
         if n.role == 'participant':
-            # first tick only once our writers reach the recorder (see ros/lockstep.py)
-            n.params.setdefault('lockstep_await', ['recorder'])
+            # first tick only once our writers reach every reader (see ros/lockstep.py)
+            n.params.setdefault('lockstep_await', [x for x in lockstep_nodes if x != n.name])
+            n.params['lockstep_mode'] = s['mode']
+        module = node_module(n)
+        specs = getattr(module, 'SPECS', None)
+        table = spec_table(specs) if specs is not None else {}
+        if n.role == 'participant' and 'latency_frames' in table:
+            n.params.setdefault('latency_frames', s['perception_latency'])
+        if n.role == 'participant' and 'trajectory_chunk' in table \
+                and s['timing'] == 'every_tick':
+            n.params.setdefault('trajectory_chunk', False)
         if n.role == 'clock_master':
             n.params.update({'participants': participants or [''], 'lockstep_mode': s['mode'],
                              'tick_period': s['tick_period'], 'ack_timeout': s['ack_timeout'],
                              'wait_for': ['recorder', MONITOR_NAME],
                              't_end': s['duration']})
-        module = node_module(n)
-        specs = getattr(module, 'SPECS', None)
-        values = dict(n.params)
+            if 'await_joint_targets' in table:
+                # the physics waits for the targets of each tick only if someone sends them
+                n.params.setdefault('await_joint_targets', walking)
+        v = dict(n.params)
         if specs is not None:
-            values = validate_params(specs, values, n.name, require_all=False)
-        values.setdefault('use_sim_time', n.role != 'clock_master')
-        values = {k: v for k, v in values.items() if v != []}  # rcl cannot type empty lists
-        dump_params_file(out / 'params' / f'{n.name}.yaml', n.name, values)
+            v = validate_params(specs, v, n.name, require_all=False)
+        values[n.name] = v
+    table = format_schedule_table(s['tick_period'], lockstep_schedule(spec, nodes, values))
+    for n in nodes:
+        v = values[n.name]
+        if n.role in ('participant', 'clock_master'):
+            v['lockstep_schedule'] = table
+            n.params['lockstep_schedule'] = table
+        v.setdefault('use_sim_time', n.role != 'clock_master')
+        v = {k: x for k, x in v.items() if x != []}  # rcl cannot type empty lists
+        dump_params_file(out / 'params' / f'{n.name}.yaml', n.name, v)
     return nodes
 
 
@@ -131,6 +213,10 @@ class Orchestrator:
         #: node name -> monotonic time of its delayed restart
         self._due: dict[str, float] = {}
         self._interrupted = 0
+        #: CPU seconds per process (node name, or this process) at the first tick and the end
+        self._cpu0: dict[str, float] = {}
+        self._cpu1: dict[str, float] = {}
+        self._sim0: float | None = None
 
     def _say(self, text: str) -> None:
         if not self.quiet:
@@ -148,6 +234,30 @@ class Orchestrator:
             self._command(n), env=self.env, stdout=log, stderr=subprocess.STDOUT,
             stdin=subprocess.DEVNULL, start_new_session=True, preexec_fn=_die_with_parent)
         log.close()
+
+    def _cpu_snapshot(self) -> dict[str, float]:
+        """Return the CPU seconds used so far by every node process and by this process."""
+        out = {MONITOR_NAME: process_cpu_s(os.getpid()) or 0.0}
+        for name, proc in self.procs.items():
+            cpu = process_cpu_s(proc.pid)
+            if cpu is not None:
+                out[name] = cpu
+        return out
+
+    def cpu_per_sim_second(self) -> dict[str, float]:
+        """
+        Return each process's CPU seconds per simulated second from the first tick to the end.
+
+        Keys are node names and ``hvs_experiment`` (this process: the monitor, and with
+        ``in_process`` every node); ``total`` sums them. CPU time, unlike wall time, hardly
+        depends on what else runs on the machine.
+        """
+        sim = (self.monitor.sim_time or 0.0) - (self._sim0 or 0.0)
+        if not self._cpu1 or sim <= 0:
+            return {}
+        out = {k: (v - self._cpu0.get(k, 0.0)) / sim for k, v in self._cpu1.items()}
+        out['total'] = sum(out.values())
+        return out
 
     def _write_graph(self) -> None:
         """Write DIR/graph.json: domain id, node names and pids (rewritten on restarts)."""
@@ -235,11 +345,19 @@ class Orchestrator:
                 return
 
     def _drain(self, t_last: float) -> None:
-        """Let every participant finish (acknowledge) the last tick, at most ack_timeout."""
-        names = [n.name for n in self.nodes if n.role == 'participant']
+        """Let every participant acknowledge its last instant (at most ack_timeout)."""
+        table = {}
+        master = next(n for n in self.nodes if n.role == 'clock_master')
+        table = schedule_table(master.params.get('lockstep_schedule'))
+        t_ns = int(round(t_last * 1e9))
+        last = {}
+        for n in self.nodes:
+            if n.role == 'participant':
+                s = table[n.name].latest_due(t_ns) if n.name in table else t_ns
+                last[n.name] = -1.0 if s is None else s * 1e-9
         end = time.monotonic() + self.spec.settings['ack_timeout']
         while time.monotonic() < end and not all(
-                self.monitor.acks.get(n, -1.0) >= t_last - 1e-9 for n in names):
+                self.monitor.acks.get(n, -1.0) >= t - 1e-9 for n, t in last.items()):
             self.executor.spin_once(timeout_sec=0.01)
         self._spin(0.05)
 
@@ -299,6 +417,8 @@ class Orchestrator:
                     status, reason, code = 'node_died', f'{who} raised', EXIT_NODE_DIED
                     break
                 now = time.monotonic()
+                if not self._cpu0 and self.monitor.sim_time is not None:
+                    self._cpu0, self._sim0 = self._cpu_snapshot(), self.monitor.sim_time
                 if not self.in_process and not self._check_children():
                     status, reason, code = 'node_died', 'a required node died', EXIT_NODE_DIED
                     break
@@ -318,11 +438,17 @@ class Orchestrator:
                 if now - wall0 > s['wall_timeout']:
                     status, reason = 'timeout', 'wall-time limit'
                     break
+                if now - (self.monitor.last_tick_wall or wall0) > s['stall_timeout']:
+                    self._say(f'no new tick for {s["stall_timeout"]:g} s (lockstep stalled: '
+                              f'{self.monitor.events[-1][2] if self.monitor.events else "?"})')
+                    status, reason, code = 'stalled', 'lockstep stalled', EXIT_STALLED
+                    break
                 if now - last_print >= 1.0:
                     last_print = now
                     self._progress(now)
         finally:
             wall_end = self._wall_end = time.monotonic()
+            self._cpu1 = self._cpu_snapshot()
             self.monitor.stop_robot()
             self.monitor.publish_config(self._run_config())
             if self.in_process:
@@ -425,6 +551,9 @@ class Orchestrator:
         sim = metrics.get('sim_time_s') or self.monitor.sim_time
         metrics['wall_time_s'] = wall
         metrics['real_time_factor'] = (sim / run_wall) if sim and run_wall else None
+        metrics['cpu_s_per_sim_s'] = self.cpu_per_sim_second()
+        metrics['lockstep'] = self.monitor.lockstep_summary()
+        metrics['load_average'] = list(os.getloadavg())
         clean = {k: (None if isinstance(v, float) and v != v else v) for k, v in metrics.items()}
         (self.out / 'metrics.json').write_text(json.dumps(clean, indent=1, default=str))
         return clean

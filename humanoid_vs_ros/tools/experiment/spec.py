@@ -49,8 +49,16 @@ EXPERIMENT_SPECS = (
               low_open=True, default=10.0),
     ParamSpec('wall_timeout', 'float', 'wall-time limit', 's', low=0.0, high=1e5, low_open=True,
               default=600.0),
-    ParamSpec('ack_timeout', 'float', 'lockstep ack timeout', 's', low=0.0, high=60.0,
-              low_open=True, default=1.0),
+    ParamSpec('ack_timeout', 'float', 'lockstep: wall time between two log lines of a wait '
+              '(waits never give up)', 's', low=0.0, high=60.0, low_open=True, default=1.0),
+    ParamSpec('timing', 'str', 'lockstep timing: multirate (each node at its own instants, '
+              'trajectory chunks) | every_tick (every node at every tick, as one rate)',
+              choices=('multirate', 'every_tick'), default='multirate'),
+    ParamSpec('perception_latency', 'int', 'lockstep: camera frames between an image and the '
+              'tick that uses its result (tracker, obstacle detector latency_frames, unless a '
+              'node sets it)', '-', low=0, high=10, default=1),
+    ParamSpec('stall_timeout', 'float', 'wall time without a new tick after which the run '
+              'fails (status stalled)', 's', low=0.0, high=1e5, low_open=True, default=300.0),
     ParamSpec('convergence_ratio', 'float', 'convergence threshold on ||e||/||e0||', '-',
               low=0.0, high=1.0, low_open=True, default=0.02),
     ParamSpec('convergence_hold', 'float', 'time below the threshold to stop early, 0 = never',
