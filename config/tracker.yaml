@@ -13,7 +13,7 @@ tracker:
     tick_source: clock                    # what drives the node: clock (sim, /clock ticks) | timer (wall clock, real robot) [-], one of ['clock', 'timer']
     control_period: 0.0                   # minimum time between two runs of the node (0: every tick; timer mode needs > 0) [s], [0, 1]
     image_period: 0.0                     # camera period: > 0 makes each lockstep tick wait for its image (stamped in sim time) [s], [0, 10]
-    latency_frames: 1                     # lockstep: the result of a frame is published at the node's k-th next tick (0: in the same tick); the node computes it while the simulation goes on [-], [0, 10]
+    latency_frames: 0                     # lockstep: the result of a frame is published at the node's k-th next tick (0: in the same tick); the node computes it while the simulation goes on [-], [0, 10]
     tick_on: [auto]                       # when the node runs in lockstep: auto (the node's choice) | * (every tick) | rate[@phase] (Hz[@s]) | camera:front|depth|fixed | node:<name> (with that node) [-]
     upstream: []                          # nodes whose lockstep ack of their latest instant at or before the tick is awaited first [-]
     ready_timeout: 0.05                   # lockstep: wall time between two log lines while a tick waits for its upstream acks and inputs; realtime: the longest wait [s], (0, 10]

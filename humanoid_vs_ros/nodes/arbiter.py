@@ -78,7 +78,7 @@ class ArbiterNode(Node):
         self._pub_status = self.create_publisher(DiagnosticStatus, interfaces.ARBITER_STATUS, 10)
         self._pub_tbg = self.create_publisher(Float64MultiArray, interfaces.TBG, 10)
         self.ticker = make_ticker(self, self.on_tick, p['tick_source'], p['control_period'],
-                                  p['upstream'], p['ready_timeout'])
+                                  p['upstream'], p['ready_timeout'], deliver=[self._pub_cmd])
 
     # --- inputs -------------------------------------------------------------------------
 

@@ -80,7 +80,8 @@ class FaultInjectorNode(Node):
         self._ended: set[int] = set()
         self.published = {'image': 0, 'dropped': 0, 'info': 0, 'depth': 0, 'malformed': 0}
         self._last_image: Image | None = None
-        self.ticker = make_ticker(self, self.on_tick, 'clock', 0.0)
+        self.ticker = make_ticker(self, self.on_tick, 'clock', 0.0, deliver=[
+            self._pub_img, self._pub_info, self._pub_depth] + list(self._foreign.values()))
         self.get_logger().info(f'fault schedule: {len(self.schedule)} fault(s): '
                                + '; '.join(f.describe() for f in self.schedule))
 

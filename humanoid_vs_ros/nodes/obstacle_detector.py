@@ -155,7 +155,7 @@ class ObstacleDetectorNode(Node):
                                   p['upstream'], p['ready_timeout'],
                                   image_ready(lambda: self._image_stamp, p['image_period'])
                                   if p['tick_source'] == 'clock' else None,
-                                  after_ack=self.after_ack)
+                                  after_ack=self.after_ack, deliver=[self._pub_o])
         self.latency = (p['latency_frames'] if p['tick_source'] == 'clock'
                         and getattr(self.ticker, 'mode', '') == 'lockstep' else 0)
 

@@ -68,7 +68,7 @@ class ServoControllerNode(Node):
         self._pub_L = self.create_publisher(Float64MultiArray, topics.INTERACTION_MATRIX, 10)
         self._pub_status = self.create_publisher(DiagnosticStatus, topics.SERVO_STATUS, 10)
         self.ticker = make_ticker(self, self.on_tick, p['tick_source'], p['control_period'],
-                                  p['upstream'], p['ready_timeout'])
+                                  p['upstream'], p['ready_timeout'], deliver=[self._pub_task])
 
     def _on_info(self, msg: CameraInfo) -> None:
         try:

@@ -229,7 +229,7 @@ class SimBridgeNode(Node):
         self.master = ClockMaster(self, p, on_tick=self._on_tick, after_tick=self._after_tick,
                                   settle_time=p['settle_time'],
                                   own=_CameraInstants(self._tick_ns, rates.values()),
-                                  pre_ready=self._targets_ready, before_clock=self._before_clock)
+                                  pre_ready=self._targets_ready, prepare=self._prepare)
         self.clock = self.master.clock
 
     # --- reference image ------------------------------------------------------------------
@@ -312,7 +312,7 @@ class SimBridgeNode(Node):
 
     # --- instants -------------------------------------------------------------------------
 
-    def _on_tick(self, t: float) -> bool:
+    def _prepare(self, t: float) -> None:
         """Integrate tick by tick up to ``t``; render the cameras due at ``t`` (never raises)."""
         t_ns = int(round(t * 1e9))
         self._frames = []
@@ -342,7 +342,6 @@ class SimBridgeNode(Node):
             self.get_logger().error(f'sim tick at t={t:.3f} s failed: {exc!r}')
             self._frames = []
         self.ticks += 1
-        return True
 
     def _sample_state(self, t_ns: int) -> None:
         """Record the state of the tick ``t_ns`` for the next batch."""
@@ -356,7 +355,7 @@ class SimBridgeNode(Node):
                             np.concatenate([feet['left'].fsr, feet['right'].fsr]), T, tw))
         self.stats['state_s'] += time.perf_counter() - s0
 
-    def _before_clock(self, t: float) -> None:
+    def _on_tick(self, t: float) -> bool:
         """Publish the frames rendered for ``t`` and wait until every reader has them."""
         sent = []
         for key, msg in self._frames:
@@ -367,7 +366,7 @@ class SimBridgeNode(Node):
             sent.append(key)
         self._frames = []
         if self.p['lockstep_mode'] != 'lockstep':
-            return
+            return True
         w0 = time.perf_counter()
         if self.clock.ticks == 0:
             self._wait_acked(self._pub_ref, t)
@@ -375,6 +374,7 @@ class SimBridgeNode(Node):
             self._wait_acked(self._info_pub[key], t)
             self._wait_acked(self._img_pub[key], t)
         self.stats['ack_wait_s'] += time.perf_counter() - w0
+        return True
 
     def _wait_acked(self, pub, t: float) -> None:
         """

@@ -43,7 +43,7 @@ class TwistSourceNode(Node):
         self.p = p = setup_node_params(self, SPECS)
         self._pub = self.create_publisher(TwistStamped, p['topic'], 10)
         self._announced = set()
-        self.ticker = make_ticker(self, self.on_tick, 'clock', p['period'])
+        self.ticker = make_ticker(self, self.on_tick, 'clock', p['period'], deliver=[self._pub])
 
     def _announce(self, what: str, t: float) -> None:
         if what not in self._announced:

@@ -184,10 +184,13 @@ class WalkingGeneratorNode(Node):
         self.ticker = make_ticker(
             self, self.on_tick, p['tick_source'], 0.0 if clock else self.dt, upstream,
             p['ready_timeout'], ready,
-            on_peer_ack=self._on_peer_ack if self._mode in ('latched', 'chunk') else None)
+            on_peer_ack=self._on_peer_ack if self._mode in ('latched', 'chunk') else None,
+            deliver=[self._pub_odom] + ([self._pub_batch['/odom']] if self._chunk else []))
 
     def _source_acked_this_instant(self, t: float) -> bool:
         """Chunks: the source has acknowledged its latest instant <= t (if it is present)."""
+        if self._chunk_end_ns is not None and int(round(t * 1e9)) < self._chunk_end_ns:
+            return True  # covered by the last chunk: no command needed
         tk = self.ticker
         if tk.table:
             self._source_present = self._source in tk.table

@@ -49,7 +49,7 @@ class ClockMaster:
                  after_tick: Callable[[float], None] | None = None,
                  settle_time: float = SETTLE_TIME, own=None,
                  pre_ready: Callable[[float], bool] | None = None,
-                 before_clock: Callable[[float], None] | None = None) -> None:
+                 prepare: Callable[[float], None] | None = None) -> None:
         """Create the clock on ``node`` from validated :data:`CLOCK_SPECS` values ``p``."""
         self._node = node
         self.p = p
@@ -59,7 +59,7 @@ class ClockMaster:
             participants=participants, mode=p['lockstep_mode'],
             ack_timeout=p['ack_timeout'], t_end=p['t_end'] or None, after_tick=after_tick,
             schedules=schedule_table(lockstep_param(node, SCHEDULE_PARAM)), own=own,
-            pre_ready=pre_ready, before_clock=before_clock)
+            pre_ready=pre_ready, prepare=prepare)
         self._wait_for = [x for x in p['wait_for'] if x]
         self._settle_ns = int(max(SETTLE_TIME, settle_time) * 1e9)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)

@@ -16,16 +16,18 @@ Protocol (every message is a standard type, so any ROS tool can watch it):
    :class:`LockstepClock`. It starts only when every participant is ready, and then ticks only at
    the instants where someone is due (the union of the schedules and its own instants, e.g.
    camera frames): ``/clock`` jumps over the others. For instant ``t``: ``pre_ready(t)`` (the
-   bridge: joint targets cover the physics up to ``t``), ``on_tick(t)`` (physics, rendering:
+   bridge: joint targets cover the physics up to ``t``), ``prepare(t)`` (physics, rendering:
    nothing the participants read), then it waits for every acknowledgement due at the previous
-   instant, then ``before_clock(t)`` (the bridge publishes the cameras), ``rosgraph_msgs/Clock``
-   with ``clock = t`` and ``after_tick(t)``. So the work of instant ``t`` overlaps the
-   participants' work of the previous one.
+   instant, then ``on_tick(t)`` (publishes what the participants of ``t`` read: the cameras),
+   ``rosgraph_msgs/Clock`` with ``clock = t`` and ``after_tick(t)``. So the work of instant
+   ``t`` overlaps the participants' work of the previous one.
 3. A participant due at ``t`` runs its ``on_tick(t)`` on that ``/clock`` (after its ``ready(t)``
    predicate holds, e.g. "my upstream node acknowledged its latest instant <= t"), publishes its
-   outputs and then acknowledges on ``/lockstep/ack`` (std_msgs/Header, ``stamp = t``,
-   ``frame_id`` = its name); then ``after_ack(t)`` (a pipelined node computes there what it
-   publishes at its next instant). A participant that is not due ignores the ``/clock``.
+   outputs, waits until every reader has received those that other participants take at the
+   same tick (its ``deliver`` publishers, ``wait_for_all_acked``) and then acknowledges on
+   ``/lockstep/ack`` (std_msgs/Header, ``stamp = t``, ``frame_id`` = its name); then
+   ``after_ack(t)`` (a pipelined node computes there what it publishes at its next instant). A
+   participant that is not due ignores the ``/clock``.
 4. ``lockstep`` mode never gives up a wait: a participant or an input that is late gets one log
    line per ``ack_timeout`` (``ready_timeout`` for a participant) wall seconds, a
    ``/lockstep/events`` message (diagnostic_msgs/DiagnosticStatus, level WARN, ``values`` t,
@@ -34,14 +36,17 @@ Protocol (every message is a standard type, so any ROS tool can watch it):
    paces the instants with the wall clock and waits for nothing; a participant gives up waiting
    for its inputs after ``ready_timeout`` (an ERROR event, counted ``gave_up``).
 
-Decision: with the EventsExecutor (the package default, see
-:func:`humanoid_vs_ros.ros.executors.executor_kind`) callbacks run in arrival order, so messages
-received before ``/clock`` are processed before the tick. With rclpy's SingleThreadedExecutor a
-participant's tick is run from a guard condition triggered by the ``/clock`` callback, so messages
-already received are processed first (it serves subscriptions before guards). Determinism rests
-on this order: a message published before an acknowledgement reaches its subscribers before the
-``/clock`` that the acknowledgement releases (the local, reliable transport used here), and on
-stamps where messages have them (images, joint targets).
+Decisions: the order in which two topics' messages reach a node is not the order in which they
+were published (measured: 1072 of 20000 data messages taken after the acknowledgement published
+after them, between two processes with the EventsExecutor; more within one process), so a
+message is known to have arrived only when its writer says so: the bridge's cameras and a
+participant's ``deliver`` outputs are awaited with ``wait_for_all_acked`` before the ``/clock``
+or the acknowledgement that releases their readers, and messages with stamps (joint targets,
+odometry) are matched by stamp. With the EventsExecutor (the package default, see
+:func:`humanoid_vs_ros.ros.executors.executor_kind`) a delivered message's callback runs before
+that of a message delivered later. With rclpy's SingleThreadedExecutor a participant's tick is
+run from a guard condition triggered by the ``/clock`` callback, so messages already received are
+processed first (it serves subscriptions before guards).
 """
 
 import time
@@ -55,6 +60,7 @@ from humanoid_vs_ros.ros.executors import executor_kind
 from humanoid_vs_ros.ros.schedule import parse_schedule_table, TickSchedule
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.parameter import Parameter
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, qos_check_compatible, QoSCompatibility,
                        QoSProfile, ReliabilityPolicy)
@@ -74,8 +80,6 @@ SCHEDULE_PARAM = 'lockstep_schedule'
 MODE_PARAM = 'lockstep_mode'
 #: the table entry giving the master's tick period (s); no node name starts with '@'
 TICK_ENTRY = '@tick'
-#: wall seconds between two log lines of a participant waiting for its first-tick matching
-AWAIT_LOG_PERIOD = 5.0
 _INFRA_TOPICS = ('/rosout', '/parameter_events', ACK_TOPIC, EVENTS_TOPIC, READY_TOPIC)
 
 #: QoS of /clock and /lockstep/ack: reliable, volatile, deep enough for bursts of acks.
@@ -214,10 +218,10 @@ class LockstepClock:
     """
     Clock master: publishes ``/clock`` at the instants where someone is due (module docstring).
 
-    ``on_tick(t)`` (s) is called before the previous instant's acknowledgements are awaited and
-    returns False to stop; ``pre_ready(t)`` (optional) must hold before it (call :meth:`poke`
-    when it may have become true); ``before_clock(t)`` right before ``/clock`` is published and
-    ``after_tick(t)`` right after (exceptions of those two are logged). ``participants`` are node
+    ``prepare(t)`` (s, optional) is called before the previous instant's acknowledgements are
+    awaited, once ``pre_ready(t)`` (optional) holds (call :meth:`poke` when it may have become
+    true); ``on_tick(t)`` once they are in, right before ``/clock`` is published: it returns
+    False to stop; ``after_tick(t)`` right after (its exceptions are logged). ``participants`` are node
     names (no namespace slash); ``schedules`` maps some of them to their TickSchedule (the others
     are due at every tick); ``own`` (optional, anything with ``due``/``next_due``) adds the
     master's own instants. Without any schedule every tick is an instant.
@@ -230,7 +234,7 @@ class LockstepClock:
                  after_tick: Callable[[float], None] | None = None,
                  schedules: dict | None = None, own=None,
                  pre_ready: Callable[[float], bool] | None = None,
-                 before_clock: Callable[[float], None] | None = None) -> None:
+                 prepare: Callable[[float], None] | None = None) -> None:
         """Create the publishers/subscription on ``node``; call :meth:`start` to begin."""
         if mode not in MODES:
             raise InvalidParameterError(f'lockstep mode {mode!r} not in {list(MODES)}')
@@ -244,7 +248,7 @@ class LockstepClock:
         self._end_ns = None if t_end is None else int(round(t_end * 1e9))
         self._on_tick = on_tick
         self._after_tick = after_tick
-        self._before_clock = before_clock
+        self._prepare = prepare
         self._pre_ready = pre_ready
         self.participants = frozenset(p.lstrip('/') for p in participants)
         self.schedules = {k.lstrip('/'): v for k, v in (schedules or {}).items()}
@@ -371,7 +375,9 @@ class LockstepClock:
                 self._wait_since = self._steady.now().nanoseconds
             t_ns = self._next_ns
             if self._end_ns is not None and t_ns > self._end_ns:
-                self._finish()
+                if realtime or self._acked >= self._due:  # the last instant is done
+                    self._finish()
+                self._prepared = True  # nothing to prepare: waits for the last acks only
                 return
             if realtime and (self._steady.now().nanoseconds - self._wall0_ns
                              < t_ns - self._start_ns):
@@ -380,18 +386,18 @@ class LockstepClock:
                 if not realtime and self._pre_ready is not None and not self._pre_ready(
                         t_ns * 1e-9):
                     return
-                if self._on_tick(t_ns * 1e-9) is False:
-                    self._finish()
-                    return
+                if self._prepare is not None:
+                    self._guarded(self._prepare, t_ns * 1e-9, 'prepare')
                 self._prepared = True
             if not realtime and not self._acked >= self._due:
+                return
+            if self._on_tick(t_ns * 1e-9) is False:
+                self._finish()
                 return
             self._publish(t_ns)
 
     def _publish(self, t_ns: int) -> None:
         t = t_ns * 1e-9
-        if self._before_clock is not None:
-            self._guarded(self._before_clock, t, 'before_clock')
         if self.mode == 'realtime':
             self.late_acks += len(self._due - self._acked)
         self._current_ns = t_ns
@@ -450,7 +456,7 @@ class LockstepClock:
         if what and now - self._wait_since >= self._ack_timeout_ns \
                 and now - self._last_log >= self._ack_timeout_ns:
             self._last_log = now
-            t = (self._next_ns if self._next_ns is not None else self._current_ns) * 1e-9
+            t = (self._current_ns if self._prepared else self._next_ns) * 1e-9
             self.events.report(t, what, (now - self._wait_since) * 1e-9, gave_up=False)
             if self._prepared and self._current_ns is not None:
                 # a restarted participant missed this /clock; the others ignore a repeat
@@ -474,15 +480,20 @@ class LockstepParticipant:
                  ready: Callable[[float], bool] | None = None,
                  ready_timeout: float = 0.5, defer: bool | None = None,
                  on_peer_ack: Callable[[str, int], None] | None = None,
-                 after_ack: Callable[[float], None] | None = None) -> None:
+                 after_ack: Callable[[float], None] | None = None,
+                 deliver: Iterable = ()) -> None:
         """
         Subscribe to ``/clock`` (and to acks, for :meth:`peer_acked`) on ``node``.
+
+        ``deliver``: publishers whose messages every reader must have before the ack (lockstep,
+        module docstring; waited for as long as it takes, logged every ``ready_timeout``).
 
         ``on_peer_ack(name, stamp_ns)`` (optional) is called for every other node's ack, in
         arrival order (a node can latch what a peer published before acknowledging a tick).
         ``ready(t)`` (optional) must hold before the tick at ``t`` runs: in lockstep it is
         waited for as long as it takes (a log line and an event every ``ready_timeout`` wall
-        seconds), in realtime at most ``ready_timeout``.
+        seconds, also while the first tick waits for its matching), in realtime at most
+        ``ready_timeout``.
 
         ``defer`` runs the tick from a guard condition (SingleThreadedExecutor, see the module
         docstring); None chooses it from :func:`humanoid_vs_ros.ros.executors.executor_kind`
@@ -493,6 +504,7 @@ class LockstepParticipant:
         self._node = node
         self._on_tick = on_tick
         self._after_ack = after_ack
+        self._deliver = list(deliver)
         self._period_ns = int(round(period * 1e9))
         self._ready = ready
         self._ready_timeout_ns = int(ready_timeout * 1e9)
@@ -658,8 +670,7 @@ class LockstepParticipant:
         if self._await:
             missing = unmatched_publishers(self._node, self._await)
             if missing:
-                self._stalled(t, f'first-tick matching {missing}',
-                              int(AWAIT_LOG_PERIOD * 1e9))
+                self._stalled(t, f'first-tick matching {missing}', self._ready_timeout_ns)
                 self._poll()
                 return
             self._await = []
@@ -685,9 +696,20 @@ class LockstepParticipant:
             self.runs += 1
         self._last_seen_ns = t_ns
         self.ticks += 1
+        if self.mode == 'lockstep':
+            self._delivered(t)
         self._ack_pub.publish(Header(stamp=_stamp(t_ns), frame_id=self.name))
         if due and self._after_ack is not None:
             self._call(self._after_ack, t, 'after_ack')
+
+    def _delivered(self, t: float) -> None:
+        """Wait until every reader has the ``deliver`` messages published so far (logged)."""
+        step = Duration(nanoseconds=max(self._ready_timeout_ns, 1_000_000))
+        for pub in self._deliver:
+            w0 = self._steady.now().nanoseconds
+            while not pub.wait_for_all_acked(step):
+                self.events.report(t, f'{pub.topic_name} delivery',
+                                   (self._steady.now().nanoseconds - w0) * 1e-9, gave_up=False)
 
     def _call(self, fn, t: float, what: str) -> None:
         try:

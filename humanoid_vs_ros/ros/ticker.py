@@ -50,7 +50,7 @@ def tick_specs(control_period: float | None = 0.0, ready_timeout: float = 0.5,
         specs.append(ParamSpec('latency_frames', 'int', 'lockstep: the result of a frame is '
                                "published at the node's k-th next tick (0: in the same tick); "
                                'the node computes it while the simulation goes on', '-', low=0,
-                               high=10, default=1))
+                               high=10, default=0))
     specs += [ParamSpec('tick_on', 'str_list', 'when the node runs in lockstep: auto (the '
                         "node's choice) | * (every tick) | rate[@phase] (Hz[@s]) | "
                         'camera:front|depth|fixed | node:<name> (with that node)',
@@ -93,13 +93,15 @@ def make_ticker(node, on_tick: Callable[[float], None], tick_source: str, period
                 upstream: Sequence[str] = (), ready_timeout: float = 0.5,
                 input_ready: Callable[[float], bool] | None = None,
                 on_peer_ack: Callable[[str, int], None] | None = None,
-                after_ack: Callable[[float], None] | None = None):
+                after_ack: Callable[[float], None] | None = None, deliver: Sequence = ()):
     """
     Return what drives ``on_tick(t)`` every ``period`` s (0 in clock mode: every due tick).
 
     Clock mode: a :class:`LockstepParticipant` whose tick t waits (module docstring) until every
     ``upstream`` node has acknowledged its latest instant <= t and ``input_ready(t)`` holds;
-    ``after_ack(t)`` runs after the acknowledgement. ``on_peer_ack(name, stamp_ns)`` sees every
+    ``after_ack(t)`` runs after the acknowledgement, ``deliver`` are the publishers whose
+    messages every reader must have first (the outputs other nodes take at the same tick; see
+    :mod:`humanoid_vs_ros.ros.lockstep`). ``on_peer_ack(name, stamp_ns)`` sees every
     other participant's ack (clock mode). Timer mode: a steady wall timer; ``on_tick`` (then
     ``after_ack``) receives the node's clock time.
     """
@@ -126,7 +128,7 @@ def make_ticker(node, on_tick: Callable[[float], None], tick_source: str, period
     participant = LockstepParticipant(node, on_tick, period=period,
                                       ready=ready if checks else None,
                                       ready_timeout=ready_timeout, on_peer_ack=on_peer_ack,
-                                      after_ack=after_ack)
+                                      after_ack=after_ack, deliver=deliver)
     holder.append(participant)
     return participant
 

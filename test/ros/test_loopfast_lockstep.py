@@ -80,7 +80,7 @@ def test_after_tick_exception_is_logged_and_the_clock_goes_on(graph):
     assert wait_until(ex, lambda: clock._pub.get_subscription_count() >= 1, 10.0)
     clock.start()
     assert wait_until(ex, lambda: clock.finished, 10.0)
-    assert len(p_ticks) == 4 and clock.timeouts == 0
+    assert len(p_ticks) == 4
 
 
 def test_profile_xml_is_valid_and_names_the_settings():

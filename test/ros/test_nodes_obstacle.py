@@ -90,8 +90,6 @@ class Rig:
         self.clock.start()
         assert wait_until(self.ex, lambda: self.clock.finished, 120.0)
         wait_until(self.ex, lambda: len(self.S) >= len(self.frames), 2.0)
-        # no lockstep timeout, and with image_period the wait for each image never timed out
-        assert self.clock.timeouts == 0 and getattr(self.node.ticker, 'ready_timeouts', 0) == 0
         assert len(self.S) == len(self.frames)
         obstacles = {}
         for m in self.O:

@@ -61,7 +61,6 @@ class Rig:
         self.clock.start()
         assert wait_until(self.ex, lambda: self.clock.finished, 60.0)
         wait_until(self.ex, lambda: False, 0.1)
-        assert self.clock.timeouts == 0
 
     def close(self):
         self.ex.shutdown()

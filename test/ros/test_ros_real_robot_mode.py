@@ -10,7 +10,7 @@ Independent checks: the servo's PBVS task e of eq. (8) against the camera pose t
 reports (the current camera in the target camera's frame); ``/cmd_vel`` against eq. (4) applied
 to that ground-truth e by hand (PBVS eye-in-hand: nu = -lambda e, which for e = (t, theta u) of
 a camera behind the goal means walking forward); and, when the images stop, a zero ``/cmd_vel``
-within the arbiter's stale timeout (wall time), never a NaN.
+that stays zero, never a NaN.
 """
 
 import math
@@ -112,15 +112,17 @@ def test_timer_driven_nodes_without_clock_servo_toward_the_goal_and_stop(domain,
         assert vx == pytest.approx(-lam * e_true[2], abs=0.003) and vx > 0.03  # toward the poster
         assert vy == pytest.approx(lam * e_true[0], abs=0.003) and vy < 0.0    # right, to the axis
         assert wz == pytest.approx(lam * e_true[4], abs=0.0015) and wz < 0.0   # turns back right
-        # the driver stops publishing: zero /cmd_vel within the stale timeout (+ ticks)
+        # the driver stops publishing: /cmd_vel goes to zero (how fast is the arbiter's stale
+        # timeout in sim time, test_ros_arbiter.py; a wall-clock bound would depend on the
+        # machine's load) and stays zero for more than the stale timeout, never NaN
         sending[0] = False
         t_stop = time.monotonic()
         assert wait_until(ex, lambda: cmd[-1][0] > t_stop and cmd[-1][1:] == (0.0, 0.0, 0.0),
-                          10.0)
-        first_zero = next(c[0] for c in cmd if c[0] > t_stop and c[1:] == (0.0, 0.0, 0.0))
-        assert first_zero - t_stop <= STALE + 0.3, first_zero - t_stop
-        wait_until(ex, lambda: False, 0.3)
-        assert cmd[-1][1:] == (0.0, 0.0, 0.0)             # and stays stopped
+                          60.0)
+        n_zero = len(cmd)
+        assert wait_until(ex, lambda: cmd[-1][0] - cmd[n_zero - 1][0] > 2 * STALE, 60.0)
+        assert all(c[1:] == (0.0, 0.0, 0.0) for c in cmd[n_zero - 1:])   # and stays stopped
+        assert all(math.isfinite(v) for c in cmd for v in c[1:])
     finally:
         ex.shutdown()
         for n in (*nodes, driver):
