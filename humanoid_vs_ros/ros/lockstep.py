@@ -221,8 +221,8 @@ class LockstepClock:
     ``prepare(t)`` (s, optional) is called before the previous instant's acknowledgements are
     awaited, once ``pre_ready(t)`` (optional) holds (call :meth:`poke` when it may have become
     true); ``on_tick(t)`` once they are in, right before ``/clock`` is published: it returns
-    False to stop; ``after_tick(t)`` right after (its exceptions are logged). ``participants`` are node
-    names (no namespace slash); ``schedules`` maps some of them to their TickSchedule (the others
+    False to stop; ``after_tick(t)`` right after (its exceptions are logged). ``participants``
+    are node names (no namespace slash); ``schedules`` maps some of them to their TickSchedule (the others
     are due at every tick); ``own`` (optional, anything with ``due``/``next_due``) adds the
     master's own instants. Without any schedule every tick is an instant.
     """

@@ -37,8 +37,8 @@ def test_a_tick_uses_the_command_its_source_sent_before_acknowledging_the_previo
         graph, tmp_path, source, expected):
     make, ex = graph
     params = tmp_path / 'wg.yaml'
-    dump_params_file(params, 'walking_generator', {'command_source': source, 'scene': 'poster',
-                                                    'trajectory_chunk': False})
+    dump_params_file(params, 'walking_generator',
+                     {'command_source': source, 'scene': 'poster', 'trajectory_chunk': False})
     wg = WalkingGeneratorNode(context=make('anchor').context,
                               cli_args=['--ros-args', '--params-file', str(params)])
     ex.add_node(wg)
@@ -77,8 +77,7 @@ def test_a_tick_uses_the_command_its_source_sent_before_acknowledging_the_previo
 def test_a_chunk_uses_the_command_its_source_acknowledged_at_the_replan_instant(graph, tmp_path):
     make, ex = graph
     params = tmp_path / 'wg.yaml'
-    dump_params_file(params, 'walking_generator', {'command_source': 'arbiter',
-                                                    'scene': 'poster'})
+    dump_params_file(params, 'walking_generator', {'command_source': 'arbiter', 'scene': 'poster'})
     wg = WalkingGeneratorNode(context=make('anchor2').context,
                               cli_args=['--ros-args', '--params-file', str(params)])
     ex.add_node(wg)
