@@ -222,9 +222,9 @@ class LockstepClock:
     awaited, once ``pre_ready(t)`` (optional) holds (call :meth:`poke` when it may have become
     true); ``on_tick(t)`` once they are in, right before ``/clock`` is published: it returns
     False to stop; ``after_tick(t)`` right after (its exceptions are logged). ``participants``
-    are node names (no namespace slash); ``schedules`` maps some of them to their TickSchedule (the others
-    are due at every tick); ``own`` (optional, anything with ``due``/``next_due``) adds the
-    master's own instants. Without any schedule every tick is an instant.
+    are node names (no namespace slash); ``schedules`` maps some of them to their TickSchedule
+    (the others are due at every tick); ``own`` (optional, anything with ``due``/``next_due``)
+    adds the master's own instants. Without any schedule every tick is an instant.
     """
 
     def __init__(self, node, period: float, on_tick: Callable[[float], bool],
