@@ -13,7 +13,7 @@ def domain():
     """Reserve a free ROS_DOMAIN_ID (LOCALHOST discovery) for one test module; yield its id."""
     from humanoid_vs_ros.ros import fastdds
     from humanoid_vs_ros.ros.graph_env import isolate_this_process
-    fastdds.use_profile()  # as every node process, before the tests' rclpy.init
+    fastdds.use_profile(writer_heartbeat=True)  # as every node process, before rclpy.init
     res = isolate_this_process()
     yield res.domain_id
     res.release()

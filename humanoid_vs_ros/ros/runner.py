@@ -33,13 +33,15 @@ EXIT_INVALID_PARAMETER = 2
 
 
 def run_node(factory: Callable[..., object], argv: Sequence[str] | None = None,
-             writer_heartbeat: bool = False) -> int:
+             writer_heartbeat: bool = True) -> int:
     """
     Build a node with ``factory()`` (ROS args of ``argv`` apply), spin it, return an exit code.
 
     SIGINT and SIGTERM end the spin loop (within 0.1 s); ``node.on_shutdown()`` then runs while
     the context is still valid, so it can publish (e.g. a zero /cmd_vel). ``writer_heartbeat``
-    selects the clock master's Fast DDS writer profile (:func:`fastdds.use_profile`).
+    selects the Fast DDS writer profile (:func:`fastdds.use_profile`): every lockstep
+    participant awaits the delivery of its outputs (``wait_for_all_acked``), which the default
+    3 s heartbeat would delay by up to 3 s per tick.
     """
     args = list(sys.argv if argv is None else argv)
     fastdds.use_profile(writer_heartbeat=writer_heartbeat)

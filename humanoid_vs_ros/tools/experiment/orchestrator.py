@@ -375,8 +375,8 @@ class Orchestrator:
         self.env = reservation.env()
         self.env['PYTHONUNBUFFERED'] = '1'
         context = rclpy.Context()
-        # in-process nodes share this process's participant profile: the clock master's
-        fastdds.use_profile(writer_heartbeat=self.in_process)
+        # the writer heartbeat for the in-process nodes (all share this process's profile)
+        fastdds.use_profile(writer_heartbeat=True)
         rclpy.init(context=context, domain_id=reservation.domain_id,
                    signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
         previous = signal.signal(signal.SIGINT, self._on_sigint)
