@@ -1,0 +1,56 @@
+"""
+Lockstep determinism under load: two runs of one experiment started together on the same cores.
+
+Each run is its own ``hvs-experiment`` process tree (one process per node, its own ROS domain),
+so the two compete for the CPU and every wait of one is stretched by the other. The check is
+independent of the code under test: the recorded ``/cmd_vel`` and ``/vs/task_error`` messages
+are read back from the two bags (serialized bytes, bag order) and must be identical, and each
+run's metrics.json must report no lockstep wait that gave up.
+"""
+
+import json
+import os
+from pathlib import Path
+import subprocess
+import sys
+
+from humanoid_vs_ros.analysis.bag import messages
+import pytest
+
+SHORT = 's51_ibvs_eye_in_hand_short'
+
+
+def _stream(bag: Path, topic: str) -> list[bytes]:
+    return [bytes(m.raw) for m in messages(bag, [topic], deserialize=False)]
+
+
+def _strip_trailing_zero_twists(raw: list[bytes]) -> list[bytes]:
+    """Drop the zero commands the orchestrator sends after the run (wall-timed, any count)."""
+    zero = None
+    for i in range(len(raw) - 1, -1, -1):
+        if raw[i][4:] == bytes(len(raw[i]) - 4):  # 4-byte CDR header, then six 0.0 doubles
+            zero = i
+        else:
+            break
+    return raw if zero is None else raw[:zero]
+
+
+@pytest.mark.slow
+def test_two_runs_started_together_give_identical_commands_and_task_errors(tmp_path):
+    env = dict(os.environ)
+    cmd = [sys.executable, '-m', 'humanoid_vs_ros.tools.experiment.cli', SHORT, '--out']
+    procs = [subprocess.Popen(cmd + [str(tmp_path / n)], env=env, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.STDOUT) for n in ('a', 'b')]
+    codes = [p.wait(timeout=1800) for p in procs]
+    assert codes == [0, 0]
+    metrics = [json.loads((tmp_path / n / 'metrics.json').read_text()) for n in ('a', 'b')]
+    for m in metrics:
+        assert m['status'] in ('finished', 'converged'), m['status']
+        assert m['lockstep']['gave_up'] == 0, m['lockstep']
+    bags = [tmp_path / n / 'bag' for n in ('a', 'b')]
+    errors = [_stream(b, '/vs/task_error') for b in bags]
+    assert len(errors[0]) > 10
+    assert errors[0] == errors[1]
+    cmds = [_strip_trailing_zero_twists(_stream(b, '/cmd_vel')) for b in bags]
+    assert len(cmds[0]) > 10
+    assert cmds[0] == cmds[1]
