@@ -4,8 +4,8 @@ The one reader of a run's rosbag2 (no rclpy: rosbags does the CDR decoding).
 :func:`messages` iterates a bag's messages (every tool that reads bags uses it);
 :func:`load_bag` turns a run's bag into numpy time series, a :class:`RunRecord`. Every series
 is indexed by simulation time. Messages with a header use its stamp; the others
-(``/cmd_vel`` is a bare Twist) are placed on the simulation clock by interpolating their bag
-timestamp against the recorded ``/clock`` messages. A bag without ``/clock`` falls back to bag
+(``/cmd_vel`` is a bare Twist) are placed at the simulation time of the latest ``/clock``
+message recorded before them (the instant they were computed at). A bag without ``/clock`` falls back to bag
 time. The experiment's configuration travels in the bag as YAML on ``/experiment/config``
 (std_msgs/String), so figures and metrics can be made from any bag alone. A high-rate signal
 recorded in batches (``<topic>/batch``: nav_msgs/Path of points, MultiDOFJointTrajectory of
@@ -218,8 +218,11 @@ def load_bag(path, topics=None) -> RunRecord:
     clock_sim = np.asarray(clock_sim)
 
     def to_sim(t_bag):
-        if len(clock_bag) >= 2:
-            return float(np.interp(t_bag, clock_bag, clock_sim))
+        # the instant of the latest /clock received before it: in a multi-rate lockstep
+        # /clock jumps between instants, and a message is computed at an instant, not between
+        if len(clock_bag) >= 1:
+            i = int(np.searchsorted(clock_bag, t_bag, side='right')) - 1
+            return float(clock_sim[max(i, 0)])
         return t_bag
 
     series = {}

@@ -76,8 +76,8 @@ class ReplayReport:
     ``unmatched_recorded`` / ``unmatched_replayed`` counts, ``lost_disagreements`` (matched
     samples lost on one side only), ``max_error`` and ``rms_error``
     (max and RMS over matched times of ||e_replay - e_recorded||, task-error units),
-    ``max_recorded_norm`` (max ||e_recorded||, for scale), ``ticks`` played, ``lockstep_timeouts``
-    and ``wall_time_s``.
+    ``max_recorded_norm`` (max ||e_recorded||, for scale), ``ticks`` played,
+    ``lockstep_timeouts`` (the logged lockstep stalls: waits never give up) and ``wall_time_s``.
     """
 
     bag: str
@@ -286,7 +286,8 @@ def replay(bag, out, overrides: dict | None = None, ack_timeout: float = 2.0,
     from humanoid_vs_ros.ros.bag_writer import message_class
     from humanoid_vs_ros.ros.graph_env import reserve_domain_id
     from humanoid_vs_ros.ros.interfaces import TARGET_QOS
-    from humanoid_vs_ros.ros.lockstep import LockstepClock, wait_until
+    from humanoid_vs_ros.ros.lockstep import (LockstepClock, SCHEDULE_PARAM, schedule_table,
+                                              wait_until)
     import rclpy
     from rclpy.duration import Duration
     from rclpy.executors import SingleThreadedExecutor
@@ -304,7 +305,18 @@ def replay(bag, out, overrides: dict | None = None, ack_timeout: float = 2.0,
     original = load_bag(bag)
     nodes = replay_nodes(original.config, overrides)
     grid = _clock_grid(bag)
-    period = float(np.median(np.diff(grid))) if len(grid) > 1 else 0.01
+    names = [n for n, _, _ in nodes]
+    table = {}
+    for name, _, params in nodes:
+        # first tick once matched with the replayed nodes (the run's other nodes are absent);
+        # each is due at its recorded instants (the recorded lockstep schedule table)
+        params['lockstep_await'] = [x for x in names if x != name] + ['recorder']
+        table = table or schedule_table(params.get(SCHEDULE_PARAM))
+    schedules = {k: v for k, v in table.items() if k in names}
+    if schedules:
+        period = next(iter(schedules.values())).period_ns * 1e-9
+    else:
+        period = float(np.median(np.diff(grid))) if len(grid) > 1 else 0.01
     (out / 'params').mkdir(parents=True, exist_ok=True)
     specs_files = []
     for name, module_name, params in nodes:
@@ -372,7 +384,7 @@ def replay(bag, out, overrides: dict | None = None, ack_timeout: float = 2.0,
         participants = [name for name, _, _ in specs_files]
         clock = LockstepClock(master, period, on_tick, participants=participants,
                               mode='lockstep', ack_timeout=ack_timeout,
-                              t_start=grid[0], t_end=grid[-1] + 1e-6)
+                              t_start=grid[0], t_end=grid[-1] + 1e-6, schedules=schedules)
         if not wait_until(executor, lambda: not clock.missing_peers(['recorder']), 30.0):
             raise InvalidParameterError('replay graph did not come up: '
                                         f'{clock.missing_peers(["recorder"])} not on /clock')
@@ -389,7 +401,7 @@ def replay(bag, out, overrides: dict | None = None, ack_timeout: float = 2.0,
                 last = time.monotonic()
                 say(f't_sim = {clock.time or 0.0:.2f} / {grid[-1]:.2f} s')
         end = time.monotonic() + ack_timeout
-        while time.monotonic() < end and clock._acked < clock.participants:
+        while time.monotonic() < end and not clock.all_acked():
             executor.spin_once(timeout_sec=0.01)
         for _ in range(10):
             executor.spin_once(timeout_sec=0.01)
@@ -411,7 +423,7 @@ def replay(bag, out, overrides: dict | None = None, ack_timeout: float = 2.0,
     cmp = compare_bags(bag, out / 'bag')
     report = ReplayReport(
         bag=str(bag), out=str(out), nodes=[n for n, _, _ in nodes],
-        ticks=clock.ticks if clock else 0, lockstep_timeouts=clock.timeouts if clock else 0,
+        ticks=clock.ticks if clock else 0, lockstep_timeouts=clock.stalls if clock else 0,
         wall_time_s=wall, **cmp)
     (out / 'replay.json').write_text(json.dumps(asdict(report), indent=1))
     say(f'replayed {report.ticks} ticks in {wall:.1f} s; task error vs recorded: max '

@@ -117,7 +117,7 @@ def test_bag_is_loaded_on_the_simulation_clock(bag):
     rec = load_bag(path)
     assert rec.config == CONFIG
     cmd = rec.get('/cmd_vel')
-    # /cmd_vel has no header: its times come from interpolating bag time against /clock.
+    # /cmd_vel has no header: its times are those of the latest /clock recorded before it.
     np.testing.assert_allclose(cmd.t, ts_sim, atol=1e-6)
     np.testing.assert_allclose(rec.get('/ground_truth/odom').data[:, 3], 0.02 * ts_sim, atol=1e-9)
     with pytest.raises(KeyError, match='recorded'):

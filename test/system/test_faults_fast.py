@@ -3,7 +3,7 @@ Fast subset of the fault matrix, real hvs-experiment subprocesses on the short Â
 
 Target loss and recovery + a NaN twist from a foreign publisher (one 2 s run), Ctrl-C in the middle
 with a readable bag, an invalid parameter failing at start-up. The checks read the bag with
-:func:`humanoid_vs_ros.analysis.bag.load_bag` (sim time by /clock interpolation), a second path
+:func:`humanoid_vs_ros.analysis.bag.load_bag` (sim time of the latest /clock), a second path
 independent of hvs-faults' own rosbags scan.
 """
 
@@ -17,6 +17,7 @@ import pytest
 
 LOSS = (0.4, 0.8)      # start, duration of the total loss [s]
 NAN = (1.5, 0.3)       # start, duration of the foreign NaN /cmd_vel [s]
+FRAME_RATE = 12.0      # head camera of the short run [Hz]
 
 
 @pytest.fixture(scope='module')
@@ -42,11 +43,15 @@ def test_target_loss_stops_the_robot_and_recovers(loss_run):
     # the fault's loss is the first empty row after the task has been valid.
     t_valid = e.t[~lost].min()
     t_first_lost = e.t[lost & (e.t > t_valid)].min()
-    assert LOSS[0] - 1e-6 <= t_first_lost <= LOSS[0] + 0.1   # the first blank frame
-    assert (~lost[e.t > LOSS[0] + LOSS[1] + 0.2]).all()        # the target is back
+    # the first blank frame (12 Hz), used one declared perception latency later
+    latency = rec.config['settings']['perception_latency'] / FRAME_RATE
+    assert LOSS[0] - 1e-6 <= t_first_lost <= LOSS[0] + 1.0 / FRAME_RATE + latency + 1e-6
+    assert (~lost[e.t > LOSS[0] + LOSS[1] + 0.2 + latency]).all()        # the target is back
     cmd = rec.get('/cmd_vel')
     during = (cmd.t > t_first_lost + 0.011) & (cmd.t < LOSS[0] + LOSS[1])
-    assert during.sum() > 50 and np.all(cmd.data[during] == 0.0)
+    # the arbiter runs at least at the walking generator's 10 Hz re-plans
+    assert during.sum() >= 10 * (LOSS[0] + LOSS[1] - t_first_lost) - 2
+    assert np.all(cmd.data[during] == 0.0)
     after = (cmd.t > LOSS[0] + LOSS[1] + 0.1) & (cmd.t < NAN[0])
     assert np.any(np.abs(cmd.data[after]) > 0.0)               # the walk resumed
     log = (run / 'logs' / 'fault_injector.log').read_text()

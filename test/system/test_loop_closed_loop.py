@@ -48,7 +48,8 @@ RUN_TOPICS = {
 TIMING_KEYS = {'wall_time_s', 'real_time_factor', 'tick_to_command_latency_ms',
                'initial_task_error_norm', 'task_error_initial', 'convergence_time_s',
                'convergence_time_2pct_s',
-               'cmd_vel_count'}  # includes the orchestrator's wall-timed zero commands at the end
+               'cmd_vel_count',  # includes the orchestrator's wall-timed zero commands at the end
+               'cpu_s_per_sim_s', 'load_average', 'lockstep'}  # CPU, load, wall waits
 
 
 @pytest.fixture(scope='module')
@@ -85,9 +86,11 @@ def _read(bag: Path, topics) -> dict:
 def test_short_lockstep_run_walks_toward_the_goal_without_falling(two_runs):
     """Ground truth from the bag: the distance to the goal decreases, the torso stays up."""
     out, _ = two_runs[0]
-    msgs = _read(out / 'bag', ['/ground_truth/odom', '/ground_truth/target'])
-    odom = np.array([[m.pose.pose.position.x, m.pose.pose.position.y, m.pose.pose.position.z]
-                     for m in msgs['/ground_truth/odom']])
+    msgs = _read(out / 'bag', ['/ground_truth/odom/batch', '/ground_truth/target'])
+    # every tick's ground truth, in the batches (MultiDOFJointTrajectory, one point per tick)
+    odom = np.array([[p.transforms[0].translation.x, p.transforms[0].translation.y,
+                      p.transforms[0].translation.z]
+                     for m in msgs['/ground_truth/odom/batch'] for p in m.points])
     goal = msgs['/ground_truth/target'][-1].pose.position
     d = np.hypot(odom[:, 0] - goal.x, odom[:, 1] - goal.y)
     assert len(odom) >= 0.9 * DURATION / 0.01
@@ -127,9 +130,11 @@ def test_two_lockstep_runs_give_identical_metrics(two_runs):
     assert a['final_position_error_m'] is not None
 
     def traj(out):
-        msgs = _read(out / 'bag', ['/ground_truth/odom'])['/ground_truth/odom']
-        return np.array([[m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec,
-                          m.pose.pose.position.x, m.pose.pose.position.y] for m in msgs])
+        msgs = _read(out / 'bag', ['/ground_truth/odom/batch'])['/ground_truth/odom/batch']
+        return np.array([[m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
+                          + p.time_from_start.sec + 1e-9 * p.time_from_start.nanosec,
+                          p.transforms[0].translation.x, p.transforms[0].translation.y]
+                         for m in msgs for p in m.points])
 
     ta, tb = traj(out_a), traj(out_b)
     assert ta.shape == tb.shape
@@ -144,5 +149,6 @@ def test_two_lockstep_runs_give_identical_metrics(two_runs):
     # the arbiter's output, stamped with its tick: identical sample by sample
     wa, wb = twists(out_a), twists(out_b)
     n = min(len(wa), len(wb))
-    assert n >= 0.9 * DURATION / 0.01
+    # the arbiter runs at the walking generator's 10 Hz re-plans and the 12 Hz frames
+    assert n >= 0.9 * DURATION * 20
     assert np.array_equal(wa[:n], wb[:n])
