@@ -7,10 +7,11 @@ is indexed by simulation time. Messages with a header use its stamp; the others
 (``/cmd_vel`` is a bare Twist) are placed at the simulation time of the latest ``/clock``
 message recorded before them (the instant they were computed at). A bag without ``/clock``
 falls back to bag time. The experiment's configuration travels in the bag as YAML on
-``/experiment/config`` (std_msgs/String), so figures and metrics can be made from any bag alone. A high-rate signal
-recorded in batches (``<topic>/batch``: nav_msgs/Path of points, MultiDOFJointTrajectory of
-odometry, Float64MultiArray of stamped rows; every sample with its own stamp) is loaded as the
-series of ``<topic>`` at full resolution, in place of the topic's own (decimated) messages.
+``/experiment/config`` (std_msgs/String), so figures and metrics can be made from any bag
+alone. A high-rate signal recorded in batches (``<topic>/batch``: nav_msgs/Path of points,
+MultiDOFJointTrajectory of odometry, Float64MultiArray of stamped rows; every sample with its
+own stamp) is loaded as the series of ``<topic>`` at full resolution, in place of the topic's
+own (decimated) messages.
 """
 
 from contextlib import contextmanager
