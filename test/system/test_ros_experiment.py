@@ -173,9 +173,9 @@ def test_in_process_run_stops_cleanly_on_ctrl_c_with_a_readable_bag(isolated, tm
 
 def test_killed_node_with_restart_is_restarted_and_the_run_goes_on(isolated, tmp_path):
     out = tmp_path / 'run3'
-    # restart_delay keeps the source away for >= 3 s wall = >= 15 ticks of 0.2 s ack timeout,
-    # 0.15 s of sim time: longer than the arbiter's 0.05 s stale_timeout whatever the load (an
-    # immediate restart can be back before the input goes stale: then no stale stop to see).
+    # lockstep waits never give up: while the killed source is away (restart_delay 3 s wall)
+    # no instant goes by without its ack, so simulation time stands still until the restarted
+    # source acknowledges the re-sent /clock; then the walk goes on
     walk = dict(WALK, twist_source=dict(WALK['twist_source'], restart=1, restart_delay=3.0))
     proc = _start(_write(tmp_path, walk, ack_timeout=0.2), out)
     obs = None
@@ -183,28 +183,23 @@ def test_killed_node_with_restart_is_restarted_and_the_run_goes_on(isolated, tmp
         graph = _graph(out, proc)
         obs = Observer(graph['domain_id'])
         assert wait_until(obs.ex, lambda: sum(c[0] == 0.05 for c in obs.cmd) >= 10, 60.0)
-        n_before = len(obs.cmd)  # the stop may precede the noticed restart: search from here
         os.kill(graph['pids']['twist_source'], signal.SIGKILL)
         t_kill = time.monotonic()
+        wait_until(obs.ex, lambda: False, 1.0)   # the kill has taken effect
+        t_dead = obs.t
+        seen = []
 
         def restarted():
+            seen.append(obs.t)
             return json.loads((out / 'graph.json').read_text())['restarts'] == {
                 'twist_source': 1}
 
         assert wait_until(obs.ex, restarted, 60.0)
         assert time.monotonic() - t_kill >= 3.0          # not spawned before restart_delay
-        # the arbiter stops the robot (stale input: a zero every tick), then the restarted
-        # source moves it again
-        zero = (0.0, 0.0, 0.0)
-
-        def stopped_at():
-            c = obs.cmd
-            return next((i for i in range(n_before, len(c) - 2)
-                         if c[i] == c[i + 1] == c[i + 2] == zero), None)
-
-        assert wait_until(obs.ex, lambda: stopped_at() is not None, 60.0)
-        i_zero = stopped_at()
-        assert wait_until(obs.ex, lambda: any(c[0] == 0.05 for c in obs.cmd[i_zero:]), 90.0)
+        assert seen[-2] == t_dead                        # time stood still while it was away
+        n_back = len(obs.cmd)
+        assert wait_until(obs.ex, lambda: obs.t >= t_dead + 0.3
+                          and any(c[0] == 0.05 for c in obs.cmd[n_back:]), 90.0)
         proc.send_signal(signal.SIGINT)
         text, _ = proc.communicate(timeout=60)
         assert proc.returncode == orchestrator.EXIT_INTERRUPTED, text
@@ -231,8 +226,7 @@ def _bag_twists(out):
 
 
 def test_two_lockstep_runs_of_the_same_config_are_identical(isolated, tmp_path):
-    # Determinism holds when no lockstep wait times out; generous timeouts keep it so on a
-    # loaded CI machine (a timeout logs and proceeds by design, which would reorder one tick).
+    # Determinism: lockstep waits never give up (metrics.json counts those that did: none).
     walk = dict(WALK, arbiter={'params': {'law': 'external', 'stale_timeout': 0.05,
                                           'upstream': ['twist_source'], 'ready_timeout': 1.0}})
     path = _write(tmp_path, walk, duration=1.0, ack_timeout=10.0)
@@ -243,8 +237,10 @@ def test_two_lockstep_runs_of_the_same_config_are_identical(isolated, tmp_path):
         text, _ = proc.communicate(timeout=120)
         assert proc.returncode == 0, text
         m = json.loads((out / 'metrics.json').read_text())
-        for key in ('wall_time_s', 'real_time_factor', 'tick_to_command_latency_ms'):
+        for key in ('wall_time_s', 'real_time_factor', 'tick_to_command_latency_ms',
+                    'cpu_s_per_sim_s', 'load_average'):
             m.pop(key)
+        assert m.pop('lockstep')['gave_up'] == 0   # its wall waits vary, none gave up
         runs.append((m, _bag_twists(out)))
     assert runs[0][0] == runs[1][0]
     assert runs[0][1] == runs[1][1]
