@@ -44,10 +44,17 @@ TEST = [
     'flake8-import-order==0.19.2',
     'flake8-quotes==3.4.0',
     'pydocstyle==6.3.0',
+    # the reference MCAP reader, an independent check of the recorder's MCAP files
+    'mcap==1.6.0',
     # benchmark comparison solvers (hvs-bench wpg)
     'qpsolvers==4.13.0',
     'quadprog==0.1.14',
     'daqp==0.11.0',
+]
+
+# Optional: hvs-sweep --backend ray (pip install -e ".[cluster]"); not in the CI install.
+CLUSTER = [
+    'ray==2.60.0',
 ]
 
 setup(
@@ -61,7 +68,7 @@ setup(
     package_data={PACKAGE: ['assets/*']},
     include_package_data=True,
     install_requires=['setuptools'],
-    extras_require={'core': CORE, 'ros': ROS, 'test': TEST},
+    extras_require={'core': CORE, 'ros': ROS, 'test': TEST, 'cluster': CLUSTER},
     python_requires='>=3.10',
     zip_safe=True,
     maintainer='humanoid_vs_ros maintainers',
@@ -88,6 +95,8 @@ setup(
             'hvs-reproduce = humanoid_vs_ros.tools.reproduce:main',
             'hvs-fault-injector = humanoid_vs_ros.nodes.fault_injector:main',
             'hvs-faults = humanoid_vs_ros.tools.fault_matrix:main',
+            'hvs-video = humanoid_vs_ros.tools.video:main',
+            'hvs-sweep = humanoid_vs_ros.tools.sweep.cli:main',
         ],
     },
 )

@@ -1,5 +1,5 @@
 """
-The one reader of a run's rosbag2 (no rclpy: rosbags does the CDR decoding).
+The one reader of a run's rosbag2, MCAP or sqlite3 (no rclpy: rosbags does the CDR decoding).
 
 :func:`messages` iterates a bag's messages (every tool that reads bags uses it);
 :func:`load_bag` turns a run's bag into numpy time series, a :class:`RunRecord`. Every series
@@ -12,23 +12,45 @@ alone. A high-rate signal recorded in batches (``<topic>/batch``: nav_msgs/Path 
 MultiDOFJointTrajectory of odometry, Float64MultiArray of stamped rows; every sample with its
 own stamp) is loaded as the series of ``<topic>`` at full resolution, in place of the topic's
 own (decimated) messages.
+
+Decision: an MCAP file left without its footer by a writer killed during a flush is repaired in
+place when the bag is opened (:func:`~humanoid_vs_ros.analysis.bag_files.recover_bag`; one line
+on stderr says what was kept): every reader then sees the messages up to the last complete flush.
 """
 
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 import math
 from pathlib import Path
+import sys
 from typing import Iterable, Iterator, NamedTuple
 
+from humanoid_vs_ros.analysis.bag_files import recover_bag, recover_mcap
 import numpy as np
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import get_typestore, Stores
 import yaml
 
 
+def recover(path) -> list:
+    """Repair an MCAP bag (directory or ``.mcap`` file) killed mid-flush; return what was done."""
+    path = Path(path)
+    done = recover_bag(path) if path.is_dir() else (
+        [r for r in [recover_mcap(path)] if r is not None] if path.suffix == '.mcap' else [])
+    for r in done:
+        print(f'recovered {r.path}: kept {r.messages} messages in {r.chunks} chunks, cut '
+              f'{r.cut_bytes} bytes of an incomplete write', file=sys.stderr)
+    return done
+
+
 @contextmanager
 def open_bag(path):
-    """Yield an open ``rosbags`` reader of the bag directory ``path`` (ROS 2 Jazzy types)."""
+    """
+    Yield an open ``rosbags`` reader of the bag at ``path`` (ROS 2 Jazzy types).
+
+    ``path``: a rosbag2 directory (MCAP or sqlite3 storage) or a single ``.mcap`` file.
+    """
+    recover(path)
     with AnyReader([Path(path)], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
         yield reader
 
@@ -71,6 +93,35 @@ def messages(path, topics: Iterable[str] | None = None, deserialize: bool = True
 
 
 _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+
+
+def topic_counts(path) -> dict[str, int]:
+    """Return ``{topic: message count}`` of the bag at ``path``."""
+    with open_bag(path) as reader:
+        counts: dict[str, int] = {}
+        for c in reader.connections:
+            counts[c.topic] = counts.get(c.topic, 0) + c.msgcount
+        return counts
+
+
+def image_rgb(msg) -> np.ndarray:
+    """
+    Return the pixels of a recorded sensor_msgs/Image as RGB (h, w, 3) uint8.
+
+    rgb8, bgr8 and mono8 (what the cameras and the overlay publish); ValueError naming the
+    encoding otherwise, or when the data does not fill height * step.
+    """
+    channels = {'rgb8': 3, 'bgr8': 3, 'mono8': 1}.get(msg.encoding)
+    if channels is None:
+        raise ValueError(f'image encoding {msg.encoding!r} is not rgb8, bgr8 or mono8')
+    h, w, step = int(msg.height), int(msg.width), int(msg.step)
+    data = np.frombuffer(bytes(msg.data), np.uint8)
+    if step < w * channels or data.size != h * step:
+        raise ValueError(f'image data {data.size} B does not fit {w}x{h}, step {step}')
+    a = data.reshape(h, step)[:, :w * channels].reshape(h, w, channels)
+    if channels == 1:
+        return np.repeat(a, 3, axis=2)
+    return np.ascontiguousarray(a[..., ::-1] if msg.encoding == 'bgr8' else a)
 
 
 def deserialize(m: BagMessage):

@@ -49,7 +49,7 @@ from humanoid_vs_ros.ros.lockstep import format_schedule_table, schedule_table
 from humanoid_vs_ros.ros.ticker import AUTO
 from humanoid_vs_ros.tools.experiment.monitor import Monitor, MONITOR_NAME
 from humanoid_vs_ros.tools.experiment.schedule import EVERY, resolve_schedules
-from humanoid_vs_ros.tools.experiment.spec import ExperimentSpec, NodeSpec, REGISTRY
+from humanoid_vs_ros.tools.experiment.spec import ExperimentSpec, NodeSpec, REGISTRY, write_scene
 import numpy as np
 import rclpy
 from rclpy.node import Node
@@ -134,24 +134,31 @@ def prepare(spec: ExperimentSpec, out: Path) -> list:
     """
     Inject the orchestrator's parameters, validate every node's and write the params files.
 
-    Returns the node list with the recorder appended. Files go to ``out/params/<name>.yaml``.
-    The participants and the clock master get the lockstep schedule table
-    (:func:`lockstep_schedule`) and the clock mode; each participant's first tick waits until its
-    publishers have matched the readers of every other lockstep node (``lockstep_await``).
+    Returns the node list with the recorder appended. Files go to ``out/params/<name>.yaml``
+    (and a derived scene to ``out/scene.yaml``). Without ``record_images`` the recorder skips
+    every ``sensor_msgs/msg/Image`` topic. The participants and the clock master get the
+    lockstep schedule table (:func:`lockstep_schedule`) and the clock mode; each participant's
+    first tick waits until its publishers have matched the readers of every other lockstep node
+    (``lockstep_await``).
     """
     s = spec.settings
+    write_scene(spec, out)
     nodes = list(spec.nodes)
     topics = list(recorder.DEFAULT_TOPICS) + [t for t in s['record'] if t]
+    if not s['record_images']:
+        topics = [t for t in topics if not t.endswith(':sensor_msgs/msg/Image')]
     # a recorded high-rate topic is recorded with its batch (every tick's sample)
     bases = {t.split(':', 1)[0] for t in topics}
     topics += [f'{batch_topic(b)}:{m}' for b, m in BATCHED.items()
                if b in bases and batch_topic(b) not in bases]
     nodes.append(NodeSpec(name='recorder', module=REGISTRY['recorder'][0], role='recorder',
-                          params={'out': str(out / 'bag'), 'topics': topics}))
+                          params={'out': str(out / 'bag'), 'topics': topics,
+                                  'storage': s['storage']}))
     participants = [n.name for n in nodes if n.role == 'participant']
     lockstep_nodes = [n.name for n in nodes if n.role in ('participant', 'clock_master',
                                                           'recorder')]
     walking = any(n.module.endswith('.walking_generator') for n in nodes)
+    _scene_security_distance(nodes)
     (out / 'params').mkdir(parents=True, exist_ok=True)
     (out / 'logs').mkdir(exist_ok=True)
     values = {}
@@ -190,6 +197,19 @@ def prepare(spec: ExperimentSpec, out: Path) -> list:
         v = {k: x for k, x in v.items() if x != []}  # rcl cannot type empty lists
         dump_params_file(out / 'params' / f'{n.name}.yaml', n.name, v)
     return nodes
+
+
+def _scene_security_distance(nodes: list) -> None:
+    """Give the sim bridge the arbiter's d_s (when it avoids obstacles) for /vs/scene."""
+    arb = next((n for n in nodes if n.module.endswith('.arbiter')), None)
+    if arb is None:
+        return
+    values = {**defaults(node_module(arb).SPECS), **arb.params}
+    if values.get('obstacle_mode', 'none') == 'none':
+        return
+    for n in nodes:
+        if n.module.endswith('.sim_bridge'):
+            n.params.setdefault('security_distance', values['security_distance'])
 
 
 class Orchestrator:
@@ -495,6 +515,8 @@ class Orchestrator:
                   'nodes': {n.name: {'module': n.module, 'role': n.role, 'params': n.params}
                             for n in self.nodes}}
         config.update(self.spec.geometry)
+        if self.spec.overrides:
+            config['overrides'] = dict(self.spec.overrides)
         if arb:
             config['security_distance'] = arb.get('security_distance')
             t0 = self.monitor.tbg_t0
