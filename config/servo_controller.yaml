@@ -25,4 +25,4 @@ servo_controller:
     control_period: 0.0                                         # minimum time between two runs of the node (0: every tick; timer mode needs > 0) [s], [0, 1]
     tick_on: [auto]                                             # when the node runs in lockstep: auto (the node's choice) | * (every tick) | rate[@phase] (Hz[@s]) | camera:front|depth|fixed | node:<name> (with that node) [-]
     upstream: []                                                # nodes whose lockstep ack of their latest instant at or before the tick is awaited first [-]
-    ready_timeout: 0.5                                          # lockstep: wall time between two log lines while a tick waits for its upstream acks and inputs; realtime: the longest wait [s], (0, 10]
+    ready_timeout: 0.5                                          # lockstep: wall time between two log lines (at least 1 s) while a tick waits for its upstream acks and inputs; realtime: the longest wait [s], (0, 10]

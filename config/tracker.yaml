@@ -17,4 +17,4 @@ tracker:
     latency_frames: 0                     # lockstep: the result of a frame is published at the node's k-th next tick (0: in the same tick); the node computes it while the simulation goes on [-], [0, 10]
     tick_on: [auto]                       # when the node runs in lockstep: auto (the node's choice) | * (every tick) | rate[@phase] (Hz[@s]) | camera:front|depth|fixed | node:<name> (with that node) [-]
     upstream: []                          # nodes whose lockstep ack of their latest instant at or before the tick is awaited first [-]
-    ready_timeout: 0.05                   # lockstep: wall time between two log lines while a tick waits for its upstream acks and inputs; realtime: the longest wait [s], (0, 10]
+    ready_timeout: 0.05                   # lockstep: wall time between two log lines (at least 1 s) while a tick waits for its upstream acks and inputs; realtime: the longest wait [s], (0, 10]

@@ -12,7 +12,7 @@ experiment:
   tick_period: 0.01          # = WPG control period [s]
   duration: 45.0             # tf + 6 s to show the robot staying at the goal [s]
   wall_timeout: 3600.0       # [s]
-  ack_timeout: 5.0           # the tracker's first frame takes up to ~1.5 s on 2 busy cores; a skipped ack breaks determinism [s]
+  ack_timeout: 5.0           # wall time between two log lines of a lockstep wait (waits never give up) [s]
   convergence_ratio: 0.02    # [-]
   convergence_hold: 0.0      # run to the end (the 2 % time is computed from the bag) [s]
   record:

@@ -80,6 +80,10 @@ SCHEDULE_PARAM = 'lockstep_schedule'
 MODE_PARAM = 'lockstep_mode'
 #: the table entry giving the master's tick period (s); no node name starts with '@'
 TICK_ENTRY = '@tick'
+#: shortest wall time between two log lines of a participant's lockstep wait (a participant's
+#: ``ready_timeout`` bounds its realtime waits, e.g. 0.05 s; a lockstep wait that long is normal
+#: on a loaded machine and is not a stall)
+LOCKSTEP_LOG_NS = 1_000_000_000
 _INFRA_TOPICS = ('/rosout', '/parameter_events', ACK_TOPIC, EVENTS_TOPIC, READY_TOPIC)
 
 #: QoS of /clock and /lockstep/ack: reliable, volatile, deep enough for bursts of acks.
@@ -508,6 +512,8 @@ class LockstepParticipant:
         self._period_ns = int(round(period * 1e9))
         self._ready = ready
         self._ready_timeout_ns = int(ready_timeout * 1e9)
+        # lockstep: a wait is logged (a stall) once it lasts this long, then every as long
+        self._log_ns = max(self._ready_timeout_ns, LOCKSTEP_LOG_NS)
         self.name = node.get_name()
         self._awaited_names = [a for a in (lockstep_param(node, AWAIT_PARAM) or []) if a]
         self.table = schedule_table(lockstep_param(node, SCHEDULE_PARAM))
@@ -670,7 +676,7 @@ class LockstepParticipant:
         if self._await:
             missing = unmatched_publishers(self._node, self._await)
             if missing:
-                self._stalled(t, f'first-tick matching {missing}', self._ready_timeout_ns)
+                self._stalled(t, f'first-tick matching {missing}', self._log_ns)
                 self._poll()
                 return
             self._await = []
@@ -682,7 +688,7 @@ class LockstepParticipant:
             except Exception as exc:  # noqa: B902 - a predicate bug must not stop the graph
                 self._node.get_logger().error(f'lockstep ready({t:.3f}) raised {exc!r}')
                 ok = True
-            if not ok and not self._stalled(t, 'inputs (ready)', self._ready_timeout_ns):
+            if not ok and not self._stalled(t, 'inputs (ready)', self._log_ns):
                 self._poll()
                 return
         self._pending_ns = None
@@ -704,7 +710,7 @@ class LockstepParticipant:
 
     def _delivered(self, t: float) -> None:
         """Wait until every reader has the ``deliver`` messages published so far (logged)."""
-        step = Duration(nanoseconds=max(self._ready_timeout_ns, 1_000_000))
+        step = Duration(nanoseconds=self._log_ns)
         for pub in self._deliver:
             w0 = self._steady.now().nanoseconds
             while not pub.wait_for_all_acked(step):

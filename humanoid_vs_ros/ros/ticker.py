@@ -58,8 +58,8 @@ def tick_specs(control_period: float | None = 0.0, ready_timeout: float = 0.5,
               ParamSpec('upstream', 'str_list', 'nodes whose lockstep ack of their latest '
                         'instant at or before the tick is awaited first', default=[]),
               ParamSpec('ready_timeout', 'float', 'lockstep: wall time between two log lines '
-                        'while a tick waits for its upstream acks and inputs; realtime: the '
-                        'longest wait', 's', low=0.0, high=10.0, low_open=True,
+                        '(at least 1 s) while a tick waits for its upstream acks and inputs; '
+                        'realtime: the longest wait', 's', low=0.0, high=10.0, low_open=True,
                         default=ready_timeout)]
     return tuple(specs)
 
