@@ -171,13 +171,15 @@ def test_scene_torso_marker_is_the_ground_truth_torso_and_the_scene_is_determini
     sim.close()
     scenes = []
     for out, _ in two_runs:
-        msgs = _read(out / 'bag', ['/vs/scene', '/ground_truth/odom'])
-        odom = {round(_stamp(m), 6): m.pose.pose for m in msgs['/ground_truth/odom']}
+        msgs = _read(out / 'bag', ['/vs/scene', '/ground_truth/odom/batch'])
+        # every tick's ground truth (the batches; /ground_truth/odom itself is decimated)
+        odom = {round(_stamp(m) + p.time_from_start.sec + 1e-9 * p.time_from_start.nanosec, 6):
+                p.transforms[0] for m in msgs['/ground_truth/odom/batch'] for p in m.points}
         torso = [(round(_stamp(k), 6), k) for m in msgs['/vs/scene'] for k in m.markers
                  if k.ns == 'robot' and k.id == 3 * g]
         assert len(torso) >= 12 * DURATION - 1                   # the camera rate
         for t, k in torso:
-            p, q = odom[t].position, odom[t].orientation
+            p, q = odom[t].translation, odom[t].rotation
             T = np.eye(4)
             Rq = np.zeros(9)
             mujoco.mju_quat2Mat(Rq, np.array([q.w, q.x, q.y, q.z]))
@@ -194,13 +196,16 @@ def test_scene_torso_marker_is_the_ground_truth_torso_and_the_scene_is_determini
 
 
 def test_overlay_one_per_camera_image_with_the_tracked_points(two_runs):
-    """/vs/overlay: one per image (the last one may be cut by the stop), same image pixels."""
+    """/vs/overlay: one per image (the last ones may be cut by the stop), same image pixels."""
     overlays = []
+    # an image's overlay is drawn one frame after its result, published perception_latency
+    # frames after the image: the last 1 + latency images of a run may have none
+    latency = hx.load_experiment(hx.resolve(SHORT)).settings['perception_latency']
     for out, _ in two_runs:
         msgs = _read(out / 'bag', ['/vs/overlay', '/camera/front/image_raw'])
         cams = {round(_stamp(m), 6) for m in msgs['/camera/front/image_raw']}
         ovl = msgs['/vs/overlay']
-        assert len(cams) - 1 <= len(ovl) <= len(cams)
+        assert len(cams) - 1 - latency <= len(ovl) <= len(cams)
         assert {round(_stamp(m), 6) for m in ovl} <= cams
         assert all(m.encoding == 'rgb8' and (m.width, m.height) == (640, 480) for m in ovl)
         overlays.append(ovl)

@@ -36,9 +36,11 @@ def _strip_trailing_zero_twists(raw: list[bytes]) -> list[bytes]:
 
 
 @pytest.mark.slow
-def test_two_runs_started_together_give_identical_commands_and_task_errors(tmp_path):
+@pytest.mark.parametrize('latency', [0, 1])   # the zero-latency and the pipelined perception
+def test_two_runs_started_together_give_identical_commands_and_task_errors(tmp_path, latency):
     env = dict(os.environ)
-    cmd = [sys.executable, '-m', 'humanoid_vs_ros.tools.experiment.cli', SHORT, '--out']
+    cmd = [sys.executable, '-m', 'humanoid_vs_ros.tools.experiment.cli', SHORT,
+           '--set', f'experiment.perception_latency={latency}', '--out']
     procs = [subprocess.Popen(cmd + [str(tmp_path / n)], env=env, stdout=subprocess.DEVNULL,
                               stderr=subprocess.STDOUT) for n in ('a', 'b')]
     codes = [p.wait(timeout=1800) for p in procs]

@@ -77,7 +77,8 @@ EXPERIMENT_SPECS = (
               choices=('multirate', 'every_tick'), default='multirate'),
     ParamSpec('perception_latency', 'int', 'lockstep: camera frames between an image and the '
               'tick that uses its result (tracker, obstacle detector latency_frames, unless a '
-              'node sets it)', '-', low=0, high=10, default=1),
+              'node sets it; 0: the zero-latency pipeline of the paper runs)', '-', low=0,
+              high=10, default=0),
     ParamSpec('stall_timeout', 'float', 'wall time without a new tick after which the run '
               'fails (status stalled)', 's', low=0.0, high=1e5, low_open=True, default=300.0),
     ParamSpec('convergence_ratio', 'float', 'convergence threshold on ||e||/||e0||', '-',
