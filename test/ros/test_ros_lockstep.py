@@ -211,6 +211,11 @@ def test_first_tick_waits_for_an_awaited_node_as_long_as_it_takes(graph):
         lonely.destroy_node()
 
 
+def _runs(values: list) -> list:
+    """Return ``values`` without consecutive repeats."""
+    return [v for i, v in enumerate(values) if i == 0 or v != values[i - 1]]
+
+
 def _scheduled(ctx, name, table, ticks, ready=None):
     node = rclpy.create_node(name, context=ctx,
                              parameter_overrides=[Parameter(SCHEDULE_PARAM, value=table)])
@@ -244,12 +249,14 @@ def test_multirate_clock_ticks_only_where_someone_is_due_and_waits_only_for_them
         assert clock.time == pytest.approx(0.17) and r_ticks == pytest.approx([0.0, 0.1])
         gate['open'] = True
         c_part.poke()
-        assert wait_until(ex, lambda: clock.finished and len(clocks) == clock.ticks, 30.0)
+        # the master re-sends the pending /clock while it waits: drop consecutive repeats
+        assert wait_until(ex, lambda: clock.finished and len(_runs(clocks)) == clock.ticks,
+                          30.0)
     finally:
         for n in (r_node, c_node):
             n.destroy_node()
     tenth = [round(0.1 * k, 9) for k in range(6)]
     twelfth = [round(math.ceil(100 * n / 12 - 1e-9) * 0.01, 9) for n in range(7)]
-    assert clocks == sorted(set(tenth) | set(twelfth))   # 0 and 0.5 are one instant each
+    assert _runs(clocks) == sorted(set(tenth) | set(twelfth))   # 0 and 0.5: one instant each
     assert [round(t, 9) for t in r_ticks] == tenth
     assert [round(t, 9) for t in c_ticks] == twelfth
