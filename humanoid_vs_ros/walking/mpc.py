@@ -45,8 +45,44 @@ from humanoid_vs_ros.walking import footsteps as fs
 from humanoid_vs_ros.walking.gait import ROWS
 from humanoid_vs_ros.walking.lipm import prediction_matrices
 import numpy as np
-import proxsuite
 
+
+def _baseline_proxsuite():
+    """
+    Import ProxSuite's baseline build (SSE2), not its AVX2 / AVX-512 one.
+
+    Decision: the vectorised builds' reductions depend on the 32/64-byte alignment of their
+    buffers, so one QP gives results 1e-16 apart with the process's memory layout (the size of
+    the environment moves it), which the closed loop amplifies to millimetres; the baseline
+    build is bit-reproducible and as fast on these QPs. ProxSuite picks its build from
+    ``proxsuite.instructionset`` when first imported; a process that imported it before gets a
+    clear error.
+    """
+    import importlib
+    import sys
+    import types
+    if 'proxsuite' not in sys.modules:
+        shim = types.ModuleType('proxsuite.instructionset')
+        shim.has_AVX512F = shim.has_AVX2 = lambda: False
+        real = sys.modules.pop('proxsuite.instructionset', None)
+        sys.modules['proxsuite.instructionset'] = shim
+        try:
+            importlib.import_module('proxsuite')
+        finally:
+            del sys.modules['proxsuite.instructionset']
+            if real is not None:
+                sys.modules['proxsuite.instructionset'] = real
+    import proxsuite as module
+    build = getattr(getattr(module, '_submodule', None), '__name__', 'proxsuite.proxsuite_pywrap')
+    if build != BASELINE_BUILD:
+        raise ImportError(f'ProxSuite was imported as {build} before the walking QP; import '
+                          f'humanoid_vs_ros.walking first (the QP needs {BASELINE_BUILD})')
+    return module
+
+
+#: ProxSuite's build without AVX (see :func:`_baseline_proxsuite`).
+BASELINE_BUILD = 'proxsuite.proxsuite_pywrap'
+proxsuite = _baseline_proxsuite()
 _SOLVED = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
 
 
