@@ -110,7 +110,9 @@ def test_timer_driven_nodes_without_clock_servo_toward_the_goal_and_stop(domain,
         # v_x = -lambda t_z, v_y = lambda t_x, w_z = lambda theta_u_y; the tolerances cover the
         # 1 cm / 0.5 deg of e, the camera's 5.9 cm lever arm on w_z and its pitch.
         lam = 0.15
-        _, vx, vy, wz = cmd[-1]
+        # the latest moving command (on a loaded machine a frame can come later than the wall
+        # hold time, and the arbiter then sends a zero until the next one)
+        _, vx, vy, wz = next(c for c in reversed(cmd) if c[1] != 0.0)
         assert all(math.isfinite(v) for c in cmd for v in c[1:])
         assert vx == pytest.approx(-lam * e_true[2], abs=0.003) and vx > 0.03  # toward the poster
         assert vy == pytest.approx(lam * e_true[0], abs=0.003) and vy < 0.0    # right, to the axis
