@@ -33,8 +33,14 @@ recorder:
       - /experiment/config:std_msgs/msg/String
       - /wpg/support_foot:geometry_msgs/msg/PointStamped
       - /ground_truth/obstacles:geometry_msgs/msg/PoseArray
+      - /lockstep/events:diagnostic_msgs/msg/DiagnosticStatus
       - /vs/scene:visualization_msgs/msg/MarkerArray
       - /vs/overlay:sensor_msgs/msg/Image
+      - /cop/batch:nav_msgs/msg/Path
+      - /ground_truth/odom/batch:trajectory_msgs/msg/MultiDOFJointTrajectory
+      - /wpg/com/batch:nav_msgs/msg/Path
+      - /wpg/zmp/batch:nav_msgs/msg/Path
+      - /wpg/support_foot/batch:nav_msgs/msg/Path
     out: ''             # bag directory to create (must not exist; empty: ./bag_<time>) [path]
     storage: mcap       # rosbag2 storage: mcap (Jazzy's default, opened by Foxglove) | sqlite3 [-], one of ['mcap', 'sqlite3']
     compression: zstd   # MCAP chunk compression (zstd: level 1) [-], one of ['zstd', 'lz4', 'none']

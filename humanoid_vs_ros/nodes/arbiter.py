@@ -48,6 +48,16 @@ SPECS = ARBITER_SPECS + (
 ) + tick_specs(control_period=0.01, ready_timeout=0.5)
 
 
+def default_tick_on(p: dict) -> list[str]:
+    """
+    Return when the node runs (``tick_on: [auto]``): with its upstream nodes.
+
+    A new task or obstacle comes at the upstream nodes' instants; ``hvs-experiment`` adds the
+    re-plan instants of the node whose ``command_source`` it is. Without upstream: every tick.
+    """
+    return [f'node:{u}' for u in p['upstream'] if u] or ['*']
+
+
 class ArbiterNode(Node):
     """rclpy wrapper of :class:`ServoArbiter` (see module docstring)."""
 
@@ -71,7 +81,7 @@ class ArbiterNode(Node):
         self._pub_status = self.create_publisher(DiagnosticStatus, interfaces.ARBITER_STATUS, 10)
         self._pub_tbg = self.create_publisher(Float64MultiArray, interfaces.TBG, 10)
         self.ticker = make_ticker(self, self.on_tick, p['tick_source'], p['control_period'],
-                                  p['upstream'], p['ready_timeout'])
+                                  p['upstream'], p['ready_timeout'], deliver=[self._pub_cmd])
 
     # --- inputs -------------------------------------------------------------------------
 

@@ -17,8 +17,12 @@ Topics (standard types only):
   arbiter), ``/vs/status`` (diagnostic_msgs/DiagnosticStatus: OK / WARN target lost / ERROR bad
   input).
 
+In lockstep the node is due with its upstream node (``tick_on: [auto]``: the tracker's frames)
+and processes the homography received since its previous tick.
+
 A homography-less frame is a missing frame, not a lost target, when the tracker's status of that
-frame (received after its homography: the tracker publishes the homography first) says
+frame (the latest one at the tick: in lockstep the tracker delivers its homography and its status
+before acknowledging the frame, and two topics may arrive in either order) says
 ``reinitialising`` (:class:`humanoid_vs_ros.vision.tracker.TrackStatus`: re-detection runs, fewer
 than ``lost_after_frames`` failures): the empty ``/vs/task_error`` records it, but nothing goes on
 ``/vs/task``, so the arbiter holds its last task. Any other frame without a task (tracker state
@@ -51,6 +55,11 @@ SPECS = SERVO_SPECS + (
 MISSING_FRAME_STATE = 'reinitialising'
 
 
+def default_tick_on(p: dict) -> list[str]:
+    """Return when the node runs (``tick_on: [auto]``): with its upstream (the tracker)."""
+    return [f'node:{u}' for u in p['upstream'] if u] or ['node:tracker']
+
+
 class ServoControllerNode(Node):
     """rclpy wrapper of :class:`ServoTask` (see module docstring for topics)."""
 
@@ -66,7 +75,7 @@ class ServoControllerNode(Node):
         self._G = None
         self._lost = False
         self._fresh = False
-        self._missing_frame = False  # the tracker said "reinitialising" after this homography
+        self._missing_frame = False  # the tracker's latest status says "reinitialising"
         self._last_status = None
         self.create_subscription(Float64MultiArray, p['homography_topic'], self._on_h, 10)
         self.create_subscription(DiagnosticStatus, p['tracker_status_topic'],
@@ -77,7 +86,7 @@ class ServoControllerNode(Node):
         self._pub_L = self.create_publisher(Float64MultiArray, topics.INTERACTION_MATRIX, 10)
         self._pub_status = self.create_publisher(DiagnosticStatus, topics.SERVO_STATUS, 10)
         self.ticker = make_ticker(self, self.on_tick, p['tick_source'], p['control_period'],
-                                  p['upstream'], p['ready_timeout'])
+                                  p['upstream'], p['ready_timeout'], deliver=[self._pub_task])
 
     def _on_info(self, msg: CameraInfo) -> None:
         try:
@@ -95,12 +104,11 @@ class ServoControllerNode(Node):
             self._status(DiagnosticStatus.ERROR, f'bad homography message: {exc}')
             return
         self._G, self._fresh, self._lost = G, True, G is None
-        self._missing_frame = False
 
     def _on_tracker_status(self, msg: DiagnosticStatus) -> None:
-        if self._fresh:
-            state = next((kv.value for kv in msg.values if kv.key == 'state'), '')
-            self._missing_frame = state == MISSING_FRAME_STATE
+        # the latest frame's state, whether it arrived before or after the homography
+        state = next((kv.value for kv in msg.values if kv.key == 'state'), '')
+        self._missing_frame = state == MISSING_FRAME_STATE
 
     def _status(self, level, text: str) -> None:
         if (level, text) != self._last_status:
@@ -118,7 +126,7 @@ class ServoControllerNode(Node):
         if not self._fresh:
             return
         self._fresh = False
-        missing_frame, self._missing_frame = self._missing_frame, False
+        missing_frame = self._missing_frame
         if self._G is None:
             self.task.reset()
             if self._lost and missing_frame:

@@ -30,16 +30,25 @@ Topics (standard types only):
   ``<state>: <reason>`` and ``values`` hold ``state``, ``inliers``, ``rms_px``, ``reason``,
   ``reinitialised`` and ``image_stamp`` (s, the header stamp of the processed image).
 
-One image is processed per tick (the latest one received since the previous tick), so in
-lockstep the homography of the image stamped t_k is published, and the tick acknowledged, at
-t_k; the servo controller waits for that ack (its ``upstream: [tracker]``). Bad input never
-raises in a callback and never yields a homography: the "lost" array is published and one log
-line names the problem (once per change of state or problem).
+One image is processed per tick (the latest one received since the previous tick; the node is
+due at its camera's frames, ``tick_on: [auto]``). Decision (pipelined perception, lockstep): with
+``latency_frames`` k > 0 the node acknowledges the tick of frame n at once, processes the image
+after the acknowledgement -- while the simulation renders the next frames on the other core --
+and publishes its result at its k-th next tick, before acknowledging that one: the homography of
+the image stamped t_n is used at the tick of frame n + k, whatever the wall time it took (a
+declared camera-to-command latency, deterministic). With k = 0 it is published, and the tick
+acknowledged, at t_n (the zero-latency pipeline); in real time and on a wall timer results are
+published as soon as they are computed. The servo controller waits for the tracker's ack (its
+``upstream: [tracker]``). Bad input never raises in a callback and never yields a homography:
+the "lost" array is published and one log line names the problem (once per change of state or
+problem).
 
-Decision (overlay): the overlay of the image of t_k is drawn after the next tick's ack, off the
-tick's critical path, with the ||e||, h and h_t received by the start of that tick: in the
-lockstep pipeline (servo upstream tracker, arbiter upstream servo) those of the task computed
-from this very image, which the servo and the arbiter published before acknowledging t_k.
+Decision (overlay): the overlay of an image whose result is published at the tick t_k (the
+image of t_k with zero latency) is drawn after the next tick's ack, off the tick's critical
+path, with the ||e||, h and h_t received by the start of that tick: in the lockstep pipeline
+(servo upstream tracker, arbiter upstream servo) those of the task computed from this very
+image, which the servo and the arbiter published before acknowledging t_k. The servo tells a
+missing frame by the status of the frame, so the status is delivered with the homography.
 """
 
 from dataclasses import replace
@@ -95,6 +104,11 @@ SPECS = (
 ) + tick_specs(control_period=0.0, ready_timeout=0.05, image=True)
 
 
+def default_tick_on(p: dict) -> list[str]:
+    """Return when the node runs (``tick_on: [auto]``): its configuration's camera frames."""
+    return ['camera:fixed' if p['configuration'] == 'eye_to_hand' else 'camera:front']
+
+
 class TrackerNode(Node):
     """rclpy wrapper of the feature / dot-pattern trackers (see module docstring)."""
 
@@ -144,10 +158,14 @@ class TrackerNode(Node):
                 1e-4, self._draw_overlay, clock=Clock(clock_type=ClockType.STEADY_TIME))
             self._overlay_timer.cancel()
         self._image_stamp = None
+        self._held: list[tuple] = []   # (result, image stamp s, pixels) not yet published
         self.ticker = make_ticker(self, self.on_tick, p['tick_source'], p['control_period'],
                                   p['upstream'], p['ready_timeout'],
                                   image_ready(lambda: self._image_stamp, p['image_period'])
-                                  if p['tick_source'] == 'clock' else None)
+                                  if p['tick_source'] == 'clock' else None,
+                                  after_ack=self.after_ack, deliver=[self._pub_h, self._pub_s])
+        self.latency = (p['latency_frames'] if p['tick_source'] == 'clock'
+                        and getattr(self.ticker, 'mode', '') == 'lockstep' else 0)
 
     # --- inputs -------------------------------------------------------------------------
 
@@ -251,24 +269,39 @@ class TrackerNode(Node):
             return FrameResult(Level.WARN, 'lost', reason=f'tracking failed: {exc}')
 
     def on_tick(self, t: float) -> None:
-        """Process the latest image received since the previous tick and publish."""
+        """Publish the result due at this tick (module docstring: latency_frames)."""
         if self._pending is not None:
-            # the servo's and arbiter's outputs of the pending image are in: draw after the ack
+            # the servo's and arbiter's outputs of the pending result are in: draw after the ack
             self._ready = self._pending + (ServoStatus(t=self._pending[2], **self._servo),)
             self._pending = None
             self._overlay_timer.reset()
+        if self.latency == 0:
+            self._process_latest()
+        if self._held and len(self._held) >= max(1, self.latency):
+            self._publish_result(*self._held.pop(0))
+
+    def after_ack(self, t: float) -> None:
+        """With a latency, process the tick's image after its acknowledgement."""
+        if self.latency > 0:
+            self._process_latest()
+
+    def _process_latest(self) -> None:
+        """Process the latest image received since the previous tick; hold its result."""
         msg, self._image = self._image, None
         if msg is None:
             return
         self._rgb = None
         res = self.process(msg)
         self.results = (self.results + [res])[-50:]
+        self._held.append((res, msgs.time_to_sec(msg.header.stamp), self._rgb))
+
+    def _publish_result(self, res: FrameResult, stamp: float, rgb) -> None:
+        """Publish a held result (``rgb``: its image's pixels for the overlay, or None)."""
         self._pub_h.publish(msgs.homography_to_msg(res.G if res.state == 'ok' else None))
         self._pub_c.publish(msgs.correspondences_to_msg(res.points_target, res.points_current))
-        stamp = msgs.time_to_sec(msg.header.stamp)
         self._publish_status(res, stamp)
-        if self.p['overlay'] and self._rgb is not None:
-            self._pending = (self._rgb, res, stamp)
+        if self.p['overlay'] and rgb is not None:
+            self._pending = (rgb, res, stamp)
 
     def _draw_overlay(self) -> None:
         """Publish the pending overlay (a one-shot timer: runs after the tick's ack)."""

@@ -48,7 +48,8 @@ RUN_TOPICS = {
 TIMING_KEYS = {'wall_time_s', 'real_time_factor', 'tick_to_command_latency_ms',
                'initial_task_error_norm', 'task_error_initial', 'convergence_time_s',
                'convergence_time_2pct_s',
-               'cmd_vel_count'}  # includes the orchestrator's wall-timed zero commands at the end
+               'cmd_vel_count',  # includes the orchestrator's wall-timed zero commands at the end
+               'cpu_s_per_sim_s', 'load_average', 'lockstep'}  # CPU, load, wall waits
 
 
 @pytest.fixture(scope='module')
@@ -85,9 +86,11 @@ def _read(bag: Path, topics) -> dict:
 def test_short_lockstep_run_walks_toward_the_goal_without_falling(two_runs):
     """Ground truth from the bag: the distance to the goal decreases, the torso stays up."""
     out, _ = two_runs[0]
-    msgs = _read(out / 'bag', ['/ground_truth/odom', '/ground_truth/target'])
-    odom = np.array([[m.pose.pose.position.x, m.pose.pose.position.y, m.pose.pose.position.z]
-                     for m in msgs['/ground_truth/odom']])
+    msgs = _read(out / 'bag', ['/ground_truth/odom/batch', '/ground_truth/target'])
+    # every tick's ground truth, in the batches (MultiDOFJointTrajectory, one point per tick)
+    odom = np.array([[p.transforms[0].translation.x, p.transforms[0].translation.y,
+                      p.transforms[0].translation.z]
+                     for m in msgs['/ground_truth/odom/batch'] for p in m.points])
     goal = msgs['/ground_truth/target'][-1].pose.position
     d = np.hypot(odom[:, 0] - goal.x, odom[:, 1] - goal.y)
     assert len(odom) >= 0.9 * DURATION / 0.01
@@ -127,9 +130,11 @@ def test_two_lockstep_runs_give_identical_metrics(two_runs):
     assert a['final_position_error_m'] is not None
 
     def traj(out):
-        msgs = _read(out / 'bag', ['/ground_truth/odom'])['/ground_truth/odom']
-        return np.array([[m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec,
-                          m.pose.pose.position.x, m.pose.pose.position.y] for m in msgs])
+        msgs = _read(out / 'bag', ['/ground_truth/odom/batch'])['/ground_truth/odom/batch']
+        return np.array([[m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
+                          + p.time_from_start.sec + 1e-9 * p.time_from_start.nanosec,
+                          p.transforms[0].translation.x, p.transforms[0].translation.y]
+                         for m in msgs for p in m.points])
 
     ta, tb = traj(out_a), traj(out_b)
     assert ta.shape == tb.shape
@@ -144,7 +149,8 @@ def test_two_lockstep_runs_give_identical_metrics(two_runs):
     # the arbiter's output, stamped with its tick: identical sample by sample
     wa, wb = twists(out_a), twists(out_b)
     n = min(len(wa), len(wb))
-    assert n >= 0.9 * DURATION / 0.01
+    # the arbiter runs at the walking generator's 10 Hz re-plans and the 12 Hz frames
+    assert n >= 0.9 * DURATION * 20
     assert np.array_equal(wa[:n], wb[:n])
 
 
@@ -165,13 +171,15 @@ def test_scene_torso_marker_is_the_ground_truth_torso_and_the_scene_is_determini
     sim.close()
     scenes = []
     for out, _ in two_runs:
-        msgs = _read(out / 'bag', ['/vs/scene', '/ground_truth/odom'])
-        odom = {round(_stamp(m), 6): m.pose.pose for m in msgs['/ground_truth/odom']}
+        msgs = _read(out / 'bag', ['/vs/scene', '/ground_truth/odom/batch'])
+        # every tick's ground truth (the batches; /ground_truth/odom itself is decimated)
+        odom = {round(_stamp(m) + p.time_from_start.sec + 1e-9 * p.time_from_start.nanosec, 6):
+                p.transforms[0] for m in msgs['/ground_truth/odom/batch'] for p in m.points}
         torso = [(round(_stamp(k), 6), k) for m in msgs['/vs/scene'] for k in m.markers
                  if k.ns == 'robot' and k.id == 3 * g]
         assert len(torso) >= 12 * DURATION - 1                   # the camera rate
         for t, k in torso:
-            p, q = odom[t].position, odom[t].orientation
+            p, q = odom[t].translation, odom[t].rotation
             T = np.eye(4)
             Rq = np.zeros(9)
             mujoco.mju_quat2Mat(Rq, np.array([q.w, q.x, q.y, q.z]))
@@ -188,13 +196,16 @@ def test_scene_torso_marker_is_the_ground_truth_torso_and_the_scene_is_determini
 
 
 def test_overlay_one_per_camera_image_with_the_tracked_points(two_runs):
-    """/vs/overlay: one per image (the last one may be cut by the stop), same image pixels."""
+    """/vs/overlay: one per image (the last ones may be cut by the stop), same image pixels."""
     overlays = []
+    # an image's overlay is drawn one frame after its result, published perception_latency
+    # frames after the image: the last 1 + latency images of a run may have none
+    latency = hx.load_experiment(hx.resolve(SHORT)).settings['perception_latency']
     for out, _ in two_runs:
         msgs = _read(out / 'bag', ['/vs/overlay', '/camera/front/image_raw'])
         cams = {round(_stamp(m), 6) for m in msgs['/camera/front/image_raw']}
         ovl = msgs['/vs/overlay']
-        assert len(cams) - 1 <= len(ovl) <= len(cams)
+        assert len(cams) - 1 - latency <= len(ovl) <= len(cams)
         assert {round(_stamp(m), 6) for m in ovl} <= cams
         assert all(m.encoding == 'rgb8' and (m.width, m.height) == (640, 480) for m in ovl)
         overlays.append(ovl)
