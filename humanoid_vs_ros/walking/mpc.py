@@ -51,12 +51,12 @@ def _baseline_proxsuite():
     """
     Import ProxSuite's baseline build (SSE2), not its AVX2 / AVX-512 one.
 
-    Decision: the vectorised builds' reductions depend on the 32/64-byte alignment of their
-    buffers, so one QP gives results 1e-16 apart with the process's memory layout (the size of
-    the environment moves it), which the closed loop amplifies to millimetres; the baseline
-    build is bit-reproducible and as fast on these QPs. ProxSuite picks its build from
-    ``proxsuite.instructionset`` when first imported; a process that imported it before gets a
-    clear error.
+    Decision: the vectorised builds' reductions depend on the alignment of their buffers, so
+    one QP gives results 1e-16 apart with the process's memory layout (the size of the
+    environment moves it), which the closed loop amplifies to millimetres; the baseline build is
+    bit-reproducible, at a small cost per solve. ProxSuite picks its build from
+    ``proxsuite.instructionset`` when first imported, so the check is made before it is; a
+    process that imported another build first gets a clear error.
     """
     import importlib
     import sys
@@ -64,16 +64,13 @@ def _baseline_proxsuite():
     if 'proxsuite' not in sys.modules:
         shim = types.ModuleType('proxsuite.instructionset')
         shim.has_AVX512F = shim.has_AVX2 = lambda: False
-        real = sys.modules.pop('proxsuite.instructionset', None)
         sys.modules['proxsuite.instructionset'] = shim
         try:
             importlib.import_module('proxsuite')
         finally:
             del sys.modules['proxsuite.instructionset']
-            if real is not None:
-                sys.modules['proxsuite.instructionset'] = real
     import proxsuite as module
-    build = getattr(getattr(module, '_submodule', None), '__name__', 'proxsuite.proxsuite_pywrap')
+    build = getattr(getattr(module, '_submodule', None), '__name__', BASELINE_BUILD)
     if build != BASELINE_BUILD:
         raise ImportError(f'ProxSuite was imported as {build} before the walking QP; import '
                           f'humanoid_vs_ros.walking first (the QP needs {BASELINE_BUILD})')
