@@ -148,9 +148,14 @@ def _yaw(q) -> float:
     return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
 
 
+def stamp_seconds(stamp) -> float:
+    """Return a ``builtin_interfaces/Time`` (or ``Duration``) as seconds."""
+    return stamp.sec + 1e-9 * stamp.nanosec
+
+
 def _stamp(msg):
     h = getattr(msg, 'header', None)
-    return None if h is None else h.stamp.sec + 1e-9 * h.stamp.nanosec
+    return None if h is None else stamp_seconds(h.stamp)
 
 
 def _flatten(msg, msgtype: str):
@@ -185,7 +190,7 @@ def _flatten(msg, msgtype: str):
         return [], np.array([[p.position.x, p.position.y, p.position.z] for p in msg.poses]
                             ).reshape(-1, 3)
     if name == 'Clock':
-        return [msg.clock.sec + 1e-9 * msg.clock.nanosec], None
+        return [stamp_seconds(msg.clock)], None
     if name == 'DiagnosticStatus':
         level = msg.level if isinstance(msg.level, int) else int.from_bytes(bytes(msg.level),
                                                                             'little')
@@ -196,23 +201,20 @@ def _flatten(msg, msgtype: str):
 BATCH_SUFFIX = '/batch'
 
 
-def _sec(stamp) -> float:
-    return stamp.sec + 1e-9 * stamp.nanosec
-
-
 def _batch_rows(msg, msgtype: str) -> list:
     """Return [(stamp s, values)] of a batch message (see module docstring); [] if unknown."""
     name = msgtype.split('/')[-1]
     if name == 'Path':
-        return [(_sec(ps.header.stamp), [ps.pose.position.x, ps.pose.position.y,
-                                         ps.pose.position.z]) for ps in msg.poses]
+        return [(stamp_seconds(ps.header.stamp),
+                 [ps.pose.position.x, ps.pose.position.y, ps.pose.position.z])
+                for ps in msg.poses]
     if name == 'MultiDOFJointTrajectory':
-        t0 = _sec(msg.header.stamp)
+        t0 = stamp_seconds(msg.header.stamp)
         rows = []
         for pt in msg.points:
             tr, q, v = pt.transforms[0].translation, pt.transforms[0].rotation, pt.velocities[0]
             tilt = math.acos(max(-1.0, min(1.0, 1 - 2 * (q.x * q.x + q.y * q.y))))
-            rows.append((t0 + _sec(pt.time_from_start),
+            rows.append((t0 + stamp_seconds(pt.time_from_start),
                          [tr.x, tr.y, tr.z, _yaw(q), v.linear.x, v.linear.y, v.angular.z, tilt]))
         return rows
     if name == 'Float64MultiArray':

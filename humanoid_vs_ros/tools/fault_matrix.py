@@ -48,7 +48,7 @@ import sys
 import threading
 import time
 
-from humanoid_vs_ros.analysis.bag import deserialize, messages
+from humanoid_vs_ros.analysis.bag import deserialize, messages, stamp_seconds
 from humanoid_vs_ros.config import find_config
 from humanoid_vs_ros.testing.faults import parse_schedule
 import yaml
@@ -269,7 +269,7 @@ def scan_bag(bag: Path, cmd_topic: str = '/cmd_vel') -> dict:
                     out['nan'][m.topic] = path
                     break
         if m.topic == '/clock':
-            out['last_clock'] = msg.clock.sec + 1e-9 * msg.clock.nanosec
+            out['last_clock'] = stamp_seconds(msg.clock)
         elif m.topic == '/vs/task':
             out['task'].append((t_bag * 1e-9, len(msg.data) == 0))
         elif m.topic == cmd_topic:

@@ -16,7 +16,8 @@ from pathlib import Path
 import sys
 
 import cv2
-from humanoid_vs_ros.analysis.bag import image_rgb, load_bag, messages, topic_counts
+from humanoid_vs_ros.analysis.bag import image_rgb, load_bag, messages, stamp_seconds
+from humanoid_vs_ros.analysis.bag import topic_counts
 from humanoid_vs_ros.analysis.top_view import items_from_markers, scene_bounds, SceneState
 from humanoid_vs_ros.analysis.top_view import TopView
 import numpy as np
@@ -26,10 +27,6 @@ SCENE = '/vs/scene'
 FRAME_TOPICS = ('/vs/overlay', '/camera/front/image_raw', '/fixed_camera/image_raw')
 #: namespaces that set the top view's extent (not the long walls)
 BOUNDS_NS = ('robot', 'goal', 'security_circle', 'footsteps', 'com_trail', 'perceived_obstacle')
-
-
-def _stamp(msg) -> float:
-    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
 
 
 class _Progress:
@@ -102,7 +99,7 @@ def make_video(bag, out, size: int = 480, codec: str = 'mp4v', progress: bool = 
                 continue
             left = image_rgb(m.msg)
             h = left.shape[0]
-            top = view.draw(state, _stamp(m.msg))
+            top = view.draw(state, stamp_seconds(m.msg.header.stamp))
             if top.shape[0] != h:
                 top = cv2.resize(top, (h, h), interpolation=cv2.INTER_AREA)
             frame = np.hstack([left, top])
@@ -113,7 +110,7 @@ def make_video(bag, out, size: int = 480, codec: str = 'mp4v', progress: bool = 
                 if not writer.isOpened():
                     raise ValueError(f'OpenCV cannot write {out} with codec {codec!r}')
             writer.write(np.ascontiguousarray(frame[..., ::-1]))
-            frames.append(_stamp(m.msg))
+            frames.append(stamp_seconds(m.msg.header.stamp))
             bar(len(frames))
     finally:
         bar.end()

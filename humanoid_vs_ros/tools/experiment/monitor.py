@@ -10,6 +10,7 @@ import time
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import Twist, TwistStamped
 from humanoid_vs_ros.ros import interfaces
+from humanoid_vs_ros.ros.conversions import time_to_sec
 from humanoid_vs_ros.ros.lockstep import ACK_TOPIC, CLOCK_TOPIC, EVENTS_TOPIC, LOCKSTEP_QOS
 import rclpy
 from rosgraph_msgs.msg import Clock
@@ -68,7 +69,7 @@ class Monitor:
                             for n in sorted({e[0] for e in self.events})}}
 
     def _on_ack(self, msg) -> None:
-        self.acks[msg.frame_id.lstrip('/')] = msg.stamp.sec + msg.stamp.nanosec * 1e-9
+        self.acks[msg.frame_id.lstrip('/')] = time_to_sec(msg.stamp)
 
     def _on_twist(self, msg) -> None:
         """Tick -> command latency: wall time from /clock t_k to the nu_c stamped t_k."""
@@ -87,7 +88,7 @@ class Monitor:
         self.config_pub.publish(String(data=yaml.safe_dump(config, sort_keys=False)))
 
     def _on_clock(self, msg) -> None:
-        self.sim_time = msg.clock.sec + msg.clock.nanosec * 1e-9
+        self.sim_time = time_to_sec(msg.clock)
         self._tick_wall[msg.clock.sec * 1_000_000_000 + msg.clock.nanosec] = time.monotonic()
         if len(self._tick_wall) > 1000:
             for k in sorted(self._tick_wall)[:500]:
