@@ -13,9 +13,9 @@ Units: metres, radians, seconds, m/s. Decisions:
 * holds and restarts (:func:`hold_metrics`, from ``/vs/arbiter_status``): ``tbg_restarts`` the
   TBG (re)starts after the first (a stopped tick followed by a moving one: every stop ends the
   TBG), ``tbg_tf_kept`` whether the last tf is the first one; a frame arrives at a tick whose
-  ``task_age`` is 0, and ``held_frames`` counts the frames missing between two arrivals while
-  the robot kept moving (gap / median gap, rounded, minus 1), ``longest_hold_s`` the largest task
-  age commanded from.
+  task stamp (tick - ``task_age``) is later than the previous tick's, and ``held_frames`` counts
+  the frames missing between two arrivals while the robot kept moving (gap / median gap,
+  rounded, minus 1), ``longest_hold_s`` the largest task age commanded from.
 * perceived obstacle distance: min ||(x, y)|| of ``/obstacle`` (robot frame), as the detector saw
   it; the ground-truth clearance is ``min_obstacle_distance_m``.
 """
@@ -149,6 +149,11 @@ def _float(text, default=float('nan')) -> float:
         return default
 
 
+#: a task stamp later than the previous one by more than this is a new frame (s); the status
+#: prints task_age to 6 significant digits, frame periods are >= 1/30 s
+_NEW_FRAME_S = 1e-3
+
+
 def hold_metrics(rec: RunRecord) -> dict:
     """
     Return the arbiter's holds and TBG restarts of a run (module doc), {} without a status.
@@ -175,13 +180,15 @@ def hold_metrics(rec: RunRecord) -> dict:
            'longest_hold_s': float(np.nanmax(age[moving])) if np.any(moving & np.isfinite(age))
            else None,
            'stopped_ticks': int(np.sum(~moving))}
-    # Frame arrivals: moving ticks whose task is new (age 0); the gap to the previous arrival
-    # is the previous tick's age plus one tick, if the robot moved on every tick in between.
-    tick = float(np.median(np.diff(st.t))) if len(st.t) > 1 else 0.0
+    # Frame arrivals: the stamp of the task used (tick - task_age) moves on; the gap is the
+    # difference of the two stamps, if the robot moved on both ticks. Decision: stamps, not a
+    # fixed tick, since multi-rate ticks are irregular (camera and re-plan instants interleave).
+    stamp = np.asarray(st.t, dtype=float) - age
     gaps = []
     for i in range(1, len(values)):
-        if moving[i] and moving[i - 1] and age[i] == 0.0 and np.isfinite(age[i - 1]):
-            gaps.append(age[i - 1] + tick)
+        if moving[i] and moving[i - 1] and np.isfinite(stamp[i]) and np.isfinite(stamp[i - 1]) \
+                and stamp[i] > stamp[i - 1] + _NEW_FRAME_S:
+            gaps.append(stamp[i] - stamp[i - 1])
     if gaps:
         period = float(np.median(gaps))
         out['held_frames'] = int(sum(max(int(round(g / period)) - 1, 0) for g in gaps))
