@@ -152,3 +152,14 @@ def test_bench_observer_reads_the_stamp_of_a_serialized_image():
         msg.header.stamp = Time(sec=sec, nanosec=nanosec)
         msg.header.frame_id = 'camera_front_optical'
         assert cdr_header_stamp_ns(serialize_message(msg)) == sec * 10**9 + nanosec
+
+
+def test_bench_loop_set_is_validated_before_any_run(capsys):
+    from humanoid_vs_ros.tools.bench.loop import main
+    from humanoid_vs_ros.tools.experiment.orchestrator import EXIT_INVALID
+    # an out-of-range value of a declared parameter: the file's own error, and no run starts
+    assert main(['--set', 'perception_latency=-1']) == EXIT_INVALID
+    err = capsys.readouterr().err
+    assert 'perception_latency' in err and 'hvs-bench loop' in err
+    assert main(['--set', 'tracker.no_such_parameter=1']) == EXIT_INVALID
+    assert 'no_such_parameter' in capsys.readouterr().err

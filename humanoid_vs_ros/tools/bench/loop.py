@@ -15,7 +15,9 @@ process, or ``--in-process``) and reports
   ``/proc`` accounting: unlike the wall time it hardly depends on other work on the machine),
   the messages per simulated second of every recorded topic, and the load average.
 
-``--runs N`` repeats the run and reports the median real-time factor.
+``--runs N`` repeats the run and reports the median real-time factor; ``--set KEY=VALUE ...``
+overrides the experiment as ``hvs-experiment --set`` does (e.g. ``perception_latency=1``,
+``tracker.overlay=false``).
 
 Default experiment: the short closed loop ``s51_ibvs_eye_in_hand_short`` (all six nodes).
 """
@@ -30,8 +32,9 @@ import tempfile
 import threading
 import time
 
-from humanoid_vs_ros.tools.experiment.orchestrator import EXIT_OK, Orchestrator
-from humanoid_vs_ros.tools.experiment.spec import load_experiment, resolve
+from humanoid_vs_ros.errors import InvalidParameterError
+from humanoid_vs_ros.tools.experiment.orchestrator import EXIT_INVALID, EXIT_OK, Orchestrator
+from humanoid_vs_ros.tools.experiment.spec import load_experiment, parse_overrides, resolve
 import numpy as np
 
 
@@ -176,10 +179,17 @@ def main(argv=None) -> int:
                         help='override the clock mode')
     parser.add_argument('--json', type=Path, default=None)
     parser.add_argument('--runs', type=int, default=1, help='repeat; report the median RTF')
+    parser.add_argument('--set', nargs='+', action='append', default=[], metavar='KEY=VALUE',
+                        help='override a value of the experiment (as hvs-experiment --set)')
     parser.add_argument('--keep', type=Path, default=None,
                         help='keep the run directories under this directory')
     args = parser.parse_args(argv)
-    spec = load_experiment(resolve(args.experiment))
+    try:
+        overrides = parse_overrides([item for group in args.set for item in group])
+        spec = load_experiment(resolve(args.experiment), overrides)
+    except InvalidParameterError as exc:
+        print(f'hvs-bench loop: {exc}', file=sys.stderr)
+        return EXIT_INVALID
     if args.duration:
         spec.settings['duration'] = args.duration
     if args.mode:
@@ -187,13 +197,18 @@ def main(argv=None) -> int:
     runs = []
     for i in range(max(1, args.runs)):
         keep = None if args.keep is None else args.keep / f'run{i}'
-        runs.append(run_once(copy.deepcopy(spec), args.in_process, keep))
+        try:   # the orchestrator validates the node parameters before it starts anything
+            runs.append(run_once(copy.deepcopy(spec), args.in_process, keep))
+        except InvalidParameterError as exc:
+            print(f'hvs-bench loop: {exc}', file=sys.stderr)
+            return EXIT_INVALID
         if args.runs > 1:
             print(f'run {i}: RTF {runs[-1]["real_time_factor"]}, load '
                   f'{runs[-1]["load_average"]}', flush=True)
     rtfs = [r['real_time_factor'] for r in runs if r['real_time_factor']]
     by_rtf = sorted(runs, key=lambda r: r['real_time_factor'] or 0.0)
-    result = {'experiment': args.experiment, 'in_process': args.in_process,
+    result = {'experiment': args.experiment, 'overrides': overrides,
+              'in_process': args.in_process,
               'nodes': len(spec.nodes) + 1, 'mode': spec.settings['mode'], 'runs': len(runs),
               'real_time_factor_median': float(np.median(rtfs)) if rtfs else None,
               'real_time_factors': rtfs, **by_rtf[len(runs) // 2]}
