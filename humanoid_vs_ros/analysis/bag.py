@@ -3,9 +3,11 @@ The one reader of a run's rosbag2, MCAP or sqlite3 (no rclpy: rosbags does the C
 
 :func:`messages` iterates a bag's messages (every tool that reads bags uses it);
 :func:`load_bag` turns a run's bag into numpy time series, a :class:`RunRecord`. Every series
-is indexed by simulation time. Messages with a header use its stamp; the others
-(``/cmd_vel`` is a bare Twist) are placed at the simulation time of the latest ``/clock``
-message recorded before them (the instant they were computed at). A bag without ``/clock``
+is indexed by simulation time. Messages with a header use its stamp, a DiagnosticStatus its
+``stamp`` value (decision: under load the recorder can receive a status after the next
+``/clock``, so a status that metrics count per tick carries its tick); the others (``/cmd_vel``
+is a bare Twist) are placed at the simulation time of the latest ``/clock`` message recorded
+before them (the instant they were computed at). A bag without ``/clock``
 falls back to bag time. The experiment's configuration travels in the bag as YAML on
 ``/experiment/config`` (std_msgs/String), so figures and metrics can be made from any bag
 alone. A high-rate signal recorded in batches (``<topic>/batch``: nav_msgs/Path of points,
@@ -154,8 +156,17 @@ def stamp_seconds(stamp) -> float:
 
 
 def _stamp(msg):
+    """Return the header stamp (s), a DiagnosticStatus' ``stamp`` value, or None."""
     h = getattr(msg, 'header', None)
-    return None if h is None else stamp_seconds(h.stamp)
+    if h is not None:
+        return stamp_seconds(h.stamp)
+    for kv in getattr(msg, 'values', None) or ():
+        if getattr(kv, 'key', None) == 'stamp':
+            try:
+                return float(kv.value)
+            except ValueError:
+                return None
+    return None
 
 
 def _flatten(msg, msgtype: str):

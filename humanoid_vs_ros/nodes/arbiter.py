@@ -13,7 +13,8 @@ Topics (standard types only):
 * out ``/cmd_vel`` (geometry_msgs/Twist: ``linear.x = v_x``, ``linear.y = v_y``,
   ``angular.z = w_z`` of eq. (4), base frame x forward, y left: the topic and type NAO's own ROS 2
   driver takes), ``/vs/camera_twist`` (TwistStamped nu_c = M nu_m in ``task_frame``, one per
-  tick), ``/vs/arbiter_status`` (DiagnosticStatus: law, lambda_v, h_t, task_age (s), held
+  tick), ``/vs/arbiter_status`` (DiagnosticStatus: stamp (s, the tick; it has no header), law,
+  lambda_v, h_t, task_age (s), held
   (true while a late task is predicted), tbg_t0 / tbg_tf (s) of the running TBG) and ``/vs/tbg``
   (Float64MultiArray [h, dh/dt, lambda_v, h_t] of eqs. (22), (23), (40), for Figs. 5, 9, 14).
 
@@ -134,13 +135,14 @@ class ArbiterNode(Node):
             self.get_logger().warning(f'robot stopped: {reason}')
             self._last_reason = reason
 
-    def _publish_status(self, cmd: ArbiterCommand) -> None:
+    def _publish_status(self, cmd: ArbiterCommand, t: float) -> None:
         self._pub_tbg.publish(msgs.numpy_to_float64_array(
             np.array([cmd.h, cmd.h_dot, cmd.lambda_v, cmd.h_t]), interfaces.TBG_LABEL))
         self._pub_status.publish(DiagnosticStatus(
             level=DiagnosticStatus.WARN if cmd.stopped else DiagnosticStatus.OK,
             name=self.get_name(), message=cmd.reason if cmd.stopped else cmd.law,
-            values=[KeyValue(key='law', value=cmd.law),
+            values=[KeyValue(key='stamp', value=f'{max(t, 0.0):.9f}'),
+                    KeyValue(key='law', value=cmd.law),
                     KeyValue(key='lambda_v', value=f'{cmd.lambda_v:.6g}'),
                     KeyValue(key='h_t', value=f'{cmd.h_t:.6g}'),
                     KeyValue(key='task_age', value=f'{cmd.task_age:.6g}'),
@@ -164,7 +166,7 @@ class ArbiterNode(Node):
         elif self._last_reason is not None:
             self.get_logger().info(f'robot moving again ({cmd.law})')
             self._last_reason = None
-        self._publish_status(cmd)
+        self._publish_status(cmd, t)
 
     def on_shutdown(self) -> None:
         """Publish a last zero /cmd_vel (Ctrl-C, SIGTERM, orchestrator stop)."""

@@ -202,3 +202,33 @@ def test_position_convergence_time_is_the_ground_truth_2pct_time():
     m = compute_metrics(rec)
     assert m['position_convergence_time_2pct_s'] == pytest.approx(math.log(50.0), abs=2e-3)
     assert m['final_position_error_m'] == pytest.approx(math.exp(-t[-1]), rel=1e-6)
+
+
+def test_a_status_is_placed_at_its_own_stamp_not_at_the_clock_recorded_before_it(tmp_path):
+    """A status received after the next /clock keeps its tick; an unstamped one takes the clock."""
+    with Writer(tmp_path / 'b', version=9) as w:
+        clock = w.add_connection('/clock', 'rosgraph_msgs/msg/Clock', typestore=TS)
+        status = w.add_connection('/vs/arbiter_status', 'diagnostic_msgs/msg/DiagnosticStatus',
+                                  typestore=TS)
+        other = w.add_connection('/wpg/status', 'diagnostic_msgs/msg/DiagnosticStatus',
+                                 typestore=TS)
+
+        def diag(values):
+            return T['diagnostic_msgs/msg/DiagnosticStatus'](
+                level=0, name='n', message='', hardware_id='',
+                values=[T['diagnostic_msgs/msg/KeyValue'](key=k, value=v) for k, v in values])
+
+        for i, (t_clock, t_status) in enumerate(((2.0, 2.0), (2.1, None), (2.17, 2.1))):
+            ns = int((10 + i) * 1e9)
+            w.write(clock, ns, TS.serialize_cdr(T['rosgraph_msgs/msg/Clock'](
+                clock=_header(t_clock).stamp), 'rosgraph_msgs/msg/Clock'))
+            if t_status is not None:   # recorded after the /clock of t_clock
+                w.write(status, ns + 1000, TS.serialize_cdr(
+                    diag([('stamp', f'{t_status:.9f}'), ('law', 'visual')]),
+                    'diagnostic_msgs/msg/DiagnosticStatus'))
+            w.write(other, ns + 2000, TS.serialize_cdr(
+                diag([('state', 'ok')]), 'diagnostic_msgs/msg/DiagnosticStatus'))
+    rec = load_bag(tmp_path / 'b')
+    assert rec.get('/vs/arbiter_status').t.tolist() == [2.0, 2.1]
+    assert rec.get('/vs/arbiter_status').ragged[1]['law'] == 'visual'
+    assert rec.get('/wpg/status').t.tolist() == [2.0, 2.1, 2.17]
