@@ -157,9 +157,12 @@ def test_bench_observer_reads_the_stamp_of_a_serialized_image():
 def test_bench_loop_set_is_validated_before_any_run(capsys):
     from humanoid_vs_ros.tools.bench.loop import main
     from humanoid_vs_ros.tools.experiment.orchestrator import EXIT_INVALID
-    # an out-of-range value of a declared parameter: the file's own error, and no run starts
-    assert main(['--set', 'perception_latency=-1']) == EXIT_INVALID
+    # an out-of-range value of a declared setting: the file's own error, and no run starts
+    assert main(['--set', 'experiment.perception_latency=-1']) == EXIT_INVALID
     err = capsys.readouterr().err
-    assert 'perception_latency' in err and 'hvs-bench loop' in err
+    assert 'perception_latency' in err and 'unknown' not in err and 'hvs-bench loop' in err
+    # a key that names nothing
+    assert main(['--set', 'perception_latency=1']) == EXIT_INVALID
+    assert 'unknown key' in capsys.readouterr().err
     assert main(['--set', 'tracker.no_such_parameter=1']) == EXIT_INVALID
     assert 'no_such_parameter' in capsys.readouterr().err

@@ -16,8 +16,8 @@ process, or ``--in-process``) and reports
   the messages per simulated second of every recorded topic, and the load average.
 
 ``--runs N`` repeats the run and reports the median real-time factor; ``--set KEY=VALUE ...``
-overrides the experiment as ``hvs-experiment --set`` does (e.g. ``perception_latency=1``,
-``tracker.overlay=false``).
+overrides the experiment as ``hvs-experiment --set`` does (e.g.
+``experiment.perception_latency=1``, ``tracker.overlay=false``).
 
 Default experiment: the short closed loop ``s51_ibvs_eye_in_hand_short`` (all six nodes).
 """
