@@ -19,7 +19,7 @@ experiment:
   convergence_ratio: 0.02    # [-]
   convergence_hold: 0.0      # run to the end (the 2 % time is computed from the bag) [s]
   timing: every_tick         # decision: every node at every tick; with the multi-rate model the
-                            # fixed camera's pose noise left the run 0.034 m off, never within 2 % [-]
+                            # run ended 0.034 m off, never within 2 % (cause not analysed) [-]
   record:
     - /joint_states:sensor_msgs/msg/JointState
     - /fsr:std_msgs/msg/Float64MultiArray
