@@ -22,6 +22,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.ros import fastdds
 from humanoid_vs_ros.ros.executors import make_executor
+from humanoid_vs_ros.ros.process import freeze_startup_objects, tune_process
 import rclpy
 from rclpy.executors import ExternalShutdownException
 import rclpy.signals
@@ -44,6 +45,7 @@ def run_node(factory: Callable[..., object], argv: Sequence[str] | None = None,
     3 s heartbeat would delay by up to 3 s per tick.
     """
     args = list(sys.argv if argv is None else argv)
+    tune_process()
     fastdds.use_profile(writer_heartbeat=writer_heartbeat)
     # Own signal handlers: rclpy's would shut the context down before on_shutdown could publish.
     rclpy.init(args=args, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
@@ -60,6 +62,7 @@ def run_node(factory: Callable[..., object], argv: Sequence[str] | None = None,
         node = factory()
         executor = make_executor()
         executor.add_node(node)
+        freeze_startup_objects()
         # spin_once with a timeout, not spin(): a signal is only handled when control returns
         # to Python, which an idle wait in rcl would postpone forever.
         while rclpy.ok() and not stop:

@@ -288,6 +288,7 @@ def replay(bag, out, overrides: dict | None = None, ack_timeout: float = 2.0,
     from humanoid_vs_ros.ros.interfaces import TARGET_QOS
     from humanoid_vs_ros.ros.lockstep import (LockstepClock, SCHEDULE_PARAM, schedule_table,
                                               wait_until)
+    from humanoid_vs_ros.ros.process import tune_process
     import rclpy
     from rclpy.duration import Duration
     from rclpy.executors import SingleThreadedExecutor
@@ -341,6 +342,7 @@ def replay(bag, out, overrides: dict | None = None, ack_timeout: float = 2.0,
                                               'use_sim_time': True})
     reservation = reserve_domain_id()
     context = rclpy.Context()
+    tune_process()
     fastdds.use_profile(writer_heartbeat=True)  # the replay is the clock master
     rclpy.init(context=context, domain_id=reservation.domain_id,
                signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)

@@ -46,6 +46,7 @@ from humanoid_vs_ros.ros.executors import make_executor
 from humanoid_vs_ros.ros.graph_env import reserve_domain_id
 from humanoid_vs_ros.ros.interfaces import batch_topic, BATCHED
 from humanoid_vs_ros.ros.lockstep import format_schedule_table, schedule_table
+from humanoid_vs_ros.ros.process import freeze_startup_objects, tune_process
 from humanoid_vs_ros.ros.ticker import AUTO
 from humanoid_vs_ros.tools.experiment.monitor import Monitor, MONITOR_NAME
 from humanoid_vs_ros.tools.experiment.schedule import EVERY, resolve_schedules
@@ -396,6 +397,7 @@ class Orchestrator:
         self.env['PYTHONUNBUFFERED'] = '1'
         context = rclpy.Context()
         # the writer heartbeat for the in-process nodes (all share this process's profile)
+        tune_process()
         fastdds.use_profile(writer_heartbeat=True)
         rclpy.init(context=context, domain_id=reservation.domain_id,
                    signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
@@ -423,6 +425,7 @@ class Orchestrator:
                     self._spawn(n)
             self._domain_id = reservation.domain_id
             self._write_graph()
+            freeze_startup_objects()
             last_print = 0.0
             config_sent = False
             while True:

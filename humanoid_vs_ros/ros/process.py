@@ -1,0 +1,63 @@
+"""
+Process-wide settings of this package's node processes: the C allocator, OpenCV's threads, the GC.
+
+:func:`tune_process` runs once per process before ``rclpy.init``
+(:func:`humanoid_vs_ros.ros.runner.run_node`, the orchestrator, the replay) and
+:func:`freeze_startup_objects` once the nodes are built. Each setting changes where memory comes
+from or which thread computes, never what is computed (the bags of a run are byte-identical with
+and without them). Decisions (measurements: README, Multi-rate lockstep):
+
+* **Allocator.** glibc's ``malloc`` serves a request above its mmap threshold (128 kB at start)
+  with fresh pages from ``mmap`` and unmaps them on ``free``; the threshold grows only when such
+  a chunk is freed in the main arena, and free heap above ``M_TRIM_THRESHOLD`` goes back to the
+  kernel. A 640 x 480 rgb8 image (0.9 MB) passes through several such buffers (the DDS sample,
+  the serialized message, the Python bytes, numpy temporaries), so every image paid a page fault
+  and a zeroed page per 4 kB, in each process it reached. The thresholds are fixed at
+  :data:`MMAP_THRESHOLD` and :data:`TRIM_THRESHOLD` (``mallopt``), so freed buffers are reused;
+  not glibc (no ``mallopt``): unchanged.
+* **OpenCV on the calling thread** (``cv2.setNumThreads(1)``): the node processes share two
+  cores with the renderer, and OpenCV's pool worker spent its time spinning for work.
+* **Start-up objects frozen** (``gc.freeze``): the modules, the MuJoCo model and the node built
+  at start-up are never garbage, yet every full collection traversed them again.
+"""
+
+import ctypes
+import gc
+
+#: glibc's mallopt parameters (malloc.h).
+M_TRIM_THRESHOLD = -1
+M_MMAP_THRESHOLD = -3
+#: Requests up to this size come from the heap (glibc's largest allowed value is 32 MB).
+MMAP_THRESHOLD = 16 * 1024 * 1024
+#: Free heap memory kept for reuse before it is given back to the kernel.
+TRIM_THRESHOLD = 512 * 1024 * 1024
+
+_state: dict[str, bool] = {}
+
+
+def tune_allocator() -> bool:
+    """Fix glibc's mmap and trim thresholds (module docstring); True if glibc took them."""
+    if 'allocator' not in _state:
+        try:
+            mallopt = ctypes.CDLL(None).mallopt
+        except (OSError, AttributeError):
+            _state['allocator'] = False
+        else:
+            mallopt.argtypes = (ctypes.c_int, ctypes.c_int)
+            mallopt.restype = ctypes.c_int
+            _state['allocator'] = bool(mallopt(M_MMAP_THRESHOLD, MMAP_THRESHOLD)) and bool(
+                mallopt(M_TRIM_THRESHOLD, TRIM_THRESHOLD))
+    return _state['allocator']
+
+
+def tune_process() -> None:
+    """Apply the allocator and thread settings of the module docstring (idempotent)."""
+    tune_allocator()
+    import cv2
+    cv2.setNumThreads(1)
+
+
+def freeze_startup_objects() -> None:
+    """Move every object alive now out of the garbage collector's generations (``gc.freeze``)."""
+    gc.collect()
+    gc.freeze()
