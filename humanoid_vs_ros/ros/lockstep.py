@@ -549,11 +549,17 @@ class LockstepParticipant:
         self.ticks = 0
         self.runs = 0
         self.skipped = 0
-        # Poll timer of the waits (first-tick matching, ready()): it runs only while a tick is
-        # waiting, so an idle participant has no wake-ups (a free-running 2 ms poll cost ~7 % of
-        # a core per node on the 2-core machine).
+        # Poll timers of the waits: they run only while a tick is waiting, so an idle
+        # participant has no wake-ups (a free-running 2 ms poll cost ~7 % of a core per node on
+        # the 2-core machine). The first-tick matching (discovery calls nobody back) and a
+        # realtime wait (its give-up) poll every 5 ms. A lockstep ready() wait is woken by the
+        # events it depends on -- a peer's ack, an input callback's poke() -- so its timer only
+        # logs the stall (and rechecks) every log period: polled every 5 ms it ran ready() ~20
+        # times per tick while the upstream node worked.
         self._timer = node.create_timer(0.005, self._process, clock=self._steady,
                                         autostart=False)
+        self._slow_timer = node.create_timer(self._log_ns * 1e-9, self._process,
+                                             clock=self._steady, autostart=False)
         self._ready_timer = node.create_timer(0.05, self._announce, clock=self._steady)
 
     # --- readiness ----------------------------------------------------------------------
@@ -689,11 +695,12 @@ class LockstepParticipant:
                 self._node.get_logger().error(f'lockstep ready({t:.3f}) raised {exc!r}')
                 ok = True
             if not ok and not self._stalled(t, 'inputs (ready)', self._log_ns):
-                self._poll()
+                self._poll(slow=self.mode == 'lockstep')
                 return
         self._pending_ns = None
-        if not self._timer.is_canceled():
-            self._timer.cancel()
+        for timer in (self._timer, self._slow_timer):
+            if not timer.is_canceled():
+                timer.cancel()
         due = (self._last_run_ns is None or self._period_ns == 0
                or t_ns - self._last_run_ns >= self._period_ns - 1000)
         if due:
@@ -723,10 +730,14 @@ class LockstepParticipant:
         except Exception as exc:  # noqa: B902 - log, ack, and keep the graph alive
             self._node.get_logger().error(f'{what} at t={t:.3f} s raised {exc!r}')
 
-    def _poll(self) -> None:
-        """Make sure the poll timer runs while this tick waits (nothing else may wake us)."""
-        if self._timer.is_canceled():
-            self._timer.reset()
+    def _poll(self, slow: bool = False) -> None:
+        """Make sure a poll timer runs while this tick waits (``slow``: the log period's)."""
+        timer, other = ((self._slow_timer, self._timer) if slow
+                        else (self._timer, self._slow_timer))
+        if not other.is_canceled():
+            other.cancel()
+        if timer.is_canceled():
+            timer.reset()
 
 
 def wait_until(executor, predicate: Callable[[], bool], timeout: float,
