@@ -63,6 +63,7 @@ experiment:
   record: []                # extra topics to record, "/name:package/msg/Type" [-]
   storage: mcap             # rosbag2 storage of DIR/bag: mcap (Foxglove opens it) | sqlite3 [-]
   record_images: true       # record the camera images (~95 % of a bag; hvs-sweep sets false) [-]
+  record_scene: true        # record /vs/scene, the 3-D markers (drawn only while someone subscribes; hvs-sweep sets false) [-]
 nodes:
   clock:
     entry: clock

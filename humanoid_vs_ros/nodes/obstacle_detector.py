@@ -19,7 +19,7 @@ Topics (standard types only):
   x_o of eq. (33) on the floor), published ONLY while an obstacle is known (seen this frame or
   remembered), once per processed frame.
 * out ``/vs/scene`` (visualization_msgs/MarkerArray, namespace ``perceived_obstacle``, frame
-  ``world``), once per processed frame: the obstacle as perceived, placed in the world with the
+  ``world``), once per processed frame while someone subscribes: the obstacle as perceived, placed in the world with the
   odometry of ``odom_topic`` (of an earlier tick, by stamp, as the memory); remembered ones grey
   and translucent; deleted while nothing is known or without odometry.
 * out ``/obstacle/status`` (diagnostic_msgs/DiagnosticStatus): ``message`` starts with
@@ -294,6 +294,8 @@ class ObstacleDetectorNode(Node):
 
     def _publish_scene(self, res: ObstacleResult, t: float, stamp: float) -> None:
         """Publish the perceived obstacle in the world (base frame composed with the odometry)."""
+        if self._pub_scene.get_subscription_count() == 0:   # display only: skipped unread
+            return
         odom = self._odom_before(t)
         world = None
         if res.position_base is not None and odom is not None:

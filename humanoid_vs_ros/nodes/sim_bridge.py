@@ -44,7 +44,8 @@ Topics (standard types only; frames: ``world`` z up, optical frames x right, y d
   ``ground_truth_period``; ``/vs/target_image`` once (transient_local): the reference view of
   :func:`~humanoid_vs_ros.sim.target_view.render_target_view` (``target_view: head`` or
   ``fixed``) with the robot standing at ``goal_pose``; ``/vs/scene``
-  (visualization_msgs/MarkerArray, frame ``world``) at ``scene_rate`` (on the instants): the
+  (visualization_msgs/MarkerArray, frame ``world``) at ``scene_rate`` (on the instants, while
+  someone subscribes): the
   robot's bodies, the CoM and ZMP trails and, every second, the fixed world, the security
   circles and the goal (:class:`~humanoid_vs_ros.sim.scene_markers.SceneModel`).
 
@@ -425,7 +426,7 @@ class SimBridgeNode(Node):
             if t_ns >= self._next_gt_ns:
                 self._next_gt_ns = t_ns + self._gt_period_ns
                 self._publish_ground_truth(t)
-            if self._scene_rate.due(t_ns):
+            if self._scene_rate.due(t_ns) and self._pub_scene.get_subscription_count() > 0:
                 c0 = time.perf_counter()
                 self._publish_scene(t, t_ns)
                 self.stats['scene_s'] += time.perf_counter() - c0

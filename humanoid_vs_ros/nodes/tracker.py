@@ -23,7 +23,7 @@ Topics (standard types only):
 * out ``/vs/overlay`` (sensor_msgs/Image rgb8, with ``overlay``): each processed image with the
   current points, their desired positions, the track lines and the status
   (:func:`humanoid_vs_ros.vision.overlay.draw_overlay`); ||e|| from ``/vs/task_error``, h and h_t
-  from ``/vs/tbg``.
+  from ``/vs/tbg``. Drawn only while someone subscribes (a display: a sweep records none).
 * out ``/vs/tracker_status`` (diagnostic_msgs/DiagnosticStatus): level OK (tracking), WARN
   (re-initialising, lost, waiting for the target or CameraInfo), ERROR (bad input: encoding,
   size mismatch with CameraInfo, empty or black image, unusable target image); ``message`` is
@@ -300,7 +300,7 @@ class TrackerNode(Node):
         self._pub_h.publish(msgs.homography_to_msg(res.G if res.state == 'ok' else None))
         self._pub_c.publish(msgs.correspondences_to_msg(res.points_target, res.points_current))
         self._publish_status(res, stamp)
-        if self.p['overlay'] and rgb is not None:
+        if self.p['overlay'] and rgb is not None and self._pub_overlay.get_subscription_count():
             self._pending = (rgb, res, stamp)
 
     def _draw_overlay(self) -> None:

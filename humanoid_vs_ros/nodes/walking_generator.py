@@ -29,7 +29,7 @@ Topics (standard types only):
   both in double support; the CoP metrics compare `/cop` with it and with `/wpg/zmp`);
   ``/wpg/footsteps`` (nav_msgs/Path, world): the previewed footsteps [x, y, yaw], published at
   every re-plan, and as sole outlines on ``/vs/scene`` (visualization_msgs/MarkerArray,
-  namespace ``footsteps``); ``/odom`` (nav_msgs/Odometry, frame ``world``): the robot odometry
+  namespace ``footsteps``, while someone subscribes); ``/odom`` (nav_msgs/Odometry, frame ``world``): the robot odometry
   of the plan (CoM ground point and trunk yaw, twist in the base frame), for the obstacle
   memory; ``/wpg/status`` (diagnostic_msgs/DiagnosticStatus) at every re-plan. With chunks,
   every tick's sample of ``/wpg/com``, ``/wpg/zmp``, ``/wpg/support_foot`` (nav_msgs/Path) and
@@ -363,8 +363,9 @@ class WalkingGeneratorNode(Node):
             self._plan = plan
             steps = np.array([[f.x, f.y, f.yaw] for f in s.footsteps]).reshape(-1, 3)
             self._pub_steps.publish(msgs.numpy_to_path(steps, t, 'world'))
-            self._pub_scene.publish(msgs.scene_to_cdr(footstep_items(s.footsteps), t,
-                                                      interfaces.SCENE_FRAME))
+            if self._pub_scene.get_subscription_count() > 0:   # display only: skipped unread
+                self._pub_scene.publish(msgs.scene_to_cdr(footstep_items(s.footsteps), t,
+                                                          interfaces.SCENE_FRAME))
             st = self.wpg.status
             level = (DiagnosticStatus.OK if st in (WPGStatus.OK, WPGStatus.SATURATED)
                      else DiagnosticStatus.WARN)

@@ -238,3 +238,45 @@ def test_no_target_and_bad_camera_info_give_lost_and_a_status(domain):
         assert 'target' in v['reason'] and msgs.msg_to_homography(rig.H[0]) is None
     finally:
         rig.close()
+
+
+@pytest.mark.parametrize('subscribed', [False, True])
+def test_the_overlay_is_drawn_only_for_a_subscriber(domain, monkeypatch, subscribed):
+    """No reader of /vs/overlay: no overlay drawn; a reader: one per processed image."""
+    drawn = []
+
+    def counting(image, *args, **kwargs):
+        drawn.append(np.array(image))
+        return tn.draw_overlay.__wrapped__(image, *args, **kwargs)
+
+    counting.__wrapped__ = tn.draw_overlay
+    monkeypatch.setattr(tn, 'draw_overlay', counting)
+    poses = [sy.camera_pose(0.1 - 0.01 * k, -0.02, 1.9 - 0.02 * k, np.deg2rad(4.0 + k))
+             for k in range(4)]
+    rig = Rig(domain, ['overlay:=true'], [_image(p) for p in poses],
+              '/camera/front/camera_info', '/camera/front/image_raw',
+              target=sy.render(POSTER, K, TARGET))
+    rig.info = msgs.camera_info_from_k(K, 640, 480, 0.0, 'camera')
+    overlays = []
+    if subscribed:
+        rig.io.create_subscription(Image, interfaces.OVERLAY, overlays.append, 10)
+        assert wait_until(rig.ex, lambda: rig.node._pub_overlay.get_subscription_count() > 0,
+                          20.0)
+    try:
+        rig.run()
+        assert all(_values(s)['state'] == 'ok' for s in rig.S)
+        if not subscribed:
+            assert drawn == [] and overlays == []
+            return
+        wait_until(rig.ex, lambda: len(overlays) >= max(len(drawn), len(poses) - 1), 5.0)
+        # drawn after the next tick: every image but the last one's, which the end may cut
+        assert len(poses) - 1 <= len(drawn) == len(overlays) <= len(poses)
+        for i, ovl in enumerate(overlays):
+            pixels = msgs.image_to_numpy(ovl, 'rgb8')
+            source = sy.render(POSTER, K, poses[i])
+            np.testing.assert_array_equal(drawn[i], source)
+            # below the status bar the drawing covers a small part of the camera image
+            same = np.all(pixels[30:] == source[30:], axis=2).mean()
+            assert 0.7 < same < 1.0, same
+    finally:
+        rig.close()

@@ -77,6 +77,26 @@ def test_set_gives_what_the_edited_file_gives(tmp_path):
     assert by_set.geometry['scene'] == str((tmp_path / 'set' / hx.SCENE_FILE).resolve())
 
 
+def test_a_sweep_run_records_no_display_topics_unless_kept(tmp_path):
+    """A sweep run's recorder takes no camera image, overlay or scene; --keep-images all three."""
+    display = {'/camera/front/image_raw', '/camera/depth/image_raw', '/fixed_camera/image_raw',
+               '/vs/overlay', '/vs/scene'}
+    control = {'/cmd_vel', '/vs/task_error', '/ground_truth/odom', '/clock', '/wpg/com'}
+    recorded = {}
+    for keep in (False, True):
+        ov = runner.run_overrides({'start_pose': STARTS[1]}, keep)
+        assert ov['start_pose'] == STARTS[1]
+        spec = hx.load_experiment(hx.resolve(SHORT), ov)
+        out = tmp_path / str(keep)
+        orchestrator.prepare(spec, out)
+        topics = _params(out)['recorder']['topics']
+        recorded[keep] = {t.split(':', 1)[0] for t in topics}
+        assert control <= recorded[keep]
+    assert not display & recorded[False]
+    assert display <= recorded[True]
+    assert recorded[True] - recorded[False] == display
+
+
 def test_a_bad_set_fails_like_the_bad_file(tmp_path, capsys):
     data = load_yaml(hx.resolve(SHORT))
     data['nodes']['arbiter']['params']['tbg_duration'] = -1.0
@@ -165,7 +185,10 @@ def _check_results(spec, out: Path) -> dict:
         assert abs(yaw - syaw) < 0.01 and ((x - sx) ** 2 + (y - sy) ** 2) ** 0.5 < 0.05
         assert rec.config['overrides']['poster.image'] == PHOTO
         assert rec.config['settings']['record_images'] is False
-        assert not [t for t, m in topic_types(d / 'bag').items() if m.endswith('/Image')]
+        assert rec.config['settings']['record_scene'] is False
+        kinds = topic_types(d / 'bag')
+        assert '/vs/scene' not in kinds
+        assert not [t for t, m in kinds.items() if m.endswith('/Image')]
         # the tracker saw the photo from the start to the end of the run
         te = rec.get('/vs/task_error')
         assert te.t[0] < 0.2 and te.t[-1] > 1.8 and te.data.shape[1] == 6

@@ -44,7 +44,7 @@ from humanoid_vs_ros.nodes import recorder
 from humanoid_vs_ros.ros import fastdds
 from humanoid_vs_ros.ros.executors import make_executor
 from humanoid_vs_ros.ros.graph_env import reserve_domain_id
-from humanoid_vs_ros.ros.interfaces import batch_topic, BATCHED
+from humanoid_vs_ros.ros.interfaces import batch_topic, BATCHED, SCENE
 from humanoid_vs_ros.ros.lockstep import format_schedule_table, schedule_table
 from humanoid_vs_ros.ros.process import freeze_startup_objects, tune_process
 from humanoid_vs_ros.ros.ticker import AUTO
@@ -137,10 +137,11 @@ def prepare(spec: ExperimentSpec, out: Path) -> list:
 
     Returns the node list with the recorder appended. Files go to ``out/params/<name>.yaml``
     (and a derived scene to ``out/scene.yaml``). Without ``record_images`` the recorder skips
-    every ``sensor_msgs/msg/Image`` topic. The participants and the clock master get the
-    lockstep schedule table (:func:`lockstep_schedule`) and the clock mode; each participant's
-    first tick waits until its publishers have matched the readers of every other lockstep node
-    (``lockstep_await``).
+    every ``sensor_msgs/msg/Image`` topic, without ``record_scene`` ``/vs/scene`` (the overlay and
+    the markers are then not drawn at all: their publishers draw only for a subscriber). The
+    participants and the clock master get the lockstep schedule table (:func:`lockstep_schedule`)
+    and the clock mode; each participant's first tick waits until its publishers have matched the
+    readers of every other lockstep node (``lockstep_await``).
     """
     s = spec.settings
     write_scene(spec, out)
@@ -148,6 +149,8 @@ def prepare(spec: ExperimentSpec, out: Path) -> list:
     topics = list(recorder.DEFAULT_TOPICS) + [t for t in s['record'] if t]
     if not s['record_images']:
         topics = [t for t in topics if not t.endswith(':sensor_msgs/msg/Image')]
+    if not s['record_scene']:
+        topics = [t for t in topics if not t.startswith(SCENE + ':')]
     # a recorded high-rate topic is recorded with its batch (every tick's sample)
     bases = {t.split(':', 1)[0] for t in topics}
     topics += [f'{batch_topic(b)}:{m}' for b, m in BATCHED.items()

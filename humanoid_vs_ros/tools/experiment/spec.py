@@ -89,6 +89,8 @@ EXPERIMENT_SPECS = (
     ParamSpec('storage', 'str', 'rosbag2 storage of DIR/bag', choices=STORAGES, default='mcap'),
     ParamSpec('record_images', 'bool', 'record the camera images (about 95 % of a bag)',
               default=True),
+    ParamSpec('record_scene', 'bool', 'record /vs/scene, the 3-D markers (drawn only while '
+              'someone subscribes)', default=True),
 )
 GEOMETRY_SPECS = (
     ParamSpec('scene', 'str', 'scene name in config/scenes (or a YAML path)'),

@@ -35,7 +35,9 @@ def main(argv=None) -> int:
                         help="random samples to run (default: the file's runs); sample i is "
                              'the same whatever this is, so a larger value extends a sweep')
     parser.add_argument('--keep-images', action='store_true',
-                        help='keep the camera images in the bags (~95 %% of a bag)')
+                        help='keep the display topics in the bags: camera images, overlay and '
+                             '3-D scene (~95 %% of a bag; without them no overlay or scene is '
+                             'drawn)')
     parser.add_argument('--check', action='store_true',
                         help='validate the sweep, list its samples and exit')
     parser.add_argument('--list', action='store_true', help='list the sweep files and exit')

@@ -15,8 +15,9 @@ Decisions:
 * resume: a run with ``done.json`` and the same overrides is reused; any other run directory is
   removed and run again (a directory of another sweep's sample is an error, not overwritten);
   an interrupted run (exit 130) gets no ``done.json``;
-* images: unless ``keep_images``, every run gets ``experiment.record_images=false`` (images are
-  ~95 % of a bag);
+* display topics: unless ``keep_images``, every run gets ``experiment.record_images=false`` and
+  ``experiment.record_scene=false`` (images are ~95 % of a bag; with no reader the tracker draws
+  no overlay and no node builds the 3-D scene markers, so a run costs less CPU);
 * backends: ``local`` (a thread per worker, each waiting on its subprocess) and ``ray`` (each
   run a Ray task on a local Ray instance or the cluster at ``address``: the task runs the
   experiment in a temporary directory of its node and returns it as a gzipped tar that is
@@ -63,12 +64,13 @@ def _die_with_parent() -> None:
 
 
 def run_overrides(overrides: dict, keep_images: bool) -> dict:
-    """Return the overrides a run gets: the sample's, and no images unless ``keep_images``."""
+    """Return a run's overrides: the sample's, and no display topics unless ``keep_images``."""
     out = dict(overrides)
-    if keep_images:
-        out['experiment.record_images'] = True
-    else:
-        out.setdefault('experiment.record_images', False)
+    for key in ('experiment.record_images', 'experiment.record_scene'):
+        if keep_images:
+            out[key] = True
+        else:
+            out.setdefault(key, False)
     return out
 
 
