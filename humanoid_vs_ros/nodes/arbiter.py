@@ -24,7 +24,7 @@ target is declared lost (an empty /vs/task), the task is older than the hold tim
 predicted by the core up to ``hold_time``.
 """
 
-from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PointStamped, Twist, TwistStamped
 from humanoid_vs_ros.config import ParamSpec
 from humanoid_vs_ros.core.arbiter import ARBITER_SPECS, ArbiterCommand, ServoArbiter
@@ -136,19 +136,16 @@ class ArbiterNode(Node):
             self._last_reason = reason
 
     def _publish_status(self, cmd: ArbiterCommand, t: float) -> None:
-        self._pub_tbg.publish(msgs.numpy_to_float64_array(
+        # CDR straight from the values, published raw (ros.conversions)
+        self._pub_tbg.publish(msgs.float64_array_cdr(
             np.array([cmd.h, cmd.h_dot, cmd.lambda_v, cmd.h_t]), interfaces.TBG_LABEL))
-        self._pub_status.publish(DiagnosticStatus(
-            level=DiagnosticStatus.WARN if cmd.stopped else DiagnosticStatus.OK,
-            name=self.get_name(), message=cmd.reason if cmd.stopped else cmd.law,
-            values=[KeyValue(key='stamp', value=f'{max(t, 0.0):.9f}'),
-                    KeyValue(key='law', value=cmd.law),
-                    KeyValue(key='lambda_v', value=f'{cmd.lambda_v:.6g}'),
-                    KeyValue(key='h_t', value=f'{cmd.h_t:.6g}'),
-                    KeyValue(key='task_age', value=f'{cmd.task_age:.6g}'),
-                    KeyValue(key='held', value=str(cmd.held).lower()),
-                    KeyValue(key='tbg_t0', value=f'{cmd.tbg_t0:.9g}'),
-                    KeyValue(key='tbg_tf', value=f'{cmd.tbg_tf:.9g}')]))
+        self._pub_status.publish(msgs.diagnostic_status_cdr(
+            DiagnosticStatus.WARN if cmd.stopped else DiagnosticStatus.OK, self.get_name(),
+            cmd.reason if cmd.stopped else cmd.law,
+            [('stamp', f'{max(t, 0.0):.9f}'), ('law', cmd.law),
+             ('lambda_v', f'{cmd.lambda_v:.6g}'), ('h_t', f'{cmd.h_t:.6g}'),
+             ('task_age', f'{cmd.task_age:.6g}'), ('held', str(cmd.held).lower()),
+             ('tbg_t0', f'{cmd.tbg_t0:.9g}'), ('tbg_tf', f'{cmd.tbg_tf:.9g}')]))
 
     def on_tick(self, t: float) -> None:
         """Compute and publish one command (never raises)."""

@@ -19,9 +19,10 @@ Topics (standard types only):
   x_o of eq. (33) on the floor), published ONLY while an obstacle is known (seen this frame or
   remembered), once per processed frame.
 * out ``/vs/scene`` (visualization_msgs/MarkerArray, namespace ``perceived_obstacle``, frame
-  ``world``), once per processed frame while someone subscribes: the obstacle as perceived, placed in the world with the
-  odometry of ``odom_topic`` (of an earlier tick, by stamp, as the memory); remembered ones grey
-  and translucent; deleted while nothing is known or without odometry.
+  ``world``), once per processed frame while someone subscribes: the obstacle as perceived,
+  placed in the world with the odometry of ``odom_topic`` (of an earlier tick, by stamp, as the
+  memory); remembered ones grey and translucent; deleted while nothing is known or without
+  odometry.
 * out ``/obstacle/status`` (diagnostic_msgs/DiagnosticStatus): ``message`` starts with
   ``visible``, ``remembered``, ``not visible`` or ``bad input``; level OK, except bad input
   (ERROR) and, eye-to-hand, robot pattern not found (WARN); ``values`` hold ``state``,

@@ -114,12 +114,11 @@ class ServoControllerNode(Node):
         if (level, text) != self._last_status:
             log_at_level(self.get_logger(), level, text)
             self._last_status = (level, text)
-        self._pub_status.publish(DiagnosticStatus(level=level, name=self.get_name(),
-                                                  message=text))
+        self._pub_status.publish(msgs.diagnostic_status_cdr(level, self.get_name(), text))
 
     def _publish_none(self) -> None:
-        self._pub_task.publish(msgs.task_to_msg(None))
-        self._pub_e.publish(msgs.numpy_to_float64_array(None, topics.ERROR_LABEL, (6,)))
+        self._pub_task.publish(msgs.task_cdr(None))
+        self._pub_e.publish(msgs.float64_array_cdr(None, topics.ERROR_LABEL, (6,)))
 
     def on_tick(self, t: float) -> None:
         """Process the homography received since the last tick (never raises)."""
@@ -130,7 +129,7 @@ class ServoControllerNode(Node):
         if self._G is None:
             self.task.reset()
             if self._lost and missing_frame:
-                self._pub_e.publish(msgs.numpy_to_float64_array(None, topics.ERROR_LABEL, (6,)))
+                self._pub_e.publish(msgs.float64_array_cdr(None, topics.ERROR_LABEL, (6,)))
                 self._status(DiagnosticStatus.WARN, 'tracker reinitialising: a frame without '
                              'a task (not a lost target)')
                 return
@@ -148,9 +147,10 @@ class ServoControllerNode(Node):
             self._publish_none()
             self._status(DiagnosticStatus.ERROR, f'task not computable: {exc}')
             return
-        self._pub_task.publish(msgs.task_to_msg(out.law_error, out.L_hat, out.M))
-        self._pub_e.publish(msgs.numpy_to_float64_array(out.e, topics.ERROR_LABEL))
-        self._pub_L.publish(msgs.numpy_to_float64_array(out.L_hat, topics.L_LABEL))
+        # CDR straight from the arrays, published raw (ros.conversions)
+        self._pub_task.publish(msgs.task_cdr(out.law_error, out.L_hat, out.M))
+        self._pub_e.publish(msgs.float64_array_cdr(out.e, topics.ERROR_LABEL))
+        self._pub_L.publish(msgs.float64_array_cdr(out.L_hat, topics.L_LABEL))
         self._status(DiagnosticStatus.OK, 'tracking')
 
 

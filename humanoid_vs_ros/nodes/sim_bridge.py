@@ -58,14 +58,16 @@ likewise for the target image to be delivered).
 Rendering happens on the node's single executor thread (MuJoCo's GL context is not shared).
 The scene is published after ``/clock`` with the state batches, encoded straight to CDR
 (:func:`~humanoid_vs_ros.ros.conversions.scene_to_cdr`); the fixed world only once a second
-(its 4600-vertex poster is most of the bytes).
+(its 4600-vertex poster is most of the bytes). The cameras, the state samples and batches and the
+ground truth are encoded straight to CDR as well (the ``*_cdr`` codecs of
+:mod:`~humanoid_vs_ros.ros.conversions`) and published raw.
 """
 
 from bisect import bisect_right, insort
 import math
 import time
 
-from geometry_msgs.msg import PointStamped, Pose, PoseArray, PoseStamped
+from geometry_msgs.msg import PointStamped, PoseArray, PoseStamped
 from humanoid_vs_ros.config import ParamSpec
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
 from humanoid_vs_ros.ros import conversions as msgs
@@ -268,13 +270,13 @@ class SimBridgeNode(Node):
         self.get_logger().info(f'target image ({view} camera, robot at goal {self.goal}) '
                                'published on /vs/target_image')
 
-    def _image_msg(self, key: str, t: float) -> Image:
+    def _image_msg(self, key: str, t: float) -> bytes:
+        """Render camera ``key``; return its Image message as CDR (published raw)."""
         if key == 'depth':
-            return msgs.numpy_to_image(
-                self.sim.render_depth(self._cams[key]).astype(np.float32), '32FC1', t,
-                interfaces.FRAMES[key])
-        return msgs.numpy_to_image(camera_image(self.sim, self._cams[key], self._encoding),
-                                   self._encoding, t, interfaces.FRAMES[key])
+            return msgs.image_cdr(self.sim.render_depth(self._cams[key]).astype(np.float32),
+                                  '32FC1', t, interfaces.FRAMES[key])
+        return msgs.image_cdr(camera_image(self.sim, self._cams[key], self._encoding),
+                              self._encoding, t, interfaces.FRAMES[key])
 
     # --- joint targets --------------------------------------------------------------------
 
@@ -383,8 +385,8 @@ class SimBridgeNode(Node):
         sent = []
         for key, msg in self._frames:
             w, h = self._size[key]
-            self._info_pub[key].publish(msgs.camera_info_from_k(self._K[key], w, h, t,
-                                                                interfaces.FRAMES[key]))
+            self._info_pub[key].publish(msgs.camera_info_cdr(self._K[key], w, h, t,
+                                                             interfaces.FRAMES[key]))
             self._img_pub[key].publish(msg)
             sent.append(key)
         self._frames = []
@@ -446,44 +448,39 @@ class SimBridgeNode(Node):
         self._pub_scene.publish(msgs.scene_to_cdr(items, t, interfaces.SCENE_FRAME))
 
     def _publish_state(self, samples: list) -> None:
+        """Publish the batches of ``samples`` and their latest sample (CDR, published raw)."""
         times = [s[0] for s in samples]
         tl, q, dq, tau, cop, fsr, T, tw = samples[-1]
         t = tl * 1e-9
-        self._pub_js_b.publish(msgs.joint_trajectory(
+        self._pub_js_b.publish(msgs.joint_trajectory_cdr(
             self._joint_names, times, [s[1] for s in samples], [s[2] for s in samples],
             [s[3] for s in samples]))
-        self._pub_js.publish(JointState(header=msgs.header(t, 'base_link'),
-                                        name=self._joint_names, position=q.tolist(),
-                                        velocity=dq.tolist(), effort=tau.tolist()))
+        self._pub_js.publish(msgs.joint_state_cdr(t, 'base_link', self._joint_names, q, dq, tau))
         grounded = [s for s in samples if np.all(np.isfinite(s[4]))]
         if grounded:
-            self._pub_cop_b.publish(msgs.points_to_path(
+            self._pub_cop_b.publish(msgs.points_to_path_cdr(
                 [s[0] for s in grounded], [[s[4][0], s[4][1], 0.0] for s in grounded],
                 'world'))
         if np.all(np.isfinite(cop)):
-            self._pub_cop.publish(msgs.numpy_to_point_stamped([cop[0], cop[1], 0.0], t, 'world'))
-        self._pub_fsr_b.publish(msgs.samples_array(times, [s[5] for s in samples],
-                                                   FSR_BATCH_LABEL))
-        self._pub_fsr.publish(msgs.numpy_to_float64_array(fsr, interfaces.FSR_LABEL))
+            self._pub_cop.publish(msgs.point_stamped_cdr([cop[0], cop[1], 0.0], t, 'world'))
+        self._pub_fsr_b.publish(msgs.samples_array_cdr(times, [s[5] for s in samples],
+                                                       FSR_BATCH_LABEL))
+        self._pub_fsr.publish(msgs.float64_array_cdr(fsr, interfaces.FSR_LABEL))
         Rs = np.array([s[6][:3, :3] for s in samples])
         nus = np.array([np.concatenate([s[6][:3, :3].T @ s[7][:3], s[6][:3, :3].T @ s[7][3:]])
                         for s in samples])
-        self._pub_odom_b.publish(msgs.odometry_batch(
+        self._pub_odom_b.publish(msgs.odometry_batch_cdr(
             times, Rs, [s[6][:3, 3] for s in samples], nus, 'world', 'base_link'))
-        self._pub_odom.publish(msgs.numpy_to_odometry(Rs[-1], T[:3, 3], nus[-1], t, 'world',
-                                                      'base_link'))
+        self._pub_odom.publish(msgs.odometry_cdr(Rs[-1], T[:3, 3], nus[-1], t, 'world',
+                                                 'base_link'))
 
     def _publish_ground_truth(self, t: float) -> None:
         gx, gy, gz, gyaw = self._goal_torso
         c, s = math.cos(gyaw), math.sin(gyaw)
         Rg = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-        self._pub_target.publish(msgs.numpy_to_pose_stamped(Rg, [gx, gy, gz], t, 'world'))
-        arr = PoseArray(header=msgs.header(t, 'world'))
-        for To in self.sim.obstacle_poses().values():
-            pose = Pose()
-            pose.position.x, pose.position.y, pose.position.z = (float(v) for v in To[:3, 3])
-            arr.poses.append(pose)
-        self._pub_obst.publish(arr)
+        self._pub_target.publish(msgs.pose_stamped_cdr(Rg, [gx, gy, gz], t, 'world'))
+        centres = [To[:3, 3] for To in self.sim.obstacle_poses().values()]
+        self._pub_obst.publish(msgs.positions_cdr(np.reshape(centres, (-1, 3)), t, 'world'))
 
     def on_shutdown(self) -> None:
         """Stop ticking, log where the bridge's wall time went, release the renderer."""

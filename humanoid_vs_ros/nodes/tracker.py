@@ -54,7 +54,7 @@ missing frame by the status of the frame, so the status is delivered with the ho
 from dataclasses import replace
 
 import cv2
-from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticStatus
 from humanoid_vs_ros.config import ParamSpec
 from humanoid_vs_ros.errors import DegenerateGeometryError, InvalidInputError
 from humanoid_vs_ros.errors import InvalidParameterError
@@ -297,8 +297,8 @@ class TrackerNode(Node):
 
     def _publish_result(self, res: FrameResult, stamp: float, rgb) -> None:
         """Publish a held result (``rgb``: its image's pixels for the overlay, or None)."""
-        self._pub_h.publish(msgs.homography_to_msg(res.G if res.state == 'ok' else None))
-        self._pub_c.publish(msgs.correspondences_to_msg(res.points_target, res.points_current))
+        self._pub_h.publish(msgs.homography_cdr(res.G if res.state == 'ok' else None))
+        self._pub_c.publish(msgs.correspondences_cdr(res.points_target, res.points_current))
         self._publish_status(res, stamp)
         if self.p['overlay'] and rgb is not None and self._pub_overlay.get_subscription_count():
             self._pending = (rgb, res, stamp)
@@ -314,8 +314,8 @@ class TrackerNode(Node):
         if not self.eye_to_hand and self._target is not None:
             ref = (self._target.shape[1], self._target.shape[0])
         frame = interfaces.FRAMES['fixed' if self.eye_to_hand else 'front']
-        self._pub_overlay.publish(msgs.numpy_to_image(draw_overlay(rgb, res, status, ref),
-                                                      'rgb8', stamp, frame))
+        self._pub_overlay.publish(msgs.image_cdr(draw_overlay(rgb, res, status, ref), 'rgb8',
+                                                 stamp, frame))
 
     def _publish_status(self, res: FrameResult, stamp: float) -> None:
         key = (res.state, res.reason if res.state in ('bad_input', 'no_target') else '')
@@ -324,15 +324,11 @@ class TrackerNode(Node):
                          f'{res.state}: {res.reason}' if res.reason else res.state)
             self._last_log = key
         rms = f'{res.rms_px:.4g}' if np.isfinite(res.rms_px) else 'nan'
-        self._pub_s.publish(DiagnosticStatus(
-            level=msgs.diagnostic_level(res.level), name=self.get_name(),
-            message=f'{res.state}: {res.reason}',
-            values=[KeyValue(key='state', value=res.state),
-                    KeyValue(key='inliers', value=str(res.inliers)),
-                    KeyValue(key='rms_px', value=rms),
-                    KeyValue(key='reason', value=res.reason),
-                    KeyValue(key='reinitialised', value=str(res.reinitialised).lower()),
-                    KeyValue(key='image_stamp', value=f'{stamp:.9f}')]))
+        self._pub_s.publish(msgs.diagnostic_status_cdr(
+            msgs.diagnostic_level(res.level), self.get_name(), f'{res.state}: {res.reason}',
+            [('state', res.state), ('inliers', str(res.inliers)), ('rms_px', rms),
+             ('reason', res.reason), ('reinitialised', str(res.reinitialised).lower()),
+             ('image_stamp', f'{stamp:.9f}')]))
 
 
 NODE = TrackerNode

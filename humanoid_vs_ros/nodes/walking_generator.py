@@ -29,12 +29,13 @@ Topics (standard types only):
   both in double support; the CoP metrics compare `/cop` with it and with `/wpg/zmp`);
   ``/wpg/footsteps`` (nav_msgs/Path, world): the previewed footsteps [x, y, yaw], published at
   every re-plan, and as sole outlines on ``/vs/scene`` (visualization_msgs/MarkerArray,
-  namespace ``footsteps``, while someone subscribes); ``/odom`` (nav_msgs/Odometry, frame ``world``): the robot odometry
-  of the plan (CoM ground point and trunk yaw, twist in the base frame), for the obstacle
-  memory; ``/wpg/status`` (diagnostic_msgs/DiagnosticStatus) at every re-plan. With chunks,
-  every tick's sample of ``/wpg/com``, ``/wpg/zmp``, ``/wpg/support_foot`` (nav_msgs/Path) and
-  ``/odom`` (trajectory_msgs/MultiDOFJointTrajectory) goes in ``<topic>/batch`` at each re-plan,
-  each with its own stamp, and the topic itself carries the re-plan instant's sample.
+  namespace ``footsteps``, while someone subscribes); ``/odom`` (nav_msgs/Odometry, frame
+  ``world``): the robot odometry of the plan (CoM ground point and trunk yaw, twist in the base
+  frame), for the obstacle memory; ``/wpg/status`` (diagnostic_msgs/DiagnosticStatus) at every
+  re-plan. With chunks, every tick's sample of ``/wpg/com``, ``/wpg/zmp``, ``/wpg/support_foot``
+  (nav_msgs/Path) and ``/odom`` (trajectory_msgs/MultiDOFJointTrajectory) goes in
+  ``<topic>/batch`` at each re-plan, each with its own stamp, and the topic itself carries the
+  re-plan instant's sample.
 
 Decisions (lockstep, ``command_source`` the node that publishes /cmd_vel, the arbiter):
 
@@ -57,7 +58,7 @@ the odometry frame at start-up.
 from collections import deque
 import math
 
-from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PointStamped, Twist
 from humanoid_vs_ros.config import ParamSpec
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
@@ -327,17 +328,18 @@ class WalkingGeneratorNode(Node):
         if not samples:
             return
         self.sample = samples[-1]
-        self._pub_traj.publish(msgs.joint_trajectory(robot_model.LEG_TARGET_JOINTS, times,
-                                                     rows))
+        # every message below is encoded straight to CDR and published raw (ros.conversions)
+        self._pub_traj.publish(msgs.joint_trajectory_cdr(robot_model.LEG_TARGET_JOINTS, times,
+                                                         rows))
         com = [s.com_pos for s in samples]
-        self._pub_batch['/wpg/com'].publish(msgs.points_to_path(times, com, 'world'))
-        self._pub_batch['/wpg/zmp'].publish(msgs.points_to_path(
+        self._pub_batch['/wpg/com'].publish(msgs.points_to_path_cdr(times, com, 'world'))
+        self._pub_batch['/wpg/zmp'].publish(msgs.points_to_path_cdr(
             times, [[s.zmp[0], s.zmp[1], 0.0] for s in samples], 'world'))
         sup = [support_centre_world(s) for s in samples]
-        self._pub_batch['/wpg/support_foot'].publish(msgs.points_to_path(
+        self._pub_batch['/wpg/support_foot'].publish(msgs.points_to_path_cdr(
             times, [[c[0], c[1], 0.0] for c in sup], 'world'))
         poses = [self._odometry(s) for s in samples]
-        self._pub_batch['/odom'].publish(msgs.odometry_batch(
+        self._pub_batch['/odom'].publish(msgs.odometry_batch_cdr(
             times, [o[0] for o in poses], [o[1] for o in poses], [o[2] for o in poses],
             'world', 'base_link'))
         self._publish(t, samples[0])
@@ -352,29 +354,27 @@ class WalkingGeneratorNode(Node):
         return R, [s.com_pos[0], s.com_pos[1], 0.0], [v_base[0], v_base[1], 0.0, 0.0, 0.0, 0.0]
 
     def _publish(self, t: float, s: WalkingSample) -> None:
-        self._pub_com.publish(msgs.numpy_to_point_stamped(s.com_pos, t, 'world'))
-        self._pub_zmp.publish(msgs.numpy_to_point_stamped([s.zmp[0], s.zmp[1], 0.0], t, 'world'))
+        self._pub_com.publish(msgs.point_stamped_cdr(s.com_pos, t, 'world'))
+        self._pub_zmp.publish(msgs.point_stamped_cdr([s.zmp[0], s.zmp[1], 0.0], t, 'world'))
         c = support_centre_world(s)
-        self._pub_sup.publish(msgs.numpy_to_point_stamped([c[0], c[1], 0.0], t, 'world'))
+        self._pub_sup.publish(msgs.point_stamped_cdr([c[0], c[1], 0.0], t, 'world'))
         R, p, nu = self._odometry(s)
-        self._pub_odom.publish(msgs.numpy_to_odometry(R, p, nu, t, 'world', 'base_link'))
+        self._pub_odom.publish(msgs.odometry_cdr(R, p, nu, t, 'world', 'base_link'))
         plan = self.wpg.plan
         if plan is not None and plan is not self._plan:
             self._plan = plan
             steps = np.array([[f.x, f.y, f.yaw] for f in s.footsteps]).reshape(-1, 3)
-            self._pub_steps.publish(msgs.numpy_to_path(steps, t, 'world'))
+            self._pub_steps.publish(msgs.planar_path_cdr(steps, t, 'world'))
             if self._pub_scene.get_subscription_count() > 0:   # display only: skipped unread
                 self._pub_scene.publish(msgs.scene_to_cdr(footstep_items(s.footsteps), t,
                                                           interfaces.SCENE_FRAME))
             st = self.wpg.status
             level = (DiagnosticStatus.OK if st in (WPGStatus.OK, WPGStatus.SATURATED)
                      else DiagnosticStatus.WARN)
-            self._pub_status.publish(DiagnosticStatus(
-                level=level, name=self.get_name(), message=st.value,
-                values=[KeyValue(key='status', value=st.value),
-                        KeyValue(key='reason', value=self.wpg.status_message),
-                        KeyValue(key='reference', value=str(
-                            [round(float(x), 4) for x in self.wpg.applied_reference]))]))
+            self._pub_status.publish(msgs.diagnostic_status_cdr(
+                level, self.get_name(), st.value,
+                [('status', st.value), ('reason', self.wpg.status_message),
+                 ('reference', str([round(float(x), 4) for x in self.wpg.applied_reference]))]))
 
 
 NODE = WalkingGeneratorNode

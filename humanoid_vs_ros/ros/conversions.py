@@ -683,3 +683,389 @@ def scene_to_cdr(items, t: float, frame_id: str = 'world') -> bytes:
         _pad(buf, 4)
         buf += b'\x00\x00\x00\x00\x00'
     return bytes(buf)
+
+
+# --- raw CDR encoders of the high-rate messages (published as bytes) -------------------------
+#
+# Decision: the messages a node publishes many times per simulated second are encoded straight
+# to CDR (little-endian, the ``cdr`` of rmw_fastrtps, alignment relative to the end of the
+# 4-byte encapsulation header; an empty sequence has no alignment padding) and published raw
+# (rclpy's ``Publisher.publish(bytes)``): building the rclpy message objects field by field
+# (PoseStamped per sample, JointTrajectoryPoint per tick, KeyValue per status value) and their
+# conversion to C cost 0.2-0.5 ms per batch message. Each ``*_cdr`` function takes the
+# arguments of its message-returning twin above, checks them the same way and gives the bytes
+# rclpy deserializes to the twin's message (``test/ros/test_ros_cdr.py``); padding bytes are
+# zero.
+
+_S_STAMP = struct.Struct('<iI')
+_S_U32 = struct.Struct('<I')
+_S_POSE = struct.Struct('<7d')
+
+
+class CdrWriter:
+    """One message's CDR bytes, written field by field (see the section comment)."""
+
+    __slots__ = ('buf',)
+
+    def __init__(self) -> None:
+        """Start with the encapsulation header (CDR little endian, no options)."""
+        self.buf = bytearray(b'\x00\x01\x00\x00')
+
+    def align(self, n: int) -> None:
+        """Pad with zeros to an ``n``-byte boundary after the encapsulation header."""
+        pad = -(len(self.buf) - 4) % n
+        if pad:
+            self.buf += bytes(pad)
+
+    def pack(self, align: int, st: struct.Struct, *values) -> None:
+        """Append ``values`` packed by ``st`` (little endian) after aligning to ``align``."""
+        self.align(align)
+        self.buf += st.pack(*values)
+
+    def u32(self, v: int) -> None:
+        """Append a uint32 (also a sequence length)."""
+        self.pack(4, _S_U32, v)
+
+    def string(self, s: str) -> None:
+        """Append a string: uint32 length with the NUL, the UTF-8 bytes, NUL."""
+        b = s.encode()
+        self.align(4)
+        self.buf += _S_U32.pack(len(b) + 1)
+        self.buf += b
+        self.buf.append(0)
+
+    def strings(self, items: Sequence[str]) -> None:
+        """Append a sequence of strings."""
+        self.u32(len(items))
+        for s in items:
+            self.string(s)
+
+    def header(self, t_ns: int, frame_id: str) -> None:
+        """Append a std_msgs/Header stamped ``t_ns`` (int ns)."""
+        self.pack(4, _S_STAMP, t_ns // 1_000_000_000, t_ns % 1_000_000_000)
+        self.string(frame_id)
+
+    def doubles(self, a, fixed: bool = False) -> None:
+        """Append float64 values: a sequence (count first) or, ``fixed``, an array field."""
+        a = np.ascontiguousarray(a, dtype='<f8').ravel()
+        if not fixed:
+            self.u32(a.size)
+            if not a.size:
+                return
+        self.align(8)
+        self.buf += a.tobytes()
+
+    def pose(self, p, q) -> None:
+        """Append a geometry_msgs/Pose: position (3,), orientation quaternion [x, y, z, w]."""
+        self.align(8)
+        self.buf += _S_POSE.pack(float(p[0]), float(p[1]), float(p[2]), float(q[0]),
+                                 float(q[1]), float(q[2]), float(q[3]))
+
+    def data(self) -> bytes:
+        """Return the message's bytes."""
+        return bytes(self.buf)
+
+
+def time_ns(t: float) -> int:
+    """Return the int ns of ``t`` seconds as :func:`time_from_sec` stamps it (t >= 0, finite)."""
+    if not math.isfinite(t) or t < 0.0:
+        raise InvalidInputError(f'time must be finite and >= 0 s, got {t!r}')
+    return int(round(t * 1e9))
+
+
+def header_cdr(t: float, frame_id: str) -> bytes:
+    """Return the CDR of a std_msgs/Header stamped ``t`` s."""
+    return header_ns_cdr(time_ns(t), frame_id)
+
+
+def header_ns_cdr(t_ns: int, frame_id: str) -> bytes:
+    """Return the CDR of a std_msgs/Header stamped ``t_ns`` (int ns >= 0; the lockstep acks)."""
+    w = CdrWriter()
+    w.header(int(t_ns), frame_id)
+    return w.data()
+
+
+def clock_ns_cdr(t_ns: int) -> bytes:
+    """Return the CDR of a rosgraph_msgs/Clock at ``t_ns`` (int ns >= 0)."""
+    w = CdrWriter()
+    w.pack(4, _S_STAMP, int(t_ns) // 1_000_000_000, int(t_ns) % 1_000_000_000)
+    return w.data()
+
+
+def point_stamped_cdr(p: Sequence[float], t: float, frame_id: str) -> bytes:
+    """Return the CDR of :func:`numpy_to_point_stamped` (same arguments and checks)."""
+    a = _finite(np.asarray(p, dtype=float).ravel(), 'point')
+    if a.shape not in ((2,), (3,)):
+        raise InvalidInputError(f'point must have 2 or 3 values, got {a.shape}')
+    w = CdrWriter()
+    w.header(time_ns(t), frame_id)
+    w.doubles([a[0], a[1], a[2] if a.size == 3 else 0.0], fixed=True)
+    return w.data()
+
+
+def _layout(w: CdrWriter, label: str, shape: tuple[int, ...]) -> None:
+    dims = ([(label, shape[0], shape[0])] if len(shape) == 1 else
+            [(label, shape[0], shape[0] * shape[1]), ('cols', shape[1], shape[1])])
+    w.u32(len(dims))
+    for name, size, stride in dims:
+        w.string(name)
+        w.u32(size)
+        w.u32(stride)
+    w.u32(0)                                  # data_offset
+
+
+def float64_array_cdr(a: np.ndarray | None, label: str,
+                      shape: tuple[int, ...] | None = None) -> bytes:
+    """Return the CDR of :func:`numpy_to_float64_array` (same arguments and checks)."""
+    w = CdrWriter()
+    if a is None:
+        if shape is None:
+            raise InvalidInputError('shape is required for an empty array')
+        _layout(w, label, tuple(shape))
+        w.u32(0)
+        return w.data()
+    arr = _finite(np.asarray(a, dtype=float), label)
+    if arr.ndim not in (1, 2):
+        raise InvalidInputError(f'{label}: only vectors and matrices, got shape {arr.shape}')
+    _layout(w, label, arr.shape)
+    w.doubles(arr)
+    return w.data()
+
+
+def samples_array_cdr(t_ns: Sequence[int], values: np.ndarray, label: str) -> bytes:
+    """Return the CDR of :func:`samples_array` (same arguments and checks)."""
+    t = _sample_times(t_ns)
+    v = np.asarray(values, dtype=float).reshape(len(t), -1)
+    return float64_array_cdr(np.column_stack([np.asarray(t, float) * 1e-9, v]), label)
+
+
+def homography_cdr(G: np.ndarray | None) -> bytes:
+    """Return the CDR of :func:`homography_to_msg`."""
+    return float64_array_cdr(G, HOMOGRAPHY_LABEL, (3, 3))
+
+
+def task_cdr(e: np.ndarray | None, L_hat: np.ndarray | None = None,
+             M: np.ndarray | None = None) -> bytes:
+    """Return the CDR of :func:`task_to_msg`."""
+    if e is None:
+        return float64_array_cdr(None, TASK_LABEL, (13, 6))
+    return float64_array_cdr(np.vstack([np.asarray(e, float)[None, :], L_hat, M]), TASK_LABEL)
+
+
+def correspondences_cdr(points_target: np.ndarray | None,
+                        points_current: np.ndarray | None) -> bytes:
+    """Return the CDR of :func:`correspondences_to_msg`."""
+    if points_target is None or len(points_target) == 0:
+        return float64_array_cdr(np.zeros((0, 4)), CORRESPONDENCES_LABEL)
+    rows = np.hstack([np.asarray(points_target, float).reshape(-1, 2),
+                      np.asarray(points_current, float).reshape(-1, 2)])
+    return float64_array_cdr(rows, CORRESPONDENCES_LABEL)
+
+
+def _duration_fields(ns: int) -> tuple[int, int]:
+    return int(ns // 1_000_000_000), int(ns % 1_000_000_000)
+
+
+def joint_trajectory_cdr(names: Sequence[str], t_ns: Sequence[int], positions: np.ndarray,
+                         velocities: np.ndarray | None = None,
+                         efforts: np.ndarray | None = None,
+                         frame_id: str = 'base_link') -> bytes:
+    """Return the CDR of :func:`joint_trajectory` (same arguments and checks)."""
+    t = _sample_times(t_ns)
+    q = _finite(np.asarray(positions, dtype=float).reshape(len(t), len(names)), 'positions')
+    extra = [None if a is None else _finite(np.asarray(a, dtype=float).reshape(q.shape), what)
+             for a, what in ((velocities, 'velocities'), (efforts, 'efforts'))]
+    w = CdrWriter()
+    w.header(t[0] if t else 0, frame_id)
+    w.strings(list(names))
+    w.u32(len(t))
+    empty = np.zeros(0)
+    for i, ti in enumerate(t):
+        w.doubles(q[i])
+        w.doubles(empty if extra[0] is None else extra[0][i])
+        w.doubles(empty)                                     # accelerations
+        w.doubles(empty if extra[1] is None else extra[1][i])
+        w.pack(4, _S_STAMP, *_duration_fields(ti - t[0]))
+    return w.data()
+
+
+def joint_state_cdr(t: float, frame_id: str, names: Sequence[str], position, velocity,
+                    effort) -> bytes:
+    """Return the CDR of a sensor_msgs/JointState (values (J,) each, finite)."""
+    w = CdrWriter()
+    w.header(time_ns(t), frame_id)
+    w.strings(list(names))
+    for a, what in ((position, 'position'), (velocity, 'velocity'), (effort, 'effort')):
+        w.doubles(_finite(np.asarray(a, dtype=float), what))
+    return w.data()
+
+
+def points_to_path_cdr(t_ns: Sequence[int], points: np.ndarray, frame_id: str) -> bytes:
+    """Return the CDR of :func:`points_to_path` (same arguments and checks)."""
+    t = _sample_times(t_ns)
+    a = _finite(np.asarray(points, dtype=float).reshape(len(t), 3), 'points')
+    w = CdrWriter()
+    w.header(t[0] if t else 0, frame_id)
+    w.u32(len(t))
+    for ti, p in zip(t, a.tolist()):
+        w.header(ti, frame_id)
+        w.pose(p, (0.0, 0.0, 0.0, 1.0))
+    return w.data()
+
+
+def _planar_quat(yaw: float) -> np.ndarray:
+    c, s = math.cos(yaw), math.sin(yaw)
+    return _quat_from_R(np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]))
+
+
+def planar_path_cdr(xy_yaw: np.ndarray, t: float, frame_id: str) -> bytes:
+    """Return the CDR of :func:`numpy_to_path` (same arguments and checks)."""
+    a = _finite(np.asarray(xy_yaw, dtype=float).reshape(-1, 3), 'path')
+    t_ns = time_ns(t)
+    w = CdrWriter()
+    w.header(t_ns, frame_id)
+    w.u32(len(a))
+    for x, y, yaw in a.tolist():
+        w.header(t_ns, frame_id)
+        w.pose((x, y, 0.0), _planar_quat(yaw))
+    return w.data()
+
+
+def _checked_quat(R: np.ndarray) -> np.ndarray:
+    """Return the quaternion of R (3, 3) with :func:`_pose`'s checks."""
+    R = _finite(np.asarray(R, dtype=float), 'rotation')
+    if R.shape != (3, 3):
+        raise InvalidInputError(f'pose needs R (3, 3), got {R.shape}')
+    if not np.allclose(R.T @ R, np.eye(3), atol=1e-6) or np.linalg.det(R) <= 0:
+        raise InvalidInputError(f'R is not a rotation matrix: {R.tolist()}')
+    return _quat_from_R(R)
+
+
+_ZERO36 = np.zeros(36)
+
+
+def odometry_cdr(R_world_base: np.ndarray, p_base_world: Sequence[float],
+                 nu_base: Sequence[float], t: float, frame_id: str = 'world',
+                 child_frame_id: str = 'base_link') -> bytes:
+    """Return the CDR of :func:`numpy_to_odometry` (same arguments and checks)."""
+    q = _checked_quat(R_world_base)
+    p = _finite(np.asarray(p_base_world, dtype=float).ravel(), 'position')
+    nu = np.asarray(nu_base, dtype=float)
+    if p.shape != (3,):
+        raise InvalidInputError(f'pose needs p (3,), got {p.shape}')
+    if nu.shape != (6,):
+        raise InvalidInputError(f'twist must have shape (6,), got {nu.shape}')
+    _finite(nu, 'twist')
+    w = CdrWriter()
+    w.header(time_ns(t), frame_id)
+    w.string(child_frame_id)
+    w.pose(p, q)
+    w.doubles(_ZERO36, fixed=True)
+    w.doubles(nu, fixed=True)
+    w.doubles(_ZERO36, fixed=True)
+    return w.data()
+
+
+def odometry_batch_cdr(t_ns: Sequence[int], R: np.ndarray, p: np.ndarray, nu: np.ndarray,
+                       frame_id: str = 'world', child_frame_id: str = 'base_link') -> bytes:
+    """Return the CDR of :func:`odometry_batch` (same arguments and checks)."""
+    t = _sample_times(t_ns)
+    R = _finite(np.asarray(R, dtype=float).reshape(len(t), 3, 3), 'R')
+    p = _finite(np.asarray(p, dtype=float).reshape(len(t), 3), 'p')
+    nu = _finite(np.asarray(nu, dtype=float).reshape(len(t), 6), 'twist')
+    w = CdrWriter()
+    w.header(t[0] if t else 0, frame_id)
+    w.strings([child_frame_id])
+    w.u32(len(t))
+    for i, ti in enumerate(t):
+        w.u32(1)
+        w.pose(p[i], _quat_from_R(R[i]))         # Transform: translation, rotation
+        w.u32(1)
+        w.doubles(nu[i], fixed=True)             # Twist
+        w.u32(0)                                 # accelerations
+        w.pack(4, _S_STAMP, *_duration_fields(ti - t[0]))
+    return w.data()
+
+
+def pose_stamped_cdr(R: np.ndarray, p: Sequence[float], t: float, frame_id: str) -> bytes:
+    """Return the CDR of :func:`numpy_to_pose_stamped` (same arguments and checks)."""
+    q = _checked_quat(R)
+    p = _finite(np.asarray(p, dtype=float).ravel(), 'position')
+    if p.shape != (3,):
+        raise InvalidInputError(f'pose needs p (3,), got {p.shape}')
+    w = CdrWriter()
+    w.header(time_ns(t), frame_id)
+    w.pose(p, q)
+    return w.data()
+
+
+def positions_cdr(points: np.ndarray, t: float, frame_id: str) -> bytes:
+    """Return the CDR of a geometry_msgs/PoseArray of positions (N, 3) m, identity rotations."""
+    a = _finite(np.asarray(points, dtype=float).reshape(-1, 3), 'positions')
+    w = CdrWriter()
+    w.header(time_ns(t), frame_id)
+    w.u32(len(a))
+    for p in a.tolist():
+        w.pose(p, (0.0, 0.0, 0.0, 1.0))
+    return w.data()
+
+
+def diagnostic_status_cdr(level: bytes | int, name: str, message: str,
+                          values: Sequence[tuple[str, str]] = (),
+                          hardware_id: str = '') -> bytes:
+    """Return the CDR of a diagnostic_msgs/DiagnosticStatus; ``values`` (key, value) pairs."""
+    w = CdrWriter()
+    w.buf.append(level[0] if isinstance(level, bytes) else int(level))
+    w.string(name)
+    w.string(message)
+    w.string(hardware_id)
+    w.u32(len(values))
+    for k, v in values:
+        w.string(k)
+        w.string(v)
+    return w.data()
+
+
+def image_cdr(array: np.ndarray, encoding: str, t: float, frame_id: str) -> bytes:
+    """Return the CDR of :func:`numpy_to_image` (same arguments and checks): one copy."""
+    if encoding not in ENCODINGS:
+        raise InvalidInputError(f'unsupported image encoding {encoding!r}; supported: '
+                                f'{sorted(ENCODINGS)}')
+    dtype, channels = ENCODINGS[encoding]
+    a = np.asarray(array)
+    expected_ndim = 3 if channels > 1 else 2
+    if a.ndim != expected_ndim or (channels > 1 and a.shape[2] != channels):
+        raise InvalidInputError(f'array of shape {a.shape} does not fit encoding {encoding!r}')
+    if a.dtype != np.dtype(dtype):
+        raise InvalidInputError(f'array dtype {a.dtype} does not fit encoding {encoding!r} '
+                                f'({np.dtype(dtype)})')
+    a = np.ascontiguousarray(a, dtype=np.dtype(dtype).newbyteorder('<'))
+    h, w_px = a.shape[:2]
+    w = CdrWriter()
+    w.header(time_ns(t), frame_id)
+    w.u32(h)
+    w.u32(w_px)
+    w.string(encoding)
+    w.buf.append(0)                                     # is_bigendian
+    w.u32(w_px * channels * a.dtype.itemsize)           # step
+    w.u32(a.nbytes)
+    w.buf += memoryview(a).cast('B')
+    return w.data()
+
+
+def camera_info_cdr(K: np.ndarray, width: int, height: int, t: float, frame_id: str) -> bytes:
+    """Return the CDR of :func:`camera_info_from_k` (same arguments and checks)."""
+    K = _finite(np.asarray(K, dtype=float).reshape(3, 3), 'K')
+    P = np.zeros((3, 4))
+    P[:, :3] = K
+    w = CdrWriter()
+    w.header(time_ns(t), frame_id)
+    w.u32(int(height))
+    w.u32(int(width))
+    w.string('plumb_bob')
+    w.doubles(np.zeros(5))
+    w.doubles(K, fixed=True)
+    w.doubles(np.eye(3), fixed=True)
+    w.doubles(P, fixed=True)
+    w.pack(4, struct.Struct('<6I?'), 0, 0, 0, 0, 0, 0, False)   # binning, roi
+    return w.data()

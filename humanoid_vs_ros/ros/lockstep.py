@@ -55,7 +55,7 @@ from typing import Callable, Iterable
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from humanoid_vs_ros.errors import InvalidParameterError
-from humanoid_vs_ros.ros.conversions import time_to_ns
+from humanoid_vs_ros.ros.conversions import clock_ns_cdr, header_ns_cdr, time_to_ns
 from humanoid_vs_ros.ros.executors import executor_kind
 from humanoid_vs_ros.ros.schedule import parse_schedule_table, TickSchedule
 from rcl_interfaces.msg import ParameterDescriptor
@@ -408,9 +408,7 @@ class LockstepClock:
         self._next_ns = None
         self._due = self.due_at(t_ns)
         self._acked = set()
-        msg = ClockMsg()
-        msg.clock = _stamp(t_ns)
-        self._pub.publish(msg)
+        self._pub.publish(clock_ns_cdr(t_ns))
         self.ticks += 1
         if self._after_tick is not None:
             self._guarded(self._after_tick, t, 'after_tick')
@@ -711,7 +709,7 @@ class LockstepParticipant:
         self.ticks += 1
         if self.mode == 'lockstep':
             self._delivered(t)
-        self._ack_pub.publish(Header(stamp=_stamp(t_ns), frame_id=self.name))
+        self._ack_pub.publish(header_ns_cdr(t_ns, self.name))
         if due and self._after_ack is not None:
             self._call(self._after_ack, t, 'after_ack')
 
