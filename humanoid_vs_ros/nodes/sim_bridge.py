@@ -73,6 +73,7 @@ from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
 from humanoid_vs_ros.ros import conversions as msgs
 from humanoid_vs_ros.ros import interfaces
 from humanoid_vs_ros.ros.clock_master import CLOCK_SPECS, ClockMaster
+from humanoid_vs_ros.ros.cpu_account import ACCOUNT
 from humanoid_vs_ros.ros.params import setup_node_params
 from humanoid_vs_ros.ros.runner import run_node
 from humanoid_vs_ros.ros.schedule import RateSchedule, TickSchedule
@@ -347,9 +348,10 @@ class SimBridgeNode(Node):
             else:
                 for tj in range(self._prev_ns, t_ns, self._tick_ns):
                     latest = self._latest_target(tj)
-                    if latest is not None:
-                        self.executor_.apply_joint_targets(self._target_q[latest])
-                    self.sim.step(self._substeps)
+                    with ACCOUNT.step('physics'):
+                        if latest is not None:
+                            self.executor_.apply_joint_targets(self._target_q[latest])
+                        self.sim.step(self._substeps)
                     self._sample_state(tj + self._tick_ns)
                 old = [x for x in self._target_t[:-1] if x < t_ns - _KEEP_NS]
                 for x in old:
@@ -360,13 +362,15 @@ class SimBridgeNode(Node):
             r0 = time.perf_counter()
             for key, rate in self._rates.items():
                 if rate.due(t_ns):
-                    self._frames.append((key, self._image_msg(key, t)))
+                    with ACCOUNT.step(f'render {key}'):
+                        self._frames.append((key, self._image_msg(key, t)))
             self.stats['render_s'] += time.perf_counter() - r0
         except (InvalidInputError, ValueError, ArithmeticError) as exc:
             self.get_logger().error(f'sim tick at t={t:.3f} s failed: {exc!r}')
             self._frames = []
         self.ticks += 1
 
+    @ACCOUNT.timed('state sample')
     def _sample_state(self, t_ns: int) -> None:
         """Record the state of the tick ``t_ns`` for the next batch."""
         s0 = time.perf_counter()
@@ -423,14 +427,17 @@ class SimBridgeNode(Node):
         try:
             if t_ns >= self._next_batch_ns and self._state:
                 self._next_batch_ns = t_ns + self._batch_ns
-                self._publish_state(self._state)
+                with ACCOUNT.step('state batches'):
+                    self._publish_state(self._state)
                 self._state = []
             if t_ns >= self._next_gt_ns:
                 self._next_gt_ns = t_ns + self._gt_period_ns
-                self._publish_ground_truth(t)
+                with ACCOUNT.step('ground truth'):
+                    self._publish_ground_truth(t)
             if self._scene_rate.due(t_ns) and self._pub_scene.get_subscription_count() > 0:
                 c0 = time.perf_counter()
-                self._publish_scene(t, t_ns)
+                with ACCOUNT.step('scene'):
+                    self._publish_scene(t, t_ns)
                 self.stats['scene_s'] += time.perf_counter() - c0
         except (InvalidInputError, ValueError, ArithmeticError) as exc:
             self.get_logger().error(f'sim sensors at t={t:.3f} s failed: {exc!r}')

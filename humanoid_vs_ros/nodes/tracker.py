@@ -60,6 +60,7 @@ from humanoid_vs_ros.errors import DegenerateGeometryError, InvalidInputError
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.ros import conversions as msgs
 from humanoid_vs_ros.ros import interfaces
+from humanoid_vs_ros.ros.cpu_account import ACCOUNT
 from humanoid_vs_ros.ros.params import setup_node_params
 from humanoid_vs_ros.ros.runner import log_at_level, run_node
 from humanoid_vs_ros.ros.ticker import check_tick_params, image_ready, make_ticker, poke
@@ -254,7 +255,8 @@ class TrackerNode(Node):
             return FrameResult(level, 'no_target' if level == Level.WARN else 'bad_input',
                                reason=err)
         try:
-            image = msgs.camera_image_to_numpy(msg, self._size)
+            with ACCOUNT.step('image to numpy'):
+                image = msgs.camera_image_to_numpy(msg, self._size)
         except InvalidInputError as exc:
             if not self.eye_to_hand:
                 self._core.reset_tracks()
@@ -263,7 +265,8 @@ class TrackerNode(Node):
         try:
             if self.eye_to_hand:
                 return self._core.update(image)
-            return track_frame(self._core, image)
+            with ACCOUNT.step('track'):
+                return track_frame(self._core, image)
         except (InvalidInputError, DegenerateGeometryError, np.linalg.LinAlgError,
                 cv2.error) as exc:
             return FrameResult(Level.WARN, 'lost', reason=f'tracking failed: {exc}')

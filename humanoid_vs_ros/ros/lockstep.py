@@ -56,6 +56,7 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.ros.conversions import clock_ns_cdr, header_ns_cdr, time_to_ns
+from humanoid_vs_ros.ros.cpu_account import ACCOUNT
 from humanoid_vs_ros.ros.executors import executor_kind
 from humanoid_vs_ros.ros.schedule import parse_schedule_table, TickSchedule
 from rcl_interfaces.msg import ParameterDescriptor
@@ -391,11 +392,14 @@ class LockstepClock:
                         t_ns * 1e-9):
                     return
                 if self._prepare is not None:
-                    self._guarded(self._prepare, t_ns * 1e-9, 'prepare')
+                    with ACCOUNT.step('prepare'):
+                        self._guarded(self._prepare, t_ns * 1e-9, 'prepare')
                 self._prepared = True
             if not realtime and not self._acked >= self._due:
                 return
-            if self._on_tick(t_ns * 1e-9) is False:
+            with ACCOUNT.step('publish_tick'):
+                go_on = self._on_tick(t_ns * 1e-9) is not False
+            if not go_on:
                 self._finish()
                 return
             self._publish(t_ns)
@@ -410,8 +414,10 @@ class LockstepClock:
         self._acked = set()
         self._pub.publish(clock_ns_cdr(t_ns))
         self.ticks += 1
+        ACCOUNT.tick(t)
         if self._after_tick is not None:
-            self._guarded(self._after_tick, t, 'after_tick')
+            with ACCOUNT.step('after_tick'):
+                self._guarded(self._after_tick, t, 'after_tick')
 
     def _guarded(self, fn, t: float, what: str) -> None:
         try:
@@ -702,16 +708,21 @@ class LockstepParticipant:
         due = (self._last_run_ns is None or self._period_ns == 0
                or t_ns - self._last_run_ns >= self._period_ns - 1000)
         if due:
-            self._call(self._on_tick, t, 'tick')
+            with ACCOUNT.step('tick'):
+                self._call(self._on_tick, t, 'tick')
             self._last_run_ns = t_ns
             self.runs += 1
+            ACCOUNT.tick(t)
         self._last_seen_ns = t_ns
         self.ticks += 1
         if self.mode == 'lockstep':
-            self._delivered(t)
-        self._ack_pub.publish(header_ns_cdr(t_ns, self.name))
+            with ACCOUNT.step('deliver'):
+                self._delivered(t)
+        with ACCOUNT.step('ack'):
+            self._ack_pub.publish(header_ns_cdr(t_ns, self.name))
         if due and self._after_ack is not None:
-            self._call(self._after_ack, t, 'after_ack')
+            with ACCOUNT.step('after_ack'):
+                self._call(self._after_ack, t, 'after_ack')
 
     def _delivered(self, t: float) -> None:
         """Wait until every reader has the ``deliver`` messages published so far (logged)."""

@@ -21,6 +21,7 @@ from typing import Callable, Sequence
 from diagnostic_msgs.msg import DiagnosticStatus
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.ros import fastdds
+from humanoid_vs_ros.ros.cpu_account import ACCOUNT
 from humanoid_vs_ros.ros.executors import make_executor
 from humanoid_vs_ros.ros.process import freeze_startup_objects, tune_process
 import rclpy
@@ -63,6 +64,8 @@ def run_node(factory: Callable[..., object], argv: Sequence[str] | None = None,
         executor = make_executor()
         executor.add_node(node)
         freeze_startup_objects()
+        ACCOUNT.restart()          # HVS_CPU_ACCOUNT: CPU per callback from here (else no-op)
+        ACCOUNT.instrument(node)
         # spin_once with a timeout, not spin(): a signal is only handled when control returns
         # to Python, which an idle wait in rcl would postpone forever.
         while rclpy.ok() and not stop:
@@ -73,6 +76,8 @@ def run_node(factory: Callable[..., object], argv: Sequence[str] | None = None,
     except (KeyboardInterrupt, ExternalShutdownException):
         code = EXIT_OK
     finally:
+        if node is not None and ACCOUNT.enabled:
+            print(ACCOUNT.line(), flush=True)
         if node is not None:
             hook = getattr(node, 'on_shutdown', None)
             if hook is not None:

@@ -17,7 +17,11 @@ process, or ``--in-process``) and reports
 
 ``--runs N`` repeats the run and reports the median real-time factor; ``--set KEY=VALUE ...``
 overrides the experiment as ``hvs-experiment --set`` does (e.g.
-``experiment.perception_latency=1``, ``tracker.overlay=false``).
+``experiment.perception_latency=1``, ``tracker.overlay=false``). ``--sweep`` runs what
+``hvs-sweep`` runs by default (no camera images, overlay or scene recorded, hence none drawn).
+``--account`` turns on every node's CPU account (:mod:`humanoid_vs_ros.ros.cpu_account`) and
+reports, per process, the CPU milliseconds per simulated second of each callback and lockstep
+step, of the executor around them and of the DDS and renderer threads (:func:`account_table`).
 
 Default experiment: the short closed loop ``s51_ibvs_eye_in_hand_short`` (all six nodes).
 """
@@ -25,6 +29,7 @@ Default experiment: the short closed loop ``s51_ibvs_eye_in_hand_short`` (all si
 import argparse
 import copy
 import json
+import os
 from pathlib import Path
 import struct
 import sys
@@ -33,8 +38,10 @@ import threading
 import time
 
 from humanoid_vs_ros.errors import InvalidParameterError
+from humanoid_vs_ros.ros import cpu_account
 from humanoid_vs_ros.tools.experiment.orchestrator import EXIT_INVALID, EXIT_OK, Orchestrator
 from humanoid_vs_ros.tools.experiment.spec import load_experiment, parse_overrides, resolve
+from humanoid_vs_ros.tools.sweep.runner import run_overrides
 import numpy as np
 
 
@@ -129,8 +136,42 @@ def topic_rates(bag: Path, sim_time_s: float) -> dict[str, float]:
     return {t: n / sim_time_s for t, n in sorted(counts.items(), key=lambda kv: -kv[1])}
 
 
-def run_once(spec, in_process: bool, keep: Path | None = None) -> dict:
+def read_accounts(logs: Path) -> dict[str, dict]:
+    """Return {node: CPU account} from the ``cpu account:`` lines of a run's node logs."""
+    out = {}
+    for log in sorted(logs.glob('*.log')):
+        for line in log.read_text(errors='replace').splitlines():
+            if line.startswith(cpu_account.PREFIX):
+                out[log.stem] = json.loads(line[len(cpu_account.PREFIX):])
+    return out
+
+
+def account_table(accounts: dict[str, dict], sim_s: float) -> dict[str, dict[str, float]]:
+    """
+    Return {node: {item: CPU ms per simulated second}} of the accounts of one run.
+
+    Items: ``main thread`` (all of it), each callback (``sub``/``timer``, inclusive of the steps
+    inside it) and step (indented with ``.``), ``executor`` (the main thread outside the
+    callbacks: waiting, taking and deserializing messages), and each kind of other thread.
+    """
+    table = {}
+    for node, acc in accounts.items():
+        k = 1e3 / sim_s
+        rows = {'main thread': acc['main_s'] * k}
+        by_cpu = sorted(acc['callbacks'].items(), key=lambda kv: -kv[1])
+        rows.update({name: v * k for name, v in by_cpu})
+        by_cpu = sorted(acc['steps'].items(), key=lambda kv: -kv[1])
+        rows.update({'. ' + name: v * k for name, v in by_cpu})
+        rows['executor'] = (acc['main_s'] - sum(acc['callbacks'].values())) * k
+        rows.update({f'{kind} threads': v * k for kind, v in sorted(acc['threads_s'].items())})
+        table[node] = rows
+    return table
+
+
+def run_once(spec, in_process: bool, keep: Path | None = None, account: bool = False) -> dict:
     """Run ``spec`` once (in ``keep`` or a temporary directory); return its numbers."""
+    if account:
+        os.environ[cpu_account.ENV] = '1'          # inherited by every node process
     with tempfile.TemporaryDirectory(prefix='hvs_bench_loop_') as tmp:
         out = keep if keep is not None else Path(tmp) / 'run'
         observer = _Observer(out)
@@ -143,6 +184,8 @@ def run_once(spec, in_process: bool, keep: Path | None = None) -> dict:
         metrics = json.loads((out / 'metrics.json').read_text())
         sim = metrics.get('sim_time_s') or 0.0
         rates = topic_rates(out / 'bag', sim) if sim > 0 else {}
+        accounts = read_accounts(out / 'logs') if account and sim > 0 else {}
+    os.environ.pop(cpu_account.ENV, None)
     tick = metrics.get('tick_to_command_latency_ms') or {}
     image = _stats(observer.latencies)
     return {'exit_code': code, 'sim_time_s': metrics.get('sim_time_s'),
@@ -154,11 +197,19 @@ def run_once(spec, in_process: bool, keep: Path | None = None) -> dict:
             'status': metrics.get('status'), 'lockstep': metrics.get('lockstep'),
             'load_average': metrics.get('load_average'),
             'cpu_s_per_sim_s': metrics.get('cpu_s_per_sim_s') or {},
-            'messages_per_sim_s': rates, 'messages_per_sim_s_total': sum(rates.values())}
+            'messages_per_sim_s': rates, 'messages_per_sim_s_total': sum(rates.values()),
+            'cpu_ms_per_sim_s_by_step': account_table(accounts, sim) if accounts else {}}
 
 
 def _print(result: dict) -> None:
     for k, v in result.items():
+        if k == 'cpu_ms_per_sim_s_by_step':
+            for node, rows in v.items():
+                print(f'cpu ms per sim s, {node}:')
+                for item, ms in rows.items():
+                    if ms >= 0.05:
+                        print(f'  {item:44s} {ms:8.2f}')
+            continue
         if isinstance(v, dict):
             print(f'{k}:')
             for kk, vv in v.items():
@@ -183,9 +234,15 @@ def main(argv=None) -> int:
                         help='override a value of the experiment (as hvs-experiment --set)')
     parser.add_argument('--keep', type=Path, default=None,
                         help='keep the run directories under this directory')
+    parser.add_argument('--sweep', action='store_true',
+                        help='what hvs-sweep runs: no camera images, overlay or scene recorded')
+    parser.add_argument('--account', action='store_true',
+                        help='CPU per callback and lockstep step of every node process')
     args = parser.parse_args(argv)
     try:
         overrides = parse_overrides([item for group in args.set for item in group])
+        if args.sweep:
+            overrides = run_overrides(overrides, keep_images=False)
         spec = load_experiment(resolve(args.experiment), overrides)
     except InvalidParameterError as exc:
         print(f'hvs-bench loop: {exc}', file=sys.stderr)
@@ -198,7 +255,7 @@ def main(argv=None) -> int:
     for i in range(max(1, args.runs)):
         keep = None if args.keep is None else args.keep / f'run{i}'
         try:   # the orchestrator validates the node parameters before it starts anything
-            runs.append(run_once(copy.deepcopy(spec), args.in_process, keep))
+            runs.append(run_once(copy.deepcopy(spec), args.in_process, keep, args.account))
         except InvalidParameterError as exc:
             print(f'hvs-bench loop: {exc}', file=sys.stderr)
             return EXIT_INVALID
