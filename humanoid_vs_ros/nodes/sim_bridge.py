@@ -58,7 +58,8 @@ likewise for the target image to be delivered).
 Rendering happens on the node's single executor thread (MuJoCo's GL context is not shared).
 The scene is published after ``/clock`` with the state batches, encoded straight to CDR
 (:func:`~humanoid_vs_ros.ros.conversions.scene_to_cdr`); the fixed world only once a second
-(its 4600-vertex poster is most of the bytes). The cameras, the state samples and batches and the
+(its 4600-vertex poster is most of the bytes). A camera whose image no one subscribes to is not
+rendered (its CameraInfo still goes out). The cameras, the state samples and batches and the
 ground truth are encoded straight to CDR as well (the ``*_cdr`` codecs of
 :mod:`~humanoid_vs_ros.ros.conversions`) and published raw.
 """
@@ -361,9 +362,13 @@ class SimBridgeNode(Node):
             self._prev_ns = t_ns
             r0 = time.perf_counter()
             for key, rate in self._rates.items():
-                if rate.due(t_ns):
-                    with ACCOUNT.step(f'render {key}'):
-                        self._frames.append((key, self._image_msg(key, t)))
+                if not rate.due(t_ns):
+                    continue
+                if self._img_pub[key].get_subscription_count() == 0:
+                    self._frames.append((key, None))    # no reader: CameraInfo only
+                    continue
+                with ACCOUNT.step(f'render {key}'):
+                    self._frames.append((key, self._image_msg(key, t)))
             self.stats['render_s'] += time.perf_counter() - r0
         except (InvalidInputError, ValueError, ArithmeticError) as exc:
             self.get_logger().error(f'sim tick at t={t:.3f} s failed: {exc!r}')
@@ -391,17 +396,19 @@ class SimBridgeNode(Node):
             w, h = self._size[key]
             self._info_pub[key].publish(msgs.camera_info_cdr(self._K[key], w, h, t,
                                                              interfaces.FRAMES[key]))
-            self._img_pub[key].publish(msg)
-            sent.append(key)
+            sent.append((self._info_pub[key],))
+            if msg is not None:
+                self._img_pub[key].publish(msg)
+                sent[-1] += (self._img_pub[key],)
         self._frames = []
         if self.p['lockstep_mode'] != 'lockstep':
             return True
         w0 = time.perf_counter()
         if self.clock.ticks == 0:
             self._wait_acked(self._pub_ref, t)
-        for key in sent:
-            self._wait_acked(self._info_pub[key], t)
-            self._wait_acked(self._img_pub[key], t)
+        for pubs in sent:
+            for pub in pubs:
+                self._wait_acked(pub, t)
         self.stats['ack_wait_s'] += time.perf_counter() - w0
         return True
 
