@@ -10,7 +10,9 @@ process, or ``--in-process``) and reports
 * the image -> command latency, measured by an observer node of this benchmark in the run's
   domain: wall time from the arrival of a head-camera image stamped t_k to the arrival of the
   arbiter's ``/vs/camera_twist`` stamped t_k (published together with ``/cmd_vel``, which has no
-  header), on image ticks only: tracker + servo controller + arbiter + two transport hops;
+  header), on image ticks only: tracker + servo controller + arbiter + two transport hops. The
+  observer runs in real-time mode (``--mode realtime``) or with ``--observe``: it receives every
+  camera image, and its CPU would count as the orchestrator's;
 * the CPU seconds each process used per simulated second (from the first tick to the end,
   ``/proc`` accounting: unlike the wall time it hardly depends on other work on the machine),
   the messages per simulated second of every recorded topic, and the load average.
@@ -168,19 +170,24 @@ def account_table(accounts: dict[str, dict], sim_s: float) -> dict[str, dict[str
     return table
 
 
-def run_once(spec, in_process: bool, keep: Path | None = None, account: bool = False) -> dict:
+def run_once(spec, in_process: bool, keep: Path | None = None, account: bool = False,
+             observe: bool = True) -> dict:
     """Run ``spec`` once (in ``keep`` or a temporary directory); return its numbers."""
     if account:
         os.environ[cpu_account.ENV] = '1'          # inherited by every node process
     with tempfile.TemporaryDirectory(prefix='hvs_bench_loop_') as tmp:
         out = keep if keep is not None else Path(tmp) / 'run'
         observer = _Observer(out)
-        observer.start()
+        if observe:
+            observer.start()
+        else:
+            observer.stop.set()
         try:
             code = Orchestrator(spec, out, in_process=in_process, quiet=True).run()
         finally:
             observer.stop.set()
-            observer.join(timeout=10.0)
+            if observer.is_alive():
+                observer.join(timeout=10.0)
         metrics = json.loads((out / 'metrics.json').read_text())
         sim = metrics.get('sim_time_s') or 0.0
         rates = topic_rates(out / 'bag', sim) if sim > 0 else {}
@@ -236,6 +243,8 @@ def main(argv=None) -> int:
                         help='keep the run directories under this directory')
     parser.add_argument('--sweep', action='store_true',
                         help='what hvs-sweep runs: no camera images, overlay or scene recorded')
+    parser.add_argument('--observe', action='store_true',
+                        help='measure the image -> command latency also in lockstep mode')
     parser.add_argument('--account', action='store_true',
                         help='CPU per callback and lockstep step of every node process')
     args = parser.parse_args(argv)
@@ -255,7 +264,9 @@ def main(argv=None) -> int:
     for i in range(max(1, args.runs)):
         keep = None if args.keep is None else args.keep / f'run{i}'
         try:   # the orchestrator validates the node parameters before it starts anything
-            runs.append(run_once(copy.deepcopy(spec), args.in_process, keep, args.account))
+            observe = args.observe or spec.settings['mode'] == 'realtime'
+            runs.append(run_once(copy.deepcopy(spec), args.in_process, keep, args.account,
+                                 observe))
         except InvalidParameterError as exc:
             print(f'hvs-bench loop: {exc}', file=sys.stderr)
             return EXIT_INVALID
