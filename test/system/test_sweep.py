@@ -89,9 +89,10 @@ def test_a_sweep_run_records_no_display_topics_unless_kept(tmp_path):
         spec = hx.load_experiment(hx.resolve(SHORT), ov)
         out = tmp_path / str(keep)
         orchestrator.prepare(spec, out)
-        topics = _params(out)['recorder']['topics']
-        recorded[keep] = {t.split(':', 1)[0] for t in topics}
+        params = _params(out)
+        recorded[keep] = {t.split(':', 1)[0] for t in params['recorder']['topics']}
         assert control <= recorded[keep]
+        assert params['tracker'].get('overlay', True) is keep   # default True: drawn, fed
     assert not display & recorded[False]
     assert display <= recorded[True]
     assert recorded[True] - recorded[False] == display

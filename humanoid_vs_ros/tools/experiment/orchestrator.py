@@ -137,8 +137,9 @@ def prepare(spec: ExperimentSpec, out: Path) -> list:
 
     Returns the node list with the recorder appended. Files go to ``out/params/<name>.yaml``
     (and a derived scene to ``out/scene.yaml``). Without ``record_images`` the recorder skips
-    every ``sensor_msgs/msg/Image`` topic, without ``record_scene`` ``/vs/scene`` (the overlay and
-    the markers are then not drawn at all: their publishers draw only for a subscriber). The
+    every ``sensor_msgs/msg/Image`` topic and a node's ``overlay`` defaults to false, without
+    ``record_scene`` ``/vs/scene`` (the markers are then not built at all: their publishers build
+    them only for a subscriber). The
     participants and the clock master get the lockstep schedule table (:func:`lockstep_schedule`)
     and the clock mode; each participant's first tick waits until its publishers have matched the
     readers of every other lockstep node (``lockstep_await``).
@@ -176,6 +177,9 @@ def prepare(spec: ExperimentSpec, out: Path) -> list:
         table = spec_table(specs) if specs is not None else {}
         if n.role == 'participant' and 'latency_frames' in table:
             n.params.setdefault('latency_frames', s['perception_latency'])
+        if 'overlay' in table and not s['record_images']:
+            # nobody records it: no overlay, nor its inputs (/vs/task_error, /vs/tbg) taken
+            n.params.setdefault('overlay', False)
         if n.role == 'participant' and 'trajectory_chunk' in table \
                 and s['timing'] == 'every_tick':
             n.params.setdefault('trajectory_chunk', False)
