@@ -1069,3 +1069,31 @@ def camera_info_cdr(K: np.ndarray, width: int, height: int, t: float, frame_id: 
     w.doubles(P, fixed=True)
     w.pack(4, struct.Struct('<6I?'), 0, 0, 0, 0, 0, 0, False)   # binning, roi
     return w.data()
+
+
+def _stamp_fmt(data: bytes) -> str:
+    if len(data) < 12 or data[0] != 0 or data[1] not in (0, 1):
+        raise InvalidInputError(f'not a CDR message ({len(data)} B)')
+    return '<iI' if data[1] == 1 else '>iI'
+
+
+def clock_ns_from_cdr(data: bytes) -> int:
+    """Return the time (int ns) of a serialized rosgraph_msgs/Clock; InvalidInputError if bad."""
+    sec, nanosec = struct.unpack_from(_stamp_fmt(data), data, 4)
+    return sec * 1_000_000_000 + nanosec
+
+
+def header_from_cdr(data: bytes) -> tuple[int, str]:
+    """Return (stamp int ns, frame_id) of a serialized std_msgs/Header (InvalidInputError: bad)."""
+    fmt = _stamp_fmt(data)
+    sec, nanosec = struct.unpack_from(fmt, data, 4)
+    if len(data) < 16:
+        raise InvalidInputError(f'Header of {len(data)} B has no frame_id')
+    n = struct.unpack_from(fmt[0] + 'I', data, 12)[0]
+    if n < 1 or 16 + n > len(data) or data[16 + n - 1] != 0:
+        raise InvalidInputError(f'Header frame_id of {n} B does not fit {len(data)} B')
+    try:
+        frame = data[16:16 + n - 1].decode()
+    except UnicodeDecodeError as exc:
+        raise InvalidInputError(f'Header frame_id is not UTF-8: {exc}') from None
+    return sec * 1_000_000_000 + nanosec, frame

@@ -54,8 +54,9 @@ from typing import Callable, Iterable
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
-from humanoid_vs_ros.errors import InvalidParameterError
-from humanoid_vs_ros.ros.conversions import clock_ns_cdr, header_ns_cdr, time_to_ns
+from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
+from humanoid_vs_ros.ros.conversions import clock_ns_cdr, clock_ns_from_cdr, header_from_cdr
+from humanoid_vs_ros.ros.conversions import header_ns_cdr
 from humanoid_vs_ros.ros.cpu_account import ACCOUNT
 from humanoid_vs_ros.ros.executors import executor_kind
 from humanoid_vs_ros.ros.schedule import parse_schedule_table, TickSchedule
@@ -261,7 +262,8 @@ class LockstepClock:
         self.mode = mode
         self._ack_timeout_ns = int(ack_timeout * 1e9)
         self._pub = node.create_publisher(ClockMsg, CLOCK_TOPIC, LOCKSTEP_QOS)
-        self._sub = node.create_subscription(Header, ACK_TOPIC, self._on_ack, LOCKSTEP_QOS)
+        self._sub = node.create_subscription(Header, ACK_TOPIC, self._on_ack, LOCKSTEP_QOS,
+                                             raw=True)
         self._ready_sub = node.create_subscription(Header, READY_TOPIC, self._on_ready,
                                                    READY_QOS)
         self.events = _Events(node)
@@ -437,8 +439,13 @@ class LockstepClock:
         if self.mode == 'lockstep' and self._running and self._acked >= self._due:
             self._advance()
 
-    def _on_ack(self, msg: Header) -> None:
-        self.acknowledge(msg.frame_id, time_to_ns(msg.stamp))
+    def _on_ack(self, data: bytes) -> None:
+        try:
+            stamp_ns, name = header_from_cdr(data)
+        except InvalidInputError as exc:
+            self._node.get_logger().error(f'{ACK_TOPIC}: malformed ack ignored ({exc})')
+            return
+        self.acknowledge(name, stamp_ns)
 
     def _on_ready(self, msg: Header) -> None:
         self.ready_nodes.add(msg.frame_id.lstrip('/'))
@@ -530,15 +537,16 @@ class LockstepParticipant:
         self._ack_pub = node.create_publisher(Header, ACK_TOPIC, LOCKSTEP_QOS)
         self._ready_pub = node.create_publisher(Header, READY_TOPIC, READY_QOS)
         self.events = _Events(node)
+        # raw: the stamps are read straight from the CDR bytes (no message objects per tick)
         self._clock_sub = node.create_subscription(ClockMsg, CLOCK_TOPIC, self._on_clock,
-                                                   LOCKSTEP_QOS)
+                                                   LOCKSTEP_QOS, raw=True)
         # Peer acks are only needed by a ready() predicate (peer_acked); without one, skip the
         # subscription: with n participants it would cost n deliveries per tick per node.
         self._peer_sub = None
         self._on_peer_ack_cb = on_peer_ack
         if ready is not None or on_peer_ack is not None:
             self._peer_sub = node.create_subscription(Header, ACK_TOPIC, self._on_peer_ack,
-                                                      LOCKSTEP_QOS)
+                                                      LOCKSTEP_QOS, raw=True)
         self._defer = defer
         self._guard = node.create_guard_condition(self._process) if defer else None
         self._await = list(self._awaited_names)
@@ -633,17 +641,25 @@ class LockstepParticipant:
         if self._pending_ns is not None:
             self._kick()
 
-    def _on_peer_ack(self, msg: Header) -> None:
-        name = msg.frame_id.lstrip('/')
-        stamp_ns = time_to_ns(msg.stamp)
+    def _on_peer_ack(self, data: bytes) -> None:
+        try:
+            stamp_ns, name = header_from_cdr(data)
+        except InvalidInputError as exc:
+            self._node.get_logger().error(f'{ACK_TOPIC}: malformed ack ignored ({exc})')
+            return
+        name = name.lstrip('/')
         self._peer_acks[name] = max(self._peer_acks.get(name, -1), stamp_ns)
         if self._on_peer_ack_cb is not None and name != self.name:
             self._on_peer_ack_cb(name, stamp_ns)
         if self._pending_ns is not None and self._ready is not None:
             self._kick()
 
-    def _on_clock(self, msg: ClockMsg) -> None:
-        t_ns = time_to_ns(msg.clock)
+    def _on_clock(self, data: bytes) -> None:
+        try:
+            t_ns = clock_ns_from_cdr(data)
+        except InvalidInputError as exc:
+            self._node.get_logger().error(f'{CLOCK_TOPIC}: malformed clock ignored ({exc})')
+            return
         if t_ns <= self._last_seen_ns or (self._pending_ns is not None
                                           and t_ns <= self._pending_ns):
             return

@@ -142,3 +142,22 @@ def test_padding_is_zero_and_bad_input_is_refused_like_the_twins():
                 lambda: msgs.image_cdr(np.zeros((2, 2), np.uint8), 'rgb8', 0.0, 'c')):
         with pytest.raises(InvalidInputError):
             bad()
+
+
+def test_header_and_clock_are_read_back_from_rclpys_bytes():
+    from rclpy.serialization import serialize_message
+    rng = np.random.default_rng(7)
+    for _ in range(50):
+        t_ns = int(rng.integers(0, 10 ** 13))
+        stamp = Time(sec=t_ns // 10 ** 9, nanosec=t_ns % 10 ** 9)
+        frame = ''.join(rng.choice(list('abé_/9'), int(rng.integers(0, 12))))
+        raw = serialize_message(Header(stamp=stamp, frame_id=frame))
+        assert msgs.header_from_cdr(raw) == (t_ns, frame)
+        assert msgs.clock_ns_from_cdr(serialize_message(Clock(clock=stamp))) == t_ns
+    good = msgs.header_ns_cdr(5, 'tracker')
+    for bad in (b'', good[:10], good[:14], good[:-1], b'\x01' + good[1:],
+                good[:12] + b'\xff\x00\x00\x00' + good[16:]):
+        with pytest.raises(InvalidInputError):
+            msgs.header_from_cdr(bad)
+    with pytest.raises(InvalidInputError):
+        msgs.clock_ns_from_cdr(b'\x00\x01\x00\x00\x01')
