@@ -58,6 +58,7 @@ experiment:
   stall_timeout: 300.0      # lockstep: no new tick for this long fails the run (stalled) [s]
   timing: multirate         # multirate (each node at its instants, chunks) | every_tick [-]
   perception_latency: 0     # camera frames from an image to the tick that uses its result [-]
+  processes: per_node       # per_node | shared: the light nodes (servo, arbiter, walking generator, recorder, ...) in one process (hvs-sweep sets shared) [-]
   convergence_ratio: 0.02   # converged when ||e|| <= ratio * ||e(t0)|| [-]
   convergence_hold: 0.0     # ... for this long (sim time) stops the run early; 0 = never [s]
   record: []                # extra topics to record, "/name:package/msg/Type" [-]

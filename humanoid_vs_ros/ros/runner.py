@@ -45,6 +45,18 @@ def run_node(factory: Callable[..., object], argv: Sequence[str] | None = None,
     participant awaits the delivery of its outputs (``wait_for_all_acked``), which the default
     3 s heartbeat would delay by up to 3 s per tick.
     """
+    return run_nodes([factory], argv, writer_heartbeat)
+
+
+def run_nodes(factories: Sequence[Callable[..., object]], argv: Sequence[str] | None = None,
+              writer_heartbeat: bool = True) -> int:
+    """
+    Build several nodes in this process, spin them in one executor, return an exit code.
+
+    As :func:`run_node` (a ROS 2 component container): the nodes are built in order and shut
+    down in order (each one's ``on_shutdown``, then its destruction), so a recorder given last
+    closes its bag after the others' last messages.
+    """
     args = list(sys.argv if argv is None else argv)
     tune_process()
     fastdds.use_profile(writer_heartbeat=writer_heartbeat)
@@ -57,15 +69,17 @@ def run_node(factory: Callable[..., object], argv: Sequence[str] | None = None,
         stop.append(signum)
 
     previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
-    node = None
+    nodes = []
     code = EXIT_OK
     try:
-        node = factory()
         executor = make_executor()
-        executor.add_node(node)
+        for factory in factories:
+            nodes.append(factory())
+            executor.add_node(nodes[-1])
         freeze_startup_objects()
         ACCOUNT.restart()          # HVS_CPU_ACCOUNT: CPU per callback from here (else no-op)
-        ACCOUNT.instrument(node)
+        for node in nodes:
+            ACCOUNT.instrument(node)
         # spin_once with a timeout, not spin(): a signal is only handled when control returns
         # to Python, which an idle wait in rcl would postpone forever.
         while rclpy.ok() and not stop:
@@ -76,9 +90,9 @@ def run_node(factory: Callable[..., object], argv: Sequence[str] | None = None,
     except (KeyboardInterrupt, ExternalShutdownException):
         code = EXIT_OK
     finally:
-        if node is not None and ACCOUNT.enabled:
+        if nodes and ACCOUNT.enabled:
             print(ACCOUNT.line(), flush=True)
-        if node is not None:
+        for node in nodes:
             hook = getattr(node, 'on_shutdown', None)
             if hook is not None:
                 try:

@@ -36,11 +36,15 @@ def _strip_trailing_zero_twists(raw: list[bytes]) -> list[bytes]:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize('latency', [0, 1])   # the zero-latency and the pipelined perception
-def test_two_runs_started_together_give_identical_commands_and_task_errors(tmp_path, latency):
+@pytest.mark.parametrize('latency, processes', [(0, 'per_node'), (1, 'per_node'), (0, 'shared')])
+def test_two_runs_started_together_give_identical_commands_and_task_errors(
+        tmp_path, latency, processes):
+    # the zero-latency and the pipelined perception; one process per node, and the light
+    # nodes sharing one process
     env = dict(os.environ)
     cmd = [sys.executable, '-m', 'humanoid_vs_ros.tools.experiment.cli', SHORT,
-           '--set', f'experiment.perception_latency={latency}', '--out']
+           '--set', f'experiment.perception_latency={latency}',
+           f'experiment.processes={processes}', '--out']
     procs = [subprocess.Popen(cmd + [str(tmp_path / n)], env=env, stdout=subprocess.DEVNULL,
                               stderr=subprocess.STDOUT) for n in ('a', 'b')]
     codes = [p.wait(timeout=1800) for p in procs]

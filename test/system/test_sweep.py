@@ -90,6 +90,7 @@ def test_a_sweep_run_records_no_display_topics_unless_kept(tmp_path):
         out = tmp_path / str(keep)
         orchestrator.prepare(spec, out)
         params = _params(out)
+        assert spec.settings['processes'] == 'shared'        # the light nodes in one process
         recorded[keep] = {t.split(':', 1)[0] for t in params['recorder']['topics']}
         assert control <= recorded[keep]
         assert params['tracker'].get('overlay', True) is keep   # default True: drawn, fed
@@ -255,3 +256,19 @@ def test_the_ray_backend_gathers_the_same_outputs(tmp_path):
         assert load_yaml_params(d / 'params' / 'recorder.yaml', 'recorder')['out'] == \
             str(d.resolve() / 'bag')
         assert str(d.resolve()) in (d / 'params' / 'sim_bridge.yaml').read_text()
+
+
+def test_the_shared_layout_groups_the_light_nodes_and_stops_the_recorder_last(tmp_path):
+    spec = hx.load_experiment(hx.resolve('s522_ibvs_eye_in_hand_smooth'))
+    nodes = orchestrator.prepare(spec, tmp_path)
+    per_node = orchestrator.process_units('per_node', nodes)
+    assert {u: [n.name for n in m] for u, m in per_node.items()} == {n.name: [n.name]
+                                                                     for n in nodes}
+    shared = {u: [n.name for n in m]
+              for u, m in orchestrator.process_units('shared', nodes).items()}
+    # rendering and image processing keep a process each; the rest share one, recorder last
+    own = {'sim_bridge', 'tracker', 'obstacle_detector'}
+    assert own <= {n.name for n in nodes}
+    assert {u: m for u, m in shared.items() if u != 'control'} == {u: [u] for u in own}
+    assert sorted(shared['control']) == sorted(n.name for n in nodes if n.name not in own)
+    assert shared['control'][-1] == 'recorder' and len(shared['control']) >= 4

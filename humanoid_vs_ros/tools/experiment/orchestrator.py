@@ -2,15 +2,18 @@
 The orchestrator of ``hvs-experiment``: start, watch and stop the node graph of one experiment.
 
 Every node of the experiment -- each in its own process (``python -m <module> --ros-args -r
-__node:=<name> --params-file DIR/params/<name>.yaml``, like a launch file) or all in one executor
-with ``in_process`` -- plus a rosbag2 recorder, on its own ROS_DOMAIN_ID (reserved with a lock so
+__node:=<name> --params-file DIR/params/<name>.yaml``, like a launch file), the light ones
+together in one process with ``processes: shared`` (:func:`process_units`,
+:mod:`~humanoid_vs_ros.tools.experiment.container`), or all in one executor with
+``in_process`` -- plus a rosbag2 recorder, on its own ROS_DOMAIN_ID (reserved with a lock so
 parallel runs never clash) with discovery confined to this machine
 (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``). It prints progress, stops at the sim-time limit, on
 convergence (``||e||`` below ``convergence_ratio`` of its initial value for ``convergence_hold``
 seconds), at the wall-time limit or on Ctrl-C, and writes ``DIR/bag`` (readable whatever
 happened) and ``DIR/metrics.json``. If a node dies it publishes zero ``/cmd_vel`` (stopping the
 robot), reports which node died and why (exit status, signal, last log lines from
-``DIR/logs/<name>.log``), restarts it if the experiment allows it, or stops the run.
+``DIR/logs/<name>.log``, the process's name), restarts it if the experiment allows it (a shared
+process: if every node in it allows it), or stops the run.
 
 Plugging in a node: give it an entry in :data:`~humanoid_vs_ros.tools.experiment.spec.REGISTRY`
 (or ``module:`` and ``role:`` in the YAML). A node module provides ``NODE`` (an rclpy Node class
@@ -51,6 +54,7 @@ from humanoid_vs_ros.ros.ticker import AUTO
 from humanoid_vs_ros.tools.experiment.monitor import Monitor, MONITOR_NAME
 from humanoid_vs_ros.tools.experiment.schedule import EVERY, resolve_schedules
 from humanoid_vs_ros.tools.experiment.spec import ExperimentSpec, NodeSpec, REGISTRY, write_scene
+from humanoid_vs_ros.tools.experiment.spec import OWN_PROCESS_MODULES, SHARED_PROCESS
 import numpy as np
 import rclpy
 from rclpy.node import Node
@@ -220,6 +224,28 @@ def _scene_security_distance(nodes: list) -> None:
             n.params.setdefault('security_distance', values['security_distance'])
 
 
+def process_units(processes: str, nodes: list) -> dict[str, list]:
+    """
+    Return {process name: its nodes, in order} of ``processes`` (``per_node`` | ``shared``).
+
+    ``per_node``: every node is a process named after it. ``shared``: the clock master and the
+    nodes of :data:`~humanoid_vs_ros.tools.experiment.spec.OWN_PROCESS_MODULES` keep their own;
+    every other node (servo controller, arbiter, walking generator, twist source, recorder...)
+    runs in the one process :data:`~humanoid_vs_ros.tools.experiment.spec.SHARED_PROCESS`, with
+    the recorder last (it stops last). Decision: the light nodes are one chain in the lockstep
+    (servo, arbiter, walking generator run one after the other), so one thread serves them
+    without delaying the tick, and the messages between them stay in the process.
+    """
+    units: dict[str, list] = {}
+    for n in nodes:
+        own = (processes == 'per_node' or n.role == 'clock_master'
+               or n.module in OWN_PROCESS_MODULES)
+        units.setdefault(n.name if own else SHARED_PROCESS, []).append(n)
+    for members in units.values():
+        members.sort(key=lambda n: n.role == 'recorder')
+    return units
+
+
 class Orchestrator:
     """Start, watch and stop the graph of one experiment (see module docstring)."""
 
@@ -235,10 +261,13 @@ class Orchestrator:
         self.in_process = in_process
         self.quiet = quiet
         self.nodes = prepare(spec, self.out)
+        #: process name -> its nodes (:func:`process_units`)
+        self.units = process_units(spec.settings['processes'], self.nodes)
+        self._unit_of = {n.name: u for u, members in self.units.items() for n in members}
         self.failures: list[dict] = []
         self.restarts: dict[str, int] = {}
         self.procs: dict[str, subprocess.Popen] = {}
-        #: node name -> monotonic time of its delayed restart
+        #: process name -> monotonic time of its delayed restart
         self._due: dict[str, float] = {}
         self._interrupted = 0
         #: CPU seconds per process (node name, or this process) at the first tick and the end
@@ -252,14 +281,22 @@ class Orchestrator:
 
     # --- processes ----------------------------------------------------------------------
 
-    def _command(self, n: NodeSpec) -> list[str]:
-        return [sys.executable, '-m', n.module, '--ros-args', '-r', f'__node:={n.name}',
-                *n.remap_args(), '--params-file', str(self.out / 'params' / f'{n.name}.yaml')]
+    def _ros_args(self, n: NodeSpec) -> list[str]:
+        return ['--ros-args', '-r', f'__node:={n.name}', *n.remap_args(), '--params-file',
+                str(self.out / 'params' / f'{n.name}.yaml')]
 
-    def _spawn(self, n: NodeSpec) -> None:
-        log = open(self.out / 'logs' / f'{n.name}.log', 'ab')
-        self.procs[n.name] = subprocess.Popen(
-            self._command(n), env=self.env, stdout=log, stderr=subprocess.STDOUT,
+    def _command(self, unit: str) -> list[str]:
+        members = self.units[unit]
+        if len(members) == 1 and members[0].name == unit:
+            return [sys.executable, '-m', members[0].module, *self._ros_args(members[0])]
+        nodes = [[n.module, n.name, self._ros_args(n)] for n in members]
+        return [sys.executable, '-m', 'humanoid_vs_ros.tools.experiment.container',
+                json.dumps(nodes)]
+
+    def _spawn(self, unit: str) -> None:
+        log = open(self.out / 'logs' / f'{unit}.log', 'ab')
+        self.procs[unit] = subprocess.Popen(
+            self._command(unit), env=self.env, stdout=log, stderr=subprocess.STDOUT,
             stdin=subprocess.DEVNULL, start_new_session=True, preexec_fn=_die_with_parent)
         log.close()
 
@@ -276,8 +313,9 @@ class Orchestrator:
         """
         Return each process's CPU seconds per simulated second from the first tick to the end.
 
-        Keys are node names and ``hvs_experiment`` (this process: the monitor, and with
-        ``in_process`` every node); ``total`` sums them. CPU time, unlike wall time, hardly
+        Keys are the process names (the node names, or ``control`` for the shared process) and
+        ``hvs_experiment`` (this process: the monitor, and with ``in_process`` every node);
+        ``total`` sums them. CPU time, unlike wall time, hardly
         depends on what else runs on the machine.
         """
         sim = (self.monitor.sim_time or 0.0) - (self._sim0 or 0.0)
@@ -288,12 +326,15 @@ class Orchestrator:
         return out
 
     def _write_graph(self) -> None:
-        """Write DIR/graph.json: domain id, node names and pids (rewritten on restarts)."""
+        """Write DIR/graph.json: domain, nodes, processes and pids (rewritten on restarts)."""
         tmp = self.out / 'graph.json.tmp'
-        tmp.write_text(json.dumps({'domain_id': self._domain_id,
-                                   'pids': {k: p.pid for k, p in self.procs.items()},
+        pids = {n.name: self.procs[self._unit_of[n.name]].pid for n in self.nodes
+                if self._unit_of[n.name] in self.procs}
+        tmp.write_text(json.dumps({'domain_id': self._domain_id, 'pids': pids,
                                    'restarts': self.restarts,
-                                   'nodes': [n.name for n in self.nodes]}, indent=1))
+                                   'nodes': [n.name for n in self.nodes],
+                                   'processes': {u: [n.name for n in m]
+                                                 for u, m in self.units.items()}}, indent=1))
         os.replace(tmp, self.out / 'graph.json')
 
     def _log_tail(self, name: str, lines: int = 6) -> str:
@@ -313,51 +354,55 @@ class Orchestrator:
 
     def _check_children(self) -> bool:
         """Handle dead children; return False when the run must stop."""
-        for n in self.nodes:
-            proc = self.procs.get(n.name)
+        for unit, members in self.units.items():
+            proc = self.procs.get(unit)
             if proc is None or proc.poll() is None:
                 continue
             why = self._why(proc.returncode)
-            tail = self._log_tail(n.name)
+            tail = self._log_tail(unit)
             self.monitor.stop_robot()
-            self._say(f'node {n.name!r} died ({why}); zero /cmd_vel sent. Last log lines:\n'
+            names = ', '.join(n.name for n in members)
+            what = f'node {unit!r}' if names == unit else f'process {unit!r} ({names})'
+            self._say(f'{what} died ({why}); zero /cmd_vel sent. Last log lines:\n'
                       + '\n'.join('    ' + line for line in tail.splitlines()))
-            self.failures.append({'node': n.name, 'reason': why, 'returncode': proc.returncode,
+            self.failures.append({'node': unit, 'reason': why, 'returncode': proc.returncode,
                                   'sim_time_s': self.monitor.sim_time, 'log_tail': tail})
-            del self.procs[n.name]
-            if self.restarts.get(n.name, 0) < n.restart:
-                self.restarts[n.name] = self.restarts.get(n.name, 0) + 1
-                self._say(f'restarting {n.name!r} ({self.restarts[n.name]}/{n.restart})'
-                          + (f' in {n.restart_delay:g} s' if n.restart_delay > 0 else ''))
-                self._due[n.name] = time.monotonic() + n.restart_delay
-            elif n.required or n.role in ('clock_master', 'recorder'):
+            del self.procs[unit]
+            budget = min(n.restart for n in members)
+            delay = max(n.restart_delay for n in members)
+            if self.restarts.get(unit, 0) < budget:
+                self.restarts[unit] = self.restarts.get(unit, 0) + 1
+                self._say(f'restarting {unit!r} ({self.restarts[unit]}/{budget})'
+                          + (f' in {delay:g} s' if delay > 0 else ''))
+                self._due[unit] = time.monotonic() + delay
+            elif any(n.required or n.role in ('clock_master', 'recorder') for n in members):
                 return False
-        for n in self.nodes:
-            if n.name in self._due and time.monotonic() >= self._due[n.name]:
-                del self._due[n.name]
-                self._spawn(n)
+        for unit in self.units:
+            if unit in self._due and time.monotonic() >= self._due[unit]:
+                del self._due[unit]
+                self._spawn(unit)
                 self._write_graph()
         return True
 
     def _stop_children(self) -> None:
-        order = [n for n in reversed(self.nodes) if n.role != 'recorder']
-        order += [n for n in self.nodes if n.role == 'recorder']
+        last = [u for u, m in self.units.items() if any(n.role == 'recorder' for n in m)]
+        order = [u for u in reversed(list(self.units)) if u not in last] + last
         for group in (order[:-1], order[-1:]):
-            for n in group:
-                proc = self.procs.get(n.name)
+            for unit in group:
+                proc = self.procs.get(unit)
                 if proc is not None and proc.poll() is None:
                     proc.send_signal(signal.SIGINT)
-            for n in group:
-                proc = self.procs.get(n.name)
+            for unit in group:
+                proc = self.procs.get(unit)
                 if proc is None:
                     continue
                 try:
                     proc.wait(timeout=10.0)
                 except subprocess.TimeoutExpired:
-                    self._say(f'{n.name!r} did not stop on SIGINT; killing it')
+                    self._say(f'{unit!r} did not stop on SIGINT; killing it')
                     proc.kill()
                     proc.wait()
-            if group and group[0].role != 'recorder':
+            if group and group[0] not in last:
                 # the robot must stay stopped; let the recorder log the last zero commands
                 for _ in range(3):
                     self.monitor.stop_robot()
@@ -416,8 +461,9 @@ class Orchestrator:
         status, reason, code = 'finished', 'time limit', EXIT_OK
         wall0 = time.monotonic()
         try:
-            self._say(f'experiment {self.spec.name!r}: {len(self.nodes)} nodes, '
-                      f'{"one process" if self.in_process else "one process each"}, '
+            layout = ('one process' if self.in_process else 'one process each'
+                      if len(self.units) == len(self.nodes) else f'{len(self.units)} processes')
+            self._say(f'experiment {self.spec.name!r}: {len(self.nodes)} nodes, {layout}, '
                       f'ROS_DOMAIN_ID={reservation.domain_id} (localhost only), out {self.out}')
             for n in self.nodes:
                 if self.in_process:
@@ -428,8 +474,8 @@ class Orchestrator:
                                                  '--params-file', pfile])
                     inproc_nodes.append(node)
                     self.executor.add_node(node)
-                else:
-                    self._spawn(n)
+                elif self._unit_of[n.name] not in self.procs:
+                    self._spawn(self._unit_of[n.name])
             self._domain_id = reservation.domain_id
             self._write_graph()
             freeze_startup_objects()
@@ -556,7 +602,7 @@ class Orchestrator:
         else:
             e = f'{m.e_norm:.4g}'
         alive = (len(self.nodes) if self.in_process
-                 else sum(p.poll() is None for p in self.procs.values()))
+                 else sum(len(self.units[u]) for u, p in self.procs.items() if p.poll() is None))
         self._say(f't_sim={m.sim_time:7.2f}/{self.spec.settings["duration"]:g} s  |e|={e}  '
                   f'RTF={rtf:.2f}  nodes alive {alive}/{len(self.nodes)}')
 

@@ -60,6 +60,13 @@ REGISTRY = {
     'recorder': ('humanoid_vs_ros.nodes.recorder', 'recorder', ()),
 }
 ROLES = ('clock_master', 'participant', 'passive', 'recorder')
+#: node modules that keep a process of their own with ``processes: shared``: the clock master
+#: renders, the others process images, each beside the rest on the other core
+OWN_PROCESS_MODULES = ('humanoid_vs_ros.nodes.sim_bridge', 'humanoid_vs_ros.nodes.clock',
+                       'humanoid_vs_ros.nodes.tracker', 'humanoid_vs_ros.nodes.obstacle_detector',
+                       'humanoid_vs_ros.nodes.fault_injector')
+#: the process of every other node with ``processes: shared``
+SHARED_PROCESS = 'control'
 
 EXPERIMENT_SPECS = (
     ParamSpec('description', 'str', 'one-line description', default=''),
@@ -79,6 +86,9 @@ EXPERIMENT_SPECS = (
               'tick that uses its result (tracker, obstacle detector latency_frames, unless a '
               'node sets it; 0: the zero-latency pipeline of the paper runs)', '-', low=0,
               high=10, default=0),
+    ParamSpec('processes', 'str', 'per_node: every node in its own process | shared: the clock '
+              'master and the image-processing nodes each in their own, all others in one '
+              '(control) process', choices=('per_node', 'shared'), default='per_node'),
     ParamSpec('stall_timeout', 'float', 'wall time without a new tick after which the run '
               'fails (status stalled)', 's', low=0.0, high=1e5, low_open=True, default=300.0),
     ParamSpec('convergence_ratio', 'float', 'convergence threshold on ||e||/||e0||', '-',

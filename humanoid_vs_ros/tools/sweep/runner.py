@@ -18,6 +18,8 @@ Decisions:
 * display topics: unless ``keep_images``, every run gets ``experiment.record_images=false`` and
   ``experiment.record_scene=false`` (images are ~95 % of a bag; with no reader the tracker draws
   no overlay and no node builds the 3-D scene markers, so a run costs less CPU);
+* processes: every run gets ``experiment.processes=shared`` unless its sample sets it (the
+  same bag as one process per node, for less CPU: README, Multi-rate lockstep);
 * backends: ``local`` (a thread per worker, each waiting on its subprocess) and ``ray`` (each
   run a Ray task on a local Ray instance or the cluster at ``address``: the task runs the
   experiment in a temporary directory of its node and returns it as a gzipped tar that is
@@ -64,13 +66,19 @@ def _die_with_parent() -> None:
 
 
 def run_overrides(overrides: dict, keep_images: bool) -> dict:
-    """Return a run's overrides: the sample's, and no display topics unless ``keep_images``."""
+    """
+    Return a run's overrides: the sample's, no display topics unless ``keep_images``, shared.
+
+    The light nodes share one process (``experiment.processes: shared``) unless the sample
+    says otherwise: a run is the same bag either way, for less CPU.
+    """
     out = dict(overrides)
     for key in ('experiment.record_images', 'experiment.record_scene'):
         if keep_images:
             out[key] = True
         else:
             out.setdefault(key, False)
+    out.setdefault('experiment.processes', 'shared')
     return out
 
 
