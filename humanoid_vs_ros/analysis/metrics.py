@@ -158,9 +158,10 @@ def hold_metrics(rec: RunRecord) -> dict:
     """
     Return the arbiter's holds and TBG restarts of a run (module doc), {} without a status.
 
-    Keys: ``tbg_restarts``, ``tbg_tf_first_s``, ``tbg_tf_final_s``, ``tbg_tf_kept`` (None
-    without a TBG), ``held_frames``, ``hold_episodes`` (runs of ticks on a predicted task),
-    ``longest_hold_s``, ``stopped_ticks``, ``tbg_h_max`` (largest h of ``/vs/tbg``).
+    Keys: ``tbg_restarts``, ``tbg_retimes`` (re-timings while walking: t0 moved with no stop),
+    ``tbg_tf_first_s``, ``tbg_tf_final_s``, ``tbg_tf_kept`` (None without a TBG), ``held_frames``,
+    ``hold_episodes`` (runs of ticks on a predicted task), ``longest_hold_s``, ``stopped_ticks``,
+    ``tbg_h_max`` (largest h of ``/vs/tbg``).
     """
     if not rec.has('/vs/arbiter_status'):
         return {}
@@ -172,7 +173,11 @@ def hold_metrics(rec: RunRecord) -> dict:
     tfs = [x for x in (_float(v.get('tbg_tf')) for v, m in zip(values, moving) if m)
            if math.isfinite(x)]
     starts = int(np.sum(moving[1:] & ~moving[:-1]) + (moving[0] if len(moving) else 0))
+    t0s = np.array([_float(v.get('tbg_t0')) for v in values])
+    retimes = int(np.sum(moving[1:] & moving[:-1] & np.isfinite(t0s[1:]) & np.isfinite(t0s[:-1])
+                         & (np.abs(t0s[1:] - t0s[:-1]) > 1e-6)))
     out = {'tbg_restarts': max(starts - 1, 0),
+           'tbg_retimes': retimes,
            'tbg_tf_first_s': tfs[0] if tfs else None,
            'tbg_tf_final_s': tfs[-1] if tfs else None,
            'tbg_tf_kept': (abs(tfs[-1] - tfs[0]) < 1e-6) if tfs else None,

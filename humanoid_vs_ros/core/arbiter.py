@@ -66,10 +66,12 @@ from typing import Mapping, Optional
 from humanoid_vs_ros.config import defaults, ParamSpec, spec_table
 from humanoid_vs_ros.core import hierarchy
 from humanoid_vs_ros.core import tbg as tbg_mod
-from humanoid_vs_ros.core.control_laws import (Configuration, saturate, WALKING_COLUMNS,
+from humanoid_vs_ros.core.control_laws import (CommandLimits, Configuration, WALKING_COLUMNS,
                                                wpg_input)
 from humanoid_vs_ros.core.filters import LowPass, MovingAverage
 from humanoid_vs_ros.core.spatial import as_matrix
+from humanoid_vs_ros.core.tbg_plan import (Plan, reanchor_floor, reanchor_progress,
+                                           SAMPLING_MARGIN, shortest_plan)
 from humanoid_vs_ros.errors import InvalidInputError
 import numpy as np
 
@@ -119,6 +121,15 @@ ARBITER_SPECS = (
     ParamSpec('tbg_min_duration', 'float', 'shortest tf - t0 of a re-anchored TBG (and 20 x the '
               'delay of the filters on e; at most tbg_duration)', 's', low=0.0, high=3600.0,
               low_open=True, default=5.0),
+    ParamSpec('retime', 'bool', 're-time the TBG when the walking limits cannot deliver what '
+              'its plan asks, and after tf while ||e|| is above convergence_fraction; false = '
+              'the paper (the TBG runs open-loop in time)', default=True),
+    ParamSpec('convergence_fraction', 'float', '||e|| / ||e(t0)|| within which the task has '
+              'converged; above it after tf a short TBG starts', '-', low=0.0, high=1.0,
+              low_open=True, default=0.025),
+    ParamSpec('retime_dwell', 'float', 'how long the plan must ask too much (or the error stay '
+              'above convergence_fraction after tf) before the TBG is re-timed', 's', low=0.0,
+              high=60.0, default=1.0),
     ParamSpec('obstacle_timeout', 'float', 'obstacle older than this is forgotten', 's',
               low=0.0, high=10.0, low_open=True, default=0.3),
     ParamSpec('max_linear', 'float', 'saturation of |(v_x, v_y)| (scales the whole twist)',
@@ -182,7 +193,11 @@ class ArbiterParams:
 
 @dataclass(frozen=True)
 class ArbiterOutput:
-    """One control tick: robot twist nu_m (6,), WPG input (v_x, v_y, w_z) (3,), and diagnostics."""
+    """
+    One control tick: robot twist nu_m (6,), WPG input (v_x, v_y, w_z) (3,), and diagnostics.
+
+    ``e`` (6,) and ``J_v`` (6, 6) are the task the laws used (after the low-pass, if any).
+    """
 
     nu_m: np.ndarray
     cmd: np.ndarray
@@ -190,6 +205,8 @@ class ArbiterOutput:
     h_t: float
     law: str
     obstacle: Optional[hierarchy.ObstacleTask]
+    e: Optional[np.ndarray] = None
+    J_v: Optional[np.ndarray] = None
 
 
 def approach_during_ramp(speed: float, transition_duration: float) -> float:
@@ -252,16 +269,17 @@ class Arbiter:
         return hierarchy.slide_law(e, J_v, task_used, t_o, v_t, p.lambda_o, lam, h_t,
                                    p.configuration)
 
-    def step(self, t: float, e, J_v, p_obstacle=None) -> ArbiterOutput:
+    def step(self, t: float, e, J_v, p_obstacle=None, lam: float | None = None) -> ArbiterOutput:
         """
         Return the command at time t for task error e (6,), J_v (6, 6), obstacle (2,) or None.
 
-        e is low-passed first when ``task_filter_time_constant`` > 0 (module doc). Raises
+        e is low-passed first when ``task_filter_time_constant`` > 0 (module doc). ``lam`` (1/s)
+        replaces the visual gain :meth:`lambda_v` (the supervisor's TBG plan). Raises
         InvalidInputError for NaN/inf inputs (callers stop the robot).
         """
         p = self.params
         cfg = p.configuration
-        lam = self.lambda_v(t)
+        lam = self.lambda_v(t) if lam is None else float(lam)
         e = self.filtered_error(t, as_matrix(e, (6,), 'e'))
         J_v = self._j_filter.update(t, as_matrix(J_v, (6, 6), 'J_v'))
         nu_vis = hierarchy.visual_law(e, J_v, lam, cfg)
@@ -301,7 +319,7 @@ class Arbiter:
                                                          h_t, cfg)
                 law = 'smooth'
         return ArbiterOutput(nu_m=nu, cmd=wpg_input(nu, check=False), lambda_v=lam, h_t=h_t,
-                             law=law, obstacle=task)
+                             law=law, obstacle=task, e=e, J_v=J_v)
 
 
 def arbiter_params(p: Mapping, t0: float) -> ArbiterParams:
@@ -326,11 +344,13 @@ class Activation:
     How the TBG (re)started at one tick of :class:`ServoArbiter` (module doc, re-anchoring).
 
     ``kind``: ``start`` (first task), ``restart`` (t0 = t, tf = t + ``tbg_duration``: the paper,
-    or a law without TBG), ``reanchor`` (after a loss, ``reacquisition: keep_tf``). ``tbg`` the new
-    profile (t0 = now, tf, h0), ``tf_kept`` whether tf is the one planned at the first start,
-    ``required_duration`` the shortest tf - t0 within the walking limits (s, inf: none),
-    ``peak_speed`` the bound on |(v_x, v_y)| of the re-anchored closed form (m/s), ``note`` one
-    line for the log.
+    or a law without TBG), ``reanchor`` (after a loss, ``reacquisition: keep_tf``), ``retime``
+    (while walking: the walking limits cannot deliver what the plan asks, or the error is above
+    ``convergence_fraction`` after tf). ``tbg`` the new profile (t0 = now, tf, h0), ``tf_kept``
+    whether tf is the one planned at the first start, ``required_duration`` the shortest tf - t0
+    the walking limits and the loop's delays allow (s, inf: none), ``peak_speed`` |(v_x, v_y)|
+    of the new plan's peak (m/s), ``plan`` the new plan (its boost included), ``note`` one line
+    for the log.
     """
 
     kind: str
@@ -340,6 +360,7 @@ class Activation:
     required_duration: float = 0.0
     peak_speed: float = 0.0
     note: str = ''
+    plan: Optional[Plan] = None
 
 
 @dataclass(frozen=True)
@@ -354,7 +375,8 @@ class ArbiterCommand:
     (empty while moving), ``activated``: True at the tick the TBG (re)started (``activation``
     says how), ``task_age`` the age of the task used (s, NaN without one), ``held``: True when
     that task is late and its e was predicted (module doc), ``e`` (6,) the e the law used (None
-    when stopped), ``tbg_t0`` / ``tbg_tf`` of the running TBG (NaN without one).
+    when stopped), ``tbg_t0`` / ``tbg_tf`` of the running TBG (NaN without one), ``notice`` a
+    one-off line for the log (empty most ticks).
     """
 
     nu_m: np.ndarray
@@ -373,6 +395,7 @@ class ArbiterCommand:
     e: Optional[np.ndarray] = None
     tbg_t0: float = math.nan
     tbg_tf: float = math.nan
+    notice: str = ''
 
     @property
     def stopped(self) -> bool:
@@ -400,75 +423,19 @@ def walking_part(nu_m) -> np.ndarray:
     return out
 
 
-def reanchor_progress(e_norm: float, e0_norm: float, t: float, plan: tbg_mod.TBGParams) -> float:
-    """
-    Return h_hat: the h at which the planned closed form (31) has the error ``e_norm``.
-
-    (31) from ``plan`` (t0, delta, lambda0) and ||e(t0)|| = ``e0_norm``: ||e(t)|| = e0_norm
-    exp(-lambda0 (t - t0)) (1 - h / (1 + delta)), solved for h at time ``t``; clipped to
-    [0, 1 - delta] (an error larger than the first one re-anchors at 0, one below the planned
-    residual near 1). A TBG re-anchored at (t, h_hat) with tf kept ends at the planned residual
-    e0_norm exp(-lambda0 (tf - t0)) delta / (1 + delta) (:func:`tbg.closed_form_error`).
-    """
-    if not e0_norm > 0.0:
-        return 0.0
-    r = e_norm / e0_norm * math.exp(plan.lambda0 * (t - plan.t0))
-    return float(min(max((1.0 + plan.delta) * (1.0 - r), 0.0), 1.0 - plan.delta))
-
-
-def reanchor_duration(unit_twist, h0: float, delta: float, lambda0: float, max_linear: float,
-                      max_angular: float) -> tuple[float, float]:
-    """
-    Return (shortest feasible tf - t0 (s), speed factor) of a TBG re-anchored at h0.
-
-    ``unit_twist`` (6,) is the law's twist at unit gain, nu_1 = -/+ J_v^-1 e (m, rad: the
-    displacement of the linear model). The re-anchored closed form (31), e(t) = e(t0) g(t) with
-    g = exp(-lambda0 s) (1 + delta - h(t)) / (1 + delta - h0), asks nu(t) = nu_1 |g_dot(t)|, and
-    |g_dot| <= lambda0 + max h_dot / (1 + delta - h0) = lambda0 + c / T with c = (1 - h0) pi / 2
-    / (1 + delta - h0) for a duration T (h_dot of (23) peaks at (1 - h0) pi / (2 T)). Feasible
-    when the walking components of eq. (4) stay within ``max_linear`` (|(v_x, v_y)|, m/s) and
-    ``max_angular`` (|w_z|, rad/s): T >= c / (k_max - lambda0), k_max = min(max_linear / |(v_x,
-    v_y)|, max_angular / |w_z|) of nu_1. Returns (inf, k_max) when even lambda0 saturates.
-    """
-    vx, vy, wz = wpg_input(unit_twist, check=False)
-    lin, ang = float(np.hypot(vx, vy)), abs(float(wz))
-    k_max = min(max_linear / lin if lin > 0 else math.inf,
-                max_angular / ang if ang > 0 else math.inf)
-    if not k_max > lambda0:
-        return math.inf, k_max
-    c = (1.0 - h0) * 0.5 * math.pi / (1.0 + delta - h0)
-    return c / (k_max - lambda0), k_max
-
-
-#: A re-anchored TBG lasts at least this many loop delays (see :func:`reanchor_floor`).
-DELAY_FACTOR = 20.0
-
-
-def reanchor_floor(p: Mapping) -> float:
-    """
-    Return the shortest duration (s) of a re-anchored TBG for validated arbiter values ``p``.
-
-    max(``tbg_min_duration``, DELAY_FACTOR tau_d), at most ``tbg_duration``; tau_d =
-    ``task_filter_window`` / 2 + ``task_filter_time_constant`` is the delay of the filters on e.
-    Decision: whatever its duration T, the TBG's gain (22) exceeds 1 / tau_d during its last
-    ~2 tau_d, which a loop delayed by tau_d cannot follow, and (31) enters that phase with the
-    fraction ~ (pi tau_d / T)^2 of its error: T >= 20 tau_d keeps it below 2.5 %.
-    """
-    tau_d = 0.5 * p['task_filter_window'] + p['task_filter_time_constant']
-    return min(max(p['tbg_min_duration'], DELAY_FACTOR * tau_d), p['tbg_duration'])
-
-
 class ServoArbiter:
     """
     From measured tasks and obstacles to the robot twist, one :meth:`step` per control tick.
 
     Configure once with validated :data:`ARBITER_SPECS` values (missing ones take the spec
-    defaults); feed inputs as they arrive (:meth:`set_task`, :meth:`lose_task`,
-    :meth:`set_obstacle`, :meth:`set_external`, ...) and call :meth:`step` at every tick. The
-    decisions are in the module docstring.
+    defaults) and the walking limits (:class:`~humanoid_vs_ros.core.control_laws.CommandLimits`;
+    default: ``max_linear`` / ``max_angular`` alone); feed inputs as they arrive
+    (:meth:`set_task`, :meth:`lose_task`, :meth:`set_obstacle`, :meth:`set_external`, ...) and
+    call :meth:`step` at every tick. The decisions are in the module docstring.
     """
 
-    def __init__(self, params: Mapping | None = None) -> None:
+    def __init__(self, params: Mapping | None = None,
+                 limits: CommandLimits | None = None) -> None:
         """Validate the parameters (InvalidParameterError names the wrong one)."""
         p = defaults(ARBITER_SPECS)
         p.update(params or {})
@@ -477,7 +444,9 @@ class ServoArbiter:
         arbiter_params(p, 0.0)  # fails now on inconsistent values, not at the first task
         self.p = p
         self.config = Configuration(p['configuration'])
+        self.limits = limits or CommandLimits(p['max_linear'], p['max_angular'])
         self.core: Optional[Arbiter] = None
+        self.plan: Optional[Plan] = None  # the running TBG plan (None: stopped or no TBG)
         self._filter = MovingAverage(p['task_filter_window'])
         self._task = None           # (e, L_hat, M) used by the laws, or None
         self._task_time = None      # time of the tick that first used it (s)
@@ -492,6 +461,9 @@ class ServoArbiter:
         self._nu_walk = np.zeros(6)  # walking part of the last command (zeros when stopped)
         self._last_t = None         # time of the last step (s)
         self._plan = None           # (TBGParams of the first start, ||e(t0)||)
+        self._late_since = None     # first tick of the current late spell (s), or None
+        self._after_tf_e = None     # ||e|| at the last re-timing after tf
+        self._settled = False       # after tf the error stopped falling: no more re-timing
         self.activations: list[Activation] = []
         self.holds = 0              # hold episodes: late tasks commanded from (predicted)
         self._holding = False
@@ -532,6 +504,8 @@ class ServoArbiter:
 
     def _invalidate(self, reason: str) -> None:
         self.core = None
+        self.plan = None
+        self._late_since = None
         self._nu_walk = np.zeros(6)
         self.reason = reason
 
@@ -580,53 +554,127 @@ class ServoArbiter:
         return ArbiterCommand(nu_m=z, cmd=np.zeros(3), nu_task=z.copy(), law='stopped',
                               reason=self.reason)
 
+    def _unit_twist(self, e: np.ndarray, J_v: np.ndarray) -> tuple[np.ndarray, float]:
+        """Return (nu_1 (6,) the visual law at unit gain, the largest gain the limits allow)."""
+        unit = hierarchy.visual_law(e, J_v, 1.0, self.config)
+        return unit, self.limits.max_scale(wpg_input(unit, check=False))
+
+    def _anchored(self, t: float, e: np.ndarray, J_v: np.ndarray, kind: str, boost: float,
+                  why: str) -> Activation:
+        """
+        Return the plan anchored at t on e (6,), J_v (6, 6): re-anchoring or re-timing.
+
+        h0 = the h at which the first start's closed form (31) has ||e||
+        (:func:`~humanoid_vs_ros.core.tbg_plan.reanchor_progress`); the first tf is kept when the
+        plan to it lasts at least the loop's floor (:func:`~humanoid_vs_ros.core.tbg_plan.
+        reanchor_floor`) and asks no more than the walking limits allow; else the shortest such
+        plan (:func:`~humanoid_vs_ros.core.tbg_plan.shortest_plan`); else t + ``tbg_duration``.
+        """
+        p = self.p
+        first, e0_norm = self._plan
+        e_norm = float(np.linalg.norm(e))
+        h0 = reanchor_progress(e_norm, e0_norm, t, first)
+        unit, k_max = self._unit_twist(e, J_v)
+        floor = reanchor_floor(p, e_norm, 0.5 * p['convergence_fraction'] * e0_norm)
+        start = Plan(replace(first, t0=t, tf=max(first.tf, t + floor), h0=h0), e_norm,
+                     boost=boost)
+        remaining = first.tf - t
+        if remaining >= floor - 1e-9 and start.peak_gain(t) <= k_max:
+            plan, kept = start, True
+            choice = f'tf kept: {remaining:.2f} s left >= {floor:.2f} s, within the limits'
+        else:
+            plan, kept = shortest_plan(start, k_max, floor, p['tbg_duration']), False
+            if plan is None:
+                plan = replace(start, tbg=replace(start.tbg, tf=t + p['tbg_duration']))
+                choice = (f'no plan within the walking limits (k_max={k_max:.3g} 1/s): tf = '
+                          f't + tbg_duration')
+            else:
+                choice = (f'{max(remaining, 0.0):.2f} s left < {plan.tbg.tf - t:.2f} s needed '
+                          f'(walking limits k_max={k_max:.3g} 1/s; shortest TBG {floor:.2f} s): '
+                          f'chose tf={plan.tbg.tf:.3f} s')
+        lin = float(np.hypot(*wpg_input(unit, check=False)[:2]))
+        speed = lin * plan.peak_gain(t)
+        verb = 're-anchored' if kind == 'reanchor' else 're-timed'
+        note = (f'TBG {verb} at t={t:.3f} s on |e|={e_norm:.4g} (|e0|={e0_norm:.4g})'
+                f'{": " + why if why else ""}: h0={h0:.4f}, tf={plan.tbg.tf:.3f} s, boost '
+                f'{boost:.3g} 1/s, peak speed {speed:.3g} m/s; {choice}')
+        return Activation(kind, t, plan.tbg, tf_kept=kept, required_duration=plan.tbg.tf - t,
+                          peak_speed=speed, note=note, plan=plan)
+
     def _activate(self, t: float, e: np.ndarray, J_v: np.ndarray) -> Activation:
         """Start the TBG on the task e (6,), J_v (6, 6) at t: first start, restart or re-anchor."""
         p = self.p
         base = arbiter_params(p, t)
         plan = self._plan
-        e_norm = float(np.linalg.norm(e))
         if plan is None or p['reacquisition'] == 'restart' or p['law'] != 'tbg':
             kind = 'start' if plan is None else 'restart'
             act = Activation(kind, t, base.tbg, tf_kept=plan is None,
                              note=f'TBG {kind} at t={t:.3f} s: t0={t:.3f} s, '
-                                  f'tf={base.tbg.tf:.3f} s')
+                                  f'tf={base.tbg.tf:.3f} s',
+                             plan=Plan(base.tbg, float(np.linalg.norm(e))))
             if plan is None:
-                self._plan = (base.tbg, e_norm)
+                self._plan = (base.tbg, float(np.linalg.norm(e)))
         else:
-            first, e0_norm = plan
-            h0 = reanchor_progress(e_norm, e0_norm, t, first)
-            unit = hierarchy.visual_law(e, J_v, 1.0, self.config)
-            needed, k_max = reanchor_duration(unit, h0, first.delta, first.lambda0,
-                                              p['max_linear'], p['max_angular'])
-            floor = reanchor_floor(p)
-            needed_eff = max(needed, floor)
-            remaining = first.tf - t
-            lin = float(np.hypot(*wpg_input(unit, check=False)[:2]))
-            if math.isinf(needed):
-                tf, kept = t + p['tbg_duration'], False
-                why = (f'no tf is feasible (lambda0 alone exceeds the walking limits, k_max='
-                       f'{k_max:.3g} 1/s): tf = t + tbg_duration')
-            elif remaining >= needed_eff - 1e-9:
-                tf, kept = first.tf, True
-                why = (f'tf kept: remaining {remaining:.2f} s >= needed {needed_eff:.2f} s')
-            else:
-                tf, kept = t + needed_eff, False
-                why = (f'remaining {remaining:.2f} s < needed {needed_eff:.2f} s (walking '
-                       f'limits {p["max_linear"]:g} m/s, {p["max_angular"]:g} rad/s: '
-                       f'{needed:.2f} s; shortest TBG {floor:.2f} s): chose tf={tf:.3f} s')
-            prof = replace(base.tbg, tf=tf, h0=h0)
-            c = (1.0 - h0) * 0.5 * math.pi / (1.0 + prof.delta - h0)
-            speed = lin * (prof.lambda0 + c / (tf - t))
-            act = Activation('reanchor', t, prof, tf_kept=kept, required_duration=needed_eff,
-                             peak_speed=speed,
-                             note=f'TBG re-anchored at t={t:.3f} s on |e|={e_norm:.4g} '
-                                  f'(|e0|={e0_norm:.4g}): h0={h0:.4f}, tf={tf:.3f} s, peak '
-                                  f'speed {speed:.3g} m/s; {why}')
-            base = replace(base, tbg=prof)
-        self.core = Arbiter(base)
+            act = self._anchored(t, e, J_v, 'reanchor', 0.0, '')
+        self.core = Arbiter(replace(base, tbg=act.tbg))
+        self.plan = act.plan
+        self._late_since = None
         self.activations.append(act)
         return act
+
+    def _watch(self, t: float, out: ArbiterOutput, gain: float) -> tuple[Activation | None, str]:
+        """
+        Compare the running plan with what the walker can do; re-time it when late for long.
+
+        Late: before tf, the plan asks more than the walking limits allow along the current
+        twist at unit gain (:meth:`~humanoid_vs_ros.core.tbg_plan.Plan.peak_gain`); after tf,
+        ||e|| above ``convergence_fraction`` ||e(t0)||. After ``retime_dwell`` of it (plus, after
+        tf, ``task_filter_window``: the average of e forgets the last steps, whose head sway
+        lifts it above the threshold for ~2 s in a fault-free run) the plan is re-timed from
+        this tick (:meth:`_anchored`), with the boost that keeps the visual gain (as saturated,
+        less the sampling margin of the peak) continuous. After tf, a re-timing that finds the
+        error not below 0.9 of the previous one's stops re-timing (the residual is not one
+        walking reduces). Returns (the activation or None, a notice for the log or '').
+        """
+        p = self.p
+        plan = self.plan
+        e0_norm = self._plan[1]
+        e_norm = float(np.linalg.norm(out.e))
+        unit, k_max = self._unit_twist(out.e, out.J_v)
+        after_tf = t >= plan.tbg.tf - 1e-9
+        if after_tf:
+            threshold = p['convergence_fraction'] * e0_norm
+            late = not self._settled and e_norm > threshold
+            why = (f'after tf={plan.tbg.tf:.3f} s |e|/|e0|={e_norm / e0_norm:.4g} > '
+                   f'{p["convergence_fraction"]:g}')
+        else:
+            need = plan.peak_gain(t)
+            late = need > k_max
+            why = (f'the plan asks a gain up to {need:.3g} 1/s, the walking limits allow '
+                   f'{k_max:.3g} 1/s')
+        if not late:
+            self._late_since = None
+            return None, ''
+        if self._late_since is None:
+            self._late_since = t
+        dwell = p['retime_dwell'] + (p['task_filter_window'] if after_tf else 0.0)
+        if t - self._late_since < dwell - 1e-9:
+            return None, ''
+        self._late_since = None
+        if after_tf:
+            if self._after_tf_e is not None and e_norm > 0.9 * self._after_tf_e:
+                self._settled = True
+                return None, (f'TBG not re-timed at t={t:.3f} s: |e|={e_norm:.4g} after tf did '
+                              f'not fall below 0.9 x {self._after_tf_e:.4g} since the last '
+                              f're-timing (not a residual walking reduces); lambda stays '
+                              f'lambda0')
+            self._after_tf_e = e_norm
+        lam0 = plan.tbg.lambda0
+        boost = max(min(gain, k_max / (1.0 + 2.0 * SAMPLING_MARGIN)) - lam0, 0.0)
+        act = self._anchored(t, out.e, out.J_v, 'retime', boost, why)
+        self.plan = act.plan
+        self.activations.append(act)
+        return act, ''
 
     def step(self, t: float) -> ArbiterCommand:
         """Return the command of the control tick at time ``t`` (s); never raises on data."""
@@ -634,6 +682,7 @@ class ServoArbiter:
         self._consume(t)
         p = self.p
         activation = None
+        notice = ''
         age, held = math.nan, False
         try:
             if p['law'] == 'external':
@@ -651,6 +700,7 @@ class ServoArbiter:
                                        f'(stale_timeout {p["stale_timeout"]:g} s, hold_time '
                                        f'{p["hold_time"]:g} s)')
                     self.core = None
+                    self.plan = None
                     return self._stopped()
                 e, L_hat, M = self._task
                 J_v = hierarchy.visual_jacobian(L_hat, M)
@@ -664,15 +714,19 @@ class ServoArbiter:
                 if self._obstacle is not None and self._fresh(self._obstacle_time, t,
                                                               p['obstacle_timeout']):
                     obstacle = self._obstacle
-                out = self.core.step(t, e, J_v, obstacle)
+                tbg_law = self.core.params.visual_law is VisualLaw.TBG
+                gain = float(self.plan.gain(t)) if tbg_law else None
+                out = self.core.step(t, e, J_v, obstacle, lam=gain)
                 if not np.all(np.isfinite(out.nu_m)) or not math.isfinite(out.lambda_v):
                     raise InvalidInputError('control law produced a non-finite twist')
                 nu_m, lam, h_t, law = out.nu_m, out.lambda_v, out.h_t, out.law
                 e_used = e
+                if tbg_law and p['retime'] and activation is None:
+                    activation, notice = self._watch(t, out, gain)
         except (InvalidInputError, np.linalg.LinAlgError) as exc:
             self._invalidate(f'control law failed: {exc}')
             return self._stopped()
-        nu_m = saturate(nu_m, p['max_linear'], p['max_angular'])
+        nu_m = self.limits.saturate(nu_m)
         self._nu_walk = walking_part(nu_m)
         if held and not self._holding:
             self.holds += 1
@@ -681,12 +735,13 @@ class ServoArbiter:
             self.longest_hold = max(self.longest_hold, age)
         h = h_dot = 0.0
         t0 = tf = math.nan
-        if self.core is not None and self.core.params.visual_law is VisualLaw.TBG:
-            prof = self.core.params.tbg
+        if self.plan is not None and self.core.params.visual_law is VisualLaw.TBG:
+            prof = self.plan.tbg
             h, h_dot = float(tbg_mod.h(t, prof)), float(tbg_mod.h_dot(t, prof))
             t0, tf = prof.t0, prof.tf
         self.reason = ''
         return ArbiterCommand(nu_m=nu_m, cmd=wpg_input(nu_m, check=False), nu_task=M @ nu_m,
                               law=law, lambda_v=lam, h_t=h_t, h=h, h_dot=h_dot,
                               activated=activation is not None, activation=activation,
-                              task_age=age, held=held, e=e_used, tbg_t0=t0, tbg_tf=tf)
+                              task_age=age, held=held, e=e_used, tbg_t0=t0, tbg_tf=tf,
+                              notice=notice)

@@ -7,7 +7,10 @@ every law is nu = sign * gain * L_hat^-1 e and, with e_dot = -sign * L nu ((6) o
 loop is e_dot = -gain L L_hat^-1 e (25) in both configurations.
 """
 
+from dataclasses import dataclass
 from enum import Enum
+import math
+from typing import Callable, Optional
 
 from humanoid_vs_ros.core import tbg
 from humanoid_vs_ros.core.spatial import as_matrix, skew
@@ -86,18 +89,49 @@ def wpg_input(nu_m, check: bool = True) -> np.ndarray:
     return nu_m[list(WALKING_COLUMNS)].copy()
 
 
-def saturate(nu_m: np.ndarray, max_linear: float, max_angular: float) -> np.ndarray:
+@dataclass(frozen=True)
+class CommandLimits:
     """
-    Return nu_m (6,) scaled by one factor k <= 1 so that the walking limits hold.
+    The walking commands (v_x, v_y, w_z) of eq. (4) the walking layer realises unchanged.
 
-    |(v_x, v_y)| <= max_linear (m/s) and |w_z| <= max_angular (rad/s) of eq. (4)'s components;
-    decision: the whole twist is scaled, so its direction is kept.
+    ``max_linear`` bounds |(v_x, v_y)| (m/s), ``max_angular`` |w_z| (rad/s); ``walker``, when
+    given, returns the largest k >= 0 such that k (v_x, v_y, w_z) is walked unchanged (the walking
+    generator's own anisotropic limits,
+    :meth:`humanoid_vs_ros.walking.limits.WalkingLimits.max_scale`). One model for the arbiter's
+    saturation, its hold prediction (which integrates the saturated command) and its
+    feasibility tests. Decision: a command is scaled as a whole (its direction, hence the
+    decoupling of the visual task, is kept).
     """
-    vx, vy, wz = wpg_input(nu_m, check=False)
-    lin = float(np.hypot(vx, vy))
-    ang = abs(float(wz))
-    k = min(1.0, max_linear / lin if lin > 0 else 1.0, max_angular / ang if ang > 0 else 1.0)
-    return nu_m * k
+
+    max_linear: float
+    max_angular: float
+    walker: Optional[Callable[[np.ndarray], float]] = None
+
+    def __post_init__(self):
+        """Validate the bounds (finite, > 0)."""
+        for name in ('max_linear', 'max_angular'):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0.0):
+                raise InvalidParameterError(f'{name} must be finite and > 0, got {v!r}')
+
+    def max_scale(self, cmd) -> float:
+        """Return the largest k >= 0 with k cmd (3,) within every limit (inf for cmd = 0)."""
+        vx, vy, wz = (float(c) for c in cmd)
+        lin, ang = math.hypot(vx, vy), abs(wz)
+        k = min(self.max_linear / lin if lin > 0 else math.inf,
+                self.max_angular / ang if ang > 0 else math.inf)
+        if self.walker is not None:
+            k = min(k, float(self.walker(np.array([vx, vy, wz]))))
+        return k
+
+    def scale(self, nu_m) -> float:
+        """Return the factor k in (0, 1] that :meth:`saturate` applies to nu_m (6,)."""
+        return min(1.0, self.max_scale(wpg_input(nu_m, check=False)))
+
+    def saturate(self, nu_m) -> np.ndarray:
+        """Return nu_m (6,) scaled by one factor k <= 1 so that every limit holds."""
+        nu_m = np.asarray(nu_m, dtype=float)
+        return nu_m * self.scale(nu_m)
 
 
 def walking_projection(e, J_v, weights) -> np.ndarray:

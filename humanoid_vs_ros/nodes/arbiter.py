@@ -28,17 +28,24 @@ from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, Twist, TwistStamped
 from humanoid_vs_ros.config import ParamSpec
 from humanoid_vs_ros.core.arbiter import ARBITER_SPECS, ArbiterCommand, ServoArbiter
+from humanoid_vs_ros.core.control_laws import CommandLimits
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
 from humanoid_vs_ros.ros import conversions as msgs
 from humanoid_vs_ros.ros import interfaces
 from humanoid_vs_ros.ros.params import setup_node_params
 from humanoid_vs_ros.ros.runner import run_node
 from humanoid_vs_ros.ros.ticker import check_tick_params, make_ticker, tick_specs
+from humanoid_vs_ros.walking.params import load_wpg_params, WPG_CONFIG_SPEC
 import numpy as np
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 
 SPECS = ARBITER_SPECS + (
+    ParamSpec('walking_limits', 'str', 'limits of the commands besides max_linear / '
+              'max_angular: walking_generator (the step limits of wpg_config, as the walking '
+              'generator saturates its reference) | isotropic (none: another walk engine)',
+              choices=('walking_generator', 'isotropic'), default='walking_generator'),
+    WPG_CONFIG_SPEC,
     ParamSpec('task_topic', 'str', 'input task topic', default=interfaces.TASK),
     ParamSpec('obstacle_topic', 'str', 'input obstacle topic', default=interfaces.OBSTACLE),
     ParamSpec('external_twist_topic', 'str', 'robot twist input for law = external',
@@ -59,6 +66,14 @@ def default_tick_on(p: dict) -> list[str]:
     return [f'node:{u}' for u in p['upstream'] if u] or ['*']
 
 
+def command_limits(p: dict) -> CommandLimits:
+    """Return the arbiter's command limits: max_linear / max_angular (+ the walker's, if asked)."""
+    walker = None
+    if p['walking_limits'] == 'walking_generator':
+        walker = load_wpg_params(p['wpg_config'] or None).limits.max_scale
+    return CommandLimits(p['max_linear'], p['max_angular'], walker)
+
+
 class ArbiterNode(Node):
     """rclpy wrapper of :class:`ServoArbiter` (see module docstring)."""
 
@@ -69,7 +84,8 @@ class ArbiterNode(Node):
         self.p = p = setup_node_params(self, SPECS)
         check_tick_params(p, name)
         try:
-            self.arbiter = ServoArbiter({s.name: p[s.name] for s in ARBITER_SPECS})
+            self.arbiter = ServoArbiter({s.name: p[s.name] for s in ARBITER_SPECS},
+                                        command_limits(p))
         except (InvalidParameterError, ValueError) as exc:
             raise InvalidParameterError(f'parameters of node {name!r}: {exc}') from None
         self._last_reason = None
@@ -153,10 +169,14 @@ class ArbiterNode(Node):
     def on_tick(self, t: float) -> None:
         """Compute and publish one command (never raises)."""
         cmd = self.arbiter.step(t)
+        what = 'TBG plan changed' if cmd.activated and cmd.activation.kind == 'retime' else \
+            'visual task activated'
         if cmd.activated and cmd.activation.tf_kept:
-            self.get_logger().info(f'visual task activated: {cmd.activation.note}')
+            self.get_logger().info(f'{what}: {cmd.activation.note}')
         elif cmd.activated:  # a new tf (rclpy wants one severity per call site)
-            self.get_logger().warning(f'visual task activated: {cmd.activation.note}')
+            self.get_logger().warning(f'{what}: {cmd.activation.note}')
+        if cmd.notice:
+            self.get_logger().warning(cmd.notice)
         self._pub_cmd.publish(msgs.cmd_vel(cmd.nu_m))
         self._pub_cam.publish(msgs.numpy_to_twist_stamped(cmd.nu_task, max(t, 0.0),
                                                           self.p['task_frame']))

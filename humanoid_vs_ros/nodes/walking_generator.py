@@ -74,6 +74,7 @@ from humanoid_vs_ros.sim.scene_markers import footstep_items
 from humanoid_vs_ros.sim.standing import stand_sample
 from humanoid_vs_ros.walking import load_wpg_params, WalkingPatternGenerator, WPGStatus
 from humanoid_vs_ros.walking.footsteps import support_centre_world
+from humanoid_vs_ros.walking.params import WPG_CONFIG_SPEC
 from humanoid_vs_ros.walking.reference import REFERENCE_SPECS, VelocityReference
 from nav_msgs.msg import Odometry, Path
 import numpy as np
@@ -87,8 +88,7 @@ SPECS = (
               'a YAML path)', default='eye_in_hand'),
     ParamSpec('start_pose', 'float_list', 'initial base pose x, y, yaw in the world (empty: the '
               "scene's robot pose)", 'm, m, rad', low=-100.0, high=100.0, default=[]),
-    ParamSpec('wpg_config', 'str', 'walking generator parameter file (empty: config/wpg.yaml)',
-              default=''),
+    WPG_CONFIG_SPEC,
     ParamSpec('cmd_vel_topic', 'str', 'velocity reference input', default=interfaces.CMD_VEL),
     ParamSpec('joint_targets_topic', 'str', 'joint target output',
               default=interfaces.JOINT_TARGETS),

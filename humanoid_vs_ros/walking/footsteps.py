@@ -16,6 +16,7 @@ Decisions (the paper and Herdt et al. 2010 leave them open):
   * Foot yaws are planned before the position QP: the yaw of the trunk reference
     ``theta(t) = theta_now + omega_z (t - t_now)`` at the landing time, clamped to within
     ``step_turn_max`` of the previous foot.
+  * The reference is saturated to the step limits by :mod:`humanoid_vs_ros.walking.limits`.
 """
 
 from dataclasses import dataclass
@@ -111,49 +112,6 @@ def plan_yaw(prev_yaw: float, yaw_ref: float, turn_max: float) -> float:
     """Footstep yaw: the trunk reference yaw clamped within ``turn_max`` of ``prev_yaw``."""
     delta = math.remainder(yaw_ref - prev_yaw, 2.0 * math.pi)
     return prev_yaw + max(-turn_max, min(turn_max, delta))
-
-
-def _twist_displacement(vx: float, vy: float, wz: float, duration: float) -> tuple:
-    """Displacement over ``duration`` of a frame moving with the body twist, in its start frame."""
-    phi = wz * duration
-    if abs(phi) < 1e-9:
-        return vx * duration, vy * duration
-    s, c = math.sin(phi), math.cos(phi)
-    return (s * vx + (c - 1.0) * vy) / wz, ((1.0 - c) * vx + s * vy) / wz
-
-
-def saturate_reference(v_ref_base, params) -> tuple:
-    """
-    Saturate ``(vx, vy, wz)`` to what the step limits allow; return ``(v_sat (3,), changed)``.
-
-    ``wz`` is clipped to ``capability_factor * step_turn_max / step_period``. Then ``(vx, vy)`` is
-    scaled by one factor so that in steady walking (trunk displacement ``d`` over one step period
-    under the constant twist, feet at ``+-foot_spacing/2`` of the trunk) the forward step of
-    either foot, ``d_x -+ sin(wz Ts) spacing/2``, stays within ``capability_factor`` times the
-    forward range, and ``|d_y|`` within ``capability_factor (lat_max - lat_min) / 2``. Decision:
-    the lateral budget is that half range because lateral walking alternates a wide and a
-    narrow step (two steps move the trunk by ``s_wide - s_narrow``).
-    """
-    vx, vy, wz = (float(v) for v in v_ref_base)
-    k = params.capability_factor
-    ts = params.step_period
-    w_max = k * params.step_turn_max / ts
-    wz_s = max(-w_max, min(w_max, wz))
-    half = params.foot_spacing / 2.0
-    rot_x = abs(math.sin(wz_s * ts)) * half
-    fwd_lo, fwd_hi = k * params.step_forward_min, k * params.step_forward_max
-    lat_budget = k * (params.step_lateral_max - params.step_lateral_min) / 2.0
-    dx, dy = _twist_displacement(vx, vy, wz_s, ts)
-    scale = 1.0
-    if dx > 1e-12:
-        scale = min(scale, max(0.0, (fwd_hi - rot_x) / dx))
-    elif dx < -1e-12:
-        scale = min(scale, max(0.0, (fwd_lo + rot_x) / dx))
-    if abs(dy) > 1e-12:
-        scale = min(scale, lat_budget / abs(dy))
-    v_sat = (vx * scale, vy * scale, wz_s)
-    changed = max(abs(v_sat[0] - vx), abs(v_sat[1] - vy), abs(wz_s - wz)) > 1e-12
-    return np.array(v_sat), changed
 
 
 def support_centre_world(sample) -> np.ndarray:

@@ -10,7 +10,7 @@ Inputs and failures never raise inside ``step``; they set :attr:`status`:
   * ``REJECTED_INPUT``: the reference was not three finite numbers; the last valid reference
     (and so the last safe plan) is kept.
   * ``SATURATED``: the reference exceeded the step limits and was scaled down
-    (:func:`~humanoid_vs_ros.walking.footsteps.saturate_reference`); ``applied_reference`` shows
+    (:meth:`~humanoid_vs_ros.walking.limits.WalkingLimits.saturate`); ``applied_reference`` shows
     what is tracked.
   * ``SOLVER_FAILED_STOPPING``: ProxSuite did not return a feasible solution. Latched until
     :meth:`reset`: the reference is forced to zero (stop steps, then standing), the QP is
@@ -303,7 +303,7 @@ class WalkingPatternGenerator:
         if key == self._saturation[0]:      # a held reference saturates as before
             v, saturated = self._saturation[1].copy(), self._saturation[2]
         else:
-            v, saturated = fs.saturate_reference(v_in, prm)
+            v, saturated = prm.limits.saturate(v_in)
             self._saturation = (key, v.copy(), saturated)
         if self.fault:
             v = np.zeros(3)

@@ -12,12 +12,17 @@ import math
 from pathlib import Path
 from typing import Optional
 
-from humanoid_vs_ros.config import find_config
+from humanoid_vs_ros.config import find_config, ParamSpec
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.robot import nao
+from humanoid_vs_ros.walking.limits import WalkingLimits
 import yaml
 
 NODE_NAME = 'walking_generator'
+#: The walking generator's parameter file, a parameter of every node that needs the walker's
+#: model (the walking generator itself, the arbiter's walking limits).
+WPG_CONFIG_SPEC = ParamSpec('wpg_config', 'str', 'walking generator parameter file (empty: '
+                            'config/wpg.yaml)', default='')
 _INT_FIELDS = ('horizon', 'n_footsteps', 'qp_max_iter')
 _BOOL_FIELDS = ('qp_polish', 'qp_preconditioner')
 
@@ -165,6 +170,11 @@ class WPGParams:
     def step_period(self) -> float:
         """Duration of one step (single + double support), s."""
         return self.single_support + self.double_support
+
+    @cached_property
+    def limits(self) -> WalkingLimits:
+        """Return the walker's velocity limits from these step limits, see walking.limits."""
+        return WalkingLimits.from_params(self)
 
 
 def default_config_path() -> Optional[Path]:

@@ -11,11 +11,12 @@ import math
 
 from humanoid_vs_ros.core import servo_task as sc
 from humanoid_vs_ros.core import tbg
-from humanoid_vs_ros.core.arbiter import (predicted_error_rate, reanchor_duration,
-                                          reanchor_floor, reanchor_progress, ServoArbiter)
-from humanoid_vs_ros.core.control_laws import Configuration
+from humanoid_vs_ros.core.arbiter import predicted_error_rate, ServoArbiter
+from humanoid_vs_ros.core.control_laws import CommandLimits, Configuration
 from humanoid_vs_ros.core.hierarchy import visual_jacobian
 from humanoid_vs_ros.core.spatial import pose_matrix
+from humanoid_vs_ros.core.tbg_plan import (Plan, reanchor_floor, reanchor_progress,
+                                           shortest_plan)
 from humanoid_vs_ros.testing.planar_servo import base_pose, PosterScene, step_pose
 from humanoid_vs_ros.testing.synthetic import pose_pixel_homography
 import numpy as np
@@ -289,10 +290,10 @@ def test_reanchor_keeps_tf_when_feasible_and_chooses_the_shortest_tf_otherwise()
     assert act.kind == 'reanchor' and not act.tf_kept and act.tbg.tf > 39.0
     dist = float(np.hypot(*e0[:2]))
     peak = _sampled_peak_speed(dist, act.tbg)
-    # the shortest by the bound (lambda0 and h_dot terms at their maxima): near the limit
-    assert peak <= 0.1 + 1e-9 and peak > 0.085
+    # the shortest walkable plan: at the limit
+    assert peak <= 0.1 + 1e-9 and peak > 0.099
     assert 'chose tf' in act.note
-    # the bound is within 15 % of the sampled peak: a profile 20 % shorter exceeds the limit
+    # a profile 20 % shorter exceeds the limit
     shorter = tbg.TBGParams(35.0, 35.0 + 0.8 * (act.tbg.tf - 35.0), 0.001, 0.01, act.tbg.h0)
     assert _sampled_peak_speed(dist, shorter) > 0.1
     # tbg_min_duration: never shorter than that, even when the speed would allow it
@@ -322,17 +323,29 @@ def test_the_shortest_reanchored_tbg_is_twenty_filter_delays():
         assert (np.hypot(q[0], q[1]) / np.hypot(q0[0], q0[1]) < 0.025) == ok, T
 
 
-def test_reanchor_duration_bounds_the_closed_form_speed():
-    """The speed bound lambda0 + c / T of reanchor_duration, against the sampled closed form."""
+def test_the_shortest_plan_meets_the_walking_limit_within_the_analytic_bound():
+    """
+    shortest_plan against the sampled closed form and the bound lambda0 + c / T.
+
+    c = (1 - h0) pi / 2 / (1 + delta - h0): h_dot of (23) peaks at (1 - h0) pi / (2 T), so the
+    closed form's speed never exceeds dist (lambda0 + c / T); the duration that bound gives is
+    therefore long enough, and the shortest plan is no longer than it.
+    """
     for h0 in (0.0, 0.3, 0.9):
         unit = np.array([0.6, 0.2, 0.0, 0.0, 0.0, 0.4])     # |(v_x, v_y)| 0.632 m, w_z 0.4 rad
-        T, k_max = reanchor_duration(unit, h0, 0.001, 0.01, 0.1, 0.5)
-        assert k_max == pytest.approx(min(0.1 / np.hypot(0.6, 0.2), 0.5 / 0.4))
-        prof = tbg.TBGParams(0.0, T, 0.001, 0.01, h0)
-        assert _sampled_peak_speed(np.hypot(0.6, 0.2), prof) <= 0.1 + 1e-9
-        assert _sampled_peak_speed(np.hypot(0.6, 0.2), prof) >= 0.085
-    assert math.isinf(reanchor_duration(np.array([20.0, 0, 0, 0, 0, 0]), 0.0, 0.001, 0.01,
-                                        0.1, 0.5)[0])    # lambda0 alone exceeds 0.1 m/s
+        dist = np.hypot(0.6, 0.2)
+        k_max = CommandLimits(0.1, 0.5).max_scale(unit[[0, 1, 5]])
+        assert k_max == pytest.approx(min(0.1 / dist, 0.5 / 0.4))
+        start = Plan(tbg.TBGParams(0.0, 1.0, 0.001, 0.01, h0), float(dist))
+        plan = shortest_plan(start, k_max, 1.0, 3600.0)
+        c = (1.0 - h0) * 0.5 * math.pi / (1.001 - h0)
+        assert plan.tbg.tf <= c / (k_max - 0.01) + 1e-3                  # within the bound
+        assert _sampled_peak_speed(dist, plan.tbg) <= 0.1 + 1e-9         # walkable
+        assert _sampled_peak_speed(dist, plan.tbg) >= 0.099              # and the shortest
+    # lambda0 alone exceeds 0.1 m/s from 20 m: no plan
+    far = Plan(tbg.TBGParams(0.0, 1.0, 0.001, 0.01), 20.0)
+    assert shortest_plan(far, CommandLimits(0.1, 0.5).max_scale([20.0, 0, 0]), 1.0, 3600.0) \
+        is None
 
 
 # --- the closed loop of the real task with 30 % dropped frames --------------------------------

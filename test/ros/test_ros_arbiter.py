@@ -132,7 +132,8 @@ def test_tbg_law_values_then_zero_on_nan_task_and_beyond_the_hold_time(domain):
     stale, hold = 0.05, 0.12
     rig = Rig(domain, ['law:=tbg', f'stale_timeout:={stale}', f'hold_time:={hold}',
                        'tbg_duration:=2.0',
-                       'max_linear:=1.0', 'max_angular:=5.0', 'obstacle_mode:=none'],
+                       'max_linear:=1.0', 'max_angular:=5.0', 'obstacle_mode:=none',
+                       'walking_limits:=isotropic'],
               script, t_end=0.5)
     try:
         rig.run()
@@ -193,7 +194,8 @@ def test_obstacle_inside_security_distance_takes_priority_eq_38(domain):
 
     d_s, lam_o = 0.5, 0.7
     rig = Rig(domain, ['law:=tbg', 'obstacle_mode:=switching', f'security_distance:={d_s}',
-                       f'lambda_o:={lam_o}', 'max_linear:=1.0', 'max_angular:=5.0'],
+                       f'lambda_o:={lam_o}', 'max_linear:=1.0', 'max_angular:=5.0',
+                       'walking_limits:=isotropic'],
               script, t_end=0.3, extra_pub=('obstacle', PointStamped, '/obstacle'))
     try:
         rig.run()

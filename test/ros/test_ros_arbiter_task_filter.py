@@ -21,7 +21,8 @@ def _run(domain, window):  # noqa: F811
 
     rig = Rig(domain, ['law:=exponential', f'lambda_exponential:={LAM}', 'obstacle_mode:=none',
                        'max_linear:=1.0', 'max_angular:=5.0', 'stale_timeout:=0.5',
-                       f'task_filter_window:={window}'], script, t_end=0.5)
+                       'walking_limits:=isotropic', f'task_filter_window:={window}'], script,
+              t_end=0.5)
     try:
         rig.run()
         return {t: nu for t, nu in rig.cam.items() if t >= 2 * W and not np.all(nu == 0)}

@@ -74,7 +74,8 @@ def test_timer_driven_nodes_without_clock_servo_toward_the_goal_and_stop(domain,
                                                     '-p', 'lambda_exponential:=0.15', '-p',
                                                     f'stale_timeout:={STALE}', '-p',
                                                     f'hold_time:={HOLD}', '-p',
-                                                    'max_linear:=1.0', '-p', 'max_angular:=5.0']),
+                                                    'max_linear:=1.0', '-p', 'max_angular:=5.0',
+                                                    '-p', 'walking_limits:=isotropic']),
     ]
     driver = rclpy.create_node('driver', context=ctx)
     for n in (*nodes, driver):

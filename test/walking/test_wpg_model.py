@@ -75,7 +75,7 @@ def test_saturation_keeps_steady_steps_inside_limits():
     rng = np.random.default_rng(11)
     for _ in range(50):
         v = rng.uniform([-0.3, -0.2, -1.5], [0.3, 0.2, 1.5])
-        vs, changed = fs.saturate_reference(v, p)
+        vs, changed = p.limits.saturate(v)
         assert changed == (not np.allclose(vs, v))
         ts = p.step_period
         # trunk displacement over one step, integrated numerically
@@ -92,8 +92,8 @@ def test_saturation_keeps_steady_steps_inside_limits():
         assert abs(d[1]) <= (p.step_lateral_max - p.step_lateral_min) / 2 + 1e-9
         assert abs(phi) <= p.step_turn_max + 1e-12
     within = (0.05, 0.02, 0.2)
-    assert np.allclose(fs.saturate_reference(within, p)[0], within)
-    assert not fs.saturate_reference(within, p)[1]
+    assert np.allclose(p.limits.saturate(within)[0], within)
+    assert not p.limits.saturate(within)[1]
 
 
 def test_quintic_boundary_conditions_by_finite_differences():

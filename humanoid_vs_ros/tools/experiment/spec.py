@@ -50,11 +50,11 @@ REGISTRY = {
     'clock': ('humanoid_vs_ros.nodes.clock', 'clock_master', ()),
     'sim_bridge': ('humanoid_vs_ros.nodes.sim_bridge', 'clock_master', GEOMETRY_KEYS),
     'walking_generator': ('humanoid_vs_ros.nodes.walking_generator', 'participant',
-                          ('scene', 'start_pose')),
+                          ('scene', 'start_pose', 'wpg_config')),
     'tracker': ('humanoid_vs_ros.nodes.tracker', 'participant', ()),
     'obstacle_detector': ('humanoid_vs_ros.nodes.obstacle_detector', 'participant', ()),
     'servo_controller': ('humanoid_vs_ros.nodes.servo_controller', 'participant', ()),
-    'arbiter': ('humanoid_vs_ros.nodes.arbiter', 'participant', ()),
+    'arbiter': ('humanoid_vs_ros.nodes.arbiter', 'participant', ('wpg_config',)),
     'twist_source': ('humanoid_vs_ros.nodes.twist_source', 'participant', ()),
     'fault_injector': ('humanoid_vs_ros.nodes.fault_injector', 'participant', ()),
     'recorder': ('humanoid_vs_ros.nodes.recorder', 'recorder', ()),
@@ -98,6 +98,8 @@ GEOMETRY_SPECS = (
               'm, m, rad', low=-100.0, high=100.0, length=3),
     ParamSpec('depth_hfov', 'float', 'depth camera horizontal field of view (figures)', 'rad',
               low=0.0, high=3.2, low_open=True),
+    ParamSpec('wpg_config', 'str', "the walker's model: the walking generator's parameter file, "
+              "also the arbiter's walking limits (empty: config/wpg.yaml)"),
 )
 #: geometry keys that are not parameters: ground-truth obstacle footprints for metrics/figures
 GEOMETRY_DATA = ('obstacles',)

@@ -1,0 +1,229 @@
+"""
+The TBG plan that knows where the robot stands: re-timing when the walker cannot follow it.
+
+Control-core closed loops (no ROS): the kinematic walking robot of
+:mod:`humanoid_vs_ros.testing.planar_servo` on the PBVS task (8) with its exact interaction
+matrix, so that a loop that follows its plan is exactly e_dot = -lambda(t) e (25) and the closed
+form of the running plan (31) is the independent reference. Slow-downs are injected in the plant:
+a velocity cap the arbiter knows (the walking limits), and a robot held still that the arbiter
+does not know about.
+"""
+
+import math
+
+from humanoid_vs_ros.core import tbg
+from humanoid_vs_ros.core.arbiter import ServoArbiter
+from humanoid_vs_ros.core.control_laws import CommandLimits
+from humanoid_vs_ros.core.tbg_plan import Plan, reanchor_floor, shortest_plan
+from humanoid_vs_ros.testing.planar_servo import PosterScene, step_pose
+import numpy as np
+import pytest
+
+DT = 0.01
+SCENE = PosterScene()
+
+
+def _frames(t_end: float, rate: float = 12.0) -> set:
+    """Ticks (int) of the 10 ms grid that carry a camera frame at ``rate`` Hz."""
+    return {k for k in range(int(round(t_end / DT)))
+            if k == 0 or int(k * DT * rate + 1e-9) > int((k - 1) * DT * rate + 1e-9)}
+
+
+def _lateral_cap(v_max: float):
+    """Return the largest uniform scale of a walker that walks sideways at most ``v_max`` m/s."""
+    def max_scale(cmd) -> float:
+        return v_max / abs(cmd[1]) if abs(cmd[1]) > 0 else math.inf
+    return max_scale
+
+
+def _arbiter(limits=None, **p):
+    base = {'law': 'tbg', 'obstacle_mode': 'none', 'tbg_duration': 30.0, 'stale_timeout': 0.25,
+            'hold_time': 0.5, 'max_linear': 0.1, 'max_angular': 0.5}
+    base.update(p)
+    return ServoArbiter(base, limits)
+
+
+def _loop(arb, q0, t_end, deliver=None):
+    """Run the PBVS loop; ``deliver(t, cmd)`` is what the plant realises of the command."""
+    M = SCENE.M()
+    q = np.array(q0, float)
+    frames = _frames(t_end)
+    rows = []
+    for k in range(int(round(t_end / DT))):
+        t = k * DT
+        e, L = SCENE.pbvs(q)
+        if k in frames:
+            arb.set_task(e, L, M)
+        c = arb.step(t)
+        rows.append((t, e, c, q.copy()))
+        cmd = c.cmd if deliver is None else deliver(t, c.cmd)
+        q = step_pose(q, cmd, DT)
+    return rows
+
+
+def _position_ratio(rows, i, q0):
+    return float(np.hypot(*rows[i][3][:2]) / np.hypot(q0[0], q0[1]))
+
+
+def test_plan_closed_form_solves_the_gain_by_finite_differences():
+    """The closed form g of Plan.factor obeys g_dot = -lambda g (h0 > 0, a boost)."""
+    plan = Plan(tbg.TBGParams(2.0, 12.0, 0.001, 0.01, 0.4), 0.8, boost=0.3)
+    t = np.linspace(2.01, 11.9, 400)   # one-sided at t0, where the plan starts
+    eps = 1e-6
+    fd = (plan.factor(t + eps) - plan.factor(t - eps)) / (2 * eps)
+    np.testing.assert_allclose(fd, -plan.gain(t) * plan.factor(t), rtol=1e-6, atol=1e-9)
+    assert plan.factor(2.0) == pytest.approx(1.0)
+    assert float(plan.gain(2.0)) == pytest.approx(0.01 + 0.3)      # h_dot(t0) = 0
+    # without a boost it is (31) as the TBG module computes it
+    bare = Plan(tbg.TBGParams(0.0, 39.0), 1.0)
+    np.testing.assert_allclose(bare.factor(t), tbg.closed_form_error(t, 1.0, bare.tbg))
+
+
+def test_peak_gain_is_the_largest_demand_of_the_rest_of_the_plan():
+    """peak_gain against a dense sampling of lambda(s) g(s) / g(t), within its margin."""
+    for plan in (Plan(tbg.TBGParams(0.0, 20.0), 1.0),
+                 Plan(tbg.TBGParams(5.0, 14.0, 0.001, 0.01, 0.7), 0.2, boost=0.25)):
+        for t in (plan.tbg.t0, plan.tbg.t0 + 3.0, plan.tbg.tf - 0.5):
+            s = np.linspace(t, plan.tbg.tf, 200001)
+            dense = float(np.max(plan.gain(s) * plan.factor(s) / plan.factor(t)))
+            assert dense <= plan.peak_gain(t) <= dense * 1.0011
+
+
+def test_a_fault_free_loop_is_never_retimed_and_commands_are_unchanged():
+    """Within the limits the re-timing never acts: the commands equal the paper's, bit for bit."""
+    q0 = (-0.3, -0.1, 0.05)
+    a = _loop(_arbiter(retime=True), q0, 36.0)
+    b = _loop(_arbiter(retime=False), q0, 36.0)
+    assert all(np.array_equal(x[2].cmd, y[2].cmd) for x, y in zip(a, b))
+    assert not any(r[2].activated and r[2].activation.kind == 'retime' for r in a)
+
+
+def test_a_walker_slower_than_the_plan_converges_by_the_retimed_tf():
+    """
+    A sideways cap of 5 mm/s (known to the arbiter) with 0.25 m to walk sideways in 30 s.
+
+    The paper's TBG saturates and ends far off at tf; re-timed, the robot is within 2 % of its
+    start distance by the published tf + 1 s, and the last plan's closed form (31) predicts the
+    error it converges along.
+    """
+    q0 = (-0.2, -0.25, 0.0)
+    limits = CommandLimits(0.1, 0.5, _lateral_cap(0.005))
+
+    def capped(t, cmd):
+        assert limits.max_scale(cmd) >= 1.0 - 1e-9     # the arbiter never asks more
+        return cmd
+
+    paper = _loop(_arbiter(limits, retime=False), q0, 32.0, capped)
+    i_tf = int(round(30.0 / DT))
+    assert _position_ratio(paper, i_tf, q0) > 0.1                  # the paper's TBG: late
+    rows = _loop(_arbiter(limits), q0, 100.0, capped)
+    acts = [r[2].activation for r in rows if r[2].activated and r[2].activation.kind == 'retime']
+    assert acts and all(not a.tf_kept for a in acts)
+    tf = rows[-1][2].tbg_tf
+    assert tf > 30.0 and tf == acts[-1].tbg.tf
+    i = int(round((tf + 1.0) / DT))
+    assert _position_ratio(rows, i, q0) < 0.02
+    # along the last plan the error is its closed form (the loop follows it: no saturation)
+    last = acts[-1].plan
+    for t_chk in (last.tbg.t0 + 0.3 * (tf - last.tbg.t0), last.tbg.t0 + 0.7 * (tf - last.tbg.t0)):
+        k = int(round(t_chk / DT))
+        measured = np.linalg.norm(rows[k][1])
+        assert measured == pytest.approx(float(last.error(t_chk)), rel=0.15)
+
+
+def test_a_retiming_keeps_the_command_continuous():
+    """At each re-timing /cmd_vel moves no more than between two ordinary ticks of the walk."""
+    q0 = (-0.2, -0.25, 0.0)
+    rows = _loop(_arbiter(CommandLimits(0.1, 0.5, _lateral_cap(0.005))), q0, 40.0)
+    cmds = np.array([r[2].cmd for r in rows])
+    jumps = np.linalg.norm(np.diff(cmds, axis=0), axis=1)
+    at = [k for k, r in enumerate(rows) if r[2].activated and r[2].activation.kind == 'retime']
+    assert at
+    ordinary = np.delete(jumps, [k - 1 for k in at] + list(at))
+    for k in at:
+        assert max(jumps[k - 1], jumps[k]) <= 1.01 * ordinary.max() + 1e-6
+
+
+def _loop_pushed(arb, q0, t_end, t_push, push):
+    """_loop with a push of the robot (unknown to the arbiter) at ``t_push``."""
+    M = SCENE.M()
+    q = np.array(q0, float)
+    frames = _frames(t_end)
+    rows = []
+    for k in range(int(round(t_end / DT))):
+        t = k * DT
+        if abs(t - t_push) < DT / 2:
+            q[:2] += push
+        e, L = SCENE.pbvs(q)
+        if k in frames:
+            arb.set_task(e, L, M)
+        c = arb.step(t)
+        rows.append((t, e, c, q.copy()))
+        q = step_pose(q, c.cmd, DT)
+    return rows
+
+
+def test_after_tf_a_10_cm_residual_is_walked_off_with_a_short_tbg():
+    """
+    The robot converges by tf = 8 s, then is pushed 10 cm back at 9 s (unknown to the arbiter).
+
+    The paper's law leaves it there (after tf lambda = lambda0); re-timed after tf, it converges
+    within convergence_fraction of the first error, along the closed form of the short TBG, and
+    is not re-timed again once converged.
+    """
+    q0 = (-0.3, 0.0, 0.0)
+    p = {'tbg_duration': 8.0, 'tbg_min_duration': 4.0, 'retime_dwell': 0.5}
+    paper = _loop_pushed(_arbiter(retime=False, **p), q0, 25.0, 9.0, (-0.1, 0.0))
+    # the paper's law after tf: e_dot = -lambda0 e, 10 cm decaying at 0.01 1/s
+    assert np.hypot(*paper[-1][3][:2]) == pytest.approx(0.1 * math.exp(-0.01 * 16.0), rel=0.05)
+    rows = _loop_pushed(_arbiter(**p), q0, 25.0, 9.0, (-0.1, 0.0))
+    acts = [(k, r[2].activation) for k, r in enumerate(rows)
+            if r[2].activated and r[2].activation.kind == 'retime']
+    assert len(acts) == 1
+    k, act = acts[0]
+    assert rows[k][0] == pytest.approx(9.5, abs=0.1)          # the push + retime_dwell
+    e_k = np.linalg.norm(rows[k][1])
+    assert act.tbg.tf - act.t == pytest.approx(reanchor_floor(
+        {'task_filter_window': 0.0, 'task_filter_time_constant': 0.0, 'tbg_min_duration': 4.0,
+         'tbg_duration': 8.0}, e_k, 0.0125 * np.linalg.norm(rows[0][1])))
+    e0 = np.linalg.norm(rows[0][1])
+    assert np.linalg.norm(rows[-1][1]) < 0.025 * e0
+    assert np.hypot(*rows[-1][3][:2]) < 0.01
+    mid = int(round((act.t + 0.5 * (act.tbg.tf - act.t)) / DT))
+    assert np.linalg.norm(rows[mid][1]) == pytest.approx(float(act.plan.error(rows[mid][0])),
+                                                         rel=0.1)
+
+
+def test_a_residual_walking_cannot_reduce_stops_the_retiming():
+    """
+    A roll error no walk can remove (a constant bias of e_w,x) ends the re-timing after tf.
+
+    The re-timing finds no progress and stops with a notice; lambda returns to lambda0.
+    """
+    p = {'tbg_duration': 8.0, 'tbg_min_duration': 4.0, 'retime_dwell': 0.5}
+    arb = _arbiter(**p)
+    M = SCENE.M()
+    q = np.array([-0.3, 0.0, 0.0])
+    bias = np.array([0.0, 0.0, 0.0, 0.05, 0.0, 0.0])
+    frames = _frames(40.0)
+    rows = []
+    for k in range(4000):
+        e, L = SCENE.pbvs(q)
+        if k in frames:
+            arb.set_task(e + bias, L, M)
+        c = arb.step(k * DT)
+        rows.append(c)
+        q = step_pose(q, c.cmd, DT)
+    retimes = [c for c in rows if c.activated and c.activation.kind == 'retime']
+    notices = [c for c in rows if c.notice]
+    assert 1 <= len(retimes) <= 2 and len(notices) == 1
+    assert 'not a residual walking reduces' in notices[0].notice
+    assert rows[-1].lambda_v == pytest.approx(0.01, rel=1e-3)
+
+
+def test_shortest_plan_keeps_the_boost_within_the_limits():
+    """A plan re-timed at a high gain: its peak is the boost at t0, and within k_max."""
+    start = Plan(tbg.TBGParams(10.0, 11.0, 0.001, 0.01, 0.8), 0.05, boost=0.3 / 1.002 - 0.01)
+    plan = shortest_plan(start, 0.3, 5.0, 60.0)
+    assert plan is not None and plan.tbg.tf - plan.tbg.t0 >= 5.0
+    assert plan.peak_gain(10.0) <= 0.3
