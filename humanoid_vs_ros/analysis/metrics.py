@@ -249,8 +249,15 @@ def graph_metrics(rec: RunRecord, tbg_duration: float | None = None,
 def compute_metrics(rec: RunRecord, wall_time_s: float = float('nan'),
                     tbg_duration: float | None = None, security_distance: float | None = None,
                     convergence_ratio: float = 0.02) -> dict:
-    """Return :func:`graph_metrics` updated with :func:`run_metrics` when there is ground truth."""
+    """
+    Return :func:`graph_metrics` updated with :func:`run_metrics` when there is ground truth.
+
+    ``tbg_tf_s`` is the tf the arbiter published last (``tbg_tf_final_s``: the planned tf, or
+    the one a re-anchoring or re-timing chose), when it published one.
+    """
     out = graph_metrics(rec, tbg_duration, security_distance, convergence_ratio)
     if rec.has('/ground_truth/odom'):
         out.update(run_metrics(rec, wall_time_s))
+    if out.get('tbg_tf_final_s') is not None:
+        out['tbg_tf_s'] = out['tbg_tf_final_s']
     return out

@@ -126,6 +126,10 @@ def summarize_rows(rows: list, criteria: dict) -> dict:
     key = CONVERGENCE_KEYS[criteria['convergence']]
     conv = [r['metrics'].get(key) for r in rows]
     lo, hi = wilson_interval(k, n)
+    moves = [_finite(r['metrics'].get('tbg_tf_final_s')) - _finite(r['metrics'].get(
+        'tbg_tf_first_s')) for r in rows if _finite(r['metrics'].get('tbg_tf_final_s'))
+        is not None and _finite(r['metrics'].get('tbg_tf_first_s')) is not None]
+    moved = [m for m in moves if abs(m) > 1e-6]
     failures: dict = {}
     for r in rows:
         for reason in r['why_not']:
@@ -140,6 +144,7 @@ def summarize_rows(rows: list, criteria: dict) -> dict:
             'min_obstacle_distance_m': _percentiles(
                 [r['metrics'].get('min_obstacle_distance_m') for r in rows]),
             'run_wall_time_s': _percentiles([r.get('wall_time_s') for r in rows]),
+            'tf_moved': {'runs': len(moved), 'of': len(moves)} | _percentiles(moved),
             'failures': failures}
 
 
@@ -189,6 +194,11 @@ def markdown(info: dict, summary: dict, rows: list) -> str:
     wall = summary.get('run_wall_time_s') or {}
     if wall.get('p50') is not None:
         lines += [f'Wall time per run: median {wall["p50"]:.0f} s, max {wall["max"]:.0f} s.', '']
+    moved = summary.get('tf_moved') or {}
+    if moved.get('of'):
+        lines += [f'tf moved (re-anchored or re-timed) in {moved["runs"]} of {moved["of"]} runs'
+                  + (f', by {_f(moved["min"])} to {_f(moved["max"])} s (median '
+                     f'{_f(moved["p50"])} s).' if moved['runs'] else '.'), '']
     if summary['failures']:
         lines += ['Failures by reason: ' + ', '.join(
             f'{k}: {v}' for k, v in sorted(summary['failures'].items())) + '.', '']
@@ -197,8 +207,9 @@ def markdown(info: dict, summary: dict, rows: list) -> str:
                   '|---|---|---|---|---|---|---|---|']
         lines += [f'| `{v}` | {_summary_cells(s)} |' for v, s in per.items()]
         lines.append('')
-    lines += ['## Runs', '', '| id | overrides | final error [m] | 2 % time [s] | tf [s] | '
-              'min obstacle dist. [m] | success | why not |', '|---|---|---|---|---|---|---|---|']
+    lines += ['## Runs', '', '| id | overrides | final error [m] | 2 % time [s] | '
+              'tf (published) [s] | min obstacle dist. [m] | success | why not |',
+              '|---|---|---|---|---|---|---|---|']
     key = CONVERGENCE_KEYS[info['criteria']['convergence']]
     for r in rows:
         m = r['metrics']

@@ -575,7 +575,7 @@ class ServoArbiter:
         e_norm = float(np.linalg.norm(e))
         h0 = reanchor_progress(e_norm, e0_norm, t, first)
         unit, k_max = self._unit_twist(e, J_v)
-        floor = reanchor_floor(p, e_norm, 0.5 * p['convergence_fraction'] * e0_norm)
+        floor = reanchor_floor(p, e_norm, p['convergence_fraction'] * e0_norm)
         start = Plan(replace(first, t0=t, tf=max(first.tf, t + floor), h0=h0), e_norm,
                      boost=boost)
         remaining = first.tf - t

@@ -20,9 +20,9 @@ Decisions (measurements behind them: README, decisions):
 * The shortest plan the loop follows (:func:`reanchor_floor`): behind filters of delay tau_d the
   loop stops following the gain (22) once it exceeds 1 / tau_d, in the last ~2 tau_d of a plan
   of duration T, which it enters with the fraction ~ (pi tau_d / T)^2 of its error; T is the
-  shortest that leaves at most max((pi / 20)^2, target / ||e||) of it, ``target`` half the
+  shortest that leaves at most max((pi / 20)^2, target / ||e||) of it, ``target`` the
   convergence threshold: 20 tau_d for a large error (the rule of the first re-anchoring), shorter
-  for a small one (a residual after tf).
+  for a small one (a residual after tf, a late re-anchoring).
 """
 
 from dataclasses import dataclass, replace

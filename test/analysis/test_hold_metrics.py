@@ -70,3 +70,21 @@ def test_frames_missing_while_stopped_are_not_held():
     frames = [f for f in camera if f < 5 or f > 8]
     m = hold_metrics(_status_record(ticks, frames, stop_after=Fraction(5)))
     assert m['held_frames'] == 0 and m['stopped_ticks'] > 0
+
+
+def test_retimes_and_restarts_are_told_apart_and_tf_is_the_published_one():
+    """t0 moving while the robot walks is a re-timing; after a stop it is a restart."""
+    rows = []
+    for k in range(60):
+        t = 0.1 * k
+        law = 'stopped' if 30 <= k < 35 else 'visual'
+        t0, tf = (0.0, 39.0) if k < 20 else ((2.0, 41.5) if k < 30 else (3.5, 43.0))
+        rows.append({'law': law, 'task_age': '0', 'held': 'false', 'tbg_t0': f'{t0:.9g}',
+                     'tbg_tf': f'{tf:.9g}'} if law != 'stopped' else
+                    {'law': law, 'task_age': 'nan', 'held': 'false', 'tbg_t0': 'nan',
+                     'tbg_tf': 'nan'})
+    st = Series(t=0.1 * np.arange(60), data=np.zeros((60, 0)), ragged=rows)
+    m = hold_metrics(RunRecord(series={'/vs/arbiter_status': st}, config={}))
+    assert m['tbg_retimes'] == 1 and m['tbg_restarts'] == 1
+    assert m['tbg_tf_first_s'] == 39.0 and m['tbg_tf_final_s'] == 43.0
+    assert m['tbg_tf_kept'] is False

@@ -181,3 +181,48 @@ def test_the_packaged_sweeps_are_valid():
     assert {'example', 's51_basin', 's522_tube', 's51_faults'} <= set(names)
     sizes = {n: len(ss.load_sweep(ss.resolve(n)).samples()) for n in names}
     assert sizes['s51_basin'] >= 50 and sizes['s522_tube'] >= 40 and sizes['s51_faults'] == 10
+
+
+def test_keep_out_discs_are_rejected_and_the_rest_of_the_box_is_uniform(tmp_path):
+    """Every draw lies outside the disc; the kept draws fill the box minus it (area ratio)."""
+    keep = {'keys': ['obstacles.tube.x', 'obstacles.tube.y'], 'centre': [1.0, 0.0],
+            'radius': 0.25}
+    path = _write(tmp_path, experiment='s522_ibvs_eye_in_hand_smooth', runs=400, seed=3,
+                  axes={'obstacles.tube.x': {'uniform': [0.5, 1.5]},
+                        'obstacles.tube.y': {'uniform': [-0.5, 0.5]}}, keep_out=[keep])
+    spec = ss.load_sweep(path)
+    xy = np.array([[s.axes['obstacles.tube.x'], s.axes['obstacles.tube.y']]
+                   for s in spec.samples()])
+    d = np.hypot(xy[:, 0] - 1.0, xy[:, 1])
+    assert np.all(d >= 0.25)
+    # uniform over the rest: the fraction within 0.25-0.5 m of the centre is its area share
+    ring = np.pi * (0.5 ** 2 - 0.25 ** 2) - 4 * 0.0   # the ring lies inside the 1 m box
+    share = ring / (1.0 - np.pi * 0.25 ** 2)
+    assert np.mean(d < 0.5) == pytest.approx(share, abs=0.08)
+    # a draw that needed no redraw is the same as without keep_out
+    plain = ss.load_sweep(_write(tmp_path, experiment='s522_ibvs_eye_in_hand_smooth', runs=5,
+                                 seed=3, axes={'obstacles.tube.x': {'uniform': [0.5, 1.5]},
+                                               'obstacles.tube.y': {'uniform': [-0.5, 0.5]}}))
+    for a, b in zip(plain.samples(), spec.samples()):
+        pa = np.array([a.axes['obstacles.tube.x'], a.axes['obstacles.tube.y']])
+        if np.hypot(pa[0] - 1.0, pa[1]) >= 0.25:
+            assert a.axes == b.axes
+    with pytest.raises(InvalidParameterError, match='keep_out'):
+        ss.load_sweep(_write(tmp_path, experiment='s522_ibvs_eye_in_hand_smooth', runs=2,
+                             axes={'obstacles.tube.x': {'uniform': [0.5, 1.5]}},
+                             keep_out=[keep]))
+
+
+def test_success_is_judged_against_the_published_tf_and_moves_are_summarised():
+    """A re-timed run converged by its published tf + slack succeeds; the summary counts it."""
+    c = sw.success_criteria({'converged_within_s_of_tf': 3.0})
+    moved = dict(GOOD, position_convergence_time_2pct_s=44.0, tbg_tf_s=42.0,
+                 tbg_tf_first_s=39.0, tbg_tf_final_s=42.0)
+    assert sw.judge(moved, c) == (True, [])
+    assert not sw.judge(dict(moved, tbg_tf_s=39.0), c)[0]
+    rows = [{'success': True, 'why_not': [], 'metrics': moved, 'axes': {}},
+            {'success': True, 'why_not': [], 'metrics': dict(GOOD, tbg_tf_first_s=39.0,
+                                                             tbg_tf_final_s=39.0), 'axes': {}}]
+    s = sw.summarize_rows(rows, c)
+    assert s['tf_moved']['runs'] == 1 and s['tf_moved']['of'] == 2
+    assert s['tf_moved']['max'] == pytest.approx(3.0)

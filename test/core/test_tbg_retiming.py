@@ -185,7 +185,7 @@ def test_after_tf_a_10_cm_residual_is_walked_off_with_a_short_tbg():
     e_k = np.linalg.norm(rows[k][1])
     assert act.tbg.tf - act.t == pytest.approx(reanchor_floor(
         {'task_filter_window': 0.0, 'task_filter_time_constant': 0.0, 'tbg_min_duration': 4.0,
-         'tbg_duration': 8.0}, e_k, 0.0125 * np.linalg.norm(rows[0][1])))
+         'tbg_duration': 8.0}, e_k, 0.025 * np.linalg.norm(rows[0][1])))
     e0 = np.linalg.norm(rows[0][1])
     assert np.linalg.norm(rows[-1][1]) < 0.025 * e0
     assert np.hypot(*rows[-1][3][:2]) < 0.01

@@ -15,6 +15,10 @@ Decisions:
 * random draw ``i`` uses ``numpy.random.default_rng([seed, i])`` in axis order, so sample ``i``
   is the same whatever ``runs`` is (a sweep can be extended), rounded to
   :data:`ROUND_DECIMALS` decimals (0.1 mm, 0.1 mrad) so that its overrides read back exactly;
+* ``keep_out`` (optional): discs ``{keys: [KEY_X, KEY_Y], centre: [x, y], radius: r}`` of two
+  uniform axes; a draw inside one is drawn again from the same generator (rejection sampling:
+  uniform over the box minus the discs, still a function of ``[seed, i]`` alone), at most
+  :data:`MAX_REDRAWS` times;
 * sample ids: ``<i>`` (4 digits), with ``-<grid index>`` (2 digits) when there is a grid;
 * every sample is validated like an experiment file with its overrides
   (:func:`humanoid_vs_ros.tools.experiment.spec.load_experiment`) before any run starts.
@@ -30,10 +34,11 @@ from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.tools.experiment import spec as experiment_spec
 import numpy as np
 
-KEYS = ('experiment', 'description', 'runs', 'seed', 'set', 'success', 'axes')
+KEYS = ('experiment', 'description', 'runs', 'seed', 'set', 'success', 'axes', 'keep_out')
 AXIS_KINDS = ('uniform', 'values')
 ROUND_DECIMALS = 4
 MAX_SAMPLES = 100000
+MAX_REDRAWS = 1000
 
 
 @dataclass(frozen=True)
@@ -70,6 +75,7 @@ class SweepSpec:
     axes: list
     fixed: dict = field(default_factory=dict)
     description: str = ''
+    keep_out: tuple = ()
 
     def values_axes(self) -> dict:
         """Return ``{key: [values]}`` of the ``values`` axes."""
@@ -83,11 +89,18 @@ class SweepSpec:
         out = []
         for i in range(self.runs):
             rng = np.random.default_rng([self.seed, i])
-            drawn = {}
-            for a in uniform:
-                lo, hi = np.asarray(a.low, float), np.asarray(a.high, float)
-                x = np.round(lo + (hi - lo) * rng.random(lo.shape), ROUND_DECIMALS)
-                drawn[a.key] = x.tolist() if lo.shape else float(x)
+            for _ in range(MAX_REDRAWS):
+                drawn = {}
+                for a in uniform:
+                    lo, hi = np.asarray(a.low, float), np.asarray(a.high, float)
+                    x = np.round(lo + (hi - lo) * rng.random(lo.shape), ROUND_DECIMALS)
+                    drawn[a.key] = x.tolist() if lo.shape else float(x)
+                if not any(np.hypot(drawn[kx] - c[0], drawn[ky] - c[1]) < r
+                           for (kx, ky), c, r in self.keep_out):
+                    break
+            else:
+                raise InvalidParameterError(f'{self.path}: draw {i}: {MAX_REDRAWS} draws all '
+                                            f'fell in a keep_out disc')
             for g, combo in enumerate(grid):
                 axes = dict(drawn)
                 axes.update({a.key: v for a, v in zip(grid_axes, combo)})
@@ -147,6 +160,29 @@ def _axis(path, key, body) -> Axis:
     return Axis(key=key, kind=kind, low=lo, high=hi)
 
 
+def _keep_out(path, data, axes) -> tuple:
+    """Return the validated keep_out discs ((key_x, key_y), (x, y), r) (module doc)."""
+    scalar = {a.key for a in axes if a.kind == 'uniform' and _number(a.low)}
+    if not isinstance(data, list):
+        raise InvalidParameterError(f'{path}: keep_out must be a list of discs')
+    out = []
+    for k, d in enumerate(data):
+        where = f'{path}: keep_out[{k}]'
+        if not isinstance(d, dict) or set(d) != {'keys', 'centre', 'radius'}:
+            raise InvalidParameterError(f'{where}: expected {{keys: [KEY_X, KEY_Y], centre: '
+                                        f'[x, y], radius: r}}, got {d!r}')
+        keys, centre, r = d['keys'], d['centre'], d['radius']
+        if not (isinstance(keys, list) and len(keys) == 2 and all(x in scalar for x in keys)):
+            raise InvalidParameterError(f'{where}: keys must name two scalar uniform axes of '
+                                        f'{sorted(scalar)}, got {keys!r}')
+        if not (isinstance(centre, list) and len(centre) == 2 and all(map(_number, centre))):
+            raise InvalidParameterError(f'{where}: centre must be two numbers, got {centre!r}')
+        if not (_number(r) and r > 0):
+            raise InvalidParameterError(f'{where}: radius must be > 0, got {r!r}')
+        out.append((tuple(keys), tuple(float(c) for c in centre), float(r)))
+    return tuple(out)
+
+
 def load_sweep(path) -> SweepSpec:
     """
     Parse a sweep file and validate it and every sample's overrides (ROS-free part).
@@ -192,7 +228,8 @@ def load_sweep(path) -> SweepSpec:
             'deterministic) runs; use runs: 1 or add a uniform axis')
     spec = SweepSpec(name=path.stem, path=path, experiment=exp, experiment_path=exp_path,
                      runs=runs, seed=seed, criteria=criteria, axes=axes, fixed=dict(fixed),
-                     description=str(data.get('description', '')))
+                     description=str(data.get('description', '')),
+                     keep_out=_keep_out(path, data.get('keep_out') or [], axes))
     n = runs * int(np.prod([len(a.values) for a in axes if a.kind == 'values'] or [1]))
     if n > MAX_SAMPLES:
         raise InvalidParameterError(f'{path}: {n} samples; at most {MAX_SAMPLES}')
