@@ -20,7 +20,7 @@ arbiter:
     clearance_margin: 0.0                    # the obstacle task (32) uses d_s + margin; 0 = the paper [m], [0, 10]
     approach_limit: false                    # smooth law: outside the circle limit the approach to e_o_dot >= -lambda_o e_o instead of min(e_o, 0) [-]
     stale_timeout: 0.1                       # a task older than this is late (frames missed): its e is predicted until hold_time, then the robot stops; an external twist older than this stops the robot [s], (0, 10]
-    hold_time: 0.5                           # longest a late task is held (predicted with the commanded twist) before the robot stops; <= stale_timeout: stop at stale_timeout [s], [0, 10]
+    hold_time: 1.0                           # longest a late task is held (predicted with the commanded twist) before the robot stops; <= stale_timeout: stop at stale_timeout [s], [0, 10]
     reacquisition: keep_tf                   # the TBG on the first task after a stop: keep_tf (re-anchored on the current error, tf kept when feasible) | restart (t0 = now, tf = now + tbg_duration) [-], one of ['keep_tf', 'restart']
     tbg_min_duration: 5.0                    # shortest tf - t0 of a re-anchored TBG (and 20 x the delay of the filters on e; at most tbg_duration) [s], (0, 3600]
     retime: true                             # re-time the TBG when the walking limits cannot deliver what its plan asks, and after tf while ||e|| is above convergence_fraction; false = the paper (the TBG runs open-loop in time) [-]

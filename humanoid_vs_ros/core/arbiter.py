@@ -114,7 +114,7 @@ ARBITER_SPECS = (
               'than this stops the robot', 's', low=0.0, high=10.0, low_open=True, default=0.1),
     ParamSpec('hold_time', 'float', 'longest a late task is held (predicted with the commanded '
               'twist) before the robot stops; <= stale_timeout: stop at stale_timeout', 's',
-              low=0.0, high=10.0, default=0.5),
+              low=0.0, high=10.0, default=1.0),
     ParamSpec('reacquisition', 'str', 'the TBG on the first task after a stop: keep_tf '
               '(re-anchored on the current error, tf kept when feasible) | restart (t0 = now, '
               'tf = now + tbg_duration)', choices=('keep_tf', 'restart'), default='keep_tf'),
@@ -564,15 +564,22 @@ class ServoArbiter:
         """
         Return the plan anchored at t on e (6,), J_v (6, 6): re-anchoring or re-timing.
 
-        h0 = the h at which the first start's closed form (31) has ||e||
-        (:func:`~humanoid_vs_ros.core.tbg_plan.reanchor_progress`); the first tf is kept when the
-        plan to it lasts at least the loop's floor (:func:`~humanoid_vs_ros.core.tbg_plan.
+        A re-anchoring after tf on a converged error (within ``convergence_fraction``) keeps the
+        first plan (lambda = lambda0: the robot stays where it stopped). Else h0 = the h at
+        which the first start's closed form (31) has ||e||
+        (:func:`~humanoid_vs_ros.core.tbg_plan.reanchor_progress`); the first tf is kept when
+        the plan to it lasts at least the loop's floor (:func:`~humanoid_vs_ros.core.tbg_plan.
         reanchor_floor`) and asks no more than the walking limits allow; else the shortest such
         plan (:func:`~humanoid_vs_ros.core.tbg_plan.shortest_plan`); else t + ``tbg_duration``.
         """
         p = self.p
         first, e0_norm = self._plan
         e_norm = float(np.linalg.norm(e))
+        if kind == 'reanchor' and t >= first.tf and e_norm <= p['convergence_fraction'] * e0_norm:
+            return Activation(kind, t, first, tf_kept=True, plan=Plan(first, e0_norm),
+                              note=f'TBG resumed at t={t:.3f} s on |e|={e_norm:.4g} (|e0|='
+                                   f'{e0_norm:.4g}): within convergence_fraction after tf, '
+                                   f'lambda = lambda0 as planned')
         h0 = reanchor_progress(e_norm, e0_norm, t, first)
         unit, k_max = self._unit_twist(e, J_v)
         floor = reanchor_floor(p, e_norm, p['convergence_fraction'] * e0_norm)

@@ -227,3 +227,23 @@ def test_shortest_plan_keeps_the_boost_within_the_limits():
     plan = shortest_plan(start, 0.3, 5.0, 60.0)
     assert plan is not None and plan.tbg.tf - plan.tbg.t0 >= 5.0
     assert plan.peak_gain(10.0) <= 0.3
+
+
+def test_a_stop_after_tf_on_a_converged_error_does_not_start_walking_again():
+    """Re-anchored after tf within convergence_fraction: the first plan (lambda0), no new tf."""
+    arb = _arbiter(tbg_duration=10.0)
+    e0 = np.array([0.3, -0.1, 0.0, 0.0, 0.0, 0.05])
+    arb.set_task(e0, np.eye(6), np.eye(6))
+    arb.step(0.0)
+    arb.lose_task('target lost')
+    arb.step(12.0)
+    arb.set_task(0.02 * e0, np.eye(6), np.eye(6))
+    c = arb.step(12.1)
+    assert c.activated and c.activation.kind == 'reanchor' and c.activation.tf_kept
+    assert c.tbg_tf == 10.0 and c.lambda_v == pytest.approx(0.01)
+    # above the threshold it is a short TBG of its own
+    arb.lose_task('target lost')
+    arb.step(13.0)
+    arb.set_task(0.2 * e0, np.eye(6), np.eye(6))
+    c = arb.step(13.1)
+    assert c.activation.kind == 'reanchor' and c.tbg_tf > 13.1
