@@ -34,3 +34,4 @@ walking_generator:
     qp_mu_in: 1.0e-6               # ProxSuite initial proximal step of the duals, 1 (QP units)
     qp_rho: 1.0e-9                 # ProxSuite primal proximal parameter, 1 (QP units)
     qp_preconditioner: false       # Ruiz equilibration of each QP before solving, bool
+    solver_failure_limit: 5        # failed re-plans in a row after which the robot stays stopped, count

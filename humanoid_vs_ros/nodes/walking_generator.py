@@ -31,7 +31,9 @@ Topics (standard types only):
   every re-plan, and as sole outlines on ``/vs/scene`` (visualization_msgs/MarkerArray,
   namespace ``footsteps``); ``/odom`` (nav_msgs/Odometry, frame ``world``): the robot odometry
   of the plan (CoM ground point and trunk yaw, twist in the base frame), for the obstacle
-  memory; ``/wpg/status`` (diagnostic_msgs/DiagnosticStatus) at every re-plan. With chunks,
+  memory; ``/wpg/status`` (diagnostic_msgs/DiagnosticStatus) at every re-plan, a failed one too
+  (:func:`wpg_status`: a failed re-plan stops the robot, it walks on once a later one solves,
+  and ``solver_failure_limit`` failures in a row stop it for the run). With chunks,
   every tick's sample of ``/wpg/com``, ``/wpg/zmp``, ``/wpg/support_foot`` (nav_msgs/Path) and
   ``/odom`` (trajectory_msgs/MultiDOFJointTrajectory) goes in ``<topic>/batch`` at each re-plan,
   each with its own stamp, and the topic itself carries the re-plan instant's sample.
@@ -139,6 +141,7 @@ class WalkingGeneratorNode(Node):
         self._stale_logged = False
         self._last_t = None
         self._plan = None
+        self._status_attempts = 0
         self.ik_failures = 0
         self.sample = None
         self.create_subscription(Twist, p['cmd_vel_topic'], self._on_cmd, 10)
@@ -365,15 +368,35 @@ class WalkingGeneratorNode(Node):
             self._pub_steps.publish(msgs.numpy_to_path(steps, t, 'world'))
             self._pub_scene.publish(msgs.scene_to_cdr(footstep_items(s.footsteps), t,
                                                       interfaces.SCENE_FRAME))
-            st = self.wpg.status
-            level = (DiagnosticStatus.OK if st in (WPGStatus.OK, WPGStatus.SATURATED)
-                     else DiagnosticStatus.WARN)
-            self._pub_status.publish(DiagnosticStatus(
-                level=level, name=self.get_name(), message=st.value,
-                values=[KeyValue(key='status', value=st.value),
-                        KeyValue(key='reason', value=self.wpg.status_message),
-                        KeyValue(key='reference', value=str(
-                            [round(float(x), 4) for x in self.wpg.applied_reference]))]))
+        if self.wpg.replan_attempts != self._status_attempts:   # every re-plan, failed too
+            self._status_attempts = self.wpg.replan_attempts
+            self._pub_status.publish(wpg_status(self.wpg, self.get_name()))
+
+
+def wpg_status(wpg: WalkingPatternGenerator, name: str) -> DiagnosticStatus:
+    """
+    Return the ``/wpg/status`` of the generator's latest re-plan (module docstring).
+
+    Level OK (ok, saturated), WARN (rejected input, stopping after a failed re-plan) or ERROR
+    (latched: ``solver_failure_limit`` failed re-plans in a row); values ``status``, ``reason``,
+    ``reference`` (the applied (v_x, v_y, w_z)), ``consecutive_failures``,
+    ``solver_failure_limit``, ``solver_failures`` and ``recoveries``.
+    """
+    st = wpg.status
+    level = (DiagnosticStatus.OK if st in (WPGStatus.OK, WPGStatus.SATURATED)
+             else DiagnosticStatus.ERROR if st == WPGStatus.SOLVER_FAILED_LATCHED
+             else DiagnosticStatus.WARN)
+    return DiagnosticStatus(
+        level=level, name=name, message=st.value,
+        values=[KeyValue(key='status', value=st.value),
+                KeyValue(key='reason', value=wpg.status_message),
+                KeyValue(key='reference', value=str(
+                    [round(float(x), 4) for x in wpg.applied_reference])),
+                KeyValue(key='consecutive_failures', value=str(wpg.consecutive_failures)),
+                KeyValue(key='solver_failure_limit', value=str(
+                    wpg.params.solver_failure_limit)),
+                KeyValue(key='solver_failures', value=str(wpg.solver_failures)),
+                KeyValue(key='recoveries', value=str(wpg.recoveries))])
 
 
 NODE = WalkingGeneratorNode

@@ -12,9 +12,18 @@ Inputs and failures never raise inside ``step``; they set :attr:`status`:
   * ``SATURATED``: the reference exceeded the step limits and was scaled down
     (:func:`~humanoid_vs_ros.walking.footsteps.saturate_reference`); ``applied_reference`` shows
     what is tracked.
-  * ``SOLVER_FAILED_STOPPING``: ProxSuite did not return a feasible solution. Latched until
-    :meth:`reset`: the reference is forced to zero (stop steps, then standing), the QP is
-    re-solved cold by a fresh solver, and if that fails too the previous plan's jerks are used.
+  * ``SOLVER_FAILED_STOPPING``: ProxSuite did not return a verified solution at a re-plan. The
+    robot stops: the reference is forced to zero (stop steps, then standing), that QP is
+    re-solved (warm, then cold by a fresh solver), and if that fails too the previous plan's
+    jerks are used. Every later re-plan solves again; once the robot stands and a re-plan's
+    solve succeeds, the fault clears and the next re-plan walks on with the reference given.
+  * ``SOLVER_FAILED_LATCHED``: ``solver_failure_limit`` re-plans in a row failed (decision: 5,
+    0.5 s at the 0.1 s sampling period of config/wpg.yaml: a failure that persists is not a
+    numerical accident). The robot stops as above and stays stopped until :meth:`reset`.
+
+A re-plan fails when the warm-started ProxSuite instance (with its cold retry) does not return a
+verified solution, or when the re-plan raises; the cold fallback solver only serves the stop.
+:attr:`consecutive_failures`, :attr:`solver_failures` and :attr:`recoveries` count them.
 """
 
 from dataclasses import dataclass, field
@@ -45,6 +54,7 @@ class WPGStatus(str, Enum):
     SATURATED = 'saturated'
     REJECTED_INPUT = 'rejected_input'
     SOLVER_FAILED_STOPPING = 'solver_failed_stopping'
+    SOLVER_FAILED_LATCHED = 'solver_failed_latched'
 
 
 @dataclass(frozen=True)
@@ -133,7 +143,8 @@ class WalkingPatternGenerator:
         Stand still with the given sole poses ``[x, y, (z,) yaw]`` and CoM ``[x, y, (z)]``.
 
         The default CoM is above the centre of the standing ZMP region (between the feet).
-        Clears a latched solver failure and starts a fresh ProxSuite instance.
+        Clears a solver failure (also a latched one), its counters, and starts a fresh ProxSuite
+        instance.
         Raises InvalidInputError on non-finite or malformed poses.
         """
         half = self.params.foot_spacing / 2.0
@@ -169,7 +180,12 @@ class WalkingPatternGenerator:
         self.applied_reference = np.zeros(3)
         self.status = WPGStatus.OK
         self.status_message = ''
-        self.fault = False
+        self.fault = False          # stopping after a failed re-plan (module docstring)
+        self.latched = False        # solver_failure_limit failed re-plans in a row
+        self.consecutive_failures = 0
+        self.solver_failures = 0    # failed re-plans since reset()
+        self.recoveries = 0         # faults cleared by a later successful re-plan
+        self.replan_attempts = 0    # re-plan instants since reset() (failed ones too)
         self.plan = None
         self.landed = []
         self._period_jerks = None
@@ -215,6 +231,7 @@ class WalkingPatternGenerator:
             self.status_message = ''
         prm = self.params
         if self.tick % prm.ticks_per_sample == 0:
+            self.replan_attempts += 1
             try:
                 self._saturated = self._replan(v)
             except Exception as exc:  # noqa: B902 - the control loop must never raise
@@ -224,7 +241,8 @@ class WalkingPatternGenerator:
             self.status_message = (f'reference {v.tolist()} saturated to '
                                    f'{self.applied_reference.tolist()}')
         if self.fault:
-            status = WPGStatus.SOLVER_FAILED_STOPPING
+            status = (WPGStatus.SOLVER_FAILED_LATCHED if self.latched
+                      else WPGStatus.SOLVER_FAILED_STOPPING)
             self.status_message = self._fault_message
         self.status = status
         self._integrate()
@@ -296,8 +314,12 @@ class WalkingPatternGenerator:
                     self.feet[stance], [self.target.xy[0], self.target.xy[1], self.target.yaw],
                     stance, prm.foot_spacing)
 
-    def _replan(self, v_in: np.ndarray) -> bool:
-        """Orientation + position re-plan; return True if the reference was saturated."""
+    def _replan(self, v_in: np.ndarray, counted: bool = False) -> bool:
+        """
+        Orientation + position re-plan; return True if the reference was saturated.
+
+        ``counted``: this instant's failure is counted already (its stopping re-solve).
+        """
         prm = self.params
         key = (float(v_in[0]), float(v_in[1]), float(v_in[2]))
         if key == self._saturation[0]:      # a held reference saturates as before
@@ -320,12 +342,17 @@ class WalkingPatternGenerator:
                                      self.target_final, walking, v, self.trunk_yaw)
         problem = self.mpc.build(self.state, sched, self.hist_com, self.hist_ref)
         self.last_problem = problem
-        x, ok = self._safe_solve(problem, sched)
-        if not ok and not self.fault:
-            self.fault = True
-            self._fault_message = (f'ProxSuite failed ({self.mpc.last_status}); stopping '
-                                   'safely, reset() to resume')
-            return self._replan(v_in)
+        was_stopping = self.fault
+        x, ok, primary_ok = self._safe_solve(problem, sched)
+        if not primary_ok and not counted:
+            self._count_failure(f'ProxSuite failed ({self.mpc.last_status})')
+            if not was_stopping:    # this instant again, stopping (zero reference, fallback)
+                return self._replan(v_in, counted=True)
+        elif primary_ok and not counted:
+            self.consecutive_failures = 0
+            if self.fault and not self.latched and self.phase.phase == Phase.STANDING:
+                self.fault = False      # stopped and solving again: the next re-plan walks on
+                self.recoveries += 1
         if ok:
             per_axis = x.reshape(2, -1).T       # (N + m, 2): jerks, then footsteps
             jerk, feet_xy = per_axis[:prm.horizon], per_axis[prm.horizon:]
@@ -347,10 +374,26 @@ class WalkingPatternGenerator:
         self._store_plan(sched, jerk, feet_xy, v)
         return saturated
 
-    def _replan_crashed(self, exc: Exception) -> None:
-        """Latch a safe stop after an unexpected error; keep the previous plan's jerks."""
+    def _count_failure(self, what: str) -> None:
+        """Count one failed re-plan: stop (fault), latch at ``solver_failure_limit`` in a row."""
+        limit = self.params.solver_failure_limit
         self.fault = True
-        self._fault_message = f're-plan failed ({exc!r}); stopping safely, reset() to resume'
+        self.solver_failures += 1
+        self.consecutive_failures += 1
+        if self.consecutive_failures >= limit:
+            self.latched = True
+        if self.latched:
+            self._fault_message = (f'{what} at t={self.t:.2f} s: {self.consecutive_failures} '
+                                   f're-plans failed in a row (limit {limit}); stopped until '
+                                   'reset()')
+        else:
+            self._fault_message = (f'{what} at t={self.t:.2f} s ({self.consecutive_failures} of '
+                                   f'{limit} in a row); stopping safely, walking on once '
+                                   'standing and solving again')
+
+    def _replan_crashed(self, exc: Exception) -> None:
+        """Stop safely after an unexpected error (a failed re-plan); keep the previous jerks."""
+        self._count_failure(f're-plan failed ({exc!r})')
         self._saturated = False
         jerks = self._period_jerks
         if jerks is not None and len(jerks) > 1:
@@ -360,16 +403,27 @@ class WalkingPatternGenerator:
             self.jerk = np.zeros(2)
 
     def _safe_solve(self, problem, sched) -> tuple:
-        """Solve; on a failed primary solve in fault mode, try the cold fallback solver."""
+        """
+        Return ``(x, ok, primary_ok)``: the warm-started solve, then (stopping) the fallback.
+
+        ``primary_ok`` says whether the warm-started instance (with its cold retry) solved it;
+        in fault mode a failed primary solve is tried again by the cold fallback solver.
+        """
         try:
             x, ok = self.mpc.solve(problem, sched, self.tick // self.params.ticks_per_sample)
-            if not ok and self.fault:
-                x, ok = self.mpc.solve_fallback(problem)
         except Exception as exc:  # noqa: B902 - the control loop must never raise
             self.mpc.last_status = f'exception {exc!r}'
             self.mpc.qp = None
             x, ok = None, False
-        return x, ok
+        primary_ok = ok
+        if not ok and self.fault:
+            status = self.mpc.last_status
+            try:
+                x, ok = self.mpc.solve_fallback(problem)
+            except Exception:  # noqa: B902 - the control loop must never raise
+                x, ok = None, False
+            self.mpc.last_status = status   # the primary solver's outcome is the one reported
+        return x, ok, primary_ok
 
     def _update_swing(self, sched, feet_xy: np.ndarray) -> None:
         """Set the swing target from the QP and re-plan the swing-foot quintic if it moved."""

@@ -501,9 +501,13 @@ class HerdtQP:
         return self._check(qp, problem)
 
     def solve_fallback(self, problem: QPProblem):
-        """Cold solve with a fresh ProxSuite instance and generous limits; ``(x, ok)``."""
-        qp = make_solver(problem, self.params, max_iter=100_000,
-                         eps_abs=max(self.params.qp_eps_abs, 1e-8))
+        """
+        Cold solve with a fresh ProxSuite instance and a looser tolerance; ``(x, ok)``.
+
+        Decision: the iteration limit stays ``qp_max_iter``: 100 000 iterations on a QP with a
+        row l > u took 455 s of CPU (1000: 3 s), a stall no control loop can afford.
+        """
+        qp = make_solver(problem, self.params, eps_abs=max(self.params.qp_eps_abs, 1e-8))
         qp.solve()
         return self._check(qp, problem)
 

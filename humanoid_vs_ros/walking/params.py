@@ -18,7 +18,7 @@ from humanoid_vs_ros.robot import nao
 import yaml
 
 NODE_NAME = 'walking_generator'
-_INT_FIELDS = ('horizon', 'n_footsteps', 'qp_max_iter')
+_INT_FIELDS = ('horizon', 'n_footsteps', 'qp_max_iter', 'solver_failure_limit')
 _BOOL_FIELDS = ('qp_polish', 'qp_preconditioner')
 
 
@@ -77,6 +77,7 @@ class WPGParams:
     qp_mu_in: float = 1e-6
     qp_rho: float = 1e-9
     qp_preconditioner: bool = False
+    solver_failure_limit: int = 5
 
     def __post_init__(self):
         """Validate every field; raise InvalidParameterError naming the first bad one."""
@@ -130,6 +131,7 @@ class WPGParams:
         _check('qp_duality_gap', self.qp_duality_gap, 0.0, 1e-3, open_low=True)
         _check('qp_mu_in', self.qp_mu_in, 0.0, 1.0, open_low=True)
         _check('qp_rho', self.qp_rho, 0.0, 1.0, open_low=True)
+        _check('solver_failure_limit', self.solver_failure_limit, 1, 10_000)
 
     @cached_property
     def ticks_per_sample(self) -> int:
