@@ -54,7 +54,9 @@ Decisions where the paper is silent (measurements behind them: README, decisions
   gap).
 * :class:`ServoArbiter`: the robot stops (zero nu_m) when the task is declared lost
   (:meth:`ServoArbiter.lose_task`), older than max(``stale_timeout``, ``hold_time``), malformed,
-  or when a law fails; the twist is scaled uniformly to ``max_linear`` / ``max_angular``
+  when a law fails or refuses an ill-conditioned L_hat M
+  (:func:`~humanoid_vs_ros.core.control_laws.check_conditioning`), or when an external twist
+  is not six finite numbers; the twist is scaled uniformly to ``max_linear`` / ``max_angular``
   (:func:`~humanoid_vs_ros.core.control_laws.saturate`).
 """
 
@@ -641,7 +643,8 @@ class ServoArbiter:
                     if self._ext is not None:
                         self.reason = 'external twist is stale'
                     return self._stopped()
-                nu_m, M, lam, h_t, law = self._ext.copy(), np.eye(6), 0.0, 0.0, 'external'
+                nu_m = as_matrix(self._ext, (6,), 'external twist nu_m').copy()
+                M, lam, h_t, law = np.eye(6), 0.0, 0.0, 'external'
                 e_used = None
             else:
                 limit = max(p['stale_timeout'], p['hold_time'])

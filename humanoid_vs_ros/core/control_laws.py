@@ -28,11 +28,35 @@ class Configuration(str, Enum):
         return -1.0 if self is Configuration.EYE_IN_HAND else 1.0
 
 
+#: The one conditioning rule of every law ((7)/(14), (24), (38), (39)-(40), the slide law): the
+#: matrix the law inverts (L_hat, or J_v = L_hat M written for nu_m) must have
+#: sigma_min / sigma_max >= this. Decision: 1e-6; the package's tasks give 0.05-0.16 (IBVS L at
+#: the goal with the head camera's M, d = 0.5-3.5 m), so only a zero, rank-deficient or
+#: numerically singular matrix is refused, one whose inverse would be set by rounding noise.
+MIN_RECIPROCAL_CONDITION = 1e-6
+
+
+def check_conditioning(J, name: str) -> np.ndarray:
+    """
+    Return ``J`` (6, 6) as a float array if a law may invert it, else raise (the rule above).
+
+    Raises InvalidInputError for NaN/inf and DegenerateGeometryError, naming ``name`` and the
+    ratio sigma_min / sigma_max, for a zero or ill-conditioned matrix: the law refuses, and its
+    callers stop the robot.
+    """
+    J = as_matrix(J, (6, 6), name)
+    sigma = np.linalg.svd(J, compute_uv=False)
+    ratio = float(sigma[-1] / sigma[0]) if sigma[0] > 0.0 else 0.0
+    if not ratio >= MIN_RECIPROCAL_CONDITION:
+        raise DegenerateGeometryError(
+            f'{name} is {"zero" if sigma[0] == 0.0 else "singular or nearly"}: sigma_min / '
+            f'sigma_max = {ratio:.3g} < {MIN_RECIPROCAL_CONDITION:g}, the law refuses')
+    return J
+
+
 def _solve(L_hat, e) -> np.ndarray:
-    L_hat = as_matrix(L_hat, (6, 6), 'L_hat')
+    L_hat = check_conditioning(L_hat, 'L_hat')
     e = as_matrix(e, (6,), 'e')
-    if np.linalg.cond(L_hat) > 1e12:
-        raise DegenerateGeometryError('interaction matrix estimate L_hat is singular')
     return np.linalg.solve(L_hat, e)
 
 

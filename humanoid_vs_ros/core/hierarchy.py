@@ -16,7 +16,7 @@ m. A rotation of m leaves the robot-obstacle distance unchanged, which is why J_
 
 from dataclasses import dataclass
 
-from humanoid_vs_ros.core.control_laws import Configuration
+from humanoid_vs_ros.core.control_laws import check_conditioning, Configuration
 from humanoid_vs_ros.core.spatial import as_matrix
 from humanoid_vs_ros.errors import (DegenerateGeometryError, InvalidInputError,
                                     InvalidParameterError)
@@ -78,8 +78,9 @@ def visual_jacobian(L_hat, M) -> np.ndarray:
 
 
 def _check(e, J_v, lambda_o, lambda_v):
+    """Validate the inputs of a law; J_v must pass :func:`control_laws.check_conditioning`."""
     e = as_matrix(e, (6,), 'e')
-    J_v = as_matrix(J_v, (6, 6), 'J_v')
+    J_v = check_conditioning(J_v, 'J_v = L_hat M')
     if not lambda_o > 0:
         raise InvalidParameterError(f'lambda_o must be > 0 (1/s), got {lambda_o}')
     if not (np.isfinite(lambda_v) and lambda_v > 0):
@@ -88,7 +89,12 @@ def _check(e, J_v, lambda_o, lambda_v):
 
 
 def visual_law(e, J_v, lambda_v: float, config: Configuration) -> np.ndarray:
-    """Return nu_m = J_v^-1 (-/+ lambda_v e) (6,): eq. (24) (or (7)/(14)) written for nu_m."""
+    """
+    Return nu_m = J_v^-1 (-/+ lambda_v e) (6,): eq. (24) (or (7)/(14)) written for nu_m.
+
+    Every law here refuses (DegenerateGeometryError) a J_v below the conditioning rule of
+    :func:`~humanoid_vs_ros.core.control_laws.check_conditioning`.
+    """
     e, J_v = _check(e, J_v, 1.0, lambda_v)
     return np.linalg.lstsq(J_v, Configuration(config).sign * lambda_v * e, rcond=None)[0]
 

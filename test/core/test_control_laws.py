@@ -102,7 +102,7 @@ def test_laws_reject_bad_input():
     p = tbg.TBGParams()
     with pytest.raises(InvalidInputError, match='NaN'):
         tbg_law(np.full(6, np.nan), np.eye(6), 1.0, p, Configuration.EYE_IN_HAND)
-    with pytest.raises(DegenerateGeometryError, match='singular'):
+    with pytest.raises(DegenerateGeometryError, match='L_hat is zero'):
         tbg_law(np.ones(6), np.zeros((6, 6)), 1.0, p, Configuration.EYE_IN_HAND)
     with pytest.raises(InvalidInputError, match='shape'):
         exponential_law(np.ones(5), np.eye(6), 0.5, Configuration.EYE_TO_HAND)

@@ -208,3 +208,42 @@ def test_obstacle_inside_security_distance_takes_priority_eq_38(domain):
         assert not float(g_o @ nu_free[:2]) == pytest.approx(-lam_o * (dist - d_s))
     finally:
         rig.close()
+
+
+def test_a_singular_interaction_matrix_gives_zero_cmd_vel_and_the_reason(domain):
+    """L_hat = 0 (finite, so the message passes): zero /cmd_vel, the rule on the status."""
+    from diagnostic_msgs.msg import DiagnosticStatus
+    e = np.array([0.4, -0.1, 0.3, 0.02, -0.05, 0.1])
+    good = msgs.task_to_msg(e, np.eye(6), np.eye(6))
+    singular = msgs.task_to_msg(e, np.zeros((6, 6)), np.eye(6))
+
+    def script(rig, t):
+        k = round(t / PERIOD)
+        rig.pub_task.publish(singular if 10 <= k < 20 else good)
+
+    rig = Rig(domain, ['law:=tbg', 'stale_timeout:=0.05', 'hold_time:=0.0',
+                       'tbg_duration:=2.0', 'obstacle_mode:=none'], script, t_end=0.3)
+    status = {}
+
+    def on_status(m):
+        values = {kv.key: kv.value for kv in m.values}
+        status[round(float(values['stamp']), 6)] = (m.level, m.message, values['law'])
+    rig.foreign.create_subscription(DiagnosticStatus, '/vs/arbiter_status', on_status, 100)
+    try:
+        rig.run()
+        assert wait_until(rig.ex, lambda: len(status) >= 31, 20.0)
+        # the singular task of tick k is used at tick k or k + 1 (DDS orders neither topic)
+        for k in range(11, 20):
+            t = round(0.01 * k, 6)
+            assert np.all(rig.cam[t] == 0.0), t
+            level, message, law = status[t]
+            assert level == DiagnosticStatus.WARN and law == 'stopped', (t, status[t])
+            assert 'J_v = L_hat M is zero' in message and 'the law refuses' in message
+        for k in list(range(2, 10)) + list(range(21, 31)):
+            t = round(0.01 * k, 6)
+            assert not np.all(rig.cam[t] == 0.0) and status[t][0] == DiagnosticStatus.OK, t
+        cmds = [msgs.twist_to_numpy(m) for m in rig.cmd]
+        assert all(np.all(np.isfinite(c)) for c in cmds)
+        assert sum(np.all(c == 0.0) for c in cmds) >= 9
+    finally:
+        rig.close()
