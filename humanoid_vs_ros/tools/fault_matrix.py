@@ -51,6 +51,7 @@ import time
 from humanoid_vs_ros.analysis.bag import deserialize, messages, stamp_seconds
 from humanoid_vs_ros.config import find_config
 from humanoid_vs_ros.testing.faults import parse_schedule
+from humanoid_vs_ros.tools.lifetime import die_with_parent
 import yaml
 
 BASE_EXPERIMENT = 's51_ibvs_eye_in_hand_short'
@@ -336,7 +337,7 @@ class _Runner:
         self.proc = subprocess.Popen(
             [sys.executable, '-m', 'humanoid_vs_ros.tools.experiment', str(exp_path), '--out',
              str(out)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-            start_new_session=True)
+            start_new_session=True, preexec_fn=die_with_parent('hvs-faults'))
         self._reader = threading.Thread(target=self._read, daemon=True)
         self._reader.start()
 

@@ -50,6 +50,7 @@ from humanoid_vs_ros.ros.ticker import AUTO
 from humanoid_vs_ros.tools.experiment.monitor import Monitor, MONITOR_NAME
 from humanoid_vs_ros.tools.experiment.schedule import EVERY, resolve_schedules
 from humanoid_vs_ros.tools.experiment.spec import ExperimentSpec, NodeSpec, REGISTRY, write_scene
+from humanoid_vs_ros.tools.lifetime import die_with_parent
 import numpy as np
 import rclpy
 from rclpy.node import Node
@@ -57,20 +58,6 @@ import rclpy.signals
 import rclpy.utilities
 
 EXIT_OK, EXIT_INVALID, EXIT_NODE_DIED, EXIT_STALLED, EXIT_INTERRUPTED = 0, 2, 3, 4, 130
-
-
-def _die_with_parent() -> None:
-    """
-    Ask Linux to SIGTERM this child when the orchestrator dies, even by SIGKILL.
-
-    Without it a killed hvs-experiment leaves its nodes running forever (they have their own
-    session so that Ctrl-C reaches only the orchestrator). No-op where prctl is unavailable.
-    """
-    try:
-        import ctypes
-        ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGTERM))  # PR_SET_PDEATHSIG
-    except (OSError, AttributeError):
-        pass
 
 
 def process_cpu_s(pid: int) -> float | None:
@@ -252,7 +239,8 @@ class Orchestrator:
         log = open(self.out / 'logs' / f'{n.name}.log', 'ab')
         self.procs[n.name] = subprocess.Popen(
             self._command(n), env=self.env, stdout=log, stderr=subprocess.STDOUT,
-            stdin=subprocess.DEVNULL, start_new_session=True, preexec_fn=_die_with_parent)
+            stdin=subprocess.DEVNULL, start_new_session=True,
+            preexec_fn=die_with_parent('hvs-experiment'))
         log.close()
 
     def _cpu_snapshot(self) -> dict[str, float]:

@@ -41,6 +41,7 @@ import time
 from humanoid_vs_ros.analysis.sweep import judge
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.tools.experiment import spec as experiment_spec
+from humanoid_vs_ros.tools.lifetime import die_with_parent
 from humanoid_vs_ros.tools.sweep.report import DONE_FILE, LOG_FILE, RUNS, SAMPLE_FILE
 from humanoid_vs_ros.tools.sweep.spec import SweepSpec
 
@@ -51,15 +52,6 @@ EXIT_INTERRUPTED = 130
 #: which passes it on, so every run ends as an interrupted experiment)
 _LIVE: set = set()
 _LIVE_LOCK = threading.Lock()
-
-
-def _die_with_parent() -> None:
-    """SIGTERM this child when the sweep dies (Linux ``prctl``; no-op elsewhere)."""
-    try:
-        import ctypes
-        ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGTERM))  # PR_SET_PDEATHSIG
-    except (OSError, AttributeError):
-        pass
 
 
 def run_overrides(overrides: dict, keep_images: bool) -> dict:
@@ -111,7 +103,8 @@ def run_sample(experiment: Path, out: Path, overrides: dict, timeout: float) -> 
     with open(out / LOG_FILE, 'wb') as log:
         proc = subprocess.Popen(experiment_command(experiment, out, overrides), stdout=log,
                                 stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                                preexec_fn=_die_with_parent, start_new_session=True)
+                                preexec_fn=die_with_parent('hvs-sweep'),
+                                start_new_session=True)
         with _LIVE_LOCK:
             _LIVE.add(proc)
         try:
