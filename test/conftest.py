@@ -42,3 +42,29 @@ def graph(domain):
     for n in nodes:
         n.destroy_node()
     rclpy.utilities.try_shutdown(context=ctx)
+
+
+@pytest.fixture
+def small_filesystem(tmp_path):
+    """
+    Yield ``mount(size) -> Path``: a fresh tmpfs of ``size`` (e.g. ``'12m'``) in tmp_path.
+
+    A real file system that fills up (ENOSPC from the kernel). Skips where ``mount`` is refused
+    (it needs root); unmounted at the end of the test.
+    """
+    import subprocess
+    mounted = []
+
+    def mount(size: str):
+        d = tmp_path / f'fs{len(mounted)}'
+        d.mkdir()
+        run = subprocess.run(['mount', '-t', 'tmpfs', '-o', f'size={size}', 'tmpfs', str(d)],
+                             capture_output=True, text=True)
+        if run.returncode != 0:
+            pytest.skip(f'cannot mount a {size} tmpfs here (needs root): {run.stderr.strip()}')
+        mounted.append(d)
+        return d
+
+    yield mount
+    for d in mounted:
+        subprocess.run(['umount', '-l', str(d)], capture_output=True)

@@ -4,26 +4,41 @@ The files of a rosbag2 directory, ROS-free: ``metadata.yaml`` and a crash-safe M
 :class:`McapFile` writes the MCAP format (https://mcap.dev/spec, profile ``ros2``, messages in
 CDR) so that the file on disk is a complete, indexed MCAP after every :meth:`McapFile.flush`:
 the data section (header, schemas, channels, then one chunk with its message indexes per flush)
-is followed by a data-end record, a summary (schemas, channels, chunk indexes, statistics,
-summary offsets) and the footer. The next flush writes its chunk over the old summary and a new
-summary after it, in one ``pwrite`` at the end of the data section, then ``fsync``.
+is followed by a data-end record carrying the CRC-32 of the whole data section, a summary
+(schemas, channels, chunk indexes, statistics, summary offsets) and the footer with the CRC of
+the summary.
+
+A flush writes in this order: the new chunk over the old data end, ``fsync``; then the new data
+end, summary and footer after it, ``ftruncate``, ``fsync``. Every ``pwrite`` is checked: a write
+that fails or comes back short (a full disk) raises :class:`BagWriteError`, after the previous
+data end, summary and footer are written back over the chunk's start and the file is cut to its
+previous size, so the file is again exactly what the previous flush left (overwriting bytes the
+file already had needs no free space on ext4, XFS or tmpfs; copy-on-write file systems may
+refuse it, and then the file is repaired on opening, below).
 
 Decisions:
 
-* After SIGKILL between two flushes (nearly always: a flush is one system call), the file is a
-  valid indexed MCAP holding every message up to the last flush; no reader needs anything else.
-* A kill during that write leaves an incomplete tail (no footer). :func:`recover_mcap` (called
-  by :func:`humanoid_vs_ros.analysis.bag.open_bag`) scans the data section, keeps every chunk
-  whose records and CRC are complete, rebuilds a missing message index from the chunk itself,
-  cuts the rest and writes a summary and footer: the file then holds every message up to the
-  last complete flush. It changes only the unreadable tail.
+* Complete means: the footer, a summary whose CRC matches, a data-end record right before the
+  summary and, in it, the CRC of every byte before it (:func:`mcap_complete`). A write torn
+  anywhere (part of the chunk on disk, the footer too) fails one of these.
+* After SIGKILL between two flushes, or a write error, the file is complete up to the last
+  flush; nothing else is needed. A kill or a crash during a flush leaves an incomplete file:
+  :func:`recover_mcap` (called by :func:`humanoid_vs_ros.analysis.bag.open_bag`) scans the data
+  section, keeps every chunk whose records and CRC are complete, rebuilds a missing message
+  index from the chunk itself, cuts the rest and writes a data end, summary and footer: the file
+  then holds every message up to the last complete chunk. It changes only the unreadable tail,
+  and reads one record at a time (memory: the largest chunk).
+* Not claimed: that a power loss keeps the last flush. The write order is the one it needs (no
+  footer names data that was not fsynced first), but no power loss was tested.
 * Chunks carry the CRC-32 of their uncompressed records; compression ``zstd`` (default), ``lz4``
   or none, all three read by rosbags, Foxglove and the ``mcap`` library.
 * ``metadata.yaml`` (rosbag2 format 9) is written by :func:`write_metadata`, atomically (a
-  temporary file renamed over it), for both storages.
+  temporary file, fsynced, renamed over it, then the directory fsynced), for both storages.
 """
 
+import contextlib
 from dataclasses import dataclass, field
+import errno
 import io
 import os
 from pathlib import Path
@@ -55,6 +70,67 @@ OP_SUMMARY_OFFSET, OP_DATA_END = 0x0E, 0x0F
 
 class McapError(ValueError):
     """An MCAP file that cannot be read or recovered (the message says why)."""
+
+
+class BagWriteError(OSError):
+    """
+    A write to a bag's files failed (a full disk, an I/O error).
+
+    The message names the file, its file system and the cause; the files keep what the previous
+    flush wrote.
+    """
+
+
+def describe_filesystem(path) -> str:
+    """Return where ``path`` is stored: its mount point, size and free space (one phrase)."""
+    path = Path(path).resolve()
+    probe = path if path.exists() else path.parent
+    mount = probe
+    while not os.path.ismount(mount) and mount != mount.parent:
+        mount = mount.parent
+    try:
+        st = os.statvfs(probe)
+    except OSError:
+        return f'the file system mounted at {mount}'
+    mb = 1e-6 * st.f_frsize
+    return (f'the file system mounted at {mount} ({st.f_blocks * mb:.1f} MB, '
+            f'{st.f_bavail * mb:.1f} MB free)')
+
+
+def _write_error(path, what: str, exc: OSError, note: str = '') -> BagWriteError:
+    """Return the BagWriteError of a failed ``what`` on ``path`` (cause ``exc``, then ``note``)."""
+    cause = exc.strerror or str(exc)
+    return BagWriteError(exc.errno or errno.EIO,
+                         f'{what} of {path} failed on {describe_filesystem(path)}: {cause}'
+                         + (f'; {note}' if note else ''))
+
+
+#: os.pwrite, the one system call that writes MCAP bytes (a test makes it fail short)
+_pwrite = os.pwrite
+
+
+def _write_all(fd: int, data: bytes, offset: int) -> None:
+    """
+    Write ``data`` at ``offset`` or raise OSError: a short write is retried for the rest once.
+
+    The retry gives the cause (ENOSPC after a short write on a full disk); a second short or
+    empty write raises EIO.
+    """
+    view = memoryview(data)
+    done = _pwrite(fd, view, offset)
+    if done < len(data):
+        more = _pwrite(fd, view[done:], offset + done)
+        if done + more < len(data):
+            raise OSError(errno.EIO, f'short write ({done + more} of {len(data)} bytes)')
+
+
+def fsync_directory(path) -> None:
+    """Make the entries of directory ``path`` durable (a rename, a new file)."""
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
 
 
 def _compressor(name: str):
@@ -165,7 +241,8 @@ class McapFile:
     A crash-safe MCAP writer (module docstring): ``write`` buffers, ``flush`` makes it durable.
 
     ``compression`` one of :data:`COMPRESSIONS`; a chunk is also flushed once its records exceed
-    ``chunk_size`` bytes.
+    ``chunk_size`` bytes. After a :class:`BagWriteError` the file keeps the previous flush and
+    the writer keeps the unwritten messages (a later flush tries again).
     """
 
     def __init__(self, path, compression: str = 'zstd', chunk_size: int = 8 * 2 ** 20,
@@ -182,12 +259,22 @@ class McapFile:
         self._pending = _Pending()
         self._top = bytearray()   # top-level records (schemas, channels) not yet on disk
         self._closed = False
+        self._data_end = 0        # end of the data section on disk (where the data end goes)
+        self._data_crc = 0        # CRC-32 of the bytes [0, _data_end)
+        self._tail_bytes = b''    # data end, summary and footer on disk after _data_end
+        self._flushed = {}        # counts of the messages on disk, per channel
         if _recovering:
             return
-        self._fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_EXCL, 0o644)
-        self._data_end = 0
+        try:
+            self._fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_EXCL, 0o644)
+        except OSError as exc:
+            raise _write_error(self.path, 'creating', exc) from None
         self._top += MAGIC + _record(OP_HEADER, _str(PROFILE) + _str(LIBRARY))
         self.flush(force=True)
+        try:
+            fsync_directory(self.path.parent)
+        except OSError as exc:
+            raise _write_error(self.path, 'fsync of the directory', exc) from None
 
     # --- writing ----------------------------------------------------------------------------
 
@@ -229,28 +316,74 @@ class McapFile:
         """Return the number of messages written (flushed or not)."""
         return sum(self.counts.values())
 
+    @property
+    def flushed_count(self) -> int:
+        """Return the number of messages on disk (the last successful flush)."""
+        return sum(self._flushed.values())
+
     def flush(self, force: bool = False) -> None:
-        """Write the pending chunk and a new summary and footer in one write, then fsync."""
+        """
+        Write the pending chunk, fsync, then the new data end, summary and footer, fsync.
+
+        Raises BagWriteError (the file is left as the previous flush left it, module docstring).
+        """
         if self._closed or (not force and not self._top and not self._pending.index):
             return
         body = bytes(self._top)
+        n_chunks = len(self.chunks)
         if self._pending.index:
             body += self._chunk_bytes(self._data_end + len(body))
-        tail = self._tail(self._data_end + len(body))
-        os.pwrite(self._fd, body + tail, self._data_end)
-        os.ftruncate(self._fd, self._data_end + len(body) + len(tail))
-        os.fsync(self._fd)
-        self._data_end += len(body)
+        new_end = self._data_end + len(body)
+        new_crc = zlib.crc32(body, self._data_crc)
+        tail = self._tail(new_end, new_crc)
+        step = 'writing a chunk'
+        try:
+            _write_all(self._fd, body, self._data_end)
+            os.fsync(self._fd)
+            step = 'writing the summary and footer'
+            _write_all(self._fd, tail, new_end)
+            os.ftruncate(self._fd, new_end + len(tail))
+            os.fsync(self._fd)
+        except OSError as exc:
+            del self.chunks[n_chunks:]
+            note = (f'the file keeps its previous flush ({self.flushed_count} messages)'
+                    if self._restore() else
+                    'the file is repaired to its last complete chunk when opened')
+            raise _write_error(self.path, step, exc, note) from None
+        self._data_end, self._data_crc, self._tail_bytes = new_end, new_crc, tail
         self._top = bytearray()
         self._pending = _Pending()
+        self._flushed = dict(self.counts)
+
+    def _restore(self) -> bool:
+        """Write the previous tail back at the previous data end and cut; True if it held."""
+        try:
+            _write_all(self._fd, self._tail_bytes, self._data_end)
+            os.ftruncate(self._fd, self._data_end + len(self._tail_bytes))
+            os.fsync(self._fd)
+        except OSError:
+            return False
+        return True
 
     def close(self) -> None:
-        """Flush and close the file (idempotent)."""
+        """
+        Flush and close the file (idempotent).
+
+        The file is closed whatever the flush does; its BagWriteError is raised after.
+        """
         if self._closed:
             return
-        self.flush()
-        os.close(self._fd)
-        self._closed = True
+        try:
+            self.flush()
+        finally:
+            os.close(self._fd)
+            self._closed = True
+
+    def abandon(self) -> None:
+        """Close the file without writing (after a BagWriteError: it keeps the last flush)."""
+        if not self._closed:
+            os.close(self._fd)
+            self._closed = True
 
     # --- records ----------------------------------------------------------------------------
 
@@ -285,9 +418,9 @@ class McapFile:
                                   len(raw)))
         return b''.join(out)
 
-    def _tail(self, data_end: int) -> bytes:
+    def _tail(self, data_end: int, data_crc: int) -> bytes:
         """Return data end, summary and footer for a data section ending at ``data_end``."""
-        out = bytearray(_record(OP_DATA_END, struct.pack('<I', 0)))
+        out = bytearray(_record(OP_DATA_END, struct.pack('<I', data_crc)))
         summary_start = data_end + len(out)
         groups = []
 
@@ -327,31 +460,67 @@ def _chunk_index(c: _Chunk) -> bytes:
 
 # --- reading the tail, recovery -------------------------------------------------------------
 
-def mcap_complete(path) -> bool:
-    """
-    Return True if the MCAP file ends with a footer whose summary is intact.
+_FOOTER = 37                    # footer record (29 bytes) and the closing magic
+_DATA_END = 13                  # data-end record: opcode, length 4, data section CRC
+#: the largest record read into memory while scanning (a chunk: ``chunk_size`` plus a message)
+MAX_RECORD = 512 * 2 ** 20
+_BLOCK = 2 ** 20
 
-    The footer's CRC covers the summary: a flush killed after overwriting part of the previous
-    summary (its footer still in place) is detected here.
+
+def _footer(fh, size: int):
+    """Return (summary start, summary CRC) of a file that ends with a footer, else None."""
+    if size < 2 * len(MAGIC) + _FOOTER:
+        return None
+    fh.seek(size - _FOOTER)
+    tail = fh.read(_FOOTER)
+    if tail[-8:] != MAGIC or tail[0] != OP_FOOTER or struct.unpack_from('<Q', tail, 1)[0] != 20:
+        return None
+    summary_start, _, crc = struct.unpack_from('<QQI', tail, 9)
+    return summary_start, crc
+
+
+def _crc_of(fh, start: int, end: int, crc: int = 0) -> int:
+    """Return the CRC-32 of bytes [start, end) of ``fh``, read in 1 MiB blocks."""
+    fh.seek(start)
+    left = end - start
+    while left > 0:
+        block = fh.read(min(_BLOCK, left))
+        if not block:
+            break
+        crc = zlib.crc32(block, crc)
+        left -= len(block)
+    return crc
+
+
+def mcap_complete(path, check_data: bool = True) -> bool:
+    """
+    Return True if the MCAP file is complete (module docstring, decisions).
+
+    Checks the footer, the summary CRC and the data-end record before the summary; with
+    ``check_data`` also the data-section CRC in it (every byte before it is read, in 1 MiB
+    blocks; a data-end CRC of 0, as older files of this package have, is not checked).
     """
     with open(path, 'rb') as fh:
-        fh.seek(0, os.SEEK_END)
-        size = fh.tell()
-        if size < len(MAGIC) * 2 + 37:
+        size = fh.seek(0, os.SEEK_END)
+        found = _footer(fh, size)
+        if found is None:
             return False
-        fh.seek(size - 37)
-        tail = fh.read(37)
-        if tail[-8:] != MAGIC or tail[0] != OP_FOOTER or \
-                struct.unpack_from('<Q', tail, 1)[0] != 20:
+        summary_start, crc = found
+        if not len(MAGIC) + _DATA_END <= summary_start <= size - _FOOTER:
             return False
-        summary_start, _, crc = struct.unpack_from('<QQI', tail, 9)
-        if not crc:
-            return True
-        if not len(MAGIC) <= summary_start <= size - 37:
+        fh.seek(0)
+        if fh.read(len(MAGIC)) != MAGIC:
             return False
-        fh.seek(summary_start)
-        summary = fh.read(size - 12 - summary_start)
-    return zlib.crc32(summary) == crc
+        if crc and _crc_of(fh, summary_start, size - 12) != crc:
+            return False
+        fh.seek(summary_start - _DATA_END)
+        data_end = fh.read(_DATA_END)
+        if data_end[0] != OP_DATA_END or struct.unpack_from('<Q', data_end, 1)[0] != 4:
+            return False
+        data_crc = struct.unpack_from('<I', data_end, 9)[0]
+        if check_data and data_crc:
+            return _crc_of(fh, 0, summary_start - _DATA_END) == data_crc
+    return True
 
 
 @dataclass(frozen=True)
@@ -401,69 +570,35 @@ def _read_channel(rec: _Cursor, channels: dict) -> None:
     channels[cid] = (sid, topic, enc, meta)
 
 
+def _read_record(fh, at: int, size: int):
+    """Return (opcode, the whole record's bytes) at ``at``; McapError if it is cut or too big."""
+    fh.seek(at)
+    head = fh.read(9)
+    if len(head) < 9:
+        raise McapError(f'truncated record at offset {at}')
+    op, length = struct.unpack('<BQ', head)
+    if length > min(MAX_RECORD, size - at - 9):
+        raise McapError(f'record at offset {at} runs past the end of the file')
+    return op, head + fh.read(length)
+
+
 def recover_mcap(path) -> Recovery | None:
     """
     Make an MCAP file whose writer died during a flush readable again (module docstring).
 
     Returns None when the file is already complete, else what was kept. Raises McapError if
-    the file is not an MCAP of this package's layout (no valid header).
+    the file is not an MCAP of this package's layout (no valid header), BagWriteError if the
+    repaired tail cannot be written.
     """
     path = Path(path)
     if mcap_complete(path):
         return None
-    data = path.read_bytes()
-    if not data.startswith(MAGIC):
-        raise McapError(f'{path}: not an MCAP file (bad magic)')
-    f = McapFile(path, compression='none', _recovering=True)
-    cur = _Cursor(data, len(MAGIC))
-    good_end = None
-    rebuild = None      # (chunk, its message index entries) whose indexes are written anew
-    while cur.pos < len(data):
-        at = cur.pos
-        try:
-            op, length = cur.u('B'), cur.u('Q')
-            body = _Cursor(cur.take(length))
-            if op == OP_HEADER:
-                if body.string() != PROFILE:
-                    raise McapError(f'{path}: profile is not {PROFILE!r}')
-            elif op == OP_SCHEMA:
-                sid = body.u('H')
-                f.schemas[sid] = (body.string(), body.string(), body.take(body.u('I')))
-            elif op == OP_CHANNEL:
-                _read_channel(body, f.channels)
-            elif op == OP_CHUNK:
-                start, end, size, comp, packed_n, index = _parse_chunk(
-                    body, f.channels, f.schemas)
-                chunk_end = cur.pos
-                offsets, pos, intact = {}, chunk_end, True
-                for cid in sorted(index):       # the message indexes the writer put after it
-                    rec = _message_index(cid, index[cid])
-                    if data[pos:pos + len(rec)] != rec:
-                        intact = False
-                        break
-                    offsets[cid] = pos
-                    pos += len(rec)
-                chunk = _Chunk(start, end, at, chunk_end - at, offsets, pos - chunk_end, comp,
-                               packed_n, size)
-                f.chunks.append(chunk)
-                _count(f, index)
-                if not intact:                  # cut here and write them anew below
-                    good_end, rebuild = chunk_end, (chunk, index)
-                    break
-                cur.pos = pos
-            elif op == OP_DATA_END:
-                cur.pos = at
-                break
-            elif op in (OP_MESSAGE_INDEX,):
-                raise McapError('message index without its chunk')
-        except (McapError, struct.error, UnicodeDecodeError, RuntimeError, OSError,
-                ValueError) as exc:
-            if at <= len(MAGIC):
-                raise McapError(f'{path}: no valid MCAP header ({exc})') from None
-            cur.pos = at
-            break
-        good_end = cur.pos
-    end = good_end if good_end is not None else cur.pos
+    with open(path, 'rb') as fh:
+        size = fh.seek(0, os.SEEK_END)
+        fh.seek(0)
+        if fh.read(len(MAGIC)) != MAGIC:
+            raise McapError(f'{path}: not an MCAP file (bad magic)')
+        f, end, crc, rebuild = _scan(fh, path, size)
     extra = b''
     if rebuild is not None:
         c, index = rebuild
@@ -474,15 +609,81 @@ def recover_mcap(path) -> Recovery | None:
         c.index_length = len(extra)
     for cid in f.channels:
         f.counts.setdefault(cid, 0)
-    tail = f._tail(end + len(extra))
-    with open(path, 'r+b') as fh:
-        fh.seek(end)
-        fh.write(extra + tail)
-        fh.truncate()
-        fh.flush()
-        os.fsync(fh.fileno())
-    return Recovery(str(path), len(f.chunks), f.message_count, len(data) - end,
+    tail = f._tail(end + len(extra), zlib.crc32(extra, crc))
+    try:
+        fd = os.open(path, os.O_RDWR)
+        try:
+            _write_all(fd, extra + tail, end)
+            os.ftruncate(fd, end + len(extra) + len(tail))
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+    except OSError as exc:
+        raise _write_error(path, 'repairing', exc) from None
+    return Recovery(str(path), len(f.chunks), f.message_count, size - end,
                     rebuild is not None)
+
+
+def _scan(fh, path: Path, size: int):
+    """
+    Scan the data section record by record; return (file, good end, its CRC, rebuild).
+
+    ``rebuild`` is (chunk, its message index entries) when the chunk is whole but its indexes
+    are not, else None.
+    """
+    f = McapFile(path, compression='none', _recovering=True)
+    at = len(MAGIC)
+    crc = zlib.crc32(MAGIC)
+    good_end, good_crc = at, crc
+    rebuild = None
+    while at < size:
+        try:
+            op, rec = _read_record(fh, at, size)
+            body = _Cursor(rec, 9)
+            if op == OP_HEADER and at == len(MAGIC):
+                if body.string() != PROFILE:
+                    raise McapError(f'{path}: profile is not {PROFILE!r}')
+            elif op == OP_SCHEMA:
+                sid = body.u('H')
+                f.schemas[sid] = (body.string(), body.string(), body.take(body.u('I')))
+            elif op == OP_CHANNEL:
+                _read_channel(body, f.channels)
+            elif op == OP_CHUNK:
+                start, end, raw_size, comp, packed_n, index = _parse_chunk(
+                    body, f.channels, f.schemas)
+                chunk_end = at + len(rec)
+                crc = zlib.crc32(rec, crc)
+                offsets, pos, intact = {}, chunk_end, True
+                for cid in sorted(index):       # the message indexes the writer put after it
+                    expected = _message_index(cid, index[cid])
+                    fh.seek(pos)
+                    if fh.read(len(expected)) != expected:
+                        intact = False
+                        break
+                    offsets[cid] = pos
+                    pos += len(expected)
+                    crc = zlib.crc32(expected, crc)
+                f.chunks.append(_Chunk(start, end, at, len(rec), offsets, pos - chunk_end, comp,
+                                       packed_n, raw_size))
+                _count(f, index)
+                if not intact:                  # cut here and write them anew
+                    return f, chunk_end, zlib.crc32(rec, good_crc), (f.chunks[-1], index)
+                at = pos
+                good_end, good_crc = at, crc
+                continue
+            elif op == OP_DATA_END:
+                break
+            else:       # a message index without its chunk, zeros of a hole, another record
+                raise McapError(f'unexpected record (opcode {op:#04x}) at offset {at}')
+        except (McapError, struct.error, UnicodeDecodeError, RuntimeError, OSError,
+                ValueError) as exc:
+            if at <= len(MAGIC):
+                raise McapError(f'{path}: no valid MCAP header ({exc})') from None
+            break
+        at += len(rec)
+        crc = zlib.crc32(rec, crc)
+        good_end, good_crc = at, crc
+    return f, good_end, good_crc, rebuild
 
 
 def _count(f: McapFile, index: dict) -> None:
@@ -494,16 +695,27 @@ def _count(f: McapFile, index: dict) -> None:
 
 
 def mcap_summary(path) -> tuple[dict[str, int], int, int]:
-    """Return ({topic: message count}, first, last log time ns) of a complete MCAP file."""
-    data = Path(path).read_bytes()
-    if not mcap_complete(path):
-        raise McapError(f'{path}: incomplete MCAP (no footer)')
-    summary_start = struct.unpack_from('<Q', data, len(data) - 37 + 9)[0]
-    cur = _Cursor(data, summary_start)
+    """
+    Return ({topic: message count}, first, last log time ns) of a complete MCAP file.
+
+    Reads the summary from the end of the file (footer, summary CRC; not the data section).
+    """
+    with open(path, 'rb') as fh:
+        size = fh.seek(0, os.SEEK_END)
+        found = _footer(fh, size)
+        if found is None or not len(MAGIC) <= found[0] <= size - _FOOTER:
+            raise McapError(f'{path}: incomplete MCAP (no footer)')
+        summary_start, crc = found
+        fh.seek(summary_start)
+        data = fh.read(size - _FOOTER - summary_start)
+        footer_fields = fh.read(_FOOTER - 12)
+    if crc and zlib.crc32(data + footer_fields) != crc:
+        raise McapError(f'{path}: incomplete MCAP (summary CRC mismatch)')
+    cur = _Cursor(data)
     channels: dict = {}
     counts: dict[int, int] = {}
     first = last = 0
-    while cur.pos < len(data) - 37:
+    while cur.pos < len(data):
         op, length = cur.u('B'), cur.u('Q')
         body = _Cursor(cur.take(length))
         if op == OP_CHANNEL:
@@ -525,7 +737,10 @@ def write_metadata(bag_dir, storage: str, files: Iterable[str],
                    topics: Iterable[tuple[str, str, str, int]], start_ns: int,
                    duration_ns: int) -> None:
     """
-    Write ``bag_dir/metadata.yaml`` (rosbag2 v9) atomically.
+    Write ``bag_dir/metadata.yaml`` (rosbag2 v9) atomically; BagWriteError if it cannot.
+
+    A temporary file is written (every write checked), fsynced and renamed over it, then the
+    directory is fsynced so the rename is durable too.
 
     ``storage`` ``mcap`` or ``sqlite3``; ``files`` the storage file names; ``topics`` rows of
     (name, type, RIHS01 type hash, message count).
@@ -557,12 +772,26 @@ def write_metadata(bag_dir, storage: str, files: Iterable[str],
     }
     bag_dir = Path(bag_dir)
     tmp = bag_dir / 'metadata.yaml.tmp'
-    with open(tmp, 'w', encoding='utf-8') as fh:
-        yaml.dump({'rosbag2_bagfile_information': info}, fh, Dumper=_YAML_DUMPER,
-                  sort_keys=False)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, bag_dir / 'metadata.yaml')
+    text = yaml.dump({'rosbag2_bagfile_information': info}, Dumper=_YAML_DUMPER,
+                     sort_keys=False).encode('utf-8')
+    step = 'writing'
+    try:
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        try:
+            _write_all(fd, text, 0)
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+        step = 'renaming'
+        os.replace(tmp, bag_dir / 'metadata.yaml')
+        step = 'fsync of the directory after renaming'
+        fsync_directory(bag_dir)
+    except OSError as exc:
+        if step == 'writing':
+            with contextlib.suppress(OSError):
+                tmp.unlink()
+        raise _write_error(bag_dir / 'metadata.yaml', step, exc,
+                           'metadata.yaml keeps its previous version') from None
 
 
 def recover_bag(bag_dir) -> list[Recovery]:

@@ -7,19 +7,24 @@ clock (simulation time with ``use_sim_time``) and writes it with
 :class:`~humanoid_vs_ros.ros.bag_writer.CrashSafeBagWriter`; publishes
 ``diagnostic_msgs/DiagnosticStatus`` on ``/recorder/status`` (values ``received`` and
 ``flushed``) every ``status_period`` seconds.
+
+A write that fails (a full disk: :class:`~humanoid_vs_ros.analysis.bag_files.BagWriteError`
+names the file system) stops the node: one error line, then ``[FATAL]`` and exit code 3
+(:class:`~humanoid_vs_ros.ros.runner.NodeFailure`); the bag keeps every message up to the last
+flush.
 """
 
 import time
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
-from humanoid_vs_ros.analysis.bag_files import COMPRESSIONS, STORAGES
+from humanoid_vs_ros.analysis.bag_files import BagWriteError, COMPRESSIONS, STORAGES
 from humanoid_vs_ros.config import ParamSpec
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.ros import interfaces
 from humanoid_vs_ros.ros.bag_writer import CrashSafeBagWriter, message_class, parse_topic
 from humanoid_vs_ros.ros.interfaces import RECORD_QOS
 from humanoid_vs_ros.ros.params import setup_node_params
-from humanoid_vs_ros.ros.runner import run_node
+from humanoid_vs_ros.ros.runner import NodeFailure, run_node
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
@@ -99,15 +104,30 @@ class RecorderNode(Node):
             for t, _ in order]
         self._status = self.create_publisher(DiagnosticStatus, STATUS_TOPIC, 10)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._timer = self.create_timer(p['flush_period'], self.bag.flush, clock=steady)
+        self._timer = self.create_timer(p['flush_period'], self._flush, clock=steady)
         self._status_timer = self.create_timer(p['status_period'], self._publish_status,
                                                clock=steady)
         self.get_logger().info(f'recording {len(topics)} topics to {self.bag.path}')
 
     def _make_cb(self, topic: str):
         def cb(data: bytes) -> None:
-            self.bag.write(topic, self.get_clock().now().nanoseconds, data)
+            try:
+                self.bag.write(topic, self.get_clock().now().nanoseconds, data)
+            except BagWriteError as exc:
+                self._fail(exc)
         return cb
+
+    def _flush(self) -> None:
+        try:
+            self.bag.flush()
+        except BagWriteError as exc:
+            self._fail(exc)
+
+    def _fail(self, exc: BagWriteError) -> None:
+        """Stop recording: the bag keeps the last flush (module docstring)."""
+        self._timer.cancel()
+        raise NodeFailure(f'recording stopped: {exc.strerror} ({self.bag.flushed} of '
+                          f'{self.bag.received} messages received are in the bag)') from None
 
     def _publish_status(self) -> None:
         self._status.publish(DiagnosticStatus(
@@ -118,8 +138,14 @@ class RecorderNode(Node):
 
     def on_shutdown(self) -> None:
         """Close the bag (called on Ctrl-C / SIGTERM and by the orchestrator)."""
-        self.bag.close()
-        self.get_logger().info(f'bag closed: {self.bag.path} ({self.bag.received} messages)')
+        failed = self.bag.failed
+        try:
+            self.bag.close()
+        except BagWriteError as exc:
+            raise NodeFailure(f'closing the bag: {exc.strerror}') from None
+        if failed is None:
+            self.get_logger().info(f'bag closed: {self.bag.path} ({self.bag.received} '
+                                   'messages)')
 
 
 NODE = RecorderNode

@@ -4,10 +4,12 @@ Crash-safe rosbag2 writing: MCAP (default) or sqlite3 storage, format v9.
 :class:`CrashSafeBagWriter` registers every topic at open (message definitions from the
 ``Stores.ROS2_JAZZY`` typestore of ``rosbags``) and :meth:`CrashSafeBagWriter.flush` (called
 every ``flush_period`` seconds) makes everything received so far durable and rewrites
-``metadata.yaml`` atomically (write to a temporary file, then rename). So at any moment the
-directory on disk is a complete, readable bag holding every message up to the last flush,
-whatever happens to the process afterwards (SIGKILL, segfault, power to the process cut). A
-clean stop (Ctrl-C, SIGTERM) flushes and closes normally with everything received.
+``metadata.yaml`` atomically (a temporary file, renamed over it, then the directory fsynced).
+Tested (``test/ros/test_ros_bag.py``, ``test/analysis/test_bag_files.py``): after SIGKILL of the
+recorder, and after a write that fails on a full disk, the directory is a readable bag holding
+every message up to the last flush; a clean stop (Ctrl-C, SIGTERM) flushes and closes with
+everything received. Not tested: a power loss (the writes are ordered for it, see
+:mod:`humanoid_vs_ros.analysis.bag_files`).
 
 * ``mcap`` (what Jazzy's ``ros2 bag`` writes by default and Foxglove opens):
   :class:`~humanoid_vs_ros.analysis.bag_files.McapFile`, one compressed chunk and a new summary
@@ -16,17 +18,23 @@ clean stop (Ctrl-C, SIGTERM) flushes and closes normally with everything receive
 * ``sqlite3``: ``rosbags.rosbag2.Writer`` with the database in write-ahead logging; a flush
   commits and checkpoints the log into the database file, which readers open immutable.
 
-The recorder node (:mod:`humanoid_vs_ros.nodes.recorder`) writes with it.
+A write that fails (a full disk) raises
+:class:`~humanoid_vs_ros.analysis.bag_files.BagWriteError` naming the file and its file system;
+the writer is then :attr:`~CrashSafeBagWriter.failed`: it writes nothing more and
+:meth:`~CrashSafeBagWriter.close` only closes the files, which keep the last flush. The recorder
+node (:mod:`humanoid_vs_ros.nodes.recorder`) writes with it.
 """
 
+import contextlib
+import errno
 import importlib
 import os
 from pathlib import Path
 import sqlite3
 from typing import Iterable
 
-from humanoid_vs_ros.analysis.bag_files import COMPRESSIONS, McapFile, STORAGES
-from humanoid_vs_ros.analysis.bag_files import write_metadata
+from humanoid_vs_ros.analysis.bag_files import BagWriteError, COMPRESSIONS, describe_filesystem
+from humanoid_vs_ros.analysis.bag_files import McapFile, STORAGES, write_metadata
 from humanoid_vs_ros.errors import InvalidParameterError
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import get_typestore, Stores
@@ -85,6 +93,8 @@ class CrashSafeBagWriter:
         self.received = 0
         self.flushed = 0
         self._closed = False
+        #: the BagWriteError that stopped the writer (None while it writes)
+        self.failed: BagWriteError | None = None
         if storage == 'mcap':
             self._open_mcap(topics, compression)
         else:
@@ -126,24 +136,56 @@ class CrashSafeBagWriter:
         return list(self._connections)
 
     def write(self, topic: str, timestamp_ns: int, data: bytes) -> None:
-        """Append one serialized message (CDR bytes) received at ``timestamp_ns``."""
-        if self.storage == 'mcap':
-            self._mcap.write(self._connections[topic], int(timestamp_ns), data)
-        else:
-            self._writer.write(self._connections[topic], int(timestamp_ns), data)
+        """
+        Append one serialized message (CDR bytes) received at ``timestamp_ns``.
+
+        Raises BagWriteError when a full chunk cannot be written (and after a failure).
+        """
+        self._check_writable()
         self.received += 1
+        with self._storage_errors('writing a message'):
+            if self.storage == 'mcap':
+                self._mcap.write(self._connections[topic], int(timestamp_ns), data)
+            else:
+                self._writer.write(self._connections[topic], int(timestamp_ns), data)
 
     def flush(self) -> None:
-        """Make every message received so far durable and rewrite metadata.yaml."""
+        """
+        Make every message received so far durable and rewrite metadata.yaml.
+
+        Raises BagWriteError (the files keep the previous flush; the writer stops writing).
+        """
         if self._closed:
             return
-        if self.storage == 'mcap':
-            self._mcap.flush()
-        else:
-            self._conn.commit()
-            self._conn.execute('PRAGMA wal_checkpoint(TRUNCATE)')
-        self._write_metadata()
+        self._check_writable()
+        with self._storage_errors('flushing'):
+            if self.storage == 'mcap':
+                self._mcap.flush()
+            else:
+                self._conn.commit()
+                self._conn.execute('PRAGMA wal_checkpoint(TRUNCATE)')
+            self._write_metadata()
         self.flushed = self.received
+
+    def _check_writable(self) -> None:
+        if self.failed is not None:
+            raise BagWriteError(self.failed.errno,
+                                f'bag writer stopped: {self.failed.strerror}')
+
+    @contextlib.contextmanager
+    def _storage_errors(self, what: str):
+        """Turn a storage error into BagWriteError and stop the writer (:attr:`failed`)."""
+        try:
+            yield
+        except BagWriteError as exc:
+            self.failed = exc
+            raise
+        except (OSError, sqlite3.Error) as exc:
+            cause = getattr(exc, 'strerror', None) or str(exc)
+            self.failed = BagWriteError(getattr(exc, 'errno', None) or errno.EIO,
+                                        f'{what} {self.path} failed on '
+                                        f'{describe_filesystem(self.path)}: {cause}')
+            raise self.failed from None
 
     def _write_metadata(self) -> None:
         if self.storage == 'mcap':
@@ -157,16 +199,32 @@ class CrashSafeBagWriter:
         write_metadata(self.path, self.storage, [self._file_name], rows, start, end - start)
 
     def close(self) -> None:
-        """Flush everything and close the bag normally (idempotent)."""
+        """
+        Flush everything and close the bag normally (idempotent).
+
+        After a failure (:attr:`failed`) only the files are closed: they keep the last flush.
+        """
         if self._closed:
             return
-        if self.storage == 'mcap':
-            self._mcap.close()
-            self._write_metadata()
-        else:
-            self._conn.commit()
-            self._conn.execute('PRAGMA wal_checkpoint(TRUNCATE)')
-            self._conn.execute('PRAGMA journal_mode=DELETE')
-            self._writer.close()
-        self.flushed = self.received
-        self._closed = True
+        if self.failed is not None:
+            self._closed = True
+            if self.storage == 'mcap':
+                self._mcap.abandon()
+            else:
+                with contextlib.suppress(sqlite3.Error, OSError):
+                    self._conn.rollback()
+                    self._conn.close()
+            return
+        try:
+            with self._storage_errors('closing'):
+                if self.storage == 'mcap':
+                    self._mcap.close()
+                    self._write_metadata()
+                else:
+                    self._conn.commit()
+                    self._conn.execute('PRAGMA wal_checkpoint(TRUNCATE)')
+                    self._conn.execute('PRAGMA journal_mode=DELETE')
+                    self._writer.close()
+            self.flushed = self.received
+        finally:
+            self._closed = True

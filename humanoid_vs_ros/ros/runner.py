@@ -9,7 +9,9 @@ orchestrator can build them::
         def on_shutdown(self) -> None: ...   # optional: last words (e.g. publish zero /cmd_vel)
 
 and the module has ``def main(argv=None) -> int: return run_node(MyNode, argv)``.
-Exit codes: 0 clean stop, 2 invalid parameter (the message names it), 1 unexpected error.
+Exit codes: 0 clean stop, 2 invalid parameter (the message names it), 3 the node could not go on
+(:class:`NodeFailure`, e.g. the recorder on a full disk: one ``[FATAL]`` line on stderr says
+why), 1 unexpected error.
 Decision: the Fast DDS profile (:mod:`humanoid_vs_ros.ros.fastdds`) is chosen in
 :func:`run_node`, right before ``rclpy.init`` (never at import), so every node process has it.
 """
@@ -30,6 +32,16 @@ import rclpy.utilities
 EXIT_OK = 0
 EXIT_ERROR = 1
 EXIT_INVALID_PARAMETER = 2
+EXIT_NODE_FAILED = 3
+
+
+class NodeFailure(RuntimeError):
+    """
+    Raised by a node's callback or ``on_shutdown`` when the node cannot go on.
+
+    :func:`run_node` stops the node (``on_shutdown`` still runs), prints ``[FATAL] <message>``
+    on stderr and exits with EXIT_NODE_FAILED.
+    """
 
 
 def run_node(factory: Callable[..., object], argv: Sequence[str] | None = None,
@@ -67,6 +79,9 @@ def run_node(factory: Callable[..., object], argv: Sequence[str] | None = None,
     except InvalidParameterError as exc:
         print(f'[FATAL] invalid parameter: {exc}', file=sys.stderr, flush=True)
         code = EXIT_INVALID_PARAMETER
+    except NodeFailure as exc:
+        print(f'[FATAL] {exc}', file=sys.stderr, flush=True)
+        code = EXIT_NODE_FAILED
     except (KeyboardInterrupt, ExternalShutdownException):
         code = EXIT_OK
     finally:
@@ -75,6 +90,9 @@ def run_node(factory: Callable[..., object], argv: Sequence[str] | None = None,
             if hook is not None:
                 try:
                     hook()
+                except NodeFailure as exc:
+                    print(f'[FATAL] {exc}', file=sys.stderr, flush=True)
+                    code = EXIT_NODE_FAILED
                 except Exception as exc:  # noqa: B902 - shutdown must complete
                     print(f'[ERROR] on_shutdown failed: {exc!r}', file=sys.stderr, flush=True)
             node.destroy_node()

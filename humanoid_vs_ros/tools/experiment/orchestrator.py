@@ -19,8 +19,11 @@ built as ``NODE(context=, name=, cli_args=)``), ``SPECS`` (its
 orchestrator injects: a ``clock_master`` receives ``participants``, ``wait_for``,
 ``lockstep_mode``, ``tick_period``, ``ack_timeout`` and ``t_end``; a ``participant``
 acknowledges every tick.
-Exit codes: 0 finished or converged, 2 invalid experiment/parameter, 3 a node died, 4 the lockstep
-stalled (no new tick for ``stall_timeout`` wall seconds), 130 Ctrl-C. ``metrics.json`` says
+Exit codes: 0 finished or converged, 2 invalid experiment/parameter, 3 a node died or failed (also
+while stopping: e.g. the recorder on a full disk, whose ``[FATAL]`` line names the file system;
+``metrics.json`` then says ``node_died`` and the node in ``node_failures``), 4 the lockstep
+stalled (no new tick for ``stall_timeout`` wall seconds), 5 ``metrics.json`` could not be
+written, 130 Ctrl-C. ``metrics.json`` says
 how many lockstep waits were logged and given up (``lockstep``: a run with ``gave_up`` > 0 is
 not deterministic), the CPU seconds per simulated second of every process and the load average.
 """
@@ -36,6 +39,7 @@ import time
 from typing import Any
 
 from humanoid_vs_ros.analysis.bag import load_bag
+from humanoid_vs_ros.analysis.bag_files import describe_filesystem
 from humanoid_vs_ros.analysis.metrics import compute_metrics
 from humanoid_vs_ros.config import defaults, dump_params_file, load_yaml_params, spec_table
 from humanoid_vs_ros.config import validate_params
@@ -46,6 +50,7 @@ from humanoid_vs_ros.ros.executors import make_executor
 from humanoid_vs_ros.ros.graph_env import reserve_domain_id
 from humanoid_vs_ros.ros.interfaces import batch_topic, BATCHED
 from humanoid_vs_ros.ros.lockstep import format_schedule_table, schedule_table
+from humanoid_vs_ros.ros.runner import EXIT_NODE_FAILED, NodeFailure
 from humanoid_vs_ros.ros.ticker import AUTO
 from humanoid_vs_ros.tools.experiment.monitor import Monitor, MONITOR_NAME
 from humanoid_vs_ros.tools.experiment.schedule import EVERY, resolve_schedules
@@ -58,6 +63,7 @@ import rclpy.signals
 import rclpy.utilities
 
 EXIT_OK, EXIT_INVALID, EXIT_NODE_DIED, EXIT_STALLED, EXIT_INTERRUPTED = 0, 2, 3, 4, 130
+EXIT_OUTPUT = 5
 
 
 def process_cpu_s(pid: int) -> float | None:
@@ -224,6 +230,10 @@ class Orchestrator:
         self._cpu0: dict[str, float] = {}
         self._cpu1: dict[str, float] = {}
         self._sim0: float | None = None
+        self._stop_reason = ''
+        #: failures found while stopping (a node's error exit, a recorder's last flush)
+        self._late: list[dict] = []
+        self._output_error = ''
 
     def _say(self, text: str) -> None:
         if not self.quiet:
@@ -289,7 +299,29 @@ class Orchestrator:
             return f'killed by {signal.Signals(-code).name}'
         if code == 2:
             return 'invalid parameter (exit code 2)'
+        if code == EXIT_NODE_FAILED:
+            return f'failed (exit code {code})'
         return f'exit code {code}'
+
+    def _fatal_line(self, name: str) -> str:
+        """Return the node's own last ``[FATAL] <why>`` line (ros.runner), or ''."""
+        for line in reversed(self._log_tail(name, 40).splitlines()):
+            if line.startswith('[FATAL] ') and not line.startswith('[FATAL] ['):
+                return line[len('[FATAL] '):]
+        return ''
+
+    def _failure(self, n: NodeSpec, returncode: int) -> dict:
+        """Record and report a node that ended on its own or with an error; return the entry."""
+        why = self._why(returncode)
+        tail = self._log_tail(n.name)
+        fatal = self._fatal_line(n.name)
+        entry = {'node': n.name, 'reason': why + (f': {fatal}' if fatal else ''),
+                 'returncode': returncode, 'sim_time_s': self.monitor.sim_time,
+                 'log_tail': tail}
+        self.failures.append(entry)
+        self._say(f'node {n.name!r} died ({entry["reason"]}); zero /cmd_vel sent. Last log '
+                  'lines:\n' + '\n'.join('    ' + line for line in tail.splitlines()))
+        return entry
 
     def _check_children(self) -> bool:
         """Handle dead children; return False when the run must stop."""
@@ -297,13 +329,8 @@ class Orchestrator:
             proc = self.procs.get(n.name)
             if proc is None or proc.poll() is None:
                 continue
-            why = self._why(proc.returncode)
-            tail = self._log_tail(n.name)
             self.monitor.stop_robot()
-            self._say(f'node {n.name!r} died ({why}); zero /cmd_vel sent. Last log lines:\n'
-                      + '\n'.join('    ' + line for line in tail.splitlines()))
-            self.failures.append({'node': n.name, 'reason': why, 'returncode': proc.returncode,
-                                  'sim_time_s': self.monitor.sim_time, 'log_tail': tail})
+            entry = self._failure(n, proc.returncode)
             del self.procs[n.name]
             if self.restarts.get(n.name, 0) < n.restart:
                 self.restarts[n.name] = self.restarts.get(n.name, 0) + 1
@@ -311,6 +338,7 @@ class Orchestrator:
                           + (f' in {n.restart_delay:g} s' if n.restart_delay > 0 else ''))
                 self._due[n.name] = time.monotonic() + n.restart_delay
             elif n.required or n.role in ('clock_master', 'recorder'):
+                self._stop_reason = f'{n.name} died: {entry["reason"]}'
                 return False
         for n in self.nodes:
             if n.name in self._due and time.monotonic() >= self._due[n.name]:
@@ -320,6 +348,7 @@ class Orchestrator:
         return True
 
     def _stop_children(self) -> None:
+        """Stop every node (SIGINT, the recorder last); a node that exits with an error fails."""
         order = [n for n in reversed(self.nodes) if n.role != 'recorder']
         order += [n for n in self.nodes if n.role == 'recorder']
         for group in (order[:-1], order[-1:]):
@@ -337,6 +366,8 @@ class Orchestrator:
                     self._say(f'{n.name!r} did not stop on SIGINT; killing it')
                     proc.kill()
                     proc.wait()
+                if proc.returncode > 0:     # it failed (also in its shutdown: a full disk)
+                    self._late.append(self._failure(n, proc.returncode))
             if group and group[0].role != 'recorder':
                 # the robot must stay stopped; let the recorder log the last zero commands
                 for _ in range(3):
@@ -422,13 +453,13 @@ class Orchestrator:
                     self.failures.append({'node': who, 'reason': repr(exc),
                                           'sim_time_s': self.monitor.sim_time})
                     self._say(f'node {who!r} raised {exc!r}; zero /cmd_vel sent')
-                    status, reason, code = 'node_died', f'{who} raised', EXIT_NODE_DIED
+                    status, reason, code = 'node_died', f'{who} raised: {exc}', EXIT_NODE_DIED
                     break
                 now = time.monotonic()
                 if not self._cpu0 and self.monitor.sim_time is not None:
                     self._cpu0, self._sim0 = self._cpu_snapshot(), self.monitor.sim_time
                 if not self.in_process and not self._check_children():
-                    status, reason, code = 'node_died', 'a required node died', EXIT_NODE_DIED
+                    status, reason, code = 'node_died', self._stop_reason, EXIT_NODE_DIED
                     break
                 if self._interrupted:
                     status, reason, code = 'interrupted', 'Ctrl-C', EXIT_INTERRUPTED
@@ -481,11 +512,17 @@ class Orchestrator:
             rclpy.utilities.try_shutdown(context=context)
             signal.signal(signal.SIGINT, previous)
             reservation.release()
+        if self._late and code in (EXIT_OK, EXIT_STALLED):
+            status, code = 'node_died', EXIT_NODE_DIED
+            reason = '; '.join(f'{f["node"]} {f["reason"]}' for f in self._late)
         metrics = self._metrics(status, reason, wall_end - wall0)
         self._say(f'{status} ({reason}); bag {self.out / "bag"}; metrics '
                   f'{self.out / "metrics.json"}')
         if metrics.get('bag_error'):
             self._say(f'bag could not be read: {metrics["bag_error"]}')
+        if self._output_error:
+            self._say(self._output_error)
+            code = code or EXIT_OUTPUT
         return code
 
     def _arbiter_params(self) -> dict:
@@ -518,6 +555,12 @@ class Orchestrator:
         if hook is not None:
             try:
                 hook()
+            except NodeFailure as exc:
+                entry = {'node': node.get_name(), 'reason': f'failed: {exc}',
+                         'sim_time_s': self.monitor.sim_time}
+                self.failures.append(entry)
+                self._late.append(entry)
+                self._say(f'node {node.get_name()!r} failed: {exc}')
             except Exception as exc:  # noqa: B902 - shutdown must complete
                 self._say(f'{node.get_name()} on_shutdown failed: {exc!r}')
 
@@ -565,7 +608,11 @@ class Orchestrator:
         metrics['lockstep'] = self.monitor.lockstep_summary()
         metrics['load_average'] = list(os.getloadavg())
         clean = {k: (None if isinstance(v, float) and v != v else v) for k, v in metrics.items()}
-        (self.out / 'metrics.json').write_text(json.dumps(clean, indent=1, default=str))
+        try:
+            (self.out / 'metrics.json').write_text(json.dumps(clean, indent=1, default=str))
+        except OSError as exc:
+            self._output_error = (f'metrics.json could not be written: {exc.strerror or exc} '
+                                  f'on {describe_filesystem(self.out)}')
         return clean
 
 
