@@ -52,7 +52,7 @@ TEST = [
     'daqp==0.11.0',
 ]
 
-# Optional: hvs-sweep --backend ray (pip install -e ".[cluster]"); not in the CI install.
+# Optional: hvs-sweep --backend ray (pip install -e ".[cluster]"); .ci/bootstrap installs it.
 CLUSTER = [
     'ray==2.60.0',
 ]

@@ -1,8 +1,8 @@
 """
 ``--set`` against the edited file, and ``hvs-sweep`` with real runs.
 
-A killed two-run local sweep that resumes, its results against each run's own files, and (slow)
-the Ray backend.
+A killed two-run local sweep that resumes, its results against each run's own files, the Ray
+backend on a local instance (two short runs; a task whose worker dies), and what a resume reuses.
 """
 
 import copy
@@ -10,9 +10,11 @@ import json
 import os
 from pathlib import Path
 import re
+import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 
 from humanoid_vs_ros.analysis import sweep as sweep_analysis
@@ -213,21 +215,173 @@ def test_a_killed_two_run_sweep_resumes(tmp_path):
     assert third.returncode == 2 and 'holds a run with other overrides' in third.stderr
 
 
-@pytest.mark.slow
-def test_the_ray_backend_gathers_the_same_outputs(tmp_path):
-    pytest.importorskip('ray')
-    path = _sweep_file(tmp_path)
+def _ray_sweep_file(tmp_path, duration, name) -> Path:
+    path = tmp_path / f'{name}.yaml'
+    path.write_text(yaml.safe_dump({
+        'experiment': SHORT, 'runs': 1, 'seed': 0,
+        'set': {'experiment.duration': duration},
+        'success': {'final_position_error_max': 2.0, 'converged_within_s_of_tf': 3.0},
+        'axes': {'start_pose': {'values': STARTS}}}, sort_keys=False))
+    return path
+
+
+def test_the_ray_backend_runs_a_two_run_sweep(tmp_path):
+    """Two 1 s runs as tasks of a local Ray instance: gathered into DIR like local runs."""
+    import ray  # noqa: F401 - the CI install has the cluster extra: no skip
+    path = _ray_sweep_file(tmp_path, 1.0, 'ray_two')
     spec = ss.load_sweep(path)
     out = tmp_path / 'ray'
     run = subprocess.run([sys.executable, '-m', 'humanoid_vs_ros.tools.sweep', str(path), '--out',
-                          str(out), '--backend', 'ray', '--workers', '1'], capture_output=True,
+                          str(out), '--backend', 'ray', '--workers', '2'], capture_output=True,
                          text=True, timeout=1800)
-    assert run.returncode == 1, run.stderr[-3000:]
-    _check_results(spec, out)
-    for s in spec.samples():
+    assert run.returncode == 1, run.stderr[-3000:]   # finished, none converged in 1 s
+    assert '2 runs of s51_ibvs_eye_in_hand_short (0 reused), 2 at a time, ray' in run.stderr
+    data = json.loads((out / 'sweep.json').read_text())
+    keys = runner.run_keys(spec)
+    for r, s in zip(data['runs'], spec.samples()):
         d = out / 'runs' / s.sample_id
         assert json.loads((d / 'done.json').read_text())['exit_code'] == 0
+        metrics = json.loads((d / 'metrics.json').read_text())
+        assert r['metrics'] == metrics and metrics['status'] == 'finished'
+        assert json.loads((d / 'sample.json').read_text())['key'] == keys[s.sample_id]
+        # the run is what its overrides say: its start pose in the ground truth
+        odom = load_bag(d / 'bag', topics=['/ground_truth/odom']).get('/ground_truth/odom')
+        x, y, _, yaw = odom.data[0, :4]
+        sx, sy, syaw = s.overrides['start_pose']
+        assert abs(yaw - syaw) < 0.01 and ((x - sx) ** 2 + (y - sy) ** 2) ** 0.5 < 0.05
+        assert odom.t[-1] > 0.9
         # paths in the gathered files name DIR, not the task's temporary directory
         assert load_yaml_params(d / 'params' / 'recorder.yaml', 'recorder')['out'] == \
             str(d.resolve() / 'bag')
-        assert str(d.resolve()) in (d / 'params' / 'sim_bridge.yaml').read_text()
+
+
+def _parent(pid: int) -> int:
+    return int(Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()[1])
+
+
+def _descends_from(pid: int, ancestor: int) -> bool:
+    try:
+        while pid > 1:
+            if pid == ancestor:
+                return True
+            pid = _parent(pid)
+    except (OSError, ValueError, IndexError):
+        return False
+    return False
+
+
+def _experiments_of(sweep_pid: int) -> list[int]:
+    """Return the pids of the hvs-experiment processes started by this sweep's Ray tasks."""
+    out = []
+    for p in _processes_under(Path(tempfile.gettempdir()) / 'hvs-sweep-'):
+        try:
+            cmd = Path(f'/proc/{p}/cmdline').read_bytes()
+        except OSError:
+            continue
+        if b'humanoid_vs_ros.tools.experiment' in cmd and _descends_from(p, sweep_pid):
+            out.append(p)
+    return out
+
+
+def test_a_failing_ray_task_cancels_the_runs_in_flight_and_the_sweep_says_so(tmp_path):
+    """The Ray worker of one run dies (SIGKILL): the other run is cancelled, exit 3."""
+    import ray  # noqa: F401 - the CI install has the cluster extra: no skip
+    path = _ray_sweep_file(tmp_path, 30.0, 'ray_fail')
+    out = tmp_path / 'fail'
+    sweep = subprocess.Popen([sys.executable, '-m', 'humanoid_vs_ros.tools.sweep', str(path),
+                              '--out', str(out), '--backend', 'ray', '--workers', '2'],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                             start_new_session=True)
+    try:
+        _wait_for(lambda: len(_experiments_of(sweep.pid)) == 2 or sweep.poll() is not None,
+                  900, 'both runs to start')
+        runs = _experiments_of(sweep.pid)
+        assert sweep.poll() is None and len(runs) == 2
+        tmp_dirs = {p: _out_of(p).parent for p in runs}    # each task's temporary directory
+        os.kill(_parent(runs[0]), signal.SIGKILL)       # the Ray worker of one task
+        _, err = sweep.communicate(timeout=600)
+    finally:
+        if sweep.poll() is None:
+            os.killpg(sweep.pid, signal.SIGKILL)
+            sweep.wait()
+    shutil.rmtree(tmp_dirs[runs[0]], ignore_errors=True)   # a killed task cannot clean up
+    assert sweep.returncode == 3, err[-3000:]
+    line = next(x for x in err.splitlines() if x.startswith('hvs-sweep: run '))
+    failed, cancelled = re.search(r'run (\S+) failed in its task .*cancelled the runs in '
+                                  r'flight \((\S+)\)', line).groups()
+    assert {failed, cancelled} == {'0000-00', '0000-01'} and 'WorkerCrashedError' in line
+    # the cancelled run really stops (its Ray worker is killed, the run dies with it)
+    _wait_for(lambda: not any(Path(f'/proc/{p}').exists() and _state(p) != 'Z'
+                              for p in runs), 120, 'both runs to stop')
+    for sid in ('0000-00', '0000-01'):
+        assert not (out / 'runs' / sid / 'done.json').exists()   # redone on resume
+    report = json.loads((out / 'sweep.json').read_text())
+    assert [r['metrics']['status'] for r in report['runs']] == ['missing', 'missing']
+
+
+def _out_of(pid: int) -> Path:
+    """Return the ``--out`` directory of an hvs-experiment process."""
+    args = Path(f'/proc/{pid}/cmdline').read_bytes().decode().split('\0')
+    return Path(args[args.index('--out') + 1])
+
+
+def _state(pid: int) -> str:
+    try:
+        return Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()[0]
+    except OSError:
+        return 'Z'
+
+
+def test_resume_keys_on_the_configuration_and_the_version_and_redoes_killed_runs(
+        tmp_path, monkeypatch):
+    """plan() on run directories as a sweep leaves them: what is reused and what is redone."""
+    import humanoid_vs_ros
+    base = hx.resolve(SHORT)
+    exp = tmp_path / f'{SHORT}.yaml'
+    exp.write_text(base.read_text())
+    sweep_path = tmp_path / 'three.yaml'
+    sweep_path.write_text(yaml.safe_dump({
+        'experiment': str(exp), 'runs': 1, 'seed': 0, 'set': {'experiment.duration': 2.0},
+        'axes': {'start_pose': {'values': [[0.0, -0.3, 0.17], [0.1, -0.2, 0.0],
+                                           [0.0, -0.2, 0.0]]}}}, sort_keys=False))
+    spec = ss.load_sweep(sweep_path)
+    keys = runner.run_keys(spec)
+    assert runner.run_keys(spec) == keys and len(set(keys.values())) == 3
+    out = tmp_path / 'out'
+
+    def lay(sid, key, exit_code):
+        d = out / 'runs' / sid
+        d.mkdir(parents=True, exist_ok=True)
+        sample = next(s for s in spec.samples() if s.sample_id == sid)
+        (d / 'sample.json').write_text(json.dumps({'id': sid, 'overrides': sample.overrides,
+                                                   'key': key}))
+        (d / 'done.json').write_text(json.dumps({'exit_code': exit_code,
+                                                 'killed': exit_code < 0}))
+        (d / 'metrics.json').write_text(json.dumps({'status': 'finished'}))
+
+    ids = [s.sample_id for s in spec.samples()]
+    lay(ids[0], keys[ids[0]], 0)        # finished: reused
+    lay(ids[1], keys[ids[1]], -9)       # killed at its timeout: redone
+    lay(ids[2], keys[ids[2]], 3)        # failed (a node died): a result, reused
+    said = []
+    todo, reused = runner.plan(spec, out, keys, say=said.append)
+    assert [s.sample_id for s in todo] == [ids[1]]
+    assert [s.sample_id for s in reused] == [ids[0], ids[2]]
+    assert said == [f'[hvs-sweep] {ids[1]}: run again, it was killed (exit code -9)']
+    assert not (out / 'runs' / ids[1]).exists() and (out / 'runs' / ids[0]).exists()
+    # the base experiment edited (not an override): every key changes, every run is redone
+    data = yaml.safe_load(exp.read_text())
+    data['nodes']['arbiter']['params']['max_linear'] = 0.09
+    exp.write_text(yaml.safe_dump(data, sort_keys=False))
+    edited = runner.run_keys(spec)
+    assert all(edited[k] != keys[k] for k in keys)
+    todo, reused = runner.plan(spec, out, edited, say=said.append)
+    assert [s.sample_id for s in todo] == ids and reused == []
+    assert said[-1] == (f'[hvs-sweep] {ids[2]}: run again, the configuration or the package '
+                        'version changed')
+    # another package version changes the keys too; the output directory does not
+    exp.write_text(base.read_text())
+    monkeypatch.setattr(humanoid_vs_ros, '__version__', '0.0.0-other')
+    assert all(v != keys[k] for k, v in runner.run_keys(spec).items())
+    monkeypatch.undo()
+    assert runner.run_keys(spec) == keys

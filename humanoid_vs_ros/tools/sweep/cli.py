@@ -5,7 +5,8 @@ SPEC is a sweep file (a name in ``config/sweeps`` or a path; ``config/sweeps/exa
 documents the format). Every sample runs as an ordinary ``hvs-experiment`` run into
 ``DIR/runs/<id>``; a second call with the same SPEC and DIR reuses the finished runs and redoes
 the others; the results are ``DIR/sweep.json``, ``DIR/sweep.md`` and ``DIR/figures/``.
-Exit codes: 0 every run succeeded, 1 some did not, 2 invalid sweep, 130 Ctrl-C.
+Exit codes: 0 every run succeeded, 1 some did not, 2 invalid sweep, 3 a run's task failed (the
+sweep stopped and cancelled the rest: run it again to redo them), 130 Ctrl-C.
 """
 
 import argparse
@@ -69,6 +70,9 @@ def main(argv=None) -> int:
     except InvalidParameterError as exc:
         print(f'hvs-sweep: {exc}', file=sys.stderr)
         return 2
+    except runner.SweepAborted as exc:
+        print(f'hvs-sweep: {exc}', file=sys.stderr)
+        return 3
     except KeyboardInterrupt:
         print('\nhvs-sweep: interrupted; run the same command again to resume',
               file=sys.stderr)

@@ -12,9 +12,16 @@ Decisions:
 * a run is a subprocess ``python -m humanoid_vs_ros.tools.experiment BASE --out DIR/runs/<id>
   --set ...`` (its own ROS domain, reserved by the orchestrator); it dies with the sweep
   (``PR_SET_PDEATHSIG``), so a killed sweep leaves no run behind;
-* resume: a run with ``done.json`` and the same overrides is reused; any other run directory is
-  removed and run again (a directory of another sweep's sample is an error, not overwritten);
-  an interrupted run (exit 130) gets no ``done.json``;
+* resume: a run is reused when it has ``done.json``, was not killed (a run killed at its
+  timeout, exit code < 0, is run again; a failed run is a result and is kept) and has the same
+  key: a hash of its effective configuration (settings, geometry, the scene's values, every
+  node's parameter file as ``hvs-experiment`` writes it) and of the package version
+  (:func:`run_keys`). Any other run directory is removed and run again (a directory of another
+  sweep's sample, other overrides, is an error, not overwritten); an interrupted run (exit 130)
+  gets no ``done.json``;
+* a run whose task fails (raises, or its Ray worker dies) stops the sweep: the runs in flight
+  are cancelled (Ctrl-C locally, ``ray.cancel`` on Ray), the queued ones not started, and
+  :class:`SweepAborted` names them; the report is written with what finished;
 * images: unless ``keep_images``, every run gets ``experiment.record_images=false`` (images are
   ~95 % of a bag);
 * backends: ``local`` (a thread per worker, each waiting on its subprocess) and ``ray`` (each
@@ -25,6 +32,7 @@ Decisions:
 """
 
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
+import hashlib
 import io
 import json
 import os
@@ -64,6 +72,10 @@ def run_overrides(overrides: dict, keep_images: bool) -> dict:
     return out
 
 
+class SweepAborted(RuntimeError):
+    """A run's task failed: the sweep stopped and cancelled the rest (the message says which)."""
+
+
 def validate_samples(spec: SweepSpec, keep_images: bool = False) -> None:
     """
     Validate every sample as its run would be (node parameters against the node specs).
@@ -71,15 +83,45 @@ def validate_samples(spec: SweepSpec, keep_images: bool = False) -> None:
     Uses the orchestrator's own :func:`~humanoid_vs_ros.tools.experiment.orchestrator.prepare`
     in a temporary directory; raises InvalidParameterError naming the sample and the key.
     """
+    run_keys(spec, keep_images)
+
+
+def run_keys(spec: SweepSpec, keep_images: bool = False) -> dict[str, str]:
+    """
+    Validate every sample (:func:`validate_samples`) and return ``{sample id: run key}``.
+
+    The key (16 hex digits of a SHA-256) covers what decides a run: the package version, the
+    experiment's settings and geometry after the overrides, the scene's values and the text of
+    every node's parameter file written by
+    :func:`~humanoid_vs_ros.tools.experiment.orchestrator.prepare` (paths into the run's own
+    directory written as ``<run>``). An edit of the experiment or scene file, or another
+    version, changes it; where the sweep's output lives does not.
+    """
+    from humanoid_vs_ros import __version__
+    from humanoid_vs_ros.sim import scene as scene_mod
     from humanoid_vs_ros.tools.experiment.orchestrator import prepare
+    keys = {}
     with tempfile.TemporaryDirectory(prefix='hvs-sweep-check-') as tmp:
         for s in spec.samples():
+            run_dir = Path(tmp) / s.sample_id
             try:
                 exp = experiment_spec.load_experiment(
                     spec.experiment_path, run_overrides(s.overrides, keep_images))
-                prepare(exp, Path(tmp) / s.sample_id)
+                prepare(exp, run_dir)
             except InvalidParameterError as exc:
                 raise InvalidParameterError(f'sample {s.sample_id} ({s.axes}): {exc}') from None
+            scene = exp.scene_params
+            if scene is None and exp.geometry.get('scene'):
+                scene = scene_mod.load_scene_params(exp.geometry['scene'])[0]
+            material = {
+                'version': __version__, 'settings': exp.settings, 'scene': scene,
+                'geometry': {k: v for k, v in exp.geometry.items() if k != 'scene'},
+                'params': {p.name: p.read_text(encoding='utf-8').replace(
+                    str(run_dir.resolve()), '<run>').replace(str(run_dir), '<run>')
+                    for p in sorted((run_dir / 'params').glob('*.yaml'))}}
+            text = json.dumps(material, sort_keys=True, default=str)
+            keys[s.sample_id] = hashlib.sha256(text.encode('utf-8')).hexdigest()[:16]
+    return keys
 
 
 def experiment_command(experiment: Path, out: Path, overrides: dict) -> list[str]:
@@ -219,12 +261,17 @@ def _write_json(path: Path, data) -> None:
     os.replace(tmp, path)
 
 
-def plan(spec: SweepSpec, out: Path) -> tuple[list, list]:
+def plan(spec: SweepSpec, out: Path, keys: dict[str, str] | None = None,
+         say=None) -> tuple[list, list]:
     """
-    Return (samples to run, samples reused) for ``out``; clear unfinished run directories.
+    Return (samples to run, samples reused) for ``out``; clear run directories to redo.
 
-    Raises InvalidParameterError when ``out/runs/<id>`` holds a run of other overrides.
+    ``keys``: :func:`run_keys` of the samples (computed when None). A finished run is reused
+    only if it was not killed and has the same key (module docstring); ``say(text)`` hears why
+    a finished run is redone. Raises InvalidParameterError when ``out/runs/<id>`` holds a run
+    of other overrides.
     """
+    keys = run_keys(spec) if keys is None else keys
     todo, reused = [], []
     for s in spec.samples():
         d = out / RUNS / s.sample_id
@@ -239,18 +286,35 @@ def plan(spec: SweepSpec, out: Path) -> tuple[list, list]:
             raise InvalidParameterError(
                 f'{d} holds a run with other overrides ({old.get("overrides")}, this sweep: '
                 f'{_jsonable(s.overrides)}); use another --out')
-        if old is not None and (d / DONE_FILE).is_file() and (d / 'metrics.json').is_file():
-            reused.append(s)
-            continue
+        done = _read_done(d)
+        if old is not None and done is not None and (d / 'metrics.json').is_file():
+            why = ''
+            if done.get('killed') or (done.get('exit_code') or 0) < 0:
+                why = f'it was killed (exit code {done.get("exit_code")})'
+            elif old.get('key') != keys[s.sample_id]:
+                why = 'the configuration or the package version changed'
+            if not why:
+                reused.append(s)
+                continue
+            if say is not None:
+                say(f'[hvs-sweep] {s.sample_id}: run again, {why}')
         shutil.rmtree(d)
         todo.append(s)
     return todo, reused
+
+
+def _read_done(d: Path) -> dict | None:
+    try:
+        return json.loads((d / DONE_FILE).read_text(encoding='utf-8'))
+    except (OSError, ValueError):
+        return None
 
 
 def _finish(out: Path, s, result: dict, progress: Progress, criteria: dict) -> None:
     d = out / RUNS / s.sample_id
     if result['exit_code'] == EXIT_INTERRUPTED:
         raise KeyboardInterrupt
+    result['killed'] = result['exit_code'] < 0     # by a signal: run again on resume
     _write_json(d / DONE_FILE, result)
     try:
         m = json.loads((d / 'metrics.json').read_text(encoding='utf-8'))
@@ -261,19 +325,30 @@ def _finish(out: Path, s, result: dict, progress: Progress, criteria: dict) -> N
     err = m.get('final_position_error_m')
     progress.say(f'[hvs-sweep] {s.sample_id}: exit {result["exit_code"]}, final error '
                  f'{"-" if err is None else f"{err:.4f} m"}, {result["wall_time_s"]:.0f} s wall, '
-                 + ('success' if ok else 'failed: ' + '; '.join(why)))
+                 + ('success' if ok else 'failed: ' + '; '.join(why))
+                 + ('; killed: run again on resume' if result['killed'] else ''))
 
 
-def _start(out: Path, s, overrides: dict) -> Path:
+def _start(out: Path, s, overrides: dict, key: str) -> Path:
     d = out / RUNS / s.sample_id
     d.mkdir(parents=True, exist_ok=True)
     _write_json(d / SAMPLE_FILE, {'id': s.sample_id, 'overrides': _jsonable(s.overrides),
                                   'axes': _jsonable(s.axes), 'run_overrides': _jsonable(
-                                      overrides)})
+                                      overrides), 'key': key})
     return d
 
 
-def run_local(spec, out, todo, workers, keep_images, timeout, progress) -> None:
+def _aborted(failed, exc: BaseException, cancelled: list, queued: list) -> SweepAborted:
+    """Return the SweepAborted of sample ``failed``'s task failure ``exc``."""
+    first = (str(exc).strip().splitlines() or [''])[-1][:300]
+    names = ', '.join(s.sample_id for s in cancelled) or 'none'
+    return SweepAborted(
+        f'run {failed.sample_id} failed in its task ({type(exc).__name__}: {first}); '
+        f'cancelled the runs in flight ({names}) and did not start {len(queued)} queued; '
+        'run the same command again to redo them')
+
+
+def run_local(spec, out, todo, workers, keep_images, timeout, progress, keys) -> None:
     """Run ``todo`` with ``workers`` runs at a time on this machine."""
     with ThreadPoolExecutor(max_workers=workers) as pool:
         futures = {}
@@ -283,11 +358,20 @@ def run_local(spec, out, todo, workers, keep_images, timeout, progress) -> None:
                 while queue and len(futures) < workers:
                     s = queue.pop(0)
                     ov = run_overrides(s.overrides, keep_images)
-                    d = _start(out, s, ov)
+                    d = _start(out, s, ov, keys[s.sample_id])
                     futures[pool.submit(run_sample, spec.experiment_path, d, ov, timeout)] = s
                 done, _ = wait(list(futures), return_when=FIRST_COMPLETED)
                 for f in done:
-                    _finish(out, futures.pop(f), f.result(), progress, spec.criteria)
+                    s = futures.pop(f)
+                    try:
+                        result = f.result()
+                    except Exception as exc:  # noqa: B902 - any failure of the task
+                        cancelled = list(futures.values())
+                        for g in futures:
+                            g.cancel()
+                        interrupt_runs()
+                        raise _aborted(s, exc, cancelled, queue) from exc
+                    _finish(out, s, result, progress, spec.criteria)
         except KeyboardInterrupt:
             for f in futures:
                 f.cancel()
@@ -304,7 +388,7 @@ def interrupt_runs() -> None:
             proc.send_signal(signal.SIGINT)
 
 
-def run_ray(spec, out, todo, workers, keep_images, timeout, progress, address=None,
+def run_ray(spec, out, todo, workers, keep_images, timeout, progress, keys, address=None,
             cpus_per_run: float = 1.0) -> None:
     """Run ``todo`` as Ray tasks (module docstring), at most ``workers`` in flight."""
     try:
@@ -330,12 +414,17 @@ def run_ray(spec, out, todo, workers, keep_images, timeout, progress, address=No
             while queue and len(pending) < workers:
                 s = queue.pop(0)
                 ov = run_overrides(s.overrides, keep_images)
-                _start(out, s, ov)
+                _start(out, s, ov, keys[s.sample_id])
                 pending[task.remote(name, text, ov, timeout)] = s
             ready, _ = ray.wait(list(pending), num_returns=1)
             for ref in ready:
                 s = pending.pop(ref)
-                result, blob = ray.get(ref)
+                try:
+                    result, blob = ray.get(ref)
+                except Exception as exc:  # noqa: B902 - RayTaskError, WorkerCrashedError, ...
+                    cancelled = list(pending.values())
+                    _cancel(ray, list(pending))
+                    raise _aborted(s, exc, cancelled, queue) from exc
                 unpack(blob, out / RUNS / s.sample_id, result.pop('tmp_dir', None))
                 _finish(out, s, result, progress, spec.criteria)
     except KeyboardInterrupt:
@@ -345,6 +434,25 @@ def run_ray(spec, out, todo, workers, keep_images, timeout, progress, address=No
     finally:
         if started:
             ray.shutdown()
+
+
+#: wall seconds the cancelled Ray tasks get to stop their runs (Ctrl-C) before they are killed
+CANCEL_GRACE_S = 60.0
+
+
+def _cancel(ray, refs: list) -> None:
+    """
+    Cancel Ray tasks: a KeyboardInterrupt first, then, after CANCEL_GRACE_S, kill the worker.
+
+    The interrupt stops the run as Ctrl-C does, and its task removes its temporary directory.
+    """
+    if not refs:
+        return
+    for ref in refs:
+        ray.cancel(ref, force=False)
+    ray.wait(refs, num_returns=len(refs), timeout=CANCEL_GRACE_S)
+    for ref in refs:
+        ray.cancel(ref, force=True)
 
 
 def run_sweep(spec: SweepSpec, out: Path, workers: int = 1, backend: str = 'local',
@@ -361,24 +469,31 @@ def run_sweep(spec: SweepSpec, out: Path, workers: int = 1, backend: str = 'loca
         raise InvalidParameterError(f'--backend {backend!r}: expected local or ray')
     if workers < 1:
         raise InvalidParameterError(f'--workers {workers}: expected at least 1')
-    validate_samples(spec, keep_images)
+    keys = run_keys(spec, keep_images)
     out = Path(out)
     (out / RUNS).mkdir(parents=True, exist_ok=True)
-    todo, reused = plan(spec, out)
+    redo = []
+    todo, reused = plan(spec, out, keys, say=redo.append)
     shutil.copyfile(spec.path, out / 'sweep.yaml')
     base = experiment_spec.load_experiment(spec.experiment_path)
     timeout = float(base.settings['wall_timeout']) + KILL_MARGIN_S
     progress = Progress(len(todo) + len(reused), len(reused), stream)
+    for line in redo:
+        progress.say(line)
     progress.ok = sum(judge(report.read_json(out / RUNS / s.sample_id / 'metrics.json'),
                             spec.criteria)[0] for s in reused)
     progress.say(f'[hvs-sweep] {spec.name}: {len(todo) + len(reused)} runs of '
                  f'{spec.experiment} ({len(reused)} reused), {workers} at a time, {backend}')
     if todo:
-        if backend == 'local':
-            run_local(spec, out, todo, workers, keep_images, timeout, progress)
-        else:
-            run_ray(spec, out, todo, workers, keep_images, timeout, progress, address,
-                    cpus_per_run)
+        try:
+            if backend == 'local':
+                run_local(spec, out, todo, workers, keep_images, timeout, progress, keys)
+            else:
+                run_ray(spec, out, todo, workers, keep_images, timeout, progress, keys,
+                        address, cpus_per_run)
+        except SweepAborted:
+            report.write_report(spec, out)
+            raise
     if progress.tty:
         progress.stream.write('\n')
     return report.write_report(spec, out)
