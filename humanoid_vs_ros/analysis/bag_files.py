@@ -12,9 +12,9 @@ A flush writes in this order: the new chunk over the old data end, ``fsync``; th
 end, summary and footer after it, ``ftruncate``, ``fsync``. Every ``pwrite`` is checked: a write
 that fails or comes back short (a full disk) raises :class:`BagWriteError`, after the previous
 data end, summary and footer are written back over the chunk's start and the file is cut to its
-previous size, so the file is again exactly what the previous flush left (overwriting bytes the
-file already had needs no free space on ext4, XFS or tmpfs; copy-on-write file systems may
-refuse it, and then the file is repaired on opening, below).
+previous size, so the file is again exactly what the previous flush left (tested on a full
+tmpfs: overwriting bytes the file already has needs no free space where the file system writes
+in place; a copy-on-write one may refuse it, and then the file is repaired on opening, below).
 
 Decisions:
 

@@ -60,7 +60,7 @@ def message_class(msgtype: str):
 
 
 class CrashSafeBagWriter:
-    """A rosbag2 (MCAP or sqlite3, v9) writer whose directory stays readable after any fault."""
+    """A rosbag2 (MCAP or sqlite3, v9) writer whose directory stays readable (module docstring)."""
 
     def __init__(self, path: str | os.PathLike, topics: Iterable[tuple[str, str]],
                  storage: str = 'mcap', compression: str = 'zstd') -> None:

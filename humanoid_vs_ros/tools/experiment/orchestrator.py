@@ -7,10 +7,11 @@ with ``in_process`` -- plus a rosbag2 recorder, on its own ROS_DOMAIN_ID (reserv
 parallel runs never clash) with discovery confined to this machine
 (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``). It prints progress, stops at the sim-time limit, on
 convergence (``||e||`` below ``convergence_ratio`` of its initial value for ``convergence_hold``
-seconds), at the wall-time limit or on Ctrl-C, and writes ``DIR/bag`` (readable whatever
-happened) and ``DIR/metrics.json``. If a node dies it publishes zero ``/cmd_vel`` (stopping the
-robot), reports which node died and why (exit status, signal, last log lines from
-``DIR/logs/<name>.log``), restarts it if the experiment allows it, or stops the run.
+seconds), at the wall-time limit or on Ctrl-C, and writes ``DIR/bag`` (readable up to the last
+flush after Ctrl-C, a SIGKILL of any node or a full disk) and ``DIR/metrics.json``. If a node
+dies it publishes zero ``/cmd_vel`` (stopping the robot), reports which node died and why (exit
+status, signal, last log lines from ``DIR/logs/<name>.log``), restarts it if the experiment
+allows it, or stops the run.
 
 Plugging in a node: give it an entry in :data:`~humanoid_vs_ros.tools.experiment.spec.REGISTRY`
 (or ``module:`` and ``role:`` in the YAML). A node module provides ``NODE`` (an rclpy Node class
