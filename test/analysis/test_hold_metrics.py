@@ -76,7 +76,6 @@ def test_retimes_and_restarts_are_told_apart_and_tf_is_the_published_one():
     """t0 moving while the robot walks is a re-timing; after a stop it is a restart."""
     rows = []
     for k in range(60):
-        t = 0.1 * k
         law = 'stopped' if 30 <= k < 35 else 'visual'
         t0, tf = (0.0, 39.0) if k < 20 else ((2.0, 41.5) if k < 30 else (3.5, 43.0))
         rows.append({'law': law, 'task_age': '0', 'held': 'false', 'tbg_t0': f'{t0:.9g}',
