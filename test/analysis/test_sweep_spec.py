@@ -226,3 +226,23 @@ def test_success_is_judged_against_the_published_tf_and_moves_are_summarised():
     s = sw.summarize_rows(rows, c)
     assert s['tf_moved']['runs'] == 1 and s['tf_moved']['of'] == 2
     assert s['tf_moved']['max'] == pytest.approx(3.0)
+
+
+def test_the_code_digest_follows_every_module_and_config_file(tmp_path):
+    """One byte more in a module or a config file, or a new module, changes the digest."""
+    from humanoid_vs_ros.tools.sweep.runner import code_digest
+    pkg, cfg = tmp_path / 'pkg', tmp_path / 'config'
+    (pkg / 'sub').mkdir(parents=True)
+    cfg.mkdir()
+    (pkg / 'a.py').write_text('x = 1\n')
+    (pkg / 'sub' / 'b.py').write_text('y = 2\n')
+    (cfg / 'c.yaml').write_text('k: 1\n')
+    base = code_digest(pkg, cfg)
+    assert code_digest(pkg, cfg) == base
+    (pkg / 'sub' / 'b.py').write_text('y = 3\n')
+    edited = code_digest(pkg, cfg)
+    assert edited != base
+    (cfg / 'c.yaml').write_text('k: 2\n')
+    assert code_digest(pkg, cfg) not in (base, edited)
+    (pkg / 'new.py').write_text('')
+    assert len({base, edited, code_digest(pkg, cfg)}) == 3

@@ -15,7 +15,8 @@ Decisions:
 * resume: a run is reused when it has ``done.json``, was not killed (a run killed at its
   timeout, exit code < 0, is run again; a failed run is a result and is kept) and has the same
   key: a hash of its effective configuration (settings, geometry, the scene's values, every
-  node's parameter file as ``hvs-experiment`` writes it) and of the package version
+  node's parameter file as ``hvs-experiment`` writes it), of the package version and of the
+  code (:func:`code_digest`)
   (:func:`run_keys`). Any other run directory is removed and run again (a directory of another
   sweep's sample, other overrides, is an error, not overwritten); an interrupted run (exit 130)
   gets no ``done.json``;
@@ -86,21 +87,45 @@ def validate_samples(spec: SweepSpec, keep_images: bool = False) -> None:
     run_keys(spec, keep_images)
 
 
+def code_digest(package: Path | None = None, config: Path | None = None) -> str:
+    """
+    Return a SHA-256 of the code and data a run executes: the package's modules and config/.
+
+    ``package`` / ``config``: the directories (default: this package, the config locator's).
+    Decision: the files themselves, not the version string (which does not change with every
+    edit): a resumed sweep redoes its runs after any change of the code or of a config file.
+    """
+    from humanoid_vs_ros.config import find_config
+    package = package or Path(__file__).resolve().parents[2]
+    roots = [(Path(package), '*.py')]
+    try:
+        roots.append((Path(config) if config else find_config('.'), '*.yaml'))
+    except FileNotFoundError:
+        pass
+    digest = hashlib.sha256()
+    for root, pattern in roots:
+        for path in sorted(root.rglob(pattern)):
+            digest.update(str(path.relative_to(root)).encode('utf-8') + b'\0')
+            digest.update(path.read_bytes() + b'\0')
+    return digest.hexdigest()
+
+
 def run_keys(spec: SweepSpec, keep_images: bool = False) -> dict[str, str]:
     """
     Validate every sample (:func:`validate_samples`) and return ``{sample id: run key}``.
 
-    The key (16 hex digits of a SHA-256) covers what decides a run: the package version, the
-    experiment's settings and geometry after the overrides, the scene's values and the text of
+    The key (16 hex digits of a SHA-256) covers what decides a run: the package version and
+    :func:`code_digest`, the experiment's settings and geometry after the overrides, the scene's values and the text of
     every node's parameter file written by
     :func:`~humanoid_vs_ros.tools.experiment.orchestrator.prepare` (paths into the run's own
     directory written as ``<run>``). An edit of the experiment or scene file, or another
-    version, changes it; where the sweep's output lives does not.
+    version, or any edit of the code, changes it; where the sweep's output lives does not.
     """
     from humanoid_vs_ros import __version__
     from humanoid_vs_ros.sim import scene as scene_mod
     from humanoid_vs_ros.tools.experiment.orchestrator import prepare
     keys = {}
+    code = code_digest()
     with tempfile.TemporaryDirectory(prefix='hvs-sweep-check-') as tmp:
         for s in spec.samples():
             run_dir = Path(tmp) / s.sample_id
@@ -114,7 +139,7 @@ def run_keys(spec: SweepSpec, keep_images: bool = False) -> dict[str, str]:
             if scene is None and exp.geometry.get('scene'):
                 scene = scene_mod.load_scene_params(exp.geometry['scene'])[0]
             material = {
-                'version': __version__, 'settings': exp.settings, 'scene': scene,
+                'version': __version__, 'code': code, 'settings': exp.settings, 'scene': scene,
                 'geometry': {k: v for k, v in exp.geometry.items() if k != 'scene'},
                 'params': {p.name: p.read_text(encoding='utf-8').replace(
                     str(run_dir.resolve()), '<run>').replace(str(run_dir), '<run>')
