@@ -32,10 +32,12 @@ Decisions where the paper is silent (measurements behind them: README, decisions
   (38)/(39); the side (:func:`hierarchy.slide_side`) is kept while the visual law approaches.
 * :class:`ServoArbiter`, a missing frame is not a lost target: a task older than
   ``stale_timeout`` (frames missed) is held up to ``hold_time``: the TBG clock runs on and the law
-  gets e + de, de the integral since the task's tick of e_dot = -/+ J_v nu_w of (6)/(13)
-  (:func:`predicted_error_rate`; J_v = L_hat M, nu_w the walking part (4) of the saturated
-  command, held over each tick); the next task resumes with its own e, no restart. Until
-  ``stale_timeout`` the task is used as is, so on-time frames give the paper's law unchanged.
+  gets e + de, de the change since the task's tick under nu_w, the walking part (4) of the
+  saturated command, held over each tick (:class:`~humanoid_vs_ros.core.prediction.
+  HoldPrediction`): IBVS through the frame's homography displaced by the robot's motion (exact),
+  PBVS or a task without geometry by e_dot = -/+ J_v nu_w of (6)/(13), J_v = L_hat M; the next
+  task resumes with its own e, no restart. Until ``stale_timeout`` the task is used as is, so
+  on-time frames give the paper's law unchanged.
 * :class:`ServoArbiter`, after a stop (declared loss, a gap beyond ``hold_time``, a failure) the
   next task starts the TBG again; ``reacquisition: keep_tf`` re-anchors it on the current error:
   t0 = now, h0 = the h at which the first start's closed form (31) has ||e||
@@ -69,6 +71,7 @@ from humanoid_vs_ros.core import tbg as tbg_mod
 from humanoid_vs_ros.core.control_laws import (CommandLimits, Configuration, WALKING_COLUMNS,
                                                wpg_input)
 from humanoid_vs_ros.core.filters import LowPass, MovingAverage
+from humanoid_vs_ros.core.prediction import HoldPrediction, IbvsGeometry
 from humanoid_vs_ros.core.spatial import as_matrix
 from humanoid_vs_ros.core.tbg_plan import (Plan, reanchor_floor, reanchor_progress,
                                            SAMPLING_MARGIN, shortest_plan)
@@ -403,18 +406,6 @@ class ArbiterCommand:
         return self.law == 'stopped'
 
 
-def predicted_error_rate(J_v, nu_m, config: Configuration) -> np.ndarray:
-    """
-    Return e_dot (6,) of the task under the robot twist nu_m (6,): -/+ J_v nu_m of (6)/(13).
-
-    With J_v = L_hat M (6, 6) and nu_task = M nu_m, eye-in-hand e_dot = +L nu (6) and eye-to-hand
-    e_dot = -L nu_bar (13): e_dot = -sign J_v nu_m with the sign of
-    :class:`~humanoid_vs_ros.core.control_laws.Configuration` (-1 / +1).
-    """
-    return -Configuration(config).sign * (as_matrix(J_v, (6, 6), 'J_v')
-                                          @ as_matrix(nu_m, (6,), 'nu_m'))
-
-
 def walking_part(nu_m) -> np.ndarray:
     """Return nu_m (6,) with the components walking cannot realise set to 0 (eq. (4))."""
     out = np.zeros(6)
@@ -457,7 +448,7 @@ class ServoArbiter:
         self._ext = None
         self._ext_time = None
         self._pending_ext = None
-        self._de = np.zeros(6)      # predicted change of e since the task's time (hold)
+        self._hold: Optional[HoldPrediction] = None  # the task's e since its tick (hold)
         self._nu_walk = np.zeros(6)  # walking part of the last command (zeros when stopped)
         self._last_t = None         # time of the last step (s)
         self._plan = None           # (TBGParams of the first start, ||e(t0)||)
@@ -472,10 +463,15 @@ class ServoArbiter:
 
     # --- inputs ---------------------------------------------------------------------------
 
-    def set_task(self, e, L_hat, M) -> None:
-        """Take a new task e (6,), L_hat (6, 6), M (6, 6), used from the next :meth:`step`."""
+    def set_task(self, e, L_hat, M, geometry: Optional[IbvsGeometry] = None) -> None:
+        """
+        Take a new task e (6,), L_hat (6, 6), M (6, 6), used from the next :meth:`step`.
+
+        ``geometry`` (IBVS): the frame's homography model, which predicts e while the task is
+        late (module doc); None: the linear prediction.
+        """
         self._pending_task = (np.asarray(e, float), np.asarray(L_hat, float),
-                              np.asarray(M, float))
+                              np.asarray(M, float), geometry)
 
     def lose_task(self, reason: str) -> None:
         """Target declared lost (empty task, malformed message): stop now, until a new task."""
@@ -512,26 +508,25 @@ class ServoArbiter:
     # --- tick -----------------------------------------------------------------------------
 
     def _predict(self, t: float) -> None:
-        """Integrate the last command over [last step, t] into the predicted change of e."""
-        if self._task is not None and self._last_t is not None and t > self._last_t:
+        """Advance the task's prediction by the last command held over [last step, t]."""
+        if (self._task is not None and self._hold is not None and self._last_t is not None
+                and t > self._last_t):
             try:
-                J_v = hierarchy.visual_jacobian(self._task[1], self._task[2])
-                self._de = self._de + predicted_error_rate(J_v, self._nu_walk, self.config) * (
-                    t - self._last_t)
+                self._hold.advance(self._nu_walk, t - self._last_t)
             except InvalidInputError:
-                self._de = np.zeros(6)  # a bad J_v: the law fails on it too and stops the robot
+                self._hold = None  # a bad L_hat or M: the law fails on it too and stops the robot
         self._last_t = t
 
     def _consume(self, t: float) -> None:
         if self._pending_task is not None:
-            e, L_hat, M = self._pending_task
+            e, L_hat, M, geometry = self._pending_task
             self._pending_task = None
             if self.core is None:
                 self._filter.reset()  # the average restarts with the TBG
             try:
                 self._task = (self._filter.update(t, e), L_hat, M)
                 self._task_time = t
-                self._de = np.zeros(6)
+                self._hold = HoldPrediction(L_hat, M, self.config, geometry)
             except InvalidInputError as exc:
                 self._filter.reset()
                 self._task = None
@@ -706,8 +701,8 @@ class ServoArbiter:
                 J_v = hierarchy.visual_jacobian(L_hat, M)
                 age = t - self._task_time
                 held = not self._fresh(self._task_time, t, p['stale_timeout'])
-                if held:
-                    e = e + self._de  # predicted with the commanded twist, (6)/(13)
+                if held and self._hold is not None:
+                    e = e + self._hold.change()  # predicted with the commanded twist
                 if self.core is None:
                     activation = self._activate(t, e, J_v)
                 obstacle = None

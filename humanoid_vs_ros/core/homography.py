@@ -82,6 +82,41 @@ def homography_from_pose(R, t, n, d: float) -> np.ndarray:
     return R + np.outer(t, n) / d
 
 
+def plane_in_source_view(H, n_over_d_b) -> np.ndarray:
+    """
+    Return n_A / d_A (3,) (1/m) of the plane in view A from n_B / d_B (3,) and the Euclidean H.
+
+    For the plane's points H X_A = R X_A + t (n_A^T X_A / d_A) = X_B, so n_B^T X_B = d_B reads
+    (H^T n_B / d_B)^T X_A = 1: n_A / d_A = H^T n_B / d_B, no decomposition needed. ``H`` (3, 3)
+    must be the Euclidean-scaled A -> B homography (:func:`scale_euclidean`).
+    """
+    H = as_matrix(H, (3, 3), 'H')
+    return H.T @ as_matrix(n_over_d_b, (3,), 'n_over_d_b')
+
+
+def displaced_homography(H, n_over_d, T_a_a2) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Return (H2 (3, 3), n2 / d2 (3,)): the homography of a displaced view A2 to B and its plane.
+
+    ``H`` (3, 3) the Euclidean A -> B homography, ``n_over_d`` (3,) n / d of the plane in A,
+    ``T_a_a2`` (4, 4) the pose of A2 in A (X_A = R_d X_A2 + t_d). With X_B = R X_A + t the view
+    A2 has X_B = R R_d X_A2 + (R t_d + t) and the plane n2 = R_d^T n, d2 = d - n^T t_d, so
+    H2 = R R_d + (R t_d + t) n2^T / d2 = H (R_d + t_d n2^T / d2) (expand H and use
+    d2 + n^T t_d = d), with n2 / d2 = R_d^T (n / d) / (1 - (n / d)^T t_d). Raises
+    DegenerateGeometryError when A2 is on or beyond the plane (d2 <= 0).
+    """
+    H = as_matrix(H, (3, 3), 'H')
+    nd = as_matrix(n_over_d, (3,), 'n_over_d')
+    T = as_matrix(T_a_a2, (4, 4), 'T_a_a2')
+    R_d, t_d = T[:3, :3], T[:3, 3]
+    ratio = 1.0 - float(nd @ t_d)  # d2 / d
+    if not ratio > _MIN_SINGULAR:
+        raise DegenerateGeometryError(f'the displaced view is on or beyond the plane (d2 / d = '
+                                      f'{ratio:.3g})')
+    nd2 = R_d.T @ nd / ratio
+    return H @ (R_d + np.outer(t_d, nd2)), nd2
+
+
 @dataclass(frozen=True)
 class HomographyEstimate:
     """

@@ -19,6 +19,9 @@ robot twist nu_m to the twist the task is written in, so that J_v = L_hat M
   (:func:`humanoid_vs_ros.core.control_laws.walking_projection`), a least-squares fit over the
   (v_x, v_y, w_z) of eq. (4) instead of a square 6-D solve whose roll, pitch and height are
   dropped afterwards; ``e`` itself stays the task error of (11)/(20) as measured.
+* IBVS also returns the frame's :class:`~humanoid_vs_ros.core.prediction.IbvsGeometry` (H, the
+  plane n / d = H^T n* / d* of the current view from ``target_normal`` and ``d_target``, m*, the
+  walking-projection weights), with which the arbiter predicts e between frames.
 
 :data:`SERVO_SPECS` declares the task's parameters once (the servo controller node declares the
 same specs); :func:`config_from_params` builds a :class:`ServoConfig` from their values.
@@ -30,6 +33,7 @@ from humanoid_vs_ros.config import ParamSpec, spec_table
 from humanoid_vs_ros.core import homography as hg
 from humanoid_vs_ros.core import task_functions
 from humanoid_vs_ros.core.control_laws import Configuration, walking_projection
+from humanoid_vs_ros.core.prediction import IbvsGeometry
 from humanoid_vs_ros.core.spatial import adjoint, pose_matrix
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
 import numpy as np
@@ -149,7 +153,8 @@ class ServoOutput:
     Task of one homography: e (6,), L_hat (6, 6), M (6, 6) and the decomposition used.
 
     ``e_law`` (6,) is the e given to the law: e itself, or its walking projection (module
-    docstring) when ``walking_projection`` is set; None means e.
+    docstring) when ``walking_projection`` is set; None means e. ``geometry`` (IBVS) predicts
+    e_law in a displaced view; None for PBVS.
     """
 
     e: np.ndarray
@@ -157,6 +162,7 @@ class ServoOutput:
     M: np.ndarray
     decomposition: hg.HomographyDecomposition | None
     e_law: np.ndarray | None = None
+    geometry: IbvsGeometry | None = None
 
     @property
     def law_error(self) -> np.ndarray:
@@ -175,7 +181,7 @@ def servo_task(G_px: np.ndarray, K: np.ndarray, cfg: ServoConfig,
     H_track = hg.normalize_homography(G_px, K)
     H = hg.invert_homography(H_track)  # current -> target
     eye_to_hand = cfg.configuration is Configuration.EYE_TO_HAND
-    dec = None
+    dec = geometry = None
     if cfg.scheme == 'pbvs' or eye_to_hand:
         dec = hg.decompose_homography(H, normal_prior=cfg.normal_prior, previous=previous)
     if cfg.scheme == 'pbvs':
@@ -184,13 +190,18 @@ def servo_task(G_px: np.ndarray, K: np.ndarray, cfg: ServoConfig,
         L_hat = task_functions.pbvs_interaction_matrix(dec.R)
     else:
         m_star = np.array([cfg.m_star[0], cfg.m_star[1], 1.0])
-        e = task_functions.ibvs_error(hg.scale_euclidean(H), m_star)
+        H_e = hg.scale_euclidean(H)
+        e = task_functions.ibvs_error(H_e, m_star)
+        n = np.asarray(cfg.target_normal, dtype=float)
+        n_target = n / np.linalg.norm(n) / cfg.d_target
         if cfg.ibvs_interaction == 'identity':
             L_hat = np.eye(6)
         else:
-            n = np.asarray(cfg.target_normal, dtype=float)
-            L_hat = task_functions.ibvs_interaction_at_goal(n / np.linalg.norm(n) / cfg.d_target,
-                                                            m_star)
+            L_hat = task_functions.ibvs_interaction_at_goal(n_target, m_star)
+        weights = (np.asarray(cfg.walking_projection_weights, float) if cfg.walking_projection
+                   else None)
+        geometry = IbvsGeometry(H=H_e, n_over_d=hg.plane_in_source_view(H_e, n_target),
+                                m_star=m_star, weights=weights)
     if not eye_to_hand:
         M = adjoint(np.linalg.inv(cfg.T_base_camera))
     else:
@@ -206,7 +217,7 @@ def servo_task(G_px: np.ndarray, K: np.ndarray, cfg: ServoConfig,
     for name, a in (('e', e), ('L_hat', L_hat), ('M', M), ('e_law', e_law)):
         if not np.all(np.isfinite(a)):
             raise InvalidInputError(f'servo task {name} is not finite')
-    return ServoOutput(e=e, L_hat=L_hat, M=M, decomposition=dec, e_law=e_law)
+    return ServoOutput(e=e, L_hat=L_hat, M=M, decomposition=dec, e_law=e_law, geometry=geometry)
 
 
 class ServoTask:

@@ -6,10 +6,11 @@ Wraps :class:`humanoid_vs_ros.core.arbiter.ServoArbiter` (one ``step`` per contr
 
 Topics (standard types only):
 
-* in ``task_topic`` (``/vs/task``, Float64MultiArray 13x6 [e; L_hat; M] of the servo
-  controller; empty = no task), ``obstacle_topic`` (``/obstacle``, geometry_msgs/PointStamped in
-  ``base_frame``, only while known), ``external_twist_topic`` (geometry_msgs/TwistStamped robot
-  twist in ``base_frame``, used with ``law: external``: teleoperation or another controller).
+* in ``task_topic`` (``/vs/task``, Float64MultiArray 13x6 [e; L_hat; M], IBVS 17x6 with the
+  frame's geometry, of the servo controller; empty = no task), ``obstacle_topic``
+  (``/obstacle``, geometry_msgs/PointStamped in ``base_frame``, only while known),
+  ``external_twist_topic`` (geometry_msgs/TwistStamped robot twist in ``base_frame``, used with
+  ``law: external``: teleoperation or another controller).
 * out ``/cmd_vel`` (geometry_msgs/Twist: ``linear.x = v_x``, ``linear.y = v_y``,
   ``angular.z = w_z`` of eq. (4), base frame x forward, y left: the topic and type NAO's own ROS 2
   driver takes), ``/vs/camera_twist`` (TwistStamped nu_c = M nu_m in ``task_frame``, one per

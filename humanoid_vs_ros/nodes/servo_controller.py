@@ -14,8 +14,9 @@ Topics (standard types only):
 * out ``/vs/task_error`` (Float64MultiArray, label ``e``, the 6-vector e; empty = no task),
   ``/vs/interaction_matrix`` (label ``L_hat``, 6x6), ``/vs/task`` (label ``task_e_Lhat_M``,
   13x6: row 0 the e of the law, rows 1-6 L_hat, rows 7-12 M, published atomically for the
-  arbiter), ``/vs/status`` (diagnostic_msgs/DiagnosticStatus: OK / WARN target lost / ERROR bad
-  input).
+  arbiter; IBVS 17x6, rows 13-16 the frame's geometry with which the arbiter predicts e between
+  frames, :data:`~humanoid_vs_ros.ros.interfaces.TASK_LABEL`), ``/vs/status``
+  (diagnostic_msgs/DiagnosticStatus: OK / WARN target lost / ERROR bad input).
 
 In lockstep the node is due with its upstream node (``tick_on: [auto]``: the tracker's frames)
 and processes the homography received since its previous tick.
@@ -148,7 +149,7 @@ class ServoControllerNode(Node):
             self._publish_none()
             self._status(DiagnosticStatus.ERROR, f'task not computable: {exc}')
             return
-        self._pub_task.publish(msgs.task_to_msg(out.law_error, out.L_hat, out.M))
+        self._pub_task.publish(msgs.task_to_msg(out.law_error, out.L_hat, out.M, out.geometry))
         self._pub_e.publish(msgs.numpy_to_float64_array(out.e, topics.ERROR_LABEL))
         self._pub_L.publish(msgs.numpy_to_float64_array(out.L_hat, topics.L_LABEL))
         self._status(DiagnosticStatus.OK, 'tracking')

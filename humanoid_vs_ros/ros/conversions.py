@@ -28,8 +28,11 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import Point, PointStamped, Pose, PoseStamped, Quaternion, Transform
 from geometry_msgs.msg import Twist, TwistStamped, Vector3
 from humanoid_vs_ros.core.control_laws import wpg_input
+from humanoid_vs_ros.core.prediction import IbvsGeometry
+from humanoid_vs_ros.core.spatial import as_matrix
 from humanoid_vs_ros.errors import InvalidInputError
-from humanoid_vs_ros.ros.interfaces import CORRESPONDENCES_LABEL, HOMOGRAPHY_LABEL, TASK_LABEL
+from humanoid_vs_ros.ros.interfaces import (CORRESPONDENCES_LABEL, HOMOGRAPHY_LABEL, TASK_LABEL,
+                                            TASK_ROWS, TASK_ROWS_GEOMETRY)
 from nav_msgs.msg import Odometry, Path
 import numpy as np
 from sensor_msgs.msg import CameraInfo, Image
@@ -507,20 +510,61 @@ def samples_array(t_ns: Sequence[int], values: np.ndarray, label: str) -> Float6
 # --- the graph's own layouts --------------------------------------------------------------
 
 def task_to_msg(e: np.ndarray | None, L_hat: np.ndarray | None = None,
-                M: np.ndarray | None = None) -> Float64MultiArray:
-    """Return the /vs/task message (13, 6): e; L_hat; M (empty when ``e`` is None)."""
+                M: np.ndarray | None = None,
+                geometry: IbvsGeometry | None = None) -> Float64MultiArray:
+    """
+    Return the /vs/task message: e; L_hat; M (13, 6), plus the IBVS ``geometry`` (17, 6).
+
+    Layout: :data:`~humanoid_vs_ros.ros.interfaces.TASK_LABEL`. Empty (13, 6) when ``e`` is None.
+    """
     if e is None:
-        return numpy_to_float64_array(None, TASK_LABEL, (13, 6))
-    return numpy_to_float64_array(np.vstack([np.asarray(e, float)[None, :], L_hat, M]),
-                                  TASK_LABEL)
+        return numpy_to_float64_array(None, TASK_LABEL, (TASK_ROWS, 6))
+    rows = [as_matrix(e, (6,), 'e')[None, :], as_matrix(L_hat, (6, 6), 'L_hat'),
+            as_matrix(M, (6, 6), 'M')]
+    if geometry is not None:
+        block = np.zeros((TASK_ROWS_GEOMETRY - TASK_ROWS, 6))
+        block[:3, :3] = geometry.H
+        block[:3, 3] = geometry.n_over_d
+        block[:3, 4] = geometry.m_star
+        if geometry.weights is not None:
+            block[3] = geometry.weights
+        rows.append(block)
+    return numpy_to_float64_array(np.vstack(rows), TASK_LABEL)
 
 
-def msg_to_task(msg: Float64MultiArray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-    """Return (e (6,), L_hat (6, 6), M (6, 6)) of a /vs/task message, or None if empty."""
-    a = float64_array_to_numpy(msg, TASK_LABEL, (13, 6))
+def msg_to_task(msg: Float64MultiArray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                 IbvsGeometry | None] | None:
+    """
+    Return (e (6,), L_hat (6, 6), M (6, 6), geometry or None) of a /vs/task message.
+
+    None for the empty message (target lost). A 13-row message has no geometry (the arbiter then
+    predicts linearly); a 17-row one carries the IBVS geometry, validated. Any other size, a
+    non-zero reserved column or an invalid geometry raises InvalidInputError naming it.
+    """
+    dims = msg.layout.dim
+    rows = TASK_ROWS
+    if dims and dims[0].label == TASK_LABEL:
+        rows = int(dims[0].size)
+        if rows not in (TASK_ROWS, TASK_ROWS_GEOMETRY):
+            raise InvalidInputError(f'{TASK_LABEL}: {rows} rows, expected {TASK_ROWS} (e; L_hat; '
+                                    f'M) or {TASK_ROWS_GEOMETRY} (with the IBVS geometry)')
+    a = float64_array_to_numpy(msg, TASK_LABEL, (rows, 6))
     if a is None:
         return None
-    return a[0].copy(), a[1:7].copy(), a[7:13].copy()
+    geometry = None
+    if rows == TASK_ROWS_GEOMETRY:
+        block = a[TASK_ROWS:]
+        if np.any(block[:3, 5] != 0.0):
+            raise InvalidInputError(f'{TASK_LABEL}: column 5 of rows 13-15 is reserved (0), got '
+                                    f'{block[:3, 5].tolist()}')
+        w = block[3]
+        try:
+            geometry = IbvsGeometry(H=block[:3, :3].copy(), n_over_d=block[:3, 3].copy(),
+                                    m_star=block[:3, 4].copy(),
+                                    weights=w.copy() if np.any(w) else None)
+        except InvalidInputError as exc:
+            raise InvalidInputError(f'{TASK_LABEL}: invalid IBVS geometry: {exc}') from None
+    return a[0].copy(), a[1:7].copy(), a[7:13].copy(), geometry
 
 
 def correspondences_to_msg(points_target: np.ndarray | None,

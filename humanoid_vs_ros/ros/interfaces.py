@@ -67,8 +67,14 @@ FRAMES = {key: frame for key, (_, _, frame) in CAMERAS.items()}
 # --- array layouts (label of the first dimension) -----------------------------------------
 #: tracker homography G (3, 3), p_cur ~ G p_ref in pixels
 HOMOGRAPHY_LABEL = 'G_cur_from_ref_px'
-#: /vs/task (13, 6): row 0 e, rows 1-6 L_hat, rows 7-12 M
+#: /vs/task (13, 6): row 0 e, rows 1-6 L_hat, rows 7-12 M; or (17, 6) with the IBVS geometry
+#: (core.prediction.IbvsGeometry) below: rows 13-15 [H | n/d | m* | 0] (columns 0-2 H (3, 3),
+#: column 3 n/d (1/m), column 4 m* = [x, y, 1], column 5 reserved 0), row 16 the walking-projection
+#: weights (all 0: the law gets e itself)
 TASK_LABEL = 'task_e_Lhat_M'
+#: rows of /vs/task without and with the IBVS geometry
+TASK_ROWS = 13
+TASK_ROWS_GEOMETRY = 17
 #: /vs/task_error (6,)
 ERROR_LABEL = 'e'
 #: /vs/interaction_matrix (6, 6)

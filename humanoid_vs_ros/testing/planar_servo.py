@@ -10,16 +10,19 @@ camera frame F* (poses, no interaction-matrix formula), so a loop on it checks t
 the real, non-linear task. The PBVS task (8) of the same pose, with its exact interaction matrix,
 makes the walking loop of (24) exactly e_dot = -lambda(t) e (25): the camera's motion is planar,
 so the twist of (24) is a walking twist of (4) and the closed form (31) holds.
+:class:`OverheadScene` is the eye-to-hand counterpart: a fixed camera looking down at a pattern on
+the robot, its servo task from the pattern's posed homography.
 """
 
 from dataclasses import dataclass, field
 import math
 
 from humanoid_vs_ros.core import homography as hg
+from humanoid_vs_ros.core import servo_task as sc
 from humanoid_vs_ros.core import task_functions
-from humanoid_vs_ros.core.servo_task import head_camera_pose
 from humanoid_vs_ros.core.spatial import adjoint, pose_matrix
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 
 def base_pose(q) -> np.ndarray:
@@ -51,7 +54,7 @@ class PosterScene:
     """The wall poster and the head camera (module doc); distances in m."""
 
     T_base_camera: np.ndarray = field(
-        default_factory=lambda: head_camera_pose((0.059, 0.0, 0.48), 0.0))
+        default_factory=lambda: sc.head_camera_pose((0.059, 0.0, 0.48), 0.0))
     d_goal: float = 1.55
     m_star: tuple = (0.0, 0.0, 1.0)
 
@@ -83,3 +86,51 @@ class PosterScene:
     def M(self) -> np.ndarray:
         """Return M = Ad(T_camera_base) (6, 6): the robot twist nu_m to the camera twist."""
         return adjoint(np.linalg.inv(self.T_base_camera))
+
+
+@dataclass(frozen=True)
+class OverheadScene:
+    """
+    Eye-to-hand: a fixed camera C looking down from 2.6 m at a pattern 0.55 m up on the base.
+
+    The pattern faces up (its z axis); the desired pattern pose is the robot at ``goal``
+    (x, y, yaw). Planes follow (10): n points from the camera to the plane, n^T X = d > 0.
+    """
+
+    T_C_world: np.ndarray = field(default_factory=lambda: pose_matrix(
+        Rotation.from_euler('x', math.pi).as_matrix(), np.array([0.0, 0.0, 2.6])))
+    T_base_pattern: np.ndarray = field(
+        default_factory=lambda: pose_matrix(np.eye(3), np.array([0.0, 0.0, 0.55])))
+    goal: tuple = (0.2, 0.0, 0.1)
+
+    def pattern_in_camera(self, q) -> np.ndarray:
+        """Return T_C_pattern (4, 4) with the robot at planar pose q."""
+        return self.T_C_world @ base_pose(q) @ self.T_base_pattern
+
+    @staticmethod
+    def plane(T_C_pattern) -> tuple[np.ndarray, float]:
+        """Return (n (3,), d) of the pattern plane in C."""
+        n = -T_C_pattern[:3, 2]
+        return n, float(n @ T_C_pattern[:3, 3])
+
+    def servo_task(self, q, K, **cfg) -> sc.ServoOutput:
+        """
+        Return the servo's task (eye-to-hand) of the pattern's posed homography at pose q.
+
+        ``K`` (3, 3) the fixed camera's intrinsics; ``cfg`` overrides the ServoConfig (default:
+        PBVS, the plane's true normal as prior, target_normal and d_target of the desired pose,
+        m* the desired pattern origin's image).
+        """
+        T_des = self.pattern_in_camera(self.goal)
+        T_cur = self.pattern_in_camera(q)
+        T_bar = T_des @ np.linalg.inv(T_cur)   # X_des = T_bar X_cur in C
+        n_cur, d_cur = self.plane(T_cur)
+        H = hg.homography_from_pose(T_bar[:3, :3], T_bar[:3, 3], n_cur, d_cur)
+        G = K @ np.linalg.inv(H) @ np.linalg.inv(K)
+        n_des, d_des = self.plane(T_des)
+        m_des = T_des[:3, 3] / T_des[2, 3]
+        base = {'configuration': 'eye_to_hand', 'd_target': d_des, 'normal_prior': tuple(n_cur),
+                'target_normal': tuple(n_des), 'm_star': tuple(m_des[:2]),
+                'T_base_pattern': self.T_base_pattern, 'T_camera_pattern_desired': T_des}
+        base.update(cfg)
+        return sc.servo_task(G, K, sc.ServoConfig(**base))

@@ -11,17 +11,17 @@ import math
 
 from humanoid_vs_ros.core import servo_task as sc
 from humanoid_vs_ros.core import tbg
-from humanoid_vs_ros.core.arbiter import predicted_error_rate, ServoArbiter
+from humanoid_vs_ros.core.arbiter import ServoArbiter
 from humanoid_vs_ros.core.control_laws import CommandLimits, Configuration
 from humanoid_vs_ros.core.hierarchy import visual_jacobian
-from humanoid_vs_ros.core.spatial import pose_matrix
+from humanoid_vs_ros.core.prediction import predicted_error_rate
 from humanoid_vs_ros.core.tbg_plan import (Plan, reanchor_floor, reanchor_progress,
                                            shortest_plan)
-from humanoid_vs_ros.testing.planar_servo import base_pose, PosterScene, step_pose
+from humanoid_vs_ros.testing.planar_servo import (base_pose, OverheadScene, PosterScene,
+                                                  step_pose)
 from humanoid_vs_ros.testing.synthetic import pose_pixel_homography
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
 
 K = np.array([[550.0, 0.0, 320.0], [0.0, 550.0, 240.0], [0.0, 0.0, 1.0]])
 DT = 0.01
@@ -61,25 +61,10 @@ def test_prediction_sign_eye_in_hand_matches_finite_differences():
 
 def test_prediction_sign_eye_to_hand_matches_finite_differences():
     """PBVS eye-to-hand, exact L_hat: e_dot of the moved pattern is -/+ J_v nu_m of (13)."""
-    rot = Rotation.from_euler
-    T_C_world = pose_matrix(rot('xyz', [np.pi, 0.0, 0.0]).as_matrix(), [0.0, 0.0, 2.6])
-    T_base_pattern = pose_matrix(np.eye(3), [0.0, 0.0, 0.55])
-    T_C_des = T_C_world @ base_pose((0.2, 0.0, 0.1)) @ T_base_pattern
-
-    def plane(T):
-        n = -T[:3, 2]
-        return n, float(n @ T[:3, 3])
+    scene = OverheadScene()
 
     def task(q):
-        T_C_cur = T_C_world @ base_pose(q) @ T_base_pattern
-        T_bar = T_C_des @ np.linalg.inv(T_C_cur)
-        n_cur, d_cur = plane(T_C_cur)
-        H = T_bar[:3, :3] + np.outer(T_bar[:3, 3], n_cur) / d_cur
-        G = K @ np.linalg.inv(H) @ np.linalg.inv(K)
-        cfg = sc.ServoConfig(configuration='eye_to_hand', d_target=plane(T_C_des)[1],
-                             normal_prior=tuple(n_cur), T_base_pattern=T_base_pattern,
-                             T_camera_pattern_desired=T_C_des)
-        return sc.servo_task(G, K, cfg)
+        return scene.servo_task(q, K)
 
     q = np.array([-0.4, 0.3, 0.5])
     out = task(q)

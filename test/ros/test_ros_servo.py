@@ -1,13 +1,15 @@
 """Servo controller node: the /vs/task codec and the node's wiring (real rclpy)."""
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
-from humanoid_vs_ros.core.servo_task import ServoOutput
+from humanoid_vs_ros.core.servo_task import servo_task, ServoConfig, ServoOutput
+from humanoid_vs_ros.errors import InvalidInputError
 from humanoid_vs_ros.nodes import servo_controller as sc
 from humanoid_vs_ros.ros import conversions as msgs
 from humanoid_vs_ros.ros.executors import make_executor
 from humanoid_vs_ros.ros.lockstep import LockstepClock, wait_until
 from humanoid_vs_ros.testing.synthetic import pose_pixel_homography
 import numpy as np
+import pytest
 import rclpy
 import rclpy.utilities
 from scipy.spatial.transform import Rotation
@@ -20,11 +22,73 @@ K = np.array([[550.0, 0.0, 320.0], [0.0, 550.0, 240.0], [0.0, 0.0, 1.0]])
 def test_task_message_round_trip_and_empty():
     out = ServoOutput(e=np.arange(6.0), L_hat=np.eye(6) * 2, M=np.eye(6) * 3,
                       decomposition=None)
-    e, L, M = msgs.msg_to_task(msgs.task_to_msg(out.e, out.L_hat, out.M))
+    msg = msgs.task_to_msg(out.e, out.L_hat, out.M)
+    assert msg.layout.dim[0].size == 13                  # no geometry: the 13-row layout
+    e, L, M, geometry = msgs.msg_to_task(msg)
     np.testing.assert_array_equal(e, out.e)
     np.testing.assert_array_equal(L, out.L_hat)
     np.testing.assert_array_equal(M, out.M)
+    assert geometry is None
     assert msgs.msg_to_task(msgs.task_to_msg(None)) is None
+
+
+def _ibvs_task(walking_projection):
+    R = Rotation.from_rotvec([0.0, 0.2, 0.05]).as_matrix()
+    G = pose_pixel_homography(K, R, np.array([0.1, 0.0, -0.9]), np.array([0.0, 0.0, 1.0]), 1.5)
+    cfg = ServoConfig(scheme='ibvs', ibvs_interaction='at_goal', d_target=1.5,
+                      m_star=(0.05, -0.1), walking_projection=walking_projection,
+                      walking_projection_weights=(1.0, 1.0, 0.0, 0.0, 0.0, 1.0))
+    return servo_task(G, K, cfg)
+
+
+def test_task_message_carries_the_ibvs_geometry():
+    """IBVS: 17 rows, the geometry back bit for bit (weights None = no walking projection)."""
+    for projection in (False, True):
+        out = _ibvs_task(projection)
+        msg = msgs.task_to_msg(out.law_error, out.L_hat, out.M, out.geometry)
+        assert msg.layout.dim[0].size == 17 and msg.layout.dim[0].label == 'task_e_Lhat_M'
+        e, L, M, geo = msgs.msg_to_task(msg)
+        np.testing.assert_array_equal(e, out.law_error)
+        np.testing.assert_array_equal(L, out.L_hat)
+        np.testing.assert_array_equal(M, out.M)
+        for name in ('H', 'n_over_d', 'm_star'):
+            np.testing.assert_array_equal(getattr(geo, name), getattr(out.geometry, name))
+        if projection:
+            np.testing.assert_array_equal(geo.weights, [1.0, 1.0, 0.0, 0.0, 0.0, 1.0])
+        else:
+            assert geo.weights is None
+
+
+def test_task_message_rejects_bad_sizes_and_bad_geometry():
+    out = _ibvs_task(True)
+    good = msgs.task_to_msg(out.law_error, out.L_hat, out.M, out.geometry)
+    a = np.asarray(good.data).reshape(17, 6)
+
+    def msg(rows):
+        return msgs.numpy_to_float64_array(rows, 'task_e_Lhat_M')
+
+    for rows, match in ((a[:14], '14 rows, expected 13'), (a[:, :5], r'shape \(17, 5\)'),
+                        (np.vstack([a, a[:1]]), '18 rows')):
+        with pytest.raises(InvalidInputError, match=match):
+            msgs.msg_to_task(msg(rows))
+    short = msg(a)
+    short.data = short.data[:-1]
+    with pytest.raises(InvalidInputError, match='101 values, expected 102'):
+        msgs.msg_to_task(short)
+    wrong_label = msgs.numpy_to_float64_array(a, 'e')
+    with pytest.raises(InvalidInputError, match="label is 'e'"):
+        msgs.msg_to_task(wrong_label)
+    for edit, match in (((14, 5), 'reserved'), ((15, 4), 'm_star'), ((13, 0), 'Euclidean'),
+                        ((16, 5), 'weights')):
+        bad = a.copy()
+        if edit == (13, 0):
+            bad[13:16, :3] *= 2.0                       # H not Euclidean-scaled
+        elif edit == (16, 5):
+            bad[16] = [1.0, -1.0, 0.0, 0.0, 0.0, 1.0]   # a negative weight
+        else:
+            bad[edit] = 2.0
+        with pytest.raises(InvalidInputError, match=match):
+            msgs.msg_to_task(msg(bad))
 
 
 def test_servo_node_publishes_task_error_and_empty_on_loss(domain):
