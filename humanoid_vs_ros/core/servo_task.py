@@ -14,6 +14,9 @@ robot twist nu_m to the twist the task is written in, so that J_v = L_hat M
 * Eye-in-hand M = Ad(T_camera_base), the inverse of eq. (3); eye-to-hand M = Ad(T_C_base) with the
   robot pose in the fixed camera C from the decomposition and the desired pattern pose, eq. (18)
   in this convention, the inverse of (19). Decision: eye-to-hand IBVS decomposes H only for M.
+* Eye-in-hand, :func:`target_base_pose` gives T_target_base, the robot base in the base frame
+  of the target view, from the same H (beyond the paper: a drift-free robot pose, used by the
+  obstacle memory).
 * Beyond the paper, ``walking_projection`` (default false = the paper's law): the e given to the
   law is its row-weighted projection on what walking can do
   (:func:`humanoid_vs_ros.core.control_laws.walking_projection`), a least-squares fit over the
@@ -149,7 +152,8 @@ class ServoOutput:
     Task of one homography: e (6,), L_hat (6, 6), M (6, 6) and the decomposition used.
 
     ``e_law`` (6,) is the e given to the law: e itself, or its walking projection (module
-    docstring) when ``walking_projection`` is set; None means e.
+    docstring) when ``walking_projection`` is set; None means e. ``T_target_base`` (4, 4):
+    eye-in-hand, :func:`target_base_pose` (None eye-to-hand or when H gives no admissible pose).
     """
 
     e: np.ndarray
@@ -157,11 +161,30 @@ class ServoOutput:
     M: np.ndarray
     decomposition: hg.HomographyDecomposition | None
     e_law: np.ndarray | None = None
+    T_target_base: np.ndarray | None = None
 
     @property
     def law_error(self) -> np.ndarray:
         """Return the e the law uses (``e_law`` if set, else ``e``)."""
         return self.e if self.e_law is None else self.e_law
+
+
+def target_base_pose(H: np.ndarray, cfg: ServoConfig) -> np.ndarray:
+    """
+    Return T_target_base (4, 4): the base in the target view's base frame, eye-in-hand.
+
+    ``H`` (3, 3) current -> target (eq. (10)): (R, t) is the pose of F in F*, t metric with d*
+    (:func:`~humanoid_vs_ros.core.task_functions.metric_translation`); T_target_base =
+    T_base_camera [R t] T_base_camera^-1 (the camera mount of both views). Decision: of the
+    admissible decompositions, the one whose target-view normal R n is nearest ``target_normal``
+    (the reference image faces the plane; the current-view rule of (8) can pick the other one when
+    the robot starts turned from the plane). Raises InvalidInputError (DegenerateGeometryError).
+    """
+    n_target = np.asarray(cfg.target_normal, dtype=float)
+    sols = hg.homography_decompositions(H)
+    dec = max(sols, key=lambda d: float((d.R @ d.n) @ n_target))
+    T_cam_target_cam = pose_matrix(dec.R, task_functions.metric_translation(dec, cfg.d_target))
+    return cfg.T_base_camera @ T_cam_target_cam @ np.linalg.inv(cfg.T_base_camera)
 
 
 def servo_task(G_px: np.ndarray, K: np.ndarray, cfg: ServoConfig,
@@ -206,7 +229,16 @@ def servo_task(G_px: np.ndarray, K: np.ndarray, cfg: ServoConfig,
     for name, a in (('e', e), ('L_hat', L_hat), ('M', M), ('e_law', e_law)):
         if not np.all(np.isfinite(a)):
             raise InvalidInputError(f'servo task {name} is not finite')
-    return ServoOutput(e=e, L_hat=L_hat, M=M, decomposition=dec, e_law=e_law)
+    T_target_base = None
+    if not eye_to_hand:
+        try:  # an extra output: its failure leaves the task as it is
+            T_target_base = target_base_pose(H, cfg)
+        except (InvalidInputError, np.linalg.LinAlgError):  # DegenerateGeometryError included
+            T_target_base = None
+        if T_target_base is not None and not np.all(np.isfinite(T_target_base)):
+            T_target_base = None
+    return ServoOutput(e=e, L_hat=L_hat, M=M, decomposition=dec, e_law=e_law,
+                       T_target_base=T_target_base)
 
 
 class ServoTask:

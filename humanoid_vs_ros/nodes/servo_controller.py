@@ -16,6 +16,11 @@ Topics (standard types only):
   13x6: row 0 the e of the law, rows 1-6 L_hat, rows 7-12 M, published atomically for the
   arbiter), ``/vs/status`` (diagnostic_msgs/DiagnosticStatus: OK / WARN target lost / ERROR bad
   input).
+* out ``/vs/base_pose`` (geometry_msgs/PoseStamped, frame ``target_base``), eye-in-hand, with
+  each task: the robot base in the target view's base frame
+  (:func:`humanoid_vs_ros.core.servo_task.target_base_pose`), stamped with the tracker status's
+  ``image_stamp`` (the frame it was computed from; the tick without one). The obstacle memory's
+  drift-free pose; delivered before the ack, like ``/vs/task``.
 
 In lockstep the node is due with its upstream node (``tick_on: [auto]``: the tracker's frames)
 and processes the homography received since its previous tick.
@@ -31,6 +36,7 @@ empty ``/vs/task``: a declared loss, on which the arbiter stops at once.
 """
 
 from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import PoseStamped
 from humanoid_vs_ros.config import ParamSpec
 from humanoid_vs_ros.core.servo_task import config_from_params, SERVO_SPECS, ServoTask
 from humanoid_vs_ros.errors import InvalidInputError
@@ -76,6 +82,7 @@ class ServoControllerNode(Node):
         self._lost = False
         self._fresh = False
         self._missing_frame = False  # the tracker's latest status says "reinitialising"
+        self._image_stamp = None     # the tracker's latest status's image_stamp (s)
         self._last_status = None
         self.create_subscription(Float64MultiArray, p['homography_topic'], self._on_h, 10)
         self.create_subscription(DiagnosticStatus, p['tracker_status_topic'],
@@ -85,8 +92,10 @@ class ServoControllerNode(Node):
         self._pub_e = self.create_publisher(Float64MultiArray, topics.TASK_ERROR, 10)
         self._pub_L = self.create_publisher(Float64MultiArray, topics.INTERACTION_MATRIX, 10)
         self._pub_status = self.create_publisher(DiagnosticStatus, topics.SERVO_STATUS, 10)
+        self._pub_pose = self.create_publisher(PoseStamped, topics.BASE_POSE, 10)
         self.ticker = make_ticker(self, self.on_tick, p['tick_source'], p['control_period'],
-                                  p['upstream'], p['ready_timeout'], deliver=[self._pub_task])
+                                  p['upstream'], p['ready_timeout'],
+                                  deliver=[self._pub_task, self._pub_pose])
 
     def _on_info(self, msg: CameraInfo) -> None:
         try:
@@ -107,8 +116,12 @@ class ServoControllerNode(Node):
 
     def _on_tracker_status(self, msg: DiagnosticStatus) -> None:
         # the latest frame's state, whether it arrived before or after the homography
-        state = next((kv.value for kv in msg.values if kv.key == 'state'), '')
-        self._missing_frame = state == MISSING_FRAME_STATE
+        values = {kv.key: kv.value for kv in msg.values}
+        self._missing_frame = values.get('state', '') == MISSING_FRAME_STATE
+        try:
+            self._image_stamp = float(values['image_stamp'])
+        except (KeyError, ValueError):
+            self._image_stamp = None
 
     def _status(self, level, text: str) -> None:
         if (level, text) != self._last_status:
@@ -151,6 +164,11 @@ class ServoControllerNode(Node):
         self._pub_task.publish(msgs.task_to_msg(out.law_error, out.L_hat, out.M))
         self._pub_e.publish(msgs.numpy_to_float64_array(out.e, topics.ERROR_LABEL))
         self._pub_L.publish(msgs.numpy_to_float64_array(out.L_hat, topics.L_LABEL))
+        if out.T_target_base is not None:
+            stamp = t if self._image_stamp is None else self._image_stamp
+            self._pub_pose.publish(msgs.numpy_to_pose_stamped(
+                out.T_target_base[:3, :3], out.T_target_base[:3, 3], stamp,
+                topics.TARGET_BASE_FRAME))
         self._status(DiagnosticStatus.OK, 'tracking')
 
 

@@ -21,6 +21,8 @@ TASK = '/vs/task'
 TASK_ERROR = '/vs/task_error'
 INTERACTION_MATRIX = '/vs/interaction_matrix'
 SERVO_STATUS = '/vs/status'
+#: eye-in-hand: the robot base in the target view's base frame (PoseStamped), from the homography
+BASE_POSE = '/vs/base_pose'
 CAMERA_TWIST = '/vs/camera_twist'
 ARBITER_STATUS = '/vs/arbiter_status'
 TBG = '/vs/tbg'
@@ -32,6 +34,8 @@ SCENE = '/vs/scene'
 OVERLAY = '/vs/overlay'
 #: the frame of every scene marker
 SCENE_FRAME = 'world'
+#: frame of BASE_POSE: the robot base where the target image was taken (the goal)
+TARGET_BASE_FRAME = 'target_base'
 EXPERIMENT_CONFIG = '/experiment/config'
 #: suffix of the batched form of a high-rate topic: every sample since the previous batch
 BATCH_SUFFIX = '/batch'

@@ -75,3 +75,62 @@ def test_eye_to_hand_pbvs_task_and_twist_map_from_the_known_robot_pose():
     np.testing.assert_allclose(out.e[3:], Rotation.from_matrix(R_bar).as_rotvec(), atol=1e-8)
     T_C_base = T_C_cur @ np.linalg.inv(T_base_pattern)
     np.testing.assert_allclose(out.M, adjoint(T_C_base), atol=1e-8)
+
+
+def _project(K_, T_w_cam, X_w):
+    """Pinhole pixels (N, 2) of world points (N, 3) (optical frame z forward)."""
+    X = (np.linalg.inv(T_w_cam) @ np.c_[X_w, np.ones(len(X_w))].T)[:3]
+    assert np.all(X[2] > 0)
+    u = K_ @ X
+    return (u[:2] / u[2]).T
+
+
+def _se2_pose(x, y, yaw):
+    from humanoid_vs_ros.core.spatial import pose_matrix
+    return pose_matrix(Rotation.from_euler('z', yaw).as_matrix(), [x, y, 0.0])
+
+
+def test_target_base_pose_is_the_base_in_the_goal_base_frame():
+    """
+    Eye-in-hand: T_target_base from G equals T_world_goal^-1 T_world_base (a second method).
+
+    The poster corners are projected into the goal view and the current view (pinhole), G is
+    fitted by cv2.findHomography, nothing of the servo's own homography model is used. The first
+    case is the §5.2.2 start (the robot at the origin, the goal 1.55 m ahead turned by 10 deg);
+    there the current-view largest-n_z rule picks the other decomposition, the target-normal rule
+    the right one.
+    """
+    import cv2
+    from humanoid_vs_ros.core import homography as hg
+    T_base_cam = sc.head_camera_pose((0.0587, 0.0, 0.502), 0.0209)
+    goal = _se2_pose(1.5784, 0.005, np.deg2rad(10.0))
+    T_w_cam_goal = goal @ T_base_cam
+    # a 1.2 x 0.9 m poster 1.512 m ahead of the goal camera, facing it (and 9 inner points)
+    c = T_w_cam_goal[:3, 3] + 1.512 * T_w_cam_goal[:3, 2]
+    right, down = T_w_cam_goal[:3, 0], T_w_cam_goal[:3, 1]
+    grid = [c + a * 0.6 * right + b * 0.45 * down for a in (-1, 0, 1) for b in (-1, 0, 1)]
+    grid += [c + 0.3 * right - 0.2 * down]
+    grid = np.array(grid)
+    ref = _project(K, T_w_cam_goal, grid)
+    cfg = sc.ServoConfig(scheme='ibvs', ibvs_interaction='at_goal', d_target=1.512,
+                         T_base_camera=T_base_cam)
+    rng = np.random.default_rng(7)
+    cases = [(0.0, 0.0, 0.0)] + [(rng.uniform(0.0, 1.4), rng.uniform(-0.4, 0.4),
+                                  rng.uniform(-0.3, 0.4)) for _ in range(15)]
+    for x, y, yaw in cases:
+        base = _se2_pose(x, y, yaw)
+        cur = _project(K, base @ T_base_cam, grid)
+        G, _ = cv2.findHomography(ref, cur, 0)
+        out = sc.servo_task(G, K, cfg)
+        expected = np.linalg.inv(goal) @ base
+        np.testing.assert_allclose(out.T_target_base, expected, atol=1e-5)   # 10 um
+    # the decision: at the start the current-view rule (8) picks the wrong solution
+    G, _ = cv2.findHomography(ref, _project(K, T_base_cam, grid), 0)
+    H = np.linalg.inv(np.linalg.inv(K) @ G @ K)
+    dec = hg.decompose_homography(H)
+    T_rule = T_base_cam @ sc.pose_matrix(dec.R, sc.task_functions.metric_translation(
+        dec, 1.512)) @ np.linalg.inv(T_base_cam)
+    assert np.linalg.norm(T_rule[:2, 3] - np.linalg.inv(goal)[:2, 3]) > 0.2
+    # eye-to-hand has no such pose
+    e2h = sc.ServoConfig(configuration='eye_to_hand', d_target=2.0)
+    assert sc.servo_task(np.eye(3), K, e2h).T_target_base is None

@@ -1,13 +1,15 @@
 """Servo controller node: the /vs/task codec and the node's wiring (real rclpy)."""
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
-from humanoid_vs_ros.core.servo_task import ServoOutput
+from geometry_msgs.msg import PoseStamped
+from humanoid_vs_ros.core.servo_task import head_camera_pose, ServoOutput
 from humanoid_vs_ros.nodes import servo_controller as sc
 from humanoid_vs_ros.ros import conversions as msgs
 from humanoid_vs_ros.ros.executors import make_executor
 from humanoid_vs_ros.ros.lockstep import LockstepClock, wait_until
 from humanoid_vs_ros.testing.synthetic import pose_pixel_homography
 import numpy as np
+import pytest
 import rclpy
 import rclpy.utilities
 from scipy.spatial.transform import Rotation
@@ -76,7 +78,9 @@ def test_servo_node_tells_a_reinitialising_frame_from_a_lost_target(domain):
     """
     No homography and the tracker "reinitialising": a missing frame (no /vs/task; empty e).
 
-    Tracker "lost", or no status at all: a declared loss (an empty /vs/task).
+    Tracker "lost", or no status at all: a declared loss (an empty /vs/task). The frame with a
+    task also gives the base pose on /vs/base_pose, stamped with the tracker's image_stamp: the
+    camera 0.3 m behind and 0.1 m right of the target view is the base at (-0.3, -0.1).
     """
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain)
@@ -90,9 +94,11 @@ def test_servo_node_tells_a_reinitialising_frame_from_a_lost_target(domain):
     pub_h = other.create_publisher(Float64MultiArray, '/vs/homography', 10)
     pub_s = other.create_publisher(DiagnosticStatus, '/vs/tracker_status', 10)
     pub_k = other.create_publisher(CameraInfo, '/camera/front/camera_info', 10)
-    tasks, errors = [], []
+    tasks, errors, poses = [], [], []
     other.create_subscription(Float64MultiArray, '/vs/task',
                               lambda m: tasks.append(msgs.msg_to_task(m)), 10)
+    other.create_subscription(PoseStamped, '/vs/base_pose',
+                              lambda m: poses.append(msgs.pose_stamped_to_numpy(m)), 10)
     other.create_subscription(Float64MultiArray, '/vs/task_error',
                               lambda m: errors.append(msgs.float64_array_to_numpy(m, 'e', (6,))),
                               10)
@@ -105,7 +111,9 @@ def test_servo_node_tells_a_reinitialising_frame_from_a_lost_target(domain):
             H, state = frames[k]
             pub_h.publish(msgs.homography_to_msg(H))     # the tracker's order: H, then status
             if state is not None:
-                pub_s.publish(DiagnosticStatus(values=[KeyValue(key='state', value=state)]))
+                pub_s.publish(DiagnosticStatus(values=[KeyValue(key='state', value=state),
+                                                       KeyValue(key='image_stamp',
+                                                                value=f'{t - 0.005:.9f}')]))
         return True
 
     clock = LockstepClock(other, 0.01, script, participants=['servo_controller'],
@@ -119,6 +127,14 @@ def test_servo_node_tells_a_reinitialising_frame_from_a_lost_target(domain):
         assert len(errors) == 4 and errors[0] is not None and errors[1:] == [None] * 3
         # the re-initialising frame publishes no task: the arbiter holds its last one
         assert len(tasks) == 3 and tasks[0] is not None and tasks[1:] == [None, None]
+        assert len(poses) == 1
+        R, p, stamp, frame = poses[0]
+        assert frame == 'target_base' and stamp == pytest.approx(0.015, abs=1e-9)
+        spec = {ps.name: ps.default for ps in sc.SPECS}
+        T_bc = head_camera_pose(spec['camera_position_base'], spec['camera_pitch'])
+        np.testing.assert_allclose(p[:2], (T_bc[:3, :3] @ [0.1, 0.0, -0.3])[:2], atol=1e-9)
+        np.testing.assert_allclose(p[:2], [-0.3, -0.1], atol=0.01)
+        np.testing.assert_allclose(R, np.eye(3), atol=1e-6)
     finally:
         ex.shutdown()
         node.destroy_node()
