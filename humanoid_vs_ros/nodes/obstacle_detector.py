@@ -12,7 +12,12 @@ Topics (standard types only):
   ``depth_camera_pose_topic`` (geometry_msgs/PoseStamped, the depth optical frame in the base
   frame; otherwise the fixed head-mount parameters) and ``odom_topic`` (nav_msgs/Odometry, and
   its batch ``<odom_topic>/batch``, trajectory_msgs/MultiDOFJointTrajectory; used only with
-  ``memory: true`` to carry a remembered obstacle with the robot's motion).
+  ``memory: true`` to carry a remembered obstacle with the robot's motion) and ``base_pose_topic``
+  (geometry_msgs/PoseStamped, the servo controller's drift-free base pose in the target view's
+  base frame; with ``memory: true`` the pose stamped with the depth frame's stamp anchors the
+  remembered obstacle, :mod:`humanoid_vs_ros.vision.obstacle_memory`; in lockstep the servo
+  controller in ``upstream`` makes it there at the frame's tick, otherwise the odometry carries
+  the obstacle, with its larger bound).
 * eye-to-hand, in ``fixed_image_topic`` (Image rgb8 / bgr8), ``fixed_info_topic`` (CameraInfo),
   optionally ``fixed_camera_pose_topic`` (PoseStamped, the fixed optical frame in the world).
 * out ``/obstacle`` (geometry_msgs/PointStamped, ``base_frame``, z = 0: the obstacle centre
@@ -25,7 +30,9 @@ Topics (standard types only):
 * out ``/obstacle/status`` (diagnostic_msgs/DiagnosticStatus): ``message`` starts with
   ``visible``, ``remembered``, ``not visible`` or ``bad input``; level OK, except bad input
   (ERROR) and, eye-to-hand, robot pattern not found (WARN); ``values`` hold ``state``,
-  ``x_m``, ``y_m``, ``distance_m``, ``radius_m``, ``age_s``, ``reason``, ``image_stamp``.
+  ``x_m``, ``y_m``, ``distance_m``, ``radius_m``, ``age_s``, ``reason``, ``image_stamp`` and
+  ``bound_m`` (a remembered obstacle's error bound: /obstacle is its position moved toward the
+  robot by it).
 
 The node is due at its camera's frames (``tick_on: [auto]``); ``latency_frames`` pipelines it as
 the tracker (:mod:`humanoid_vs_ros.nodes.tracker`): the obstacle of frame n, computed with the
@@ -62,6 +69,8 @@ from visualization_msgs.msg import MarkerArray
 
 #: odometry samples kept for the memory (0.4 s at 100 Hz)
 _ODOM_SAMPLES = 40
+#: base poses kept for the memory (one per camera frame)
+_POSE_SAMPLES = 10
 
 SPECS = (
     ParamSpec('configuration', 'str', 'eye_in_hand (head depth camera) | eye_to_hand (fixed '
@@ -81,6 +90,11 @@ SPECS = (
     ParamSpec('odom_timeout', 'float', 'odometry older than this cannot move the memory (the '
               'remembered obstacle is dropped)', 's', low=0.0, high=10.0, low_open=True,
               default=0.5),
+    ParamSpec('base_pose_topic', 'str', 'drift-free base pose (PoseStamped, a fixed frame) '
+              'anchoring the memory (empty: odometry only)', default=interfaces.BASE_POSE),
+    ParamSpec('base_pose_tolerance', 'float', 'a base pose anchors the depth frame whose stamp '
+              'is this close to its own (the same frame)', 's', low=0.0, high=1.0,
+              default=0.001),
     ParamSpec('fixed_image_topic', 'str', 'eye-to-hand fixed camera image topic',
               default=interfaces.CAMERAS['fixed'][0]),
     ParamSpec('fixed_info_topic', 'str', 'eye-to-hand fixed camera CameraInfo topic',
@@ -135,6 +149,7 @@ class ObstacleDetectorNode(Node):
         self._image = None
         self._odom_t: list[float] = []            # stamps (s) of the odometry samples
         self._odom_pose: dict[float, np.ndarray] = {}  # stamp -> (x, y, yaw), odom frame
+        self._base_poses: list[tuple[float, np.ndarray]] = []  # (stamp s, (x, y, yaw)), anchor
         self._last_log = None
         self.results: list[ObstacleResult] = []
         if self.eye_to_hand:
@@ -153,6 +168,8 @@ class ObstacleDetectorNode(Node):
         self.create_subscription(Odometry, p['odom_topic'], self._on_odom, 20)
         self.create_subscription(MultiDOFJointTrajectory, interfaces.batch_topic(p['odom_topic']),
                                  self._on_odom_batch, 20)
+        if p['memory'] and p['base_pose_topic'] and not self.eye_to_hand:
+            self.create_subscription(PoseStamped, p['base_pose_topic'], self._on_base_pose, 10)
         self._pub_o = self.create_publisher(PointStamped, interfaces.OBSTACLE, 10)
         self._pub_scene = self.create_publisher(MarkerArray, interfaces.SCENE, 5)
         self._pub_s = self.create_publisher(DiagnosticStatus, interfaces.OBSTACLE_STATUS, 10)
@@ -222,6 +239,20 @@ class ObstacleDetectorNode(Node):
         for t_ns, pose in zip(times, poses):
             self._add_odom(t_ns * 1e-9, pose)
 
+    def _on_base_pose(self, msg: PoseStamped) -> None:
+        try:
+            R, pos, stamp, _ = msgs.pose_stamped_to_numpy(msg)
+        except InvalidInputError as exc:
+            self.get_logger().error(f'base pose rejected: {exc}')
+            return
+        self._base_poses = (self._base_poses + [(stamp, np.array(
+            [pos[0], pos[1], math.atan2(R[1, 0], R[0, 0])]))])[-_POSE_SAMPLES:]
+
+    def _base_pose_at(self, stamp: float) -> np.ndarray | None:
+        """Return the base pose (x, y, yaw) stamped within base_pose_tolerance of ``stamp``."""
+        tol = self.p['base_pose_tolerance'] + 1e-9
+        return next((b for s, b in reversed(self._base_poses) if abs(s - stamp) <= tol), None)
+
     def _on_image(self, msg: Image) -> None:
         self._image = msg
         self._image_stamp = msgs.time_to_sec(msg.header.stamp)
@@ -245,11 +276,12 @@ class ObstacleDetectorNode(Node):
             return self.fixed.update(image, self._K)
         size = self._size or (int(msg.width), int(msg.height))
         odom = self._odom_before(t)
+        pose = self._base_pose_at(msgs.time_to_sec(msg.header.stamp) or t)
         try:
             depth = msgs.depth_to_numpy(msg, self._size)
         except InvalidInputError as exc:
-            return self.depth.update(None, self._K, size, t, odom, str(exc))
-        return self.depth.update(depth, self._K, size, t, odom)
+            return self.depth.update(None, self._K, size, t, odom, str(exc), pose)
+        return self.depth.update(depth, self._K, size, t, odom, base_pose=pose)
 
     def _odom_before(self, t: float) -> np.ndarray | None:
         """
@@ -325,7 +357,8 @@ class ObstacleDetectorNode(Node):
                     KeyValue(key='radius_m', value=num(res.radius_m)),
                     KeyValue(key='age_s', value=num(res.age_s)),
                     KeyValue(key='reason', value=res.reason),
-                    KeyValue(key='image_stamp', value=f'{stamp:.9f}')]))
+                    KeyValue(key='image_stamp', value=f'{stamp:.9f}'),
+                    KeyValue(key='bound_m', value=num(res.bound_m))]))
 
 
 NODE = ObstacleDetectorNode

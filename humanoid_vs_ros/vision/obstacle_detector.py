@@ -10,8 +10,11 @@ The obstacle of one frame in the robot frame, x_o of eq. (33): eye-in-hand depth
 
 Decisions:
 
-* The memory moves a remembered obstacle with the odometry delta between two processed frames;
-  without fresh odometry it cannot, and drops it (the result says why).
+* The memory moves a remembered obstacle with the odometry delta between two processed frames
+  and, when the frame has one, recalls it through the drift-free base pose
+  (:mod:`~humanoid_vs_ros.vision.obstacle_memory`); without fresh odometry it cannot, and drops
+  it (the result says why). A remembered obstacle is reported at its conservative position
+  (moved toward the robot by its error bound, ``ObstacleResult.bound_m``).
 * Bad input (encoding, size, no valid depth) carries no information: the memory only ages, a
   remembered obstacle is still returned, a fabricated detection never is.
 * Eye-to-hand: the base pose is the pattern pose minus its mount offset (pattern horizontal). At
@@ -20,6 +23,7 @@ Decisions:
   ordered against the previous one. No memory: the fixed camera sees the whole scene.
 """
 
+from dataclasses import replace
 import math
 
 import cv2
@@ -32,7 +36,7 @@ from humanoid_vs_ros.vision.eye_to_hand import detect_color_obstacle, detect_dot
 from humanoid_vs_ros.vision.eye_to_hand import robot_on_ground, RobotOnGround
 from humanoid_vs_ros.vision.obstacle_depth import detect_obstacle, ObstacleObservation
 from humanoid_vs_ros.vision.obstacle_depth import ObstacleStatus, point_in_view
-from humanoid_vs_ros.vision.obstacle_memory import MemoryParams, ObstacleMemory
+from humanoid_vs_ros.vision.obstacle_memory import ObstacleMemory
 from humanoid_vs_ros.vision.obstacle_memory import ObstacleSource, relative_pose
 from humanoid_vs_ros.vision.results import Level, ObstacleResult
 import numpy as np
@@ -95,22 +99,21 @@ class DepthObstacleDetector:
     def __init__(self, vision: VisionConfig, memory: bool, T_base_cam: np.ndarray) -> None:
         """Configure the detector and its memory (``memory`` False: off)."""
         self.vision = vision
-        m = vision.memory
-        self.memory = ObstacleMemory(MemoryParams(
-            enabled=memory, forget_after_s=m.forget_after_s,
-            max_distance_m=m.max_distance_m, unseen_in_view_frames=m.unseen_in_view_frames,
-            associate_distance_m=m.associate_distance_m))
+        self.memory = ObstacleMemory(replace(vision.memory, enabled=memory))
         self.T_base_cam = T_base_cam
         self._odom_prev = None     # odometry (x, y, yaw) at the previous processed frame
 
     def update(self, depth: np.ndarray | None, K: np.ndarray, size_wh: tuple[int, int],
-               t: float, odom_xy_yaw: np.ndarray | None, bad_reason: str = '') -> ObstacleResult:
+               t: float, odom_xy_yaw: np.ndarray | None, bad_reason: str = '',
+               base_pose: np.ndarray | None = None) -> ObstacleResult:
         """
         Return the obstacle of one depth frame (never raises on data).
 
         ``depth`` (h, w) float32 m, or None with ``bad_reason`` when the message was unusable;
         ``size_wh`` the image size; ``t`` the frame time (s); ``odom_xy_yaw`` (3,) the fresh
-        odometry pose, or None when there is none (the memory then drops what it holds).
+        odometry pose, or None when there is none (the memory then drops what it holds);
+        ``base_pose`` (3,) the drift-free base pose (x, y, yaw) of this frame in a fixed frame,
+        or None (the memory's anchor).
         """
         if depth is None:
             obs = ObstacleObservation(ObstacleStatus.INVALID_INPUT, reason=bad_reason)
@@ -129,7 +132,7 @@ class DepthObstacleDetector:
                     self.memory.propagate(relative_pose(self._odom_prev, cur))
                 self._odom_prev = cur
                 rem = self.memory.update(obs, t, lambda p: point_in_view(
-                    p, K, size_wh, self.T_base_cam, d.min_range_m, d.max_range_m))
+                    p, K, size_wh, self.T_base_cam, d.min_range_m, d.max_range_m), base_pose)
             else:
                 self._odom_prev = None
                 self.memory.reset()
@@ -143,12 +146,14 @@ class DepthObstacleDetector:
                                   else '')
         bad = obs.status is ObstacleStatus.INVALID_INPUT
         if kept:  # out of view, or a nearer out-of-view obstacle kept over a farther sighting
-            pos = np.array(rem.position_base)
+            pos = np.array(rem.conservative_position())
             r = rem.radius_m
             dist = float(np.linalg.norm(pos)) - (r if np.isfinite(r) else 0.0)
+            how = 'anchored' if rem.anchored else 'odometry'
             return ObstacleResult(Level.ERROR if bad else Level.OK,
                                   'bad input' if bad else 'remembered', pos, dist, r, rem.age_s,
-                                  reason=(reason + '; ' if bad else '') + 'remembered obstacle')
+                                  reason=(reason + '; ' if bad else '')
+                                  + f'remembered obstacle ({how})', bound_m=rem.bound_m)
         return ObstacleResult(Level.ERROR if bad else Level.OK,
                               'bad input' if bad else 'not visible', reason=reason)
 

@@ -56,7 +56,8 @@ class ObstacleResult:
 
     ``level``, ``state`` (visible, remembered, not visible, bad input), ``position_base`` (2,)
     metres in the robot frame (x_o of eq. (33)) or None, ``distance_m``, ``radius_m``, ``age_s``
-    (time since the last sighting), ``reason``.
+    (time since the last sighting), ``reason``, ``bound_m`` (a remembered obstacle: the error
+    bound by which ``position_base`` was moved toward the robot; 0 when seen).
     """
 
     level: Level
@@ -66,3 +67,4 @@ class ObstacleResult:
     radius_m: float = float('nan')
     age_s: float = float('nan')
     reason: str = ''
+    bound_m: float = 0.0

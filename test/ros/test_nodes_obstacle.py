@@ -8,9 +8,11 @@ from geometry_msgs.msg import PointStamped, PoseStamped
 from humanoid_vs_ros.nodes import obstacle_detector as od
 from humanoid_vs_ros.robot import nao
 from humanoid_vs_ros.ros import conversions as msgs
+from humanoid_vs_ros.ros import interfaces
 from humanoid_vs_ros.ros.lockstep import LockstepClock, wait_until
 from humanoid_vs_ros.sim.texture import dot_pattern
 from humanoid_vs_ros.testing import synthetic as sy
+from humanoid_vs_ros.vision.obstacle_memory import MemoryParams
 from nav_msgs.msg import Odometry
 import numpy as np
 import pytest
@@ -35,12 +37,13 @@ class Rig:
     """Detector under test + a foreign sensor node + a lockstep clock master."""
 
     def __init__(self, domain, overrides, frames, image_topic, info_topic, info, odom=None,
-                 pose=None):
+                 pose=None, base_poses=None):
         """
         Publish ``frames`` (Image messages) one every second tick.
 
         ``odom``: base poses (x, y, yaw) per frame on /odom; ``pose``: (topic, PoseStamped)
-        published every tick.
+        published every tick; ``base_poses``: per frame (x, y, yaw) or None, published on
+        /vs/base_pose a tick before the frame with the frame's stamp.
         """
         self.ctx = rclpy.Context()
         rclpy.init(context=self.ctx, domain_id=domain)
@@ -58,6 +61,9 @@ class Rig:
         if pose is not None:
             pub_pose = self.io.create_publisher(PoseStamped, pose[0], 10)
             self.pubs.append(pub_pose)
+        if base_poses is not None:
+            pub_base = self.io.create_publisher(PoseStamped, interfaces.BASE_POSE, 10)
+            self.pubs.append(pub_base)
         self.O, self.S = [], []
         self.io.create_subscription(PointStamped, '/obstacle', self.O.append, 100)
         self.io.create_subscription(DiagnosticStatus, '/obstacle/status', self.S.append, 100)
@@ -70,6 +76,10 @@ class Rig:
             self.pubs[1].publish(info)
             if pose is not None:
                 pub_pose.publish(pose[1])
+            if base_poses is not None and k % 2 == 0 and f < len(base_poses) and base_poses[f]:
+                x, y, yaw = base_poses[f]
+                pub_base.publish(msgs.numpy_to_pose_stamped(sy.rot_z(yaw), [x, y, 0.0],
+                                                            t + PERIOD, 'target_base'))
             if odom is not None and f < len(odom):
                 x, y, yaw = odom[f]
                 self.pubs[2].publish(msgs.numpy_to_odometry(sy.rot_z(yaw), [x, y, 0.0],
@@ -198,12 +208,66 @@ def test_memory_keeps_the_tube_out_of_view_while_odometry_moves(domain):
     rig = Rig(domain, DEPTH_PARAMS + ['memory:=true', f'image_period:={2 * PERIOD}'], frames,
               '/camera/depth/image_raw',
               '/camera/depth/camera_info', INFO, odom=poses)
+    bound = MemoryParams()   # no base pose: the odometry bound a + k * path since the sighting
     try:
         obstacles = rig.run()
         assert sorted(obstacles) == list(range(6))
         for j in range(6):
-            assert np.linalg.norm(obstacles[j][:2] - truth[j]) < 0.03, (j, obstacles[j])
-            assert _values(rig.S[j])['state'] == ('visible' if seen[j] else 'remembered')
+            v = _values(rig.S[j])
+            assert v['state'] == ('visible' if seen[j] else 'remembered')
+            path = sum(math.dist(poses[i][:2], poses[i + 1][:2]) for i in range(2, j))
+            b = 0.0 if seen[j] else bound.odometry_bound_m + bound.odometry_bound_per_m * path
+            assert float(v['bound_m']) == pytest.approx(b, abs=1e-4)
+            r = np.linalg.norm(truth[j])
+            expected = truth[j] * (r - b) / r      # moved toward the base by the bound
+            assert np.linalg.norm(obstacles[j][:2] - expected) < 0.03, (j, obstacles[j])
+    finally:
+        rig.close()
+
+
+def test_memory_anchored_on_the_base_pose_ignores_a_biased_odometry(domain):
+    """
+    The drift-free base pose of each frame (/vs/base_pose) anchors the remembered tube.
+
+    The odometry claims twice the motion and a drifting heading: carried by it alone the tube
+    would be > 10 cm off (independent SE(2) check); anchored it is the truth moved toward the
+    base by anchor_bound_m. The base poses are in a target frame unrelated to the odometry's.
+    """
+    tube_world = np.array([1.5, 0.1])
+    poses = [(0.0, 0.0, 0.0), (0.05, 0.0, 0.05), (0.1, 0.0, 0.2), (0.15, 0.02, 0.9),
+             (0.2, 0.05, 1.0), (0.25, 0.08, 1.1)]
+    odom = [(2.0 * x, 2.0 * y, yaw + 1.5 * x) for x, y, yaw in poses]
+
+    def se2(x, y, yaw):
+        return np.array([[math.cos(yaw), -math.sin(yaw), x], [math.sin(yaw), math.cos(yaw), y],
+                         [0.0, 0.0, 1.0]])
+
+    T_target_world = se2(-1.5, 0.2, -0.3)
+    base_poses = []
+    for pose in poses:
+        T = T_target_world @ se2(*pose)
+        base_poses.append((T[0, 2], T[1, 2], math.atan2(T[1, 0], T[0, 0])))
+    truth = [_base_of(tube_world, p) for p in poses]
+    by_odometry = [_base_of(tube_world, poses[2]) for _ in poses]
+    for j in range(3, 6):   # the tube as the biased odometry alone would carry it from frame 2
+        world = np.asarray(odom[2][:2]) + sy.rot_z(odom[2][2])[:2, :2] @ truth[2]
+        by_odometry[j] = _base_of(world, odom[j])
+        assert np.linalg.norm(by_odometry[j] - truth[j]) > 0.1
+    frames = [_depth_msg([sy.Cylinder(b[0], b[1], 0.1, 0.6)]) for b in truth]
+    rig = Rig(domain, DEPTH_PARAMS + ['memory:=true', f'image_period:={2 * PERIOD}'], frames,
+              '/camera/depth/image_raw', '/camera/depth/camera_info', INFO, odom=odom,
+              base_poses=base_poses)
+    anchor = MemoryParams().anchor_bound_m
+    try:
+        obstacles = rig.run()
+        assert sorted(obstacles) == list(range(6))
+        for j in range(3, 6):
+            v = _values(rig.S[j])
+            assert v['state'] == 'remembered' and 'anchored' in v['reason'], v
+            assert float(v['bound_m']) == pytest.approx(anchor, abs=1e-4)
+            r = np.linalg.norm(truth[j])
+            expected = truth[j] * (r - anchor) / r
+            assert np.linalg.norm(obstacles[j][:2] - expected) < 0.03, (j, obstacles[j])
     finally:
         rig.close()
 

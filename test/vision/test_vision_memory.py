@@ -150,3 +150,169 @@ def test_nearer_out_of_view_obstacle_is_kept_over_a_farther_sighting():
     np.testing.assert_allclose(est2.position_base, [2.0, 0.2])
     with pytest.raises(InvalidParameterError, match='associate_distance_m'):
         MemoryParams(associate_distance_m=0.0)
+
+
+# --- error bound: anchored on a drift-free pose, or carried by a biased odometry ------------
+
+TUBE_S522 = np.array([0.9, 0.12])         # the §5.2.2 tube (world), d_s = 0.5 m
+T_ANCHOR_WORLD = _se2(-1.55, 0.3, -0.17)  # an arbitrary fixed anchor frame (the target base)
+
+
+def _s522_walk(n=90):
+    """Return true base poses (n, 3) past the tube's right, with a ±2 cm / ±3 deg gait sway."""
+    k = np.arange(n)
+    x = 1.55 * k / (n - 1)
+    y = -0.4 * np.sin(np.pi * x / 1.55) ** 2 + 0.02 * np.sin(np.pi * k / 4)
+    slope = -0.4 * np.pi / 1.55 * np.sin(2 * np.pi * x / 1.55)
+    yaw = np.arctan(slope) + np.deg2rad(3.0) * np.sin(np.pi * k / 4 + 1)
+    return np.column_stack([x, y, yaw])
+
+
+def _biased_odometry(poses, scale, heading_per_m):
+    """Integrate the true frame-to-frame motion with a scale and a heading-rate bias."""
+    odo = [np.asarray(poses[0], float)]
+    for a, b in zip(poses[:-1], poses[1:]):
+        d = relative_pose(a, b)
+        step = float(np.hypot(d[0], d[1]))
+        m = _se2(*odo[-1]) @ _se2(scale * d[0], scale * d[1], d[2] + heading_per_m * step)
+        odo.append(np.array([m[0, 2], m[1, 2], np.arctan2(m[1, 0], m[0, 0])]))
+    return np.array(odo)
+
+
+def _run_memory(poses, odo, anchored, params=MemoryParams()):
+    """
+    Feed the memory one frame per pose; return [(truth_base, seen, RememberedObstacle)].
+
+    The observation is the exact tube position while it is in view (point_in_view), so any error
+    of a remembered position comes from the motion alone. ``anchored``: a bool per frame, whether
+    the frame has its drift-free base pose (the truth in T_ANCHOR_WORLD).
+    """
+    mem = ObstacleMemory(params)
+    out = []
+    for k, pose in enumerate(poses):
+        if k:
+            mem.propagate(relative_pose(odo[k - 1], odo[k]))
+        truth = (np.linalg.inv(_se2(*pose)) @ [*TUBE_S522, 1.0])[:2]
+        seen = point_in_view([truth[0], truth[1], 0.2], K, SIZE, T_BASE_CAM, 0.5, 3.5)
+        obs = _seen(*truth) if seen else NOT_SEEN
+        T = T_ANCHOR_WORLD @ _se2(*pose)
+        base_pose = [T[0, 2], T[1, 2], np.arctan2(T[1, 0], T[0, 0])] if anchored[k] else None
+        out.append((truth, seen, mem.update(obs, 0.1 * k, base_pose=base_pose)))
+    return out
+
+
+def _remembered(frames):
+    rem = [f for f in frames if not f[1]]
+    assert len(rem) >= 20 and all(f[2].source is ObstacleSource.REMEMBERED for f in rem)
+    return rem
+
+
+def test_unbiased_odometry_recall_is_exact_and_the_bound_is_the_stated_one():
+    """Exact odometry, no pose: the estimate is the truth; the bound is a + k * path walked."""
+    poses = _s522_walk()
+    p = MemoryParams()
+    frames = _run_memory(poses, poses, [False] * len(poses))
+    assert frames[0][1]
+    for i, (truth, seen, est) in enumerate(frames):
+        if seen:
+            assert est.bound_m == 0.0
+            last_seen = i
+            continue
+        np.testing.assert_allclose(est.position_base, truth, atol=1e-12)
+        path = np.sum(np.hypot(*np.diff(poses[last_seen:i + 1, :2], axis=0).T))
+        assert est.bound_m == pytest.approx(p.odometry_bound_m + p.odometry_bound_per_m * path)
+        r = np.linalg.norm(truth)
+        np.testing.assert_allclose(est.conservative_position(), truth * (r - est.bound_m) / r,
+                                   atol=1e-12)
+        assert not est.anchored
+    _remembered(frames)
+
+
+@pytest.mark.parametrize('scale, heading_per_m', [(1.05, 0.0), (1.0, np.deg2rad(3.0)),
+                                                  (0.95, np.deg2rad(-3.0))])
+def test_biased_odometry_stays_within_its_bound(scale, heading_per_m):
+    """A 5 % scale or 3 deg/m heading bias: the true distance >= the one the arbiter gets."""
+    poses = _s522_walk()
+    frames = _run_memory(poses, _biased_odometry(poses, scale, heading_per_m),
+                         [False] * len(poses))
+    errors = []
+    for truth, _, est in _remembered(frames):
+        err = np.linalg.norm(est.position_base - truth)
+        assert err <= est.bound_m
+        assert np.linalg.norm(est.conservative_position()) <= np.linalg.norm(truth)
+        errors.append(err)
+    assert max(errors) > 0.01     # the bias is real: the odometry alone drifts by > 1 cm
+
+
+def test_anchored_memory_ignores_a_strong_odometry_bias():
+    """
+    15 % scale + 10 deg/m heading bias: odometry alone breaks its bound, the anchor does not.
+
+    With a drift-free pose at every frame the recall is the truth whatever the odometry, and the
+    distance the arbiter gets is ||truth|| - anchor_bound_m.
+    """
+    poses = _s522_walk()
+    odo = _biased_odometry(poses, 1.15, np.deg2rad(10.0))
+    p = MemoryParams()
+    alone = _remembered(_run_memory(poses, odo, [False] * len(poses)))
+    assert any(np.linalg.norm(est.conservative_position()) > np.linalg.norm(truth)
+               for truth, _, est in alone)   # this bias is beyond what the odometry bound covers
+    for truth, _, est in _remembered(_run_memory(poses, odo, [True] * len(poses))):
+        assert est.anchored
+        np.testing.assert_allclose(est.position_base, truth, atol=1e-9)
+        assert est.bound_m == pytest.approx(p.anchor_bound_m)
+        assert np.linalg.norm(est.conservative_position()) == pytest.approx(
+            np.linalg.norm(truth) - p.anchor_bound_m)
+
+
+def test_pose_gaps_fall_back_on_the_odometry_and_re_anchor():
+    """
+    Pose gaps: the odometry carries the obstacle, the anchor takes it back.
+
+    The bound grows on the odometry from the last recall, then returns to its anchored value with
+    the exact recall; a sighting without a pose is anchored by the next pose.
+    """
+    poses = _s522_walk()
+    odo = _biased_odometry(poses, 1.1, np.deg2rad(6.0))
+    p = MemoryParams()
+    n = len(poses)
+    seen = [f[1] for f in _run_memory(poses, poses, [True] * n)]
+    last_seen = max(i for i in range(n) if seen[i])
+    gap = range(last_seen + 5, last_seen + 12)
+    has_pose = [i not in gap and i != last_seen for i in range(n)]
+    frames = _run_memory(poses, odo, has_pose)
+    # the last sighting had no pose: its first pose anchors it with the odometry bound of one step
+    step = np.hypot(*(odo[last_seen + 1, :2] - odo[last_seen, :2]))
+    b_anchor = p.odometry_bound_m + p.odometry_bound_per_m * step
+    first = frames[last_seen + 1][2]
+    assert not first.anchored and first.bound_m == pytest.approx(b_anchor)
+    for i in range(last_seen + 2, n):
+        truth, _, est = frames[i]
+        if i in gap:
+            j0 = gap.start - 1
+            path = np.sum(np.hypot(*np.diff(odo[j0:i + 1, :2], axis=0).T))
+            expected = (b_anchor + p.anchor_bound_m + p.odometry_bound_m
+                        + p.odometry_bound_per_m * path)
+            assert not est.anchored and est.bound_m == pytest.approx(expected)
+        else:
+            assert est.anchored and est.bound_m == pytest.approx(b_anchor + p.anchor_bound_m)
+        assert np.linalg.norm(est.position_base - truth) <= est.bound_m
+        assert np.linalg.norm(est.conservative_position()) <= np.linalg.norm(truth)
+
+
+def test_conservative_position_and_bound_parameters():
+    """The bound moves x_o along its bearing, never through the base; bounds must be >= 0."""
+    from humanoid_vs_ros.vision.obstacle_memory import RememberedObstacle
+    est = RememberedObstacle(ObstacleSource.REMEMBERED, np.array([0.3, 0.4]), bound_m=0.1)
+    np.testing.assert_allclose(est.conservative_position(), [0.24, 0.32], atol=1e-12)
+    near = RememberedObstacle(ObstacleSource.REMEMBERED, np.array([0.03, 0.04]), bound_m=0.1)
+    np.testing.assert_allclose(near.conservative_position(), [0.0006, 0.0008], atol=1e-12)
+    for name in ('anchor_bound_m', 'odometry_bound_m', 'odometry_bound_per_m'):
+        with pytest.raises(InvalidParameterError, match=name):
+            MemoryParams(**{name: -0.01})
+    assert MemoryParams(odometry_bound_m=0.0).odometry_bound_m == 0.0
+    mem = ObstacleMemory()
+    with pytest.raises(InvalidInputError, match='base_pose'):
+        mem.update(NOT_SEEN, 0.0, base_pose=[0.0, np.nan, 0.0])
+    with pytest.raises(InvalidInputError, match='walked_m'):
+        mem.propagate([0.0, 0.0, 0.0], walked_m=-1.0)
