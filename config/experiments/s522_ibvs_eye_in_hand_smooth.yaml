@@ -46,6 +46,7 @@ nodes:
     params:
       configuration: eye_in_hand         # head RGB-D sensor (depth image)
       memory: false                      # obstacle memory (beyond the paper) [-]
+      upstream: [servo_controller]       # with memory: the drift-free base pose of the frame (/vs/base_pose) is there at its tick
   servo_controller:
     params:
       configuration: eye_in_hand
