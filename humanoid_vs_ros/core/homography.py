@@ -1,5 +1,6 @@
 """
-Euclidean homography: estimation from pixels, normalisation by K, decomposition (§2.3.1).
+Euclidean homography: estimation from pixels, normalisation by K, decomposition (§2.3.1), and the
+pose when the plane is known in one of the two views (:func:`pose_from_plane`).
 
 Convention (eq. (10)): a homography ``H`` maps normalized points of a frame A to a frame B, m_B ~ H
 m_A, with H = R + (t / d) n^T where X_B = R X_A + t for every 3D point, ``n`` is the plane's unit
@@ -80,6 +81,37 @@ def homography_from_pose(R, t, n, d: float) -> np.ndarray:
     if not d > 0:
         raise InvalidInputError(f'plane distance d must be > 0, got {d}')
     return R + np.outer(t, n) / d
+
+
+def pose_from_plane(H, n_b, d_b: float) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Return (R (3, 3), t (3,)), X_B = R X_A + t, from H (A -> B) and the plane known in B.
+
+    The plane n_b^T X_B = d_b (``n_b`` (3,) any length, ``d_b`` > 0 m) is known in B. With Q = [a,
+    b, n_b] orthonormal, the plane -> A map is H^-1 Q ~ [R'q1, R'q2, R'q3 + t'/d_b] where X_A = R'
+    X_B + t' (Zhang's planar pose): R' from its first two columns (nearest rotation), t' from the
+    third, the sign of H from d_A > 0 (both views on the plane's same side). Decision: one
+    solution, where the decomposition leaves two that merge, ill-conditioned, as A moves along
+    the plane normal.
+    """
+    n = as_matrix(n_b, (3,), 'n_b')
+    if not np.linalg.norm(n) > 0 or not d_b > 0:
+        raise InvalidInputError(f'plane must have a normal and d_b > 0, got n={n}, d_b={d_b}')
+    n = n / np.linalg.norm(n)
+    a = np.cross([0.0, 1.0, 0.0] if abs(n[1]) < 0.9 else [1.0, 0.0, 0.0], n)
+    a /= np.linalg.norm(a)
+    Q = np.column_stack([a, np.cross(n, a), n])
+    M = np.linalg.inv(scale_euclidean(H)) @ Q
+    scale = 0.5 * (np.linalg.norm(M[:, 0]) + np.linalg.norm(M[:, 1]))
+    if not scale > _MIN_SINGULAR:
+        raise DegenerateGeometryError('homography maps the plane to a line')
+    # the plane's distance from A, d_b det(C) / |c1 x c2|, is > 0 (A sees B's side): the sign
+    C = (1.0 if np.linalg.det(M) > 0 else -1.0) * M / scale
+    U, _, Vt = np.linalg.svd(np.column_stack([C[:, 0], C[:, 1], np.cross(C[:, 0], C[:, 1])]))
+    S = U @ np.diag([1.0, 1.0, np.linalg.det(U @ Vt)]) @ Vt      # R' Q, the nearest rotation
+    R_ab = S @ Q.T                                                # R'
+    t_ab = d_b * (C[:, 2] - S[:, 2])                              # t'
+    return R_ab.T, -R_ab.T @ t_ab
 
 
 @dataclass(frozen=True)

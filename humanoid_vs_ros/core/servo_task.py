@@ -173,18 +173,15 @@ def target_base_pose(H: np.ndarray, cfg: ServoConfig) -> np.ndarray:
     """
     Return T_target_base (4, 4): the base in the target view's base frame, eye-in-hand.
 
-    ``H`` (3, 3) current -> target (eq. (10)): (R, t) is the pose of F in F*, t metric with d*
-    (:func:`~humanoid_vs_ros.core.task_functions.metric_translation`); T_target_base =
-    T_base_camera [R t] T_base_camera^-1 (the camera mount of both views). Decision: of the
-    admissible decompositions, the one whose target-view normal R n is nearest ``target_normal``
-    (the reference image faces the plane; the current-view rule of (8) can pick the other one when
-    the robot starts turned from the plane). Raises InvalidInputError (DegenerateGeometryError).
+    ``H`` (3, 3) current -> target (eq. (10)); (R, t), the pose of F in F*, from the plane known in
+    F*: ``target_normal`` and d* (:func:`~humanoid_vs_ros.core.homography.pose_from_plane`);
+    T_target_base = T_base_camera [R t] T_base_camera^-1 (the camera mount of both views).
+    Decision: not the decomposition, whose two solutions merge as the robot walks straight at
+    the plane (there 4-9 cm off in §5.2.2 runs, README "Obstacle memory"). Raises
+    InvalidInputError (DegenerateGeometryError).
     """
-    n_target = np.asarray(cfg.target_normal, dtype=float)
-    sols = hg.homography_decompositions(H)
-    dec = max(sols, key=lambda d: float((d.R @ d.n) @ n_target))
-    T_cam_target_cam = pose_matrix(dec.R, task_functions.metric_translation(dec, cfg.d_target))
-    return cfg.T_base_camera @ T_cam_target_cam @ np.linalg.inv(cfg.T_base_camera)
+    R, t = hg.pose_from_plane(H, cfg.target_normal, cfg.d_target)
+    return cfg.T_base_camera @ pose_matrix(R, t) @ np.linalg.inv(cfg.T_base_camera)
 
 
 def servo_task(G_px: np.ndarray, K: np.ndarray, cfg: ServoConfig,

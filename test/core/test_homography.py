@@ -4,7 +4,8 @@
 import cv2
 from humanoid_vs_ros.core.homography import (decompose_homography, estimate_homography,
                                              homography_decompositions, homography_from_pose,
-                                             normalize_homography, scale_euclidean)
+                                             normalize_homography, pose_from_plane,
+                                             scale_euclidean)
 from humanoid_vs_ros.core.spatial import rotation_to_theta_u, theta_u_to_rotation
 from humanoid_vs_ros.errors import DegenerateGeometryError, InvalidInputError
 import numpy as np
@@ -73,6 +74,27 @@ def test_noise_free_decomposition_of_200_random_homographies():
                                                atol=1e-6)
     # The paper's "largest n_z" rule alone is right for most but not all of these tilted planes.
     assert paper_rule_failures < 40
+
+
+def test_pose_from_the_plane_known_in_b_of_200_random_homographies():
+    """
+    The plane (n_B, d_B) known in B gives the one pose (R, t), whatever the scale and sign of H.
+
+    The same random configurations as the decomposition; the plane in B is n_B = R n, d_B = d +
+    n_B^T t (independently: X_B = R X_A + t on n^T X_A = d).
+    """
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        R, t, n, d, X_A, X_B = _random_config(rng)
+        n_b = R @ n
+        d_b = d + n_b @ t
+        np.testing.assert_allclose(X_B @ n_b, d_b, atol=1e-12)
+        H = homography_from_pose(R, t, n, d) * rng.choice([-1.0, 1.0]) * rng.uniform(0.3, 3.0)
+        R_est, t_est = pose_from_plane(H, n_b * rng.uniform(0.5, 2.0), d_b)
+        np.testing.assert_allclose(R_est, R, atol=1e-8)
+        np.testing.assert_allclose(t_est, t, atol=1e-8)
+    with pytest.raises(InvalidInputError, match='d_b'):
+        pose_from_plane(np.eye(3), [0.0, 0.0, 1.0], 0.0)
 
 
 def test_paper_rule_on_the_papers_geometry():

@@ -96,9 +96,8 @@ def test_target_base_pose_is_the_base_in_the_goal_base_frame():
 
     The poster corners are projected into the goal view and the current view (pinhole), G is
     fitted by cv2.findHomography, nothing of the servo's own homography model is used. The first
-    case is the §5.2.2 start (the robot at the origin, the goal 1.55 m ahead turned by 10 deg);
-    there the current-view largest-n_z rule picks the other decomposition, the target-normal rule
-    the right one.
+    case is the §5.2.2 start (the robot at the origin, the goal 1.55 m ahead turned by 10 deg),
+    where the decomposition's current-view largest-n_z rule picks the other solution.
     """
     import cv2
     from humanoid_vs_ros.core import homography as hg
@@ -124,7 +123,7 @@ def test_target_base_pose_is_the_base_in_the_goal_base_frame():
         out = sc.servo_task(G, K, cfg)
         expected = np.linalg.inv(goal) @ base
         np.testing.assert_allclose(out.T_target_base, expected, atol=1e-5)   # 10 um
-    # the decision: at the start the current-view rule (8) picks the wrong solution
+    # why not the decomposition: at the start its current-view rule picks the wrong solution
     G, _ = cv2.findHomography(ref, _project(K, T_base_cam, grid), 0)
     H = np.linalg.inv(np.linalg.inv(K) @ G @ K)
     dec = hg.decompose_homography(H)
