@@ -77,7 +77,7 @@ obstacle_detector:
       max_distance_m: 5.0             # forget when farther than this from the robot (m)
       unseen_in_view_frames: 5        # forget after this many frames in view but not detected (frames)
       associate_distance_m: 0.3       # a sighting farther than this from a nearer, out-of-view remembered obstacle is another object and does not replace it (m)
-      anchor_bound_m: 0.02            # error bound of an obstacle recalled through the drift-free base pose (the servo's homography) of its sighting and of now (m)
+      anchor_bound_m: 0.035           # error bound of an obstacle recalled through the drift-free base pose (the servo's homography) of its sighting and of now (m)
       odometry_bound_m: 0.05          # error bound of an obstacle carried by the odometry, at the start of each odometry leg: the plan's sway is not the torso's (m)
       odometry_bound_per_m: 0.02      # growth of that bound per metre of odometry path (sway included: 4.1-4.4 m of path per metre of progress in §5) (m/m)
     eye_to_hand:

@@ -25,6 +25,7 @@ experiment:
     - /vs/correspondences:std_msgs/msg/Float64MultiArray   # Figs. 8 / 13 (image points)
     - /camera/depth/camera_info:sensor_msgs/msg/CameraInfo
     - /obstacle/status:diagnostic_msgs/msg/DiagnosticStatus
+    - /vs/base_pose:geometry_msgs/msg/PoseStamped          # the servo's drift-free base pose (the memory's anchor)
 geometry:                  # stated once; hvs-experiment gives each to the nodes that take it
   scene: eye_in_hand_s522
   start_pose: [0.0, 0.0, 0.0]          # x, y, yaw in the world [m, m, rad]

@@ -9,9 +9,9 @@ keeps a position x_o while the obstacle is out of view.
 Motion and its error bound (decided here; the README's "Obstacle memory" gives the measurement):
 
 * Anchored: when a drift-free base pose (x, y, yaw) in a fixed frame is known at a frame (in
-  eye-in-hand the servo's homography: the base in the target-view base frame, from the
-  decomposition and d*), the obstacle is stored in that frame and recalled through the current
-  pose. The error then does not grow with the walk; ``anchor_bound_m`` bounds it (two pose
+  eye-in-hand the servo's homography: the base in the target-view base frame, from the plane
+  (n*, d*) of the target view), the obstacle is stored in that frame and recalled through the
+  current pose. The error then does not grow with the walk; ``anchor_bound_m`` bounds it (two pose
   errors: the sighting's and the recall's).
 * Odometry: otherwise the obstacle moves with the odometry delta between frames (the walking
   generator's plan: CoM ground point and trunk yaw, not the measured torso). Its error is
@@ -63,7 +63,7 @@ class MemoryParams:
     max_distance_m: float = 5.0
     unseen_in_view_frames: int = 5
     associate_distance_m: float = 0.3
-    anchor_bound_m: float = 0.02
+    anchor_bound_m: float = 0.035
     odometry_bound_m: float = 0.05
     odometry_bound_per_m: float = 0.02
 
