@@ -1,6 +1,7 @@
 """
-Euclidean homography: estimation from pixels, normalisation by K, decomposition (§2.3.1), and the
-pose when the plane is known in one of the two views (:func:`pose_from_plane`).
+Euclidean homography: estimation from pixels, normalisation by K, decomposition (§2.3.1).
+
+With the plane known in one of the two views, :func:`pose_from_plane` gives the one pose.
 
 Convention (eq. (10)): a homography ``H`` maps normalized points of a frame A to a frame B, m_B ~ H
 m_A, with H = R + (t / d) n^T where X_B = R X_A + t for every 3D point, ``n`` is the plane's unit

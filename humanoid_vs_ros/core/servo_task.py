@@ -177,7 +177,7 @@ def target_base_pose(H: np.ndarray, cfg: ServoConfig) -> np.ndarray:
     F*: ``target_normal`` and d* (:func:`~humanoid_vs_ros.core.homography.pose_from_plane`);
     T_target_base = T_base_camera [R t] T_base_camera^-1 (the camera mount of both views).
     Decision: not the decomposition, whose two solutions merge as the robot walks straight at
-    the plane (there 4-9 cm off in §5.2.2 runs, README "Obstacle memory"). Raises
+    the plane (4-9 cm off in a §5.2.2 run: README, Decisions, "Obstacle memory"). Raises
     InvalidInputError (DegenerateGeometryError).
     """
     R, t = hg.pose_from_plane(H, cfg.target_normal, cfg.d_target)

@@ -83,8 +83,8 @@ SPECS = (
 ) + DEPTH_CAMERA_SPECS + (
     ParamSpec('depth_camera_pose_topic', 'str', 'PoseStamped of the depth optical frame in '
               'base_frame, overriding the three above (empty: off)', default=''),
-    ParamSpec('memory', 'bool', 'keep an obstacle that left the field of view, moved with the '
-              'odometry (beyond the paper)', default=False),
+    ParamSpec('memory', 'bool', 'keep an obstacle that left the field of view, anchored on the '
+              'base pose, else moved with the odometry (beyond the paper)', default=False),
     ParamSpec('odom_topic', 'str', 'robot odometry (world frame) for the memory and the '
               'perceived obstacle on /vs/scene', default='/odom'),
     ParamSpec('odom_timeout', 'float', 'odometry older than this cannot move the memory (the '

@@ -6,7 +6,7 @@ left the RGB-D sensor's field of view. The memory stores the last seen obstacle 
 current base frame and moves it with the robot's motion, so the obstacle task (eqs. (32)-(37))
 keeps a position x_o while the obstacle is out of view.
 
-Motion and its error bound (decided here; the README's "Obstacle memory" gives the measurement):
+Motion and its error bound (decided here; measured in the README, Decisions, "Obstacle memory"):
 
 * Anchored: when a drift-free base pose (x, y, yaw) in a fixed frame is known at a frame (in
   eye-in-hand the servo's homography: the base in the target-view base frame, from the plane
