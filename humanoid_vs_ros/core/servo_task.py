@@ -14,6 +14,9 @@ robot twist nu_m to the twist the task is written in, so that J_v = L_hat M
 * Eye-in-hand M = Ad(T_camera_base), the inverse of eq. (3); eye-to-hand M = Ad(T_C_base) with the
   robot pose in the fixed camera C from the decomposition and the desired pattern pose, eq. (18)
   in this convention, the inverse of (19). Decision: eye-to-hand IBVS decomposes H only for M.
+* Eye-in-hand, :func:`target_base_pose` gives T_target_base, the robot base in the base frame
+  of the target view, from the same H (beyond the paper: a drift-free robot pose, used by the
+  obstacle memory).
 * Beyond the paper, ``walking_projection`` (default false = the paper's law): the e given to the
   law is its row-weighted projection on what walking can do
   (:func:`humanoid_vs_ros.core.control_laws.walking_projection`), a least-squares fit over the
@@ -154,7 +157,8 @@ class ServoOutput:
 
     ``e_law`` (6,) is the e given to the law: e itself, or its walking projection (module
     docstring) when ``walking_projection`` is set; None means e. ``geometry`` (IBVS) predicts
-    e_law in a displaced view; None for PBVS.
+    e_law in a displaced view; None for PBVS. ``T_target_base`` (4, 4): eye-in-hand,
+    :func:`target_base_pose` (None eye-to-hand or when H gives no admissible pose).
     """
 
     e: np.ndarray
@@ -163,11 +167,27 @@ class ServoOutput:
     decomposition: hg.HomographyDecomposition | None
     e_law: np.ndarray | None = None
     geometry: IbvsGeometry | None = None
+    T_target_base: np.ndarray | None = None
 
     @property
     def law_error(self) -> np.ndarray:
         """Return the e the law uses (``e_law`` if set, else ``e``)."""
         return self.e if self.e_law is None else self.e_law
+
+
+def target_base_pose(H: np.ndarray, cfg: ServoConfig) -> np.ndarray:
+    """
+    Return T_target_base (4, 4): the base in the target view's base frame, eye-in-hand.
+
+    ``H`` (3, 3) current -> target (eq. (10)); (R, t), the pose of F in F*, from the plane known in
+    F*: ``target_normal`` and d* (:func:`~humanoid_vs_ros.core.homography.pose_from_plane`);
+    T_target_base = T_base_camera [R t] T_base_camera^-1 (the camera mount of both views).
+    Decision: not the decomposition, whose two solutions merge as the robot walks straight at
+    the plane (4-9 cm off in a §5.2.2 run: README, Decisions, "Obstacle memory"). Raises
+    InvalidInputError (DegenerateGeometryError).
+    """
+    R, t = hg.pose_from_plane(H, cfg.target_normal, cfg.d_target)
+    return cfg.T_base_camera @ pose_matrix(R, t) @ np.linalg.inv(cfg.T_base_camera)
 
 
 def servo_task(G_px: np.ndarray, K: np.ndarray, cfg: ServoConfig,
@@ -217,7 +237,16 @@ def servo_task(G_px: np.ndarray, K: np.ndarray, cfg: ServoConfig,
     for name, a in (('e', e), ('L_hat', L_hat), ('M', M), ('e_law', e_law)):
         if not np.all(np.isfinite(a)):
             raise InvalidInputError(f'servo task {name} is not finite')
-    return ServoOutput(e=e, L_hat=L_hat, M=M, decomposition=dec, e_law=e_law, geometry=geometry)
+    T_target_base = None
+    if not eye_to_hand:
+        try:  # an extra output: its failure leaves the task as it is
+            T_target_base = target_base_pose(H, cfg)
+        except (InvalidInputError, np.linalg.LinAlgError):  # DegenerateGeometryError included
+            T_target_base = None
+        if T_target_base is not None and not np.all(np.isfinite(T_target_base)):
+            T_target_base = None
+    return ServoOutput(e=e, L_hat=L_hat, M=M, decomposition=dec, e_law=e_law, geometry=geometry,
+                       T_target_base=T_target_base)
 
 
 class ServoTask:
