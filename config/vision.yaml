@@ -45,6 +45,11 @@ feature_tracker:
       min_circularity: 0.6            # blob circularity filter (dimensionless, 1 = circle)
       min_contrast: 1.0               # grey-level std below which the image is empty (grey levels)
       max_reference_error_px: 80.0    # max RMS distance of an ordering to the reference (pixels)
+      max_dot_shift: 2.0              # max move of one dot from the previous frame (dot spacings; up to 0.93 measured while walking at 12 Hz)
+      max_grid_residual: 0.1          # max distance of a dot from the homography of the pattern layout fitted to all dots (dot spacings)
+      lost_after_frames: 3            # consecutive frames without the pattern before the tracker reports lost (before: reinitialising) (count)
+      homography_model: planar        # planar: similarity of a pattern moving parallel to the floor | projective: 8-parameter G (the paper's (15))
+      plane_normal_camera: [0.0, 0.0, 1.0]  # the floor's normal in the fixed camera frame (looking straight down: the optical axis) (-)
 obstacle_detector:
   ros__parameters:
     depth:

@@ -221,10 +221,10 @@ class TrackerNode(Node):
             if self.eye_to_hand:
                 if self._desired_dots is not None:
                     self._core = DotPatternTracker(self._desired_dots, v.dot_pattern,
-                                                   v.dot_pattern.min_contrast)
+                                                   v.dot_pattern.min_contrast, self._K)
                 elif self._target is not None:
                     self._core = DotPatternTracker.from_target_image(
-                        self._target, v.dot_pattern, v.dot_pattern.min_contrast)
+                        self._target, v.dot_pattern, v.dot_pattern.min_contrast, self._K)
             elif self._target is not None:
                 params = v.tracker
                 if self._size is not None:

@@ -15,7 +15,11 @@ and the desired pattern images (eq. (15)). This module gives:
   desired image's) is chosen; without a reference, the non-mirrored ordering whose first dot is
   nearest the image origin.
 * ``pattern_homography``: G from the desired pattern image to the current one (core API
-  convention, p_cur ~ G p_des).
+  convention, p_cur ~ G p_des), the 8-parameter least-squares fit of eq. (15);
+  ``planar_pattern_homography``: the same G constrained to a pattern that moves parallel to the
+  floor (a similarity in the floor-parallel view, 4 parameters), ``homography_model: planar``.
+  Measured on the rendered fixed camera (README, Vision): it removes the +-0.05-0.1 rad tilt
+  noise that the decomposition of the 8-parameter G turned into centimetres of translation.
 * ``pixels_to_ground``: rays through pixels intersected with a horizontal plane, giving the
   robot's and the obstacle's ground positions from the fixed camera's K and pose.
 * ``detect_color_obstacle``: the obstacle as the largest blob of a colour range, located on the
@@ -24,7 +28,11 @@ and the desired pattern images (eq. (15)). This module gives:
   current one frame after frame. Decision: each frame's dots are ordered against the previous
   frame's detection; at the first frame and after a loss without a reference (the canonical
   ordering, the same rule as for the desired image), which pairs the right dots while the
-  pattern's in-image orientation is within +-90 degrees of the desired one.
+  pattern's in-image orientation is within +-90 degrees of the desired one. An ordering is
+  accepted only with no two dots nearly coinciding, every dot within ``max_grid_residual`` of
+  the homography of the pattern's layout fitted to them, and none farther than
+  ``max_dot_shift`` dot spacings from the previous frame's (else the blob assignment is tried,
+  else the frame has no pattern).
 """
 
 from dataclasses import dataclass
@@ -40,6 +48,10 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 
+#: ``homography_model`` values: the 8-parameter least-squares G, or the planar-motion G.
+HOMOGRAPHY_MODELS = ('projective', 'planar')
+
+
 class DetectionStatus(enum.Enum):
     """Result of one fixed-camera detection."""
 
@@ -50,7 +62,17 @@ class DetectionStatus(enum.Enum):
 
 @dataclass(frozen=True)
 class DotPatternParams:
-    """Dot pattern detection (``config/vision.yaml``, ``feature_tracker.dot_pattern``)."""
+    """
+    Dot pattern detection (``config/vision.yaml``, ``feature_tracker.dot_pattern``).
+
+    ``max_dot_shift``: largest move of one dot from the reference, in dot spacings (the nearest
+    neighbour distance in the reference), for an ordering to be accepted; ``max_grid_residual``:
+    largest distance of a dot from the homography of the pattern's own layout fitted to all of
+    them, in dot spacings; ``lost_after_frames``: consecutive frames without the pattern before
+    :class:`DotPatternTracker` reports ``lost`` (before: ``reinitialising``, a missing frame).
+    ``homography_model`` and ``plane_normal_camera``: :func:`planar_pattern_homography` (module
+    docstring).
+    """
 
     rows: int = 3
     cols: int = 4
@@ -59,9 +81,31 @@ class DotPatternParams:
     min_circularity: float = 0.6
     min_contrast: float = 1.0
     max_reference_error_px: float = 80.0
+    max_dot_shift: float = 2.0
+    max_grid_residual: float = 0.1
+    lost_after_frames: int = 3
+    homography_model: str = 'planar'
+    plane_normal_camera: Tuple[float, float, float] = (0.0, 0.0, 1.0)
 
     def __post_init__(self):
         """Validate ranges; raise InvalidParameterError naming the parameter."""
+        if self.homography_model not in HOMOGRAPHY_MODELS:
+            raise InvalidParameterError(
+                f'homography_model must be one of {HOMOGRAPHY_MODELS}, got '
+                f'{self.homography_model!r}')
+        n = np.asarray(self.plane_normal_camera, np.float64)
+        if n.shape != (3,) or not np.all(np.isfinite(n)) or not np.linalg.norm(n) > 0.0:
+            raise InvalidParameterError('plane_normal_camera must be 3 finite values, not all '
+                                        f'0, got {self.plane_normal_camera!r}')
+        if not 0.0 < self.max_dot_shift <= 5.0:
+            raise InvalidParameterError(
+                f'max_dot_shift must be in (0, 5] dot spacings, got {self.max_dot_shift}')
+        if not 0.0 < self.max_grid_residual <= 1.0:
+            raise InvalidParameterError('max_grid_residual must be in (0, 1] dot spacings, got '
+                                        f'{self.max_grid_residual}')
+        if self.lost_after_frames < 1:
+            raise InvalidParameterError(
+                f'lost_after_frames must be >= 1, got {self.lost_after_frames}')
         if self.rows < 2 or self.cols < 2:
             raise InvalidParameterError(
                 f'rows and cols must be >= 2, got {self.rows}, {self.cols}')
@@ -167,18 +211,21 @@ def detect_dots(image: np.ndarray, params: DotPatternParams = DotPatternParams()
         if found:
             break
     if found and centres is not None and len(centres) == n:
-        grid = refine_centres(gray, centres.reshape(-1, 2)).reshape(p.rows, p.cols, 2)
-        cands = _orderings(grid)
-        if ref is not None:
-            errs = [np.sqrt(np.mean(np.sum((c - ref) ** 2, 1))) for c in cands]
-            k = int(np.argmin(errs))
-            if errs[k] > p.max_reference_error_px:
-                return DotDetection(DetectionStatus.NOT_FOUND,
-                                    reason=f'pattern {errs[k]:.1f} px from the reference')
-            return DotDetection(DetectionStatus.OK, _ro(cands[k]))
-        upright = [c for c in cands if _signed_area(c, p.rows, p.cols) > 0] or cands
-        best = min(upright, key=lambda c: float(c[0, 0] + c[0, 1]))
-        return DotDetection(DetectionStatus.OK, _ro(best))
+        pts = refine_centres(gray, centres.reshape(-1, 2))
+        if _well_formed(pts, p):
+            cands = _orderings(pts.reshape(p.rows, p.cols, 2))
+            if ref is not None:
+                errs = [np.sqrt(np.mean(np.sum((c - ref) ** 2, 1))) for c in cands]
+                k = int(np.argmin(errs))
+                if errs[k] > p.max_reference_error_px:
+                    return DotDetection(DetectionStatus.NOT_FOUND,
+                                        reason=f'pattern {errs[k]:.1f} px from the reference')
+                if _max_shift(cands[k], ref) <= p.max_dot_shift:
+                    return DotDetection(DetectionStatus.OK, _ro(cands[k]))
+            else:
+                upright = [c for c in cands if _signed_area(c, p.rows, p.cols) > 0] or cands
+                best = min(upright, key=lambda c: float(c[0, 0] + c[0, 1]))
+                return DotDetection(DetectionStatus.OK, _ro(best))
     if ref is None:
         return DotDetection(DetectionStatus.NOT_FOUND, reason='grid not found (no reference)')
     kps = det.detect(gray)
@@ -192,7 +239,46 @@ def detect_dots(image: np.ndarray, params: DotPatternParams = DotPatternParams()
         return DotDetection(DetectionStatus.NOT_FOUND, reason='blobs do not match the reference')
     pts = np.empty((n, 2))
     pts[r_idx] = blobs[c_idx]
-    return DotDetection(DetectionStatus.OK, _ro(refine_centres(gray, pts)))
+    pts = refine_centres(gray, pts)
+    if not _well_formed(pts, p) or _max_shift(pts, ref) > p.max_dot_shift:
+        return DotDetection(DetectionStatus.NOT_FOUND,
+                            reason='blobs do not form the pattern near the reference')
+    return DotDetection(DetectionStatus.OK, _ro(pts))
+
+
+def _nearest_distances(pts: np.ndarray) -> np.ndarray:
+    """Distance of each point (N, 2) to its nearest other point (N,)."""
+    dist = np.linalg.norm(pts[:, None] - pts[None], axis=2)
+    np.fill_diagonal(dist, np.inf)
+    return dist.min(axis=1)
+
+
+def _well_formed(pts: np.ndarray, p: DotPatternParams) -> bool:
+    """
+    Return True when the ordered dot centres (N, 2) are the image of the pattern's grid.
+
+    Decisions: no dot nearer its neighbour than half the median neighbour distance, and no dot
+    farther than ``max_grid_residual`` dot spacings from the least-squares homography of the
+    pattern's layout (:func:`pattern_layout`) to them. Seen from 2.4 m, the grid search and the
+    blob fallback sometimes returned a grid with one blob twice, or the robot's head next to the
+    pattern in place of a dot (the ordering then up to 3 spacings off); measured over 1,600
+    walking frames: correct grids <= 0.011 spacings from the fit, those >= 0.7.
+    """
+    nn = _nearest_distances(pts)
+    spacing = float(np.median(nn))
+    if not (np.all(np.isfinite(pts)) and nn.min() >= 0.5 * spacing):
+        return False
+    layout = pattern_layout(p.rows, p.cols)
+    G, _ = cv2.findHomography(layout, pts, 0)
+    if G is None or not np.all(np.isfinite(G)):
+        return False
+    fit = ft.transfer(G, layout)
+    return bool(np.max(np.linalg.norm(fit - pts, axis=1)) <= p.max_grid_residual * spacing)
+
+
+def _max_shift(pts: np.ndarray, ref: np.ndarray) -> float:
+    """Largest distance of an ordered dot (N, 2) from its reference (N, 2), in dot spacings."""
+    return float(np.max(np.linalg.norm(pts - ref, axis=1)) / np.min(_nearest_distances(ref)))
 
 
 def refine_centres(gray: np.ndarray, points_px: np.ndarray) -> np.ndarray:
@@ -253,6 +339,63 @@ def pattern_homography(desired_px: np.ndarray, current_px: np.ndarray) -> Option
     if G is None or not np.all(np.isfinite(G)) or abs(G[2, 2]) < 1e-12:
         return None
     return G / G[2, 2]
+
+
+def planar_pattern_homography(desired_px: np.ndarray, current_px: np.ndarray, K: np.ndarray,
+                              normal_camera=(0.0, 0.0, 1.0)) -> Optional[np.ndarray]:
+    """
+    Homography G (3, 3), p_cur ~ G p_des, G[2, 2] = 1, of a pattern moving parallel to a plane.
+
+    Beyond the paper's 8-parameter G (eq. (15) from the dots alone): the pattern rides on a robot
+    walking on flat ground, so between the desired and the current view it turns about the plane
+    normal ``normal_camera`` (3,) (in the camera frame; the floor's, any length) and translates:
+    X_cur = R_n(psi) X_des + t. In a virtual camera turned by R_v (R_v n = z, the least rotation)
+    both pattern images are then related by a similarity m_cur = s R(psi) m_des + c (4
+    parameters; s = d / (d + n^T t) takes a height change), fitted in closed form (least squares
+    over the dots, Umeyama without reflection); G = K R_v^T S R_v K^-1. Decision: from 2.4 m the
+    12-dot pattern spans ~30 px, and its tilt (the perspective part of the 8-parameter G) is
+    measured to +-0.05-0.1 rad, which the decomposition turned into a translation error of the
+    displacement of distance x tilt (the pattern centre ~2 m from the camera); the similarity has
+    no tilt to get wrong. ``desired_px``, ``current_px``: ordered (N, 2) dot centres, N >= 2;
+    ``K`` (3, 3). None when degenerate (coincident desired dots).
+    """
+    a = np.asarray(desired_px, np.float64)
+    b = np.asarray(current_px, np.float64)
+    if a.shape != b.shape or a.ndim != 2 or a.shape[1] != 2 or len(a) < 2:
+        raise InvalidInputError(f'need two (N >= 2, 2) point sets, got {a.shape} and {b.shape}')
+    K = validate_intrinsics(K)
+    R_v = _rotation_to_z(np.asarray(normal_camera, np.float64))
+    Kv = K @ R_v.T
+    za, zb = (_virtual_normalized(x, np.linalg.inv(Kv)) for x in (a, b))
+    ma, mb = za.mean(), zb.mean()
+    da, db = za - ma, zb - mb
+    den = float(np.real(np.vdot(da, da)))
+    if not den > 1e-18:
+        return None
+    z = np.vdot(da, db) / den          # s e^{i psi}
+    c = mb - z * ma
+    S = np.array([[z.real, -z.imag, c.real], [z.imag, z.real, c.imag], [0.0, 0.0, 1.0]])
+    G = Kv @ S @ np.linalg.inv(Kv)
+    if not np.all(np.isfinite(G)) or abs(G[2, 2]) < 1e-12:
+        return None
+    return G / G[2, 2]
+
+
+def _rotation_to_z(n: np.ndarray) -> np.ndarray:
+    """Least rotation R (3, 3) with R n / |n| = z (Rodrigues; n = -z: a half turn about x)."""
+    n = n / np.linalg.norm(n)
+    z = np.array([0.0, 0.0, 1.0])
+    v, c = np.cross(n, z), float(n @ z)
+    if c < -1.0 + 1e-12:
+        return np.diag([1.0, -1.0, -1.0])
+    vx = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+    return np.eye(3) + vx + vx @ vx / (1.0 + c)
+
+
+def _virtual_normalized(px: np.ndarray, Kv_inv: np.ndarray) -> np.ndarray:
+    """Pixels (N, 2) as complex normalized coordinates x + i y of the virtual camera (N,)."""
+    m = np.column_stack([px, np.ones(len(px))]) @ Kv_inv.T
+    return m[:, 0] / m[:, 2] + 1j * m[:, 1] / m[:, 2]
 
 
 def pixels_to_ground(points_px: np.ndarray, K: np.ndarray, T_world_cam: np.ndarray,
@@ -389,31 +532,57 @@ class DotPatternTracker:
     """
     Eye-to-hand tracker: G from the desired dot image to the current one (module docstring).
 
-    ``desired_px`` (rows * cols, 2): ordered desired dot centres (pixels). ``update(image)``
-    never raises on data; ``rms_px`` is the residual of the least-squares G on all dots.
+    ``desired_px`` (rows * cols, 2): ordered desired dot centres (pixels). ``K`` (3, 3): the
+    camera's intrinsics, needed by ``homography_model: planar``
+    (:func:`planar_pattern_homography`). ``update(image)`` never raises on data; ``rms_px`` is
+    the residual of G on all dots. Decision (as :class:`humanoid_vs_ros.vision.tracker.
+    FeatureTracker`): a frame without the pattern is ``reinitialising`` (a missing frame, which
+    the arbiter bridges by prediction) until ``lost_after_frames`` failures in a row, then
+    ``lost``; a single rejected grid stopped the robot and re-anchored its TBG.
     """
 
     def __init__(self, desired_px: np.ndarray, params: DotPatternParams,
-                 min_contrast: float) -> None:
+                 min_contrast: float, K: Optional[np.ndarray] = None) -> None:
         """Keep the desired dots; no previous detection yet."""
         n = params.rows * params.cols
         desired = np.asarray(desired_px, float)
         if desired.shape != (n, 2) or not np.all(np.isfinite(desired)):
             raise InvalidInputError(f'desired dots must be {n} finite (u, v) pairs, got '
                                     f'shape {desired.shape}')
+        if params.homography_model == 'planar':
+            if K is None:
+                raise InvalidInputError('homography_model planar needs the intrinsics K')
+            K = validate_intrinsics(K)
         self.desired_px = desired
         self.params = params
         self.min_contrast = min_contrast
+        self.K = K
         self._previous = None
+        self._fails = 0
 
     @classmethod
     def from_target_image(cls, image: np.ndarray, params: DotPatternParams,
-                          min_contrast: float) -> 'DotPatternTracker':
+                          min_contrast: float,
+                          K: Optional[np.ndarray] = None) -> 'DotPatternTracker':
         """Detect the desired dots in the target image; InvalidInputError if not found."""
         det = detect_dots(image, params)
         if not det.ok:
             raise InvalidInputError(f'dot pattern not found in the target image: {det.reason}')
-        return cls(det.points_px, params, min_contrast)
+        return cls(det.points_px, params, min_contrast, K)
+
+    def homography(self, current_px: np.ndarray) -> Optional[np.ndarray]:
+        """Return G desired -> current (3, 3) of ordered dots (N, 2) with the model; or None."""
+        if self.params.homography_model == 'planar':
+            return planar_pattern_homography(self.desired_px, current_px, self.K,
+                                             self.params.plane_normal_camera)
+        return pattern_homography(self.desired_px, current_px)
+
+    def _fail(self, reason: str) -> FrameResult:
+        """No G this frame: ``reinitialising`` until ``lost_after_frames`` failures, then lost."""
+        self._previous = None
+        self._fails += 1
+        state = 'lost' if self._fails >= self.params.lost_after_frames else 'reinitialising'
+        return FrameResult(Level.WARN, state, reason=reason)
 
     def update(self, image: np.ndarray) -> FrameResult:
         """Detect the dots in ``image`` and return G desired -> current (or a status)."""
@@ -423,13 +592,12 @@ class DotPatternTracker:
             return bad_input(reason)
         det = detect_dots(gray, self.params, self._previous)
         if not det.ok:
-            self._previous = None
-            return FrameResult(Level.WARN, 'lost', reason=f'dot pattern not found: {det.reason}')
-        G = pattern_homography(self.desired_px, det.points_px)
+            return self._fail(f'dot pattern not found: {det.reason}')
+        G = self.homography(det.points_px)
         if G is None:
-            self._previous = None
-            return FrameResult(Level.WARN, 'lost', reason='degenerate dot homography')
+            return self._fail('degenerate dot homography')
         self._previous = det.points_px
+        self._fails = 0
         return FrameResult(Level.OK, 'ok', G=G, points_target=self.desired_px,
                            points_current=np.array(det.points_px),
                            rms_px=ft.reprojection_rms(G, self.desired_px, det.points_px))

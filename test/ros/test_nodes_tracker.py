@@ -2,6 +2,7 @@
 
 import cv2
 from diagnostic_msgs.msg import DiagnosticStatus
+from humanoid_vs_ros.config import find_config
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.nodes import tracker as tn
 from humanoid_vs_ros.ros import conversions as msgs
@@ -18,6 +19,7 @@ from rclpy.executors import SingleThreadedExecutor
 import rclpy.utilities
 from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import Float64MultiArray
+import yaml
 
 PERIOD = 0.05
 K = sy.camera_matrix()
@@ -159,8 +161,23 @@ def _fixed_view(x, y, yaw):
     return sy.render_floor_scene(FIX_K, FIX_T, [(PATTERN, None, (x, y), yaw, HEIGHT, MPT)])
 
 
+def _vision_config(tmp_path, floor_normal_camera):
+    """Return the path of config/vision.yaml with this camera's floor normal (planar G)."""
+    doc = yaml.safe_load(find_config('vision.yaml').read_text(encoding='utf-8'))
+    dots = doc['feature_tracker']['ros__parameters']['dot_pattern']
+    assert dots['homography_model'] == 'planar'
+    dots['plane_normal_camera'] = [float(v) for v in floor_normal_camera]
+    path = tmp_path / 'vision.yaml'
+    path.write_text(yaml.safe_dump(doc), encoding='utf-8')
+    return path
+
+
 @pytest.mark.parametrize('source', ['target_image', 'parameter'])
-def test_eye_to_hand_dot_homography(domain, source):
+def test_eye_to_hand_dot_homography(domain, source, tmp_path):
+    # This camera looks obliquely at the floor: the planar-motion G needs the floor's normal in
+    # its frame (the world's downward z seen from the camera), given in the vision config.
+    normal = FIX_T[:3, :3].T @ np.array([0.0, 0.0, -1.0])
+    overrides = [f'vision_config:={_vision_config(tmp_path, normal)}']
     desired = (0.6, 0.1, 0.2)
     current = [(1.3, -0.2, 0.5), (1.25, -0.15, 0.45), (1.2, -0.1, 0.4)]
     frames = [msgs.numpy_to_image(_fixed_view(*c), 'rgb8', 0.0, 'fixed')
@@ -170,11 +187,11 @@ def test_eye_to_hand_dot_homography(domain, source):
                                            PATTERN.shape)
     grid = ft.transfer(A_des, pattern_layout())   # desired dot centres (px)
     if source == 'parameter':   # the true dot centres, ordered like the canonical detection
-        overrides = [f'desired_dots_px:={grid[::-1].ravel().tolist()}',
-                     f'image_period:={2 * PERIOD}']   # camera every 2nd tick: wait for it
+        overrides += [f'desired_dots_px:={grid[::-1].ravel().tolist()}',
+                      f'image_period:={2 * PERIOD}']   # camera every 2nd tick: wait for it
         target = None
     else:
-        overrides, target = [], _fixed_view(*desired)
+        target = _fixed_view(*desired)
     rig = Rig(domain, ['configuration:=eye_to_hand'] + overrides, frames,
               '/fixed_camera/camera_info', '/fixed_camera/image_raw', target=target)
     rig.info = msgs.camera_info_from_k(FIX_K, 640, 480, 0.0, 'fixed')

@@ -2,13 +2,15 @@
 """Eye-to-hand: dot pattern and obstacle seen by the fixed camera, against ground truth."""
 
 import cv2
-from humanoid_vs_ros.errors import InvalidInputError
+from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
 from humanoid_vs_ros.sim.texture import dot_pattern
 from humanoid_vs_ros.testing import synthetic as sy
 from humanoid_vs_ros.vision import features as ft
 from humanoid_vs_ros.vision.eye_to_hand import (detect_color_obstacle, detect_dots,
-                                                DetectionStatus, pattern_homography,
-                                                pattern_layout, pixels_to_ground, robot_on_ground)
+                                                DetectionStatus, DotPatternParams,
+                                                DotPatternTracker, pattern_homography,
+                                                pattern_layout, pixels_to_ground,
+                                                planar_pattern_homography, robot_on_ground)
 import numpy as np
 import pytest
 
@@ -113,3 +115,89 @@ def test_bad_input():
         detect_dots(floor, reference_px=np.zeros((5, 2)))
     with pytest.raises(InvalidInputError):
         pixels_to_ground(np.zeros((1, 2)), np.eye(4), T_WORLD_CAM)
+
+
+T_DOWN = sy.look_at([0.8, 0.0, 2.4], [0.8, 0.0, 0.0], up=(1.0, 0.0, 0.0))   # §5.2.1 camera
+
+
+def _down(x, y, yaw, height=PATTERN_HEIGHT, pattern=PATTERN):
+    return sy.render_floor_scene(K, T_DOWN, [(pattern, None, (x, y), yaw, height, MPT)])
+
+
+def _down_truth(x, y, yaw, height=PATTERN_HEIGHT):
+    X = sy.texel_to_world(pattern_layout(), (x, y), yaw, height, MPT, PATTERN.shape)
+    return sy.project(K, T_DOWN, X)
+
+
+@pytest.mark.parametrize('cur', [(1.0, -0.2, 0.4, PATTERN_HEIGHT), (0.5, 0.3, -0.6, 0.59),
+                                 (0.9, 0.05, 2.5, 0.55)])
+def test_planar_homography_is_the_texture_mapping_of_a_pattern_moving_on_the_floor(cur):
+    # Second method: the composition of the two texture-to-image homographies of the pattern at
+    # the desired and the current pose (horizontal, any yaw, a height change), exact for exact
+    # dots; from rendered dots, within the centroid error.
+    des = (1.2, 0.0, 0.0, PATTERN_HEIGHT)
+    A = [sy.horizontal_texture_to_image(K, T_DOWN, q[:2], q[2], q[3], MPT, PATTERN.shape)
+         for q in (des, cur)]
+    G_gt = A[1] @ np.linalg.inv(A[0])
+    G_gt /= G_gt[2, 2]
+    a, b = _down_truth(*des), _down_truth(*cur)
+    np.testing.assert_allclose(planar_pattern_homography(a, b, K), G_gt, atol=1e-9)
+    # any normal: the floor's normal in a tilted camera's frame gives the same for that camera
+    T_tilt = sy.look_at([0.0, -0.5, 2.4], [0.9, 0.1, 0.0], up=(1.0, 0.0, 0.0))
+    n_cam = T_tilt[:3, :3].T @ np.array([0.0, 0.0, -1.0])  # floor normal, camera to floor
+    A_t = [sy.horizontal_texture_to_image(K, T_tilt, q[:2], q[2], q[3], MPT, PATTERN.shape)
+           for q in (des, cur)]
+    G_t = A_t[1] @ np.linalg.inv(A_t[0])
+    pts = [sy.project(K, T_tilt, sy.texel_to_world(pattern_layout(), q[:2], q[2], q[3], MPT,
+                                                   PATTERN.shape)) for q in (des, cur)]
+    np.testing.assert_allclose(planar_pattern_homography(*pts, K, n_cam), G_t / G_t[2, 2],
+                               atol=1e-9)
+    # rendered images: the transfer of the grid within 0.1 px
+    da = detect_dots(_down(*des), reference_px=a)
+    db = detect_dots(_down(*cur), reference_px=b)
+    assert da.ok and db.ok
+    G = planar_pattern_homography(da.points_px, db.points_px, K)
+    err = ft.transfer(G, a) - ft.transfer(G_gt, a)
+    assert np.max(np.linalg.norm(err, axis=1)) < 0.1
+
+
+def test_planar_homography_rejects_bad_input():
+    a = _down_truth(1.0, 0.0, 0.0)
+    with pytest.raises(InvalidInputError):
+        planar_pattern_homography(a, a[:5], K)
+    with pytest.raises(InvalidInputError):
+        planar_pattern_homography(a, a, np.eye(4))
+    assert planar_pattern_homography(np.zeros((12, 2)), a, K) is None   # coincident dots
+    for bad in ({'homography_model': 'affine'}, {'plane_normal_camera': (0.0, 0.0, 0.0)},
+                {'max_dot_shift': 0.0}, {'max_grid_residual': 2.0}, {'lost_after_frames': 0}):
+        with pytest.raises(InvalidParameterError, match=next(iter(bad))):
+            DotPatternParams(**bad)
+    with pytest.raises(InvalidInputError, match='K'):
+        DotPatternTracker(a, DotPatternParams(), 1.0)
+
+
+def test_a_dot_off_the_grid_is_not_the_pattern_and_a_missing_frame_is_not_a_lost_target():
+    # A pattern whose dot (1, 2) is printed a third of the pitch off the grid (another blob in
+    # its place: the robot's head seen next to the pattern) is not the pattern: no frame with a
+    # wrong dot, and the tracker reports reinitialising before lost (lost_after_frames = 3).
+    des = (1.2, 0.0, 0.0)
+    params = DotPatternParams()
+    tracker = DotPatternTracker.from_target_image(_down(*des), params, 1.0, K)
+    assert tracker.update(_down(1.1, 0.02, 0.05)).state == 'ok'
+    moved = dot_pattern()
+    moved[:] = 255
+    layout = pattern_layout()
+    for k, (u, v) in enumerate(layout):
+        du = 20 if k == 6 else 0
+        cv2.circle(moved, (int(u) + du, int(v)), 14, (0, 0, 0), -1, lineType=cv2.LINE_AA)
+    bad = _down(1.1, 0.02, 0.05, pattern=moved)
+    assert detect_dots(bad, params, tracker.desired_px).status is DetectionStatus.NOT_FOUND
+    states = [tracker.update(bad).state for _ in range(3)]
+    assert states == ['reinitialising', 'reinitialising', 'lost']
+    res = tracker.update(_down(1.1, 0.02, 0.05))
+    assert res.state == 'ok'
+    # G maps every desired dot onto its own projection (the order survives the loss)
+    truth_des, truth_cur = _down_truth(*des), _down_truth(1.1, 0.02, 0.05)
+    order = np.argmin(np.linalg.norm(tracker.desired_px[:, None] - truth_des[None], axis=2), 1)
+    np.testing.assert_allclose(ft.transfer(res.G, tracker.desired_px), truth_cur[order],
+                               atol=0.15)
