@@ -27,6 +27,7 @@ arbiter:
     max_linear: 0.1                          # saturation of |(v_x, v_y)| (scales the whole twist) [m/s], (0, 1]
     max_angular: 0.5                         # saturation of |w_z| (scales the whole twist) [rad/s], (0, 5]
     task_filter_window: 0.0                  # moving average of e before the law (gait sway), 0 = off [s], [0, 10]
+    task_filter_walk: false                  # compensate the lag of the average with the commanded walk and predict e with it between frames (needs task_filter_window > 0; false: the plain average) [-]
     task_topic: /vs/task                     # input task topic [-]
     obstacle_topic: /obstacle                # input obstacle topic [-]
     external_twist_topic: /arbiter/twist_in  # robot twist input for law = external [-]

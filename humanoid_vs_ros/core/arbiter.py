@@ -51,7 +51,10 @@ Decisions where the paper is silent (measurements behind them: README, decisions
 * :class:`ServoArbiter`: ``task_filter_window`` > 0 replaces e, on arrival, by its moving average
   over that window (:class:`~humanoid_vs_ros.core.filters.MovingAverage`, one gait cycle removes
   the head camera's sway); it restarts with the TBG, not after a hold (its trapezoid bridges the
-  gap).
+  gap). ``task_filter_walk`` (beyond the paper) adds the change the commanded walk predicts over
+  the window (:class:`~humanoid_vs_ros.core.filters.WalkAverage`, the rates of the hold's
+  prediction), and the law gets e + de at every tick, on-time frames too: the prediction since
+  the frame.
 * :class:`ServoArbiter`: the robot stops (zero nu_m) when the task is declared lost
   (:meth:`ServoArbiter.lose_task`), older than max(``stale_timeout``, ``hold_time``), malformed,
   or when a law fails; the twist is scaled uniformly to ``max_linear`` / ``max_angular``
@@ -68,9 +71,9 @@ from humanoid_vs_ros.core import hierarchy
 from humanoid_vs_ros.core import tbg as tbg_mod
 from humanoid_vs_ros.core.control_laws import (Configuration, saturate, WALKING_COLUMNS,
                                                wpg_input)
-from humanoid_vs_ros.core.filters import LowPass, MovingAverage
+from humanoid_vs_ros.core.filters import LowPass, MovingAverage, WalkAverage
 from humanoid_vs_ros.core.spatial import as_matrix
-from humanoid_vs_ros.errors import InvalidInputError
+from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
 import numpy as np
 
 #: The arbiter's parameters (the arbiter node declares the same specs).
@@ -127,6 +130,9 @@ ARBITER_SPECS = (
               low=0.0, high=5.0, low_open=True, default=0.5),
     ParamSpec('task_filter_window', 'float', 'moving average of e before the law (gait sway), '
               '0 = off', 's', low=0.0, high=10.0, default=0.0),
+    ParamSpec('task_filter_walk', 'bool', 'compensate the lag of the average with the commanded '
+              'walk and predict e with it between frames (needs task_filter_window > 0; false: '
+              'the plain average)', default=False),
 )
 _SPEC = spec_table(ARBITER_SPECS)
 
@@ -475,10 +481,14 @@ class ServoArbiter:
         for spec in ARBITER_SPECS:
             p[spec.name] = spec.validate(p[spec.name])
         arbiter_params(p, 0.0)  # fails now on inconsistent values, not at the first task
+        if p['task_filter_walk'] and not p['task_filter_window'] > 0.0:
+            raise InvalidParameterError('parameter task_filter_walk needs task_filter_window > '
+                                        f'0 s, got {p["task_filter_window"]}')
         self.p = p
         self.config = Configuration(p['configuration'])
         self.core: Optional[Arbiter] = None
-        self._filter = MovingAverage(p['task_filter_window'])
+        self._filter = (WalkAverage(p['task_filter_window']) if p['task_filter_walk']
+                        else MovingAverage(p['task_filter_window']))
         self._task = None           # (e, L_hat, M) used by the laws, or None
         self._task_time = None      # time of the tick that first used it (s)
         self._pending_task = None
@@ -542,8 +552,10 @@ class ServoArbiter:
         if self._task is not None and self._last_t is not None and t > self._last_t:
             try:
                 J_v = hierarchy.visual_jacobian(self._task[1], self._task[2])
-                self._de = self._de + predicted_error_rate(J_v, self._nu_walk, self.config) * (
-                    t - self._last_t)
+                rate = predicted_error_rate(J_v, self._nu_walk, self.config)
+                self._de = self._de + rate * (t - self._last_t)
+                if self.p['task_filter_walk']:
+                    self._filter.integrate(self._last_t, t, rate)
             except InvalidInputError:
                 self._de = np.zeros(6)  # a bad J_v: the law fails on it too and stops the robot
         self._last_t = t
@@ -656,7 +668,7 @@ class ServoArbiter:
                 J_v = hierarchy.visual_jacobian(L_hat, M)
                 age = t - self._task_time
                 held = not self._fresh(self._task_time, t, p['stale_timeout'])
-                if held:
+                if held or p['task_filter_walk']:
                     e = e + self._de  # predicted with the commanded twist, (6)/(13)
                 if self.core is None:
                     activation = self._activate(t, e, J_v)

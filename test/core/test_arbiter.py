@@ -157,17 +157,20 @@ def _filtered_arbiter(tau):
 
 
 def test_task_filter_matches_the_first_order_closed_form_for_any_tick_spacing():
-    # e jumps from e_a to e_b at t = 0: e_f(t) = e_b + (e_a - e_b) exp(-t / tau), whatever the
-    # (irregular) instants at which the filter is evaluated.
+    # e jumps from e_a to e_b at the instant t1 it is given (a zero-order hold of each input from
+    # its instant): e_f(t) = e_b + (e_a - e_b) exp(-(t - t1) / tau) for t >= t1, whatever the
+    # (irregular) instants at which the filter is evaluated -- every 10 ms tick or only at frames.
     tau = 0.3
     arb = _filtered_arbiter(tau)
     e_a = np.array([0.4, -0.2, 0.1, 0.0, 0.05, -0.3])
     e_b = np.array([-0.1, 0.3, 0.0, 0.2, 0.0, 0.1])
     assert np.array_equal(arb.filtered_error(0.0, e_a), e_a)  # starts at the first e
     ts = np.cumsum(np.random.default_rng(3).uniform(0.001, 0.2, 40))
-    for t in ts:
+    np.testing.assert_allclose(arb.filtered_error(float(ts[0]), e_b), e_a, atol=1e-12)
+    for t in ts[1:]:
         got = arb.filtered_error(float(t), e_b)
-        np.testing.assert_allclose(got, e_b + (e_a - e_b) * np.exp(-t / tau), atol=1e-12)
+        np.testing.assert_allclose(got, e_b + (e_a - e_b) * np.exp(-(t - ts[0]) / tau),
+                                   atol=1e-12)
 
 
 def test_task_filter_off_is_the_plain_law_and_on_spreads_a_measurement_step():
@@ -179,22 +182,23 @@ def test_task_filter_off_is_the_plain_law_and_on_spreads_a_measurement_step():
         np.testing.assert_allclose(arb0.step(0.01 * k, e, np.eye(6)).nu_m,
                                    hierarchy.visual_law(e, np.eye(6), 0.5,
                                                         Configuration.EYE_IN_HAND))
-    # tau > 0: a step of the measurement reaches the command as lambda (1 - exp(-dt / tau)) of
-    # the step per control tick dt, instead of all at once.
+    # tau > 0: a step of the measurement given at t = dt (held from then on) reaches the command
+    # as lambda (1 - exp(-dt / tau)) of the step per control tick dt, instead of all at once.
     tau, dt, lam = 0.3, 0.01, 0.5
     arb = _filtered_arbiter(tau)
     e0 = np.array([0.2, 0.0, 0.0, 0.0, 0.0, 0.0])
     step = np.array([0.0, 0.05, 0.0, 0.0, 0.0, 0.0])
-    prev = arb.step(0.0, e0, np.eye(6)).nu_m
-    cur = arb.step(dt, e0 + step, np.eye(6)).nu_m
+    arb.step(0.0, e0, np.eye(6))
+    prev = arb.step(dt, e0 + step, np.eye(6)).nu_m
+    cur = arb.step(2 * dt, e0 + step, np.eye(6)).nu_m
     jump = np.linalg.norm(cur - prev)
     assert jump == pytest.approx(lam * (1.0 - np.exp(-dt / tau)) * 0.05, rel=1e-9)
     assert jump < 0.05 * lam * np.linalg.norm(step)
 
 
 def test_task_filter_also_smooths_an_outlier_jacobian():
-    # One outlier image gives an outlier pose, so J_v = L_hat M jumps too: the law sees
-    # J_a + (1 - exp(-dt / tau)) (J_b - J_a), the closed form of the filter after one tick.
+    # One outlier image gives an outlier pose, so J_v = L_hat M jumps too: one tick after it is
+    # given the law sees J_a + (1 - exp(-dt / tau)) (J_b - J_a), the filter's closed form.
     tau, dt = 0.3, 0.01
     rng = np.random.default_rng(11)
     J_a = np.eye(6) + 0.1 * rng.normal(size=(6, 6))
@@ -202,7 +206,8 @@ def test_task_filter_also_smooths_an_outlier_jacobian():
     e = rng.normal(size=6)
     arb = _filtered_arbiter(tau)
     arb.step(0.0, e, J_a)
-    got = arb.step(dt, e, J_b).nu_m
+    arb.step(dt, e, J_b)
+    got = arb.step(2 * dt, e, J_b).nu_m
     J_f = J_a + (1.0 - np.exp(-dt / tau)) * (J_b - J_a)
     np.testing.assert_allclose(got, hierarchy.visual_law(e, J_f, 0.5, Configuration.EYE_IN_HAND),
                                atol=1e-12)
@@ -246,12 +251,14 @@ def test_obstacle_filter_restarts_when_the_obstacle_is_lost():
                                 obstacle_filter_time_constant=0.3))
     e = np.r_[0.5, 0.0, 0.0, 0.0, 0.0, 0.0]
     assert arb.step(0.0, e, np.eye(6), [0.4, 0.0]).obstacle.distance == pytest.approx(0.4)
-    # a new position is approached with the closed form of the first-order filter
-    out = arb.step(0.2, e, np.eye(6), [0.4, 0.3])
+    # a new position, held from the instant it is given, is approached with the closed form of
+    # the first-order filter
+    assert arb.step(0.2, e, np.eye(6), [0.4, 0.3]).obstacle.distance == pytest.approx(0.4)
+    out = arb.step(0.4, e, np.eye(6), [0.4, 0.3])
     assert out.obstacle.distance == pytest.approx(
         np.hypot(0.4, 0.3 * (1.0 - np.exp(-0.2 / 0.3))), rel=1e-12)
-    assert arb.step(0.3, e, np.eye(6), None).obstacle is None
-    assert arb.step(0.4, e, np.eye(6), [0.0, -0.6]).obstacle.distance == pytest.approx(0.6)
+    assert arb.step(0.5, e, np.eye(6), None).obstacle is None
+    assert arb.step(0.6, e, np.eye(6), [0.0, -0.6]).obstacle.distance == pytest.approx(0.6)
 
 
 def test_task_filter_time_constant_is_validated():
