@@ -8,7 +8,14 @@
 # desired T_C_pattern in the SAME frame, so T_C_pattern* is the base at the goal seen from the
 # fixed camera (base = torso on the floor, 0.029 m ahead of the goal_pose point when standing),
 # computed from the scene (camera at (0.8, 0, 2.4), optical z down, image x =
-# world -y, image y = world -x). See open_loop_walk.yaml for the format.
+# world -y, image y = world -x).
+# The pattern's homography is the planar-motion one (config/vision.yaml, dot_pattern
+# homography_model: planar): from 2.4 m the 8-parameter G of the ~30 px pattern measured its tilt
+# to +-0.05-0.1 rad, and the decomposition turned that into centimetres of e (the runs ended
+# 0.02-0.034 m off, e never within 2 %). The trunk carrying the pattern sways +-6 cm sideways at
+# the gait frequency: the law gets the gait-cycle average of e (task_filter_window 1.4 s) with its
+# 0.7 s lag replaced by the commanded walk (task_filter_walk), no low-pass of e.
+# See open_loop_walk.yaml for the format.
 experiment:
   description: '§5.2.1 PBVS eye-to-hand + TBG (tf = 39 s), obstacle, switching'
   mode: lockstep
@@ -18,8 +25,6 @@ experiment:
   ack_timeout: 2.0           # a 640 x 480 render + tracker re-init can take > 0.1 s on 2 busy cores [s]
   convergence_ratio: 0.02    # [-]
   convergence_hold: 0.0      # run to the end (the 2 % time is computed from the bag) [s]
-  timing: every_tick         # decision: every node at every tick; with the multi-rate model the
-                            # run ended 0.034 m off, never within 2 % (cause not analysed) [-]
   record:
     - /joint_states:sensor_msgs/msg/JointState
     - /fsr:std_msgs/msg/Float64MultiArray
@@ -78,7 +83,9 @@ nodes:
       security_distance: 0.5             # d_s of (32) [m]
       lambda_o: 0.7                      # obstacle-task gain of (38)-(40) [1/s]
       transition_duration: 9.0           # smooth transition interval h_t [s]
-      task_filter_time_constant: 0.3     # low-pass of e before the laws (arbiter.py): TBG gain ~1.3 1/s near tf amplified 12 Hz image noise [s]
+      task_filter_time_constant: 0.0     # off: with the planar homography the pose noise is ~1 mm; the sway is the average's [s]
+      task_filter_window: 1.4            # gait cycle 2 x (0.5 + 0.2) s of config/wpg.yaml: removes the +-6 cm trunk sway [s]
+      task_filter_walk: true             # the average's W/2 lag replaced by the change the commanded walk predicts (core/filters.py) [-]
       obstacle_filter_time_constant: 0.3  # low-pass of the obstacle position (arbiter.py): torso sway +/-0.04 m and a new position each image [s]
       stale_timeout: 0.25                # a task arrives with each image (every 83 ms at 12 Hz) [s]
       max_linear: 0.1                    # NAO's forward walking capability [m/s]
