@@ -54,9 +54,13 @@ def _frames(bag_dir: Path):
             yield 'truth', t0 + hb.stamp_seconds(pt.time_from_start), T
 
 
-def frame_errors(run_dir) -> dict:
+def frame_errors(run_dir, noise_sigma: float = 0.0, seed: int = 0) -> dict:
     """
     Return the per-frame errors of a run (module docstring), keyed by homography model.
+
+    ``noise_sigma`` > 0 adds Gaussian pixel noise of that standard deviation (grey levels,
+    ``default_rng(seed)``, clipped to 0-255) to every recorded image first (the renderer has
+    none).
 
     Each value: dict of ``t`` (N,) s, ``centroid_px`` (N, n_dots, 2), ``centre_m`` (N, 3),
     ``rotation_rad`` (N, 3) and ``e_translation_m`` (N, 3), camera frame. Frames without the
@@ -96,7 +100,10 @@ def frame_errors(run_dir) -> dict:
     out = {m: {k: [] for k in ('t', 'centroid_px', 'centre_m', 'rotation_rad',
                                'e_translation_m')} for m in HOMOGRAPHY_MODELS}
     lost, previous = 0, None
+    rng = np.random.default_rng(seed)
     for stamp, rgb in images:
+        if noise_sigma > 0.0:
+            rgb = np.clip(rgb + rng.normal(0.0, noise_sigma, rgb.shape), 0, 255).astype(np.uint8)
         T_world_torso = truth.get(round(stamp, 4))
         det = detect_dots(rgb, params, previous)
         previous = det.points_px if det.ok else None
@@ -160,13 +167,18 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog='python -m humanoid_vs_ros.analysis.dot_pose',
                                  description=__doc__.strip().splitlines()[0])
     ap.add_argument('run', help='hvs-experiment output directory (eye-to-hand, with images)')
+    ap.add_argument('--noise', type=float, default=0.0, metavar='SIGMA',
+                    help='add Gaussian pixel noise (grey levels) to the images first')
     args = ap.parse_args(argv)
+    if not 0.0 <= args.noise <= 100.0:
+        print(f'--noise must be in [0, 100] grey levels, got {args.noise}', file=sys.stderr)
+        return 2
     run = Path(args.run)
     if not (run / 'bag').is_dir() or not (run / 'params' / 'servo_controller.yaml').exists():
         print(f'{run}: not an hvs-experiment output (bag/, params/servo_controller.yaml)',
               file=sys.stderr)
         return 2
-    errors = frame_errors(run)
+    errors = frame_errors(run, args.noise)
     print(summary_table(errors))
     print(f'frames without the pattern or ground truth: {errors["lost"]}')
     return 0
