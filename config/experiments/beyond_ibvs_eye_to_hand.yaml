@@ -18,9 +18,13 @@
 #   square 6-D solve of (24) they reached v_x, v_y through the 2.4 m lever arm (x 30-50 noise).
 # * task_filter_window: 1.4 s (one gait cycle, as §5.1): the torso carrying the pattern sways
 #   +-4 cm at the gait frequency, which the fixed camera sees as robot motion.
-# * task_filter_time_constant: 0 (s521 uses 0.3 s): once the projection keeps the image noise out
-#   of /cmd_vel the low-pass only adds its lag to the 0.7 s of the average; with it the robot
-#   overshot the goal by 0.015 m at t = 37 s and stepped back (final 0.015 m; 0.006 m without).
+# * task_filter_time_constant: 0 (as s521 since the planar dot homography): once the projection
+#   keeps the image noise out of /cmd_vel the low-pass only adds its lag to the 0.7 s of the
+#   average; with it the robot overshot the goal by 0.015 m at t = 37 s and stepped back (final
+#   0.015 m; 0.006 m without).
+# * task_filter_walk: off. Measured multi-rate with the planar dot homography: 0.0031 m, position
+#   and e within 2 % at 39.6 / 39.7 s without; 0.0036 m, 39.4 / 39.5 s with (both within the
+#   targets), so the plain average stays.
 # See open_loop_walk.yaml for the format.
 experiment:
   description: 'beyond: IBVS eye-to-hand + TBG (tf = 39 s), obstacle, smooth'
