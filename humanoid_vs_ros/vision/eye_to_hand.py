@@ -26,9 +26,10 @@ and the desired pattern images (eq. (15)). This module gives:
   ground plane.
 * :class:`DotPatternTracker`: the eye-to-hand tracker, G from the desired dot image to the
   current one frame after frame. Decision: each frame's dots are ordered against the previous
-  frame's detection; at the first frame and after a loss without a reference (the canonical
-  ordering, the same rule as for the desired image), which pairs the right dots while the
-  pattern's in-image orientation is within +-90 degrees of the desired one. An ordering is
+  frame's detection; at the first frame and after a loss by the grid directions of the desired
+  dots, which pairs the right dots while the pattern's in-image orientation is within +-90
+  degrees of the desired one. The desired image itself (no reference) takes the canonical
+  ordering: upright, its first dot nearest the image origin. An ordering is
   accepted only with no two dots nearly coinciding, every dot within ``max_grid_residual`` of
   the homography of the pattern's layout fitted to them, and none farther than
   ``max_dot_shift`` dot spacings from the previous frame's (else the blob assignment is tried,
@@ -182,23 +183,25 @@ def _signed_area(pts: np.ndarray, rows: int, cols: int) -> float:
 
 
 def detect_dots(image: np.ndarray, params: DotPatternParams = DotPatternParams(),
-                reference_px: Optional[np.ndarray] = None) -> DotDetection:
+                reference_px: Optional[np.ndarray] = None,
+                orientation_px: Optional[np.ndarray] = None) -> DotDetection:
     """
     Find and order the dot pattern in ``image`` ((h, w) or (h, w, 3) uint8); never raises.
 
     ``reference_px`` (rows * cols, 2): expected ordered positions (previous detection or the
     desired image) used to resolve the symmetric-grid ambiguity and the blob fallback.
+    Without it, ``orientation_px`` (rows * cols, 2, e.g. the desired dots) resolves the ambiguity
+    by the grid's directions alone: the ordering of the same handedness whose row and column
+    directions are nearest the reference's (right while the pattern turned by less than 90
+    degrees in the image). Without either, the canonical ordering (module docstring).
     """
     p = params
     gray, reason = gray_from_image(image, None, p.min_contrast)
     if gray is None:
         return DotDetection(DetectionStatus.INVALID_INPUT, reason=reason)
     n = p.rows * p.cols
-    ref = None
-    if reference_px is not None:
-        ref = np.asarray(reference_px, np.float64)
-        if ref.shape != (n, 2) or not np.all(np.isfinite(ref)):
-            raise InvalidInputError(f'reference_px must be finite ({n}, 2), got {ref.shape}')
+    ref = _ordered_points(reference_px, n, 'reference_px')
+    orient = _ordered_points(orientation_px, n, 'orientation_px')
     det = _blob_detector(p)
     found, centres = False, None
     for flags in (cv2.CALIB_CB_SYMMETRIC_GRID | cv2.CALIB_CB_CLUSTERING,
@@ -222,6 +225,9 @@ def detect_dots(image: np.ndarray, params: DotPatternParams = DotPatternParams()
                                         reason=f'pattern {errs[k]:.1f} px from the reference')
                 if _max_shift(cands[k], ref) <= p.max_dot_shift:
                     return DotDetection(DetectionStatus.OK, _ro(cands[k]))
+            elif orient is not None:
+                return DotDetection(DetectionStatus.OK,
+                                    _ro(_nearest_orientation(cands, orient, p.rows, p.cols)))
             else:
                 upright = [c for c in cands if _signed_area(c, p.rows, p.cols) > 0] or cands
                 best = min(upright, key=lambda c: float(c[0, 0] + c[0, 1]))
@@ -244,6 +250,44 @@ def detect_dots(image: np.ndarray, params: DotPatternParams = DotPatternParams()
         return DotDetection(DetectionStatus.NOT_FOUND,
                             reason='blobs do not form the pattern near the reference')
     return DotDetection(DetectionStatus.OK, _ro(pts))
+
+
+def _ordered_points(points, n: int, name: str) -> Optional[np.ndarray]:
+    """Return ``points`` as a finite (n, 2) float array, None for None; else raise."""
+    if points is None:
+        return None
+    a = np.asarray(points, np.float64)
+    if a.shape != (n, 2) or not np.all(np.isfinite(a)):
+        raise InvalidInputError(f'{name} must be finite ({n}, 2), got {a.shape}')
+    return a
+
+
+def _directions(pts: np.ndarray, rows: int, cols: int) -> tuple:
+    """Unit mean row direction (along j) and column direction (along i) of an ordered grid."""
+    g = pts.reshape(rows, cols, 2)
+    a = (g[:, -1] - g[:, 0]).mean(axis=0)
+    b = (g[-1, :] - g[0, :]).mean(axis=0)
+    return a / np.linalg.norm(a), b / np.linalg.norm(b)
+
+
+def _nearest_orientation(cands: list, orient: np.ndarray, rows: int, cols: int) -> np.ndarray:
+    """
+    Return the candidate ordering whose grid directions are nearest those of ``orient``.
+
+    Decision: among the orderings of the reference's handedness, the largest sum of the cosines
+    of the row and the column directions. The earlier rule (the first dot nearest the image
+    origin) took the 180-degree turned ordering when the grid's diagonal lay along the image's
+    anti-diagonal: from the fixed camera, a robot started 0.2 rad off the goal's heading walked
+    away from the goal.
+    """
+    side = np.sign(_signed_area(orient, rows, cols))
+    same = [c for c in cands if np.sign(_signed_area(c, rows, cols)) == side] or cands
+    a_ref, b_ref = _directions(orient, rows, cols)
+
+    def score(c):
+        a, b = _directions(c, rows, cols)
+        return float(a @ a_ref + b @ b_ref)
+    return max(same, key=score)
 
 
 def _nearest_distances(pts: np.ndarray) -> np.ndarray:
@@ -590,7 +634,8 @@ class DotPatternTracker:
         if gray is None:
             self._previous = None
             return bad_input(reason)
-        det = detect_dots(gray, self.params, self._previous)
+        det = detect_dots(gray, self.params, self._previous,
+                          self.desired_px if self._previous is None else None)
         if not det.ok:
             return self._fail(f'dot pattern not found: {det.reason}')
         G = self.homography(det.points_px)

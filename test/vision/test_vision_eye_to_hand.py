@@ -201,3 +201,21 @@ def test_a_dot_off_the_grid_is_not_the_pattern_and_a_missing_frame_is_not_a_lost
     order = np.argmin(np.linalg.norm(tracker.desired_px[:, None] - truth_des[None], axis=2), 1)
     np.testing.assert_allclose(ft.transfer(res.G, tracker.desired_px), truth_cur[order],
                                atol=0.15)
+
+
+@pytest.mark.parametrize('yaw', [-1.4, -0.9, -0.45, -0.21, 0.0, 0.3, 0.8, 1.4])
+def test_first_frame_pairs_the_dots_for_any_heading_within_90_degrees(yaw):
+    # Without a previous frame the tracker orders the dots by the desired grid's directions; the
+    # G of the first frame maps each desired dot onto its own projection (ground truth). The
+    # canonical rule (first dot nearest the image origin) turned the grid by 180 degrees for
+    # headings where two corners are about as near the origin.
+    des = (1.2, 0.0, 0.0)
+    tracker = DotPatternTracker.from_target_image(_down(*des), DotPatternParams(), 1.0, K)
+    order = np.argmin(np.linalg.norm(tracker.desired_px[:, None] - _down_truth(*des)[None],
+                                     axis=2), axis=1)
+    for x, y in ((0.3, 0.25), (0.8, -0.3), (1.0, 0.1)):
+        tracker._previous = None
+        res = tracker.update(_down(x, y, yaw))
+        assert res.state == 'ok', res.reason
+        np.testing.assert_allclose(ft.transfer(res.G, tracker.desired_px),
+                                   _down_truth(x, y, yaw)[order], atol=0.3)
