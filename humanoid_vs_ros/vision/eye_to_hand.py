@@ -263,7 +263,7 @@ def _ordered_points(points, n: int, name: str) -> Optional[np.ndarray]:
 
 
 def _directions(pts: np.ndarray, rows: int, cols: int) -> tuple:
-    """Unit mean row direction (along j) and column direction (along i) of an ordered grid."""
+    """Return the unit mean row (along j) and column (along i) directions of an ordered grid."""
     g = pts.reshape(rows, cols, 2)
     a = (g[:, -1] - g[:, 0]).mean(axis=0)
     b = (g[-1, :] - g[0, :]).mean(axis=0)
