@@ -53,7 +53,10 @@ Decisions where the paper is silent (measurements behind them: README, decisions
 * :class:`ServoArbiter`: ``task_filter_window`` > 0 replaces e, on arrival, by its moving average
   over that window (:class:`~humanoid_vs_ros.core.filters.MovingAverage`, one gait cycle removes
   the head camera's sway); it restarts with the TBG, not after a hold (its trapezoid bridges the
-  gap).
+  gap). ``task_filter_walk`` (beyond the paper) adds the change the commanded walk predicts over
+  the window (:class:`~humanoid_vs_ros.core.filters.WalkAverage`, the rates of the hold's
+  prediction), and the law gets e + de at every tick, on-time frames too: the prediction since
+  the frame.
 * :class:`ServoArbiter`: the robot stops (zero nu_m) when the task is declared lost
   (:meth:`ServoArbiter.lose_task`), older than max(``stale_timeout``, ``hold_time``), malformed,
   when a law fails or refuses an ill-conditioned L_hat M
@@ -72,12 +75,12 @@ from humanoid_vs_ros.core import hierarchy
 from humanoid_vs_ros.core import tbg as tbg_mod
 from humanoid_vs_ros.core.control_laws import (CommandLimits, Configuration, WALKING_COLUMNS,
                                                wpg_input)
-from humanoid_vs_ros.core.filters import LowPass, MovingAverage
+from humanoid_vs_ros.core.filters import LowPass, MovingAverage, WalkAverage
 from humanoid_vs_ros.core.prediction import HoldPrediction, IbvsGeometry
 from humanoid_vs_ros.core.spatial import as_matrix
 from humanoid_vs_ros.core.tbg_plan import (Plan, reanchor_floor, reanchor_progress,
                                            SAMPLING_MARGIN, shortest_plan)
-from humanoid_vs_ros.errors import InvalidInputError
+from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
 import numpy as np
 
 #: The arbiter's parameters (the arbiter node declares the same specs).
@@ -143,6 +146,9 @@ ARBITER_SPECS = (
               low=0.0, high=5.0, low_open=True, default=0.5),
     ParamSpec('task_filter_window', 'float', 'moving average of e before the law (gait sway), '
               '0 = off', 's', low=0.0, high=10.0, default=0.0),
+    ParamSpec('task_filter_walk', 'bool', 'compensate the lag of the average with the commanded '
+              'walk and predict e with it between frames (needs task_filter_window > 0; false: '
+              'the plain average)', default=False),
 )
 _SPEC = spec_table(ARBITER_SPECS)
 
@@ -435,12 +441,16 @@ class ServoArbiter:
         for spec in ARBITER_SPECS:
             p[spec.name] = spec.validate(p[spec.name])
         arbiter_params(p, 0.0)  # fails now on inconsistent values, not at the first task
+        if p['task_filter_walk'] and not p['task_filter_window'] > 0.0:
+            raise InvalidParameterError('parameter task_filter_walk needs task_filter_window > '
+                                        f'0 s, got {p["task_filter_window"]}')
         self.p = p
         self.config = Configuration(p['configuration'])
         self.limits = limits or CommandLimits(p['max_linear'], p['max_angular'])
         self.core: Optional[Arbiter] = None
         self.plan: Optional[Plan] = None  # the running TBG plan (None: stopped or no TBG)
-        self._filter = MovingAverage(p['task_filter_window'])
+        self._filter = (WalkAverage(p['task_filter_window']) if p['task_filter_walk']
+                        else MovingAverage(p['task_filter_window']))
         self._task = None           # (e, L_hat, M) used by the laws, or None
         self._task_time = None      # time of the tick that first used it (s)
         self._pending_task = None
@@ -514,7 +524,13 @@ class ServoArbiter:
         if (self._task is not None and self._hold is not None and self._last_t is not None
                 and t > self._last_t):
             try:
-                self._hold.advance(self._nu_walk, t - self._last_t)
+                dt = t - self._last_t
+                if self.p['task_filter_walk']:
+                    before = self._hold.change()
+                    self._hold.advance(self._nu_walk, dt)
+                    self._filter.integrate(self._last_t, t, (self._hold.change() - before) / dt)
+                else:
+                    self._hold.advance(self._nu_walk, dt)
             except InvalidInputError:
                 self._hold = None  # a bad L_hat or M: the law fails on it too and stops the robot
         self._last_t = t
@@ -711,7 +727,7 @@ class ServoArbiter:
                 J_v = hierarchy.visual_jacobian(L_hat, M)
                 age = t - self._task_time
                 held = not self._fresh(self._task_time, t, p['stale_timeout'])
-                if held and self._hold is not None:
+                if (held or p['task_filter_walk']) and self._hold is not None:
                     e = e + self._hold.change()  # predicted with the commanded twist
                 if self.core is None:
                     activation = self._activate(t, e, J_v)

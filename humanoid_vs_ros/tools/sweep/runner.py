@@ -115,8 +115,8 @@ def run_keys(spec: SweepSpec, keep_images: bool = False) -> dict[str, str]:
     Validate every sample (:func:`validate_samples`) and return ``{sample id: run key}``.
 
     The key (16 hex digits of a SHA-256) covers what decides a run: the package version and
-    :func:`code_digest`, the experiment's settings and geometry after the overrides, the scene's values and the text of
-    every node's parameter file written by
+    :func:`code_digest`, the experiment's settings and geometry after the overrides, the
+    scene's values and the text of every node's parameter file written by
     :func:`~humanoid_vs_ros.tools.experiment.orchestrator.prepare` (paths into the run's own
     directory written as ``<run>``). An edit of the experiment or scene file, or another
     version, or any edit of the code, changes it; where the sweep's output lives does not.
