@@ -17,7 +17,9 @@ Decisions where the paper is silent (measurements behind them: README, decisions
   to 0, where (39) equals the visual law: no jump either way.
 * Smooth: the obstacle error is one-sided, min(e_o, 0), so the robot is never parked on the
   circle; ``approach_limit`` (beyond the paper) uses :func:`hierarchy.barrier_error` instead.
-* Smooth: an obstacle lost while h_t > 0 keeps its last task for the ramp down.
+* Smooth: an obstacle lost while h_t > 0 keeps its last task for the ramp down, with e_o no
+  lower than 0: it holds the robot off the remembered circle, it never pushes it away (a
+  forgotten obstacle's last e_o < 0 pushed for the whole ramp down).
 * ``task_filter_time_constant`` tau (0 = off): the laws see a first-order low-pass of e and of J_v
   (:class:`~humanoid_vs_ros.core.filters.LowPass`), a lag that keeps a phase margin of
   90 deg - atan(lambda_max tau) with the TBG gain (22).
@@ -322,6 +324,8 @@ class Arbiter:
             if h_t > 0.0 and used is not None:
                 e_o = (hierarchy.barrier_error(used, nu_vis, p.lambda_o) if p.approach_limit
                        else min(used.e_o, 0.0))
+                if task is None:
+                    e_o = max(e_o, 0.0)  # a lost obstacle holds the robot off, never pushes it
                 one_sided = replace(used, e_o=e_o)
                 if p.slide_gain > 0.0:
                     nu = self._slide(e, J_v, used, one_sided, nu_vis, lam, h_t)
@@ -648,8 +652,10 @@ class ServoArbiter:
 
         Late: before tf, the plan asks more than the walking limits allow along the current
         twist at unit gain (:meth:`~humanoid_vs_ros.core.tbg_plan.Plan.peak_gain`); after tf,
-        ||e|| above ``convergence_fraction`` ||e(t0)||. After ``retime_dwell`` of it (plus, after
-        tf, ``task_filter_window``: the average of e forgets the last steps, whose head sway
+        ||e|| above ``convergence_fraction`` ||e(t0)||. Decision: not late while the obstacle
+        task acts (h_t > 0): a detour is re-timed once, when it ends, not every dwell of it (the
+        visual twist's direction is not the robot's then). After ``retime_dwell`` of it (plus,
+        after tf, ``task_filter_window``: the average of e forgets the last steps, whose head sway
         lifts it above the threshold for ~2 s in a fault-free run) the plan is re-timed from
         this tick (:meth:`_anchored`), with the boost that keeps the visual gain (as saturated,
         less the sampling margin of the peak) continuous. After tf, a re-timing that finds the
@@ -662,6 +668,9 @@ class ServoArbiter:
         e_norm = float(np.linalg.norm(out.e))
         unit, k_max = self._unit_twist(out.e, out.J_v)
         after_tf = t >= plan.tbg.tf - 1e-9
+        if out.h_t > 0.0:
+            self._late_since = None
+            return None, ''
         if after_tf:
             threshold = p['convergence_fraction'] * e0_norm
             late = not self._settled and e_norm > threshold

@@ -247,3 +247,51 @@ def test_a_stop_after_tf_on_a_converged_error_does_not_start_walking_again():
     arb.set_task(0.2 * e0, np.eye(6), np.eye(6))
     c = arb.step(13.1)
     assert c.activation.kind == 'reanchor' and c.tbg_tf > 13.1
+
+
+def _obstacle_in_base(q, p_world) -> np.ndarray:
+    """Return the obstacle centre (2,) in the base frame of the planar pose q (goal = world)."""
+    c, s = math.cos(q[2]), math.sin(q[2])
+    d = np.asarray(p_world, float) - np.asarray(q[:2], float)
+    return np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1]])
+
+
+def test_a_detour_is_retimed_when_it_ends_and_arrives_by_the_published_tf():
+    """
+    A post on the straight path, gone round with the smooth two-row law, with a plan too short.
+
+    While the obstacle task acts (h_t > 0) the robot does not follow the visual twist, so no
+    re-timing happens then; once it is past, the plan is re-timed (at most twice) and the robot
+    is within 2 % of its start distance by the published tf + 1 s, never inside d_s.
+    """
+    q0 = (-1.2, 0.02, 0.0)
+    post, d_s = np.array([-0.6, 0.0]), 0.2
+    arb = _arbiter(obstacle_mode='smooth', security_distance=d_s, slide_gain=1.0,
+                   transition_duration=2.0, activation_margin=0.15, tbg_duration=18.0)
+    M = SCENE.M()
+    q = np.array(q0, float)
+    frames = _frames(80.0)
+    rows, closest = [], math.inf
+    for k in range(int(round(80.0 / DT))):
+        t = k * DT
+        e, L = SCENE.pbvs(q)
+        if k in frames:
+            arb.set_task(e, L, M)
+            p = _obstacle_in_base(q, post)
+            if p[0] > -0.1:                 # seen until it is behind the robot
+                arb.set_obstacle(p)
+            else:
+                arb.lose_obstacle()
+        c = arb.step(t)
+        rows.append((t, e, c, q.copy()))
+        closest = min(closest, float(np.hypot(*(q[:2] - post))))
+        q = step_pose(q, c.cmd, DT)
+    acts = [r[2] for r in rows if r[2].activated and r[2].activation.kind == 'retime']
+    assert any(r[2].h_t > 0.5 for r in rows)                     # the detour happened
+    assert acts and len(acts) <= 2
+    assert all(c.h_t == 0.0 for c in acts)
+    assert closest > d_s - 0.01
+    tf = rows[-1][2].tbg_tf
+    assert tf > 18.0
+    i = int(round((tf + 1.0) / DT))
+    assert _position_ratio(rows, i, q0) < 0.02
