@@ -45,6 +45,11 @@ feature_tracker:
       min_circularity: 0.6            # blob circularity filter (dimensionless, 1 = circle)
       min_contrast: 1.0               # grey-level std below which the image is empty (grey levels)
       max_reference_error_px: 80.0    # max RMS distance of an ordering to the reference (pixels)
+      max_dot_shift: 2.0              # max move of one dot from the previous frame (dot spacings; up to 0.93 measured while walking at 12 Hz)
+      max_grid_residual: 0.1          # max distance of a dot from the homography of the pattern layout fitted to all dots (dot spacings)
+      lost_after_frames: 3            # consecutive frames without the pattern before the tracker reports lost (before: reinitialising) (count)
+      homography_model: planar        # planar: similarity of a pattern moving parallel to the floor | projective: 8-parameter G (the paper's (15))
+      plane_normal_camera: [0.0, 0.0, 1.0]  # the floor's normal in the fixed camera frame (looking straight down: the optical axis) (-)
 obstacle_detector:
   ros__parameters:
     depth:
@@ -77,6 +82,9 @@ obstacle_detector:
       max_distance_m: 5.0             # forget when farther than this from the robot (m)
       unseen_in_view_frames: 5        # forget after this many frames in view but not detected (frames)
       associate_distance_m: 0.3       # a sighting farther than this from a nearer, out-of-view remembered obstacle is another object and does not replace it (m)
+      anchor_bound_m: 0.035           # error bound of an obstacle recalled through the drift-free base pose (the servo's homography) of its sighting and of now (m)
+      odometry_bound_m: 0.05          # error bound of an obstacle carried by the odometry, at the start of each odometry leg: the plan's sway is not the torso's (m)
+      odometry_bound_per_m: 0.02      # growth of that bound per metre of odometry path (sway included: 4.1-4.4 m of path per metre of progress in §5) (m/m)
     eye_to_hand:
       hsv_low: [0, 120, 70]           # obstacle colour range 1, lower HSV bound (OpenCV H 0-180, S, V 0-255)
       hsv_high: [10, 255, 255]        # obstacle colour range 1, upper HSV bound

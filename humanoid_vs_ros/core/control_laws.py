@@ -7,7 +7,10 @@ every law is nu = sign * gain * L_hat^-1 e and, with e_dot = -sign * L nu ((6) o
 loop is e_dot = -gain L L_hat^-1 e (25) in both configurations.
 """
 
+from dataclasses import dataclass
 from enum import Enum
+import math
+from typing import Callable, Optional
 
 from humanoid_vs_ros.core import tbg
 from humanoid_vs_ros.core.spatial import as_matrix, skew
@@ -28,11 +31,35 @@ class Configuration(str, Enum):
         return -1.0 if self is Configuration.EYE_IN_HAND else 1.0
 
 
+#: The one conditioning rule of every law ((7)/(14), (24), (38), (39)-(40), the slide law): the
+#: matrix the law inverts (L_hat, or J_v = L_hat M written for nu_m) must have
+#: sigma_min / sigma_max >= this. Decision: 1e-6; the package's tasks give 0.05-0.16 (IBVS L at
+#: the goal with the head camera's M, d = 0.5-3.5 m), so only a zero, rank-deficient or
+#: numerically singular matrix is refused, one whose inverse would be set by rounding noise.
+MIN_RECIPROCAL_CONDITION = 1e-6
+
+
+def check_conditioning(J, name: str) -> np.ndarray:
+    """
+    Return ``J`` (6, 6) as a float array if a law may invert it, else raise (the rule above).
+
+    Raises InvalidInputError for NaN/inf and DegenerateGeometryError, naming ``name`` and the
+    ratio sigma_min / sigma_max, for a zero or ill-conditioned matrix: the law refuses, and its
+    callers stop the robot.
+    """
+    J = as_matrix(J, (6, 6), name)
+    sigma = np.linalg.svd(J, compute_uv=False)
+    ratio = float(sigma[-1] / sigma[0]) if sigma[0] > 0.0 else 0.0
+    if not ratio >= MIN_RECIPROCAL_CONDITION:
+        raise DegenerateGeometryError(
+            f'{name} is {"zero" if sigma[0] == 0.0 else "singular or nearly"}: sigma_min / '
+            f'sigma_max = {ratio:.3g} < {MIN_RECIPROCAL_CONDITION:g}, the law refuses')
+    return J
+
+
 def _solve(L_hat, e) -> np.ndarray:
-    L_hat = as_matrix(L_hat, (6, 6), 'L_hat')
+    L_hat = check_conditioning(L_hat, 'L_hat')
     e = as_matrix(e, (6,), 'e')
-    if np.linalg.cond(L_hat) > 1e12:
-        raise DegenerateGeometryError('interaction matrix estimate L_hat is singular')
     return np.linalg.solve(L_hat, e)
 
 
@@ -86,18 +113,49 @@ def wpg_input(nu_m, check: bool = True) -> np.ndarray:
     return nu_m[list(WALKING_COLUMNS)].copy()
 
 
-def saturate(nu_m: np.ndarray, max_linear: float, max_angular: float) -> np.ndarray:
+@dataclass(frozen=True)
+class CommandLimits:
     """
-    Return nu_m (6,) scaled by one factor k <= 1 so that the walking limits hold.
+    The walking commands (v_x, v_y, w_z) of eq. (4) the walking layer realises unchanged.
 
-    |(v_x, v_y)| <= max_linear (m/s) and |w_z| <= max_angular (rad/s) of eq. (4)'s components;
-    decision: the whole twist is scaled, so its direction is kept.
+    ``max_linear`` bounds |(v_x, v_y)| (m/s), ``max_angular`` |w_z| (rad/s); ``walker``, when
+    given, returns the largest k >= 0 such that k (v_x, v_y, w_z) is walked unchanged (the walking
+    generator's own anisotropic limits,
+    :meth:`humanoid_vs_ros.walking.limits.WalkingLimits.max_scale`). One model for the arbiter's
+    saturation, its hold prediction (which integrates the saturated command) and its
+    feasibility tests. Decision: a command is scaled as a whole (its direction, hence the
+    decoupling of the visual task, is kept).
     """
-    vx, vy, wz = wpg_input(nu_m, check=False)
-    lin = float(np.hypot(vx, vy))
-    ang = abs(float(wz))
-    k = min(1.0, max_linear / lin if lin > 0 else 1.0, max_angular / ang if ang > 0 else 1.0)
-    return nu_m * k
+
+    max_linear: float
+    max_angular: float
+    walker: Optional[Callable[[np.ndarray], float]] = None
+
+    def __post_init__(self):
+        """Validate the bounds (finite, > 0)."""
+        for name in ('max_linear', 'max_angular'):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0.0):
+                raise InvalidParameterError(f'{name} must be finite and > 0, got {v!r}')
+
+    def max_scale(self, cmd) -> float:
+        """Return the largest k >= 0 with k cmd (3,) within every limit (inf for cmd = 0)."""
+        vx, vy, wz = (float(c) for c in cmd)
+        lin, ang = math.hypot(vx, vy), abs(wz)
+        k = min(self.max_linear / lin if lin > 0 else math.inf,
+                self.max_angular / ang if ang > 0 else math.inf)
+        if self.walker is not None:
+            k = min(k, float(self.walker(np.array([vx, vy, wz]))))
+        return k
+
+    def scale(self, nu_m) -> float:
+        """Return the factor k in (0, 1] that :meth:`saturate` applies to nu_m (6,)."""
+        return min(1.0, self.max_scale(wpg_input(nu_m, check=False)))
+
+    def saturate(self, nu_m) -> np.ndarray:
+        """Return nu_m (6,) scaled by one factor k <= 1 so that every limit holds."""
+        nu_m = np.asarray(nu_m, dtype=float)
+        return nu_m * self.scale(nu_m)
 
 
 def walking_projection(e, J_v, weights) -> np.ndarray:

@@ -1,6 +1,8 @@
 """
 Euclidean homography: estimation from pixels, normalisation by K, decomposition (§2.3.1).
 
+With the plane known in one of the two views, :func:`pose_from_plane` gives the one pose.
+
 Convention (eq. (10)): a homography ``H`` maps normalized points of a frame A to a frame B, m_B ~ H
 m_A, with H = R + (t / d) n^T where X_B = R X_A + t for every 3D point, ``n`` is the plane's unit
 normal expressed in A and ``d`` > 0 the plane's distance from A's origin (n^T X_A = d on the
@@ -80,6 +82,72 @@ def homography_from_pose(R, t, n, d: float) -> np.ndarray:
     if not d > 0:
         raise InvalidInputError(f'plane distance d must be > 0, got {d}')
     return R + np.outer(t, n) / d
+
+
+def plane_in_source_view(H, n_over_d_b) -> np.ndarray:
+    """
+    Return n_A / d_A (3,) (1/m) of the plane in view A from n_B / d_B (3,) and the Euclidean H.
+
+    For the plane's points H X_A = R X_A + t (n_A^T X_A / d_A) = X_B, so n_B^T X_B = d_B reads
+    (H^T n_B / d_B)^T X_A = 1: n_A / d_A = H^T n_B / d_B, no decomposition needed. ``H`` (3, 3)
+    must be the Euclidean-scaled A -> B homography (:func:`scale_euclidean`).
+    """
+    H = as_matrix(H, (3, 3), 'H')
+    return H.T @ as_matrix(n_over_d_b, (3,), 'n_over_d_b')
+
+
+def displaced_homography(H, n_over_d, T_a_a2) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Return (H2 (3, 3), n2 / d2 (3,)): the homography of a displaced view A2 to B and its plane.
+
+    ``H`` (3, 3) the Euclidean A -> B homography, ``n_over_d`` (3,) n / d of the plane in A,
+    ``T_a_a2`` (4, 4) the pose of A2 in A (X_A = R_d X_A2 + t_d). With X_B = R X_A + t the view
+    A2 has X_B = R R_d X_A2 + (R t_d + t) and the plane n2 = R_d^T n, d2 = d - n^T t_d, so
+    H2 = R R_d + (R t_d + t) n2^T / d2 = H (R_d + t_d n2^T / d2) (expand H and use
+    d2 + n^T t_d = d), with n2 / d2 = R_d^T (n / d) / (1 - (n / d)^T t_d). Raises
+    DegenerateGeometryError when A2 is on or beyond the plane (d2 <= 0).
+    """
+    H = as_matrix(H, (3, 3), 'H')
+    nd = as_matrix(n_over_d, (3,), 'n_over_d')
+    T = as_matrix(T_a_a2, (4, 4), 'T_a_a2')
+    R_d, t_d = T[:3, :3], T[:3, 3]
+    ratio = 1.0 - float(nd @ t_d)  # d2 / d
+    if not ratio > _MIN_SINGULAR:
+        raise DegenerateGeometryError(f'the displaced view is on or beyond the plane (d2 / d = '
+                                      f'{ratio:.3g})')
+    nd2 = R_d.T @ nd / ratio
+    return H @ (R_d + np.outer(t_d, nd2)), nd2
+
+
+def pose_from_plane(H, n_b, d_b: float) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Return (R (3, 3), t (3,)), X_B = R X_A + t, from H (A -> B) and the plane known in B.
+
+    The plane n_b^T X_B = d_b (``n_b`` (3,) any length, ``d_b`` > 0 m) is known in B. With Q = [a,
+    b, n_b] orthonormal, the plane -> A map is H^-1 Q ~ [R'q1, R'q2, R'q3 + t'/d_b] where X_A = R'
+    X_B + t' (Zhang's planar pose): R' from its first two columns (nearest rotation), t' from the
+    third, the sign of H from d_A > 0 (both views on the plane's same side). Decision: one
+    solution, where the decomposition leaves two that merge, ill-conditioned, as A moves along
+    the plane normal.
+    """
+    n = as_matrix(n_b, (3,), 'n_b')
+    if not np.linalg.norm(n) > 0 or not d_b > 0:
+        raise InvalidInputError(f'plane must have a normal and d_b > 0, got n={n}, d_b={d_b}')
+    n = n / np.linalg.norm(n)
+    a = np.cross([0.0, 1.0, 0.0] if abs(n[1]) < 0.9 else [1.0, 0.0, 0.0], n)
+    a /= np.linalg.norm(a)
+    Q = np.column_stack([a, np.cross(n, a), n])
+    M = np.linalg.inv(scale_euclidean(H)) @ Q
+    scale = 0.5 * (np.linalg.norm(M[:, 0]) + np.linalg.norm(M[:, 1]))
+    if not scale > _MIN_SINGULAR:
+        raise DegenerateGeometryError('homography maps the plane to a line')
+    # the plane's distance from A, d_b det(C) / |c1 x c2|, is > 0 (A sees B's side): the sign
+    C = (1.0 if np.linalg.det(M) > 0 else -1.0) * M / scale
+    U, _, Vt = np.linalg.svd(np.column_stack([C[:, 0], C[:, 1], np.cross(C[:, 0], C[:, 1])]))
+    S = U @ np.diag([1.0, 1.0, np.linalg.det(U @ Vt)]) @ Vt      # R' Q, the nearest rotation
+    R_ab = S @ Q.T                                                # R'
+    t_ab = d_b * (C[:, 2] - S[:, 2])                              # t'
+    return R_ab.T, -R_ab.T @ t_ab
 
 
 @dataclass(frozen=True)

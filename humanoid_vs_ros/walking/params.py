@@ -12,13 +12,18 @@ import math
 from pathlib import Path
 from typing import Optional
 
-from humanoid_vs_ros.config import find_config
+from humanoid_vs_ros.config import find_config, ParamSpec
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.robot import nao
+from humanoid_vs_ros.walking.limits import WalkingLimits
 import yaml
 
 NODE_NAME = 'walking_generator'
-_INT_FIELDS = ('horizon', 'n_footsteps', 'qp_max_iter')
+#: The walking generator's parameter file, a parameter of every node that needs the walker's
+#: model (the walking generator itself, the arbiter's walking limits).
+WPG_CONFIG_SPEC = ParamSpec('wpg_config', 'str', 'walking generator parameter file (empty: '
+                            'config/wpg.yaml)', default='')
+_INT_FIELDS = ('horizon', 'n_footsteps', 'qp_max_iter', 'solver_failure_limit')
 _BOOL_FIELDS = ('qp_polish', 'qp_preconditioner')
 
 
@@ -77,6 +82,7 @@ class WPGParams:
     qp_mu_in: float = 1e-6
     qp_rho: float = 1e-9
     qp_preconditioner: bool = False
+    solver_failure_limit: int = 5
 
     def __post_init__(self):
         """Validate every field; raise InvalidParameterError naming the first bad one."""
@@ -130,6 +136,7 @@ class WPGParams:
         _check('qp_duality_gap', self.qp_duality_gap, 0.0, 1e-3, open_low=True)
         _check('qp_mu_in', self.qp_mu_in, 0.0, 1.0, open_low=True)
         _check('qp_rho', self.qp_rho, 0.0, 1.0, open_low=True)
+        _check('solver_failure_limit', self.solver_failure_limit, 1, 10_000)
 
     @cached_property
     def ticks_per_sample(self) -> int:
@@ -165,6 +172,11 @@ class WPGParams:
     def step_period(self) -> float:
         """Duration of one step (single + double support), s."""
         return self.single_support + self.double_support
+
+    @cached_property
+    def limits(self) -> WalkingLimits:
+        """Return the walker's velocity limits from these step limits, see walking.limits."""
+        return WalkingLimits.from_params(self)
 
 
 def default_config_path() -> Optional[Path]:

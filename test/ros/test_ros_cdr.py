@@ -11,6 +11,7 @@ string lengths that shift the alignment.
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Pose, PoseArray
+from humanoid_vs_ros.core.prediction import IbvsGeometry
 from humanoid_vs_ros.errors import InvalidInputError
 from humanoid_vs_ros.ros import conversions as msgs
 import numpy as np
@@ -73,6 +74,12 @@ def test_random_messages_decode_to_their_twins(seed):
     e, L, M = rng.normal(size=6), rng.normal(size=(6, 6)), rng.normal(size=(6, 6))
     _same(msgs.task_cdr(e, L, M), msgs.task_to_msg(e, L, M), 'std_msgs/msg/Float64MultiArray')
     _same(msgs.task_cdr(None), msgs.task_to_msg(None), 'std_msgs/msg/Float64MultiArray')
+    U, _, Vt = np.linalg.svd(rng.normal(size=(3, 3)))
+    H = U @ np.diag([1.3, 1.0, 0.8]) @ Vt * np.sign(np.linalg.det(U @ Vt))
+    geom = IbvsGeometry(H, np.array([0.1, 0.0, 0.7]), np.array([0.0, 0.0, 1.0]),
+                        rng.uniform(0.0, 1.0, size=6))
+    _same(msgs.task_cdr(e, L, M, geom), msgs.task_to_msg(e, L, M, geom),
+          'std_msgs/msg/Float64MultiArray')
     pt, pc = rng.normal(size=(n, 2)), rng.normal(size=(n, 2))
     _same(msgs.correspondences_cdr(pt, pc), msgs.correspondences_to_msg(pt, pc),
           'std_msgs/msg/Float64MultiArray')
