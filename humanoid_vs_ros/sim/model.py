@@ -15,16 +15,8 @@ Model decisions:
     masses are kept so that the CoM is NAO's).
   * Actuators: MuJoCo position servos (kp, kv), force-limited at the URDF effort times
     ``effort_scale``, control range = joint range (targets are clipped by the executor first).
-    Gains (measured with the scripted walk, 2 ms step): kp = 80 holds the robot standing (knee
-    error 0.012 rad) but lets the swing leg sag ~7 mm and the robot falls within 3 s of walking;
-    kp = 400 N m/rad with kv = 8 N m s/rad walks the full test scenario and every variant tried
-    (0.16 m/s forward, 0.08 m/s sideways, 0.4 rad/s turns, 0.3-0.8 s single support, CoM height
-    0.25-0.27 m, ZMP 3 cm behind to 4 cm ahead of the ankle); the full scenario also walks for kp
-    in 150 ... 600. Damping matters more than stiffness: with kv = 1 it falls at kp = 300 and
-    600, and a ZMP 3 cm behind the ankle tips it over with kv = 4 (the whole robot rocks on a
-    sole corner). NAO's real servos are stiff, geared position loops, so a stiff, well-damped
-    servo is the faithful choice. ``effort_scale`` = 2 leaves margin; the scenario also walks
-    with the URDF efforts.
+    Gains: kp = 400 N m/rad, kv = 8 N m s/rad, a stiff, well-damped servo like NAO's geared
+    position loops; ``effort_scale`` = 2 leaves margin (docs/decisions.md).
   * Feet: one box sole per foot with NAO's 157 x 88 mm outline (a box on a plane gives its four
     corner contacts). Four sites mark the FSR positions (see :mod:`.sensors` for the readings).
   * Only the soles collide with the floor in normal walking; the other robot geoms collide with

@@ -2,16 +2,15 @@
 Offscreen rendering of all cameras of a model through ONE OpenGL context.
 
 Why not one ``mujoco.Renderer`` per camera resolution: each owns a GL context, and alternating
-between two EGL contexts on Mesa's CPU renderer (llvmpipe) costs a synchronisation per switch --
-measured on the 2-core machine, an RGB + depth pair took 45 ms wall alternating against 25 ms for
-the same frames rendered without switching. Here one context and one offscreen framebuffer (sized
+between two EGL contexts on Mesa's CPU renderer (llvmpipe) costs a synchronisation per switch
+(docs/decisions.md). Here one context and one offscreen framebuffer (sized
 by ``<visual><global offwidth/offheight>``) serve every camera: each frame renders into the
 lower-left ``W x H`` viewport of the camera's resolution and reads it back.
 
 Decisions: the GL back-end is ``MUJOCO_GL`` when the user set it, else EGL (headless, Mesa's CPU
 renderer here), chosen when the first renderer is made, never at import; Mesa renders with one
-thread unless ``LP_NUM_THREADS`` is set (on the shared 2-core machine 640 x 480 takes ~8 ms with
-one thread against ~12 ms with two contending ones, ``hvs-bench sim``).
+thread unless ``LP_NUM_THREADS`` is set: two threads contend on a loaded machine
+(docs/decisions.md).
 
 Depth: MuJoCo renders with a reversed-Z float depth buffer; the readings are converted to metres
 along the optical axis with the same float64 formula as ``mujoco.Renderer`` (exact to about a

@@ -18,8 +18,8 @@ and the desired pattern images (eq. (15)). This module gives:
   convention, p_cur ~ G p_des), the 8-parameter least-squares fit of eq. (15);
   ``planar_pattern_homography``: the same G constrained to a pattern that moves parallel to the
   floor (a similarity in the floor-parallel view, 4 parameters), ``homography_model: planar``.
-  Measured on the rendered fixed camera (README, Vision): it removes the +-0.05-0.1 rad tilt
-  noise that the decomposition of the 8-parameter G turned into centimetres of translation.
+  Decision: ``planar`` for a robot walking on the floor; the 8-parameter fit's tilt noise
+  becomes centimetres of translation (docs/decisions.md).
 * ``pixels_to_ground``: rays through pixels intersected with a horizontal plane, giving the
   robot's and the obstacle's ground positions from the fixed camera's K and pose.
 * ``detect_color_obstacle``: the obstacle as the largest blob of a colour range, located on the
