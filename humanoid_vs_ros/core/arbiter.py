@@ -655,9 +655,10 @@ class ServoArbiter:
         ||e|| above ``convergence_fraction`` ||e(t0)||. Decision: before tf, not late while the
         obstacle task acts (h_t > 0): a detour is re-timed once, when it ends, not every dwell of
         it (the visual twist's direction is not the robot's then); after tf it is (a robot
-        parked on the circle needs the gain of a new plan to slide off it). After ``retime_dwell`` of it (plus,
-        after tf, ``task_filter_window``: the average of e forgets the last steps, whose head sway
-        lifts it above the threshold for ~2 s in a fault-free run) the plan is re-timed from
+        parked on the circle needs the gain of a new plan to slide off it). After
+        ``retime_dwell`` of it (plus, after tf, ``task_filter_window``: the average of e forgets
+        the last steps, whose head sway lifts it above the threshold for ~2 s in a fault-free
+        run) the plan is re-timed from
         this tick (:meth:`_anchored`), with the boost that keeps the visual gain (as saturated,
         less the sampling margin of the peak) continuous. After tf, a re-timing that finds the
         error not below 0.9 of the previous one's stops re-timing (the residual is not one
