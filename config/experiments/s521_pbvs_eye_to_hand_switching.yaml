@@ -81,6 +81,8 @@ nodes:
       tbg_delta: 0.001                   # delta of (22) [-]
       lambda_exponential: 0.15           # gain of the exponential law (7) [1/s]
       security_distance: 0.5             # d_s of (32) [m]
+      slide_gain: 1.5                    # two-row obstacle task: the circle's tangent takes 1.5 x the approach speed the obstacle task removes; without it a start 0.2 m left parks on the circle for 30 s (hierarchy.slide_law; beyond the paper) [-]
+      clearance_margin: 0.08             # task regulated to d_s + 0.08 m: the trunk sways +-6 cm about its mean path (beyond the paper) [m]
       lambda_o: 0.7                      # obstacle-task gain of (38)-(40) [1/s]
       transition_duration: 9.0           # smooth transition interval h_t [s]
       task_filter_time_constant: 0.0     # off: with the planar homography the pose noise is ~1 mm; the sway is the average's [s]

@@ -10,6 +10,7 @@ description: §5.2.1 eye-to-hand basin, 20 random starts (x -0.05..0.25 m, y ±0
 experiment: s521_pbvs_eye_to_hand_smooth
 runs: 20
 seed: 1
+set: {experiment.duration: 60.0}   # room for a re-timed tf (the arbiter publishes the tf it kept)
 success: {final_position_error_max: 0.01, converged_within_s_of_tf: 3.0,
           outside_security_distance: false}
 axes:
