@@ -1,7 +1,7 @@
 """
 The task between frames: its error predicted under the walking twists sent since its frame.
 
-:class:`~humanoid_vs_ros.core.arbiter.ServoArbiter` holds a late task (frames missed) with
+:class:`~humanoid_vs_ros.core.supervisor.ServoArbiter` holds a late task (frames missed) with
 e + de, de the change of the e the servo would publish after the robot's motion since the task's
 tick. One :class:`HoldPrediction` per task: :meth:`HoldPrediction.advance` at every control tick
 with the walking twist held over it, :meth:`HoldPrediction.change` for de.

@@ -12,7 +12,7 @@ Outside [t0, tf] (the paper defines h only inside it) we decide:
   * t > tf: h = 1, h_dot = 0, lambda = lambda0 (the paper's "0/delta" case, §3).
 h and h_dot are continuous at t0 and tf (h_dot(t0) = h_dot(tf) = 0), so lambda is continuous too.
 
-Re-anchoring (beyond the paper; :class:`humanoid_vs_ros.core.arbiter.ServoArbiter` after a lost
+Re-anchoring (beyond the paper; :class:`humanoid_vs_ros.core.supervisor.ServoArbiter` after a lost
 target): ``h0`` > 0 runs the shape (23) from h(t0) = h0 to h(tf) = 1, h = h0 + (1 - h0) h_23.
 Whatever the profile h, the gain (22) gives e_dot = -lambda e (25) the solution e(t) = e(t0)
 exp(-lambda0 (t - t0)) (1 + delta - h(t)) / (1 + delta - h(t0)), which is (31) at h0 = 0

@@ -1,7 +1,7 @@
 """
 TBG-hierarchy arbiter node: visual task (+ obstacle) in, nu_c and ``/cmd_vel`` out.
 
-Wraps :class:`humanoid_vs_ros.core.arbiter.ServoArbiter` (one ``step`` per control tick:
+Wraps :class:`humanoid_vs_ros.core.supervisor.ServoArbiter` (one ``step`` per control tick:
 ``/clock`` ticks in simulation, a wall timer on a real robot).
 
 Topics (standard types only):
@@ -28,8 +28,9 @@ predicted by the core up to ``hold_time``.
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PointStamped, Twist, TwistStamped
 from humanoid_vs_ros.config import ParamSpec
-from humanoid_vs_ros.core.arbiter import ARBITER_SPECS, ArbiterCommand, ServoArbiter
+from humanoid_vs_ros.core.arbiter import ARBITER_SPECS
 from humanoid_vs_ros.core.control_laws import CommandLimits
+from humanoid_vs_ros.core.supervisor import ArbiterCommand, ServoArbiter
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
 from humanoid_vs_ros.ros import conversions as msgs
 from humanoid_vs_ros.ros import interfaces

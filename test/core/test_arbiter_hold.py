@@ -11,10 +11,10 @@ import math
 
 from humanoid_vs_ros.core import servo_task as sc
 from humanoid_vs_ros.core import tbg
-from humanoid_vs_ros.core.arbiter import ServoArbiter
 from humanoid_vs_ros.core.control_laws import CommandLimits, Configuration
 from humanoid_vs_ros.core.hierarchy import visual_jacobian
 from humanoid_vs_ros.core.prediction import predicted_error_rate
+from humanoid_vs_ros.core.supervisor import ServoArbiter
 from humanoid_vs_ros.core.tbg_plan import (Plan, reanchor_floor, reanchor_progress,
                                            shortest_plan)
 from humanoid_vs_ros.testing.planar_servo import (base_pose, OverheadScene, PosterScene,

@@ -10,10 +10,10 @@ its own SE(2) step), with the linear prediction of the same hold for comparison.
 
 from humanoid_vs_ros.core import homography as hg
 from humanoid_vs_ros.core import servo_task as sc
-from humanoid_vs_ros.core.arbiter import ServoArbiter
 from humanoid_vs_ros.core.hierarchy import visual_jacobian
 from humanoid_vs_ros.core.prediction import HoldPrediction, predicted_error_rate
 from humanoid_vs_ros.core.spatial import pose_matrix
+from humanoid_vs_ros.core.supervisor import ServoArbiter
 from humanoid_vs_ros.errors import DegenerateGeometryError
 from humanoid_vs_ros.testing.planar_servo import OverheadScene, PosterScene, step_pose
 from humanoid_vs_ros.testing.synthetic import pose_pixel_homography

@@ -10,10 +10,10 @@ their SVD, an independent computation of L_hat^-1.
 import math
 
 from humanoid_vs_ros.core import hierarchy, tbg
-from humanoid_vs_ros.core.arbiter import ServoArbiter
 from humanoid_vs_ros.core.control_laws import (check_conditioning, Configuration,
                                                exponential_law, MIN_RECIPROCAL_CONDITION,
                                                tbg_law)
+from humanoid_vs_ros.core.supervisor import ServoArbiter
 from humanoid_vs_ros.errors import DegenerateGeometryError, InvalidInputError
 import numpy as np
 import pytest

@@ -12,8 +12,8 @@ does not know about.
 import math
 
 from humanoid_vs_ros.core import tbg
-from humanoid_vs_ros.core.arbiter import ServoArbiter
 from humanoid_vs_ros.core.control_laws import CommandLimits
+from humanoid_vs_ros.core.supervisor import ServoArbiter
 from humanoid_vs_ros.core.tbg_plan import Plan, reanchor_floor, shortest_plan
 from humanoid_vs_ros.testing.planar_servo import PosterScene, step_pose
 import numpy as np
