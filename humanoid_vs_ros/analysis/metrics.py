@@ -8,8 +8,9 @@ Units: metres, radians, seconds, m/s. Decisions:
 
 * convergence: :func:`settling_time`, the first time after which a signal stays within a fraction
   of its first valid value until the end; a lost sample (empty task error: NaN) is not within.
-* TBG t0: the first ``/vs/arbiter_status`` whose law is not ``stopped`` (graph), or the run
-  configuration's (ground truth); tf = t0 + ``tbg_duration``, or the status' own ``tbg_tf``.
+* TBG t0 and tf: one source, what the arbiter published on ``/vs/arbiter_status``: t0 its first
+  ``tbg_t0``, tf its last ``tbg_tf`` (the planned tf, or the one a re-anchoring or re-timing
+  chose); only a bag without an arbiter status falls back on the run configuration's plan.
 * holds and restarts (:func:`hold_metrics`, from ``/vs/arbiter_status``): ``tbg_restarts`` the
   TBG (re)starts after the first (a stopped tick followed by a moving one: every stop ends the
   TBG), ``tbg_tf_kept`` whether the last tf is the first one; a frame arrives at a tick whose
@@ -105,9 +106,6 @@ def run_metrics(rec: RunRecord, wall_time_s: float = float('nan')) -> dict:
             te.t, np.linalg.norm(te.data, axis=1)))
         out['initial_task_error_norm'] = float(np.linalg.norm(te.data[0]))
         out['final_task_error_norm'] = float(np.linalg.norm(te.data[-1]))
-    tbg = cfg.get('tbg', {})
-    out['tbg_t0_s'] = float(tbg.get('t0', float('nan')))
-    out['tbg_tf_s'] = float(tbg.get('tf', float('nan')))
     out['security_distance_m'] = float(cfg.get('security_distance', float('nan')))
     obstacles = [np.asarray(o['position'][:2], float) for o in cfg.get('obstacles', [])]
     if rec.has('/ground_truth/obstacles'):
@@ -204,16 +202,16 @@ def hold_metrics(rec: RunRecord) -> dict:
     return out
 
 
-def graph_metrics(rec: RunRecord, tbg_duration: float | None = None,
-                  security_distance: float | None = None,
+def graph_metrics(rec: RunRecord, security_distance: float | None = None,
                   convergence_ratio: float = 0.02) -> dict:
     """
     Return the metrics of the graph's own topics (no ground truth).
 
     ``convergence_time_s`` (``||e||`` within ``convergence_ratio`` of its first value),
-    ``task_error_initial`` / ``_final``, ``tbg_t0_s`` / ``tbg_tf_s`` (None unless
-    ``tbg_duration``), ``min_perceived_obstacle_distance_m``, ``security_distance_m``,
-    ``cmd_vel_count``, ``last_cmd_vel`` (v_x, v_y, w_z) and ``sim_time_s``.
+    ``task_error_initial`` / ``_final``, ``tbg_t0_s`` / ``tbg_tf_s`` (the arbiter's status,
+    module doc; None without a TBG), :func:`hold_metrics`, ``min_perceived_obstacle_distance_m``,
+    ``security_distance_m``, ``cmd_vel_count``, ``last_cmd_vel`` (v_x, v_y, w_z) and
+    ``sim_time_s``.
     """
     m: dict = {}
     norms: list = []
@@ -226,14 +224,13 @@ def graph_metrics(rec: RunRecord, tbg_duration: float | None = None,
     m['convergence_time_s'] = settling_time(times, norms, convergence_ratio)
     m['task_error_initial'] = next((n for n in norms if n is not None), None)
     m['task_error_final'] = norms[-1] if norms else None
-    t0 = None
-    if tbg_duration and rec.has('/vs/arbiter_status'):
-        st = rec.get('/vs/arbiter_status')
-        t0 = next((float(t) for t, v in zip(st.t, st.ragged)
-                   if v.get('law') and v.get('law') != 'stopped'), None)
-    m['tbg_t0_s'] = t0
-    m['tbg_tf_s'] = t0 + tbg_duration if (t0 is not None and tbg_duration) else None
     m.update(hold_metrics(rec))
+    t0s = []
+    if rec.has('/vs/arbiter_status'):
+        t0s = [x for x in (_float(v.get('tbg_t0')) for v in rec.get('/vs/arbiter_status').ragged)
+               if math.isfinite(x)]
+    m['tbg_t0_s'] = t0s[0] if t0s else None
+    m['tbg_tf_s'] = m.get('tbg_tf_final_s')
     m['min_perceived_obstacle_distance_m'] = (
         min(math.hypot(x, y) for x, y in rec.get('/obstacle').data[:, :2].tolist())
         if rec.has('/obstacle') else None)
@@ -247,17 +244,19 @@ def graph_metrics(rec: RunRecord, tbg_duration: float | None = None,
 
 
 def compute_metrics(rec: RunRecord, wall_time_s: float = float('nan'),
-                    tbg_duration: float | None = None, security_distance: float | None = None,
+                    security_distance: float | None = None,
                     convergence_ratio: float = 0.02) -> dict:
     """
     Return :func:`graph_metrics` updated with :func:`run_metrics` when there is ground truth.
 
-    ``tbg_tf_s`` is the tf the arbiter published last (``tbg_tf_final_s``: the planned tf, or
-    the one a re-anchoring or re-timing chose), when it published one.
+    ``tbg_t0_s`` / ``tbg_tf_s`` are the arbiter's (module doc); a bag without an arbiter status
+    takes them from the run configuration's plan (``/experiment/config`` ``tbg``).
     """
-    out = graph_metrics(rec, tbg_duration, security_distance, convergence_ratio)
+    out = graph_metrics(rec, security_distance, convergence_ratio)
     if rec.has('/ground_truth/odom'):
         out.update(run_metrics(rec, wall_time_s))
-    if out.get('tbg_tf_final_s') is not None:
-        out['tbg_tf_s'] = out['tbg_tf_final_s']
+    if out.get('tbg_tf_s') is None and not rec.has('/vs/arbiter_status'):
+        plan = (rec.config or {}).get('tbg', {})
+        out['tbg_t0_s'] = _float(plan.get('t0'), None)
+        out['tbg_tf_s'] = _float(plan.get('tf'), None)
     return out

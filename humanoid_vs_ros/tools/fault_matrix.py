@@ -379,8 +379,13 @@ class _Runner:
 
 
 def full_converged(metrics: dict) -> bool:
-    """Return the full-run criterion: position within 2 % by tf + 3 s, final error < 0.02 m."""
-    tf = metrics.get('tbg_tf_first_s') or metrics.get('tbg_tf_s')
+    """
+    Return the full-run criterion: position within 2 % by tf + 3 s, final error < 0.02 m.
+
+    tf is the one the arbiter published last (``tbg_tf_s``; whether it kept the first one is
+    ``tbg_tf_kept``, reported beside).
+    """
+    tf = metrics.get('tbg_tf_s')
     t2 = metrics.get('position_convergence_time_2pct_s')
     err = metrics.get('final_position_error_m')
     return (tf is not None and t2 is not None and err is not None

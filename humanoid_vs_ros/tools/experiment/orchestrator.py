@@ -648,7 +648,6 @@ class Orchestrator:
         try:
             metrics.update(compute_metrics(
                 load_bag(self.out / 'bag'), wall_time_s=run_wall or 0.0,
-                tbg_duration=arb.get('tbg_duration') if arb.get('law') == 'tbg' else None,
                 security_distance=arb.get('security_distance'),
                 convergence_ratio=self.spec.settings['convergence_ratio']))
         except Exception as exc:  # noqa: B902 - report instead of losing the run
