@@ -3,7 +3,7 @@
 walking_generator:
   ros__parameters:
     use_sim_time: true                         # follow /clock [-]
-    scene: eye_in_hand                         # scene whose robot model the whole-body IK uses (config/scenes or a YAML path) [-]
+    scene: eye_in_hand                         # scene whose robot pose is the start pose (config/scenes or a YAML path) [-]
     start_pose: []                             # initial base pose x, y, yaw in the world (empty: the scene's robot pose) [m, m, rad], [-100, 100]
     wpg_config: ''                             # walking generator parameter file (empty: config/wpg.yaml) [-]
     cmd_vel_topic: /cmd_vel                    # velocity reference input [-]

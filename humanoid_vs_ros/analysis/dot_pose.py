@@ -66,7 +66,7 @@ def frame_errors(run_dir, noise_sigma: float = 0.0, seed: int = 0) -> dict:
     ``rotation_rad`` (N, 3) and ``e_translation_m`` (N, 3), camera frame. Frames without the
     pattern (or without ground truth at their stamp) are left out; ``lost`` counts them.
     """
-    from humanoid_vs_ros.sim import model as robot_model
+    from humanoid_vs_ros.robot import model as robot_model
     from humanoid_vs_ros.sim import sensors
     from humanoid_vs_ros.sim.scene import FIXED_CAMERA, load_scene
     from humanoid_vs_ros.sim.simulator import NaoSim

@@ -71,6 +71,7 @@ import time
 from geometry_msgs.msg import PointStamped, PoseArray, PoseStamped
 from humanoid_vs_ros.config import ParamSpec
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
+from humanoid_vs_ros.robot import model as robot_model
 from humanoid_vs_ros.ros import conversions as msgs
 from humanoid_vs_ros.ros import interfaces
 from humanoid_vs_ros.ros.clock_master import CLOCK_SPECS, ClockMaster
@@ -78,7 +79,6 @@ from humanoid_vs_ros.ros.cpu_account import ACCOUNT
 from humanoid_vs_ros.ros.params import setup_node_params
 from humanoid_vs_ros.ros.runner import run_node
 from humanoid_vs_ros.ros.schedule import RateSchedule, TickSchedule
-from humanoid_vs_ros.sim import model as robot_model
 from humanoid_vs_ros.sim import sensors
 from humanoid_vs_ros.sim.executor import WalkingExecutor
 from humanoid_vs_ros.sim.scene import FIXED_CAMERA

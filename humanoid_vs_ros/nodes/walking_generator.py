@@ -4,9 +4,10 @@ Walking generator node: ``/cmd_vel`` in; WPG + whole-body IK -> joint targets.
 The node steps the ProxSuite walking pattern generator
 (:class:`humanoid_vs_ros.walking.WalkingPatternGenerator`, eqs. (1)-(2)) with the base-frame
 reference of eq. (4), ``(v_x, v_y, w_z)`` = ``/cmd_vel`` (``linear.x``, ``linear.y``,
-``angular.z``), turns each WalkingSample into joint angles with the simulation's
-:class:`~humanoid_vs_ros.sim.ik.WholeBodyIK` (the robot model of ``scene``) and publishes them
-stamped with their tick. The WPG uses the reference only when it re-plans (every
+``angular.z``), turns each WalkingSample into joint angles with the robot's
+:class:`~humanoid_vs_ros.robot.ik.WholeBodyIK` (on the robot alone,
+:func:`~humanoid_vs_ros.robot.model.build_robot_model`: the robot of every scene) and publishes
+them stamped with their tick. The WPG uses the reference only when it re-plans (every
 ``sampling_period``), so with ``trajectory_chunk`` (lockstep, the default) the node runs only at
 its re-plan instants and publishes the targets of every control tick up to the next re-plan as
 one ``/joint_trajectory`` (trajectory_msgs/JointTrajectory, the ros2_control convention; the
@@ -64,14 +65,14 @@ from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, Twist
 from humanoid_vs_ros.config import ParamSpec
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
+from humanoid_vs_ros.robot import ik as wbik
+from humanoid_vs_ros.robot import model as robot_model
 from humanoid_vs_ros.robot.walking_types import WalkingSample
 from humanoid_vs_ros.ros import conversions as msgs
 from humanoid_vs_ros.ros import interfaces
 from humanoid_vs_ros.ros.params import setup_node_params
 from humanoid_vs_ros.ros.runner import run_node
 from humanoid_vs_ros.ros.ticker import make_ticker, poke, tick_specs
-from humanoid_vs_ros.sim import ik as wbik
-from humanoid_vs_ros.sim import model as robot_model
 from humanoid_vs_ros.sim import scene as scene_mod
 from humanoid_vs_ros.sim.scene_markers import footstep_items
 from humanoid_vs_ros.sim.standing import stand_sample
@@ -87,8 +88,8 @@ from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 SPECS = (
-    ParamSpec('scene', 'str', 'scene whose robot model the whole-body IK uses (config/scenes or '
-              'a YAML path)', default='eye_in_hand'),
+    ParamSpec('scene', 'str', 'scene whose robot pose is the start pose (config/scenes or a '
+              'YAML path)', default='eye_in_hand'),
     ParamSpec('start_pose', 'float_list', 'initial base pose x, y, yaw in the world (empty: the '
               "scene's robot pose)", 'm, m, rad', low=-100.0, high=100.0, default=[]),
     WPG_CONFIG_SPEC,
@@ -134,7 +135,7 @@ class WalkingGeneratorNode(Node):
                  else (scene.robot_x, scene.robot_y, scene.robot_yaw))
         st = stand_sample(*start)
         self.wpg.reset(st.left_foot, st.right_foot)
-        self.ik = wbik.WholeBodyIK(scene_mod.build_model(scene))
+        self.ik = wbik.WholeBodyIK(robot_model.build_robot_model())
         self._idx = [robot_model.ALL_JOINTS.index(n) for n in robot_model.LEG_TARGET_JOINTS]
         self._q = None
         self.ref = VelocityReference(p['stale_timeout'], p['min_linear'], p['min_angular'])

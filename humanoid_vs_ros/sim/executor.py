@@ -2,7 +2,7 @@
 Walking execution: WalkingSample -> whole-body IK -> joint targets, dynamic or kinematic.
 
 One :meth:`WalkingExecutor.step` per control period (default 100 Hz): the sample's CoM, sole poses
-and trunk yaw go through :class:`~humanoid_vs_ros.sim.ik.WholeBodyIK`; the joint targets are
+and trunk yaw go through :class:`~humanoid_vs_ros.robot.ik.WholeBodyIK`; the joint targets are
 clipped to the joint limits (the clipped joints are reported in the status) and then
 
   * ``dynamic`` mode (default): sent to the position servos, and MuJoCo integrates the robot for
@@ -19,8 +19,8 @@ from enum import Enum
 import math
 
 from humanoid_vs_ros.errors import InvalidParameterError
+from humanoid_vs_ros.robot import model as robot_model
 from humanoid_vs_ros.robot.walking_types import WalkingSample
-from humanoid_vs_ros.sim import model as robot_model
 import numpy as np
 
 

@@ -28,7 +28,7 @@ import os
 import cv2
 from humanoid_vs_ros.config import config_dirs
 from humanoid_vs_ros.errors import InvalidParameterError
-from humanoid_vs_ros.sim import model as robot_model
+from humanoid_vs_ros.robot import model as robot_model
 from humanoid_vs_ros.sim import texture
 import mujoco
 import numpy as np

@@ -8,9 +8,9 @@ reflections are off (see :mod:`.scene`).
 import math
 
 from humanoid_vs_ros.errors import InvalidInputError
+from humanoid_vs_ros.robot import ik as wbik
+from humanoid_vs_ros.robot import model as robot_model
 from humanoid_vs_ros.robot import nao
-from humanoid_vs_ros.sim import ik as wbik
-from humanoid_vs_ros.sim import model as robot_model
 from humanoid_vs_ros.sim import scene as scene_mod
 from humanoid_vs_ros.sim import sensors
 from humanoid_vs_ros.sim.render import CameraRenderer

@@ -8,7 +8,7 @@ function, so both give the same pixels.
 """
 
 import cv2
-from humanoid_vs_ros.sim import model as robot_model
+from humanoid_vs_ros.robot import model as robot_model
 from humanoid_vs_ros.sim.scene import FIXED_CAMERA
 from humanoid_vs_ros.sim.standing import stand_sample
 import numpy as np

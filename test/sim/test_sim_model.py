@@ -3,10 +3,10 @@
 import math
 
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
+from humanoid_vs_ros.robot import ik
+from humanoid_vs_ros.robot import model as rm
 from humanoid_vs_ros.robot import nao
 from humanoid_vs_ros.robot.walking_types import Support, WalkingSample
-from humanoid_vs_ros.sim import ik
-from humanoid_vs_ros.sim import model as rm
 from humanoid_vs_ros.sim import scene as sc
 from humanoid_vs_ros.sim.executor import WalkingExecutor
 from humanoid_vs_ros.sim.simulator import NaoSim
@@ -74,6 +74,23 @@ def test_whole_body_ik_coupled_hip_and_com(sim):
         got = probe.sole_pose(side)
         np.testing.assert_allclose(got[:3], ref[:3], atol=2e-5)
         assert got[3] == pytest.approx(ref[3], abs=2e-5)
+
+
+@pytest.mark.parametrize('scene', ['empty', 'eye_to_hand'])
+def test_the_robot_alone_gives_the_ik_of_the_scene(scene):
+    """The IK on build_robot_model() equals the IK on a scene's model (dot-pattern plate too)."""
+    on_scene = ik.WholeBodyIK(sc.build_model(sc.load_scene(scene)))
+    alone = ik.WholeBodyIK(rm.build_robot_model())
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        x, y, yaw = rng.uniform(-1.0, 1.0, 3)
+        com = np.array([x, y, 0.255])
+        left = np.array([x + rng.uniform(-0.04, 0.04), y + 0.05, rng.uniform(0.0, 0.02), yaw])
+        right = np.array([x, y - 0.05, 0.0, yaw + rng.uniform(-0.1, 0.1)])
+        a, b = on_scene.solve(com, left, right, yaw), alone.solve(com, left, right, yaw)
+        np.testing.assert_array_equal(a.q, b.q)
+        np.testing.assert_array_equal(a.p_world_torso, b.p_world_torso)
+        assert (a.yaw, a.com_error) == (b.yaw, b.com_error)
 
 
 def test_hip_yaw_pitch_is_coupled_in_physics():

@@ -2,9 +2,9 @@
 
 import math
 
+from humanoid_vs_ros.robot import model as robot_model
+from humanoid_vs_ros.robot.model import joint_vector, LEG_TARGET_JOINTS
 from humanoid_vs_ros.robot.walking_types import Support
-from humanoid_vs_ros.sim import model as robot_model
-from humanoid_vs_ros.sim.model import joint_vector, LEG_TARGET_JOINTS
 from humanoid_vs_ros.sim.standing import stand_sample
 from humanoid_vs_ros.walking import WalkingPatternGenerator
 from humanoid_vs_ros.walking.footsteps import support_centre_world

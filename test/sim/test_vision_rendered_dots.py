@@ -14,7 +14,7 @@ import math
 from humanoid_vs_ros.core import servo_task as sc
 from humanoid_vs_ros.core import task_functions as tf
 from humanoid_vs_ros.core.spatial import pose_matrix
-from humanoid_vs_ros.sim import model as robot_model
+from humanoid_vs_ros.robot import model as robot_model
 from humanoid_vs_ros.sim import scene as scene_mod
 from humanoid_vs_ros.sim import sensors
 from humanoid_vs_ros.sim.executor import WalkingExecutor

@@ -18,7 +18,7 @@ import os
 import sys
 import time
 
-from humanoid_vs_ros.sim import model as robot_model
+from humanoid_vs_ros.robot import model as robot_model
 from humanoid_vs_ros.sim import scene as scene_mod
 from humanoid_vs_ros.sim.executor import WalkingExecutor
 from humanoid_vs_ros.sim.simulator import NaoSim

@@ -18,7 +18,8 @@ Model decisions:
     Gains: kp = 400 N m/rad, kv = 8 N m s/rad, a stiff, well-damped servo like NAO's geared
     position loops; ``effort_scale`` = 2 leaves margin (docs/decisions.md).
   * Feet: one box sole per foot with NAO's 157 x 88 mm outline (a box on a plane gives its four
-    corner contacts). Four sites mark the FSR positions (see :mod:`.sensors` for the readings).
+    corner contacts). Four sites mark the FSR positions (see :mod:`humanoid_vs_ros.sim.sensors`
+    for the readings).
   * Only the soles collide with the floor in normal walking; the other robot geoms collide with
     the floor and obstacles (a fall or a bump is physical) but never with each other.
   * Sensors: ``CameraTop`` (NAO's top camera pose, 640 x 480, 47.6 deg vertical FOV),
@@ -32,6 +33,7 @@ import math
 
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.robot import nao
+import mujoco
 import numpy as np
 
 LEG_JOINT_SUFFIXES = ('HipYawPitch', 'HipRoll', 'HipPitch', 'KneePitch', 'AnklePitch',
@@ -281,6 +283,29 @@ def robot_actuators(params: RobotParams) -> str:
     <joint name="hip_yaw_pitch_coupling" joint1="RHipYawPitch" joint2="LHipYawPitch"
            polycoef="0 1 0 0 0" solref="0.004 1"/>
   </equality>"""
+
+
+def robot_mjcf(params: RobotParams) -> str:
+    """Return the MJCF of the robot alone: no floor, no scene, no dot-pattern plate."""
+    return f"""<mujoco model="nao">
+  <compiler angle="radian" autolimits="true"/>
+  {robot_defaults()}
+  <worldbody>
+    {robot_body(params)}
+  </worldbody>
+  {robot_actuators(params)}
+</mujoco>"""
+
+
+def build_robot_model(params: RobotParams | None = None) -> mujoco.MjModel:
+    """
+    Compile the robot alone (:func:`robot_mjcf`) into an :class:`mujoco.MjModel`.
+
+    Its kinematics and masses are those of the robot in every scene (the scene adds the floor,
+    obstacles and a massless dot-pattern plate), so the whole-body IK on it gives the same joint
+    angles as on a scene's model.
+    """
+    return mujoco.MjModel.from_xml_string(robot_mjcf(params or RobotParams()))
 
 
 def joint_vector(names, positions, previous: np.ndarray) -> tuple[np.ndarray | None, str]:

@@ -26,8 +26,8 @@ seen from the ankle, then the hip angles from a ZXY Euler decomposition.
 from dataclasses import dataclass
 import math
 
+from humanoid_vs_ros.robot import model as robot_model
 from humanoid_vs_ros.robot import nao
-from humanoid_vs_ros.sim import model as robot_model
 import mujoco
 import numpy as np
 
@@ -121,7 +121,7 @@ class IKResult:
     Whole-body IK solution.
 
     Fields:
-        q: joint angles in :data:`humanoid_vs_ros.sim.model.ALL_JOINTS` order (rad), clipped to
+        q: joint angles in :data:`humanoid_vs_ros.robot.model.ALL_JOINTS` order (rad), clipped to
             the joint limits, shape (14,).
         p_world_torso: torso position (m), shape (3,). yaw: achieved trunk yaw (rad).
         com_error: |c_ref - c_model| after the CoM loop (m).
