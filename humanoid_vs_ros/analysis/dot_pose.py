@@ -19,7 +19,7 @@ import math
 from pathlib import Path
 import sys
 
-from humanoid_vs_ros.analysis import bag as hb
+from humanoid_vs_ros.bags import reader as hb
 from humanoid_vs_ros.core import servo_task as sc
 from humanoid_vs_ros.core import task_functions as tf
 from humanoid_vs_ros.core.spatial import pose_matrix

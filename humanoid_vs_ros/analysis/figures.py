@@ -10,7 +10,7 @@ points), Figs. 9/14 (``/cmd_vel`` with h_t), Figs. 10-11/15-16 (frontal and late
 
 from pathlib import Path
 
-from humanoid_vs_ros.analysis.bag import RunRecord
+from humanoid_vs_ros.bags.reader import RunRecord
 from humanoid_vs_ros.core import tbg
 import numpy as np
 

@@ -1,5 +1,5 @@
 """
-The metrics of a run, computed from its bag (:class:`~humanoid_vs_ros.analysis.bag.RunRecord`).
+The metrics of a run, computed from its bag (:class:`~humanoid_vs_ros.bags.reader.RunRecord`).
 
 :func:`compute_metrics` is the one entry point (``metrics.json``, ``hvs-figures``,
 ``hvs-reproduce``): :func:`graph_metrics` (what the graph's own topics say) and, when the bag has
@@ -22,7 +22,7 @@ Units: metres, radians, seconds, m/s. Decisions:
 
 import math
 
-from humanoid_vs_ros.analysis.bag import RunRecord
+from humanoid_vs_ros.bags.reader import RunRecord
 from humanoid_vs_ros.core.control_laws import WALKING_COLUMNS
 import numpy as np
 

@@ -232,7 +232,7 @@ def _plt():
 
 def _path_of(run_dir: Path):
     """Return the ground-truth path (N, 2) of a run's bag, or None when it cannot be read."""
-    from humanoid_vs_ros.analysis.bag import load_bag
+    from humanoid_vs_ros.bags.reader import load_bag
     try:
         rec = load_bag(Path(run_dir) / 'bag', topics=['/ground_truth/odom'])
         return rec.get('/ground_truth/odom').data[:, :2] if rec.has('/ground_truth/odom') \

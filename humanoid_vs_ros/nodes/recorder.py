@@ -4,11 +4,11 @@ Recorder node (``hvs-recorder``): the run's topics into a crash-safe rosbag2 (MC
 Subscribes to a list of ``/name:package/msg/Type`` topics with raw (serialized CDR)
 subscriptions, so nothing is deserialized on the hot path, stamps each message with the node
 clock (simulation time with ``use_sim_time``) and writes it with
-:class:`~humanoid_vs_ros.ros.bag_writer.CrashSafeBagWriter`; publishes
+:class:`~humanoid_vs_ros.bags.writer.CrashSafeBagWriter`; publishes
 ``diagnostic_msgs/DiagnosticStatus`` on ``/recorder/status`` (values ``received`` and
 ``flushed``) every ``status_period`` seconds.
 
-A write that fails (a full disk: :class:`~humanoid_vs_ros.analysis.bag_files.BagWriteError`
+A write that fails (a full disk: :class:`~humanoid_vs_ros.bags.files.BagWriteError`
 names the file system) stops the node: one error line, then ``[FATAL]`` and exit code 3
 (:class:`~humanoid_vs_ros.ros.runner.NodeFailure`); the bag keeps every message up to the last
 flush.
@@ -17,12 +17,12 @@ flush.
 import time
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
-from humanoid_vs_ros.analysis.bag_files import BagWriteError, COMPRESSIONS, STORAGES
+from humanoid_vs_ros.bags.files import BagWriteError, COMPRESSIONS, STORAGES
+from humanoid_vs_ros.bags.writer import CrashSafeBagWriter, parse_topic
 from humanoid_vs_ros.config import ParamSpec
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.ros import interfaces
-from humanoid_vs_ros.ros.bag_writer import CrashSafeBagWriter, message_class, parse_topic
-from humanoid_vs_ros.ros.interfaces import RECORD_QOS
+from humanoid_vs_ros.ros.interfaces import message_class, RECORD_QOS
 from humanoid_vs_ros.ros.params import setup_node_params
 from humanoid_vs_ros.ros.runner import NodeFailure, run_node
 from rclpy.clock import Clock, ClockType

@@ -3,9 +3,13 @@ The graph's interfaces: topic names, QoS profiles, frames and array layouts (sta
 
 Matrices travel on ``std_msgs/Float64MultiArray`` with a labelled layout (see
 :mod:`humanoid_vs_ros.ros.conversions`); the labels below name the quantity and are checked on
-reception. Every node and tool takes these names from here.
+reception. Every node and tool takes these names from here. :func:`message_class` turns a
+``pkg/msg/Type`` name into its rclpy message class (the recorder, the replay).
 """
 
+import importlib
+
+from humanoid_vs_ros.errors import InvalidParameterError
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 # --- topics -------------------------------------------------------------------------------
@@ -99,3 +103,12 @@ TARGET_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
 RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=500,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
+
+
+def message_class(msgtype: str):
+    """Return the rclpy message class of ``'pkg/msg/Type'`` (raise if not importable)."""
+    pkg, _, name = msgtype.split('/')
+    try:
+        return getattr(importlib.import_module(f'{pkg}.msg'), name)
+    except (ImportError, AttributeError):
+        raise InvalidParameterError(f'message type {msgtype!r} is not installed') from None

@@ -48,7 +48,7 @@ import sys
 import threading
 import time
 
-from humanoid_vs_ros.analysis.bag import deserialize, messages, stamp_seconds
+from humanoid_vs_ros.bags.reader import deserialize, messages, stamp_seconds
 from humanoid_vs_ros.config import find_config
 from humanoid_vs_ros.testing.faults import parse_schedule
 from humanoid_vs_ros.tools.lifetime import die_with_parent

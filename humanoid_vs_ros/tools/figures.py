@@ -5,9 +5,9 @@ import json
 from pathlib import Path
 import sys
 
-from humanoid_vs_ros.analysis.bag import load_bag
 from humanoid_vs_ros.analysis.figures import comparison_figures, run_figures
 from humanoid_vs_ros.analysis.metrics import compute_metrics
+from humanoid_vs_ros.bags.reader import load_bag
 
 
 def main(argv=None) -> int:

@@ -39,7 +39,7 @@ from pathlib import Path
 import sys
 import time
 
-from humanoid_vs_ros.analysis.bag import load_bag, messages, topic_types
+from humanoid_vs_ros.bags.reader import load_bag, messages, topic_types
 from humanoid_vs_ros.config import defaults, dump_params_file, validate_params
 from humanoid_vs_ros.errors import InvalidParameterError
 import numpy as np
@@ -283,9 +283,8 @@ def replay(bag, out, overrides: dict | None = None, ack_timeout: float = 2.0,
 
     from humanoid_vs_ros.nodes.recorder import DEFAULT_TOPICS, RecorderNode
     from humanoid_vs_ros.ros import fastdds
-    from humanoid_vs_ros.ros.bag_writer import message_class
     from humanoid_vs_ros.ros.graph_env import reserve_domain_id
-    from humanoid_vs_ros.ros.interfaces import TARGET_QOS
+    from humanoid_vs_ros.ros.interfaces import message_class, TARGET_QOS
     from humanoid_vs_ros.ros.lockstep import (LockstepClock, SCHEDULE_PARAM, schedule_table,
                                               wait_until)
     from humanoid_vs_ros.ros.process import tune_process

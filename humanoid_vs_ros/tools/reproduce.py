@@ -27,8 +27,8 @@ import sys
 import time
 
 from humanoid_vs_ros.analysis import figures
-from humanoid_vs_ros.analysis.bag import load_bag
 from humanoid_vs_ros.analysis.metrics import compute_metrics
+from humanoid_vs_ros.bags.reader import load_bag
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.tools.experiment.orchestrator import Orchestrator
 from humanoid_vs_ros.tools.experiment.spec import ExperimentSpec, load_experiment, resolve

@@ -16,10 +16,10 @@ from pathlib import Path
 import sys
 
 import cv2
-from humanoid_vs_ros.analysis.bag import image_rgb, load_bag, messages, stamp_seconds
-from humanoid_vs_ros.analysis.bag import topic_counts
 from humanoid_vs_ros.analysis.top_view import items_from_markers, scene_bounds, SceneState
 from humanoid_vs_ros.analysis.top_view import TopView
+from humanoid_vs_ros.bags.reader import image_rgb, load_bag, messages, stamp_seconds
+from humanoid_vs_ros.bags.reader import topic_counts
 import numpy as np
 
 SCENE = '/vs/scene'

@@ -7,11 +7,11 @@ import os
 from pathlib import Path
 import shutil
 
-from humanoid_vs_ros.analysis import bag_files
-from humanoid_vs_ros.analysis.bag import messages
-from humanoid_vs_ros.analysis.bag_files import BagWriteError, mcap_complete, McapError, McapFile
-from humanoid_vs_ros.analysis.bag_files import recover_mcap
-from humanoid_vs_ros.analysis.bag_files import write_metadata
+from humanoid_vs_ros.bags import files as bag_files
+from humanoid_vs_ros.bags.files import BagWriteError, mcap_complete, McapError, McapFile
+from humanoid_vs_ros.bags.files import recover_mcap
+from humanoid_vs_ros.bags.files import write_metadata
+from humanoid_vs_ros.bags.reader import messages
 import numpy as np
 import pytest
 from rosbags.typesys import get_typestore, Stores
@@ -285,7 +285,7 @@ def test_a_short_write_on_a_full_disk_keeps_the_previous_file(tmp_path, monkeypa
 def test_a_real_full_file_system_stops_the_writer_with_the_last_flush_readable(
         tmp_path, small_filesystem):
     """A 1 MB tmpfs: the bag fills it; the error names it; rosbags and mcap read the flushes."""
-    from humanoid_vs_ros.ros.bag_writer import CrashSafeBagWriter
+    from humanoid_vs_ros.bags.writer import CrashSafeBagWriter
     from rosbags.rosbag2 import Reader
     fs = small_filesystem('1m')
     bag = CrashSafeBagWriter(fs / 'bag', [('/a', HEADER)], compression='zstd')
@@ -327,9 +327,9 @@ def test_a_real_full_file_system_stops_the_writer_with_the_last_flush_readable(
 
 
 _MEASURE = r"""
+from humanoid_vs_ros.bags.files import mcap_complete, mcap_summary
+from humanoid_vs_ros.bags.reader import recover, topic_counts
 import json, sys, tracemalloc
-from humanoid_vs_ros.analysis.bag import recover, topic_counts
-from humanoid_vs_ros.analysis.bag_files import mcap_complete, mcap_summary
 
 
 def status(key):

@@ -3,8 +3,8 @@
 
 from fractions import Fraction
 
-from humanoid_vs_ros.analysis.bag import RunRecord, Series
 from humanoid_vs_ros.analysis.metrics import hold_metrics
+from humanoid_vs_ros.bags.reader import RunRecord, Series
 import numpy as np
 import pytest
 

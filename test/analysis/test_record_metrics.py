@@ -3,9 +3,9 @@
 
 import math
 
-from humanoid_vs_ros.analysis.bag import load_bag
 from humanoid_vs_ros.analysis.figures import comparison_figures, run_figures
 from humanoid_vs_ros.analysis.metrics import compute_metrics
+from humanoid_vs_ros.bags.reader import load_bag
 from humanoid_vs_ros.core import tbg
 import numpy as np
 import pytest
@@ -188,7 +188,7 @@ def test_tilt_is_read_from_the_quaternion_and_a_tipped_base_counts_as_a_fall(tmp
 
 def test_position_convergence_time_is_the_ground_truth_2pct_time():
     """Robot closing on the target as e^-t (a lateral wobble of the same decay): 2 % at ln 50."""
-    from humanoid_vs_ros.analysis.bag import RunRecord, Series
+    from humanoid_vs_ros.bags.reader import RunRecord, Series
     t = np.arange(0.0, 8.0, 0.001)
     r = np.exp(-t)
     ang = 0.3 * np.sin(5 * t)

@@ -8,10 +8,10 @@ import sys
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import Twist
-from humanoid_vs_ros.analysis.bag import recover
+from humanoid_vs_ros.bags.reader import recover
+from humanoid_vs_ros.bags.writer import CrashSafeBagWriter
 from humanoid_vs_ros.config import dump_params_file
 from humanoid_vs_ros.nodes.recorder import STATUS_TOPIC
-from humanoid_vs_ros.ros.bag_writer import CrashSafeBagWriter
 from humanoid_vs_ros.ros.executors import make_executor
 from humanoid_vs_ros.ros.lockstep import wait_until
 import pytest
@@ -176,5 +176,5 @@ def test_round_trip_of_every_recorded_type_through_rosbags(tmp_path, storage):
     m = got['/scene'].markers[0]
     assert (m.ns, m.id, m.type, m.pose.position.x, m.scale.x) == ('robot', 3, 1, 1.5, 0.2)
     assert counts == dict.fromkeys(types, 1)
-    from humanoid_vs_ros.analysis.bag import load_bag
+    from humanoid_vs_ros.bags.reader import load_bag
     assert load_bag(tmp_path / 'rt').get('/pt').data.shape == (1, 3)   # the package's reader

@@ -4,8 +4,8 @@ import json
 from pathlib import Path
 import re
 
+from humanoid_vs_ros.bags.writer import parse_topic
 from humanoid_vs_ros.nodes.recorder import DEFAULT_TOPICS
-from humanoid_vs_ros.ros.bag_writer import parse_topic
 from rosbags.typesys import get_typestore, Stores
 
 LAYOUT = Path(__file__).resolve().parents[2] / 'resource' / 'foxglove_layout.json'

@@ -2,11 +2,11 @@
 
 import math
 
-from humanoid_vs_ros.analysis.bag import load_bag
 from humanoid_vs_ros.analysis.metrics import graph_metrics
 from humanoid_vs_ros.analysis.metrics import settling_time as convergence_time
+from humanoid_vs_ros.bags.reader import load_bag
+from humanoid_vs_ros.bags.writer import CrashSafeBagWriter
 from humanoid_vs_ros.ros import conversions as msgs
-from humanoid_vs_ros.ros.bag_writer import CrashSafeBagWriter
 import numpy as np
 import pytest
 from rclpy.serialization import serialize_message

@@ -3,14 +3,14 @@ Fast subset of the fault matrix, real hvs-experiment subprocesses on the short Â
 
 Target loss and recovery + a NaN twist from a foreign publisher (one 2 s run), Ctrl-C in the middle
 with a readable bag, an invalid parameter failing at start-up. The checks read the bag with
-:func:`humanoid_vs_ros.analysis.bag.load_bag` (sim time of the latest /clock), a second path
+:func:`humanoid_vs_ros.bags.reader.load_bag` (sim time of the latest /clock), a second path
 independent of hvs-faults' own rosbags scan.
 """
 
 import json
 import math
 
-from humanoid_vs_ros.analysis.bag import load_bag
+from humanoid_vs_ros.bags.reader import load_bag
 from humanoid_vs_ros.tools import fault_matrix as fm
 import numpy as np
 import pytest

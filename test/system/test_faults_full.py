@@ -9,7 +9,7 @@ arbiter's own account (holds, restarts, tf) read again from /vs/arbiter_status w
 
 import json
 
-from humanoid_vs_ros.analysis.bag import load_bag
+from humanoid_vs_ros.bags.reader import load_bag
 from humanoid_vs_ros.tools import fault_matrix as fm
 import numpy as np
 import pytest

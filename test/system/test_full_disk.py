@@ -11,7 +11,7 @@ import re
 import subprocess
 import sys
 
-from humanoid_vs_ros.analysis.bag_files import mcap_complete
+from humanoid_vs_ros.bags.files import mcap_complete
 from humanoid_vs_ros.tools.experiment.orchestrator import EXIT_NODE_DIED
 
 SHORT = 's51_ibvs_eye_in_hand_short'   # 4 s with images: ~15 MB of MCAP

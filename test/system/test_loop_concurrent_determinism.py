@@ -14,7 +14,7 @@ from pathlib import Path
 import subprocess
 import sys
 
-from humanoid_vs_ros.analysis.bag import messages
+from humanoid_vs_ros.bags.reader import messages
 import pytest
 
 SHORT = 's51_ibvs_eye_in_hand_short'

@@ -24,8 +24,8 @@ import json
 import math
 from pathlib import Path
 
-from humanoid_vs_ros.analysis.bag import load_bag
 from humanoid_vs_ros.analysis.metrics import compute_metrics
+from humanoid_vs_ros.bags.reader import load_bag
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.ros.graph_env import isolate_this_process
 from humanoid_vs_ros.tools import replay as rp
@@ -75,7 +75,7 @@ def test_reproduce_writes_bag_metrics_figures_and_table(run):
 def test_the_video_has_one_decodable_frame_per_overlay_image(run, tmp_path):
     """hvs-reproduce's run.mp4 and hvs-video on the same MCAP bag: frames = overlays."""
     import cv2
-    from humanoid_vs_ros.analysis.bag import image_rgb, messages, topic_counts
+    from humanoid_vs_ros.bags.reader import image_rgb, messages, topic_counts
     from humanoid_vs_ros.tools import video
     out, result = run
     bag = out / SHORT / 'bag'

@@ -18,7 +18,7 @@ import tempfile
 import time
 
 from humanoid_vs_ros.analysis import sweep as sweep_analysis
-from humanoid_vs_ros.analysis.bag import load_bag, topic_types
+from humanoid_vs_ros.bags.reader import load_bag, topic_types
 from humanoid_vs_ros.config import load_yaml, load_yaml_params
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.sim import scene as sc

@@ -131,7 +131,7 @@ def _stats(values_s: list[float]) -> dict:
 
 def topic_rates(bag: Path, sim_time_s: float) -> dict[str, float]:
     """Return the messages per simulated second of every topic of ``bag`` (raw, no decoding)."""
-    from humanoid_vs_ros.analysis.bag import messages
+    from humanoid_vs_ros.bags.reader import messages
     counts: dict[str, int] = {}
     for m in messages(bag, deserialize=False):
         counts[m.topic] = counts.get(m.topic, 0) + 1

@@ -41,9 +41,9 @@ import sys
 import time
 from typing import Any
 
-from humanoid_vs_ros.analysis.bag import load_bag
-from humanoid_vs_ros.analysis.bag_files import describe_filesystem
 from humanoid_vs_ros.analysis.metrics import compute_metrics
+from humanoid_vs_ros.bags.files import describe_filesystem
+from humanoid_vs_ros.bags.reader import load_bag
 from humanoid_vs_ros.config import defaults, dump_params_file, load_yaml_params, spec_table
 from humanoid_vs_ros.config import validate_params
 from humanoid_vs_ros.errors import InvalidParameterError

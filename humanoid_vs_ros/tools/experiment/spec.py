@@ -37,7 +37,7 @@ import os
 from pathlib import Path
 import re
 
-from humanoid_vs_ros.analysis.bag_files import STORAGES
+from humanoid_vs_ros.bags.files import STORAGES
 from humanoid_vs_ros.config import find_config, load_yaml, ParamSpec, validate_params
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.sim import scene as scene_mod

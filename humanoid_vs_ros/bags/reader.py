@@ -16,7 +16,7 @@ own stamp) is loaded as the series of ``<topic>`` at full resolution, in place o
 own (decimated) messages.
 
 Decision: an MCAP file left without its footer by a writer killed during a flush is repaired in
-place when the bag is opened (:func:`~humanoid_vs_ros.analysis.bag_files.recover_bag`; one line
+place when the bag is opened (:func:`~humanoid_vs_ros.bags.files.recover_bag`; one line
 on stderr says what was kept): every reader then sees the messages up to the last complete flush.
 """
 
@@ -27,7 +27,7 @@ from pathlib import Path
 import sys
 from typing import Iterable, Iterator, NamedTuple
 
-from humanoid_vs_ros.analysis.bag_files import recover_bag, recover_mcap
+from humanoid_vs_ros.bags.files import recover_bag, recover_mcap
 import numpy as np
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import get_typestore, Stores

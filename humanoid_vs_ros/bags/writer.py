@@ -9,17 +9,17 @@ Tested (``test/ros/test_ros_bag.py``, ``test/analysis/test_bag_files.py``): afte
 recorder, and after a write that fails on a full disk, the directory is a readable bag holding
 every message up to the last flush; a clean stop (Ctrl-C, SIGTERM) flushes and closes with
 everything received. Not tested: a power loss (the writes are ordered for it, see
-:mod:`humanoid_vs_ros.analysis.bag_files`).
+:mod:`humanoid_vs_ros.bags.files`).
 
 * ``mcap`` (what Jazzy's ``ros2 bag`` writes by default and Foxglove opens):
-  :class:`~humanoid_vs_ros.analysis.bag_files.McapFile`, one compressed chunk and a new summary
+  :class:`~humanoid_vs_ros.bags.files.McapFile`, one compressed chunk and a new summary
   and footer per flush; a kill during a flush is repaired when the bag is opened
-  (:func:`~humanoid_vs_ros.analysis.bag_files.recover_mcap`).
+  (:func:`~humanoid_vs_ros.bags.files.recover_mcap`).
 * ``sqlite3``: ``rosbags.rosbag2.Writer`` with the database in write-ahead logging; a flush
   commits and checkpoints the log into the database file, which readers open immutable.
 
 A write that fails (a full disk) raises
-:class:`~humanoid_vs_ros.analysis.bag_files.BagWriteError` naming the file and its file system;
+:class:`~humanoid_vs_ros.bags.files.BagWriteError` naming the file and its file system;
 the writer is then :attr:`~CrashSafeBagWriter.failed`: it writes nothing more and
 :meth:`~CrashSafeBagWriter.close` only closes the files, which keep the last flush. The recorder
 node (:mod:`humanoid_vs_ros.nodes.recorder`) writes with it.
@@ -27,14 +27,13 @@ node (:mod:`humanoid_vs_ros.nodes.recorder`) writes with it.
 
 import contextlib
 import errno
-import importlib
 import os
 from pathlib import Path
 import sqlite3
 from typing import Iterable
 
-from humanoid_vs_ros.analysis.bag_files import BagWriteError, COMPRESSIONS, describe_filesystem
-from humanoid_vs_ros.analysis.bag_files import McapFile, STORAGES, write_metadata
+from humanoid_vs_ros.bags.files import BagWriteError, COMPRESSIONS, describe_filesystem
+from humanoid_vs_ros.bags.files import McapFile, STORAGES, write_metadata
 from humanoid_vs_ros.errors import InvalidParameterError
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import get_typestore, Stores
@@ -50,15 +49,6 @@ def parse_topic(entry: str) -> tuple[str, str]:
     return name, msgtype
 
 
-def message_class(msgtype: str):
-    """Return the rclpy message class of ``'pkg/msg/Type'`` (raise if not importable)."""
-    pkg, _, name = msgtype.split('/')
-    try:
-        return getattr(importlib.import_module(f'{pkg}.msg'), name)
-    except (ImportError, AttributeError):
-        raise InvalidParameterError(f'message type {msgtype!r} is not installed') from None
-
-
 class CrashSafeBagWriter:
     """A rosbag2 (MCAP or sqlite3, v9) writer whose directory stays readable (module docstring)."""
 
@@ -68,7 +58,7 @@ class CrashSafeBagWriter:
         Create the bag at ``path`` (must not exist) with the (topic, type) connections.
 
         ``storage`` one of :data:`STORAGES`; ``compression`` (MCAP chunks) one of
-        :data:`~humanoid_vs_ros.analysis.bag_files.COMPRESSIONS`.
+        :data:`~humanoid_vs_ros.bags.files.COMPRESSIONS`.
         """
         if storage not in STORAGES:
             raise InvalidParameterError(f'storage {storage!r} is not one of {list(STORAGES)}')

@@ -23,7 +23,7 @@ Decisions:
   anywhere (part of the chunk on disk, the footer too) fails one of these.
 * After SIGKILL between two flushes, or a write error, the file is complete up to the last
   flush; nothing else is needed. A kill or a crash during a flush leaves an incomplete file:
-  :func:`recover_mcap` (called by :func:`humanoid_vs_ros.analysis.bag.open_bag`) scans the data
+  :func:`recover_mcap` (called by :func:`humanoid_vs_ros.bags.reader.open_bag`) scans the data
   section, keeps every chunk whose records and CRC are complete, rebuilds a missing message
   index from the chunk itself, cuts the rest and writes a data end, summary and footer: the file
   then holds every message up to the last complete chunk. It changes only the unreadable tail,
