@@ -3,7 +3,7 @@
 fault_injector:
   ros__parameters:
     use_sim_time: true                        # follow /clock [-]
-    faults: '[]'                              # fault schedule: YAML list of {type: ..., start: s, duration: s, ...} (humanoid_vs_ros.testing.faults) [-]
+    faults: '[]'                              # fault schedule: YAML list of {type: ..., start: s, duration: s, ...} (humanoid_vs_ros.faults) [-]
     seed: 0                                   # seed of the random faults (noise, drops, holes, jitter) [-], [0, 2.14748e+09]
     image_in: /camera/front/image_raw_clean   # clean head-camera image from the bridge [-]
     image_out: /camera/front/image_raw        # faulty head-camera image for perception [-]

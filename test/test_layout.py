@@ -16,7 +16,8 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / 'humanoid_vs_ros'
 #: Sub-packages (and modules) that must work without ROS.
 ROS_FREE = ('core', 'robot', 'vision', 'walking', 'sim', 'analysis', 'bags', 'testing',
-            'config', 'errors', 'tools/experiment/spec', 'tools/sweep/spec', 'tools/sweep/report')
+            'config', 'errors', 'faults', 'tools/experiment/spec', 'tools/sweep/spec',
+            'tools/sweep/report')
 ROS_FREE_TESTS = ('core', 'vision', 'walking', 'sim', 'analysis')
 
 
@@ -86,6 +87,13 @@ def test_nodes_never_import_nodes_and_the_core_never_imports_ros():
                                                     'humanoid_vs_ros.tools.'))
                    and d not in ros_free}
             assert not bad, (name, bad)
+
+
+def test_only_the_benchmarks_import_the_test_apparatus():
+    """``testing`` serves the tests and ``hvs-bench``: no production module imports it."""
+    for name, deps in _imports().items():
+        if not name.startswith(('humanoid_vs_ros.testing', 'humanoid_vs_ros.tools.bench')):
+            assert not {d for d in deps if d.startswith('humanoid_vs_ros.testing')}, name
 
 
 def test_there_is_no_import_cycle():

@@ -7,8 +7,8 @@ messages.
 The experiment remaps the bridge's ``/camera/front/image_raw``, ``/camera/front/camera_info`` and
 ``/camera/depth/image_raw`` to ``*_clean`` (``remap:`` key of the experiment YAML); this node
 subscribes to those and republishes on the original names with the faults of its ``faults``
-schedule (a YAML list parsed as data by :func:`humanoid_vs_ros.testing.faults.load_schedule`)
-applied by the pure functions of :mod:`humanoid_vs_ros.testing.faults`. It is a lockstep
+schedule (a YAML list parsed as data by :func:`humanoid_vs_ros.faults.load_schedule`)
+applied by the pure functions of :mod:`humanoid_vs_ros.faults`. It is a lockstep
 participant: frames received for tick ``t_k`` are republished in its tick ``t_k`` (delayed frames
 at the first tick at or after ``stamp + delay``, with their original stamp) before it acknowledges,
 so a tracker with ``upstream: [fault_injector]`` sees them in the same tick. ``malformed`` faults
@@ -19,6 +19,7 @@ and one info line when it ends. ``phantom_obstacle`` publishes an obstacle point
 """
 
 from geometry_msgs.msg import PointStamped, Twist
+from humanoid_vs_ros import faults
 from humanoid_vs_ros.config import ParamSpec
 from humanoid_vs_ros.errors import InvalidInputError
 from humanoid_vs_ros.ros import conversions as msgs
@@ -26,14 +27,13 @@ from humanoid_vs_ros.ros import interfaces
 from humanoid_vs_ros.ros.params import setup_node_params
 from humanoid_vs_ros.ros.runner import run_node
 from humanoid_vs_ros.ros.ticker import make_ticker
-from humanoid_vs_ros.testing import faults
 import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image
 
 SPECS = (
     ParamSpec('faults', 'str', 'fault schedule: YAML list of {type: ..., start: s, duration: s, '
-              '...} (humanoid_vs_ros.testing.faults)', default='[]'),
+              '...} (humanoid_vs_ros.faults)', default='[]'),
     ParamSpec('seed', 'int', 'seed of the random faults (noise, drops, holes, jitter)', low=0,
               high=2 ** 31 - 1, default=0),
     ParamSpec('image_in', 'str', 'clean head-camera image from the bridge',

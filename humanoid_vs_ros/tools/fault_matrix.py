@@ -50,7 +50,7 @@ import time
 
 from humanoid_vs_ros.bags.reader import deserialize, messages, stamp_seconds
 from humanoid_vs_ros.config import find_config
-from humanoid_vs_ros.testing.faults import parse_schedule
+from humanoid_vs_ros.faults import parse_schedule
 from humanoid_vs_ros.tools.lifetime import die_with_parent
 import yaml
 
@@ -75,7 +75,7 @@ class Case:
     One row of the matrix.
 
     Fields: ``name``; ``description``; ``faults`` (fault-injector schedule entries, see
-    :func:`humanoid_vs_ros.testing.faults.parse_schedule`); ``params`` (node -> parameter
+    :func:`humanoid_vs_ros.faults.parse_schedule`); ``params`` (node -> parameter
     overrides); ``action`` ('' | 'sigint' | 'kill' | 'stall') at sim time ``action_at`` (s) on
     ``target`` (node name); ``restart`` (node -> restarts allowed); ``nan_exempt`` (topics flooded
     with NaN on purpose); ``duration`` (s); ``expect_invalid`` (the parameter the start-up must

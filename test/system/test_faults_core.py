@@ -1,9 +1,9 @@
-"""Unit tests of humanoid_vs_ros.testing.faults against independent computations."""
+"""Unit tests of humanoid_vs_ros.faults against independent computations."""
 
 import math
 
+from humanoid_vs_ros import faults as F
 from humanoid_vs_ros.errors import InvalidParameterError
-from humanoid_vs_ros.testing import faults as F
 import numpy as np
 import pytest
 
@@ -153,7 +153,7 @@ def test_phantom_obstacle_and_extreme_twist_parameters():
 
 def test_matrix_experiment_remaps_the_bridge_through_the_injector(tmp_path):
     """The overlay's remap: reaches the bridge's ROS arguments; the injector reads *_clean."""
-    from humanoid_vs_ros.testing.faults import load_schedule
+    from humanoid_vs_ros.faults import load_schedule
     from humanoid_vs_ros.tools import fault_matrix
     from humanoid_vs_ros.tools.experiment import spec as experiment
     import yaml
