@@ -16,8 +16,8 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / 'humanoid_vs_ros'
 #: Sub-packages (and modules) that must work without ROS.
 ROS_FREE = ('core', 'robot', 'vision', 'walking', 'sim', 'analysis', 'bags', 'testing',
-            'config', 'errors', 'faults', 'tools/experiment/spec', 'tools/sweep/spec',
-            'tools/sweep/report')
+            'config', 'errors', 'faults', 'lockstep/schedule', 'tools/experiment/spec',
+            'tools/sweep/spec', 'tools/sweep/report')
 ROS_FREE_TESTS = ('core', 'vision', 'walking', 'sim', 'analysis')
 
 

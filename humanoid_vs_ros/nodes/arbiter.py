@@ -31,11 +31,11 @@ from humanoid_vs_ros.config import ParamSpec
 from humanoid_vs_ros.core.arbiter import ARBITER_SPECS, ArbiterCommand, ServoArbiter
 from humanoid_vs_ros.core.control_laws import CommandLimits
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
+from humanoid_vs_ros.lockstep.ticker import check_tick_params, make_ticker, tick_specs
 from humanoid_vs_ros.ros import conversions as msgs
 from humanoid_vs_ros.ros import interfaces
 from humanoid_vs_ros.ros.params import setup_node_params
 from humanoid_vs_ros.ros.runner import run_node
-from humanoid_vs_ros.ros.ticker import check_tick_params, make_ticker, tick_specs
 from humanoid_vs_ros.walking.params import load_wpg_params, WPG_CONFIG_SPEC
 import numpy as np
 from rclpy.node import Node

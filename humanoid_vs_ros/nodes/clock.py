@@ -1,11 +1,11 @@
 """
 Clock master without a simulator (hvs-clock): ``/clock`` ticks in lockstep or real time.
 
-It follows the clock master's contract of :mod:`humanoid_vs_ros.ros.clock_master`, so the MuJoCo
-sim bridge can replace this node in an experiment; its ticks do nothing else.
+It follows the clock master's contract of :mod:`humanoid_vs_ros.lockstep.clock_master`, so the
+MuJoCo sim bridge can replace this node in an experiment; its ticks do nothing else.
 """
 
-from humanoid_vs_ros.ros.clock_master import CLOCK_SPECS, ClockMaster
+from humanoid_vs_ros.lockstep.clock_master import CLOCK_SPECS, ClockMaster
 from humanoid_vs_ros.ros.params import setup_node_params
 from humanoid_vs_ros.ros.runner import run_node
 from rclpy.node import Node

@@ -22,11 +22,11 @@ from geometry_msgs.msg import PointStamped, Twist
 from humanoid_vs_ros import faults
 from humanoid_vs_ros.config import ParamSpec
 from humanoid_vs_ros.errors import InvalidInputError
+from humanoid_vs_ros.lockstep.ticker import make_ticker
 from humanoid_vs_ros.ros import conversions as msgs
 from humanoid_vs_ros.ros import interfaces
 from humanoid_vs_ros.ros.params import setup_node_params
 from humanoid_vs_ros.ros.runner import run_node
-from humanoid_vs_ros.ros.ticker import make_ticker
 import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image

@@ -49,12 +49,12 @@ from humanoid_vs_ros.config import ParamSpec
 from humanoid_vs_ros.core.servo_task import rpy_matrix
 from humanoid_vs_ros.core.spatial import pose_matrix
 from humanoid_vs_ros.errors import InvalidInputError
+from humanoid_vs_ros.lockstep.ticker import check_tick_params, image_ready, make_ticker, poke
+from humanoid_vs_ros.lockstep.ticker import tick_specs
 from humanoid_vs_ros.ros import conversions as msgs
 from humanoid_vs_ros.ros import interfaces
 from humanoid_vs_ros.ros.params import setup_node_params
 from humanoid_vs_ros.ros.runner import log_at_level, run_node
-from humanoid_vs_ros.ros.ticker import check_tick_params, image_ready, make_ticker, poke
-from humanoid_vs_ros.ros.ticker import tick_specs
 from humanoid_vs_ros.sim.scene_markers import perceived_obstacle_items
 from humanoid_vs_ros.vision.config import load_vision_config, VisionConfig
 from humanoid_vs_ros.vision.obstacle_detector import depth_camera_pose, DEPTH_CAMERA_SPECS

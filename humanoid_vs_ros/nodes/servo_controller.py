@@ -41,11 +41,11 @@ from geometry_msgs.msg import PoseStamped
 from humanoid_vs_ros.config import ParamSpec
 from humanoid_vs_ros.core.servo_task import config_from_params, SERVO_SPECS, ServoTask
 from humanoid_vs_ros.errors import InvalidInputError
+from humanoid_vs_ros.lockstep.ticker import check_tick_params, make_ticker, tick_specs
 from humanoid_vs_ros.ros import conversions as msgs
 from humanoid_vs_ros.ros import interfaces as topics
 from humanoid_vs_ros.ros.params import setup_node_params
 from humanoid_vs_ros.ros.runner import log_at_level, run_node
-from humanoid_vs_ros.ros.ticker import check_tick_params, make_ticker, tick_specs
 import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo

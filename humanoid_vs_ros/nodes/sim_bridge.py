@@ -1,9 +1,9 @@
 """
 MuJoCo NAO sim bridge: joint targets in; cameras, depth, joints, CoP/FSR, ground truth, /clock.
 
-The bridge is the graph's clock master (:mod:`humanoid_vs_ros.ros.clock_master`: it replaces
+The bridge is the graph's clock master (:mod:`humanoid_vs_ros.lockstep.clock_master`: it replaces
 :mod:`humanoid_vs_ros.nodes.clock` and takes the same clock parameters, filled by
-``hvs-experiment``), multi-rate (:mod:`humanoid_vs_ros.ros.lockstep`): it publishes ``/clock``
+``hvs-experiment``), multi-rate (:mod:`humanoid_vs_ros.lockstep.barrier`): it publishes ``/clock``
 only at the instants where a participant or one of its cameras is due, and steps the physics
 through every tick in between at its own rate. For the instant ``t`` it integrates the physics
 from the previous instant to ``t``, tick by tick, each tick ``t_j`` with the joint targets of
@@ -50,7 +50,7 @@ Topics (standard types only; frames: ``world`` z up, optical frames x right, y d
   circles and the goal (:class:`~humanoid_vs_ros.sim.scene_markers.SceneModel`).
 
 Decisions: sensor rates are realised on the tick grid
-(:class:`~humanoid_vs_ros.ros.schedule.RateSchedule`); the cameras' frames are instants of the
+(:class:`~humanoid_vs_ros.lockstep.schedule.RateSchedule`); the cameras' frames are instants of the
 clock. In lockstep, each image and CameraInfo publisher waits (``wait_for_all_acked``, logged
 every ``ack_timeout``, never given up) until every subscriber has received the message before
 ``/clock`` goes out, so the tracker of the same tick always sees it (and the first tick waits
@@ -71,14 +71,14 @@ import time
 from geometry_msgs.msg import PointStamped, PoseArray, PoseStamped
 from humanoid_vs_ros.config import ParamSpec
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
+from humanoid_vs_ros.lockstep.clock_master import CLOCK_SPECS, ClockMaster
+from humanoid_vs_ros.lockstep.schedule import RateSchedule, TickSchedule
 from humanoid_vs_ros.robot import model as robot_model
 from humanoid_vs_ros.ros import conversions as msgs
 from humanoid_vs_ros.ros import interfaces
-from humanoid_vs_ros.ros.clock_master import CLOCK_SPECS, ClockMaster
 from humanoid_vs_ros.ros.cpu_account import ACCOUNT
 from humanoid_vs_ros.ros.params import setup_node_params
 from humanoid_vs_ros.ros.runner import run_node
-from humanoid_vs_ros.ros.schedule import RateSchedule, TickSchedule
 from humanoid_vs_ros.sim import sensors
 from humanoid_vs_ros.sim.executor import WalkingExecutor
 from humanoid_vs_ros.sim.scene import FIXED_CAMERA

@@ -58,13 +58,13 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from humanoid_vs_ros.config import ParamSpec
 from humanoid_vs_ros.errors import DegenerateGeometryError, InvalidInputError
 from humanoid_vs_ros.errors import InvalidParameterError
+from humanoid_vs_ros.lockstep.ticker import check_tick_params, image_ready, make_ticker, poke
+from humanoid_vs_ros.lockstep.ticker import tick_specs
 from humanoid_vs_ros.ros import conversions as msgs
 from humanoid_vs_ros.ros import interfaces
 from humanoid_vs_ros.ros.cpu_account import ACCOUNT
 from humanoid_vs_ros.ros.params import setup_node_params
 from humanoid_vs_ros.ros.runner import log_at_level, run_node
-from humanoid_vs_ros.ros.ticker import check_tick_params, image_ready, make_ticker, poke
-from humanoid_vs_ros.ros.ticker import tick_specs
 from humanoid_vs_ros.vision.checks import load_image_file
 from humanoid_vs_ros.vision.config import load_vision_config, VisionConfig
 from humanoid_vs_ros.vision.eye_to_hand import DotPatternTracker

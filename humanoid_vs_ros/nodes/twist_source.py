@@ -11,10 +11,10 @@ import math
 
 from geometry_msgs.msg import TwistStamped
 from humanoid_vs_ros.config import ParamSpec
+from humanoid_vs_ros.lockstep.ticker import make_ticker
 from humanoid_vs_ros.ros import conversions as msgs
 from humanoid_vs_ros.ros.params import setup_node_params
 from humanoid_vs_ros.ros.runner import run_node
-from humanoid_vs_ros.ros.ticker import make_ticker
 from rclpy.node import Node
 
 SPECS = (

@@ -65,6 +65,7 @@ from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, Twist
 from humanoid_vs_ros.config import ParamSpec
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
+from humanoid_vs_ros.lockstep.ticker import make_ticker, poke, tick_specs
 from humanoid_vs_ros.robot import ik as wbik
 from humanoid_vs_ros.robot import model as robot_model
 from humanoid_vs_ros.robot.walking_types import WalkingSample
@@ -72,7 +73,6 @@ from humanoid_vs_ros.ros import conversions as msgs
 from humanoid_vs_ros.ros import interfaces
 from humanoid_vs_ros.ros.params import setup_node_params
 from humanoid_vs_ros.ros.runner import run_node
-from humanoid_vs_ros.ros.ticker import make_ticker, poke, tick_specs
 from humanoid_vs_ros.sim import scene as scene_mod
 from humanoid_vs_ros.sim.scene_markers import footstep_items
 from humanoid_vs_ros.sim.standing import stand_sample

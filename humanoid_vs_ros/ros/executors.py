@@ -5,8 +5,8 @@ The executor of every node process and of the in-process graph (one choice, one 
 EventsExecutor (C++ event queue, callbacks in arrival order), measured about 20 times faster per
 lockstep tick than SingleThreadedExecutor with six nodes in one process; it does not support
 guard conditions, which this package therefore does not use with it
-(:class:`~humanoid_vs_ros.ros.lockstep.LockstepParticipant` runs its tick from a guard condition
-only with the single-threaded executor).
+(:class:`~humanoid_vs_ros.lockstep.barrier.LockstepParticipant` runs its tick from a guard
+condition only with the single-threaded executor).
 """
 
 import os

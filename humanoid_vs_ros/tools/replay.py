@@ -281,12 +281,12 @@ def replay(bag, out, overrides: dict | None = None, ack_timeout: float = 2.0,
     """
     import importlib
 
+    from humanoid_vs_ros.lockstep.barrier import (LockstepClock, SCHEDULE_PARAM, schedule_table,
+                                                  wait_until)
     from humanoid_vs_ros.nodes.recorder import DEFAULT_TOPICS, RecorderNode
     from humanoid_vs_ros.ros import fastdds
     from humanoid_vs_ros.ros.graph_env import reserve_domain_id
     from humanoid_vs_ros.ros.interfaces import message_class, TARGET_QOS
-    from humanoid_vs_ros.ros.lockstep import (LockstepClock, SCHEDULE_PARAM, schedule_table,
-                                              wait_until)
     from humanoid_vs_ros.ros.process import tune_process
     import rclpy
     from rclpy.duration import Duration

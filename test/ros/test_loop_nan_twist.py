@@ -7,10 +7,10 @@ Sim bridge + walking generator in one executor, lockstep, on a real rclpy graph.
 import math
 
 from geometry_msgs.msg import Twist
+from humanoid_vs_ros.lockstep.barrier import LOCKSTEP_QOS, wait_until
 from humanoid_vs_ros.nodes.sim_bridge import SimBridgeNode
 from humanoid_vs_ros.nodes.walking_generator import WalkingGeneratorNode
 from humanoid_vs_ros.ros.graph_env import isolate_this_process
-from humanoid_vs_ros.ros.lockstep import LOCKSTEP_QOS, wait_until
 import numpy as np
 import pytest
 import rclpy

@@ -11,10 +11,10 @@ import os
 import xml.etree.ElementTree as ET
 
 from builtin_interfaces.msg import Time
+from humanoid_vs_ros.lockstep.barrier import CLOCK_TOPIC, LOCKSTEP_QOS
+from humanoid_vs_ros.lockstep.barrier import LockstepClock, LockstepParticipant, wait_until
 from humanoid_vs_ros.ros import fastdds
 from humanoid_vs_ros.ros.executors import make_executor
-from humanoid_vs_ros.ros.lockstep import CLOCK_TOPIC, LOCKSTEP_QOS
-from humanoid_vs_ros.ros.lockstep import LockstepClock, LockstepParticipant, wait_until
 import numpy as np
 import rclpy
 import rclpy.utilities

@@ -5,11 +5,11 @@ import math
 import cv2
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PointStamped, PoseStamped
+from humanoid_vs_ros.lockstep.barrier import LockstepClock, wait_until
 from humanoid_vs_ros.nodes import obstacle_detector as od
 from humanoid_vs_ros.robot import nao
 from humanoid_vs_ros.ros import conversions as msgs
 from humanoid_vs_ros.ros import interfaces
-from humanoid_vs_ros.ros.lockstep import LockstepClock, wait_until
 from humanoid_vs_ros.sim.texture import dot_pattern
 from humanoid_vs_ros.testing import synthetic as sy
 from humanoid_vs_ros.vision.obstacle_memory import MemoryParams

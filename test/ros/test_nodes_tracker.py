@@ -4,10 +4,10 @@ import cv2
 from diagnostic_msgs.msg import DiagnosticStatus
 from humanoid_vs_ros.config import find_config
 from humanoid_vs_ros.errors import InvalidParameterError
+from humanoid_vs_ros.lockstep.barrier import LockstepClock, wait_until
 from humanoid_vs_ros.nodes import tracker as tn
 from humanoid_vs_ros.ros import conversions as msgs
 from humanoid_vs_ros.ros import interfaces
-from humanoid_vs_ros.ros.lockstep import LockstepClock, wait_until
 from humanoid_vs_ros.sim.texture import dot_pattern, poster
 from humanoid_vs_ros.testing import synthetic as sy
 from humanoid_vs_ros.vision import features as ft

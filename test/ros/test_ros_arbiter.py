@@ -3,10 +3,10 @@
 import math
 
 from geometry_msgs.msg import PointStamped, Twist, TwistStamped
+from humanoid_vs_ros.lockstep.barrier import LockstepClock, wait_until
 from humanoid_vs_ros.nodes.arbiter import ArbiterNode
 from humanoid_vs_ros.ros import conversions as msgs
 from humanoid_vs_ros.ros.executors import make_executor
-from humanoid_vs_ros.ros.lockstep import LockstepClock, wait_until
 import numpy as np
 import pytest
 import rclpy

@@ -11,9 +11,9 @@ from geometry_msgs.msg import Twist
 from humanoid_vs_ros.bags.reader import recover
 from humanoid_vs_ros.bags.writer import CrashSafeBagWriter
 from humanoid_vs_ros.config import dump_params_file
+from humanoid_vs_ros.lockstep.barrier import wait_until
 from humanoid_vs_ros.nodes.recorder import STATUS_TOPIC
 from humanoid_vs_ros.ros.executors import make_executor
-from humanoid_vs_ros.ros.lockstep import wait_until
 import pytest
 import rclpy
 from rclpy.qos import QoSProfile, ReliabilityPolicy

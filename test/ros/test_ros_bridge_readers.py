@@ -9,8 +9,8 @@ depth camera is never rendered while its CameraInfo still arrives with every fra
 is built; with one, every frame is rendered and published.
 """
 
+from humanoid_vs_ros.lockstep.barrier import LOCKSTEP_QOS, wait_until
 from humanoid_vs_ros.nodes import sim_bridge as sb
-from humanoid_vs_ros.ros.lockstep import LOCKSTEP_QOS, wait_until
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor

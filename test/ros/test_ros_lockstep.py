@@ -12,10 +12,10 @@ import sys
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus
-from humanoid_vs_ros.ros.lockstep import ACK_TOPIC, AWAIT_PARAM, CLOCK_TOPIC, EVENTS_TOPIC
-from humanoid_vs_ros.ros.lockstep import LOCKSTEP_QOS, LockstepClock, LockstepParticipant
-from humanoid_vs_ros.ros.lockstep import SCHEDULE_PARAM, schedule_table
-from humanoid_vs_ros.ros.lockstep import unmatched_publishers, wait_until
+from humanoid_vs_ros.lockstep.barrier import ACK_TOPIC, AWAIT_PARAM, CLOCK_TOPIC, EVENTS_TOPIC
+from humanoid_vs_ros.lockstep.barrier import LOCKSTEP_QOS, LockstepClock, LockstepParticipant
+from humanoid_vs_ros.lockstep.barrier import SCHEDULE_PARAM, schedule_table
+from humanoid_vs_ros.lockstep.barrier import unmatched_publishers, wait_until
 import pytest
 import rclpy
 from rclpy.parameter import Parameter
@@ -137,11 +137,11 @@ def test_realtime_mode_does_not_wait_for_acks(graph):
 
 
 REC_SCRIPT = r"""
-import sys, time
+from humanoid_vs_ros.lockstep.barrier import LOCKSTEP_QOS
 import rclpy
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Header
-from humanoid_vs_ros.ros.lockstep import LOCKSTEP_QOS
+import sys, time
 rclpy.init()
 node = rclpy.create_node('rec')
 heard = []

@@ -20,12 +20,12 @@ import time
 import cv2
 from geometry_msgs.msg import Twist
 from humanoid_vs_ros.core.spatial import rotation_to_theta_u
+from humanoid_vs_ros.lockstep.barrier import wait_until
 from humanoid_vs_ros.nodes import arbiter as arb_node
 from humanoid_vs_ros.nodes import servo_controller as sc
 from humanoid_vs_ros.nodes import tracker as tr_node
 from humanoid_vs_ros.ros import conversions as msgs
 from humanoid_vs_ros.ros.executors import make_executor
-from humanoid_vs_ros.ros.lockstep import wait_until
 from humanoid_vs_ros.sim.simulator import NaoSim
 from humanoid_vs_ros.sim.standing import stand_sample
 import numpy as np

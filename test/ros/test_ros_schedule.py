@@ -1,9 +1,9 @@
 """
 The multi-rate lockstep schedule: who is due when, against exact rational arithmetic.
 
-:class:`~humanoid_vs_ros.ros.schedule.TickSchedule` (frame n of a rate is due at the first tick
-at or after ``phase + n / rate``) and the experiment's table
-(:func:`~humanoid_vs_ros.tools.experiment.schedule.resolve_schedules`). The expected instants
+:class:`~humanoid_vs_ros.lockstep.schedule.TickSchedule` (frame n of a rate is due at the first
+tick at or after ``phase + n / rate``) and the experiment's table
+(:func:`~humanoid_vs_ros.lockstep.schedule.resolve_schedules`). The expected instants
 are computed independently with :class:`fractions.Fraction` (no floating point, no tolerance).
 """
 
@@ -11,8 +11,8 @@ from fractions import Fraction
 import math
 
 from humanoid_vs_ros.errors import InvalidParameterError
-from humanoid_vs_ros.ros.schedule import parse_schedule, TickSchedule
-from humanoid_vs_ros.tools.experiment.schedule import resolve_schedules
+from humanoid_vs_ros.lockstep.schedule import parse_schedule, TickSchedule
+from humanoid_vs_ros.lockstep.schedule import resolve_schedules
 import pytest
 
 TICK = Fraction(1, 100)   # s

@@ -4,10 +4,10 @@ from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from humanoid_vs_ros.core.servo_task import head_camera_pose, servo_task, ServoConfig, ServoOutput
 from humanoid_vs_ros.errors import InvalidInputError
+from humanoid_vs_ros.lockstep.barrier import LockstepClock, wait_until
 from humanoid_vs_ros.nodes import servo_controller as sc
 from humanoid_vs_ros.ros import conversions as msgs
 from humanoid_vs_ros.ros.executors import make_executor
-from humanoid_vs_ros.ros.lockstep import LockstepClock, wait_until
 from humanoid_vs_ros.testing.synthetic import pose_pixel_homography
 import numpy as np
 import pytest

@@ -3,8 +3,8 @@
 import math
 
 from geometry_msgs.msg import Twist
+from humanoid_vs_ros.lockstep.schedule import RateSchedule as _Rate
 from humanoid_vs_ros.ros.conversions import walking_reference as twist_reference
-from humanoid_vs_ros.ros.schedule import RateSchedule as _Rate
 import numpy as np
 
 

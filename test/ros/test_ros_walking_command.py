@@ -12,9 +12,9 @@ for the source's ack of t_0 and uses the command the source sent before it.
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Twist
 from humanoid_vs_ros.config import dump_params_file
+from humanoid_vs_ros.lockstep.barrier import ACK_TOPIC, CLOCK_TOPIC, LOCKSTEP_QOS, wait_until
 from humanoid_vs_ros.nodes.walking_generator import WalkingGeneratorNode
 from humanoid_vs_ros.ros import conversions as msgs
-from humanoid_vs_ros.ros.lockstep import ACK_TOPIC, CLOCK_TOPIC, LOCKSTEP_QOS, wait_until
 import numpy as np
 import pytest
 from rclpy.duration import Duration

@@ -10,9 +10,9 @@ import time
 
 from geometry_msgs.msg import Twist
 from humanoid_vs_ros.errors import InvalidParameterError
+from humanoid_vs_ros.lockstep.barrier import wait_until
 from humanoid_vs_ros.ros.executors import make_executor
 from humanoid_vs_ros.ros.graph_env import isolate_this_process
-from humanoid_vs_ros.ros.lockstep import wait_until
 from humanoid_vs_ros.tools.experiment import orchestrator
 from humanoid_vs_ros.tools.experiment import spec as hx
 import pytest

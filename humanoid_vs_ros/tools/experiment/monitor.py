@@ -9,9 +9,9 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import Twist, TwistStamped
+from humanoid_vs_ros.lockstep.barrier import ACK_TOPIC, CLOCK_TOPIC, EVENTS_TOPIC, LOCKSTEP_QOS
 from humanoid_vs_ros.ros import interfaces
 from humanoid_vs_ros.ros.conversions import time_to_sec
-from humanoid_vs_ros.ros.lockstep import ACK_TOPIC, CLOCK_TOPIC, EVENTS_TOPIC, LOCKSTEP_QOS
 import rclpy
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray, Header, String

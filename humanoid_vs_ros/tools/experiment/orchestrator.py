@@ -47,17 +47,17 @@ from humanoid_vs_ros.bags.reader import load_bag
 from humanoid_vs_ros.config import defaults, dump_params_file, load_yaml_params, spec_table
 from humanoid_vs_ros.config import validate_params
 from humanoid_vs_ros.errors import InvalidParameterError
+from humanoid_vs_ros.lockstep.barrier import format_schedule_table, schedule_table
+from humanoid_vs_ros.lockstep.schedule import EVERY_TICK, resolve_schedules
+from humanoid_vs_ros.lockstep.ticker import AUTO
 from humanoid_vs_ros.nodes import recorder
 from humanoid_vs_ros.ros import fastdds
 from humanoid_vs_ros.ros.executors import make_executor
 from humanoid_vs_ros.ros.graph_env import reserve_domain_id
 from humanoid_vs_ros.ros.interfaces import batch_topic, BATCHED, SCENE
-from humanoid_vs_ros.ros.lockstep import format_schedule_table, schedule_table
 from humanoid_vs_ros.ros.process import freeze_startup_objects, tune_process
 from humanoid_vs_ros.ros.runner import EXIT_NODE_FAILED, NodeFailure
-from humanoid_vs_ros.ros.ticker import AUTO
 from humanoid_vs_ros.tools.experiment.monitor import Monitor, MONITOR_NAME
-from humanoid_vs_ros.tools.experiment.schedule import EVERY, resolve_schedules
 from humanoid_vs_ros.tools.experiment.spec import ExperimentSpec, NodeSpec, REGISTRY, write_scene
 from humanoid_vs_ros.tools.experiment.spec import OWN_PROCESS_MODULES, SHARED_PROCESS
 from humanoid_vs_ros.tools.lifetime import die_with_parent
@@ -100,10 +100,11 @@ def _full_params(module, values: dict) -> dict:
 
 def lockstep_schedule(spec: ExperimentSpec, nodes: list, values: dict) -> dict[str, str]:
     """
-    Return ``{participant: schedule text}`` of the experiment (:mod:`.schedule`).
+    Return ``{participant: schedule text}`` of the experiment.
 
-    ``values`` maps node names to their validated parameters. A participant whose module has no
-    ``tick_on`` parameter is due at every tick.
+    The rules are those of :mod:`humanoid_vs_ros.lockstep.schedule`; ``values`` maps node names
+    to their validated parameters. A participant whose module has no ``tick_on`` parameter is due
+    at every tick.
     """
     master = next(n for n in nodes if n.role == 'clock_master')
     mp = _full_params(node_module(master), values[master.name])
@@ -115,12 +116,12 @@ def lockstep_schedule(spec: ExperimentSpec, nodes: list, values: dict) -> dict[s
             continue
         module = node_module(n)
         p = _full_params(module, values[n.name])
-        items = list(p.get('tick_on') or [EVERY])
+        items = list(p.get('tick_on') or [EVERY_TICK])
         if spec.settings['timing'] == 'every_tick':
-            items = [EVERY]
+            items = [EVERY_TICK]
         if AUTO in items:
             fn = getattr(module, 'default_tick_on', None)
-            auto = fn(p) if fn is not None else [EVERY]
+            auto = fn(p) if fn is not None else [EVERY_TICK]
             items = [i for i in items if i != AUTO] + list(auto)
         tick_on[n.name] = items
         if p.get('command_source') and p.get('tick_source', 'clock') == 'clock':
@@ -166,7 +167,7 @@ def prepare(spec: ExperimentSpec, out: Path) -> list:
     values = {}
     for n in nodes:
         if n.role == 'participant':
-            # first tick only once our writers reach every reader (see ros/lockstep.py)
+            # first tick only once our writers reach every reader (see lockstep/barrier.py)
             n.params.setdefault('lockstep_await', [x for x in lockstep_nodes if x != n.name])
             n.params['lockstep_mode'] = s['mode']
         module = node_module(n)

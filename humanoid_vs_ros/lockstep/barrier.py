@@ -55,11 +55,11 @@ from typing import Callable, Iterable
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
+from humanoid_vs_ros.lockstep.schedule import parse_schedule_table, TickSchedule
 from humanoid_vs_ros.ros.conversions import clock_ns_cdr, clock_ns_from_cdr, header_from_cdr
 from humanoid_vs_ros.ros.conversions import header_ns_cdr
 from humanoid_vs_ros.ros.cpu_account import ACCOUNT
 from humanoid_vs_ros.ros.executors import executor_kind
-from humanoid_vs_ros.ros.schedule import parse_schedule_table, TickSchedule
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration

@@ -4,18 +4,18 @@ The clock master's contract: its parameters and its start-up, shared by every no
 A clock master (:mod:`humanoid_vs_ros.nodes.clock` without a simulator, or the MuJoCo sim bridge)
 declares :data:`CLOCK_SPECS` (the orchestrator fills ``participants``, ``wait_for``,
 ``lockstep_mode``, ``tick_period``, ``ack_timeout``, ``t_end`` and the ``lockstep_schedule``
-table of :mod:`humanoid_vs_ros.ros.lockstep`), owns a :class:`ClockMaster`, and ticks once every
-participant has announced itself ready (``/lockstep/ready``), every participant and ``wait_for``
-node subscribes to ``/clock``, its own writers have matched their readers and ``settle_time``
-wall seconds of quiet discovery have passed. Decision: it never starts without them (that would
-lose determinism); every ``start_timeout`` it logs what is missing.
+table of :mod:`humanoid_vs_ros.lockstep.barrier`), owns a :class:`ClockMaster`, and ticks once
+every participant has announced itself ready (``/lockstep/ready``), every participant and
+``wait_for`` node subscribes to ``/clock``, its own writers have matched their readers and
+``settle_time`` wall seconds of quiet discovery have passed. Decision: it never starts without
+them (that would lose determinism); every ``start_timeout`` it logs what is missing.
 """
 
 from typing import Callable
 
 from humanoid_vs_ros.config import ParamSpec
-from humanoid_vs_ros.ros.lockstep import lockstep_param, LockstepClock, SCHEDULE_PARAM
-from humanoid_vs_ros.ros.lockstep import schedule_table, unmatched_publishers
+from humanoid_vs_ros.lockstep.barrier import lockstep_param, LockstepClock, SCHEDULE_PARAM
+from humanoid_vs_ros.lockstep.barrier import schedule_table, unmatched_publishers
 from rclpy.clock import Clock, ClockType
 
 #: Shortest wall time between every awaited node on /clock and the first tick (s).

@@ -2,7 +2,7 @@
 What drives a node's ``on_tick(t)``: the one tick builder and the tick parameters of every node.
 
 * ``tick_source: clock`` (simulation, lockstep or real time): a
-  :class:`~humanoid_vs_ros.ros.lockstep.LockstepParticipant`, due at the instants of its
+  :class:`~humanoid_vs_ros.lockstep.barrier.LockstepParticipant`, due at the instants of its
   ``lockstep_schedule`` entry. It waits, per tick, for each ``upstream`` node's
   acknowledgement of that node's latest instant at or before the tick (the same tick when both
   are due) and for an input of the tick (``input_ready(t)``, e.g. :func:`image_ready`): in
@@ -12,14 +12,14 @@ What drives a node's ``on_tick(t)``: the one tick builder and the tick parameter
 
 :func:`tick_specs` declares the tick parameters once for every node (per-node defaults only),
 among them ``tick_on``: when the node must run, which ``hvs-experiment`` turns into the
-schedule table (:mod:`humanoid_vs_ros.tools.experiment.schedule`).
+schedule table (:mod:`humanoid_vs_ros.lockstep.schedule`).
 """
 
 from typing import Callable, Sequence
 
 from humanoid_vs_ros.config import ParamSpec
 from humanoid_vs_ros.errors import InvalidParameterError
-from humanoid_vs_ros.ros.lockstep import LockstepParticipant
+from humanoid_vs_ros.lockstep.barrier import LockstepParticipant
 import rclpy.clock
 
 
@@ -101,7 +101,7 @@ def make_ticker(node, on_tick: Callable[[float], None], tick_source: str, period
     ``upstream`` node has acknowledged its latest instant <= t and ``input_ready(t)`` holds;
     ``after_ack(t)`` runs after the acknowledgement, ``deliver`` are the publishers whose
     messages every reader must have first (the outputs other nodes take at the same tick; see
-    :mod:`humanoid_vs_ros.ros.lockstep`). ``on_peer_ack(name, stamp_ns)`` sees every
+    :mod:`humanoid_vs_ros.lockstep.barrier`). ``on_peer_ack(name, stamp_ns)`` sees every
     other participant's ack (clock mode). Timer mode: a steady wall timer; ``on_tick`` (then
     ``after_ack``) receives the node's clock time.
     """
