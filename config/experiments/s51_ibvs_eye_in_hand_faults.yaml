@@ -40,7 +40,7 @@ nodes:
       /camera/depth/image_raw: /camera/depth/image_raw_clean
   fault_injector:
     params:
-      faults: '[]'                       # fault schedule (humanoid_vs_ros.testing.faults); set per run by the sweep
+      faults: '[]'                       # fault schedule (humanoid_vs_ros.faults); set per run by the sweep
       seed: 0                            # seed of the random faults (noise, drops) [-]
   walking_generator:
   tracker:
