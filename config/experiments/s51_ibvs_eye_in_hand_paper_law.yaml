@@ -52,6 +52,7 @@ nodes:
       law: tbg                          # tbg (22)-(24) | exponential (7)
       obstacle_mode: none               # none | switching (24)<->(38) | smooth (39)-(40)
       tbg_duration: 39.0                 # tf - t0 [s]
+      retime: false                      # the paper's TBG: planned once at t0, open-loop in time [-]
       tbg_delta: 0.001                   # delta of (22) [-]
       lambda_exponential: 0.15           # gain of the exponential law (7) [1/s]
       security_distance: 0.5             # d_s of (32) [m]
