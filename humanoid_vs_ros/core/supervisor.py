@@ -64,7 +64,7 @@ from humanoid_vs_ros.core.filters import MovingAverage, WalkAverage
 from humanoid_vs_ros.core.prediction import HoldPrediction, IbvsGeometry
 from humanoid_vs_ros.core.spatial import as_matrix
 from humanoid_vs_ros.core.tbg_plan import (Plan, reanchor_floor, reanchor_progress,
-                                           SAMPLING_MARGIN, shortest_plan)
+                                           RETIME_TRIGGER, SAMPLING_MARGIN, shortest_plan)
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
 import numpy as np
 
@@ -366,20 +366,20 @@ class ServoArbiter:
         """
         Compare the running plan with what the walker can do; re-time it when late for long.
 
-        Late: before tf, the plan asks more than the walking limits allow along the current
-        twist at unit gain (:meth:`~humanoid_vs_ros.core.tbg_plan.Plan.peak_gain`); after tf,
-        ||e|| above ``convergence_fraction`` ||e(t0)||. Decision: before tf, not late while the
-        obstacle task holds the robot back (``ArbiterOutput.avoiding``: (38), or the smooth ramp
-        up; its ramp down is the visual task's again): a detour is re-timed once, when it ends,
-        not every dwell of it (the visual twist's direction is not the robot's then); after tf
-        it is (a robot parked on the circle needs the gain of a new plan to slide off it). After
-        ``retime_dwell`` of it (plus, after tf, ``task_filter_window``: the average of e forgets
-        the last steps, whose head sway lifts it above the threshold for ~2 s in a fault-free
-        run) the plan is re-timed from this tick (:meth:`_anchored`), with the boost that keeps
-        the visual gain (as saturated, less the sampling margin of the peak) continuous. After
-        tf, a re-timing that finds the error not below 0.9 of the previous one's stops re-timing
-        (the residual is not one walking reduces). Returns (the activation or None, a notice
-        for the log or '').
+        Late: before tf, the plan asks more than ``RETIME_TRIGGER`` times what the walking limits
+        allow along the current twist at unit gain
+        (:meth:`~humanoid_vs_ros.core.tbg_plan.Plan.peak_gain`); after tf, ||e|| above
+        ``convergence_fraction`` ||e(t0)||. Decision: before tf, not late while the obstacle task
+        holds the robot back (``ArbiterOutput.avoiding``: (38), or the smooth ramp up; its ramp
+        down is the visual task's again): a detour is re-timed once, when it ends, not every dwell
+        of it (the visual twist's direction is not the robot's then); after tf it is (a robot
+        parked on the circle needs the gain of a new plan to slide off it). After ``retime_dwell``
+        of it (plus, after tf, ``task_filter_window``: the average of e forgets the last steps,
+        whose head sway lifts it above the threshold for ~2 s in a fault-free run) the plan is
+        re-timed from this tick (:meth:`_anchored`), with the boost that keeps the visual gain (as
+        saturated, less the sampling margin of the peak) continuous. After tf, a re-timing that
+        finds the error not below 0.9 of the previous one's stops re-timing (the residual is not
+        one walking reduces). Returns (the activation or None, a notice for the log or '').
         """
         p = self.p
         plan = self.plan
@@ -397,7 +397,7 @@ class ServoArbiter:
                    f'{p["convergence_fraction"]:g}')
         else:
             need = plan.peak_gain(t)
-            late = need > k_max
+            late = need > RETIME_TRIGGER * k_max
             why = (f'the plan asks a gain up to {need:.3g} 1/s, the walking limits allow '
                    f'{k_max:.3g} 1/s')
         if not late:

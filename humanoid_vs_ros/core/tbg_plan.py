@@ -23,6 +23,10 @@ Decisions (measurements behind them: README, decisions):
   shortest that leaves at most max((pi / 20)^2, target / ||e||) of it, ``target`` the
   convergence threshold: 20 tau_d for a large error (the rule of the first re-anchoring), shorter
   for a small one (a residual after tf, a late re-anchoring).
+* Hysteresis: a plan is re-timed when it asks more than :data:`RETIME_TRIGGER` times the
+  walkable gain, and the new plan is sized to the walkable gain itself; sized exactly and
+  triggered at the same bound, the plan was found late again a second later as the twist turned
+  (tf postponed 8 times by 0.1-2 s in a §5.2.1 smooth run, docs/decisions.md).
 """
 
 from dataclasses import dataclass, replace
@@ -43,6 +47,8 @@ DELAY_FACTOR = 20.0
 #: Decay time constant of a plan's boost (s); decision: of the order of the walking generator's
 #: response (its velocity window is one gait cycle, 1.4 s).
 BOOST_TIME_CONSTANT = 1.0
+#: A running plan is late when it asks more than this times the walkable gain (module doc).
+RETIME_TRIGGER = 1.1
 
 
 @dataclass(frozen=True)
