@@ -172,8 +172,6 @@ class ArbiterOutput:
     One control tick: robot twist nu_m (6,), WPG input (v_x, v_y, w_z) (3,), and diagnostics.
 
     ``e`` (6,) and ``J_v`` (6, 6) are the task the laws used (after the low-pass, if any).
-    ``avoiding``: the obstacle task holds the robot back: the switching law's (38), or the smooth
-    ramp going to (or at) h_t = 1; not its ramp down, where the visual task takes over.
     """
 
     nu_m: np.ndarray
@@ -184,7 +182,6 @@ class ArbiterOutput:
     obstacle: Optional[hierarchy.ObstacleTask]
     e: Optional[np.ndarray] = None
     J_v: Optional[np.ndarray] = None
-    avoiding: bool = False
 
 
 def approach_during_ramp(speed: float, transition_duration: float) -> float:
@@ -298,9 +295,8 @@ class Arbiter:
                     nu = hierarchy.smooth_transition_law(e, J_v, one_sided, p.lambda_o, lam,
                                                          h_t, cfg)
                 law = 'smooth'
-        avoiding = law == 'hierarchical' or (law == 'smooth' and self._ramp[2] == 1.0)
         return ArbiterOutput(nu_m=nu, cmd=wpg_input(nu, check=False), lambda_v=lam, h_t=h_t,
-                             law=law, obstacle=task, e=e, J_v=J_v, avoiding=avoiding)
+                             law=law, obstacle=task, e=e, J_v=J_v)
 
 
 def arbiter_params(p: Mapping, t0: float) -> ArbiterParams:

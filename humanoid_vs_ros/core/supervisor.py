@@ -370,16 +370,17 @@ class ServoArbiter:
         allow along the current twist at unit gain
         (:meth:`~humanoid_vs_ros.core.tbg_plan.Plan.peak_gain`); after tf, ||e|| above
         ``convergence_fraction`` ||e(t0)||. Decision: before tf, not late while the obstacle task
-        holds the robot back (``ArbiterOutput.avoiding``: (38), or the smooth ramp up; its ramp
-        down is the visual task's again): a detour is re-timed once, when it ends, not every dwell
-        of it (the visual twist's direction is not the robot's then); after tf it is (a robot
-        parked on the circle needs the gain of a new plan to slide off it). After ``retime_dwell``
-        of it (plus, after tf, ``task_filter_window``: the average of e forgets the last steps,
-        whose head sway lifts it above the threshold for ~2 s in a fault-free run) the plan is
-        re-timed from this tick (:meth:`_anchored`), with the boost that keeps the visual gain (as
-        saturated, less the sampling margin of the peak) continuous. After tf, a re-timing that
-        finds the error not below 0.9 of the previous one's stops re-timing (the residual is not
-        one walking reduces). Returns (the activation or None, a notice for the log or '').
+        acts (h_t > 0; the smooth ramp down included: re-timed there, the §5.2.1 smooth and the
+        eye-to-hand IBVS runs ended 8 and 17 mm off instead of 4 and 3): a detour is re-timed once,
+        when it ends, not every dwell of it (the visual twist's direction is not the robot's then);
+        after tf it is (a robot parked on the circle needs the gain of a new plan to slide off it).
+        After ``retime_dwell`` of it (plus, after tf, ``task_filter_window``: the average of e
+        forgets the last steps, whose head sway lifts it above the threshold for ~2 s in a
+        fault-free run) the plan is re-timed from this tick (:meth:`_anchored`), with the boost
+        that keeps the visual gain (as saturated, less the sampling margin of the peak) continuous.
+        After tf, a re-timing that finds the error not below 0.9 of the previous one's stops
+        re-timing (the residual is not one walking reduces). Returns (the activation or None, a
+        notice for the log or '').
         """
         p = self.p
         plan = self.plan
@@ -387,7 +388,7 @@ class ServoArbiter:
         e_norm = float(np.linalg.norm(out.e))
         unit, k_max = self._unit_twist(out.e, out.J_v)
         after_tf = t >= plan.tbg.tf - 1e-9
-        if out.avoiding and not after_tf:
+        if out.h_t > 0.0 and not after_tf:
             self._late_since = None
             return None, ''
         if after_tf:

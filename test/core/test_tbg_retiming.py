@@ -260,9 +260,8 @@ def test_a_detour_is_retimed_when_it_ends_and_arrives_by_the_published_tf():
     """
     A post on the straight path, gone round with the smooth two-row law, with a plan too short.
 
-    While the obstacle task holds the robot back (h_t rising to 1) the robot does not follow the
-    visual twist, so no re-timing happens then; once it is past, the plan is re-timed (at most
-    twice) and the robot
+    While the obstacle task acts (h_t > 0) the robot does not follow the visual twist, so no
+    re-timing happens then; once it is past, the plan is re-timed (at most twice) and the robot
     is within 2 % of its start distance by the published tf + 1 s, never inside d_s.
     """
     q0 = (-1.2, 0.02, 0.0)
@@ -290,8 +289,7 @@ def test_a_detour_is_retimed_when_it_ends_and_arrives_by_the_published_tf():
     acts = [i for i, r in enumerate(rows) if r[2].activated and r[2].activation.kind == 'retime']
     assert any(r[2].h_t > 0.5 for r in rows)                     # the detour happened
     assert acts and len(acts) <= 2
-    # never while the obstacle task holds the robot back: h_t is not rising (ramp down or 0)
-    assert all(rows[i][2].h_t <= rows[i - 1][2].h_t for i in acts)
+    assert all(rows[i][2].h_t == 0.0 for i in acts)     # never while the obstacle task acts
     assert closest > d_s - 0.01
     tf = rows[-1][2].tbg_tf
     assert tf > 18.0
