@@ -24,7 +24,8 @@ def test_callbacks_are_wrapped_counted_and_reported(domain):
     node = rclpy.create_node('acc', context=ctx)
     got = []
     node.create_subscription(String, '/acc', lambda m: got.append(m.data), 10)
-    node.create_timer(0.01, lambda: None)
+    fired = []
+    node.create_timer(0.01, lambda: fired.append(1))
     off = cpu_account.CpuAccount(False)
     off.instrument(node)
     original = [s.callback for s in node.subscriptions]
@@ -35,11 +36,11 @@ def test_callbacks_are_wrapped_counted_and_reported(domain):
     ex.add_node(node)
     pub = node.create_publisher(String, '/acc', 10)
     try:
-        for i in range(200):
-            if len(got) >= 5:
-                break
+        i = 0
+        while len(got) < 5 or not fired:      # both kinds of callback ran (no time limit)
             pub.publish(String(data=str(i)))
             ex.spin_once(timeout_sec=0.02)
+            i += 1
         with acc.step('work'):
             sum(range(10000))
         acc.tick(1.5)

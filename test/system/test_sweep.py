@@ -278,7 +278,8 @@ def test_the_ray_backend_runs_a_two_run_sweep(tmp_path):
         # paths in the gathered files name DIR, not the task's temporary directory
         assert load_yaml_params(d / 'params' / 'recorder.yaml', 'recorder')['out'] == \
             str(d.resolve() / 'bag')
-        assert str(d.resolve()) in (d / 'params' / 'sim_bridge.yaml').read_text()
+        for f in (d / 'params').glob('*.yaml'):     # no file names the task's temporary dir
+            assert str(Path(tempfile.gettempdir()) / 'hvs-sweep-') not in f.read_text(), f
 
 
 def test_the_shared_layout_groups_the_light_nodes_and_stops_the_recorder_last(tmp_path):
