@@ -113,8 +113,8 @@ def image_to_numpy(msg: Image, expected_encoding: str | None = None) -> np.ndarr
     return arr.astype(dtype.newbyteorder('='))
 
 
-def numpy_to_image(array: np.ndarray, encoding: str, t: float, frame_id: str) -> Image:
-    """Return a sensor_msgs/Image of ``array`` ((H, W) or (H, W, 3)) with the given encoding."""
+def _image_array(array: np.ndarray, encoding: str) -> tuple[np.ndarray, np.dtype]:
+    """Return (array, its little-endian dtype) after checking it fits ``encoding`` (or raise)."""
     if encoding not in ENCODINGS:
         raise InvalidInputError(f'unsupported image encoding {encoding!r}; supported: '
                                 f'{sorted(ENCODINGS)}')
@@ -126,10 +126,16 @@ def numpy_to_image(array: np.ndarray, encoding: str, t: float, frame_id: str) ->
     if a.dtype != np.dtype(dtype):
         raise InvalidInputError(f'array dtype {a.dtype} does not fit encoding {encoding!r} '
                                 f'({np.dtype(dtype)})')
-    a = np.ascontiguousarray(a.astype(np.dtype(dtype).newbyteorder('<')))
+    return a, np.dtype(dtype).newbyteorder('<')
+
+
+def numpy_to_image(array: np.ndarray, encoding: str, t: float, frame_id: str) -> Image:
+    """Return a sensor_msgs/Image of ``array`` ((H, W) or (H, W, 3)) with the given encoding."""
+    a, le = _image_array(array, encoding)
+    a = np.ascontiguousarray(a.astype(le))
     h, w = a.shape[:2]
     return Image(header=header(t, frame_id), height=h, width=w, encoding=encoding,
-                 is_bigendian=0, step=w * channels * a.dtype.itemsize, data=a.tobytes())
+                 is_bigendian=0, step=a.strides[0], data=a.tobytes())
 
 
 # --- camera info --------------------------------------------------------------------------
@@ -1078,18 +1084,8 @@ def diagnostic_status_cdr(level: bytes | int, name: str, message: str,
 
 def image_cdr(array: np.ndarray, encoding: str, t: float, frame_id: str) -> bytes:
     """Return the CDR of :func:`numpy_to_image` (same arguments and checks): one copy."""
-    if encoding not in ENCODINGS:
-        raise InvalidInputError(f'unsupported image encoding {encoding!r}; supported: '
-                                f'{sorted(ENCODINGS)}')
-    dtype, channels = ENCODINGS[encoding]
-    a = np.asarray(array)
-    expected_ndim = 3 if channels > 1 else 2
-    if a.ndim != expected_ndim or (channels > 1 and a.shape[2] != channels):
-        raise InvalidInputError(f'array of shape {a.shape} does not fit encoding {encoding!r}')
-    if a.dtype != np.dtype(dtype):
-        raise InvalidInputError(f'array dtype {a.dtype} does not fit encoding {encoding!r} '
-                                f'({np.dtype(dtype)})')
-    a = np.ascontiguousarray(a, dtype=np.dtype(dtype).newbyteorder('<'))
+    a, le = _image_array(array, encoding)
+    a = np.ascontiguousarray(a, dtype=le)
     h, w_px = a.shape[:2]
     w = CdrWriter()
     w.header(time_ns(t), frame_id)
@@ -1097,7 +1093,7 @@ def image_cdr(array: np.ndarray, encoding: str, t: float, frame_id: str) -> byte
     w.u32(w_px)
     w.string(encoding)
     w.buf.append(0)                                     # is_bigendian
-    w.u32(w_px * channels * a.dtype.itemsize)           # step
+    w.u32(a.strides[0])                                 # step (contiguous rows)
     w.u32(a.nbytes)
     w.buf += memoryview(a).cast('B')
     return w.data()
