@@ -43,14 +43,21 @@ def _arbiter(limits=None, **p):
     return ServoArbiter(base, limits)
 
 
-def _loop(arb, q0, t_end, deliver=None):
-    """Run the PBVS loop; ``deliver(t, cmd)`` is what the plant realises of the command."""
+def _loop(arb, q0, t_end, deliver=None, push=None):
+    """
+    Run the PBVS loop; ``deliver(t, cmd)`` is what the plant realises of the command.
+
+    ``push`` = (t_push, (dx, dy)): the robot is moved by (dx, dy) m at t_push, unknown to the
+    arbiter.
+    """
     M = SCENE.M()
     q = np.array(q0, float)
     frames = _frames(t_end)
     rows = []
     for k in range(int(round(t_end / DT))):
         t = k * DT
+        if push is not None and abs(t - push[0]) < DT / 2:
+            q[:2] += push[1]
         e, L = SCENE.pbvs(q)
         if k in frames:
             arb.set_task(e, L, M)
@@ -144,25 +151,6 @@ def test_a_retiming_keeps_the_command_continuous():
         assert max(jumps[k - 1], jumps[k]) <= 1.01 * ordinary.max() + 1e-6
 
 
-def _loop_pushed(arb, q0, t_end, t_push, push):
-    """_loop with a push of the robot (unknown to the arbiter) at ``t_push``."""
-    M = SCENE.M()
-    q = np.array(q0, float)
-    frames = _frames(t_end)
-    rows = []
-    for k in range(int(round(t_end / DT))):
-        t = k * DT
-        if abs(t - t_push) < DT / 2:
-            q[:2] += push
-        e, L = SCENE.pbvs(q)
-        if k in frames:
-            arb.set_task(e, L, M)
-        c = arb.step(t)
-        rows.append((t, e, c, q.copy()))
-        q = step_pose(q, c.cmd, DT)
-    return rows
-
-
 def test_after_tf_a_10_cm_residual_is_walked_off_with_a_short_tbg():
     """
     The robot converges by tf = 8 s, then is pushed 10 cm back at 9 s (unknown to the arbiter).
@@ -173,10 +161,10 @@ def test_after_tf_a_10_cm_residual_is_walked_off_with_a_short_tbg():
     """
     q0 = (-0.3, 0.0, 0.0)
     p = {'tbg_duration': 8.0, 'tbg_min_duration': 4.0, 'retime_dwell': 0.5}
-    paper = _loop_pushed(_arbiter(retime=False, **p), q0, 25.0, 9.0, (-0.1, 0.0))
+    paper = _loop(_arbiter(retime=False, **p), q0, 25.0, push=(9.0, (-0.1, 0.0)))
     # the paper's law after tf: e_dot = -lambda0 e, 10 cm decaying at 0.01 1/s
     assert np.hypot(*paper[-1][3][:2]) == pytest.approx(0.1 * math.exp(-0.01 * 16.0), rel=0.05)
-    rows = _loop_pushed(_arbiter(**p), q0, 25.0, 9.0, (-0.1, 0.0))
+    rows = _loop(_arbiter(**p), q0, 25.0, push=(9.0, (-0.1, 0.0)))
     acts = [(k, r[2].activation) for k, r in enumerate(rows)
             if r[2].activated and r[2].activation.kind == 'retime']
     assert len(acts) == 1
