@@ -386,11 +386,11 @@ class ServoArbiter:
         plan = self.plan
         e0_norm = self._plan[1]
         e_norm = float(np.linalg.norm(out.e))
-        unit, k_max = self._unit_twist(out.e, out.J_v)
         after_tf = t >= plan.tbg.tf - 1e-9
         if out.h_t > 0.0 and not after_tf:
             self._late_since = None
             return None, ''
+        _, k_max = self._unit_twist(out.e, out.J_v)
         if after_tf:
             threshold = p['convergence_fraction'] * e0_norm
             late = not self._settled and e_norm > threshold
