@@ -64,7 +64,8 @@ from humanoid_vs_ros.core.filters import MovingAverage, WalkAverage
 from humanoid_vs_ros.core.prediction import HoldPrediction, IbvsGeometry
 from humanoid_vs_ros.core.spatial import as_matrix
 from humanoid_vs_ros.core.tbg_plan import (Plan, reanchor_floor, reanchor_progress,
-                                           RETIME_TRIGGER, SAMPLING_MARGIN, shortest_plan)
+                                           RESIDUAL_FRACTION, RETIME_TRIGGER, SAMPLING_MARGIN,
+                                           shortest_plan)
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
 import numpy as np
 
@@ -315,7 +316,7 @@ class ServoArbiter:
                                    f'lambda = lambda0 as planned')
         h0 = reanchor_progress(e_norm, e0_norm, t, first)
         unit, k_max = self._unit_twist(e, J_v)
-        floor = reanchor_floor(p, e_norm, p['convergence_fraction'] * e0_norm)
+        floor = reanchor_floor(p, e_norm, RESIDUAL_FRACTION * p['convergence_fraction'] * e0_norm)
         start = Plan(replace(first, t0=t, tf=max(first.tf, t + floor), h0=h0), e_norm,
                      boost=boost)
         remaining = first.tf - t

@@ -49,6 +49,11 @@ DELAY_FACTOR = 20.0
 BOOST_TIME_CONSTANT = 1.0
 #: A running plan is late when it asks more than this times the walkable gain (module doc).
 RETIME_TRIGGER = 1.1
+#: A re-anchored or re-timed plan is sized to leave at most this fraction of the convergence
+#: threshold unfollowed (:func:`reanchor_floor`'s ``target``). Decision: sized to the threshold
+#: itself, the 5 s plans after tf ended at 2.5-5 % of ||e0|| (1-5 cm, the lag of the gait
+#: average carrying the robot past the goal) and were re-timed again (docs/decisions.md).
+RESIDUAL_FRACTION = 0.2
 
 
 @dataclass(frozen=True)

@@ -11,10 +11,10 @@ does not know about.
 
 import math
 
-from humanoid_vs_ros.core import tbg
+from humanoid_vs_ros.core import supervisor, tbg
 from humanoid_vs_ros.core.control_laws import CommandLimits
 from humanoid_vs_ros.core.supervisor import ServoArbiter
-from humanoid_vs_ros.core.tbg_plan import Plan, reanchor_floor, shortest_plan
+from humanoid_vs_ros.core.tbg_plan import Plan, reanchor_floor, RESIDUAL_FRACTION, shortest_plan
 from humanoid_vs_ros.testing.planar_servo import PosterScene, step_pose
 import numpy as np
 import pytest
@@ -173,13 +173,55 @@ def test_after_tf_a_10_cm_residual_is_walked_off_with_a_short_tbg():
     e_k = np.linalg.norm(rows[k][1])
     assert act.tbg.tf - act.t == pytest.approx(reanchor_floor(
         {'task_filter_window': 0.0, 'task_filter_time_constant': 0.0, 'tbg_min_duration': 4.0,
-         'tbg_duration': 8.0}, e_k, 0.025 * np.linalg.norm(rows[0][1])))
+         'tbg_duration': 8.0}, e_k, RESIDUAL_FRACTION * 0.025 * np.linalg.norm(rows[0][1])))
     e0 = np.linalg.norm(rows[0][1])
     assert np.linalg.norm(rows[-1][1]) < 0.025 * e0
     assert np.hypot(*rows[-1][3][:2]) < 0.01
     mid = int(round((act.t + 0.5 * (act.tbg.tf - act.t)) / DT))
     assert np.linalg.norm(rows[mid][1]) == pytest.approx(float(act.plan.error(rows[mid][0])),
                                                          rel=0.1)
+
+
+def _delayed(delay: float):
+    """Return a plant ``deliver`` realising each command ``delay`` s late (a lagging walker)."""
+    queue = []
+
+    def deliver(t, cmd):
+        queue.append(np.array(cmd, float))
+        return queue.pop(0) if len(queue) > int(round(delay / DT)) else np.zeros(len(cmd))
+    return deliver
+
+
+def test_after_tf_behind_the_gait_average_a_residual_takes_one_retiming(monkeypatch):
+    """
+    A 10 cm sideways push after tf, with the 1.4 s average of e and a walker 0.5 s late.
+
+    The re-timed plan leaves RESIDUAL_FRACTION of the threshold unfollowed: one re-timing, the
+    robot carried past the goal by under 1 cm, within convergence_fraction by the new tf + 2 s
+    and to the end. Sized to the threshold itself (RESIDUAL_FRACTION = 1), the same loop
+    overshoots by 1.7 cm and is re-timed four times (checked here too).
+    """
+    p = {'tbg_duration': 20.0, 'tbg_min_duration': 4.0, 'retime_dwell': 0.5,
+         'task_filter_window': 1.4}
+    q0 = (-0.3, 0.0, 0.0)
+
+    def run():
+        return _loop(_arbiter(**p), q0, 50.0, deliver=_delayed(0.5), push=(22.0, (0.0, -0.1)))
+
+    rows = run()
+    e0 = np.linalg.norm(rows[0][1])
+    acts = [r[2].activation for r in rows if r[2].activated and r[2].activation.kind == 'retime']
+    assert len(acts) == 1 and acts[0].t > 22.0
+    overshoot = max(r[3][1] for r in rows if r[0] > 22.0)     # pushed to y = -0.1, goal y = 0
+    assert overshoot < 0.01
+    after = [np.linalg.norm(r[1]) for r in rows if r[0] >= acts[0].tbg.tf + 2.0]
+    assert max(after) < 0.025 * e0
+    monkeypatch.setattr(supervisor, 'RESIDUAL_FRACTION', 1.0)
+    sized_to_threshold = run()
+    retimes = [r for r in sized_to_threshold
+               if r[2].activated and r[2].activation.kind == 'retime']
+    assert len(retimes) > 1
+    assert max(r[3][1] for r in sized_to_threshold if r[0] > 22.0) > 1.5 * overshoot
 
 
 def test_a_residual_walking_cannot_reduce_stops_the_retiming():
