@@ -20,9 +20,9 @@ Decisions (measurements behind them: README, decisions):
 * The shortest plan the loop follows (:func:`reanchor_floor`): behind filters of delay tau_d the
   loop stops following the gain (22) once it exceeds 1 / tau_d, in the last ~2 tau_d of a plan
   of duration T, which it enters with the fraction ~ (pi tau_d / T)^2 of its error; T is the
-  shortest that leaves at most max((pi / 20)^2, target / ||e||) of it, ``target`` the
-  convergence threshold: 20 tau_d for a large error (the rule of the first re-anchoring), shorter
-  for a small one (a residual after tf, a late re-anchoring).
+  shortest that leaves at most max((pi / 20)^2, target / ||e||) of it, ``target``
+  :data:`RESIDUAL_FRACTION` of the convergence threshold: 20 tau_d for a large error (the rule
+  of the first re-anchoring), shorter for a small one (a residual after tf).
 * Hysteresis: a plan is re-timed when it asks more than :data:`RETIME_TRIGGER` times the
   walkable gain, and the new plan is sized to the walkable gain itself; sized exactly and
   triggered at the same bound, the plan was found late again a second later as the twist turned
@@ -51,8 +51,8 @@ BOOST_TIME_CONSTANT = 1.0
 RETIME_TRIGGER = 1.1
 #: A re-anchored or re-timed plan is sized to leave at most this fraction of the convergence
 #: threshold unfollowed (:func:`reanchor_floor`'s ``target``). Decision: sized to the threshold
-#: itself, the 5 s plans after tf ended at 2.5-5 % of ||e0|| (1-5 cm, the lag of the gait
-#: average carrying the robot past the goal) and were re-timed again (docs/decisions.md).
+#: itself, a plan after tf ended above it (the lag of the filters carries the robot past the
+#: goal) and was re-timed again (measurements: docs/decisions.md).
 RESIDUAL_FRACTION = 0.2
 
 
