@@ -371,9 +371,9 @@ class ServoArbiter:
         allow along the current twist at unit gain
         (:meth:`~humanoid_vs_ros.core.tbg_plan.Plan.peak_gain`); after tf, ||e|| above
         ``convergence_fraction`` ||e(t0)||. Decision: before tf, not late while the obstacle task
-        acts (h_t > 0; the smooth ramp down included: re-timed there, the §5.2.1 smooth and the
-        eye-to-hand IBVS runs ended 8 and 17 mm off instead of 4 and 3): a detour is re-timed once,
-        when it ends, not every dwell of it (the visual twist's direction is not the robot's then);
+        acts (h_t > 0, the smooth ramp down included: re-timed there, nominal smooth runs ended
+        farther off, docs/decisions.md): a detour is re-timed once, when it ends, not every dwell
+        of it (the visual twist's direction is not the robot's then);
         after tf it is (a robot parked on the circle needs the gain of a new plan to slide off it).
         After ``retime_dwell`` of it (plus, after tf, ``task_filter_window``: the average of e
         forgets the last steps, whose head sway lifts it above the threshold for ~2 s in a

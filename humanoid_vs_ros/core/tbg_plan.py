@@ -26,7 +26,7 @@ Decisions (measurements behind them: README, decisions):
 * Hysteresis: a plan is re-timed when it asks more than :data:`RETIME_TRIGGER` times the
   walkable gain, and the new plan is sized to the walkable gain itself; sized exactly and
   triggered at the same bound, the plan was found late again a second later as the twist turned
-  (tf postponed 8 times by 0.1-2 s in a §5.2.1 smooth run, docs/decisions.md).
+  (measurements: docs/decisions.md).
 """
 
 from dataclasses import dataclass, replace

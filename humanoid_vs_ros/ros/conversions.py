@@ -132,7 +132,7 @@ def _image_array(array: np.ndarray, encoding: str) -> tuple[np.ndarray, np.dtype
 def numpy_to_image(array: np.ndarray, encoding: str, t: float, frame_id: str) -> Image:
     """Return a sensor_msgs/Image of ``array`` ((H, W) or (H, W, 3)) with the given encoding."""
     a, le = _image_array(array, encoding)
-    a = np.ascontiguousarray(a.astype(le))
+    a = np.ascontiguousarray(a, dtype=le)
     h, w = a.shape[:2]
     return Image(header=header(t, frame_id), height=h, width=w, encoding=encoding,
                  is_bigendian=0, step=a.strides[0], data=a.tobytes())
