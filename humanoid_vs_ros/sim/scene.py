@@ -486,7 +486,6 @@ def build_mjcf(scene: SceneConfig, robot: robot_model.RobotParams) -> tuple:
     <quality shadowsize="0" offsamples="0"/>
     <map znear="0.005" zfar="25"/>
     <headlight ambient="0.5 0.5 0.5" diffuse="0.4 0.4 0.4" specular="0 0 0"/>
-    <global offwidth="1280" offheight="960"/>
   </visual>
   {robot_model.robot_defaults()}
   <asset>
@@ -506,7 +505,17 @@ def build_mjcf(scene: SceneConfig, robot: robot_model.RobotParams) -> tuple:
 
 
 def build_model(scene: SceneConfig, robot: robot_model.RobotParams = None) -> mujoco.MjModel:
-    """Compile the scene into an :class:`mujoco.MjModel`."""
+    """
+    Compile the scene into an :class:`mujoco.MjModel`.
+
+    Decision: the offscreen framebuffer (``vis.global_.offwidth/offheight``) is the size of the
+    model's largest camera image, no larger: Mesa's CPU renderer clears the whole buffer every
+    frame, whatever the viewport (docs/decisions.md), and a camera never exceeds it.
+    """
     robot = robot or robot_model.RobotParams()
     xml, assets = build_mjcf(scene, robot)
-    return mujoco.MjModel.from_xml_string(xml, assets)
+    model = mujoco.MjModel.from_xml_string(xml, assets)
+    if model.ncam:
+        model.vis.global_.offwidth = int(model.cam_resolution[:, 0].max())
+        model.vis.global_.offheight = int(model.cam_resolution[:, 1].max())
+    return model

@@ -1,6 +1,10 @@
 """Sensors of the simulated NAO: camera K, depth, texture orientation, standing CoP and FSR."""
 
+import dataclasses
 import math
+import os
+import subprocess
+import sys
 
 import cv2
 from humanoid_vs_ros.errors import InvalidInputError
@@ -173,3 +177,43 @@ def test_unknown_camera_lists_valid_names():
     sim = NaoSim('empty')
     with pytest.raises(InvalidInputError, match='CameraTop'):
         sim.render_rgb('CameraBottomz')
+
+
+def test_offscreen_buffer_is_the_largest_camera_and_a_larger_one_renders_the_same_bytes():
+    """The buffer fits a fixed camera larger than the head's; its size does not change a pixel."""
+    scene = dataclasses.replace(sc.load_scene('eye_to_hand'),
+                                fixed_camera=sc.FixedCameraConfig(width=1024, height=768))
+    images = []
+    for buffer in (None, (2048, 1536)):
+        sim = NaoSim(scene)
+        vis = sim.model.vis.global_
+        if buffer is None:
+            assert (vis.offwidth, vis.offheight) == (1024, 768)
+        else:
+            vis.offwidth, vis.offheight = buffer
+        images.append((sim.render_rgb('FixedTop'), sim.render_rgb('CameraTop'),
+                       sim.render_depth('CameraDepth')))
+        sim.close()
+    assert images[0][0].shape == (768, 1024, 3) and images[0][1].shape == (480, 640, 3)
+    for a, b in zip(*images):
+        assert np.array_equal(a, b, equal_nan=True)
+
+
+_RENDER_DIGEST = """
+import hashlib, sys
+from humanoid_vs_ros.sim.simulator import NaoSim
+sim = NaoSim('eye_in_hand')
+print(hashlib.sha256(sim.render_rgb('CameraTop').tobytes()
+                     + sim.render_depth('CameraDepth').tobytes()).hexdigest())
+"""
+
+
+def test_the_image_does_not_depend_on_the_rasterizer_threads():
+    """LP_NUM_THREADS 0 (the default: the calling thread), 1 and 2 give the same bytes."""
+    digests = set()
+    for threads in ('0', '1', '2'):
+        env = {**os.environ, 'LP_NUM_THREADS': threads}
+        out = subprocess.run([sys.executable, '-c', _RENDER_DIGEST], env=env, check=True,
+                             capture_output=True, text=True, timeout=300)
+        digests.add(out.stdout.strip().splitlines()[-1])
+    assert len(digests) == 1

@@ -36,11 +36,12 @@ def _strip_trailing_zero_twists(raw: list[bytes]) -> list[bytes]:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize('latency, processes', [(0, 'per_node'), (1, 'per_node'), (0, 'shared')])
+@pytest.mark.parametrize('latency, processes', [(0, 'per_node'), (1, 'per_node'), (0, 'shared'),
+                                                (0, 'single')])
 def test_two_runs_started_together_give_identical_commands_and_task_errors(
         tmp_path, latency, processes):
-    # the zero-latency and the pipelined perception; one process per node, and the light
-    # nodes sharing one process
+    # the zero-latency and the pipelined perception; one process per node, the light nodes
+    # sharing one process, and every node in one process
     env = dict(os.environ)
     cmd = [sys.executable, '-m', 'humanoid_vs_ros.tools.experiment.cli', SHORT,
            '--set', f'experiment.perception_latency={latency}',

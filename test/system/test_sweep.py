@@ -92,7 +92,7 @@ def test_a_sweep_run_records_no_display_topics_unless_kept(tmp_path):
         out = tmp_path / str(keep)
         orchestrator.prepare(spec, out)
         params = _params(out)
-        assert spec.settings['processes'] == 'shared'        # the light nodes in one process
+        assert spec.settings['processes'] == 'single'        # every node in one process
         recorded[keep] = {t.split(':', 1)[0] for t in params['recorder']['topics']}
         assert control <= recorded[keep]
         assert params['tracker'].get('overlay', True) is keep   # default True: drawn, fed
@@ -282,7 +282,7 @@ def test_the_ray_backend_runs_a_two_run_sweep(tmp_path):
             assert str(Path(tempfile.gettempdir()) / 'hvs-sweep-') not in f.read_text(), f
 
 
-def test_the_shared_layout_groups_the_light_nodes_and_stops_the_recorder_last(tmp_path):
+def test_the_shared_and_single_layouts_group_the_nodes_and_stop_the_recorder_last(tmp_path):
     spec = hx.load_experiment(hx.resolve('s522_ibvs_eye_in_hand_smooth'))
     nodes = orchestrator.prepare(spec, tmp_path)
     per_node = orchestrator.process_units('per_node', nodes)
@@ -296,6 +296,10 @@ def test_the_shared_layout_groups_the_light_nodes_and_stops_the_recorder_last(tm
     assert {u: m for u, m in shared.items() if u != 'control'} == {u: [u] for u in own}
     assert sorted(shared['control']) == sorted(n.name for n in nodes if n.name not in own)
     assert shared['control'][-1] == 'recorder' and len(shared['control']) >= 4
+    single = orchestrator.process_units('single', nodes)
+    assert list(single) == ['hvs_experiment']
+    assert sorted(n.name for n in single['hvs_experiment']) == sorted(n.name for n in nodes)
+    assert single['hvs_experiment'][-1].name == 'recorder'
 
 
 def _parent(pid: int) -> int:

@@ -20,7 +20,8 @@ process, or ``--in-process``) and reports
 ``--runs N`` repeats the run and reports the median real-time factor; ``--set KEY=VALUE ...``
 overrides the experiment as ``hvs-experiment --set`` does (e.g.
 ``experiment.perception_latency=1``, ``tracker.overlay=false``). ``--sweep`` runs what
-``hvs-sweep`` runs by default (no camera images, overlay or scene recorded, hence none drawn).
+``hvs-sweep`` runs by default (no camera images, overlay or scene recorded, hence none drawn;
+every node in one process, ``experiment.processes: single``).
 ``--account`` turns on every node's CPU account (:mod:`humanoid_vs_ros.ros.cpu_account`) and
 reports, per process, the CPU milliseconds per simulated second of each callback and lockstep
 step, of the executor around them and of the DDS and renderer threads (:func:`account_table`).
@@ -276,7 +277,8 @@ def main(argv=None) -> int:
     rtfs = [r['real_time_factor'] for r in runs if r['real_time_factor']]
     by_rtf = sorted(runs, key=lambda r: r['real_time_factor'] or 0.0)
     result = {'experiment': args.experiment, 'overrides': overrides,
-              'in_process': args.in_process,
+              'in_process': args.in_process or spec.settings['processes'] == 'single',
+              'processes': 'single' if args.in_process else spec.settings['processes'],
               'nodes': len(spec.nodes) + 1, 'mode': spec.settings['mode'], 'runs': len(runs),
               'real_time_factor_median': float(np.median(rtfs)) if rtfs else None,
               'real_time_factors': rtfs, **by_rtf[len(runs) // 2]}

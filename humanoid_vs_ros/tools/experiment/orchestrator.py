@@ -220,7 +220,8 @@ def _scene_security_distance(nodes: list) -> None:
 
 def process_units(processes: str, nodes: list) -> dict[str, list]:
     """
-    Return {process name: its nodes, in order} of ``processes`` (``per_node`` | ``shared``).
+    Return {process name: its nodes, in order} of ``processes`` (``per_node`` | ``shared`` |
+    ``single``).
 
     ``per_node``: every node is a process named after it. ``shared``: the clock master and the
     nodes of :data:`~humanoid_vs_ros.tools.experiment.spec.OWN_PROCESS_MODULES` keep their own;
@@ -228,8 +229,11 @@ def process_units(processes: str, nodes: list) -> dict[str, list]:
     runs in the one process :data:`~humanoid_vs_ros.tools.experiment.spec.SHARED_PROCESS`, with
     the recorder last (it stops last). Decision: the light nodes are one chain in the lockstep
     (servo, arbiter, walking generator run one after the other), so one thread serves them
-    without delaying the tick, and the messages between them stay in the process.
+    without delaying the tick, and the messages between them stay in the process. ``single``:
+    every node in the orchestrator's process (named as its monitor, ``hvs_experiment``).
     """
+    if processes == 'single':
+        return {MONITOR_NAME: sorted(nodes, key=lambda n: n.role == 'recorder')}
     units: dict[str, list] = {}
     for n in nodes:
         own = (processes == 'per_node' or n.role == 'clock_master'
@@ -252,11 +256,13 @@ class Orchestrator:
             raise InvalidParameterError(f'output {self.out / "bag"} exists already; choose '
                                         f'another --out')
         self.out.mkdir(parents=True, exist_ok=True)
-        self.in_process = in_process
+        #: every node in this process, one executor (``--in-process`` or ``processes: single``)
+        self.in_process = in_process or spec.settings['processes'] == 'single'
         self.quiet = quiet
         self.nodes = prepare(spec, self.out)
         #: process name -> its nodes (:func:`process_units`)
-        self.units = process_units(spec.settings['processes'], self.nodes)
+        self.units = process_units('single' if self.in_process else spec.settings['processes'],
+                                   self.nodes)
         self._unit_of = {n.name: u for u, members in self.units.items() for n in members}
         self.failures: list[dict] = []
         self.restarts: dict[str, int] = {}

@@ -67,6 +67,8 @@ OWN_PROCESS_MODULES = ('humanoid_vs_ros.nodes.sim_bridge', 'humanoid_vs_ros.node
                        'humanoid_vs_ros.nodes.fault_injector')
 #: the process of every other node with ``processes: shared``
 SHARED_PROCESS = 'control'
+#: ``processes`` values; ``single`` is what ``hvs-experiment --in-process`` runs
+PROCESS_LAYOUTS = ('per_node', 'shared', 'single')
 
 EXPERIMENT_SPECS = (
     ParamSpec('description', 'str', 'one-line description', default=''),
@@ -88,7 +90,9 @@ EXPERIMENT_SPECS = (
               high=10, default=0),
     ParamSpec('processes', 'str', 'per_node: every node in its own process | shared: the clock '
               'master and the image-processing nodes each in their own, all others in one '
-              '(control) process', choices=('per_node', 'shared'), default='per_node'),
+              '(control) process | single: every node in the orchestrator\'s process, one '
+              'executor (hvs-experiment --in-process; a node that raises ends the run, no '
+              'restart)', choices=PROCESS_LAYOUTS, default='per_node'),
     ParamSpec('stall_timeout', 'float', 'wall time without a new tick after which the run '
               'fails (status stalled)', 's', low=0.0, high=1e5, low_open=True, default=300.0),
     ParamSpec('convergence_ratio', 'float', 'convergence threshold on ||e||/||e0||', '-',

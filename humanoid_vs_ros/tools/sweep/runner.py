@@ -26,8 +26,9 @@ Decisions:
 * display topics: unless ``keep_images``, every run gets ``experiment.record_images=false`` and
   ``experiment.record_scene=false`` (images are ~95 % of a bag; with no reader the tracker draws
   no overlay and no node builds the 3-D scene markers, so a run costs less CPU);
-* processes: every run gets ``experiment.processes=shared`` unless its sample sets it (the
-  same bag as one process per node, for less CPU: docs/timing.md);
+* processes: every run gets ``experiment.processes=single`` unless its sample sets it (every
+  node in one process and one executor: the same bag as one process per node, for less CPU, and
+  a run per core with ``workers`` = cores: docs/timing.md);
 * backends: ``local`` (a thread per worker, each waiting on its subprocess) and ``ray`` (each
   run a Ray task on a local Ray instance or the cluster at ``address``: the task runs the
   experiment in a temporary directory of its node and returns it as a gzipped tar that is
@@ -68,10 +69,11 @@ _LIVE_LOCK = threading.Lock()
 
 def run_overrides(overrides: dict, keep_images: bool) -> dict:
     """
-    Return a run's overrides: the sample's, no display topics unless ``keep_images``, shared.
+    Return a run's overrides: the sample's, no display topics unless ``keep_images``, single.
 
-    The light nodes share one process (``experiment.processes: shared``) unless the sample
-    says otherwise: a run is the same bag either way, for less CPU.
+    Every node runs in the run's one process (``experiment.processes: single``) unless the
+    sample says otherwise: a run is the same bag either way, for less CPU (no message crosses a
+    process), and two workers keep two cores busy.
     """
     out = dict(overrides)
     for key in ('experiment.record_images', 'experiment.record_scene'):
@@ -79,7 +81,7 @@ def run_overrides(overrides: dict, keep_images: bool) -> dict:
             out[key] = True
         else:
             out.setdefault(key, False)
-    out.setdefault('experiment.processes', 'shared')
+    out.setdefault('experiment.processes', 'single')
     return out
 
 
