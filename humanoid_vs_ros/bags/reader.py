@@ -85,6 +85,8 @@ def messages(path, topics: Iterable[str] | None = None, deserialize: bool = True
     image_topics = None if isinstance(images, bool) else set(images)
     with open_bag(path) as reader:
         conns = [c for c in reader.connections if wanted is None or c.topic in wanted]
+        if not conns:       # rosbags reads every connection when given none
+            return
         for conn, t_bag, raw in reader.messages(connections=conns):
             if conn.msgtype.endswith('/Image') and (
                     images is False or (image_topics is not None

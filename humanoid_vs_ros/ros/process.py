@@ -61,3 +61,14 @@ def freeze_startup_objects() -> None:
     """Move every object alive now out of the garbage collector's generations (``gc.freeze``)."""
     gc.collect()
     gc.freeze()
+
+
+def thaw_startup_objects() -> None:
+    """
+    Return the frozen objects to the collector and collect (the nodes of a process are gone).
+
+    A frozen cycle is never collected, not even at exit: the in-process graph's nodes would
+    outlive the interpreter's bindings (nanobind then reports ProxSuite's QP as leaked).
+    """
+    gc.unfreeze()
+    gc.collect()

@@ -8,10 +8,10 @@ by ``<visual><global offwidth/offheight>``) serve every camera: each frame rende
 lower-left ``W x H`` viewport of the camera's resolution and reads it back.
 
 Decisions: the GL back-end is ``MUJOCO_GL`` when the user set it, else EGL (headless, Mesa's CPU
-renderer here), chosen when the first renderer is made, never at import; Mesa rasterizes on the calling thread
-(``LP_NUM_THREADS=0``) unless the user set ``LP_NUM_THREADS``: a frame waits for its pixels
-either way, and a rasterizer thread of its own costs CPU and contends on a loaded machine (the
-image is the same bytes; docs/decisions.md).
+renderer here), chosen when the first renderer is made, never at import; Mesa rasterizes on the
+calling thread (``LP_NUM_THREADS=0``) unless the user set ``LP_NUM_THREADS``: a frame waits for
+its pixels either way, and a rasterizer thread of its own costs CPU and contends on a loaded
+machine (the image is the same bytes; docs/decisions.md).
 
 Depth: MuJoCo renders with a reversed-Z float depth buffer; the readings are converted to metres
 along the optical axis with the same float64 formula as ``mujoco.Renderer`` (exact to about a

@@ -1,10 +1,12 @@
 """
-``hvs-reproduce [NAMES...] [--out DIR] [--short] [--reuse]``: run the paper's experiments.
+``hvs-reproduce [NAMES...] [--out DIR] [--short] [--reuse] [--processes P]``: the paper's runs.
 
 For each experiment (default: every experiment of :data:`PAPER`, i.e. §5.1 from three starts,
 §5.2.1 switching / smooth, §5.2.2 switching / smooth / with obstacle memory, and the
-beyond-the-paper runs) it runs ``hvs-experiment NAME --out DIR/NAME`` (the graph, each node in its
-own process), draws the per-run figures into ``DIR/NAME/figures``
+beyond-the-paper runs) it runs ``hvs-experiment NAME --out DIR/NAME`` (the graph of nodes; by
+default every node in one process and one executor, ``--processes single``: the lockstep makes
+the bag the same as one process per node, ``--processes per_node``, for about half the CPU),
+draws the per-run figures into ``DIR/NAME/figures``
 (:func:`humanoid_vs_ros.analysis.figures.run_figures`) and its video ``DIR/NAME/run.mp4``
 (:func:`humanoid_vs_ros.tools.video.make_video`), the side-by-side comparisons of
 :data:`GROUPS` into ``DIR/comparisons`` (switching vs smooth, the three starts of Fig. 7,
@@ -31,10 +33,13 @@ from humanoid_vs_ros.analysis.metrics import compute_metrics
 from humanoid_vs_ros.bags.reader import load_bag
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.tools.experiment.orchestrator import Orchestrator
-from humanoid_vs_ros.tools.experiment.spec import ExperimentSpec, load_experiment, resolve
+from humanoid_vs_ros.tools.experiment.spec import (ExperimentSpec, load_experiment,
+                                                   PROCESS_LAYOUTS, resolve)
 from humanoid_vs_ros.tools.video import make_video
 
 SHORT_DURATION_S = 3.0
+#: the layout of every run (``experiment.processes``); the bags do not depend on it
+DEFAULT_PROCESSES = 'single'
 SHORT_TBG_S = 6.0
 #: |t_2% - tf| within this fraction of tf counts as "converges at tf" (the TBG's e ~ (1 - h) e0
 #: falls below 2 % at h = 0.98, i.e. at 0.91 tf: "not long before, not long after").
@@ -108,9 +113,10 @@ def shorten(spec: ExperimentSpec, duration: float = SHORT_DURATION_S,
     return spec
 
 
-def run_experiment(name: str, out: Path, short: bool = False, quiet: bool = False) -> int:
-    """Run one experiment into ``out`` (its bag and metrics.json); return the exit code."""
-    spec = load_experiment(resolve(name))
+def run_experiment(name: str, out: Path, short: bool = False, quiet: bool = False,
+                   processes: str = DEFAULT_PROCESSES) -> int:
+    """Run one experiment into ``out`` (bag, metrics.json) laid out as ``processes``; exit code."""
+    spec = load_experiment(resolve(name), {'experiment.processes': processes})
     if short:
         spec = shorten(spec)
     return Orchestrator(spec, out, quiet=quiet).run()
@@ -209,7 +215,7 @@ def comparisons(out: Path, available: set) -> list:
 
 
 def reproduce(names: list, out: Path, short: bool = False, reuse: bool = False,
-              quiet: bool = False) -> dict:
+              quiet: bool = False, processes: str = DEFAULT_PROCESSES) -> dict:
     """
     Run ``names``, draw figures and comparisons, write results.md / results.json.
 
@@ -225,7 +231,8 @@ def reproduce(names: list, out: Path, short: bool = False, reuse: bool = False,
                 raise InvalidParameterError(f'{run_dir / "bag"} exists; use --reuse or another '
                                             f'--out')
             t0 = time.monotonic()
-            codes[name] = run_experiment(name, run_dir, short=short, quiet=quiet)
+            codes[name] = run_experiment(name, run_dir, short=short, quiet=quiet,
+                                         processes=processes)
             if not quiet:
                 print(f'[hvs-reproduce] {name}: exit {codes[name]} in '
                       f'{time.monotonic() - t0:.0f} s', flush=True)
@@ -286,10 +293,14 @@ def main(argv=None) -> int:
     parser.add_argument('--reuse', action='store_true',
                         help='keep runs whose metrics.json exists; only redraw and re-table')
     parser.add_argument('--quiet', action='store_true', help='no progress output')
+    parser.add_argument('--processes', choices=PROCESS_LAYOUTS, default=DEFAULT_PROCESSES,
+                        help='experiment.processes of every run (default %(default)s: every '
+                        'node in one process; the same bags as per_node)')
     args = parser.parse_args(argv)
     names = args.names or [r.name for r in PAPER]
     try:
-        res = reproduce(names, args.out, short=args.short, reuse=args.reuse, quiet=args.quiet)
+        res = reproduce(names, args.out, short=args.short, reuse=args.reuse, quiet=args.quiet,
+                        processes=args.processes)
     except InvalidParameterError as exc:
         print(f'hvs-reproduce: {exc}', file=sys.stderr)
         return 2

@@ -176,5 +176,7 @@ def test_round_trip_of_every_recorded_type_through_rosbags(tmp_path, storage):
     m = got['/scene'].markers[0]
     assert (m.ns, m.id, m.type, m.pose.position.x, m.scale.x) == ('robot', 3, 1, 1.5, 0.2)
     assert counts == dict.fromkeys(types, 1)
-    from humanoid_vs_ros.bags.reader import load_bag
+    from humanoid_vs_ros.bags.reader import load_bag, messages
     assert load_bag(tmp_path / 'rt').get('/pt').data.shape == (1, 3)   # the package's reader
+    assert [m.topic for m in messages(tmp_path / 'rt', ['/pt', '/absent'])] == ['/pt']
+    assert list(messages(tmp_path / 'rt', ['/absent'])) == []     # not every topic instead

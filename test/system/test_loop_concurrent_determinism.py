@@ -61,3 +61,29 @@ def test_two_runs_started_together_give_identical_commands_and_task_errors(
     cmds = [_strip_trailing_zero_twists(_stream(b, '/cmd_vel')) for b in bags]
     assert len(cmds[0]) > 10
     assert cmds[0] == cmds[1]
+
+
+def test_one_process_per_node_and_one_process_for_all_record_the_same_bag(tmp_path):
+    # hvs-sweep and hvs-reproduce run every node in one process (processes: single) for the
+    # bag that one process per node records: images, commands, task, odometry, byte for byte
+    topics = ('/camera/front/image_raw', '/vs/overlay', '/vs/task_error', '/vs/task',
+              '/vs/homography', '/ground_truth/odom', '/wpg/com', '/joint_states/batch')
+    bags = {}
+    for layout in ('per_node', 'single'):
+        out = tmp_path / layout
+        cmd = [sys.executable, '-m', 'humanoid_vs_ros.tools.experiment.cli', SHORT, '--set',
+               f'experiment.processes={layout}', '--out', str(out)]
+        run = subprocess.run(cmd, capture_output=True, text=True, timeout=1800)
+        assert run.returncode == 0, run.stderr[-3000:]
+        assert 'leaked' not in run.stdout + run.stderr      # no binding outlives its node
+        metrics = json.loads((out / 'metrics.json').read_text())
+        assert metrics['lockstep']['gave_up'] == 0, metrics['lockstep']
+        bags[layout] = out / 'bag'
+    assert set(json.loads((tmp_path / 'single' / 'metrics.json').read_text())
+               ['cpu_s_per_sim_s']) == {'hvs_experiment', 'total'}     # one process
+    for topic in topics:
+        a, b = (_stream(bags[k], topic) for k in ('per_node', 'single'))
+        assert len(a) > 10, topic
+        assert a == b, topic
+    a, b = (_strip_trailing_zero_twists(_stream(bags[k], '/cmd_vel')) for k in bags)
+    assert len(a) > 10 and a == b

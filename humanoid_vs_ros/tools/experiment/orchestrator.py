@@ -55,7 +55,8 @@ from humanoid_vs_ros.ros import fastdds
 from humanoid_vs_ros.ros.executors import make_executor
 from humanoid_vs_ros.ros.graph_env import reserve_domain_id
 from humanoid_vs_ros.ros.interfaces import batch_topic, BATCHED, SCENE
-from humanoid_vs_ros.ros.process import freeze_startup_objects, tune_process
+from humanoid_vs_ros.ros.process import (freeze_startup_objects, thaw_startup_objects,
+                                         tune_process)
 from humanoid_vs_ros.ros.runner import EXIT_NODE_FAILED, NodeFailure
 from humanoid_vs_ros.tools.experiment.monitor import Monitor, MONITOR_NAME
 from humanoid_vs_ros.tools.experiment.spec import ExperimentSpec, NodeSpec, REGISTRY, write_scene
@@ -220,8 +221,7 @@ def _scene_security_distance(nodes: list) -> None:
 
 def process_units(processes: str, nodes: list) -> dict[str, list]:
     """
-    Return {process name: its nodes, in order} of ``processes`` (``per_node`` | ``shared`` |
-    ``single``).
+    Return {process name: its nodes, in order} of a ``processes`` layout (PROCESS_LAYOUTS).
 
     ``per_node``: every node is a process named after it. ``shared``: the clock master and the
     nodes of :data:`~humanoid_vs_ros.tools.experiment.spec.OWN_PROCESS_MODULES` keep their own;
@@ -568,6 +568,9 @@ class Orchestrator:
                 self.executor.shutdown()
                 for node in order:
                     node.destroy_node()
+                inproc_nodes.clear()
+                order = node = None
+                thaw_startup_objects()
             else:
                 self._stop_children()
             self.executor.shutdown()

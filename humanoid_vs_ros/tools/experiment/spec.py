@@ -90,7 +90,7 @@ EXPERIMENT_SPECS = (
               high=10, default=0),
     ParamSpec('processes', 'str', 'per_node: every node in its own process | shared: the clock '
               'master and the image-processing nodes each in their own, all others in one '
-              '(control) process | single: every node in the orchestrator\'s process, one '
+              '(control) process | single: every node in the process of hvs-experiment, one '
               'executor (hvs-experiment --in-process; a node that raises ends the run, no '
               'restart)', choices=PROCESS_LAYOUTS, default='per_node'),
     ParamSpec('stall_timeout', 'float', 'wall time without a new tick after which the run '
