@@ -19,10 +19,17 @@ and without them). Decisions (measurements: README, Multi-rate lockstep):
   cores with the renderer, and OpenCV's pool worker spent its time spinning for work.
 * **Start-up objects frozen** (``gc.freeze``): the modules, the MuJoCo model and the node built
   at start-up are never garbage, yet every full collection traversed them again.
+* **BLAS on the calling thread** (:func:`limit_blas_threads`; ``OPENBLAS_NUM_THREADS=1`` in the
+  environment of the processes the orchestrator starts): the nodes' linear algebra is on 3 x 3
+  to 6 x 6 matrices and the depth camera's point cloud, and OpenBLAS's worker threads spun
+  beside it (the obstacle runs: a third of their CPU). A value the user set is kept. OpenBLAS
+  splits a product by output blocks, so the thread count does not change a result (the bags
+  are byte-identical).
 """
 
 import ctypes
 import gc
+import os
 
 #: glibc's mallopt parameters (malloc.h).
 M_TRIM_THRESHOLD = -1
@@ -50,11 +57,56 @@ def tune_allocator() -> bool:
     return _state['allocator']
 
 
+#: the environment variable OpenBLAS reads when it is loaded
+BLAS_THREADS_ENV = 'OPENBLAS_NUM_THREADS'
+#: OpenBLAS's thread-count setters, by build (numpy's and scipy's wheels: the scipy_ prefix)
+_BLAS_SETTERS = ('scipy_openblas_set_num_threads64_', 'scipy_openblas_set_num_threads',
+                 'openblas_set_num_threads64_', 'openblas_set_num_threads')
+
+
+def _loaded_libraries(word: str) -> list[str]:
+    """Return the files of this process's loaded shared libraries whose name holds ``word``."""
+    try:
+        with open('/proc/self/maps', encoding='utf-8') as f:
+            paths = {line.split(None, 5)[-1].strip() for line in f if word in line.lower()}
+    except OSError:
+        return []
+    return sorted(p for p in paths if p.startswith('/') and '.so' in os.path.basename(p))
+
+
+def limit_blas_threads(env: dict | None = None) -> int:
+    """
+    Run every OpenBLAS loaded in this process on one thread; set ``env``'s variable for children.
+
+    Returns how many libraries were set (0: none loaded, not Linux, or the user chose a count:
+    ``OPENBLAS_NUM_THREADS`` set in this process's environment is left alone).
+    """
+    if os.environ.get(BLAS_THREADS_ENV):
+        return 0
+    if env is not None:
+        env.setdefault(BLAS_THREADS_ENV, '1')
+    done = 0
+    for path in _loaded_libraries('openblas'):
+        try:
+            lib = ctypes.CDLL(path)
+        except OSError:
+            continue
+        for name in _BLAS_SETTERS:
+            setter = getattr(lib, name, None)
+            if setter is not None:
+                setter.argtypes = (ctypes.c_int,)
+                setter(1)
+                done += 1
+                break
+    return done
+
+
 def tune_process() -> None:
     """Apply the allocator and thread settings of the module docstring (idempotent)."""
     tune_allocator()
     import cv2
     cv2.setNumThreads(1)
+    limit_blas_threads()
 
 
 def freeze_startup_objects() -> None:
