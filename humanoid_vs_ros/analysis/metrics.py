@@ -27,6 +27,12 @@ from humanoid_vs_ros.bags.reader import RunRecord
 from humanoid_vs_ros.core.control_laws import WALKING_COLUMNS
 import numpy as np
 
+#: every topic :func:`compute_metrics` reads (``load_bag(path, METRIC_TOPICS)`` reads only these,
+#: their batches, ``/clock`` and the run configuration: a third of the time of the whole bag)
+METRIC_TOPICS = ('/clock', '/cmd_vel', '/cop', '/ground_truth/obstacles', '/ground_truth/odom',
+                 '/ground_truth/target', '/obstacle', '/vs/arbiter_status', '/vs/task_error',
+                 '/vs/tbg', '/wpg/support_foot', '/wpg/zmp')
+
 FALL_HEIGHT_FRACTION = 0.6  # base below this fraction of its initial height = fallen
 FALL_TILT = math.radians(45.0)  # or the base tilted by more than this from the vertical
 

@@ -24,7 +24,7 @@ import json
 import math
 from pathlib import Path
 
-from humanoid_vs_ros.analysis.metrics import compute_metrics
+from humanoid_vs_ros.analysis.metrics import compute_metrics, METRIC_TOPICS
 from humanoid_vs_ros.bags.reader import load_bag
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.ros.graph_env import isolate_this_process
@@ -101,6 +101,20 @@ def test_the_video_has_one_decodable_frame_per_overlay_image(run, tmp_path):
         diff = np.abs(frames[n // 2][:, :640].astype(int) - overlays[n // 2].astype(int))
         assert diff.mean() < 8
     assert str(out / SHORT / 'run.mp4') in [str(p) for p in result['videos']]
+
+
+def test_metrics_read_only_the_metric_topics(run):
+    # the orchestrator reads METRIC_TOPICS alone for metrics.json (the test above compares it
+    # with the metrics of the whole bag); every topic compute_metrics asks for is among them
+    out, _ = run
+    rec = load_bag(out / SHORT / 'bag')
+    asked = set()
+    get, has = rec.get, rec.has
+    rec.get = lambda topic: asked.add(topic) or get(topic)
+    rec.has = lambda topic: asked.add(topic) or has(topic)
+    compute_metrics(rec, security_distance=0.5)
+    assert '/vs/task_error' in asked and '/ground_truth/odom' in asked
+    assert asked <= set(METRIC_TOPICS)
 
 
 def test_metrics_recomputed_from_the_bag_equal_metrics_json(run):

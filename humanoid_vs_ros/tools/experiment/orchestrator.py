@@ -41,7 +41,7 @@ import sys
 import time
 from typing import Any
 
-from humanoid_vs_ros.analysis.metrics import compute_metrics
+from humanoid_vs_ros.analysis.metrics import compute_metrics, METRIC_TOPICS
 from humanoid_vs_ros.bags.files import describe_filesystem
 from humanoid_vs_ros.bags.reader import load_bag
 from humanoid_vs_ros.config import defaults, dump_params_file, load_yaml_params, spec_table
@@ -658,7 +658,7 @@ class Orchestrator:
         run_wall = (self._wall_end - t_first) if t_first else None
         try:
             metrics.update(compute_metrics(
-                load_bag(self.out / 'bag'), wall_time_s=run_wall or 0.0,
+                load_bag(self.out / 'bag', METRIC_TOPICS), wall_time_s=run_wall or 0.0,
                 security_distance=arb.get('security_distance'),
                 convergence_ratio=self.spec.settings['convergence_ratio']))
         except Exception as exc:  # noqa: B902 - report instead of losing the run
