@@ -166,3 +166,13 @@ def test_bench_loop_set_is_validated_before_any_run(capsys):
     assert 'unknown key' in capsys.readouterr().err
     assert main(['--set', 'tracker.no_such_parameter=1']) == EXIT_INVALID
     assert 'no_such_parameter' in capsys.readouterr().err
+
+
+def test_bench_loop_account_of_one_process_is_refused_before_any_run(capsys):
+    from humanoid_vs_ros.tools.bench.loop import main
+    from humanoid_vs_ros.tools.experiment.orchestrator import EXIT_INVALID
+    # the sweep configuration runs every node in one process, which writes no node accounts
+    for argv in (['--sweep', '--account'], ['--in-process', '--account'],
+                 ['--account', '--set', 'experiment.processes=single']):
+        assert main(argv) == EXIT_INVALID
+        assert 'experiment.processes=per_node' in capsys.readouterr().err

@@ -261,6 +261,11 @@ def main(argv=None) -> int:
         spec.settings['duration'] = args.duration
     if args.mode:
         spec.settings['mode'] = args.mode
+    if args.account and (args.in_process or spec.settings['processes'] == 'single'):
+        # the account is written by each node process's runner; one process has none
+        print('hvs-bench loop: --account needs a process per node or the shared layout; '
+              'add --set experiment.processes=per_node (or shared)', file=sys.stderr)
+        return EXIT_INVALID
     runs = []
     for i in range(max(1, args.runs)):
         keep = None if args.keep is None else args.keep / f'run{i}'
