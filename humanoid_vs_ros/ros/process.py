@@ -22,9 +22,9 @@ and without them). Decisions (measurements: README, Multi-rate lockstep):
 * **BLAS on the calling thread** (:func:`limit_blas_threads`; ``OPENBLAS_NUM_THREADS=1`` in the
   environment of the processes the orchestrator starts): the nodes' linear algebra is on 3 x 3
   to 6 x 6 matrices and the depth camera's point cloud, and OpenBLAS's worker threads spun
-  beside it (the obstacle runs: a third of their CPU). A value the user set is kept. OpenBLAS
-  splits a product by output blocks, so the thread count does not change a result (the bags
-  are byte-identical).
+  beside it (the §5.2.2 runs: two fifths of their CPU). A value the user set is kept. The
+  thread count changed no result (the obstacle detection's bytes with one and two threads are
+  tested; the §5.2.2 bags are byte-identical).
 """
 
 import ctypes

@@ -509,8 +509,9 @@ def build_model(scene: SceneConfig, robot: robot_model.RobotParams = None) -> mu
     Compile the scene into an :class:`mujoco.MjModel`.
 
     Decision: the offscreen framebuffer (``vis.global_.offwidth/offheight``) is the size of the
-    model's largest camera image, no larger: Mesa's CPU renderer clears the whole buffer every
-    frame, whatever the viewport (docs/decisions.md), and a camera never exceeds it.
+    model's largest camera image: every camera fits, and a larger buffer costs render time on
+    every frame, whatever the viewport (a 640 x 480 frame in a 1280 x 960 buffer: about 1 ms
+    more on Mesa's CPU renderer, docs/decisions.md).
     """
     robot = robot or robot_model.RobotParams()
     xml, assets = build_mjcf(scene, robot)

@@ -38,9 +38,9 @@ from humanoid_vs_ros.tools.experiment.spec import (ExperimentSpec, load_experime
 from humanoid_vs_ros.tools.video import make_video
 
 SHORT_DURATION_S = 3.0
+SHORT_TBG_S = 6.0
 #: the layout of every run (``experiment.processes``); the bags do not depend on it
 DEFAULT_PROCESSES = 'single'
-SHORT_TBG_S = 6.0
 #: |t_2% - tf| within this fraction of tf counts as "converges at tf" (the TBG's e ~ (1 - h) e0
 #: falls below 2 % at h = 0.98, i.e. at 0.91 tf: "not long before, not long after").
 CONVERGENCE_TF_FRACTION = 0.15
