@@ -101,12 +101,16 @@ def limit_blas_threads(env: dict | None = None) -> int:
     return done
 
 
-def tune_process() -> None:
-    """Apply the allocator and thread settings of the module docstring (idempotent)."""
+def tune_process(child_env: dict | None = None) -> None:
+    """
+    Apply the allocator and thread settings of the module docstring (idempotent).
+
+    ``child_env``: the environment of the processes this one starts (BLAS thread count set).
+    """
     tune_allocator()
     import cv2
     cv2.setNumThreads(1)
-    limit_blas_threads()
+    limit_blas_threads(child_env)
 
 
 def freeze_startup_objects() -> None:

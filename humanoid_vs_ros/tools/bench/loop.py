@@ -282,7 +282,6 @@ def main(argv=None) -> int:
     rtfs = [r['real_time_factor'] for r in runs if r['real_time_factor']]
     by_rtf = sorted(runs, key=lambda r: r['real_time_factor'] or 0.0)
     result = {'experiment': args.experiment, 'overrides': overrides,
-              'in_process': args.in_process or spec.settings['processes'] == 'single',
               'processes': 'single' if args.in_process else spec.settings['processes'],
               'nodes': len(spec.nodes) + 1, 'mode': spec.settings['mode'], 'runs': len(runs),
               'real_time_factor_median': float(np.median(rtfs)) if rtfs else None,

@@ -55,8 +55,8 @@ from humanoid_vs_ros.ros import fastdds
 from humanoid_vs_ros.ros.executors import make_executor
 from humanoid_vs_ros.ros.graph_env import reserve_domain_id
 from humanoid_vs_ros.ros.interfaces import batch_topic, BATCHED, SCENE
-from humanoid_vs_ros.ros.process import (freeze_startup_objects, limit_blas_threads,
-                                         thaw_startup_objects, tune_process)
+from humanoid_vs_ros.ros.process import (freeze_startup_objects, thaw_startup_objects,
+                                         tune_process)
 from humanoid_vs_ros.ros.runner import EXIT_NODE_FAILED, NodeFailure
 from humanoid_vs_ros.tools.experiment.monitor import Monitor, MONITOR_NAME
 from humanoid_vs_ros.tools.experiment.spec import ExperimentSpec, NodeSpec, REGISTRY, write_scene
@@ -473,10 +473,9 @@ class Orchestrator:
         reservation = reserve_domain_id()
         self.env = reservation.env()
         self.env['PYTHONUNBUFFERED'] = '1'
-        limit_blas_threads(self.env)         # the node processes' OpenBLAS, when it loads
         context = rclpy.Context()
         # the writer heartbeat for the in-process nodes (all share this process's profile)
-        tune_process()
+        tune_process(child_env=self.env)
         fastdds.use_profile(writer_heartbeat=True)
         rclpy.init(context=context, domain_id=reservation.domain_id,
                    signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
@@ -570,7 +569,7 @@ class Orchestrator:
                 for node in order:
                     node.destroy_node()
                 inproc_nodes.clear()
-                order = node = None
+                order = node = None        # no reference left: the collector frees them
                 thaw_startup_objects()
             else:
                 self._stop_children()

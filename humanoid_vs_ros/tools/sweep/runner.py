@@ -28,7 +28,7 @@ Decisions:
   no overlay and no node builds the 3-D scene markers, so a run costs less CPU);
 * processes: every run gets ``experiment.processes=single`` unless its sample sets it (every
   node in one process and one executor: the same bag as one process per node, for less CPU, and
-  a run per core with ``workers`` = cores: docs/timing.md);
+  a run per core with ``workers`` = cores: docs/decisions.md);
 * backends: ``local`` (a thread per worker, each waiting on its subprocess) and ``ray`` (each
   run a Ray task on a local Ray instance or the cluster at ``address``: the task runs the
   experiment in a temporary directory of its node and returns it as a gzipped tar that is
