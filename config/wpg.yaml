@@ -1,4 +1,7 @@
-# Walking pattern generator (Herdt-style linear MPC, paper §2.1, eqs. (1)-(2)); NAO-scaled.
+# Walking pattern generator (Herdt-style linear MPC, paper §2.1, eqs. (1)-(2)).
+# The robot's own parameters (com_height, single_support, double_support, start_duration, the
+# step limits step_*, foot_spacing and the foot outline foot_*) come from its profile
+# (config/robots/<robot>.yaml, `walking` and `feet.outline_left`); a value given here overrides it.
 # Durations must be whole multiples of sampling_period, itself a multiple of control_period.
 walking_generator:
   ros__parameters:
@@ -6,11 +9,7 @@ walking_generator:
     sampling_period: 0.1           # MPC sampling period T and re-plan period, s
     horizon: 16                    # MPC horizon N, number of samples (N * T = 1.6 s preview)
     n_footsteps: 2                 # previewed footsteps m that are QP decision variables, count
-    com_height: 0.26               # constant CoM height h of the cart-table model, m
     gravity: 9.81                  # gravity g, m/s^2
-    single_support: 0.5            # single-support (swing) duration, s
-    double_support: 0.2            # double-support duration after each landing, s
-    start_duration: 0.3            # weight transfer from standing to the first stance foot, s
     freeze_time: 0.2               # swing target no longer re-optimised this long before landing, s
     velocity_window: 1.4           # CoM velocity tracked as its mean over this window (gait cycle), s
     alpha: 1.0e-5                  # cost weight on the CoM jerk, (s^3/m)^2 (eq. (2) alpha)
@@ -18,12 +17,6 @@ walking_generator:
     gamma: 1.0                     # cost weight on ZMP to support-foot centre, 1/m^2 (eq. (2) gamma)
     footstep_regularization: 1.0e-2  # weight pulling footsteps to their nominal place, 1/m^2
     zmp_margin: 0.01               # security margin of the ZMP inside the foot outline, m
-    step_forward_min: -0.04        # smallest forward step, previous-foot frame, m
-    step_forward_max: 0.08         # largest forward step, previous-foot frame, m
-    step_lateral_min: 0.088        # smallest lateral foot spacing, previous-foot frame, m
-    step_lateral_max: 0.16         # largest lateral foot spacing, previous-foot frame, m
-    step_turn_max: 0.5             # largest yaw change between consecutive footsteps, rad
-    foot_spacing: 0.1              # lateral spacing of the feet when standing / stopping, m
     swing_height: 0.02             # swing-foot lift height at mid-swing, m
     capability_factor: 0.9         # references saturated to this fraction of the step limits, 1
     zero_velocity_threshold: 1.0e-4  # |reference| below this (m/s, rad/s) means stop, m/s

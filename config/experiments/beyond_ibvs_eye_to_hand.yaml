@@ -102,6 +102,6 @@ nodes:
       max_angular: 0.5                   # [rad/s]
       task_filter_time_constant: 0.0     # off: with the projection the image noise no longer reaches /cmd_vel, and its lag made the robot overshoot (see header) [s]
       obstacle_filter_time_constant: 0.3  # as s521_pbvs_eye_to_hand_smooth: low-pass of x_o [s]
-      task_filter_window: 1.4            # gait cycle 2 x (0.5 + 0.2) s of config/wpg.yaml: removes the sway [s]
+      task_filter_window: 1.4            # gait cycle 2 x (0.5 + 0.2) s of config/robots/nao.yaml: removes the sway [s]
       upstream: [servo_controller, obstacle_detector]
       ready_timeout: 1.0                 # wait for the upstream acks (determinism) [s]

@@ -8,7 +8,7 @@
 # --set overrides (VALUE is YAML; 1e-3 is a number), validated exactly like the same value in
 # this file (the same error naming key and range); KEY is, in this order of precedence:
 #   experiment.<setting>          a run setting, e.g. experiment.duration=10
-#   geometry.<key> or <key>       scene, start_pose, goal_pose, depth_hfov, obstacles,
+#   geometry.<key> or <key>       robot, scene, start_pose, goal_pose, depth_hfov, obstacles,
 #                                 e.g. start_pose=[0.1,-0.2,0.1]
 #   <node>.<param>                a parameter of a node of this file, e.g. arbiter.tbg_duration=30
 #   scene-file values             poster.<field> (x, y, z, yaw, width, height, seed, wall, image),
@@ -22,9 +22,11 @@
 # The effective configuration (with "overrides") is recorded on /experiment/config in the bag.
 #
 # "experiment": run settings (all optional, defaults shown in comments).
-# "geometry" (optional): the scene and the poses, stated once; hvs-experiment gives each to every
-#   node that takes it (sim_bridge: scene, start_pose, goal_pose; walking_generator: scene,
-#   start_pose), and a node that states one again is an error:
+# "geometry" (optional): the robot, the scene and the poses, stated once; hvs-experiment gives
+#   each to every node that takes it (sim_bridge: robot, scene, start_pose, goal_pose;
+#   walking_generator: robot, scene, start_pose; arbiter: robot), and a node that states one
+#   again is an error:
+#     robot:      robot profile name in config/robots (default nao) [-]
 #     scene:      scene name in config/scenes (or a YAML path) [-]
 #     start_pose: [x, y, yaw] initial base pose in the world [m, m, rad]
 #     goal_pose:  [x, y, yaw] desired base pose in the world (reference view, ground truth) [m, m, rad]

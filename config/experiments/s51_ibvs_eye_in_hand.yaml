@@ -4,7 +4,7 @@
 # (walking_generator upstream: [arbiter]). The head camera (12 Hz, 640 x 480) servoes on the
 # poster; the reference image is its view with the robot standing at the goal (/vs/target_image).
 # * /cmd_vel saturation: arbiter max_linear 0.1 m/s, max_angular 0.5 rad/s (NAO walking); the
-#   WPG saturates again to its step limits (capability_factor of config/wpg.yaml).
+#   WPG saturates again to its step limits (the robot profile's, capability_factor of config/wpg.yaml).
 # See open_loop_walk.yaml for the format.
 experiment:
   description: §5.1 IBVS eye-in-hand + TBG (t0 = 0, tf = 39 s, delta = 0.001) from pose A to the goal view
@@ -61,6 +61,6 @@ nodes:
       stale_timeout: 0.25                # a task arrives with each image (every 83 ms at 12 Hz): 3 frames may be missed [s]
       max_linear: 0.1                    # NAO's forward walking capability (WPG: 0.08 m per 0.7 s step, x 0.9) [m/s]
       max_angular: 0.5                   # [rad/s]
-      task_filter_window: 1.4            # gait cycle 2 x (0.5 + 0.2) s of config/wpg.yaml: removes the sway [s]
+      task_filter_window: 1.4            # gait cycle 2 x (0.5 + 0.2) s of config/robots/nao.yaml: removes the sway [s]
       upstream: [servo_controller]
       ready_timeout: 5.0                 # wait for the servo's ack (behind the tracker's first frame): determinism [s]

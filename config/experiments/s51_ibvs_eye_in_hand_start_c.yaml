@@ -6,7 +6,7 @@
 # * L_hat = L(H = I) (servo_controller ibvs_interaction: at_goal): with (12)'s L_hat = I the loop
 #   keeps a slow sideways/yaw mode that the TBG does not bring to zero at tf.
 # * the law gets the gait-cycle average of e (arbiter task_filter_window: 1.4 s = 2 x (0.5 + 0.2) s
-#   of config/wpg.yaml): it removes the head camera's gait sway, which the TBG gain near tf would
+#   of config/robots/nao.yaml): it removes the head camera's gait sway, which the TBG gain near tf would
 #   turn into lateral commands.
 # * identity (eq. (12)) and task_filter_window: 0 reproduce the paper's law
 #   (s51_ibvs_eye_in_hand_paper_law.yaml).
@@ -67,6 +67,6 @@ nodes:
       stale_timeout: 0.25                # a task arrives with each image (every 83 ms at 12 Hz) [s]
       max_linear: 0.1                    # NAO's forward walking capability [m/s]
       max_angular: 0.5                   # [rad/s]
-      task_filter_window: 1.4            # gait cycle 2 x (0.5 + 0.2) s of config/wpg.yaml: removes the sway [s]
+      task_filter_window: 1.4            # gait cycle 2 x (0.5 + 0.2) s of config/robots/nao.yaml: removes the sway [s]
       upstream: [servo_controller]
       ready_timeout: 1.0                 # wait for the upstream acks (determinism) [s]

@@ -86,7 +86,7 @@ nodes:
       lambda_o: 0.7                      # obstacle-task gain of (38)-(40) [1/s]
       transition_duration: 9.0           # smooth transition interval h_t [s]
       task_filter_time_constant: 0.0     # off: with the planar homography the pose noise is ~1 mm; the sway is the average's [s]
-      task_filter_window: 1.4            # gait cycle 2 x (0.5 + 0.2) s of config/wpg.yaml: removes the +-6 cm trunk sway [s]
+      task_filter_window: 1.4            # gait cycle 2 x (0.5 + 0.2) s of config/robots/nao.yaml: removes the +-6 cm trunk sway [s]
       task_filter_walk: true             # the average's W/2 lag replaced by the change the commanded walk predicts (core/filters.py) [-]
       obstacle_filter_time_constant: 0.3  # low-pass of the obstacle position (arbiter.py): torso sway +/-0.04 m and a new position each image [s]
       stale_timeout: 0.25                # a task arrives with each image (every 83 ms at 12 Hz) [s]

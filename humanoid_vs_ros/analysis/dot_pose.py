@@ -69,7 +69,7 @@ def frame_errors(run_dir, noise_sigma: float = 0.0, seed: int = 0) -> dict:
     from humanoid_vs_ros.robot import model as robot_model
     from humanoid_vs_ros.sim import sensors
     from humanoid_vs_ros.sim.scene import FIXED_CAMERA, load_scene
-    from humanoid_vs_ros.sim.simulator import NaoSim
+    from humanoid_vs_ros.sim.simulator import RobotSim
     from humanoid_vs_ros.sim.target_view import render_target_view
     from humanoid_vs_ros.vision.config import load_vision_config
     from humanoid_vs_ros.vision.eye_to_hand import detect_dots, DotPatternTracker
@@ -79,7 +79,7 @@ def frame_errors(run_dir, noise_sigma: float = 0.0, seed: int = 0) -> dict:
     scene = load_scene(str(scene_file) if scene_file.exists() else config['scene'])
     goal = config['goal_pose']
     cfg = _servo_config(run)
-    sim = NaoSim(scene, cameras=(FIXED_CAMERA,))
+    sim = RobotSim(scene, cameras=(FIXED_CAMERA,))
     target = render_target_view(sim, goal, 'fixed')
     K = sim.intrinsics(FIXED_CAMERA)
     T_world_cam = sim.camera_pose(FIXED_CAMERA)

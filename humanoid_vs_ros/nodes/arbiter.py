@@ -12,11 +12,11 @@ Topics (standard types only):
   ``external_twist_topic`` (geometry_msgs/TwistStamped robot twist in ``base_frame``, used with
   ``law: external``: teleoperation or another controller).
 * out ``/cmd_vel`` (geometry_msgs/Twist: ``linear.x = v_x``, ``linear.y = v_y``,
-  ``angular.z = w_z`` of eq. (4), base frame x forward, y left: the topic and type NAO's own ROS 2
-  driver takes), ``/vs/camera_twist`` (TwistStamped nu_c = M nu_m in ``task_frame``, one per
-  tick), ``/vs/arbiter_status`` (DiagnosticStatus: stamp (s, the tick; it has no header), law,
-  lambda_v, h_t, task_age (s), held
-  (true while a late task is predicted), tbg_t0 / tbg_tf (s) of the running TBG) and ``/vs/tbg``
+  ``angular.z = w_z`` of eq. (4), base frame x forward, y left: the topic and type a humanoid's
+  own ROS 2 walk driver takes), ``/vs/camera_twist`` (TwistStamped nu_c = M nu_m in
+  ``task_frame``, one per tick), ``/vs/arbiter_status`` (DiagnosticStatus: stamp (s, the
+  tick; it has no header), law, lambda_v, h_t, task_age (s), held (true while a late task is
+  predicted), tbg_t0 / tbg_tf (s) of the running TBG) and ``/vs/tbg``
   (Float64MultiArray [h, dh/dt, lambda_v, h_t] of eqs. (22), (23), (40), for Figs. 5, 9, 14).
 
 Safety: ``/cmd_vel`` is zero -- at once in the input callback, and on every tick -- while the
@@ -33,6 +33,7 @@ from humanoid_vs_ros.core.control_laws import CommandLimits
 from humanoid_vs_ros.core.supervisor import ArbiterCommand, ServoArbiter
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
 from humanoid_vs_ros.lockstep.ticker import check_tick_params, make_ticker, tick_specs
+from humanoid_vs_ros.robot.profiles import load_profile, ROBOT_SPEC
 from humanoid_vs_ros.ros import conversions as msgs
 from humanoid_vs_ros.ros import interfaces
 from humanoid_vs_ros.ros.params import setup_node_params
@@ -44,9 +45,11 @@ from std_msgs.msg import Float64MultiArray
 
 SPECS = ARBITER_SPECS + (
     ParamSpec('walking_limits', 'str', 'limits of the commands besides max_linear / '
-              'max_angular: walking_generator (the step limits of wpg_config, as the walking '
-              'generator saturates its reference) | isotropic (none: another walk engine)',
+              'max_angular: walking_generator (the step limits of the robot profile and '
+              'wpg_config, as the walking generator saturates its reference) | isotropic (none: '
+              'another walk engine)',
               choices=('walking_generator', 'isotropic'), default='walking_generator'),
+    ROBOT_SPEC,
     WPG_CONFIG_SPEC,
     ParamSpec('task_topic', 'str', 'input task topic', default=interfaces.TASK),
     ParamSpec('obstacle_topic', 'str', 'input obstacle topic', default=interfaces.OBSTACLE),
@@ -72,7 +75,8 @@ def command_limits(p: dict) -> CommandLimits:
     """Return the arbiter's command limits: max_linear / max_angular (+ the walker's, if asked)."""
     walker = None
     if p['walking_limits'] == 'walking_generator':
-        walker = load_wpg_params(p['wpg_config'] or None).limits.max_scale
+        walker = load_wpg_params(p['wpg_config'] or None,
+                                 profile=load_profile(p['robot'])).limits.max_scale
     return CommandLimits(p['max_linear'], p['max_angular'], walker)
 
 

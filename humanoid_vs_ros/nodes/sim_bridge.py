@@ -1,5 +1,5 @@
 """
-MuJoCo NAO sim bridge: joint targets in; cameras, depth, joints, CoP/FSR, ground truth, /clock.
+MuJoCo sim bridge: joint targets in; cameras, depth, joints, CoP/FSR, ground truth, /clock.
 
 The bridge is the graph's clock master (:mod:`humanoid_vs_ros.lockstep.clock_master`: it replaces
 :mod:`humanoid_vs_ros.nodes.clock` and takes the same clock parameters, filled by
@@ -21,8 +21,8 @@ Topics (standard types only; frames: ``world`` z up, optical frames x right, y d
 * in ``/joint_trajectory`` (trajectory_msgs/JointTrajectory: ``joint_names`` = actuator names,
   one point per tick at header stamp + ``time_from_start``, ``positions`` rad; the walking
   generator's chunk up to its next re-plan) and ``/joint_targets`` (sensor_msgs/JointState: one
-  sample at its stamp). ``RHipYawPitch`` is accepted and ignored: it is coupled to
-  ``LHipYawPitch`` as on NAO. A message with a missing name, a length mismatch or a non-finite
+  sample at its stamp). A coupled joint of the robot profile (``joints.coupled``) is accepted and
+  ignored: it follows its leader. A message with a missing name, a length mismatch or a non-finite
   value is rejected: the robot holds its last targets over its ticks and one log line per
   distinct problem names it.
 * out ``/clock``; ``/camera/front/image_raw`` (rgb8 or mono8) + ``/camera/front/camera_info``
@@ -73,7 +73,7 @@ from humanoid_vs_ros.config import ParamSpec
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
 from humanoid_vs_ros.lockstep.clock_master import CLOCK_SPECS, ClockMaster
 from humanoid_vs_ros.lockstep.schedule import RateSchedule, TickSchedule
-from humanoid_vs_ros.robot import model as robot_model
+from humanoid_vs_ros.robot.profiles import load_profile, ROBOT_SPEC
 from humanoid_vs_ros.ros import conversions as msgs
 from humanoid_vs_ros.ros import interfaces
 from humanoid_vs_ros.ros.cpu_account import ACCOUNT
@@ -83,7 +83,7 @@ from humanoid_vs_ros.sim import sensors
 from humanoid_vs_ros.sim.executor import WalkingExecutor
 from humanoid_vs_ros.sim.scene import FIXED_CAMERA
 from humanoid_vs_ros.sim.scene_markers import SceneModel, Trails
-from humanoid_vs_ros.sim.simulator import NaoSim
+from humanoid_vs_ros.sim.simulator import RobotSim
 from humanoid_vs_ros.sim.standing import goal_torso_pose, stand_sample
 from humanoid_vs_ros.sim.target_view import camera_image, ENCODINGS, render_target_view
 from nav_msgs.msg import Odometry, Path
@@ -95,9 +95,6 @@ from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
 from visualization_msgs.msg import MarkerArray
 
-#: Simulator camera of each camera stream of :data:`humanoid_vs_ros.ros.interfaces.CAMERAS`.
-SIM_CAMERAS = {'front': robot_model.CAMERA_TOP, 'depth': robot_model.CAMERA_DEPTH,
-               'fixed': FIXED_CAMERA}
 #: Camera rate parameter of each camera stream (the orchestrator reads them for the schedules).
 RATE_PARAMS = {'front': 'camera_rate', 'depth': 'depth_rate', 'fixed': 'fixed_camera_rate'}
 #: Label of the FSR batch: (N, 9), column 0 the sample time (s), then the 8 readings (N).
@@ -107,7 +104,15 @@ _KEEP_NS = 2_000_000_000
 #: Period of the fixed part of /vs/scene (world geoms, poster texture, circles, goal), in s.
 STATIC_SCENE_PERIOD = 1.0
 
+
+def sim_cameras(profile) -> dict:
+    """Return the simulator camera of each camera stream of ``interfaces.CAMERAS``."""
+    return {'front': profile.camera('head').name, 'depth': profile.camera('depth').name,
+            'fixed': FIXED_CAMERA}
+
+
 SPECS = CLOCK_SPECS + (
+    ROBOT_SPEC,
     ParamSpec('scene', 'str', 'scene name in config/scenes (or a YAML path)',
               default='eye_in_hand'),
     ParamSpec('start_pose', 'float_list', 'initial base pose x, y, yaw in the world (empty: the '
@@ -178,7 +183,12 @@ class SimBridgeNode(Node):
             raise InvalidParameterError(f'parameter {name}.start_pose: expected empty or 3 '
                                         f'values x, y, yaw, got {p["start_pose"]}')
         try:
-            self.sim = NaoSim(p['scene'], cameras=tuple(SIM_CAMERAS.values()))
+            profile = load_profile(p['robot'])
+        except InvalidParameterError as exc:
+            raise InvalidParameterError(f'parameter {name}.robot: {exc}') from None
+        self._cams = sim_cameras(profile)
+        try:
+            self.sim = RobotSim(p['scene'], cameras=tuple(self._cams.values()), profile=profile)
         except InvalidParameterError as exc:
             raise InvalidParameterError(f'parameter {name}.scene: {exc}') from None
         sc = self.sim.scene
@@ -191,7 +201,6 @@ class SimBridgeNode(Node):
         rates = {'front': p['camera_rate'], 'depth': p['depth_rate'],
                  'fixed': p['fixed_camera_rate'] if self._fixed_on else 0.0}
         self._rates = {k: RateSchedule(r) for k, r in rates.items()}
-        self._cams = SIM_CAMERAS
         self._K = {k: self.sim.intrinsics(c) for k, c in self._cams.items()}
         self._size = {k: (int(self.sim.model.cam_resolution[self.sim.model.camera(c).id][0]),
                           int(self.sim.model.cam_resolution[self.sim.model.camera(c).id][1]))
@@ -224,7 +233,7 @@ class SimBridgeNode(Node):
         self.create_subscription(JointState, p['joint_targets_topic'], self._on_targets, 10)
         self.create_subscription(JointTrajectory, p['joint_trajectory_topic'],
                                  self._on_trajectory, 10)
-        self._joint_names = list(robot_model.ALL_JOINTS)
+        self._joint_names = list(profile.all_joints)
         self._tick_ns = int(round(p['tick_period'] * 1e9))
         self._gt_period_ns = int(round(p['ground_truth_period'] * 1e9))
         self._batch_ns = int(round(p['batch_period'] * 1e9))
@@ -246,7 +255,7 @@ class SimBridgeNode(Node):
         self.sim.warmup()
         self._goal_torso = goal_torso_pose(self.sim, self.goal)
         self._publish_target_image()
-        self.sim.reset(stand_sample(*self.start))
+        self.sim.reset(stand_sample(*self.start, profile))
         self.executor_ = WalkingExecutor(self.sim)
         self.executor_.set_head(0.0, p['head_pitch'])
         self.scene_model = SceneModel(self.sim, p['security_distance'], self.goal)
@@ -295,7 +304,7 @@ class SimBridgeNode(Node):
         for t_ns, row in zip(times_ns, rows):
             q = None
             if row is not None:
-                q, reason = robot_model.joint_vector(names, row, previous)
+                q, reason = self.sim.profile.joint_vector(names, row, previous)
                 if q is None:
                     self._reject(reason)
             if q is None:

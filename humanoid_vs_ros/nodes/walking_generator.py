@@ -4,9 +4,9 @@ Walking generator node: ``/cmd_vel`` in; WPG + whole-body IK -> joint targets.
 The node steps the ProxSuite walking pattern generator
 (:class:`humanoid_vs_ros.walking.WalkingPatternGenerator`, eqs. (1)-(2)) with the base-frame
 reference of eq. (4), ``(v_x, v_y, w_z)`` = ``/cmd_vel`` (``linear.x``, ``linear.y``,
-``angular.z``), turns each WalkingSample into joint angles with the robot's
-:class:`~humanoid_vs_ros.robot.ik.WholeBodyIK` (on the robot alone,
-:func:`~humanoid_vs_ros.robot.model.build_robot_model`: the robot of every scene) and publishes
+``angular.z``), turns each WalkingSample into joint angles with the whole-body IK the robot
+profile names (``robot`` parameter, :func:`~humanoid_vs_ros.robot.ik.whole_body_ik`, on the robot
+alone: the robot of every scene) and publishes
 them stamped with their tick. The WPG uses the reference only when it re-plans (every
 ``sampling_period``), so with ``trajectory_chunk`` (lockstep, the default) the node runs only at
 its re-plan instants and publishes the targets of every control tick up to the next re-plan as
@@ -19,10 +19,11 @@ Topics (standard types only):
 * in ``/cmd_vel`` (geometry_msgs/Twist). A non-finite twist is replaced by zero (the robot
   stops walking; logged once per episode); a stale command or one inside the dead band means
   zero too (:class:`humanoid_vs_ros.walking.reference.VelocityReference`). The reference is then
-  saturated by the WPG itself to NAO's step limits (``capability_factor`` of config/wpg.yaml).
+  saturated by the WPG itself to the robot's step limits (its profile's ``walking``, and
+  ``capability_factor`` of config/wpg.yaml).
 * out ``/joint_trajectory`` (trajectory_msgs/JointTrajectory, chunks) or ``/joint_targets``
-  (sensor_msgs/JointState, per tick): the 11 actuated leg joints (HipYawPitch once, as
-  ``LHipYawPitch``; the head is left to the bridge), rad, also when the IK fails (then the
+  (sensor_msgs/JointState, per tick): the profile's actuated leg joints (a coupled joint once,
+  as its leader; the head is left to the bridge), rad, also when the IK fails (then the
   previous targets: the robot holds its posture).
 * out ``/wpg/com``, ``/wpg/zmp`` (geometry_msgs/PointStamped, world): planned CoM (z = LIPM
   height) and ZMP (z = 0); ``/wpg/support_foot`` (PointStamped, world): centre of the current
@@ -67,7 +68,7 @@ from humanoid_vs_ros.config import ParamSpec
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
 from humanoid_vs_ros.lockstep.ticker import make_ticker, poke, tick_specs
 from humanoid_vs_ros.robot import ik as wbik
-from humanoid_vs_ros.robot import model as robot_model
+from humanoid_vs_ros.robot.profiles import load_profile, ROBOT_SPEC
 from humanoid_vs_ros.robot.walking_types import WalkingSample
 from humanoid_vs_ros.ros import conversions as msgs
 from humanoid_vs_ros.ros import interfaces
@@ -92,6 +93,7 @@ SPECS = (
               'YAML path)', default='eye_in_hand'),
     ParamSpec('start_pose', 'float_list', 'initial base pose x, y, yaw in the world (empty: the '
               "scene's robot pose)", 'm, m, rad', low=-100.0, high=100.0, default=[]),
+    ROBOT_SPEC,
     WPG_CONFIG_SPEC,
     ParamSpec('cmd_vel_topic', 'str', 'velocity reference input', default=interfaces.CMD_VEL),
     ParamSpec('joint_targets_topic', 'str', 'joint target output',
@@ -110,7 +112,7 @@ def default_tick_on(p: dict) -> list[str]:
     """Return when the node runs (``tick_on: [auto]``): its re-plan rate, or every tick."""
     if not p['trajectory_chunk']:
         return ['*']
-    wpg = load_wpg_params(p['wpg_config'] or None)
+    wpg = load_wpg_params(p['wpg_config'] or None, profile=load_profile(p['robot']))
     return [f'{1.0 / wpg.sampling_period:.12g}']
 
 
@@ -129,14 +131,20 @@ class WalkingGeneratorNode(Node):
             scene = scene_mod.load_scene(p['scene'])
         except InvalidParameterError as exc:
             raise InvalidParameterError(f'parameter {name}.scene: {exc}') from None
-        self.wpg = WalkingPatternGenerator(load_wpg_params(p['wpg_config'] or None))
+        try:
+            self.profile = profile = load_profile(p['robot'])
+        except InvalidParameterError as exc:
+            raise InvalidParameterError(f'parameter {name}.robot: {exc}') from None
+        self.wpg = WalkingPatternGenerator(load_wpg_params(p['wpg_config'] or None,
+                                                           profile=profile))
         self.dt = self.wpg.params.control_period
         start = (tuple(p['start_pose']) if p['start_pose']
                  else (scene.robot_x, scene.robot_y, scene.robot_yaw))
-        st = stand_sample(*start)
+        st = stand_sample(*start, profile)
         self.wpg.reset(st.left_foot, st.right_foot)
-        self.ik = wbik.WholeBodyIK(robot_model.build_robot_model())
-        self._idx = [robot_model.ALL_JOINTS.index(n) for n in robot_model.LEG_TARGET_JOINTS]
+        self.ik = wbik.whole_body_ik(profile)
+        self._leg_joints = profile.leg_target_joints
+        self._idx = [profile.all_joints.index(n) for n in self._leg_joints]
         self._q = None
         self.ref = VelocityReference(p['stale_timeout'], p['min_linear'], p['min_angular'])
         self._bad_logged = False
@@ -299,7 +307,7 @@ class WalkingGeneratorNode(Node):
         self._solve_ik(t, sample)
         if self._q is not None:
             self._pub_q.publish(JointState(header=msgs.header(t, 'base_link'),
-                                           name=list(robot_model.LEG_TARGET_JOINTS),
+                                           name=list(self._leg_joints),
                                            position=[float(self._q[i]) for i in self._idx]))
         self._publish(t, sample)
 
@@ -333,13 +341,13 @@ class WalkingGeneratorNode(Node):
             return
         self.sample = samples[-1]
         # every message below is encoded straight to CDR and published raw (ros.conversions)
-        self._pub_traj.publish(msgs.joint_trajectory_cdr(robot_model.LEG_TARGET_JOINTS, times,
+        self._pub_traj.publish(msgs.joint_trajectory_cdr(self._leg_joints, times,
                                                          rows))
         com = [s.com_pos for s in samples]
         self._pub_batch['/wpg/com'].publish(msgs.points_to_path_cdr(times, com, 'world'))
         self._pub_batch['/wpg/zmp'].publish(msgs.points_to_path_cdr(
             times, [[s.zmp[0], s.zmp[1], 0.0] for s in samples], 'world'))
-        sup = [support_centre_world(s) for s in samples]
+        sup = [support_centre_world(s, self.wpg.params.foot_outline) for s in samples]
         self._pub_batch['/wpg/support_foot'].publish(msgs.points_to_path_cdr(
             times, [[c[0], c[1], 0.0] for c in sup], 'world'))
         poses = [self._odometry(s) for s in samples]
@@ -360,7 +368,7 @@ class WalkingGeneratorNode(Node):
     def _publish(self, t: float, s: WalkingSample) -> None:
         self._pub_com.publish(msgs.point_stamped_cdr(s.com_pos, t, 'world'))
         self._pub_zmp.publish(msgs.point_stamped_cdr([s.zmp[0], s.zmp[1], 0.0], t, 'world'))
-        c = support_centre_world(s)
+        c = support_centre_world(s, self.wpg.params.foot_outline)
         self._pub_sup.publish(msgs.point_stamped_cdr([c[0], c[1], 0.0], t, 'world'))
         R, p, nu = self._odometry(s)
         self._pub_odom.publish(msgs.odometry_cdr(R, p, nu, t, 'world', 'base_link'))
@@ -370,8 +378,8 @@ class WalkingGeneratorNode(Node):
             steps = np.array([[f.x, f.y, f.yaw] for f in s.footsteps]).reshape(-1, 3)
             self._pub_steps.publish(msgs.planar_path_cdr(steps, t, 'world'))
             if self._pub_scene.get_subscription_count() > 0:   # display only: skipped unread
-                self._pub_scene.publish(msgs.scene_to_cdr(footstep_items(s.footsteps), t,
-                                                          interfaces.SCENE_FRAME))
+                items = footstep_items(s.footsteps, self.profile)
+                self._pub_scene.publish(msgs.scene_to_cdr(items, t, interfaces.SCENE_FRAME))
         if self.wpg.replan_attempts != self._status_attempts:   # every re-plan, failed too
             self._status_attempts = self.wpg.replan_attempts
             self._pub_status.publish(wpg_status(self.wpg, self.get_name()))

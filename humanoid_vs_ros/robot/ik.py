@@ -26,14 +26,16 @@ seen from the ankle, then the hip angles from a ZXY Euler decomposition.
 from dataclasses import dataclass
 import math
 
+from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.robot import model as robot_model
-from humanoid_vs_ros.robot import nao
 import mujoco
 import numpy as np
 
-L1 = nao.THIGH_LENGTH
-L2 = nao.TIBIA_LENGTH
-LF = nao.FOOT_HEIGHT
+#: Leg kinematics of the profile this closed form solves (``ik: nao_analytic``).
+LEG = robot_model.PROFILE.legs
+L1 = LEG.thigh_length
+L2 = LEG.tibia_length
+LF = LEG.foot_height
 MAX_REACH = 0.999 * (L1 + L2)
 MIN_REACH = 0.3 * (L1 + L2)
 _C45 = math.cos(math.pi / 4)
@@ -75,8 +77,8 @@ def leg_ik(side: str, R_torso_sole: np.ndarray, p_torso_sole: np.ndarray) -> tup
     R = np.asarray(R_torso_sole, dtype=float).tolist()
     p = np.asarray(p_torso_sole, dtype=float).tolist()
     # Hip minus ankle, torso frame, then seen from the sole frame: r = R^T (H - p_ankle).
-    d = (-p[0] - R[0][2] * LF, sgn * nao.HIP_OFFSET_Y - p[1] - R[1][2] * LF,
-         nao.HIP_OFFSET_Z - p[2] - R[2][2] * LF)
+    d = (-p[0] - R[0][2] * LF, sgn * LEG.hip_offset_y - p[1] - R[1][2] * LF,
+         LEG.hip_offset_z - p[2] - R[2][2] * LF)
     r = [R[0][j] * d[0] + R[1][j] * d[1] + R[2][j] * d[2] for j in range(3)]
     dist = math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
     clipped = not (MIN_REACH <= dist <= MAX_REACH)
@@ -152,9 +154,10 @@ class WholeBodyIK:
         self.head = tuple(head)
         self.com_iters = int(com_iters)
         self.com_tol = float(com_tol)
-        self._torso = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, 'torso')
+        prof = robot_model.PROFILE
+        self._torso = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, prof.root_body)
         self._root_q = model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT,
-                                                           'root')]
+                                                           prof.root_joint)]
         self._qadr = np.array([model.jnt_qposadr[mujoco.mj_name2id(
             model, mujoco.mjtObj.mjOBJ_JOINT, n)] for n in robot_model.ALL_JOINTS])
         lim = np.array([robot_model.joint_limits(n)[:2] for n in robot_model.ALL_JOINTS])
@@ -251,3 +254,27 @@ class WholeBodyIK:
         self._yaw_offset = float(np.clip(yaw - float(trunk_yaw), -0.3, 0.3))
         return IKResult(q=q, p_world_torso=p_t, yaw=yaw, com_error=err, clipped=clipped,
                         reach_clipped=tuple(reach))
+
+
+#: Whole-body IK classes by the name a profile gives in ``ik``.
+IK_KINDS = {'nao_analytic': WholeBodyIK}
+
+
+def whole_body_ik(profile, model: mujoco.MjModel | None = None, **kwargs):
+    """
+    Return the whole-body IK a profile names (``profile.ik``), bound to ``model``.
+
+    ``model`` defaults to the robot alone (:func:`~humanoid_vs_ros.robot.model.build_robot_model`);
+    an IK kind that is not implemented raises naming the valid kinds.
+    """
+    try:
+        cls = IK_KINDS[profile.ik]
+    except KeyError:
+        raise InvalidParameterError(
+            f'robot {profile.name!r}: ik {profile.ik!r} unknown; valid: {sorted(IK_KINDS)}'
+        ) from None
+    if profile.mjcf != 'generated' or profile != robot_model.PROFILE:
+        raise InvalidParameterError(
+            f'robot {profile.name!r}: the generated model (and its closed form) is built for '
+            f'{robot_model.PROFILE.name!r} only, not for mjcf {profile.mjcf!r}')
+    return cls(robot_model.build_robot_model() if model is None else model, **kwargs)

@@ -1,10 +1,11 @@
 """
 MJCF of a NAO-dimensioned humanoid, generated in Python from primitive shapes.
 
-Dimensions, masses and joint limits are those of the ``nao_description`` URDF/xacro of the
-ros-naoqi ``nao_robot`` repository (BSD licence, University of Freiburg), via
-:mod:`humanoid_vs_ros.robot.nao`. No mesh is used and no other project's model is copied: every
-link is a box, capsule or sphere whose mass is the URDF link mass (inertia from the shape).
+Dimensions, masses, joint limits, names and camera optics are those of the NAO robot profile
+(``config/robots/nao.yaml``, from the ``nao_description`` URDF/xacro of the ros-naoqi
+``nao_robot`` repository, BSD licence, University of Freiburg). No mesh is used and no other
+project's model is copied: every link is a box, capsule or sphere whose mass is the URDF link
+mass (inertia from the shape).
 
 Model decisions:
   * Root body ``torso`` (free joint) whose frame is NAO's torso link frame.
@@ -32,26 +33,26 @@ from dataclasses import dataclass
 import math
 
 from humanoid_vs_ros.errors import InvalidParameterError
-from humanoid_vs_ros.robot import nao
+from humanoid_vs_ros.robot.profiles import load_profile
 import mujoco
-import numpy as np
 
-LEG_JOINT_SUFFIXES = ('HipYawPitch', 'HipRoll', 'HipPitch', 'KneePitch', 'AnklePitch',
-                      'AnkleRoll')
-LEFT_LEG_JOINTS = tuple('L' + s for s in LEG_JOINT_SUFFIXES)
-RIGHT_LEG_JOINTS = tuple('R' + s for s in LEG_JOINT_SUFFIXES)
-HEAD_JOINTS = ('HeadYaw', 'HeadPitch')
-ACTUATED_JOINTS = LEFT_LEG_JOINTS + RIGHT_LEG_JOINTS[1:] + HEAD_JOINTS
-ALL_JOINTS = LEFT_LEG_JOINTS + RIGHT_LEG_JOINTS + HEAD_JOINTS
+#: The profile this generator builds (``mjcf: generated``).
+PROFILE = load_profile('nao')
+LEFT_LEG_JOINTS = PROFILE.left_leg
+RIGHT_LEG_JOINTS = PROFILE.right_leg
+HEAD_JOINTS = PROFILE.head_joints
+ACTUATED_JOINTS = PROFILE.actuated_joints
+ALL_JOINTS = PROFILE.all_joints
 #: Joints the walking generator drives (actuated leg joints; RHipYawPitch is coupled).
-LEG_TARGET_JOINTS = tuple(n for n in ACTUATED_JOINTS if n not in HEAD_JOINTS)
-FOOT_GEOMS = {'left': 'l_sole', 'right': 'r_sole'}
-FOOT_BODIES = {'left': 'l_ankle', 'right': 'r_ankle'}
-SOLE_SITES = {'left': 'l_sole', 'right': 'r_sole'}
-CAMERA_TOP = 'CameraTop'
-CAMERA_DEPTH = 'CameraDepth'
-CAMERA_BOTTOM = 'CameraBottom'
-DEPTH_CAMERA_IN_HEAD = (0.02, 0.0, 0.128)
+LEG_TARGET_JOINTS = PROFILE.leg_target_joints
+FOOT_GEOMS = PROFILE.foot_geoms
+FOOT_BODIES = PROFILE.foot_bodies
+SOLE_SITES = PROFILE.sole_sites
+CAMERA_TOP = PROFILE.camera('head').name
+CAMERA_DEPTH = PROFILE.camera('depth').name
+CAMERA_BOTTOM = PROFILE.camera('bottom').name
+DEPTH_CAMERA_IN_HEAD = PROFILE.camera('depth').in_head
+PATTERN_IN_TORSO = PROFILE.pattern_mount
 SOLE_THICKNESS = 0.02
 
 
@@ -96,18 +97,11 @@ class RobotParams:
 
 
 def joint_limits(name: str) -> tuple:
-    """Return (lower, upper, effort, velocity) of a joint (right roll limits mirror the left)."""
-    if name == 'HeadYaw':
-        return nao.HEAD_YAW_LIMITS + (1.547, 8.27)
-    if name == 'HeadPitch':
-        return nao.HEAD_PITCH_LIMITS + (1.532, 7.19)
-    side, suffix = name[0], name[1:]
-    if side not in 'LR' or suffix not in nao.LEG_JOINT_LIMITS_LEFT:
-        raise KeyError(f'unknown joint {name!r}; valid: {", ".join(ALL_JOINTS)}')
-    lo, hi, effort, vel = nao.LEG_JOINT_LIMITS_LEFT[suffix]
-    if side == 'R' and suffix in ('HipRoll', 'AnkleRoll'):
-        lo, hi = -hi, -lo
-    return lo, hi, effort, vel
+    """Return (lower, upper, effort, velocity) of a joint (the profile's ``joints.limits``)."""
+    try:
+        return PROFILE.limits[name]
+    except KeyError:
+        raise KeyError(f'unknown joint {name!r}; valid: {", ".join(ALL_JOINTS)}') from None
 
 
 def _v(values) -> str:
@@ -126,11 +120,12 @@ def _leg(side: str, params: RobotParams) -> str:
     sgn = 1.0 if side == 'left' else -1.0
     p = 'L' if side == 'left' else 'R'
     low = p.lower()
-    m = nao.MASSES
-    x0, x1, y0, y1 = nao.foot_outline(side)
+    m = PROFILE.masses
+    leg = PROFILE.legs
+    x0, x1, y0, y1 = PROFILE.foot_outline(side)
     hx, hy, hz = (x1 - x0) / 2, (y1 - y0) / 2, SOLE_THICKNESS / 2
-    sole_c = ((x1 + x0) / 2, (y1 + y0) / 2, -nao.FOOT_HEIGHT + hz)
-    axis_hyp = (0.0, nao.HIP_YAW_PITCH_AXIS_LEFT[1], sgn * nao.HIP_YAW_PITCH_AXIS_LEFT[2])
+    sole_c = ((x1 + x0) / 2, (y1 + y0) / 2, -leg.foot_height + hz)
+    axis_hyp = (0.0, leg.hip_yaw_pitch_axis_left[1], sgn * leg.hip_yaw_pitch_axis_left[2])
 
     def joint(suffix, axis):
         lo, hi, _, _ = joint_limits(p + suffix)
@@ -138,11 +133,11 @@ def _leg(side: str, params: RobotParams) -> str:
                 f'armature="{params.armature}" damping="{params.damping}"/>')
 
     fsr = ''.join(
-        f'<site name="{low}_fsr_{k}" pos="{_v((fx, sgn * fy, -nao.FOOT_HEIGHT))}" size="0.004" '
-        f'rgba="1 0 0 1" group="4"/>' for k, (fx, fy) in nao.FSR_LEFT.items())
+        f'<site name="{low}_fsr_{k}" pos="{_v((fx, sgn * fy, -leg.foot_height))}" size="0.004" '
+        f'rgba="1 0 0 1" group="4"/>' for k, (fx, fy) in PROFILE.fsr_left.items())
     tr = params.contact_timeconst
     return f"""
-    <body name="{low}_pelvis" pos="{_v((0, sgn * nao.HIP_OFFSET_Y, nao.HIP_OFFSET_Z))}">
+    <body name="{low}_pelvis" pos="{_v((0, sgn * leg.hip_offset_y, leg.hip_offset_z))}">
       {joint('HipYawPitch', axis_hyp)}
       <geom class="link" type="sphere" size="0.015" mass="{m['pelvis']}"/>
       <body name="{low}_hip">
@@ -152,11 +147,11 @@ def _leg(side: str, params: RobotParams) -> str:
           {joint('HipPitch', (0, 1, 0))}
           <geom class="link" type="capsule" size="0.028" fromto="0 0 -0.02 0 0 -0.08"
                 mass="{m['thigh']}"/>
-          <body name="{low}_tibia" pos="0 0 {-nao.THIGH_LENGTH}">
+          <body name="{low}_tibia" pos="0 0 {-leg.thigh_length}">
             {joint('KneePitch', (0, 1, 0))}
             <geom class="link" type="capsule" size="0.026" fromto="0 0 -0.02 0 0 -0.083"
                   mass="{m['tibia']}"/>
-            <body name="{low}_ankle_pitch" pos="0 0 {-nao.TIBIA_LENGTH}">
+            <body name="{low}_ankle_pitch" pos="0 0 {-leg.tibia_length}">
               {joint('AnklePitch', (0, 1, 0))}
               <geom class="link" type="sphere" size="0.018" mass="{m['ankle']}"/>
               <body name="{low}_ankle">
@@ -165,7 +160,7 @@ def _leg(side: str, params: RobotParams) -> str:
                       pos="{_v(sole_c)}" mass="{m['foot']}" contype="1" conaffinity="0"
                       condim="3" friction="{params.foot_friction} 0.005 0.0001"
                       solref="{tr} 1" solimp="0.95 0.99 0.001" rgba="0.3 0.3 0.35 1"/>
-                <site name="{low}_sole" pos="0 0 {-nao.FOOT_HEIGHT}" size="0.005" group="4"/>
+                <site name="{low}_sole" pos="0 0 {-leg.foot_height}" size="0.005" group="4"/>
                 {fsr}
               </body>
             </body>
@@ -179,8 +174,8 @@ def _arm(side: str) -> str:
     """Return the MJCF of one rigid arm in a fixed hanging posture."""
     sgn = 1.0 if side == 'left' else -1.0
     low = 'l' if side == 'left' else 'r'
-    m = nao.MASSES
-    sx, sy, sz = nao.SHOULDER_OFFSET
+    m = PROFILE.masses
+    sx, sy, sz = PROFILE.shoulder_offset
     upper = m['bicep'] + m['elbow']
     lower = m['forearm'] + m['hand']
     return f"""
@@ -202,8 +197,8 @@ def robot_body(params: RobotParams, pattern_material: str = '',
     plate with that material (textured face up, local +z) is mounted rigidly on the torso
     at ``PATTERN_IN_TORSO``, half size ``pattern_half_size`` (x, y) in m.
     """
-    m = nao.MASSES
-    top = _v(nao.TOP_CAMERA_IN_HEAD)
+    m = PROFILE.masses
+    top, bottom, depth = (PROFILE.camera(r) for r in ('head', 'bottom', 'depth'))
     pattern = ''
     if pattern_material:
         hx, hy = pattern_half_size
@@ -220,27 +215,27 @@ def robot_body(params: RobotParams, pattern_material: str = '',
     <geom name="torso" class="link" type="box" size="0.045 0.06 0.07" pos="-0.005 0 0.035"
           mass="{m['torso']}" rgba="0.9 0.9 0.92 1"/>
     {pattern}
-    <body name="neck" pos="0 0 {nao.NECK_OFFSET_Z}">
-      <joint name="HeadYaw" axis="0 0 1" range="{_v(nao.HEAD_YAW_LIMITS)}"
+    <body name="neck" pos="0 0 {PROFILE.neck_offset_z}">
+      <joint name="HeadYaw" axis="0 0 1" range="{_v(joint_limits(HEAD_JOINTS[0])[:2])}"
              armature="{params.armature}" damping="{params.damping}"/>
       <geom class="link" type="sphere" size="0.018" mass="{m['neck']}"/>
       <body name="head">
-        <joint name="HeadPitch" axis="0 1 0" range="{_v(nao.HEAD_PITCH_LIMITS)}"
+        <joint name="HeadPitch" axis="0 1 0" range="{_v(joint_limits(HEAD_JOINTS[1])[:2])}"
                armature="{params.armature}" damping="{params.damping}"/>
         <geom name="head" class="link" type="sphere" size="0.055" pos="0 0 0.058"
               mass="{m['head']}" rgba="0.9 0.9 0.92 1"/>
         <geom class="visual" type="box" size="0.015 0.06 0.012" pos="-0.005 0 0.128"
               rgba="0.1 0.1 0.1 1"/>
-        <camera name="{CAMERA_TOP}" pos="{top}" xyaxes="{_camera_xyaxes(nao.TOP_CAMERA_PITCH)}"
-                fovy="{math.degrees(nao.TOP_CAMERA_VFOV):.6g}"
-                resolution="{nao.TOP_CAMERA_WIDTH} {nao.TOP_CAMERA_HEIGHT}"/>
-        <camera name="{CAMERA_BOTTOM}" pos="{_v(nao.BOTTOM_CAMERA_IN_HEAD)}"
-                xyaxes="{_camera_xyaxes(nao.BOTTOM_CAMERA_PITCH)}"
-                fovy="{math.degrees(nao.TOP_CAMERA_VFOV):.6g}"
-                resolution="{nao.TOP_CAMERA_WIDTH} {nao.TOP_CAMERA_HEIGHT}"/>
-        <camera name="{CAMERA_DEPTH}" pos="{_v(DEPTH_CAMERA_IN_HEAD)}"
+        <camera name="{top.name}" pos="{_v(top.in_head)}" xyaxes="{_camera_xyaxes(top.pitch)}"
+                fovy="{math.degrees(top.vfov):.6g}"
+                resolution="{top.width} {top.height}"/>
+        <camera name="{bottom.name}" pos="{_v(bottom.in_head)}"
+                xyaxes="{_camera_xyaxes(bottom.pitch)}"
+                fovy="{math.degrees(bottom.vfov):.6g}"
+                resolution="{bottom.width} {bottom.height}"/>
+        <camera name="{depth.name}" pos="{_v(depth.in_head)}"
                 xyaxes="{_camera_xyaxes(params.depth_pitch)}"
-                fovy="{math.degrees(nao.DEPTH_VFOV):.6g}" resolution="320 240"/>
+                fovy="{math.degrees(depth.vfov):.6g}" resolution="{depth.width} {depth.height}"/>
       </body>
     </body>
     {_arm('left')}
@@ -248,9 +243,6 @@ def robot_body(params: RobotParams, pattern_material: str = '',
     {_leg('left', params)}
     {_leg('right', params)}
   </body>"""
-
-
-PATTERN_IN_TORSO = (-0.05, 0.0, 0.30)
 
 
 def robot_defaults() -> str:
@@ -306,35 +298,3 @@ def build_robot_model(params: RobotParams | None = None) -> mujoco.MjModel:
     angles as on a scene's model.
     """
     return mujoco.MjModel.from_xml_string(robot_mjcf(params or RobotParams()))
-
-
-def joint_vector(names, positions, previous: np.ndarray) -> tuple[np.ndarray | None, str]:
-    """
-    Return the (14,) :data:`ALL_JOINTS` target vector of joint names/positions, or a reason.
-
-    Every actuated leg joint must be named; RHipYawPitch follows LHipYawPitch (coupled as on
-    NAO); unnamed head joints keep their ``previous`` value. Returns (None, reason) for bad input
-    (never raises).
-    """
-    names, positions = list(names), list(positions)
-    if len(names) != len(positions):
-        return None, f'{len(names)} names but {len(positions)} positions'
-    try:
-        pos = np.asarray(positions, dtype=float)
-    except (TypeError, ValueError):
-        return None, 'positions are not numeric'
-    if not np.all(np.isfinite(pos)):
-        return None, 'non-finite joint target'
-    given = dict(zip(names, pos))
-    unknown = sorted(set(given) - set(ALL_JOINTS))
-    if unknown:
-        return None, f'unknown joint names {unknown}'
-    missing = [n for n in LEG_TARGET_JOINTS if n not in given]
-    if missing:
-        return None, f'missing joints {missing}'
-    q = np.array(previous, dtype=float)
-    for i, n in enumerate(ALL_JOINTS):
-        if n in given and n != 'RHipYawPitch':
-            q[i] = given[n]
-    q[ALL_JOINTS.index('RHipYawPitch')] = given['LHipYawPitch']
-    return q, ''

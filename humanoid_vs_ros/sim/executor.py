@@ -76,7 +76,7 @@ def _check(sample) -> str:
 
 
 class WalkingExecutor:
-    """Runs WalkingSamples on a :class:`~humanoid_vs_ros.sim.simulator.NaoSim`."""
+    """Runs WalkingSamples on a :class:`~humanoid_vs_ros.sim.simulator.RobotSim`."""
 
     def __init__(self, sim, mode: str = 'dynamic', control_rate: float = 100.0):
         """Bind to ``sim``; ``mode`` 'dynamic' or 'kinematic'; ``control_rate`` in Hz (>= 100)."""

@@ -25,7 +25,6 @@ from dataclasses import dataclass, field
 import math
 
 from humanoid_vs_ros.errors import InvalidInputError
-from humanoid_vs_ros.robot import nao
 from humanoid_vs_ros.sim import texture
 import mujoco
 import numpy as np
@@ -133,7 +132,7 @@ def _geom_pose(data, gid: int) -> np.ndarray:
 
 class SceneModel:
     """
-    The ground-truth scene of a :class:`~humanoid_vs_ros.sim.simulator.NaoSim` (module doc).
+    The ground-truth scene of a :class:`~humanoid_vs_ros.sim.simulator.RobotSim` (module doc).
 
     ``security_distance`` d_s (m) of the circles around the true obstacles (0: none);
     ``goal`` the goal base pose (x, y, yaw) (None: no goal drawn).
@@ -252,17 +251,17 @@ class Trails:
 
 # --- what other nodes own -----------------------------------------------------------------
 
-def footstep_items(steps) -> list:
+def footstep_items(steps, profile) -> list:
     """
     Return the planned footsteps as sole outlines: one line list (left blue, right green).
 
     ``steps``: objects with ``side`` ('left' / 'right'), ``x``, ``y`` (m), ``yaw`` (rad) in the
-    world (:class:`~humanoid_vs_ros.robot.walking_types.Footstep`); NAO's sole outline of
-    :func:`humanoid_vs_ros.robot.nao.foot_outline`.
+    world (:class:`~humanoid_vs_ros.robot.walking_types.Footstep`); ``profile``: the robot whose
+    sole outlines are drawn (``RobotProfile.foot_outline``).
     """
     pts, cols = [], []
     for f in steps:
-        x0, x1, y0, y1 = nao.foot_outline(f.side)
+        x0, x1, y0, y1 = profile.foot_outline(f.side)
         c, s = math.cos(f.yaw), math.sin(f.yaw)
         corners = [(f.x + c * px - s * py, f.y + s * px + c * py, 0.004)
                    for px, py in ((x0, y0), (x1, y0), (x1, y1), (x0, y1))]

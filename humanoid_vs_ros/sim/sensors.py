@@ -15,8 +15,9 @@ for 16UC1.
 
 CoP: the contact forces of each sole (``mj_contactForce``, rotated to the world) give the foot's
 normal force ``F = sum f_z`` and CoP ``sum f_z p / F``; the overall CoP combines both feet.
-FSR: four load cells at NAO's FSR positions under a rigid sole plate. With equal cell stiffness
-the plate settles in a plane, so the readings are affine in the cell position,
+FSR: four load cells at the robot profile's FSR positions (``feet.fsr_left``) under a rigid sole
+plate. With equal cell stiffness the plate settles in a plane, so the readings are affine in the
+cell position,
 ``f_i = l0 + l1 x_i + l2 y_i``, with ``l`` fixed by ``sum f_i = F`` and ``sum f_i p_i = F cop``
 (the minimum-norm solution of that 3 x 4 system). When the CoP leaves the FSR quadrilateral a cell
 would read a negative force: negative readings are set to zero and the others rescaled to keep the
@@ -27,12 +28,10 @@ from dataclasses import dataclass
 import math
 
 from humanoid_vs_ros.errors import InvalidInputError
-from humanoid_vs_ros.robot import nao
 import mujoco
 import numpy as np
 
 R_CAM_OPTICAL = np.diag([1.0, -1.0, -1.0])
-FSR_NAMES = tuple(nao.FSR_LEFT)
 
 
 def intrinsics_from_fovy(fovy: float, width: int, height: int) -> np.ndarray:
@@ -84,7 +83,7 @@ class FootForces:
 
     Fields:
         force: total normal (vertical) force (N). cop: CoP on the ground (x, y) (m), NaN if
-        force == 0. fsr: the four FSR readings (N) in :data:`FSR_NAMES` order, shape (4,).
+        force == 0. fsr: the four FSR readings (N) in the profile's ``fsr_left`` order, shape (4,).
         n_contacts: number of active contacts.
     """
 
@@ -94,23 +93,24 @@ class FootForces:
     n_contacts: int
 
 
-def _fsr_matrix(side: str) -> np.ndarray:
-    """Return P (4, 3) with f = P [F, F x, F y]: the least-norm FSR split of fsr_distribution."""
-    pts = np.array(list(nao.FSR_LEFT.values()))
+def fsr_matrix(fsr_left: dict, side: str) -> np.ndarray:
+    """
+    Return P (4, 3) with f = P [F, F x, F y]: the least-norm FSR split of fsr_distribution.
+
+    ``fsr_left``: FSR name -> (x, y) in the left sole frame (m); the right foot mirrors y.
+    """
+    pts = np.array(list(fsr_left.values()))
     if side == 'right':
         pts[:, 1] *= -1.0
     A = np.vstack([np.ones(4), pts[:, 0], pts[:, 1]])
     return A.T @ np.linalg.inv(A @ A.T)
 
 
-_FSR_MATRIX = {side: _fsr_matrix(side) for side in ('left', 'right')}
-
-
-def fsr_distribution(force: float, cop_sole: np.ndarray, side: str) -> np.ndarray:
-    """Return the four FSR readings (N) of a foot from its normal force and sole-frame CoP (2,)."""
+def fsr_distribution(force: float, cop_sole: np.ndarray, P: np.ndarray) -> np.ndarray:
+    """Return the FSR readings (N) of a foot from its normal force, sole CoP (2,), P of a side."""
     if force <= 0.0 or not np.all(np.isfinite(cop_sole)):
-        return np.zeros(4)
-    f = _FSR_MATRIX[side] @ (force * np.array([1.0, cop_sole[0], cop_sole[1]]))
+        return np.zeros(P.shape[0])
+    f = P @ (force * np.array([1.0, cop_sole[0], cop_sole[1]]))
     if np.any(f < 0.0):
         f = np.maximum(f, 0.0)
         f *= force / f.sum()
@@ -120,8 +120,10 @@ def fsr_distribution(force: float, cop_sole: np.ndarray, side: str) -> np.ndarra
 class ContactReader:
     """Reads per-foot forces, CoP and FSR values from a MuJoCo state."""
 
-    def __init__(self, model: mujoco.MjModel, foot_geoms: dict, sole_sites: dict):
-        """``foot_geoms``/``sole_sites``: side -> geom / site name."""
+    def __init__(self, model: mujoco.MjModel, foot_geoms: dict, sole_sites: dict,
+                 fsr_left: dict):
+        """``foot_geoms``/``sole_sites``: side -> geom / site name; ``fsr_left``: fsr_matrix's."""
+        self._fsr = {s: fsr_matrix(fsr_left, s) for s in foot_geoms}
         self.model = model
         self.geom = {s: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, n)
                      for s, n in foot_geoms.items()}
@@ -150,8 +152,8 @@ class ContactReader:
             sid = self.site[side]
             R = data.site_xmat[sid].reshape(3, 3)
             cop_sole = (R.T @ (np.append(cop, 0.0) - data.site_xpos[sid]))[:2]
-            out[side] = FootForces(force=fz, cop=cop, fsr=fsr_distribution(fz, cop_sole, side),
-                                   n_contacts=n)
+            fsr = fsr_distribution(fz, cop_sole, self._fsr[side])
+            out[side] = FootForces(force=fz, cop=cop, fsr=fsr, n_contacts=n)
         return out
 
 

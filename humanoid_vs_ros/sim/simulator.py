@@ -1,5 +1,5 @@
 """
-The simulation facade: a scene with the NAO model, its state, sensors and ground truth.
+The simulation facade: a scene with the robot model, its state, sensors and ground truth.
 
 Rendering is headless (EGL unless ``MUJOCO_GL`` says otherwise, :mod:`.render`). Shadows and
 reflections are off (see :mod:`.scene`).
@@ -10,34 +10,37 @@ import math
 from humanoid_vs_ros.errors import InvalidInputError
 from humanoid_vs_ros.robot import ik as wbik
 from humanoid_vs_ros.robot import model as robot_model
-from humanoid_vs_ros.robot import nao
+from humanoid_vs_ros.robot.profiles import load_profile, RobotProfile
 from humanoid_vs_ros.sim import scene as scene_mod
 from humanoid_vs_ros.sim import sensors
 from humanoid_vs_ros.sim.render import CameraRenderer
 import mujoco
 import numpy as np
 
-STAND_COM_HEIGHT = nao.WALK_COM_HEIGHT
-STAND_HALF_SPACING = 0.05
 
-
-class NaoSim:
+class RobotSim:
     """
-    A NAO in a scene: physics stepping, rendering, contact sensing and ground truth.
+    A robot in a scene: physics stepping, rendering, contact sensing and ground truth.
 
     ``scene`` is a scene name (``config/scenes/<name>.yaml``), a YAML path or a
     :class:`~humanoid_vs_ros.sim.scene.SceneConfig`; unknown names raise listing valid names.
+    ``profile``: the robot (None: the default profile); the scene builds it from the generated
+    model of :mod:`humanoid_vs_ros.robot.model`, the only model builder so far.
     """
 
     def __init__(self, scene='empty', robot: robot_model.RobotParams = None,
-                 depth_range: tuple = nao.DEPTH_RANGE, cameras: tuple = ()):
+                 depth_range: tuple | None = None, cameras: tuple = (),
+                 profile: RobotProfile | None = None):
         """
         Build and compile the scene, then put the robot in its standing posture.
 
-        ``depth_range``: (min, max) range of the depth sensor (m). ``cameras``: camera names the
-        caller will use; checked here so that a wrong name fails at start-up (listing the valid
-        names) rather than at the first frame.
+        ``depth_range``: (min, max) range of the depth sensor (m; None: the profile's depth
+        camera's). ``cameras``: camera names the caller will use; checked here so that a wrong
+        name fails at start-up (listing the valid names) rather than at the first frame.
         """
+        self.profile = profile = profile or load_profile()
+        if depth_range is None:
+            depth_range = profile.camera('depth').depth_range
         if not (0.0 < float(depth_range[0]) < float(depth_range[1])):
             raise InvalidInputError(f'depth_range must satisfy 0 < min < max, got {depth_range}')
         self.scene = scene if isinstance(scene, scene_mod.SceneConfig) else \
@@ -47,17 +50,20 @@ class NaoSim:
         self.data = mujoco.MjData(self.model)
         self.depth_range = (float(depth_range[0]), float(depth_range[1]))
         m = self.model
-        self.torso_id = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, 'torso')
-        self.root_qadr = m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, 'root')]
-        self.root_vadr = m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, 'root')]
+        self.torso_id = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, profile.root_body)
+        root = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, profile.root_joint)
+        self.root_qadr = m.jnt_qposadr[root]
+        self.root_vadr = m.jnt_dofadr[root]
         self.joint_qadr = np.array([m.jnt_qposadr[mujoco.mj_name2id(
             m, mujoco.mjtObj.mjOBJ_JOINT, n)] for n in robot_model.ALL_JOINTS])
         self.joint_vadr = np.array([m.jnt_dofadr[mujoco.mj_name2id(
             m, mujoco.mjtObj.mjOBJ_JOINT, n)] for n in robot_model.ALL_JOINTS])
         self.act_index = np.array([robot_model.ALL_JOINTS.index(n)
                                    for n in robot_model.ACTUATED_JOINTS])
-        self.contacts = sensors.ContactReader(m, robot_model.FOOT_GEOMS, robot_model.SOLE_SITES)
-        self.ik = wbik.WholeBodyIK(m)
+        self._coupled = [robot_model.ALL_JOINTS.index(n) for n in profile.coupled]
+        self.contacts = sensors.ContactReader(m, profile.foot_geoms, profile.sole_sites,
+                                              profile.fsr_left)
+        self.ik = wbik.whole_body_ik(profile, m)
         self._renderer = None
         self._robot_bodies = self.ik._bodies
         for name in cameras:
@@ -83,9 +89,10 @@ class NaoSim:
         """Return (com (3,), left (4,), right (4,), yaw) of the initial standing posture."""
         x, y, yaw = self.scene.robot_x, self.scene.robot_y, self.scene.robot_yaw
         c, s = math.cos(yaw), math.sin(yaw)
-        left = np.array([x - s * STAND_HALF_SPACING, y + c * STAND_HALF_SPACING, 0.0, yaw])
-        right = np.array([x + s * STAND_HALF_SPACING, y - c * STAND_HALF_SPACING, 0.0, yaw])
-        com = np.array([x, y, STAND_COM_HEIGHT])
+        h = self.profile.walking['foot_spacing'] / 2.0
+        left = np.array([x - s * h, y + c * h, 0.0, yaw])
+        right = np.array([x + s * h, y - c * h, 0.0, yaw])
+        com = np.array([x, y, self.profile.walking['com_height']])
         return com, left, right, yaw
 
     def reset(self, sample=None) -> None:
@@ -138,10 +145,11 @@ class NaoSim:
         return self.data.qvel[self.joint_vadr].copy()
 
     def joint_efforts(self) -> np.ndarray:
-        """Return the servo torques (14,) in ALL_JOINTS order (N m; RHipYawPitch: constraint)."""
+        """Return the servo torques (14,) in ALL_JOINTS order (N m; coupled joints: constraint)."""
         tau = np.zeros(len(robot_model.ALL_JOINTS))
         tau[self.act_index] = self.data.actuator_force
-        tau[6] = self.data.qfrc_constraint[self.joint_vadr[6]]
+        for i in self._coupled:
+            tau[i] = self.data.qfrc_constraint[self.joint_vadr[i]]
         return tau
 
     def torso_twist(self) -> np.ndarray:
@@ -208,7 +216,7 @@ class NaoSim:
         if self.scene.pattern is None:
             raise InvalidInputError(f'scene {self.scene.name!r} has no dot pattern')
         T = self.torso_pose()
-        local = self.scene.pattern.dots_in_plate() + np.array(robot_model.PATTERN_IN_TORSO)
+        local = self.scene.pattern.dots_in_plate() + np.array(self.profile.pattern_mount)
         return local @ T[:3, :3].T + T[:3, 3]
 
     def poster_corners_world(self) -> np.ndarray:

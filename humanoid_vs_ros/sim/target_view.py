@@ -8,13 +8,10 @@ function, so both give the same pixels.
 """
 
 import cv2
-from humanoid_vs_ros.robot import model as robot_model
 from humanoid_vs_ros.sim.scene import FIXED_CAMERA
 from humanoid_vs_ros.sim.standing import stand_sample
 import numpy as np
 
-#: Camera of each reference view.
-VIEW_CAMERAS = {'head': robot_model.CAMERA_TOP, 'fixed': FIXED_CAMERA}
 ENCODINGS = ('rgb8', 'mono8')
 
 
@@ -33,6 +30,7 @@ def render_target_view(sim, goal, view: str, encoding: str = 'rgb8') -> np.ndarr
     ``goal`` = (x, y, yaw) in the world. Leaves ``sim`` in the goal posture with its servos
     holding it.
     """
-    sim.reset(stand_sample(*goal))
+    sim.reset(stand_sample(*goal, sim.profile))
     sim.set_joint_targets(sim.joint_positions())
-    return camera_image(sim, VIEW_CAMERAS[view], encoding)
+    camera = {'head': sim.profile.camera('head').name, 'fixed': FIXED_CAMERA}[view]
+    return camera_image(sim, camera, encoding)

@@ -14,10 +14,14 @@ from dataclasses import dataclass
 import math
 
 from humanoid_vs_ros.errors import InvalidParameterError
-from humanoid_vs_ros.robot import nao
+from humanoid_vs_ros.robot.profiles import load_profile
 from humanoid_vs_ros.robot.walking_types import Footstep, Support, WalkingSample
 import numpy as np
 import scipy.linalg
+
+#: The robot the scripted gait is sized for (CoM height, step limits).
+_WALK = load_profile().walking
+GRAVITY = 9.81  # m/s^2
 
 
 @dataclass(frozen=True)
@@ -36,7 +40,7 @@ class GaitParams:
     dt: float = 0.01
     t_single: float = 0.35
     t_double: float = 0.15
-    com_height: float = nao.WALK_COM_HEIGHT
+    com_height: float = _WALK['com_height']
     half_spacing: float = 0.05
     step_height: float = 0.02
     zmp_offset_x: float = 0.0
@@ -98,10 +102,10 @@ def footsteps_from_velocity(segments, gait: GaitParams = GaitParams(),
         c, s = math.cos(stance[2]), math.sin(stance[2])
         dx, dy = target[0] - stance[0], target[1] - stance[1]
         lx, ly = c * dx + s * dy, -s * dx + c * dy
-        ly = sgn * min(max(sgn * ly, 2 * gait.half_spacing), nao.STEP_LATERAL_SPACING[1])
-        lx = min(max(lx, nao.STEP_FORWARD_LIMITS[0]), nao.STEP_FORWARD_LIMITS[1])
+        ly = sgn * min(max(sgn * ly, 2 * gait.half_spacing), _WALK['step_lateral_max'])
+        lx = min(max(lx, _WALK['step_forward_min']), _WALK['step_forward_max'])
         dyaw = _wrap(target[2] - stance[2])
-        dyaw = min(max(dyaw, -nao.STEP_TURN_LIMIT), nao.STEP_TURN_LIMIT)
+        dyaw = min(max(dyaw, -_WALK['step_turn_max']), _WALK['step_turn_max'])
         p = np.array([stance[0] + c * lx - s * ly, stance[1] + s * lx + c * ly,
                       stance[2] + dyaw])
         feet[side_] = p
@@ -132,7 +136,7 @@ def preview_gains(gait: GaitParams) -> tuple:
     dt, zc = gait.dt, gait.com_height
     A = np.array([[1.0, dt, dt * dt / 2], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
     B = np.array([[dt ** 3 / 6], [dt * dt / 2], [dt]])
-    C = np.array([[1.0, 0.0, -zc / nao.GRAVITY]])
+    C = np.array([[1.0, 0.0, -zc / GRAVITY]])
     Qe, R = 1.0, 1e-7
     P = scipy.linalg.solve_discrete_are(A, B, Qe * C.T @ C, np.array([[R]]))
     S = (R + B.T @ P @ B).item()
@@ -253,7 +257,7 @@ class ScriptedWalk:
         return WalkingSample(
             t=float(self.t[k]), com_pos=np.array([c[0, 0], c[0, 1], g.com_height]),
             com_vel=np.array([c[1, 0], c[1, 1], 0.0]), com_acc=np.array([c[2, 0], c[2, 1], 0.0]),
-            zmp=c[0] - g.com_height / nao.GRAVITY * c[2], left_foot=self.left[k].copy(),
+            zmp=c[0] - g.com_height / GRAVITY * c[2], left_foot=self.left[k].copy(),
             right_foot=self.right[k].copy(), trunk_yaw=float(yaw), support=self.support[k],
             footsteps=upcoming)
 

@@ -16,12 +16,16 @@ from dataclasses import dataclass
 from typing import Iterable, List, Tuple
 
 import cv2
-from humanoid_vs_ros.robot import nao
+from humanoid_vs_ros.robot.profiles import load_profile
 import numpy as np
 
+#: The default robot's head and depth cameras, the sizes and fields of view of the views.
+HEAD_CAMERA = load_profile().camera('head')
+DEPTH_CAMERA = load_profile().camera('depth')
 
-def camera_matrix(width: int = nao.TOP_CAMERA_WIDTH, height: int = nao.TOP_CAMERA_HEIGHT,
-                  hfov: float = nao.TOP_CAMERA_HFOV) -> np.ndarray:
+
+def camera_matrix(width: int = HEAD_CAMERA.width, height: int = HEAD_CAMERA.height,
+                  hfov: float = HEAD_CAMERA.hfov) -> np.ndarray:
     """Pinhole K (3, 3) with square pixels, principal point at the image centre."""
     f = 0.5 * width / np.tan(0.5 * hfov)
     return np.array([[f, 0.0, 0.5 * (width - 1)], [0.0, f, 0.5 * (height - 1)], [0, 0, 1.0]])
@@ -240,8 +244,8 @@ def depth_camera_pose(height: float = 0.52, pitch_down: float = np.deg2rad(20.0)
 
 def render_depth(K: np.ndarray, size, T_base_cam: np.ndarray, cylinders: Iterable[Cylinder] = (),
                  walls: Iterable[Wall] = (), floor: bool = True,
-                 max_range: float = nao.DEPTH_RANGE[1],
-                 min_range: float = nao.DEPTH_RANGE[0]) -> np.ndarray:
+                 max_range: float = DEPTH_CAMERA.depth_range[1],
+                 min_range: float = DEPTH_CAMERA.depth_range[0]) -> np.ndarray:
     """
     Closed-form z-depth image (h, w) float32 metres; NaN where nothing is hit within range.
 

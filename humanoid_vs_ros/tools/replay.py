@@ -210,15 +210,18 @@ def render_target_image(config: dict):
     sensor_msgs/Image.
     """
     from humanoid_vs_ros.nodes import sim_bridge
+    from humanoid_vs_ros.robot.profiles import load_profile
     from humanoid_vs_ros.ros import conversions as msgs
     from humanoid_vs_ros.ros.interfaces import FRAMES
-    from humanoid_vs_ros.sim.simulator import NaoSim
+    from humanoid_vs_ros.sim.simulator import RobotSim
     from humanoid_vs_ros.sim.target_view import render_target_view
     bridge = ((config.get('nodes') or {}).get('sim_bridge') or {}).get('params') or {}
     p = {**defaults(sim_bridge.SPECS), **bridge}
     if p['target_view'] == 'none':
         return None
-    sim = NaoSim(p['scene'], cameras=tuple(sim_bridge.SIM_CAMERAS.values()))
+    profile = load_profile(p['robot'])
+    sim = RobotSim(p['scene'], cameras=tuple(sim_bridge.sim_cameras(profile).values()),
+                   profile=profile)
     try:
         sim.warmup()
         image = render_target_view(sim, p['goal_pose'], p['target_view'], p['image_encoding'])

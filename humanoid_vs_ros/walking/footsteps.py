@@ -4,8 +4,9 @@ Footstep geometry: support rectangles, feasible step regions, yaw planning, satu
 Decisions (the paper and Herdt et al. 2010 leave them open):
   * In single support the ZMP stays in the stance foot's outline shrunk by the security margin.
     Transfers use one rectangle P shared by both feet, the intersection of the left and right
-    outlines in their sole frames, ``x -0.047..0.110, y -0.038..0.038`` (NAO), shrunk by the
-    security margin. In double support with a previewed (variable) foot the ZMP region is
+    outlines in their sole frames (``outline``: the left foot's (x_min, x_max, y_min, y_max),
+    :attr:`~humanoid_vs_ros.walking.params.WPGParams.foot_outline`), shrunk by the security
+    margin. In double support with a previewed (variable) foot the ZMP region is
     ``(1-s) c_a + s c_b + (R_a P & R_b P)`` with ``s`` the transfer phase: a subset of the convex
     hull of both feet (each point is a convex combination of a point of each foot), and linear in
     the footstep positions. With both feet on the ground and one yaw it is the whole hull of the
@@ -22,7 +23,7 @@ Decisions (the paper and Herdt et al. 2010 leave them open):
 from dataclasses import dataclass
 import math
 
-from humanoid_vs_ros.robot import nao
+from humanoid_vs_ros.robot.profiles import side_outline
 from humanoid_vs_ros.robot.walking_types import Support
 import numpy as np
 
@@ -43,30 +44,30 @@ def other_side(side: str) -> str:
     return 'right' if side == 'left' else 'left'
 
 
-def support_rectangle(margin: float) -> tuple:
+def support_rectangle(outline, margin: float) -> tuple:
     """Return ``(x_min, x_max, y_min, y_max)`` of the shared ZMP rectangle in a sole frame, m."""
-    xl0, xl1, yl0, yl1 = nao.foot_outline('left')
-    xr0, xr1, yr0, yr1 = nao.foot_outline('right')
+    xl0, xl1, yl0, yl1 = side_outline(outline, 'left')
+    xr0, xr1, yr0, yr1 = side_outline(outline, 'right')
     return (max(xl0, xr0) + margin, min(xl1, xr1) - margin,
             max(yl0, yr0) + margin, min(yl1, yr1) - margin)
 
 
-def foot_rectangle(side: str, margin: float) -> tuple:
+def foot_rectangle(outline, side: str, margin: float) -> tuple:
     """``(x_min, x_max, y_min, y_max)`` of one foot's own outline shrunk by ``margin``, m."""
-    x0, x1, y0, y1 = nao.foot_outline(side)
+    x0, x1, y0, y1 = side_outline(outline, side)
     return (x0 + margin, x1 - margin, y0 + margin, y1 - margin)
 
 
-def support_centre() -> np.ndarray:
+def support_centre(outline) -> np.ndarray:
     """Centre of the shared support rectangle in the sole frame (ZMP reference), shape (2,)."""
-    x0, x1, y0, y1 = support_rectangle(0.0)
+    x0, x1, y0, y1 = support_rectangle(outline, 0.0)
     return np.array([(x0 + x1) / 2.0, (y0 + y1) / 2.0])
 
 
-def foot_corners(pose: np.ndarray, side: str, margin: float = 0.0) -> np.ndarray:
+def foot_corners(pose: np.ndarray, side: str, outline, margin: float = 0.0) -> np.ndarray:
     """World corners of the real outline of a foot at ``pose = [x, y, (z,) yaw]``, shape (4, 2)."""
     pose = np.asarray(pose, dtype=float)
-    x0, x1, y0, y1 = nao.foot_outline(side)
+    x0, x1, y0, y1 = side_outline(outline, side)
     local = np.array([[x0 + margin, y0 + margin], [x1 - margin, y0 + margin],
                       [x1 - margin, y1 - margin], [x0 + margin, y1 - margin]])
     return pose[:2] + local @ rotation(pose[-1]).T
@@ -114,14 +115,14 @@ def plan_yaw(prev_yaw: float, yaw_ref: float, turn_max: float) -> float:
     return prev_yaw + max(-turn_max, min(turn_max, delta))
 
 
-def support_centre_world(sample) -> np.ndarray:
+def support_centre_world(sample, outline) -> np.ndarray:
     """
     Return the centre (2,) of a WalkingSample's support polygon in the world frame.
 
     Single support: the stance sole's support-rectangle centre (the WPG's ZMP reference);
-    double support: the mean of both soles' centres.
+    double support: the mean of both soles' centres. ``outline``: the left foot's outline.
     """
-    centre = support_centre()
+    centre = support_centre(outline)
 
     def of(pose) -> np.ndarray:
         return np.asarray(pose[:2], float) + rotation(float(pose[3])) @ centre

@@ -360,9 +360,11 @@ class ScheduleBuilder:
         """Precompute the support rectangles of ``params``."""
         self.params = params
         margin = params.zmp_margin
-        self._boxes = (fs.support_rectangle(margin), fs.foot_rectangle('left', margin),
-                       fs.foot_rectangle('right', margin))
-        self._centre = tuple(float(v) for v in fs.support_centre())
+        outline = params.foot_outline
+        self._boxes = (fs.support_rectangle(outline, margin),
+                       fs.foot_rectangle(outline, 'left', margin),
+                       fs.foot_rectangle(outline, 'right', margin))
+        self._centre = tuple(float(v) for v in fs.support_centre(outline))
         self._k = np.arange(1, params.horizon + 1)
         self._turns = {}
         self._previews = {}

@@ -123,7 +123,7 @@ def _pose3(pose, name: str) -> np.ndarray:
 
 
 class WalkingPatternGenerator:
-    """Herdt-style walking pattern generator for NAO (paper §2.1, eqs. (1), (2), input eq. (4))."""
+    """Herdt-style walking pattern generator (paper §2.1, eqs. (1), (2), input eq. (4))."""
 
     def __init__(self, params: Optional[WPGParams] = None):
         """Create the generator standing at the default pose (feet at ``y = +-spacing/2``)."""
@@ -154,7 +154,7 @@ class WalkingPatternGenerator:
         self.mpc.qp = None
         self.mpc.reset_warm_start()
         if com is None:
-            centre = fs.support_centre()
+            centre = fs.support_centre(self.params.foot_outline)
             com_xy = 0.5 * (left[:2] + fs.rotation(left[2]) @ centre
                             + right[:2] + fs.rotation(right[2]) @ centre)
         else:

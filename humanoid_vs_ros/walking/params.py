@@ -1,9 +1,13 @@
 """
 Parameters of the walking pattern generator and their loader from ``config/wpg.yaml``.
 
-The dataclass defaults mirror ``config/wpg.yaml`` exactly (a test checks it). Durations are in
-seconds and must be whole multiples of the sampling period, which must itself be a whole multiple
-of the control period: the gait changes phase only at re-plan instants.
+Decision: the parameters that belong to the robot (CoM height, gait timing, step limits, standing
+spacing, foot outline) come from its profile (``walking`` and ``feet.outline_left`` of
+``config/robots/<robot>.yaml``); ``config/wpg.yaml`` holds the rest, and a value given there
+overrides the profile's. The dataclass defaults are those of the default robot profile and of
+``config/wpg.yaml`` (a test checks it). Durations are in seconds and must be whole multiples of
+the sampling period, which must itself be a whole multiple of the control period: the gait
+changes phase only at re-plan instants.
 """
 
 from dataclasses import dataclass, fields
@@ -14,7 +18,7 @@ from typing import Optional
 
 from humanoid_vs_ros.config import find_config, ParamSpec
 from humanoid_vs_ros.errors import InvalidParameterError
-from humanoid_vs_ros.robot import nao
+from humanoid_vs_ros.robot.profiles import load_profile, RobotProfile
 from humanoid_vs_ros.walking.limits import WalkingLimits
 import yaml
 
@@ -25,6 +29,7 @@ WPG_CONFIG_SPEC = ParamSpec('wpg_config', 'str', 'walking generator parameter fi
                             'config/wpg.yaml)', default='')
 _INT_FIELDS = ('horizon', 'n_footsteps', 'qp_max_iter', 'solver_failure_limit')
 _BOOL_FIELDS = ('qp_polish', 'qp_preconditioner')
+_ROBOT = load_profile().walking_params()
 
 
 def _check(name: str, value: float, low: float, high: float, *, open_low: bool = False) -> None:
@@ -48,17 +53,23 @@ def _ticks(name: str, duration: float, period: float) -> int:
 
 @dataclass(frozen=True)
 class WPGParams:
-    """Walking pattern generator parameters (SI units; see ``config/wpg.yaml`` for each one)."""
+    """
+    Walking pattern generator parameters (SI units), as documented in their files.
+
+    Each field is described in ``config/wpg.yaml`` or in a profile's ``walking`` section.
+    ``foot_x_min``, ``foot_x_max``, ``foot_y_min``, ``foot_y_max``: the left foot's outline in
+    its sole frame (m), the right one mirrors y; the ZMP constraints use it.
+    """
 
     control_period: float = 0.01
     sampling_period: float = 0.1
     horizon: int = 16
     n_footsteps: int = 2
-    com_height: float = nao.WALK_COM_HEIGHT
-    gravity: float = nao.GRAVITY
-    single_support: float = 0.5
-    double_support: float = 0.2
-    start_duration: float = 0.3
+    com_height: float = _ROBOT['com_height']
+    gravity: float = 9.81
+    single_support: float = _ROBOT['single_support']
+    double_support: float = _ROBOT['double_support']
+    start_duration: float = _ROBOT['start_duration']
     freeze_time: float = 0.2
     velocity_window: float = 1.4
     alpha: float = 1e-5
@@ -66,12 +77,16 @@ class WPGParams:
     gamma: float = 1.0
     footstep_regularization: float = 1e-2
     zmp_margin: float = 0.01
-    step_forward_min: float = nao.STEP_FORWARD_LIMITS[0]
-    step_forward_max: float = nao.STEP_FORWARD_LIMITS[1]
-    step_lateral_min: float = nao.STEP_LATERAL_SPACING[0]
-    step_lateral_max: float = nao.STEP_LATERAL_SPACING[1]
-    step_turn_max: float = nao.STEP_TURN_LIMIT
-    foot_spacing: float = 0.1
+    step_forward_min: float = _ROBOT['step_forward_min']
+    step_forward_max: float = _ROBOT['step_forward_max']
+    step_lateral_min: float = _ROBOT['step_lateral_min']
+    step_lateral_max: float = _ROBOT['step_lateral_max']
+    step_turn_max: float = _ROBOT['step_turn_max']
+    foot_spacing: float = _ROBOT['foot_spacing']
+    foot_x_min: float = _ROBOT['foot_x_min']
+    foot_x_max: float = _ROBOT['foot_x_max']
+    foot_y_min: float = _ROBOT['foot_y_min']
+    foot_y_max: float = _ROBOT['foot_y_max']
     swing_height: float = 0.02
     capability_factor: float = 0.9
     zero_velocity_threshold: float = 1e-4
@@ -118,7 +133,11 @@ class WPGParams:
         _check('beta', self.beta, 0.0, 1e6)
         _check('gamma', self.gamma, 0.0, 1e6)
         _check('footstep_regularization', self.footstep_regularization, 0.0, 1e6, open_low=True)
-        x0, x1, y0, y1 = nao.FOOT_OUTLINE_LEFT
+        _check('foot_x_min', self.foot_x_min, -0.5, 0.0, open_low=True)
+        _check('foot_x_max', self.foot_x_max, 0.0, 0.5, open_low=True)
+        _check('foot_y_min', self.foot_y_min, -0.5, 0.0, open_low=True)
+        _check('foot_y_max', self.foot_y_max, 0.0, 0.5, open_low=True)
+        x0, x1, y0, y1 = self.foot_outline
         half = min(x1 - x0, 2.0 * min(-y0, y1)) / 2.0
         _check('zmp_margin', self.zmp_margin, 0.0, 0.9 * half)
         _check('step_forward_min', self.step_forward_min, -0.5, 0.0)
@@ -137,6 +156,11 @@ class WPGParams:
         _check('qp_mu_in', self.qp_mu_in, 0.0, 1.0, open_low=True)
         _check('qp_rho', self.qp_rho, 0.0, 1.0, open_low=True)
         _check('solver_failure_limit', self.solver_failure_limit, 1, 10_000)
+
+    @property
+    def foot_outline(self) -> tuple:
+        """Return the left foot's ``(x_min, x_max, y_min, y_max)`` in its sole frame, m."""
+        return (self.foot_x_min, self.foot_x_max, self.foot_y_min, self.foot_y_max)
 
     @cached_property
     def ticks_per_sample(self) -> int:
@@ -187,8 +211,13 @@ def default_config_path() -> Optional[Path]:
         return None
 
 
-def params_from_dict(values: dict) -> WPGParams:
-    """Build WPGParams from a ``ros__parameters`` mapping; unknown names are rejected."""
+def params_from_dict(values: dict, profile: RobotProfile | None = None) -> WPGParams:
+    """
+    Build WPGParams from a ``ros__parameters`` mapping over a robot's defaults.
+
+    ``profile``: the robot whose walking defaults fill what ``values`` leaves out (None: the
+    default robot). Unknown names are rejected.
+    """
     if not isinstance(values, dict):
         raise InvalidParameterError(f'ros__parameters must be a mapping, got {type(values)}')
     known = {f.name for f in fields(WPGParams)}
@@ -201,11 +230,17 @@ def params_from_dict(values: dict) -> WPGParams:
                 and not isinstance(value, bool)):
             value = float(value)
         converted[name] = value
-    return WPGParams(**converted)
+    robot = (profile or load_profile()).walking_params()
+    return WPGParams(**{**robot, **converted})
 
 
-def load_wpg_params(path=None, node_name: str = NODE_NAME) -> WPGParams:
-    """Parse ``<node_name>: ros__parameters: {...}`` from the YAML file (default: wpg.yaml)."""
+def load_wpg_params(path=None, node_name: str = NODE_NAME,
+                    profile: RobotProfile | None = None) -> WPGParams:
+    """
+    Parse ``<node_name>: ros__parameters: {...}`` from the YAML file (default: wpg.yaml).
+
+    ``profile``: the robot whose walking defaults the file's values complete (None: default).
+    """
     path = default_config_path() if path is None else Path(path)
     if path is None:
         raise InvalidParameterError('config/wpg.yaml not found; pass its path')
@@ -216,4 +251,4 @@ def load_wpg_params(path=None, node_name: str = NODE_NAME) -> WPGParams:
     except (KeyError, TypeError):
         raise InvalidParameterError(
             f'{path}: expected "{node_name}: ros__parameters:" at the top level') from None
-    return params_from_dict(values)
+    return params_from_dict(values, profile)

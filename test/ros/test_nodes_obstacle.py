@@ -7,7 +7,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PointStamped, PoseStamped
 from humanoid_vs_ros.lockstep.barrier import LockstepClock, wait_until
 from humanoid_vs_ros.nodes import obstacle_detector as od
-from humanoid_vs_ros.robot import nao
+from humanoid_vs_ros.robot.profiles import load_profile
 from humanoid_vs_ros.ros import conversions as msgs
 from humanoid_vs_ros.ros import interfaces
 from humanoid_vs_ros.sim.texture import dot_pattern
@@ -22,9 +22,11 @@ import rclpy.utilities
 from scipy.spatial.transform import Rotation
 from sensor_msgs.msg import CameraInfo, Image
 
+NAO = load_profile('nao')
+
 PERIOD = 0.05
 SIZE = (320, 240)
-K = sy.camera_matrix(SIZE[0], SIZE[1], nao.DEPTH_HFOV)
+K = sy.camera_matrix(SIZE[0], SIZE[1], NAO.camera('depth').hfov)
 PITCH = math.radians(20.0)
 T_BASE_CAM = sy.depth_camera_pose(height=0.52, pitch_down=PITCH, x=0.05)
 DEPTH_PARAMS = ['depth_camera_position_base:=[0.05, 0.0, 0.52]',
@@ -124,13 +126,13 @@ def _bearing(xy_base, radius):
 def _outside_fov(xy_base, radius):
     """Return True when the tube is clearly (10 deg margin) outside the horizontal FOV."""
     b, r = _bearing(xy_base, radius)
-    return b - r > nao.DEPTH_HFOV / 2 + math.radians(10.0)
+    return b - r > NAO.camera('depth').hfov / 2 + math.radians(10.0)
 
 
 def _inside_fov(xy_base, radius):
     """Return True when the tube is clearly (5 deg margin) inside the horizontal FOV."""
     b, r = _bearing(xy_base, radius)
-    return b + r < nao.DEPTH_HFOV / 2 - math.radians(5.0)
+    return b + r < NAO.camera('depth').hfov / 2 - math.radians(5.0)
 
 
 def _values(status):
@@ -154,7 +156,8 @@ def test_depth_obstacle_only_while_visible_and_bad_input(domain):
     assert _outside_fov((aside.x, aside.y), aside.radius)
     nan = msgs.numpy_to_image(np.full(SIZE[::-1], np.nan, np.float32), '32FC1', 0.0, 'depth')
     rgb = msgs.numpy_to_image(np.zeros((SIZE[1], SIZE[0], 3), np.uint8), 'rgb8', 0.0, 'depth')
-    small = _depth_msg([tube], size=(160, 120), K_=sy.camera_matrix(160, 120, nao.DEPTH_HFOV))
+    small = _depth_msg([tube], size=(160, 120),
+                       K_=sy.camera_matrix(160, 120, NAO.camera('depth').hfov))
     frames = [_depth_msg([tube]), _depth_msg([tube], '16UC1'), _depth_msg([aside]), rgb, nan,
               small, _depth_msg([tube])]
     rig = Rig(domain, DEPTH_PARAMS, frames, '/camera/depth/image_raw',

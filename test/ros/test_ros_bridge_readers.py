@@ -4,7 +4,7 @@ The sim bridge renders a camera and builds the scene only for a reader (real MuJ
 The bridge runs alone for 0.5 s of 12 Hz head and depth frames. A reader node takes the head
 camera (image and CameraInfo) and the depth CameraInfo, and in the second case the depth image
 and ``/vs/scene`` as well. Counted independently of the bridge's own bookkeeping: the messages
-the reader receives and the renderer calls (``NaoSim.render_*`` wrapped). Without a reader the
+the reader receives and the renderer calls (``RobotSim.render_*`` wrapped). Without a reader the
 depth camera is never rendered while its CameraInfo still arrives with every frame, and no scene
 is built; with one, every frame is rendered and published.
 """

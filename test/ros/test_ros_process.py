@@ -61,7 +61,6 @@ def test_large_buffers_are_reused_instead_of_faulted_in_again():
 _BLAS_PROBE = """
 import ctypes, json, os, sys
 import numpy as np
-from humanoid_vs_ros.robot import nao
 from humanoid_vs_ros.ros import process
 from humanoid_vs_ros.testing import synthetic as sy
 from humanoid_vs_ros.vision.obstacle_depth import DepthObstacleParams, detect_obstacle
@@ -74,7 +73,7 @@ for path in process._loaded_libraries('openblas'):
         if hasattr(lib, name):
             threads.append(getattr(lib, name)())
             break
-K = sy.camera_matrix(640, 480, nao.DEPTH_HFOV)
+K = sy.camera_matrix(640, 480, sy.DEPTH_CAMERA.hfov)
 T = sy.depth_camera_pose(height=0.52, pitch_down=np.deg2rad(20.0))
 D = sy.render_depth(K, (640, 480), T, [sy.Cylinder(0.9, 0.0, 0.05, 0.44)],
                     [sy.Wall((-1.0, 0.0), -3.0)])

@@ -26,7 +26,7 @@ from humanoid_vs_ros.nodes import servo_controller as sc
 from humanoid_vs_ros.nodes import tracker as tr_node
 from humanoid_vs_ros.ros import conversions as msgs
 from humanoid_vs_ros.ros.executors import make_executor
-from humanoid_vs_ros.sim.simulator import NaoSim
+from humanoid_vs_ros.sim.simulator import RobotSim
 from humanoid_vs_ros.sim.standing import stand_sample
 import numpy as np
 import pytest
@@ -44,7 +44,7 @@ WALL = ['-p', 'use_sim_time:=false', '-p', 'tick_source:=timer']
 
 @pytest.fixture(scope='module')
 def views(tmp_path_factory):
-    s = NaoSim('poster', cameras=('CameraTop',))
+    s = RobotSim('poster', cameras=('CameraTop',))
     try:
         s.reset(stand_sample(*GOAL))
         target, T_w_target = s.render_rgb('CameraTop'), s.camera_pose('CameraTop')

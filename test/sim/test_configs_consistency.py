@@ -16,7 +16,7 @@ trunk yaw).
 from humanoid_vs_ros.config import defaults, validate_params
 from humanoid_vs_ros.core import servo_task as sc
 from humanoid_vs_ros.core.spatial import pose_matrix, rotation_to_theta_u
-from humanoid_vs_ros.sim.simulator import NaoSim
+from humanoid_vs_ros.sim.simulator import RobotSim
 from humanoid_vs_ros.sim.standing import stand_sample
 from humanoid_vs_ros.tools.experiment import spec as hx
 from humanoid_vs_ros.vision.obstacle_detector import DEPTH_CAMERA_SPECS
@@ -62,7 +62,7 @@ def _same_pose(T_cfg, T_true, what):
 @pytest.mark.parametrize('servo, bridge, detector', EXPERIMENTS)
 def test_servo_and_depth_geometry_match_the_scene_at_the_goal(servo, bridge, detector):
     cfg = _servo_config(servo)
-    s = NaoSim(bridge['scene'], cameras=('CameraTop', 'CameraDepth'))
+    s = RobotSim(bridge['scene'], cameras=('CameraTop', 'CameraDepth'))
     try:
         s.reset(stand_sample(*bridge['goal_pose']))
         T_w_cam = s.camera_pose('CameraTop')

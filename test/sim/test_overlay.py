@@ -6,7 +6,7 @@ camera poses and the poster plane maps each tracked current point to the goal vi
 the overlay's desired point; and with the robot at the goal (H = I) current and desired coincide.
 """
 
-from humanoid_vs_ros.sim.simulator import NaoSim
+from humanoid_vs_ros.sim.simulator import RobotSim
 from humanoid_vs_ros.sim.standing import stand_sample
 from humanoid_vs_ros.sim.target_view import render_target_view
 from humanoid_vs_ros.testing.synthetic import plane_in_camera
@@ -23,7 +23,7 @@ CAM = 'CameraTop'
 
 @pytest.fixture(scope='module')
 def scene():
-    s = NaoSim('poster', cameras=(CAM,))
+    s = RobotSim('poster', cameras=(CAM,))
     target = render_target_view(s, GOAL, 'head')
     T_w_goal = s.camera_pose(CAM)
     yield s, target, T_w_goal

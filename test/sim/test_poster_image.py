@@ -15,7 +15,7 @@ from humanoid_vs_ros.core.task_functions import metric_translation
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.sim import scene as sc
 from humanoid_vs_ros.sim import sensors
-from humanoid_vs_ros.sim.simulator import NaoSim
+from humanoid_vs_ros.sim.simulator import RobotSim
 from humanoid_vs_ros.sim.standing import stand_sample
 from humanoid_vs_ros.vision.tracker import FeatureTracker
 import matplotlib.cbook
@@ -41,7 +41,7 @@ def test_the_photo_is_rendered_with_its_aspect_and_the_given_width():
     rows, cols = cv2.imread(PHOTO).shape[:2]
     scene = sc.SceneConfig(poster=sc.PosterConfig(x=1.6, z=0.55, width=0.5, image=PHOTO))
     assert scene.poster.height == pytest.approx(0.5 * rows / cols)
-    sim = NaoSim(scene)
+    sim = RobotSim(scene)
     img = sim.render_rgb('CameraTop')
     # the corners of a 0.5 m wide poster of the photo's aspect, from the poster frame
     c, R = scene.poster.frame()
@@ -73,7 +73,7 @@ def test_the_photo_is_rendered_with_its_aspect_and_the_given_width():
 
 
 def test_the_tracker_recovers_the_camera_pose_on_the_photo():
-    sim = NaoSim(_poster_scene(image=PHOTO, width=WIDTH), cameras=('CameraTop',))
+    sim = RobotSim(_poster_scene(image=PHOTO, width=WIDTH), cameras=('CameraTop',))
     K = sim.intrinsics('CameraTop')
     sim.reset(stand_sample(1.0, 0.0, 0.0))
     target, T_w_target = sim.render_rgb('CameraTop'), sim.camera_pose('CameraTop')

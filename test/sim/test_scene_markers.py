@@ -2,22 +2,24 @@
 
 import math
 
-from humanoid_vs_ros.robot import nao
+from humanoid_vs_ros.robot.profiles import load_profile
 from humanoid_vs_ros.robot.walking_types import Footstep
 from humanoid_vs_ros.sim.scene_markers import footstep_items, perceived_obstacle_items
 from humanoid_vs_ros.sim.scene_markers import SceneModel, Trails
-from humanoid_vs_ros.sim.simulator import NaoSim
+from humanoid_vs_ros.sim.simulator import RobotSim
 from humanoid_vs_ros.sim.standing import stand_sample
 import mujoco
 import numpy as np
 import pytest
+
+NAO = load_profile('nao')
 
 GOAL = (1.55, 0.0, 0.17453)
 
 
 @pytest.fixture(scope='module')
 def sim():
-    s = NaoSim('eye_in_hand_s522')
+    s = RobotSim('eye_in_hand_s522')
     s.reset(stand_sample(0.3, -0.2, 0.4))
     s.step(50)                        # 0.1 s of physics: the robot settles, nothing is exact
     yield s
@@ -65,7 +67,7 @@ def test_the_soles_stand_on_the_floor_where_the_sole_sites_are(sim):
         bottom = it.pose[:3, 3] - it.pose[:3, 2] * it.scale[2] / 2
         x, y, _, yaw = sim.sole_pose(side)
         assert abs(bottom[2]) < 2e-3                          # on the floor (contact depth)
-        outline = nao.foot_outline(side)
+        outline = NAO.foot_outline(side)
         assert it.scale[0] == pytest.approx(outline[1] - outline[0], abs=1e-6)
         assert math.atan2(it.pose[1, 0], it.pose[0, 0]) == pytest.approx(yaw, abs=2e-3)
         assert np.hypot(bottom[0] - x, bottom[1] - y) < 0.09   # the site is on the sole
@@ -120,17 +122,17 @@ def test_trails_follow_the_com_and_keep_their_ends_when_decimated():
 
 def test_footstep_outlines_are_the_nao_soles_at_the_planned_poses():
     steps = [Footstep('left', 1.0, 0.05, 0.3, 0.0), Footstep('right', 1.1, -0.05, -0.2, 0.7)]
-    (it,) = footstep_items(steps)
+    (it,) = footstep_items(steps, NAO)
     pts = it.world_points()
     assert it.shape == 'line_list' and len(pts) == 16
     for k, f in enumerate(steps):
         seg = pts[8 * k:8 * k + 8:2]                  # the four corners of this sole
         c, s = math.cos(f.yaw), math.sin(f.yaw)
         local = (seg[:, :2] - [f.x, f.y]) @ np.array([[c, -s], [s, c]])
-        x0, x1, y0, y1 = nao.foot_outline(f.side)
+        x0, x1, y0, y1 = NAO.foot_outline(f.side)
         np.testing.assert_allclose(sorted(set(np.round(local[:, 0], 12))), [x0, x1], atol=1e-12)
         np.testing.assert_allclose(sorted(set(np.round(local[:, 1], 12))), [y0, y1], atol=1e-12)
-    assert footstep_items([])[0].shape == 'delete'
+    assert footstep_items([], NAO)[0].shape == 'delete'
 
 
 def test_perceived_obstacle_seen_remembered_and_gone():

@@ -3,14 +3,14 @@
 import math
 
 from humanoid_vs_ros.sim.executor import WalkingExecutor
-from humanoid_vs_ros.sim.simulator import NaoSim
+from humanoid_vs_ros.sim.simulator import RobotSim
 from humanoid_vs_ros.sim.standing import goal_torso_pose, stand_sample
 import numpy as np
 
 
 def test_a_robot_standing_at_the_goal_has_zero_final_error_against_the_target():
     """Physics: stand 1 s at the goal; the torso /ground_truth/odom reports stays at the target."""
-    sim = NaoSim('empty')
+    sim = RobotSim('empty')
     goal = (1.0, 0.2, 0.3)
     target = goal_torso_pose(sim, goal)
     ex = WalkingExecutor(sim)
@@ -26,7 +26,7 @@ def test_a_robot_standing_at_the_goal_has_zero_final_error_against_the_target():
 
 def test_goal_torso_offset_is_rigid_in_the_goal_frame():
     """SE(2) equivariance: the torso offset expressed in the goal frame is pose independent."""
-    sim = NaoSim('empty')
+    sim = RobotSim('empty')
     ref = goal_torso_pose(sim, (0.0, 0.0, 0.0))
     for goal in ((1.0, 0.0, 0.0), (-0.4, 0.7, 1.2), (2.0, -1.0, -2.5)):
         t = goal_torso_pose(sim, goal)

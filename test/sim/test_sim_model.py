@@ -5,33 +5,35 @@ import math
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
 from humanoid_vs_ros.robot import ik
 from humanoid_vs_ros.robot import model as rm
-from humanoid_vs_ros.robot import nao
+from humanoid_vs_ros.robot.profiles import load_profile
 from humanoid_vs_ros.robot.walking_types import Support, WalkingSample
 from humanoid_vs_ros.sim import scene as sc
 from humanoid_vs_ros.sim.executor import WalkingExecutor
-from humanoid_vs_ros.sim.simulator import NaoSim
+from humanoid_vs_ros.sim.simulator import RobotSim
 import mujoco
 import numpy as np
 import pytest
+
+NAO = load_profile('nao')
 
 
 @pytest.fixture(scope='module')
 def sim():
     """Return a standing robot in the empty scene."""
-    return NaoSim('empty')
+    return RobotSim('empty')
 
 
 def test_mass_and_limits_follow_nao_reference(sim):
     """Robot mass = sum of the URDF link masses; joint ranges = the URDF limits."""
     m = sim.model
-    expected = sum(v * (2 if k in nao.PAIRED else 1) for k, v in nao.MASSES.items())
+    expected = sum(v * (2 if k in NAO.paired else 1) for k, v in NAO.masses.items())
     assert m.body_subtreemass[sim.torso_id] == pytest.approx(expected, rel=1e-9)
     for name in rm.ALL_JOINTS:
         j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
         lo, hi = m.jnt_range[j]
         suffix = name[1:]
-        if suffix in nao.LEG_JOINT_LIMITS_LEFT:
-            ref = nao.LEG_JOINT_LIMITS_LEFT[suffix][:2]
+        if 'L' + suffix in NAO.left_leg:
+            ref = NAO.limits['L' + suffix][:2]
             if name[0] == 'R' and 'Roll' in suffix:
                 ref = (-ref[1], -ref[0])
             assert (lo, hi) == pytest.approx(ref)
@@ -67,7 +69,7 @@ def test_whole_body_ik_coupled_hip_and_com(sim):
     left, right = np.array([0.03, 0.06, 0.0, 0.25]), np.array([0.0, -0.05, 0.01, -0.1])
     sol = w.solve(com, left, right, 0.0)
     assert sol.q[0] == pytest.approx(sol.q[6], abs=1e-6)
-    probe = NaoSim('empty')
+    probe = RobotSim('empty')
     probe.set_kinematic(sol.p_world_torso, sol.yaw, sol.q)
     np.testing.assert_allclose(probe.com(), com, atol=5e-4)
     for side, ref in (('left', left), ('right', right)):
@@ -95,7 +97,7 @@ def test_the_robot_alone_gives_the_ik_of_the_scene(scene):
 
 def test_hip_yaw_pitch_is_coupled_in_physics():
     """Only LHipYawPitch is actuated; the equality constraint makes RHipYawPitch follow."""
-    s = NaoSim('empty')
+    s = RobotSim('empty')
     assert 'RHipYawPitch' not in rm.ACTUATED_JOINTS
     q = s.joint_positions()
     q[0] = -0.15
@@ -109,7 +111,7 @@ def test_hip_yaw_pitch_is_coupled_in_physics():
 def test_unknown_scene_lists_valid_names():
     """An unknown scene name fails at start-up and lists the valid names."""
     with pytest.raises(InvalidParameterError) as exc:
-        NaoSim('no_such_scene')
+        RobotSim('no_such_scene')
     for name in ('empty', 'eye_in_hand', 'eye_to_hand'):
         assert name in str(exc.value)
     assert set(sc.list_scenes()) >= {'empty', 'eye_in_hand', 'eye_to_hand'}
@@ -121,7 +123,7 @@ def test_scene_files_load_with_their_content():
     tube = s.obstacles[0]
     assert tube.shape == 'cylinder' and tube.height() == pytest.approx(0.44)
     assert tube.x == pytest.approx(0.9)
-    sim = NaoSim(s)
+    sim = RobotSim(s)
     T = sim.obstacle_poses()['tube']
     assert T[2, 3] == pytest.approx(0.22)
     assert sc.load_scene('eye_to_hand').pattern is not None
@@ -134,7 +136,7 @@ def test_bad_parameters_are_rejected():
     with pytest.raises(InvalidParameterError, match='shape'):
         sc.ObstacleConfig('x', 'cone', 0.0, 0.0, (0.1, 0.1))
     with pytest.raises(InvalidParameterError, match='mode'):
-        WalkingExecutor(NaoSim('empty'), 'teleport')
+        WalkingExecutor(RobotSim('empty'), 'teleport')
 
 
 def _sample(sim, **kw):
@@ -149,7 +151,7 @@ def _sample(sim, **kw):
 
 def test_nan_sample_is_rejected_and_posture_held():
     """A NaN sample is rejected (status, no exception) and the targets do not change."""
-    s = NaoSim('empty')
+    s = RobotSim('empty')
     ex = WalkingExecutor(s)
     ex.step(_sample(s))
     before = s.data.ctrl.copy()
@@ -170,31 +172,31 @@ def test_nan_sample_is_rejected_and_posture_held():
 
 def test_out_of_limit_targets_are_clipped_and_reported():
     """Joint targets beyond the limits are clipped to them and named in the status."""
-    s = NaoSim('empty')
+    s = RobotSim('empty')
     ex = WalkingExecutor(s)
     q = s.joint_positions()
     q[3] = 3.0  # LKneePitch upper limit 2.11255
     st = ex.apply_joint_targets(q)
     assert st.ok and st.clipped == ('LKneePitch',)
-    assert ex.targets[3] == pytest.approx(nao.LEG_JOINT_LIMITS_LEFT['KneePitch'][1])
+    assert ex.targets[3] == pytest.approx(NAO.limits['LKneePitch'][1])
     com = s.stand_pose()[0].copy()
     com[2] = 0.5  # unreachable: legs too short
     st = ex.step(_sample(s, com_pos=com))
     assert st.ok and st.reach_clipped == ('left', 'right')
     st = ex.set_head(3.0, 0.0)
-    assert st.clipped == ('HeadYaw',) and ex.head[0] == pytest.approx(nao.HEAD_YAW_LIMITS[1])
+    assert st.clipped == ('HeadYaw',) and ex.head[0] == pytest.approx(NAO.limits['HeadYaw'][:2][1])
     assert math.isfinite(s.torso_pose()[2, 3])
 
 
 def test_unknown_camera_fails_at_start_up():
     """Cameras named at construction are checked then, with the valid names listed."""
     with pytest.raises(InvalidInputError, match='FixedTop'):
-        NaoSim('empty', cameras=('CameraTop', 'CameraBack'))
+        RobotSim('empty', cameras=('CameraTop', 'CameraBack'))
 
 
 def test_reset_to_a_walking_sample():
     """reset(sample) starts from the sample's soles and CoM (no jump at the first step)."""
-    s = NaoSim('empty')
+    s = RobotSim('empty')
     com, left, right, yaw = s.stand_pose()
     left = left + np.array([0.02, 0.01, 0.0, 0.1])
     s.reset(_sample(s, left_foot=left, com_pos=com + np.array([0.01, 0.0, -0.01])))
@@ -206,7 +208,7 @@ def test_reset_to_a_walking_sample():
 def test_state_accessors_are_consistent_with_finite_differences():
     """Torso twist and joint velocities match finite differences of the poses while walking."""
     from humanoid_vs_ros.testing import scripted_walk as sw
-    s = NaoSim('empty')
+    s = RobotSim('empty')
     ex = WalkingExecutor(s)
     walk = sw.ScriptedWalk(sw.footsteps_from_velocity([(1.0, 0.1, 0.0, 0.3)]), sw.GaitParams())
     for k, smp in enumerate(walk.samples()):

@@ -3,11 +3,14 @@
 import math
 
 from humanoid_vs_ros.errors import InvalidParameterError
-from humanoid_vs_ros.robot import nao
+from humanoid_vs_ros.robot.profiles import load_profile
 from humanoid_vs_ros.robot.walking_types import Support
 from humanoid_vs_ros.testing import scripted_walk as sw
 import numpy as np
 import pytest
+
+NAO = load_profile('nao')
+GRAVITY = 9.81  # m/s^2
 
 
 @pytest.fixture(scope='module')
@@ -25,7 +28,7 @@ def _polygon(sample):
         if (sample.support is Support.LEFT and side == 'right') or \
                 (sample.support is Support.RIGHT and side == 'left'):
             continue
-        x0, x1, y0, y1 = nao.foot_outline(side)
+        x0, x1, y0, y1 = NAO.foot_outline(side)
         c, s = math.cos(pose[3]), math.sin(pose[3])
         loc = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
         pts.append(pose[:2] + loc @ np.array([[c, s], [-s, c]]))
@@ -39,7 +42,7 @@ def test_cart_table_zmp_of_com_stays_in_support_polygon(walk):
     samples = list(walk.samples())
     c = np.array([s.com_pos[:2] for s in samples])
     acc = (c[2:] - 2 * c[1:-1] + c[:-2]) / dt ** 2
-    zmp = c[1:-1] - walk.gait.com_height / nao.GRAVITY * acc
+    zmp = c[1:-1] - walk.gait.com_height / GRAVITY * acc
     for k in range(len(zmp)):
         s = samples[k + 1]
         hull = ConvexHull(_polygon(s))
@@ -67,9 +70,10 @@ def test_footsteps_respect_nao_step_limits(walk):
         c, s = math.cos(st[2]), math.sin(st[2])
         dx, dy = f.x - st[0], f.y - st[1]
         lx, ly = c * dx + s * dy, -s * dx + c * dy
-        assert nao.STEP_FORWARD_LIMITS[0] - 1e-9 <= lx <= nao.STEP_FORWARD_LIMITS[1] + 1e-9
-        assert nao.STEP_LATERAL_SPACING[0] - 1e-9 <= abs(ly) <= nao.STEP_LATERAL_SPACING[1] + 1e-9
-        assert abs(math.remainder(f.yaw - st[2], 2 * math.pi)) <= nao.STEP_TURN_LIMIT
+        w = NAO.walking
+        assert w['step_forward_min'] - 1e-9 <= lx <= w['step_forward_max'] + 1e-9
+        assert w['step_lateral_min'] - 1e-9 <= abs(ly) <= w['step_lateral_max'] + 1e-9
+        assert abs(math.remainder(f.yaw - st[2], 2 * math.pi)) <= w['step_turn_max']
         feet[f.side] = np.array([f.x, f.y, f.yaw])
 
 

@@ -8,13 +8,15 @@ import sys
 
 import cv2
 from humanoid_vs_ros.errors import InvalidInputError
-from humanoid_vs_ros.robot import nao
+from humanoid_vs_ros.robot.profiles import load_profile
 from humanoid_vs_ros.sim import scene as sc
 from humanoid_vs_ros.sim import sensors
 from humanoid_vs_ros.sim import texture
-from humanoid_vs_ros.sim.simulator import NaoSim
+from humanoid_vs_ros.sim.simulator import RobotSim
 import numpy as np
 import pytest
+
+NAO = load_profile('nao')
 
 
 def _red_centroids(img, n):
@@ -31,9 +33,9 @@ def _red_centroids(img, n):
 
 def test_top_camera_k_matches_nao_field_of_view():
     """K from MuJoCo's fovy reproduces NAO's 60.9 x 47.6 deg and is centred."""
-    sim = NaoSim('empty')
+    sim = RobotSim('empty')
     K = sim.intrinsics('CameraTop')
-    w, h = nao.TOP_CAMERA_WIDTH, nao.TOP_CAMERA_HEIGHT
+    w, h = NAO.camera('head').width, NAO.camera('head').height
     assert math.degrees(2 * math.atan(h / 2 / K[1, 1])) == pytest.approx(47.6, abs=1e-9)
     assert math.degrees(2 * math.atan(w / 2 / K[0, 0])) == pytest.approx(60.9, abs=0.1)
     assert K[0, 2] == pytest.approx((w - 1) / 2) and K[1, 2] == pytest.approx((h - 1) / 2)
@@ -41,13 +43,13 @@ def test_top_camera_k_matches_nao_field_of_view():
 
 def test_rendered_markers_land_on_projected_pixels():
     """Small spheres at known 3D points appear at K [R|t] p within 1 px (also off-centre)."""
-    base = NaoSim('empty')
+    base = RobotSim('empty')
     T = base.camera_pose('CameraTop')
     R, t = T[:3, :3], T[:3, 3]
     offsets = [(0.0, 0.0, 1.2), (-0.35, 0.22, 1.5), (0.4, -0.25, 1.3), (0.25, 0.3, 0.9)]
     pts = np.array([t + R @ np.array(o) for o in offsets])
     scene = sc.SceneConfig(markers=tuple((p[0], p[1], p[2], 0.008) for p in pts))
-    sim = NaoSim(scene)
+    sim = RobotSim(scene)
     T2 = sim.camera_pose('CameraTop')
     np.testing.assert_allclose(T2, T, atol=1e-9)
     img = sim.render_rgb('CameraTop')
@@ -62,7 +64,7 @@ def test_rendered_markers_land_on_projected_pixels():
 
 def test_optical_frame_convention():
     """The optical z axis of the top camera looks forward and slightly down, x to the right."""
-    sim = NaoSim('empty')
+    sim = RobotSim('empty')
     T = sim.camera_pose('CameraTop')
     assert T[0, 2] > 0.99 and T[2, 2] < 0.0
     assert T[1, 0] < -0.99  # image x points to the robot's right (world -y)
@@ -73,7 +75,7 @@ def test_depth_of_wall_matches_ray_plane_intersection():
     """Depth of a poster face at 1.5 m equals the ray/plane depth within 1 cm per pixel."""
     wall_x = 1.5
     scene = sc.SceneConfig(poster=sc.PosterConfig(x=wall_x, z=0.5, width=1.5, height=1.0))
-    sim = NaoSim(scene)
+    sim = RobotSim(scene)
     depth = sim.render_depth('CameraDepth')
     K = sim.intrinsics('CameraDepth')
     T = sim.camera_pose('CameraDepth')
@@ -94,17 +96,17 @@ def test_depth_of_wall_matches_ray_plane_intersection():
 def test_depth_outside_range_is_nan():
     """A wall closer than the minimum range gives no return (NaN) everywhere it is seen."""
     scene = sc.SceneConfig(poster=sc.PosterConfig(x=0.35, z=0.5, width=2.0, height=1.2))
-    sim = NaoSim(scene)
+    sim = RobotSim(scene)
     depth = sim.render_depth()
     assert np.isnan(depth).mean() > 0.95
-    far = NaoSim(sc.SceneConfig(), depth_range=(0.5, 1.0)).render_depth()
+    far = RobotSim(sc.SceneConfig(), depth_range=(0.5, 1.0)).render_depth()
     assert np.all(np.isnan(far) | ((far >= 0.5) & (far <= 1.0)))
 
 
 def test_poster_texture_orientation_matches_reference_image():
     """The head camera sees texture.poster() un-mirrored (corner-homography warp matches)."""
     scene = sc.SceneConfig(poster=sc.PosterConfig(x=1.6, z=0.48, width=0.8, height=0.6))
-    sim = NaoSim(scene)
+    sim = RobotSim(scene)
     img = sim.render_rgb('CameraTop')
     corners = sensors.project(sim.intrinsics(), sim.camera_pose('CameraTop'),
                               sim.poster_corners_world())
@@ -125,7 +127,7 @@ def test_poster_texture_orientation_matches_reference_image():
 
 def test_pattern_dots_seen_by_fixed_camera_at_their_ground_truth():
     """Dot centres of the eye-to-hand pattern project where the fixed camera sees them (+-1 px)."""
-    sim = NaoSim('eye_to_hand')
+    sim = RobotSim('eye_to_hand')
     img = sim.render_rgb('FixedTop')
     pts = sim.pattern_points_world()
     uv = sensors.project(sim.intrinsics('FixedTop'), sim.camera_pose('FixedTop'), pts)
@@ -141,17 +143,17 @@ def test_pattern_dots_seen_by_fixed_camera_at_their_ground_truth():
 
 def test_standing_cop_equals_com_projection_and_fsr_sum_is_weight():
     """After settling, CoP = CoM ground projection (5 mm) and FSR sum = m g (1 %)."""
-    sim = NaoSim('empty')
+    sim = RobotSim('empty')
     sim.step(1500)
     cop = sim.cop()
     np.testing.assert_allclose(cop, sim.com()[:2], atol=0.005)
     mg = float(np.sum(sim.model.body_mass[sim._robot_bodies])) * -sim.model.opt.gravity[2]
-    assert mg == pytest.approx(nao.TOTAL_MASS * 9.81, rel=1e-9)
+    assert mg == pytest.approx(NAO.total_mass * 9.81, rel=1e-9)
     assert sim.fsr().sum() == pytest.approx(mg, rel=0.01)
     feet = sim.foot_forces()
     for side in ('left', 'right'):
         f = feet[side]
-        pts = np.array(list(nao.FSR_LEFT.values()))
+        pts = np.array(list(NAO.fsr_left.values()))
         if side == 'right':
             pts[:, 1] *= -1
         pose = sim.sole_pose(side)
@@ -163,18 +165,19 @@ def test_standing_cop_equals_com_projection_and_fsr_sum_is_weight():
 
 def test_fsr_distribution_invariants():
     """FSR readings sum to F and reproduce the CoP; a CoP outside the FSR hull clips to >= 0."""
-    pts = np.array(list(nao.FSR_LEFT.values()))
-    f = sensors.fsr_distribution(30.0, np.array([0.02, 0.004]), 'left')
+    pts = np.array(list(NAO.fsr_left.values()))
+    P = sensors.fsr_matrix(NAO.fsr_left, 'left')
+    f = sensors.fsr_distribution(30.0, np.array([0.02, 0.004]), P)
     assert f.sum() == pytest.approx(30.0)
     np.testing.assert_allclose(f @ pts / 30.0, [0.02, 0.004], atol=1e-12)
-    g = sensors.fsr_distribution(30.0, np.array([0.105, 0.0]), 'left')
+    g = sensors.fsr_distribution(30.0, np.array([0.105, 0.0]), P)
     assert np.all(g >= 0) and g.sum() == pytest.approx(30.0)
-    assert np.all(sensors.fsr_distribution(0.0, np.array([0.0, 0.0]), 'left') == 0)
+    assert np.all(sensors.fsr_distribution(0.0, np.array([0.0, 0.0]), P) == 0)
 
 
 def test_unknown_camera_lists_valid_names():
     """An unknown camera name fails with the list of valid cameras."""
-    sim = NaoSim('empty')
+    sim = RobotSim('empty')
     with pytest.raises(InvalidInputError, match='CameraTop'):
         sim.render_rgb('CameraBottomz')
 
@@ -185,7 +188,7 @@ def test_offscreen_buffer_is_the_largest_camera_and_a_larger_one_renders_the_sam
                                 fixed_camera=sc.FixedCameraConfig(width=1024, height=768))
     images = []
     for buffer in (None, (2048, 1536)):
-        sim = NaoSim(scene)
+        sim = RobotSim(scene)
         vis = sim.model.vis.global_
         if buffer is None:
             assert (vis.offwidth, vis.offheight) == (1024, 768)
@@ -201,8 +204,9 @@ def test_offscreen_buffer_is_the_largest_camera_and_a_larger_one_renders_the_sam
 
 _RENDER_DIGEST = """
 import hashlib, sys
-from humanoid_vs_ros.sim.simulator import NaoSim
-sim = NaoSim('eye_in_hand')
+from humanoid_vs_ros.sim.simulator import RobotSim
+
+sim = RobotSim('eye_in_hand')
 print(hashlib.sha256(sim.render_rgb('CameraTop').tobytes()
                      + sim.render_depth('CameraDepth').tobytes()).hexdigest())
 """

@@ -3,7 +3,7 @@
 import math
 
 from humanoid_vs_ros.robot import model as robot_model
-from humanoid_vs_ros.robot.model import joint_vector, LEG_TARGET_JOINTS
+from humanoid_vs_ros.robot.model import LEG_TARGET_JOINTS, PROFILE
 from humanoid_vs_ros.robot.walking_types import Support
 from humanoid_vs_ros.sim.standing import stand_sample
 from humanoid_vs_ros.walking import WalkingPatternGenerator
@@ -16,7 +16,7 @@ def test_joint_vector_couples_hip_yaw_pitch_and_rejects_bad_input():
     prev = np.full(len(robot_model.ALL_JOINTS), 0.5)
     names = list(reversed(LEG_TARGET_JOINTS))
     pos = [0.01 * (i + 1) for i in range(len(names))]
-    q, why = joint_vector(names, pos, prev)
+    q, why = PROFILE.joint_vector(names, pos, prev)
     assert why == ''
     for n, p in zip(names, pos):
         assert q[robot_model.ALL_JOINTS.index(n)] == p
@@ -24,10 +24,10 @@ def test_joint_vector_couples_hip_yaw_pitch_and_rejects_bad_input():
     assert q[robot_model.ALL_JOINTS.index('HeadPitch')] == 0.5   # head untouched
     bad = list(pos)
     bad[3] = float('nan')
-    assert joint_vector(names, bad, prev)[0] is None
-    assert joint_vector(names[1:], pos[1:], prev)[0] is None
-    assert joint_vector(names + ['Elbow'], pos + [0.0], prev)[0] is None
-    assert joint_vector(names, pos[:-1], prev)[0] is None
+    assert PROFILE.joint_vector(names, bad, prev)[0] is None
+    assert PROFILE.joint_vector(names[1:], pos[1:], prev)[0] is None
+    assert PROFILE.joint_vector(names + ['Elbow'], pos + [0.0], prev)[0] is None
+    assert PROFILE.joint_vector(names, pos[:-1], prev)[0] is None
 
 
 def test_standing_start_matches_the_walking_generator_initial_state():
@@ -39,6 +39,7 @@ def test_standing_start_matches_the_walking_generator_initial_state():
     assert np.allclose(first.com_pos[:2], s.com_pos[:2], atol=1e-9)
     assert math.hypot(*(s.left_foot[:2] - s.right_foot[:2])) == 0.1
     # double support: the support centre is the mean of both soles' centres, the CoM here
-    assert np.allclose(support_centre_world(s), s.com_pos[:2])
+    assert np.allclose(support_centre_world(s, PROFILE.foot_outline_left), s.com_pos[:2])
     left = stand_sample(0.0, 0.0, 0.0).__class__(**{**s.__dict__, 'support': Support.LEFT})
-    assert np.linalg.norm(support_centre_world(left) - s.left_foot[:2]) < 0.05
+    centre = support_centre_world(left, PROFILE.foot_outline_left)
+    assert np.linalg.norm(centre - s.left_foot[:2]) < 0.05

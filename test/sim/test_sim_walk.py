@@ -2,18 +2,20 @@
 
 import math
 
-from humanoid_vs_ros.robot import nao
+from humanoid_vs_ros.robot.profiles import load_profile
 from humanoid_vs_ros.robot.walking_types import Support
 from humanoid_vs_ros.sim.executor import WalkingExecutor
-from humanoid_vs_ros.sim.simulator import NaoSim
+from humanoid_vs_ros.sim.simulator import RobotSim
 from humanoid_vs_ros.testing import scripted_walk as sw
 import numpy as np
 import pytest
 
+NAO = load_profile('nao')
+
 
 def _sole_corners(pose4, side, margin=0.0):
     """Return the sole rectangle corners (4, 2) in the world, grown by ``margin``."""
-    x0, x1, y0, y1 = nao.foot_outline(side)
+    x0, x1, y0, y1 = NAO.foot_outline(side)
     c, s = math.cos(pose4[3]), math.sin(pose4[3])
     loc = np.array([[x0 - margin, y0 - margin], [x1 + margin, y0 - margin],
                     [x1 + margin, y1 + margin], [x0 - margin, y1 + margin]])
@@ -31,7 +33,7 @@ def _run(segments, stand, mode='dynamic', gait=None):
     """Run the scripted plan; return a dict of measurements."""
     gait = sw.GaitParams(t_start=stand, **(gait or {}))
     walk = sw.ScriptedWalk(sw.footsteps_from_velocity(segments, gait), gait)
-    sim = NaoSim('empty')
+    sim = RobotSim('empty')
     ex = WalkingExecutor(sim, mode)
     start = sim.base_pose2d()
     min_h, max_tilt, cop_out, n_cop = np.inf, 0.0, 0, 0
@@ -109,7 +111,7 @@ def test_kinematic_mode_feet_and_com_follow_reference_exactly():
     """Kinematic mode: measured soles and CoM equal the reference (IK exactness, no dynamics)."""
     gait = sw.GaitParams(t_start=0.5)
     walk = sw.ScriptedWalk(sw.footsteps_from_velocity([(2.0, 0.1, 0.0, 0.1)], gait), gait)
-    sim = NaoSim('empty')
+    sim = RobotSim('empty')
     ex = WalkingExecutor(sim, 'kinematic')
     for s in walk.samples():
         st = ex.step(s)
@@ -127,7 +129,7 @@ def test_statically_impossible_plan_makes_the_robot_fall():
     import dataclasses
     gait = sw.GaitParams(t_start=0.5, t_single=1.2, step_height=0.06)
     walk = sw.ScriptedWalk(sw.footsteps_from_velocity([(4.0, 0.0, 0.0, 0.0)], gait), gait)
-    sim = NaoSim('empty')
+    sim = RobotSim('empty')
     ex = WalkingExecutor(sim)
     com0 = sim.stand_pose()[0]
     fell = False

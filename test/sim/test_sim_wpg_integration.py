@@ -9,7 +9,7 @@ physics, keep the robot up and move it roughly as commanded.
 import math
 
 from humanoid_vs_ros.sim.executor import WalkingExecutor
-from humanoid_vs_ros.sim.simulator import NaoSim
+from humanoid_vs_ros.sim.simulator import RobotSim
 import numpy as np
 import pytest
 
@@ -30,7 +30,7 @@ def test_generator_samples_walk_the_dynamic_robot():
     """Stand 1 s, 8 s forward at 0.1 m/s, 2 s stop: no fall, forward progress 0.6-1.0 m."""
     wpg = _generator()
     first = wpg.step(np.zeros(3))
-    sim = NaoSim('empty')
+    sim = RobotSim('empty')
     sim.reset(first)
     ex = WalkingExecutor(sim)
     x0 = sim.base_pose2d()[0]

@@ -9,7 +9,7 @@ Cameras 1.6-1.85 m from the poster (the target range is 1-2 m). Measured once ou
 from humanoid_vs_ros.core.homography import decompose_homography, invert_homography
 from humanoid_vs_ros.core.spatial import rotation_to_theta_u
 from humanoid_vs_ros.core.task_functions import metric_translation
-from humanoid_vs_ros.sim.simulator import NaoSim
+from humanoid_vs_ros.sim.simulator import RobotSim
 from humanoid_vs_ros.sim.standing import stand_sample
 from humanoid_vs_ros.testing.synthetic import plane_in_camera
 from humanoid_vs_ros.vision.tracker import FeatureTracker
@@ -21,7 +21,7 @@ GOAL = (1.0, 0.0, 0.0)  # base pose at the goal: head camera about 1.55 m from t
 
 @pytest.fixture(scope='module')
 def scene():
-    s = NaoSim('poster', cameras=('CameraTop',))
+    s = RobotSim('poster', cameras=('CameraTop',))
     s.reset(stand_sample(*GOAL))
     target = s.render_rgb('CameraTop')
     T_w_target = s.camera_pose('CameraTop')

@@ -4,7 +4,7 @@ The eye-to-hand dot pattern on images rendered by the fixed camera, against the 
 Scene ``eye_to_hand`` (camera 2.4 m above the floor, 640 x 480, the §5.2.1 set-up); the robot
 stands at poses along and around the §5.2.1 path, then walks. Independent computations: the dot
 centres against the projection (K, camera pose) of the simulator's dot positions
-(``NaoSim.pattern_points_world``), and the robot pose the servo task derives from the tracker's G
+(``RobotSim.pattern_points_world``), and the robot pose the servo task derives from the tracker's G
 (decomposition, metric translation with ``d_target``, eq. (18)) against the simulator's torso
 pose in the camera frame.
 """
@@ -19,7 +19,7 @@ from humanoid_vs_ros.sim import scene as scene_mod
 from humanoid_vs_ros.sim import sensors
 from humanoid_vs_ros.sim.executor import WalkingExecutor
 from humanoid_vs_ros.sim.scene import FIXED_CAMERA
-from humanoid_vs_ros.sim.simulator import NaoSim
+from humanoid_vs_ros.sim.simulator import RobotSim
 from humanoid_vs_ros.sim.standing import stand_sample
 from humanoid_vs_ros.sim.target_view import render_target_view
 from humanoid_vs_ros.tools.experiment import spec as hx
@@ -46,7 +46,7 @@ def _servo_config():
 
 @pytest.fixture(scope='module')
 def scene():
-    sim = NaoSim('eye_to_hand', cameras=(FIXED_CAMERA,))
+    sim = RobotSim('eye_to_hand', cameras=(FIXED_CAMERA,))
     target = render_target_view(sim, GOAL, 'fixed')
     K = sim.intrinsics(FIXED_CAMERA)
     T_world_cam = sim.camera_pose(FIXED_CAMERA)

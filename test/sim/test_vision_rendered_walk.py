@@ -12,7 +12,7 @@ the transfer error of points spread over the poster.
 """
 
 from humanoid_vs_ros.sim.executor import WalkingExecutor
-from humanoid_vs_ros.sim.simulator import NaoSim
+from humanoid_vs_ros.sim.simulator import RobotSim
 from humanoid_vs_ros.sim.standing import stand_sample
 from humanoid_vs_ros.vision.tracker import FeatureTracker, TrackStatus
 from humanoid_vs_ros.walking import WalkingPatternGenerator
@@ -56,7 +56,7 @@ def _transfer_px(G_est, G_true, pts):
 
 
 def test_tracking_20_s_of_rendered_dynamic_walking():
-    s = NaoSim('poster', cameras=('CameraTop',))
+    s = RobotSim('poster', cameras=('CameraTop',))
     try:
         s.reset(stand_sample(*GOAL))
         K = s.intrinsics('CameraTop')

@@ -161,8 +161,8 @@ def _stamp(msg) -> float:
 def test_scene_torso_marker_is_the_ground_truth_torso_and_the_scene_is_deterministic(two_runs):
     """/vs/scene: the torso box = /ground_truth/odom composed with its geom offset, every frame."""
     import mujoco
-    from humanoid_vs_ros.sim.simulator import NaoSim
-    sim = NaoSim('poster')
+    from humanoid_vs_ros.sim.simulator import RobotSim
+    sim = RobotSim('poster')
     g = mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_GEOM, 'torso')
     T_geom = np.eye(4)
     R = np.zeros(9)

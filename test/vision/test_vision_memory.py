@@ -2,7 +2,7 @@
 """Obstacle memory: keeps the tube after it leaves the field of view (§5.2.2, Fig. 17)."""
 
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
-from humanoid_vs_ros.robot import nao
+from humanoid_vs_ros.robot.profiles import load_profile
 from humanoid_vs_ros.testing import synthetic as sy
 from humanoid_vs_ros.vision.obstacle_depth import detect_obstacle, ObstacleObservation
 from humanoid_vs_ros.vision.obstacle_depth import ObstacleStatus, point_in_view
@@ -11,8 +11,10 @@ from humanoid_vs_ros.vision.obstacle_memory import (MemoryParams, ObstacleMemory
 import numpy as np
 import pytest
 
+NAO = load_profile('nao')
+
 SIZE = (640, 480)
-K = sy.camera_matrix(SIZE[0], SIZE[1], nao.DEPTH_HFOV)
+K = sy.camera_matrix(SIZE[0], SIZE[1], NAO.camera('depth').hfov)
 T_BASE_CAM = sy.depth_camera_pose()
 TUBE_WORLD = np.array([0.9, 0.25])  # the paper's tube 0.9 m ahead, slightly to the left
 

@@ -2,15 +2,17 @@
 """Eye-in-hand obstacle detection on closed-form depth images (ray-cylinder, ray-plane)."""
 
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
-from humanoid_vs_ros.robot import nao
+from humanoid_vs_ros.robot.profiles import load_profile
 from humanoid_vs_ros.testing import synthetic as sy
 from humanoid_vs_ros.vision.obstacle_depth import (DepthObstacleParams, detect_obstacle,
                                                    ObstacleStatus, point_in_view)
 import numpy as np
 import pytest
 
+NAO = load_profile('nao')
+
 SIZE = (640, 480)
-K = sy.camera_matrix(SIZE[0], SIZE[1], nao.DEPTH_HFOV)
+K = sy.camera_matrix(SIZE[0], SIZE[1], NAO.camera('depth').hfov)
 T_BASE_CAM = sy.depth_camera_pose(height=0.52, pitch_down=np.deg2rad(20.0))
 WALL = sy.Wall((-1.0, 0.0), -3.0)  # target wall 3 m ahead: -x = -3
 
@@ -85,7 +87,7 @@ def test_point_in_view_matches_detection():
 
 def test_truncated_at_the_border():
     """A tube half outside the field of view is still seen but flagged truncated."""
-    half_fov = 0.5 * nao.DEPTH_HFOV
+    half_fov = 0.5 * NAO.camera('depth').hfov
     x = 1.2
     cyl = sy.Cylinder(x, x * np.tan(half_fov) + 0.02, 0.06, 0.44)
     obs = detect_obstacle(sy.render_depth(K, SIZE, T_BASE_CAM, [cyl]), K, T_BASE_CAM)

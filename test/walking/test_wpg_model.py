@@ -1,6 +1,6 @@
 """Unit checks of the model (1), the prediction matrices, geometry helpers and swing curves."""
 
-from humanoid_vs_ros.robot import nao
+from humanoid_vs_ros.robot.profiles import load_profile
 from humanoid_vs_ros.walking import footsteps as fs
 from humanoid_vs_ros.walking import gait, lipm, swing
 import numpy as np
@@ -8,6 +8,9 @@ import pytest
 from scipy.linalg import expm
 from scipy.spatial import Delaunay
 import wpg_checks as chk
+
+NAO = load_profile('nao')
+GRAVITY = 9.81  # m/s^2
 
 
 def test_transition_is_exact_discretisation_of_triple_integrator():
@@ -22,7 +25,7 @@ def test_transition_is_exact_discretisation_of_triple_integrator():
 
 def test_prediction_matrices_match_recursion():
     rng = np.random.default_rng(3)
-    T, N, h, g = 0.1, 16, nao.WALK_COM_HEIGHT, nao.GRAVITY
+    T, N, h, g = 0.1, 16, NAO.walking['com_height'], GRAVITY
     P = lipm.prediction_matrices(T, N, h, g)
     x0 = rng.normal(size=3)
     u = rng.normal(size=N)
@@ -37,7 +40,7 @@ def test_prediction_matrices_match_recursion():
 
 
 def test_shared_support_rectangle_inside_both_feet():
-    x0, x1, y0, y1 = fs.support_rectangle(0.0)
+    x0, x1, y0, y1 = fs.support_rectangle(NAO.foot_outline_left, 0.0)
     for side in ('left', 'right'):
         a0, a1, b0, b1 = chk.outline(side)
         assert a0 <= x0 < x1 <= a1 and b0 <= y0 < y1 <= b1
@@ -46,7 +49,7 @@ def test_shared_support_rectangle_inside_both_feet():
 
 def test_zonotope_rows_equal_hull_of_two_rectangles():
     rng = np.random.default_rng(5)
-    rect = fs.support_rectangle(0.01)
+    rect = fs.support_rectangle(NAO.foot_outline_left, 0.01)
     for _ in range(5):
         yaw = rng.uniform(-np.pi, np.pi)
         ca = rng.normal(size=2) * 0.1

@@ -5,23 +5,36 @@ from pathlib import Path
 import re
 
 from humanoid_vs_ros.errors import InvalidParameterError
-from humanoid_vs_ros.robot import nao
+from humanoid_vs_ros.robot.profiles import load_profile
 from humanoid_vs_ros.walking import load_wpg_params, WPGParams
 from humanoid_vs_ros.walking.params import params_from_dict
 import pytest
 import yaml
 
+NAO = load_profile('nao')
+
 CONFIG = Path(__file__).resolve().parents[2] / 'config' / 'wpg.yaml'
 
 
-def test_yaml_mirrors_dataclass_defaults():
+def test_yaml_and_profile_mirror_dataclass_defaults():
+    """wpg.yaml and the default profile's walking values together are the dataclass defaults."""
     doc = yaml.safe_load(CONFIG.read_text())
     values = doc['walking_generator']['ros__parameters']
+    robot = NAO.walking_params()
     defaults = {f.name: f.default for f in fields(WPGParams)}
-    assert set(values) == set(defaults)
-    for name, value in values.items():
+    assert not set(values) & set(robot), 'a parameter declared in both places'
+    assert set(values) | set(robot) == set(defaults)
+    for name, value in {**values, **robot}.items():
         assert value == pytest.approx(defaults[name]), name
     assert load_wpg_params(CONFIG) == WPGParams()
+    assert load_wpg_params(CONFIG, profile=NAO) == WPGParams()
+
+
+def test_file_value_overrides_the_profile(tmp_path):
+    ok = tmp_path / 'ok.yaml'
+    ok.write_text('walking_generator:\n  ros__parameters:\n    com_height: 0.25\n')
+    p = load_wpg_params(ok, profile=NAO)
+    assert p.com_height == 0.25 and p.step_turn_max == NAO.walking['step_turn_max']
 
 
 def test_every_parameter_has_a_comment_with_unit():
@@ -33,12 +46,13 @@ def test_every_parameter_has_a_comment_with_unit():
             assert ',' in comment, f'{m.group(1)} comment lacks a unit'
 
 
-def test_nao_defaults():
+def test_default_robot_defaults():
     p = WPGParams()
-    assert p.com_height == nao.WALK_COM_HEIGHT
-    assert (p.step_forward_min, p.step_forward_max) == nao.STEP_FORWARD_LIMITS
-    assert (p.step_lateral_min, p.step_lateral_max) == nao.STEP_LATERAL_SPACING
-    assert p.step_turn_max == nao.STEP_TURN_LIMIT
+    assert p.foot_outline == NAO.foot_outline_left
+    assert p.com_height == NAO.walking['com_height']
+    for name in ('step_forward_min', 'step_forward_max', 'step_lateral_min', 'step_lateral_max',
+                 'step_turn_max', 'foot_spacing', 'single_support', 'double_support'):
+        assert getattr(p, name) == NAO.walking[name], name
     assert p.control_period <= 0.01 and p.horizon == 16 and p.n_footsteps == 2
 
 

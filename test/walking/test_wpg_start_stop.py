@@ -1,10 +1,12 @@
 """Start from standing, walk, stop back to standing with the feet side by side."""
 
-from humanoid_vs_ros.robot import nao
+from humanoid_vs_ros.robot.profiles import load_profile
 from humanoid_vs_ros.walking import WalkingPatternGenerator, WPGStatus
 import numpy as np
 import pytest
 import wpg_checks as chk
+
+NAO = load_profile('nao')
 
 
 def _side_by_side(sample, spacing):
@@ -79,4 +81,4 @@ def test_swing_foot_lifts_and_lands_smoothly():
         foot = getattr(samples[k], f'{step.footstep.side}_foot')
         assert foot == pytest.approx([step.footstep.x, step.footstep.y, 0.0, step.footstep.yaw],
                                      abs=1e-9)
-    assert nao.STEP_FORWARD_LIMITS[1] >= 0.0
+    assert NAO.walking['step_forward_max'] >= 0.0

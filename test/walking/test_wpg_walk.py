@@ -6,11 +6,14 @@ ZMP, the NAO step table for footsteps, numpy integrals of the reference for velo
 ``p = c x`` with ``c`` written out here, and a fine RK4 cart-table integration for the dynamics.
 """
 
-from humanoid_vs_ros.robot import nao
+from humanoid_vs_ros.robot.profiles import load_profile
 from humanoid_vs_ros.walking import WalkingPatternGenerator, WPGStatus
 import numpy as np
 import pytest
 import wpg_checks as chk
+
+NAO = load_profile('nao')
+GRAVITY = 9.81  # m/s^2
 
 SCHEDULES = {  # (t_start, t_end, (vx, vy, wz)); 30 s each, walking segments of 6 s
     'straight_lateral_turn_combined': [
@@ -115,12 +118,12 @@ def test_yaw_follows_integral_of_omega(walk):
     total = yaw[-1]
     assert total == pytest.approx(sum((t1 - t0) * v[2] for t0, t1, v in segments))
     feet_yaw = [samples[-1].left_foot[3], samples[-1].right_foot[3]]
-    assert np.all(np.abs(np.array(feet_yaw) - total) <= nao.STEP_TURN_LIMIT)
+    assert np.all(np.abs(np.array(feet_yaw) - total) <= NAO.walking['step_turn_max'])
 
 
 def test_planned_zmp_is_c_times_state(walk):
     gen, samples, statuses, plans, refs, segments = walk
-    c = np.array([1.0, 0.0, -nao.WALK_COM_HEIGHT / nao.GRAVITY])
+    c = np.array([1.0, 0.0, -NAO.walking['com_height'] / GRAVITY])
     tps = gen.params.ticks_per_sample
     for s in samples:
         state = np.stack([s.com_pos[:2], s.com_vel[:2], s.com_acc[:2]])
@@ -137,7 +140,7 @@ def test_planned_zmp_is_c_times_state(walk):
 def test_cart_table_reproduces_planned_com(walk):
     """RK4 (0.5 ms) of x'' = g/h (x - p) driven by the planned ZMP, over whole horizons."""
     gen, samples, statuses, plans, refs, segments = walk
-    h, g = nao.WALK_COM_HEIGHT, nao.GRAVITY
+    h, g = NAO.walking['com_height'], GRAVITY
     T = gen.params.sampling_period
     sub = 200
     for plan in plans[20::37]:

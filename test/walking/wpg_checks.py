@@ -1,18 +1,20 @@
 """
 Independent geometry and bookkeeping for the walking generator tests (not a test module).
 
-Foot outlines come straight from the NAO numbers (``nao.FOOT_OUTLINE_LEFT``, mirrored), hulls
+Foot outlines come straight from the NAO profile (``NAO.foot_outline_left``, mirrored), hulls
 from scipy, yaw integrals from numpy: none of it reuses the generator's own geometry code.
 """
 
-from humanoid_vs_ros.robot import nao
+from humanoid_vs_ros.robot.profiles import load_profile
 import numpy as np
 from scipy.spatial import ConvexHull
+
+NAO = load_profile('nao')
 
 
 def outline(side, margin=0.0):
     """Return x0, x1, y0, y1 of a foot in its sole frame (NAO table), shrunk by margin."""
-    x0, x1, y0, y1 = nao.FOOT_OUTLINE_LEFT
+    x0, x1, y0, y1 = NAO.foot_outline_left
     if side == 'right':
         y0, y1 = -y1, -y0
     return x0 + margin, x1 - margin, y0 + margin, y1 - margin
@@ -87,8 +89,9 @@ def step_feasible(landed, tol=1e-6):
         fwd, lat = c * d[0] + s * d[1], -s * d[0] + c * d[1]
         lat = lat if f.side == 'left' else -lat
         dyaw = np.angle(np.exp(1j * (f.yaw - prev[-1])))
-        ok = (nao.STEP_FORWARD_LIMITS[0] - tol <= fwd <= nao.STEP_FORWARD_LIMITS[1] + tol
-              and nao.STEP_LATERAL_SPACING[0] - tol <= lat <= nao.STEP_LATERAL_SPACING[1] + tol
-              and abs(dyaw) <= nao.STEP_TURN_LIMIT + tol)
+        w = NAO.walking
+        ok = (w['step_forward_min'] - tol <= fwd <= w['step_forward_max'] + tol
+              and w['step_lateral_min'] - tol <= lat <= w['step_lateral_max'] + tol
+              and abs(dyaw) <= w['step_turn_max'] + tol)
         out.append((f, ok))
     return out

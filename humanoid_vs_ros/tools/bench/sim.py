@@ -21,7 +21,7 @@ import time
 from humanoid_vs_ros.robot import model as robot_model
 from humanoid_vs_ros.sim import scene as scene_mod
 from humanoid_vs_ros.sim.executor import WalkingExecutor
-from humanoid_vs_ros.sim.simulator import NaoSim
+from humanoid_vs_ros.sim.simulator import RobotSim
 from humanoid_vs_ros.testing import scripted_walk as sw
 
 
@@ -35,7 +35,7 @@ def _walk_plan(seconds: float) -> sw.ScriptedWalk:
 
 def physics_rtf(seconds: float) -> float:
     """Return the (wall, CPU) RTF of pure physics stepping (standing under the servos)."""
-    sim = NaoSim('empty')
+    sim = RobotSim('empty')
     n = int(seconds / sim.timestep)
     t0, c0 = time.perf_counter(), time.process_time()
     sim.step(n)
@@ -50,7 +50,7 @@ def _scene() -> scene_mod.SceneConfig:
 
 def walking_rtf(seconds: float, camera_rate: float = 0.0, mode: str = 'dynamic') -> dict:
     """Return RTF of walking (``mode``), rendering RGB + depth at ``camera_rate`` Hz (0: none)."""
-    sim = NaoSim(_scene())
+    sim = RobotSim(_scene())
     ex = WalkingExecutor(sim, mode)
     plan = _walk_plan(seconds)
     if camera_rate > 0:
@@ -75,7 +75,7 @@ def walking_rtf(seconds: float, camera_rate: float = 0.0, mode: str = 'dynamic')
 
 def frame_ms(n: int = 50) -> dict:
     """Return mean ms per RGB frame (head camera) and per depth frame (RGB-D camera)."""
-    sim = NaoSim(_scene())
+    sim = RobotSim(_scene())
     out = {}
     for key, fn in (('rgb_ms', lambda: sim.render_rgb(robot_model.CAMERA_TOP)),
                     ('depth_ms', lambda: sim.render_depth(robot_model.CAMERA_DEPTH)),

@@ -25,7 +25,6 @@ import sys
 import time
 
 import cv2
-from humanoid_vs_ros.robot import nao
 from humanoid_vs_ros.sim.texture import poster
 from humanoid_vs_ros.testing import synthetic as sy
 from humanoid_vs_ros.vision import features as ft
@@ -205,7 +204,7 @@ def bench_ransac(n: int, scene) -> dict:
 
 def bench_obstacle(n: int) -> dict:
     """Time ``detect_obstacle`` on closed-form depth frames (tube, floor, wall)."""
-    K = sy.camera_matrix(640, 480, nao.DEPTH_HFOV)
+    K = sy.camera_matrix(640, 480, sy.DEPTH_CAMERA.hfov)
     T = sy.depth_camera_pose()
     rng = np.random.default_rng(4)
     times, errs = [], []

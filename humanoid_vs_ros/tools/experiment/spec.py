@@ -40,21 +40,22 @@ import re
 from humanoid_vs_ros.bags.files import STORAGES
 from humanoid_vs_ros.config import find_config, load_yaml, ParamSpec, validate_params
 from humanoid_vs_ros.errors import InvalidParameterError
+from humanoid_vs_ros.robot.profiles import ROBOT_SPEC
 from humanoid_vs_ros.sim import scene as scene_mod
 import yaml
 
 #: Geometry keys a node may take from the experiment's ``geometry`` section.
-GEOMETRY_KEYS = ('scene', 'start_pose', 'goal_pose')
+GEOMETRY_KEYS = ('robot', 'scene', 'start_pose', 'goal_pose')
 #: entry name -> (module, role, geometry keys it takes). Roles: :data:`ROLES`.
 REGISTRY = {
     'clock': ('humanoid_vs_ros.nodes.clock', 'clock_master', ()),
     'sim_bridge': ('humanoid_vs_ros.nodes.sim_bridge', 'clock_master', GEOMETRY_KEYS),
     'walking_generator': ('humanoid_vs_ros.nodes.walking_generator', 'participant',
-                          ('scene', 'start_pose', 'wpg_config')),
+                          ('robot', 'scene', 'start_pose', 'wpg_config')),
     'tracker': ('humanoid_vs_ros.nodes.tracker', 'participant', ()),
     'obstacle_detector': ('humanoid_vs_ros.nodes.obstacle_detector', 'participant', ()),
     'servo_controller': ('humanoid_vs_ros.nodes.servo_controller', 'participant', ()),
-    'arbiter': ('humanoid_vs_ros.nodes.arbiter', 'participant', ('wpg_config',)),
+    'arbiter': ('humanoid_vs_ros.nodes.arbiter', 'participant', ('robot', 'wpg_config')),
     'twist_source': ('humanoid_vs_ros.nodes.twist_source', 'participant', ()),
     'fault_injector': ('humanoid_vs_ros.nodes.fault_injector', 'participant', ()),
     'recorder': ('humanoid_vs_ros.nodes.recorder', 'recorder', ()),
@@ -107,6 +108,7 @@ EXPERIMENT_SPECS = (
               'someone subscribes)', default=True),
 )
 GEOMETRY_SPECS = (
+    ROBOT_SPEC,
     ParamSpec('scene', 'str', 'scene name in config/scenes (or a YAML path)'),
     ParamSpec('start_pose', 'float_list', 'initial base pose x, y, yaw in the world',
               'm, m, rad', low=-100.0, high=100.0, length=3),
