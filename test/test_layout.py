@@ -6,9 +6,12 @@ module, and the modules imported in a fresh interpreter where ROS cannot be impo
 """
 
 import ast
+import io
 from pathlib import Path
+import re
 import subprocess
 import sys
+import tokenize
 
 import pytest
 
@@ -89,6 +92,36 @@ def test_nodes_never_import_nodes_and_the_core_never_imports_ros():
             assert not bad, (name, bad)
 
 
+#: Sub-packages that know no robot: they take a robot profile (``robot/profiles.py``).
+ROBOT_FREE = ('core', 'nodes', 'walking')
+_ROBOT_NAME = re.compile('nao', re.IGNORECASE)
+
+
+def _robot_names(source: str) -> list[tuple[int, str]]:
+    """Return (line, token) of every identifier, string or comment of ``source`` naming NAO."""
+    kinds = {tokenize.NAME, tokenize.STRING, tokenize.COMMENT}
+    kinds |= {getattr(tokenize, 'FSTRING_MIDDLE', tokenize.STRING)}
+    return [(t.start[0], t.string)
+            for t in tokenize.generate_tokens(io.StringIO(source).readline)
+            if t.type in kinds and _ROBOT_NAME.search(t.string)]
+
+
+def test_the_scan_finds_a_robot_name_wherever_it_hides():
+    hits = _robot_names('from x import nao\ny = "the NAO"  # Nao\nclass NaoSim:\n    pass\n')
+    assert [line for line, _ in hits] == [1, 2, 2, 3]
+    assert _robot_names('robot = "a walking humanoid"  # its profile\n') == []
+
+
+def test_core_nodes_and_walking_name_no_robot():
+    """The core, the nodes and the walking generator read a profile; none of them names NAO."""
+    found = []
+    for entry in ROBOT_FREE:
+        for path in sorted((PACKAGE / entry).rglob('*.py')):
+            found += [f'{path.relative_to(ROOT)}:{line}: {tok[:60]}'
+                      for line, tok in _robot_names(path.read_text(encoding='utf-8'))]
+    assert not found, '\n'.join(found)
+
+
 def test_only_the_benchmarks_import_the_test_apparatus():
     """``testing`` serves the tests and ``hvs-bench``: no production module imports it."""
     for name, deps in _imports().items():
@@ -120,7 +153,6 @@ def test_there_is_no_import_cycle():
 
 
 def test_package_xml_declares_every_ros_package_the_code_imports():
-    import re
     declared = set(re.findall(r'<exec_depend>([\w-]+)</exec_depend>',
                               (ROOT / 'package.xml').read_text(encoding='utf-8')))
     used = set()

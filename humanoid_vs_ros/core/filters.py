@@ -5,9 +5,10 @@ All are off by default (the paper's laws on the measurements as they come):
 
 * :class:`MovingAverage` (arbiter ``task_filter_window``): a causal boxcar over the last
   ``window`` seconds of the piecewise-linear interpolation of the samples (trapezoidal integral).
-  Decision: with ``window`` = one gait cycle (2 x (0.5 + 0.2) s of ``config/wpg.yaml``) its zeros
-  at every multiple of 1/W remove the head camera's gait sway from e of eq. (11) before the TBG
-  law (24), whose gain (22) near t_f would amplify it; a linear signal comes out delayed by W/2.
+  Decision: with ``window`` = one gait cycle (2 x (0.5 + 0.2) s, the robot profile's
+  ``walking``) its zeros at every multiple of 1/W remove the head camera's gait sway from e of
+  eq. (11) before the TBG law (24), whose gain (22) near t_f would amplify it; a linear signal
+  comes out delayed by W/2.
   Decisions: the average covers only the history since the last :meth:`MovingAverage.reset` (the
   first sample is returned unchanged); ``window`` 0 passes e through; only e is filtered.
 * :class:`WalkAverage` (arbiter ``task_filter_walk``, beyond the paper): the same average
@@ -16,8 +17,8 @@ All are off by default (the paper's laws on the measurements as they come):
   rate e_dot is known, the triangle-weighted integral of the rates it is given (the law's
   prediction -/+ J_v nu_w of (6)/(13),
   :func:`humanoid_vs_ros.core.prediction.predicted_error_rate`).
-  Decision: the NAO's trunk carrying the eye-to-hand pattern sways +-6 cm sideways at the gait
-  frequency while its gait-cycle mean follows the command with no measurable lag (README,
+  Decision: the walking robot's trunk carrying the eye-to-hand pattern sways +-6 cm sideways at
+  the gait frequency while its gait-cycle mean follows the command with no measurable lag (README,
   decisions): the average removes what the command cannot predict (the sway) and the command
   replaces the W/2 lag the average adds. Exact on a constant-twist walk with a sway of period W.
 * :class:`LowPass` (arbiter ``task_filter_time_constant`` on e and J_v,

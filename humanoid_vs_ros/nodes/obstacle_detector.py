@@ -7,8 +7,8 @@ Wraps :class:`humanoid_vs_ros.vision.obstacle_detector.DepthObstacleDetector` (e
 
 Topics (standard types only):
 
-* eye-in-hand, in ``depth_topic`` (sensor_msgs/Image, 32FC1 metres or 16UC1 millimetres as the
-  NAO driver sends; 0 / NaN = no return), ``depth_info_topic`` (CameraInfo), optionally
+* eye-in-hand, in ``depth_topic`` (sensor_msgs/Image, 32FC1 metres or 16UC1 millimetres as a
+  robot's camera driver sends; 0 / NaN = no return), ``depth_info_topic`` (CameraInfo), optionally
   ``depth_camera_pose_topic`` (geometry_msgs/PoseStamped, the depth optical frame in the base
   frame; otherwise the fixed head-mount parameters) and ``odom_topic`` (nav_msgs/Odometry, and
   its batch ``<odom_topic>/batch``, trajectory_msgs/MultiDOFJointTrajectory; used only with

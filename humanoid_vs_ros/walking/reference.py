@@ -2,10 +2,10 @@
 The walking generator's velocity reference: the latest command of eq. (4), with a dead band.
 
 Decisions: a command older than ``stale_timeout`` means zero (the robot stops); so does one
-inside the dead band (|(v_x, v_y)| < ``min_linear`` and |w_z| < ``min_angular``: NAO's walk engine
-does not walk at a few mm/s either, and the TBG's residual command after t_f would otherwise keep
-the robot stepping in place). A command's time is given with it (the node decides: the tick it
-was computed for, in lockstep).
+inside the dead band (|(v_x, v_y)| < ``min_linear`` and |w_z| < ``min_angular``: a real
+humanoid's own walk engine does not walk at a few mm/s either, and the TBG's residual command
+after t_f would otherwise keep the robot stepping in place). A command's time is given with it
+(the node decides: the tick it was computed for, in lockstep).
 """
 
 import math
