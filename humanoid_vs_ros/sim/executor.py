@@ -19,7 +19,6 @@ from enum import Enum
 import math
 
 from humanoid_vs_ros.errors import InvalidParameterError
-from humanoid_vs_ros.robot import model as robot_model
 from humanoid_vs_ros.robot.walking_types import WalkingSample
 import numpy as np
 
@@ -101,10 +100,11 @@ class WalkingExecutor:
         v = np.array([yaw, pitch], dtype=float)
         if not np.all(np.isfinite(v)):
             return ExecStatus(ok=False, rejected=True, message=f'head target not finite: {v}')
-        lo = [robot_model.joint_limits(n)[0] for n in robot_model.HEAD_JOINTS]
-        hi = [robot_model.joint_limits(n)[1] for n in robot_model.HEAD_JOINTS]
+        head = self.sim.profile.head_joints
+        lo = [self.sim.profile.limits[n][0] for n in head]
+        hi = [self.sim.profile.limits[n][1] for n in head]
         c = np.clip(v, lo, hi)
-        clipped = tuple(n for n, a, b in zip(robot_model.HEAD_JOINTS, v, c) if a != b)
+        clipped = tuple(n for n, a, b in zip(head, v, c) if a != b)
         self.head = c
         self.sim.ik.head = tuple(c)
         self.targets[-2:] = c
@@ -118,13 +118,14 @@ class WalkingExecutor:
         Takes effect at the next physics step (dynamic mode); time is not advanced here.
         """
         q = np.asarray(q, dtype=float)
-        if q.shape != (len(robot_model.ALL_JOINTS),) or not np.all(np.isfinite(q)):
+        joints = self.sim.profile.all_joints
+        if q.shape != (len(joints),) or not np.all(np.isfinite(q)):
             self.n_rejected += 1
             return ExecStatus(ok=False, rejected=True,
                               message=f'joint targets rejected (shape {q.shape} or non-finite); '
                                       'holding the last posture')
         c = np.clip(q, self.sim.ik.lower, self.sim.ik.upper)
-        clipped = tuple(n for n, a, b in zip(robot_model.ALL_JOINTS, q, c) if a != b)
+        clipped = tuple(n for n, a, b in zip(joints, q, c) if a != b)
         self.targets = c
         self.sim.set_joint_targets(c)
         return ExecStatus(ok=True, clipped=clipped,

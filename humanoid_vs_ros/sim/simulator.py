@@ -54,13 +54,13 @@ class RobotSim:
         root = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, profile.root_joint)
         self.root_qadr = m.jnt_qposadr[root]
         self.root_vadr = m.jnt_dofadr[root]
+        joints = profile.all_joints
         self.joint_qadr = np.array([m.jnt_qposadr[mujoco.mj_name2id(
-            m, mujoco.mjtObj.mjOBJ_JOINT, n)] for n in robot_model.ALL_JOINTS])
+            m, mujoco.mjtObj.mjOBJ_JOINT, n)] for n in joints])
         self.joint_vadr = np.array([m.jnt_dofadr[mujoco.mj_name2id(
-            m, mujoco.mjtObj.mjOBJ_JOINT, n)] for n in robot_model.ALL_JOINTS])
-        self.act_index = np.array([robot_model.ALL_JOINTS.index(n)
-                                   for n in robot_model.ACTUATED_JOINTS])
-        self._coupled = [robot_model.ALL_JOINTS.index(n) for n in profile.coupled]
+            m, mujoco.mjtObj.mjOBJ_JOINT, n)] for n in joints])
+        self.act_index = np.array([joints.index(n) for n in profile.actuated_joints])
+        self._coupled = [joints.index(n) for n in profile.coupled]
         self.contacts = sensors.ContactReader(m, profile.foot_geoms, profile.sole_sites,
                                               profile.fsr_left)
         self.ik = wbik.whole_body_ik(profile, m)
@@ -132,7 +132,7 @@ class RobotSim:
     def set_joint_targets(self, q: np.ndarray) -> None:
         """Set the servo targets from joint angles (14,) in ALL_JOINTS order (must be finite)."""
         q = np.asarray(q, dtype=float)
-        if q.shape != (len(robot_model.ALL_JOINTS),) or not np.all(np.isfinite(q)):
+        if q.shape != (len(self.profile.all_joints),) or not np.all(np.isfinite(q)):
             raise InvalidInputError(f'joint targets must be finite, shape (14,), got {q!r}')
         self.data.ctrl[:] = q[self.act_index]
 
@@ -146,7 +146,7 @@ class RobotSim:
 
     def joint_efforts(self) -> np.ndarray:
         """Return the servo torques (14,) in ALL_JOINTS order (N m; coupled joints: constraint)."""
-        tau = np.zeros(len(robot_model.ALL_JOINTS))
+        tau = np.zeros(len(self.profile.all_joints))
         tau[self.act_index] = self.data.actuator_force
         for i in self._coupled:
             tau[i] = self.data.qfrc_constraint[self.joint_vadr[i]]
@@ -196,9 +196,9 @@ class RobotSim:
         """Return T_world_optical (4, 4) of a named camera."""
         return sensors.camera_pose(self.model, self.data, name)
 
-    def intrinsics(self, name: str = robot_model.CAMERA_TOP) -> np.ndarray:
-        """Return K (3, 3) of a named camera."""
-        return sensors.camera_intrinsics(self.model, name)
+    def intrinsics(self, name: str | None = None) -> np.ndarray:
+        """Return K (3, 3) of a named camera (None: the head camera)."""
+        return sensors.camera_intrinsics(self.model, name or self.profile.camera('head').name)
 
     def obstacle_poses(self) -> dict:
         """Return {name: T_world_obstacle (4, 4)} (obstacle frame at its centre)."""
@@ -264,15 +264,17 @@ class RobotSim:
 
     def warmup(self) -> None:
         """Create the GL context and upload textures (~0.3 s) ahead of a timed loop."""
-        self.render_rgb(robot_model.CAMERA_TOP)
-        self.render_depth(robot_model.CAMERA_DEPTH)
+        self.render_rgb()
+        self.render_depth()
 
-    def render_rgb(self, name: str = robot_model.CAMERA_TOP) -> np.ndarray:
-        """Render camera ``name``: RGB uint8, shape (H, W, 3), row 0 at the image top."""
+    def render_rgb(self, name: str | None = None) -> np.ndarray:
+        """Render camera ``name`` (None: head): RGB uint8, shape (H, W, 3), row 0 at the top."""
+        name = name or self.profile.camera('head').name
         return self._render_context().rgb(self.data, sensors.camera_id(self.model, name))
 
-    def render_depth(self, name: str = robot_model.CAMERA_DEPTH) -> np.ndarray:
-        """Render depth of camera ``name``: float32 m along the optical axis, NaN = no return."""
+    def render_depth(self, name: str | None = None) -> np.ndarray:
+        """Render depth of camera ``name`` (None: depth): float32 m along the axis, NaN = none."""
+        name = name or self.profile.camera('depth').name
         z = self._render_context().depth(self.data, sensors.camera_id(self.model, name))
         return sensors.depth_to_metres(z, *self.depth_range)
 

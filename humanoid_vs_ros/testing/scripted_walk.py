@@ -16,12 +16,12 @@ import math
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.robot.profiles import load_profile
 from humanoid_vs_ros.robot.walking_types import Footstep, Support, WalkingSample
+from humanoid_vs_ros.walking.params import GRAVITY
 import numpy as np
 import scipy.linalg
 
 #: The robot the scripted gait is sized for (CoM height, step limits).
 _WALK = load_profile().walking
-GRAVITY = 9.81  # m/s^2
 
 
 @dataclass(frozen=True)

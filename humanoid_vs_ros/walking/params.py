@@ -30,6 +30,8 @@ WPG_CONFIG_SPEC = ParamSpec('wpg_config', 'str', 'walking generator parameter fi
 _INT_FIELDS = ('horizon', 'n_footsteps', 'qp_max_iter', 'solver_failure_limit')
 _BOOL_FIELDS = ('qp_polish', 'qp_preconditioner')
 _ROBOT = load_profile().walking_params()
+#: Gravity g of the cart-table model (m/s^2), the default of ``gravity``.
+GRAVITY = 9.81
 
 
 def _check(name: str, value: float, low: float, high: float, *, open_low: bool = False) -> None:
@@ -66,7 +68,7 @@ class WPGParams:
     horizon: int = 16
     n_footsteps: int = 2
     com_height: float = _ROBOT['com_height']
-    gravity: float = 9.81
+    gravity: float = GRAVITY
     single_support: float = _ROBOT['single_support']
     double_support: float = _ROBOT['double_support']
     start_duration: float = _ROBOT['start_duration']
