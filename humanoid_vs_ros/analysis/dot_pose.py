@@ -66,7 +66,6 @@ def frame_errors(run_dir, noise_sigma: float = 0.0, seed: int = 0) -> dict:
     ``rotation_rad`` (N, 3) and ``e_translation_m`` (N, 3), camera frame. Frames without the
     pattern (or without ground truth at their stamp) are left out; ``lost`` counts them.
     """
-    from humanoid_vs_ros.robot import model as robot_model
     from humanoid_vs_ros.sim import sensors
     from humanoid_vs_ros.sim.scene import FIXED_CAMERA, load_scene
     from humanoid_vs_ros.sim.simulator import RobotSim
@@ -84,7 +83,7 @@ def frame_errors(run_dir, noise_sigma: float = 0.0, seed: int = 0) -> dict:
     K = sim.intrinsics(FIXED_CAMERA)
     T_world_cam = sim.camera_pose(FIXED_CAMERA)
     T_cam_goal = np.linalg.solve(T_world_cam, sim.torso_pose())
-    dots_torso = scene.pattern.dots_in_plate() + np.array(robot_model.PATTERN_IN_TORSO)
+    dots_torso = scene.pattern.dots_in_plate() + np.array(sim.profile.pattern_mount)
     centre = dots_torso.mean(axis=0)
     params = load_vision_config(None).dot_pattern
     trackers = {m: DotPatternTracker.from_target_image(

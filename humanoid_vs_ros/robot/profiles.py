@@ -27,9 +27,6 @@ import yaml
 
 #: The robot of every default (the experiments of the paper).
 DEFAULT_ROBOT = 'nao'
-#: The robot parameter of every node that builds or drives the robot.
-ROBOT_SPEC = ParamSpec('robot', 'str', 'robot profile name (config/robots/<name>.yaml)',
-                       default=DEFAULT_ROBOT)
 #: Keys of a profile's ``walking`` section (defaults of WPGParams fields of the same name).
 WALKING_KEYS = ('com_height', 'single_support', 'double_support', 'start_duration',
                 'step_forward_min', 'step_forward_max', 'step_lateral_min', 'step_lateral_max',
@@ -191,6 +188,12 @@ def available_profiles() -> tuple:
     for d in config_dirs():
         names.update(p.stem for p in (d / 'robots').glob('*.yaml'))
     return tuple(sorted(names))
+
+
+#: The robot parameter of every node that builds or drives the robot: one of the profiles there
+#: are, so that a wrong name fails when the parameters are checked, before anything starts.
+ROBOT_SPEC = ParamSpec('robot', 'str', 'robot profile name (config/robots/<name>.yaml)',
+                       choices=available_profiles(), default=DEFAULT_ROBOT)
 
 
 def _floats(where: str, value, n: int | None = None) -> tuple:

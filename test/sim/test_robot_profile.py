@@ -9,7 +9,7 @@ from humanoid_vs_ros.config import find_config
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.robot import ik
 from humanoid_vs_ros.robot import model as rm
-from humanoid_vs_ros.robot.profiles import load_profile, profile_from_dict
+from humanoid_vs_ros.robot.profiles import load_profile, profile_from_dict, ROBOT_SPEC
 from humanoid_vs_ros.walking.params import params_from_dict
 import mujoco
 import numpy as np
@@ -124,6 +124,9 @@ def test_a_second_profile_is_data_and_unknown_names_are_rejected():
         load_profile('no_such_robot')
     with pytest.raises(InvalidParameterError, match='plain name'):
         load_profile('../robots/nao')
+    assert 'nao' in ROBOT_SPEC.choices   # the node parameter lists the files there are
+    with pytest.raises(InvalidParameterError, match="'robot' = 'no_such_robot'"):
+        ROBOT_SPEC.validate('no_such_robot')
     doc = yaml.safe_load(find_config('robots/nao.yaml').read_text(encoding='utf-8'))
     small = copy.deepcopy(doc)
     small.update(name='small', ik='small_analytic')
