@@ -49,6 +49,7 @@ Decisions (measurements behind them: docs/control.md, docs/decisions.md):
   (:class:`~humanoid_vs_ros.core.control_laws.CommandLimits`).
 """
 
+from collections import deque
 from dataclasses import dataclass, replace
 import math
 from typing import Mapping, Optional
@@ -65,7 +66,7 @@ from humanoid_vs_ros.core.prediction import HoldPrediction, IbvsGeometry
 from humanoid_vs_ros.core.spatial import as_matrix
 from humanoid_vs_ros.core.tbg_plan import (Plan, reanchor_floor, reanchor_progress,
                                            RESIDUAL_FRACTION, RETIME_TRIGGER, SAMPLING_MARGIN,
-                                           shortest_plan)
+                                           SETTLING_FALL, shortest_plan)
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
 import numpy as np
 
@@ -186,6 +187,7 @@ class ServoArbiter:
         self._last_t = None         # time of the last step (s)
         self._plan = None           # (TBGParams of the first start, ||e(t0)||)
         self._late_since = None     # first tick of the current late spell (s), or None
+        self._late_e = deque()      # (t, ||e||) of the late spell after tf, its last dwell
         self._after_tf_e = None     # ||e|| at the last re-timing after tf
         self._settled = False       # after tf the error stopped falling: no more re-timing
         self.activations: list[Activation] = []
@@ -235,6 +237,7 @@ class ServoArbiter:
         self.core = None
         self.plan = None
         self._late_since = None
+        self._late_e.clear()
         self._nu_walk = np.zeros(6)
         self.reason = reason
 
@@ -360,6 +363,7 @@ class ServoArbiter:
         self.core = Arbiter(replace(base, tbg=act.tbg))
         self.plan = act.plan
         self._late_since = None
+        self._late_e.clear()
         self.activations.append(act)
         return act
 
@@ -379,9 +383,12 @@ class ServoArbiter:
         forgets the last steps, whose head sway lifts it above the threshold for ~2 s in a
         fault-free run) the plan is re-timed from this tick (:meth:`_anchored`), with the boost
         that keeps the visual gain (as saturated, less the sampling margin of the peak) continuous.
-        After tf, a re-timing that finds the error not below 0.9 of the previous one's stops
-        re-timing (the residual is not one walking reduces). Returns (the activation or None, a
-        notice for the log or '').
+        After tf, decision: not while ||e|| is still falling on its own, more than
+        ``SETTLING_FALL`` below its largest value over the last dwell (the walker's last steps
+        settle for up to ~3 s; re-timed then, a robot 2 mm off stepped again and ended 28 mm off);
+        the re-timing waits for the tick at which it stops falling. After tf, a re-timing that
+        finds the error not below 0.9 of the previous one's stops re-timing (the residual is not
+        one walking reduces). Returns (the activation or None, a notice for the log or '').
         """
         p = self.p
         plan = self.plan
@@ -404,13 +411,21 @@ class ServoArbiter:
                    f'{k_max:.3g} 1/s')
         if not late:
             self._late_since = None
+            self._late_e.clear()
             return None, ''
         if self._late_since is None:
             self._late_since = t
         dwell = p['retime_dwell'] + (p['task_filter_window'] if after_tf else 0.0)
+        if after_tf:
+            self._late_e.append((t, e_norm))
+            while self._late_e[0][0] < t - dwell - 1e-9:
+                self._late_e.popleft()
         if t - self._late_since < dwell - 1e-9:
             return None, ''
+        if after_tf and e_norm < (1.0 - SETTLING_FALL) * max(v for _, v in self._late_e):
+            return None, ''     # still settling: decide again at the next tick
         self._late_since = None
+        self._late_e.clear()
         if after_tf:
             if self._after_tf_e is not None and e_norm > 0.9 * self._after_tf_e:
                 self._settled = True
