@@ -66,7 +66,7 @@ from humanoid_vs_ros.core.prediction import HoldPrediction, IbvsGeometry
 from humanoid_vs_ros.core.spatial import as_matrix
 from humanoid_vs_ros.core.tbg_plan import (Plan, reanchor_floor, reanchor_progress,
                                            RESIDUAL_FRACTION, RETIME_TRIGGER, SAMPLING_MARGIN,
-                                           SETTLING_FALL, shortest_plan)
+                                           shortest_plan)
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
 import numpy as np
 
@@ -383,10 +383,11 @@ class ServoArbiter:
         forgets the last steps, whose head sway lifts it above the threshold for ~2 s in a
         fault-free run) the plan is re-timed from this tick (:meth:`_anchored`), with the boost
         that keeps the visual gain (as saturated, less the sampling margin of the peak) continuous.
-        After tf, decision: not while ||e|| is still falling on its own, more than
-        ``SETTLING_FALL`` below its largest value over the last dwell (the walker's last steps
-        settle for up to ~3 s; re-timed then, a robot 2 mm off stepped again and ended 28 mm off);
-        the re-timing waits for the tick at which it stops falling. After tf, a re-timing that
+        After tf, decision: not while ||e|| settles on its own, i.e. has fallen over the last
+        dwell by more than it still must fall to the threshold (the walker's last steps settle
+        for up to ~3 s: re-timed then, a robot 2 mm off stepped again and ended 28 mm off; an
+        error several times the threshold is re-timed at once); the re-timing waits for the
+        first tick at which that no longer holds. After tf, a re-timing that
         finds the error not below 0.9 of the previous one's stops re-timing (the residual is not
         one walking reduces). Returns (the activation or None, a notice for the log or '').
         """
@@ -422,8 +423,8 @@ class ServoArbiter:
                 self._late_e.popleft()
         if t - self._late_since < dwell - 1e-9:
             return None, ''
-        if after_tf and e_norm < (1.0 - SETTLING_FALL) * max(v for _, v in self._late_e):
-            return None, ''     # still settling: decide again at the next tick
+        if after_tf and e_norm - threshold < max(v for _, v in self._late_e) - e_norm:
+            return None, ''     # settling: decide again at the next tick
         self._late_since = None
         self._late_e.clear()
         if after_tf:

@@ -54,11 +54,6 @@ RETIME_TRIGGER = 1.1
 #: itself, a plan after tf ended above it (the lag of the filters carries the robot past the
 #: goal) and was re-timed again (measurements: docs/decisions.md).
 RESIDUAL_FRACTION = 0.2
-#: After tf, ||e|| this far below its largest value over the last dwell is still falling on its
-#: own (the walker's last steps settling) and is not re-timed yet. Decision: a stopped robot's
-#: averaged error fell 47 % in the 1.4 s before it was re-timed while settling, and a robot left
-#: off target keeps its error (measurements: docs/decisions.md).
-SETTLING_FALL = 0.1
 
 
 @dataclass(frozen=True)

@@ -182,20 +182,21 @@ def test_after_tf_a_10_cm_residual_is_walked_off_with_a_short_tbg():
                                                          rel=0.1)
 
 
-def test_after_tf_an_error_settling_on_its_own_is_not_retimed(monkeypatch):
+def test_after_tf_an_error_settling_on_its_own_is_not_retimed():
     """
     After tf the measured e gets a lateral bias that decays on its own (the last steps' head sway).
 
-    The robot is where it converged (its pose is the reference): not re-timed, it stays there.
-    Without the settling check (SETTLING_FALL = 1) the same run is re-timed once the averaged
-    error has been above convergence_fraction for the dwell, and the robot walks on the bias.
+    Six times the threshold, decaying in 1 s: the averaged error falls faster than it has left
+    to fall, the robot is not re-timed and stays where it converged (its pose is the reference).
+    Twenty times the threshold, decaying in 10 s: far above it, re-timed as soon as the dwell
+    (retime_dwell + task_filter_window) has passed, and the robot walks on the bias.
     """
     p = {'tbg_duration': 20.0, 'tbg_min_duration': 4.0, 'retime_dwell': 0.5,
          'task_filter_window': 1.4}
     q0 = (-0.3, 0.0, 0.0)
     M = SCENE.M()
 
-    def run():
+    def run(scale, tau):
         arb = _arbiter(**p)
         q = np.array(q0, float)
         frames = _frames(35.0)
@@ -207,26 +208,26 @@ def test_after_tf_an_error_settling_on_its_own_is_not_retimed(monkeypatch):
             e0 = np.linalg.norm(e) if e0 is None else e0
             if k in frames:
                 bias = np.zeros(6)
-                if t >= 22.0:   # 6 x the threshold, decaying with 1 s
-                    bias[0] = 6.0 * 0.025 * e0 * math.exp(-(t - 22.0) / 1.0)
+                if t >= 22.0:
+                    bias[0] = scale * 0.025 * e0 * math.exp(-(t - 22.0) / tau)
                 arb.set_task(e + bias, L, M)
             c = arb.step(t)
             rows.append((t, c, q.copy()))
             q = step_pose(q, c.cmd, DT)
         return rows
 
-    rows = run()
-    assert not [r for r in rows if r[1].activated and r[1].activation.kind == 'retime']
-    at_tf = rows[int(round(20.0 / DT))][2]
+    def retimes(rows):
+        return [r[0] for r in rows if r[1].activated and r[1].activation.kind == 'retime']
+
+    settling = run(6.0, 1.0)
+    at_tf = settling[int(round(20.0 / DT))][2]
     assert np.hypot(*at_tf[:2]) < 0.025 * np.hypot(*q0[:2])       # converged by tf
-    assert np.linalg.norm(rows[-1][2] - at_tf) < 1e-3    # and stood there
-    monkeypatch.setattr(supervisor, 'SETTLING_FALL', 1.0)
-    unchecked = run()
-    retimes = [r for r in unchecked if r[1].activated and r[1].activation.kind == 'retime']
-    assert retimes and 22.0 + 1.9 <= retimes[0][0] < 25.0
-    # walked on the vanished bias: farther from where it converged than the paper's lambda0
-    assert (np.linalg.norm(unchecked[-1][2] - at_tf)
-            > 1.5 * np.linalg.norm(rows[-1][2] - at_tf))
+    assert not retimes(settling)
+    assert np.linalg.norm(settling[-1][2] - at_tf) < 1e-3     # and stood there
+    far = run(20.0, 10.0)
+    assert len(retimes(far)) >= 1
+    assert 22.0 + 1.9 <= retimes(far)[0] < 22.0 + 1.9 + 0.3
+    assert np.linalg.norm(far[-1][2] - at_tf) > 0.01
 
 
 def _delayed(delay: float):
