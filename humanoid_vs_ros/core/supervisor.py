@@ -237,7 +237,6 @@ class ServoArbiter:
         self.core = None
         self.plan = None
         self._late_since = None
-        self._late_e.clear()
         self._nu_walk = np.zeros(6)
         self.reason = reason
 
@@ -363,7 +362,6 @@ class ServoArbiter:
         self.core = Arbiter(replace(base, tbg=act.tbg))
         self.plan = act.plan
         self._late_since = None
-        self._late_e.clear()
         self.activations.append(act)
         return act
 
@@ -387,9 +385,9 @@ class ServoArbiter:
         dwell by more than it still must fall to the threshold (the walker's last steps settle
         for up to ~3 s: re-timed then, a robot 2 mm off stepped again and ended 28 mm off; an
         error several times the threshold is re-timed at once); the re-timing waits for the
-        first tick at which that no longer holds. After tf, a re-timing that
-        finds the error not below 0.9 of the previous one's stops re-timing (the residual is not
-        one walking reduces). Returns (the activation or None, a notice for the log or '').
+        first tick at which that no longer holds. After tf, a re-timing that finds the error not
+        below 0.9 of the previous one's stops re-timing (the residual is not one walking
+        reduces). Returns (the activation or None, a notice for the log or '').
         """
         p = self.p
         plan = self.plan
@@ -412,10 +410,10 @@ class ServoArbiter:
                    f'{k_max:.3g} 1/s')
         if not late:
             self._late_since = None
-            self._late_e.clear()
             return None, ''
         if self._late_since is None:
             self._late_since = t
+            self._late_e.clear()
         dwell = p['retime_dwell'] + (p['task_filter_window'] if after_tf else 0.0)
         if after_tf:
             self._late_e.append((t, e_norm))
@@ -426,7 +424,6 @@ class ServoArbiter:
         if after_tf and e_norm - threshold < max(v for _, v in self._late_e) - e_norm:
             return None, ''     # settling: decide again at the next tick
         self._late_since = None
-        self._late_e.clear()
         if after_tf:
             if self._after_tf_e is not None and e_norm > 0.9 * self._after_tf_e:
                 self._settled = True
