@@ -32,7 +32,7 @@ Topics (standard types only; frames: ``world`` z up, optical frames x right, y d
   scene has the eye-to-hand dot pattern (or ``fixed_camera_always``).
 * out, every tick's sample in a batch every ``batch_period`` (``<topic>/batch``, each sample
   with its own stamp) and the latest sample on the topic itself at the same instants:
-  ``/joint_states`` (position, velocity, effort of the 14 joints; batch JointTrajectory);
+  ``/joint_states`` (position, velocity, effort of the robot's joints; batch JointTrajectory);
   ``/cop`` (PointStamped, world, z = 0; no sample while airborne; batch nav_msgs/Path);
   ``/fsr`` (Float64MultiArray, label ``fsr_N``, 8 readings in N: left then right foot; batch
   (N, 9) label ``fsr_batch``, column 0 the time in s); ``/ground_truth/odom``
@@ -240,7 +240,7 @@ class SimBridgeNode(Node):
         self._next_gt_ns = 0
         self._next_batch_ns = 0
         self._prev_ns = None
-        #: joint target samples: sorted times (ns) and {time: q (14,)}
+        #: joint target samples: sorted times (ns) and {time: q (n,), the profile's joint order}
         self._target_t: list[int] = []
         self._target_q: dict[int, np.ndarray] = {}
         self._await = None          # decided at the first instant (module docstring)

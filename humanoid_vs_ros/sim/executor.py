@@ -113,7 +113,7 @@ class WalkingExecutor:
 
     def apply_joint_targets(self, q: np.ndarray) -> ExecStatus:
         """
-        Set raw servo targets (14,) (ALL_JOINTS order): clip and report; NaN -> hold.
+        Set raw servo targets (n,) (the profile's joint order): clip and report; NaN -> hold.
 
         Takes effect at the next physics step (dynamic mode); time is not advanced here.
         """

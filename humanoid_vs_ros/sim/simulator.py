@@ -130,22 +130,23 @@ class RobotSim:
         mujoco.mj_forward(self.model, d)
 
     def set_joint_targets(self, q: np.ndarray) -> None:
-        """Set the servo targets from joint angles (14,) in ALL_JOINTS order (must be finite)."""
+        """Set the servo targets from joint angles (n,) in ``all_joints`` order (finite)."""
         q = np.asarray(q, dtype=float)
-        if q.shape != (len(self.profile.all_joints),) or not np.all(np.isfinite(q)):
-            raise InvalidInputError(f'joint targets must be finite, shape (14,), got {q!r}')
+        n = len(self.profile.all_joints)
+        if q.shape != (n,) or not np.all(np.isfinite(q)):
+            raise InvalidInputError(f'joint targets must be finite, shape ({n},), got {q!r}')
         self.data.ctrl[:] = q[self.act_index]
 
     def joint_positions(self) -> np.ndarray:
-        """Return the measured joint angles (14,) in ALL_JOINTS order (rad)."""
+        """Return the measured joint angles (n,) in ``all_joints`` order (rad)."""
         return self.data.qpos[self.joint_qadr].copy()
 
     def joint_velocities(self) -> np.ndarray:
-        """Return the measured joint velocities (14,) in ALL_JOINTS order (rad/s)."""
+        """Return the measured joint velocities (n,) in ``all_joints`` order (rad/s)."""
         return self.data.qvel[self.joint_vadr].copy()
 
     def joint_efforts(self) -> np.ndarray:
-        """Return the servo torques (14,) in ALL_JOINTS order (N m; coupled joints: constraint)."""
+        """Return the servo torques (n,) in ``all_joints`` order (N m; coupled: constraint)."""
         tau = np.zeros(len(self.profile.all_joints))
         tau[self.act_index] = self.data.actuator_force
         for i in self._coupled:
