@@ -6,8 +6,8 @@ The node steps the ProxSuite walking pattern generator
 reference of eq. (4), ``(v_x, v_y, w_z)`` = ``/cmd_vel`` (``linear.x``, ``linear.y``,
 ``angular.z``), turns each WalkingSample into joint angles with the whole-body IK the robot
 profile names (``robot`` parameter, :func:`~humanoid_vs_ros.robot.ik.whole_body_ik`, on the robot
-alone: the robot of every scene) and publishes
-them stamped with their tick. The WPG uses the reference only when it re-plans (every
+alone: the robot of every scene), plus the static feed-forward of a ``static_feedforward``
+profile (:mod:`humanoid_vs_ros.robot.feedforward`), and publishes them stamped with their tick. The WPG uses the reference only when it re-plans (every
 ``sampling_period``), so with ``trajectory_chunk`` (lockstep, the default) the node runs only at
 its re-plan instants and publishes the targets of every control tick up to the next re-plan as
 one ``/joint_trajectory`` (trajectory_msgs/JointTrajectory, the ros2_control convention; the
@@ -68,6 +68,7 @@ from humanoid_vs_ros.config import ParamSpec
 from humanoid_vs_ros.errors import InvalidInputError, InvalidParameterError
 from humanoid_vs_ros.lockstep.ticker import make_ticker, poke, tick_specs
 from humanoid_vs_ros.robot import ik as wbik
+from humanoid_vs_ros.robot.feedforward import StaticFeedforward
 from humanoid_vs_ros.robot.profiles import load_profile, ROBOT_SPEC
 from humanoid_vs_ros.robot.walking_types import WalkingSample
 from humanoid_vs_ros.ros import conversions as msgs
@@ -143,6 +144,8 @@ class WalkingGeneratorNode(Node):
         st = stand_sample(*start, profile)
         self.wpg.reset(st.left_foot, st.right_foot)
         self.ik = wbik.whole_body_ik(profile)
+        self.feedforward = (StaticFeedforward(profile, self.ik.model)
+                            if profile.static_feedforward else None)
         self._leg_joints = profile.leg_target_joints
         self._idx = [profile.all_joints.index(n) for n in self._leg_joints]
         self._q = None
@@ -279,9 +282,13 @@ class WalkingGeneratorNode(Node):
             sol = self.ik.solve(np.asarray(sample.com_pos, float),
                                 np.asarray(sample.left_foot, float),
                                 np.asarray(sample.right_foot, float), float(sample.trunk_yaw))
-            if not np.all(np.isfinite(sol.q)):
+            q = sol.q
+            if self.feedforward is not None:
+                q = q + self.feedforward.offsets(sol, sample.zmp, sample.left_foot,
+                                                 sample.right_foot, sample.support.value)
+            if not np.all(np.isfinite(q)):
                 raise InvalidInputError('IK solution not finite')
-            self._q = sol.q
+            self._q = q
         except (InvalidInputError, ValueError, ArithmeticError) as exc:
             self.ik_failures += 1
             self.get_logger().error(f'IK failed at t={t:.3f} s ({exc}); holding the posture')

@@ -28,6 +28,7 @@ import math
 
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.robot import model as robot_model
+from humanoid_vs_ros.robot import model_file
 import mujoco
 import numpy as np
 
@@ -256,16 +257,242 @@ class WholeBodyIK:
                         reach_clipped=tuple(reach))
 
 
+#: Canonical joint axes of a yaw-roll-pitch-pitch-pitch-roll leg (hip yaw z, hip roll x, hip,
+#: knee and ankle pitch y, ankle roll x), the chain :class:`ClosedFormFromModel` solves.
+CANONICAL_LEG_AXES = ((0, 0, 1), (1, 0, 0), (0, 1, 0), (0, 1, 0), (0, 1, 0), (1, 0, 0))
+
+
+@dataclass(frozen=True)
+class LegGeometry:
+    """
+    One leg's kinematics in the trunk frame, read from a compiled model.
+
+    ``yaw_origin`` (3,) hip-yaw joint position (m); ``hip_in_yaw`` (3,) hip roll/pitch point in
+    the yaw link (m); ``thigh``, ``shank`` lengths and ``foot`` ankle point to sole (m); ``signs``
+    (6,) of the model's joint axes against :data:`CANONICAL_LEG_AXES`.
+    """
+
+    yaw_origin: np.ndarray
+    hip_in_yaw: np.ndarray
+    thigh: float
+    shank: float
+    foot: float
+    signs: np.ndarray
+
+
+def leg_geometry(model: mujoco.MjModel, joints: tuple, sole_site: str) -> LegGeometry:
+    """
+    Read one leg's geometry from ``model`` (6 joint names, hip to ankle); raise if it differs.
+
+    The closed form needs: axes along :data:`CANONICAL_LEG_AXES` (either sign), unrotated link
+    frames, the hip pitch joint on the hip roll axis, straight thigh and shank along z, the ankle
+    roll axis through the ankle pitch axis, the two lateral pitch offsets cancelling, and the sole
+    site under the ankle point. InvalidParameterError names the assumptions that fail.
+    """
+    jid = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in joints]
+    if min(jid) < 0:
+        raise InvalidParameterError(f'leg joints {joints} not all in the model')
+    bodies = [int(model.jnt_bodyid[j]) for j in jid]
+    pos = [np.array(model.body_pos[b]) for b in bodies]
+    signs = []
+    for j, canon in zip(jid, CANONICAL_LEG_AXES):
+        axis = np.array(model.jnt_axis[j])
+        dot = float(axis @ canon)
+        if abs(abs(dot) - 1.0) > 1e-9 or np.any(model.jnt_pos[j] != 0):
+            raise InvalidParameterError(f'joint {model.joint(j).name}: axis {axis} is not '
+                                        f'+-{canon} through the body origin')
+        signs.append(math.copysign(1.0, dot))
+    for b in bodies:
+        if not np.allclose(model.body_quat[b], (1, 0, 0, 0)):
+            raise InvalidParameterError(f'body {model.body(b).name} is rotated; the closed form '
+                                        'needs link frames parallel to the trunk at zero angles')
+    roll, pitch, knee, ankle, aroll = pos[1], pos[2], pos[3], pos[4], pos[5]
+    site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, sole_site)
+    sole = np.array(model.site_pos[site])
+    checks = {
+        'pitch joint on the roll axis': abs(pitch[2]) < 1e-12,
+        'straight thigh': abs(knee[0]) + abs(knee[1]) < 1e-12,
+        'straight shank': abs(ankle[0]) + abs(ankle[1]) < 1e-12,
+        'ankle roll axis through the ankle pitch axis': abs(aroll[2]) < 1e-12,
+        'lateral offsets cancel': abs(pitch[1] + aroll[1]) < 1e-12,
+        'sole under the ankle point': abs(sole[0] + aroll[0]) < 1e-9 and abs(sole[1]) < 1e-12,
+    }
+    bad = [k for k, ok in checks.items() if not ok]
+    if bad:
+        raise InvalidParameterError(f'leg {joints[0]}...: the closed-form IK assumptions fail: '
+                                    f'{bad}')
+    return LegGeometry(yaw_origin=pos[0], hip_in_yaw=roll + np.array([pitch[0], 0.0, 0.0]),
+                       thigh=-float(knee[2]), shank=-float(ankle[2]), foot=-float(sole[2]),
+                       signs=np.array(signs))
+
+
+def leg_ik_from_geometry(geo: LegGeometry, R_trunk_sole: np.ndarray, p_trunk_sole: np.ndarray,
+                         yaw_guess: float = 0.0) -> tuple:
+    """
+    Closed-form IK of one yaw-roll-pitch-pitch-pitch-roll leg (:func:`leg_geometry`).
+
+    Hip point H, ankle point A = sole + foot z: knee from |H - A|, ankle roll and pitch from
+    ``r = R^T (H - A)``, hip yaw, roll and pitch from the ZXY Euler angles of
+    ``R Rx(-roll_a) Ry(-(knee + pitch_a))``. The hip point depends on the yaw when the yaw axis
+    misses it (the OP3: 0.1 mm), so it is recomputed for the solved yaw until the yaw repeats
+    (a contraction: two or three passes). Decision: the knee-forward branch.
+    Inputs: ``R_trunk_sole`` (3, 3), ``p_trunk_sole`` (3,) m, ``yaw_guess`` geometric hip yaw of
+    the first pass (rad). Result: ``(q (6,) model joint angles, rad; reach_clipped)``.
+    """
+    R = np.asarray(R_trunk_sole, dtype=float)
+    p = np.asarray(p_trunk_sole, dtype=float)
+    L1, L2 = geo.thigh, geo.shank
+    A = p + R[:, 2] * geo.foot
+    psi = float(yaw_guess)
+    clipped = False
+    geometric = np.zeros(6)
+    for _ in range(6):
+        psi_used = psi
+        H = geo.yaw_origin + rot_z(psi) @ geo.hip_in_yaw
+        r = R.T @ (H - A)
+        dist = float(np.linalg.norm(r))
+        lo, hi = 0.3 * (L1 + L2), 0.999 * (L1 + L2)
+        clipped = not (lo <= dist <= hi)
+        if clipped:
+            new = min(max(dist, lo), hi)
+            r = r * new / max(dist, 1e-9)
+            dist = new
+        cos_k = (dist * dist - L1 * L1 - L2 * L2) / (2.0 * L1 * L2)
+        t2 = math.acos(max(-1.0, min(1.0, cos_k)))
+        phi2 = math.atan2(r[1], r[2])
+        alpha = math.atan2(-L1 * math.sin(t2), L2 + L1 * math.cos(t2))
+        t3 = alpha - math.atan2(r[0], math.hypot(r[1], r[2]))
+        M = R @ rot_x(-phi2) @ rot_y(-(t2 + t3))
+        psi = math.atan2(-M[0, 1], M[1, 1])
+        phi = math.asin(max(-1.0, min(1.0, M[2, 1])))
+        t1 = math.atan2(-M[2, 0], M[2, 2])
+        geometric = np.array([psi, phi, t1, t2, t3, phi2])
+        if abs(psi - psi_used) < 1e-12:
+            break
+    return geometric * geo.signs, clipped
+
+
+class ClosedFormFromModel:
+    """
+    Whole-body IK for a robot whose legs :func:`leg_geometry` accepts (``ik:
+    closed_form_from_model``): every offset is read from the compiled model.
+
+    Same interface as :class:`WholeBodyIK`. The hip yaws are independent (no coupling), so the
+    trunk has the requested yaw; the trunk is upright. The trunk position is iterated so that the
+    model CoM (MuJoCo kinematics, ``held`` joints at their posture, head at :attr:`head`) equals
+    the reference, warm-started from the previous call's trunk-to-CoM offset (trunk frame).
+    """
+
+    def __init__(self, model: mujoco.MjModel, profile, head=(0.0, 0.0), com_iters: int = 4,
+                 com_tol: float = 2e-4):
+        """Bind to ``model`` (a private MjData evaluates the CoM)."""
+        self.model = model
+        self.data = mujoco.MjData(model)
+        self.profile = profile
+        self.head = tuple(head)
+        self.com_iters, self.com_tol = int(com_iters), float(com_tol)
+        self.geo = {'left': leg_geometry(model, profile.left_leg, profile.sole_sites['left']),
+                    'right': leg_geometry(model, profile.right_leg,
+                                          profile.sole_sites['right'])}
+
+        def qadr(n):
+            return model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n)]
+
+        self._qadr = np.array([qadr(n) for n in profile.all_joints])
+        for n, a in profile.held.items():
+            self.data.qpos[qadr(n)] = a
+        self._torso = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, profile.root_body)
+        self._root_q = qadr(profile.root_joint)
+        lim = np.array([profile.limits[n][:2] for n in profile.all_joints])
+        self.lower, self.upper = lim[:, 0], lim[:, 1]
+        self._bodies = np.array([b for b in range(model.nbody) if self._is_robot(b)])
+        self._mass = model.body_mass[self._bodies]
+        self._mass_total = float(self._mass.sum())
+        self._offset = None
+        self._yaw_guess = {'left': 0.0, 'right': 0.0}
+
+    def reset(self) -> None:
+        """Forget the warm starts."""
+        self._offset = None
+        self._yaw_guess = {'left': 0.0, 'right': 0.0}
+
+    def _is_robot(self, b: int) -> bool:
+        """Return True if body ``b`` belongs to the robot subtree."""
+        while b > 0:
+            if b == self._torso:
+                return True
+            b = self.model.body_parentid[b]
+        return False
+
+    def legs(self, yaw: float, p_world_torso: np.ndarray, left4, right4) -> tuple:
+        """Solve both legs for a trunk pose; return (qL (6,), qR (6,), reach-clipped sides)."""
+        R_wt = rot_z(yaw)
+        out, reach = [], []
+        for side, pose in (('left', left4), ('right', right4)):
+            R_ws, p_ws = sole_pose_world(pose)
+            geo = self.geo[side]
+            q, c = leg_ik_from_geometry(geo, R_wt.T @ R_ws, R_wt.T @ (p_ws - p_world_torso),
+                                        self._yaw_guess[side])
+            self._yaw_guess[side] = float(q[0] * geo.signs[0])
+            out.append(q)
+            if c:
+                reach.append(side)
+        return out[0], out[1], reach
+
+    def set_pose(self, data: mujoco.MjData, yaw: float, p_world_torso, q) -> None:
+        """Write the trunk pose and the joint vector (n,) into ``data.qpos`` (no kinematics)."""
+        data.qpos[self._root_q:self._root_q + 3] = p_world_torso
+        data.qpos[self._root_q + 3:self._root_q + 7] = (math.cos(yaw / 2), 0.0, 0.0,
+                                                        math.sin(yaw / 2))
+        data.qpos[self._qadr] = q
+
+    def com_of(self, yaw: float, p_world_torso: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """Return the model CoM (world, (3,)) for a trunk pose and joint vector (n,)."""
+        self.set_pose(self.data, yaw, p_world_torso, q)
+        mujoco.mj_kinematics(self.model, self.data)
+        return self._mass @ self.data.xipos[self._bodies] / self._mass_total
+
+    def solve(self, com_ref: np.ndarray, left_pose4: np.ndarray, right_pose4: np.ndarray,
+              trunk_yaw: float) -> IKResult:
+        """Whole-body IK for a CoM reference (3,), sole poses ``[x, y, z, yaw]`` and trunk yaw."""
+        com_ref = np.asarray(com_ref, dtype=float)
+        yaw = float(trunk_yaw)
+        if self._offset is None:
+            self._offset = np.array([0.01, 0.0, 0.005])
+        p_t = com_ref + rot_z(yaw) @ self._offset
+        err, reach = np.inf, []
+        head = np.asarray(self.head, dtype=float)
+        for _ in range(max(1, self.com_iters)):
+            qL, qR, reach = self.legs(yaw, p_t, left_pose4, right_pose4)
+            q = np.clip(np.concatenate([qL, qR, head]), self.lower, self.upper)
+            e = com_ref - self.com_of(yaw, p_t, q)
+            err = float(np.linalg.norm(e))
+            if err < self.com_tol:
+                break
+            p_t = p_t + e
+        if err >= self.com_tol:
+            qL, qR, reach = self.legs(yaw, p_t, left_pose4, right_pose4)
+            q = np.clip(np.concatenate([qL, qR, head]), self.lower, self.upper)
+            err = float(np.linalg.norm(com_ref - self.com_of(yaw, p_t, q)))
+        raw = np.concatenate([qL, qR, head])
+        bad = (raw < self.lower - 1e-9) | (raw > self.upper + 1e-9)
+        clipped = tuple(n for n, b in zip(self.profile.all_joints, bad) if b)
+        self._offset = rot_z(yaw).T @ (p_t - com_ref)
+        return IKResult(q=q, p_world_torso=p_t, yaw=yaw, com_error=err, clipped=clipped,
+                        reach_clipped=tuple(reach))
+
+
 #: Whole-body IK classes by the name a profile gives in ``ik``.
-IK_KINDS = {'nao_analytic': WholeBodyIK}
+IK_KINDS = {'nao_analytic': WholeBodyIK, 'closed_form_from_model': ClosedFormFromModel}
 
 
 def whole_body_ik(profile, model: mujoco.MjModel | None = None, **kwargs):
     """
     Return the whole-body IK a profile names (``profile.ik``), bound to ``model``.
 
-    ``model`` defaults to the robot alone (:func:`~humanoid_vs_ros.robot.model.build_robot_model`);
-    an IK kind that is not implemented raises naming the valid kinds.
+    ``model`` defaults to the robot alone (:func:`~humanoid_vs_ros.robot.model.build_robot_model`
+    or :func:`~humanoid_vs_ros.robot.model_file.build_robot_model`); an IK kind that is not
+    implemented raises naming the valid kinds.
     """
     try:
         cls = IK_KINDS[profile.ik]
@@ -273,6 +500,10 @@ def whole_body_ik(profile, model: mujoco.MjModel | None = None, **kwargs):
         raise InvalidParameterError(
             f'robot {profile.name!r}: ik {profile.ik!r} unknown; valid: {sorted(IK_KINDS)}'
         ) from None
+    if cls is ClosedFormFromModel:
+        if model is None:
+            model = model_file.build_robot_model(profile)
+        return cls(model, profile, **kwargs)
     if profile.mjcf != 'generated' or profile != robot_model.PROFILE:
         raise InvalidParameterError(
             f'robot {profile.name!r}: the generated model (and its closed form) is built for '

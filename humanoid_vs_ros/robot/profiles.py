@@ -27,6 +27,9 @@ import yaml
 
 #: The robot of every default (the experiments of the paper).
 DEFAULT_ROBOT = 'nao'
+#: Where a profile's MJCF comes from: built by :mod:`humanoid_vs_ros.robot.model`, or a file of an
+#: installed package (``model_file``) loaded by :mod:`humanoid_vs_ros.robot.model_file`.
+MJCF_KINDS = ('generated', 'file')
 #: Keys of a profile's ``walking`` section (defaults of WPGParams fields of the same name).
 WALKING_KEYS = ('com_height', 'single_support', 'double_support', 'start_duration',
                 'step_forward_min', 'step_forward_max', 'step_lateral_min', 'step_lateral_max',
@@ -65,15 +68,39 @@ class LegKinematics:
 
 
 @dataclass(frozen=True)
+class ModelFile:
+    """
+    An MJCF file shipped by an installed Python package (``mjcf: file`` profiles).
+
+    ``package`` the import name, ``path`` the file below the package directory, ``install`` the
+    pip requirement to name when the package is missing. What the package adds to the file
+    (:mod:`humanoid_vs_ros.robot.model_file`): a sole site at ``sole_in_foot`` (3,) m in each
+    foot body, and the cameras of the profile that the file lacks, in ``head_body``.
+    """
+
+    package: str
+    path: str
+    install: str
+    sole_in_foot: tuple
+    head_body: str
+
+
+@dataclass(frozen=True)
 class RobotProfile:
     """
     A robot as the package sees it (fields as in ``config/robots/nao.yaml``).
 
     Joint vectors are in :attr:`all_joints` order (left leg, right leg, head). ``limits`` maps a
     joint name to (lower, upper, effort, velocity); ``coupled`` a follower joint to its leader.
-    ``foot_outline_left`` is (x_min, x_max, y_min, y_max) of the left sole (m); ``fsr_left`` maps
-    an FSR name to its (x, y) in the left sole frame; ``walking`` holds the walking generator's
-    robot defaults (:data:`WALKING_KEYS`).
+    ``held`` maps a joint outside the vectors (an arm joint) to the angle its servo holds (rad);
+    ``actuator_suffix``: a joint's actuator is named ``joint + actuator_suffix``.
+    ``foot_outline_left`` is (x_min, x_max, y_min, y_max) of the left sole (m); ``foot_geoms``
+    maps a side to the tuple of its sole geoms; ``fsr_left`` maps an FSR name to its (x, y) in
+    the left sole frame; ``walking`` holds the walking generator's robot defaults
+    (:data:`WALKING_KEYS`). ``legs`` and the body numbers are those of the generated model
+    (None / empty for ``mjcf: file``, whose numbers are the file's); ``model_file`` is the file
+    of an ``mjcf: file`` profile. ``static_feedforward``: servo targets get the static torque
+    over the servo stiffness (:mod:`humanoid_vs_ros.robot.feedforward`).
     """
 
     name: str
@@ -99,6 +126,14 @@ class RobotProfile:
     fsr_left: dict
     pattern_mount: tuple
     walking: dict
+    held: dict = None
+    actuator_suffix: str = ''
+    model_file: ModelFile | None = None
+    static_feedforward: bool = False
+
+    def actuator(self, joint: str) -> str:
+        """Return the name of ``joint``'s actuator."""
+        return joint + self.actuator_suffix
 
     @property
     def all_joints(self) -> tuple:
@@ -220,7 +255,14 @@ def _camera(where: str, d: dict) -> CameraSpec:
 def profile_from_dict(doc: dict, where: str = 'profile') -> RobotProfile:
     """Build and check a RobotProfile from a parsed profile file; raise naming the bad entry."""
     try:
-        j, legs, body, feet = doc['joints'], doc['legs'], doc['body'], doc['feet']
+        j, feet = doc['joints'], doc['feet']
+        mjcf = str(doc['mjcf'])
+        if mjcf not in MJCF_KINDS:
+            raise InvalidParameterError(f'{where}: mjcf {mjcf!r}; valid: {list(MJCF_KINDS)}')
+        generated = mjcf == 'generated'
+        legs = doc['legs'] if generated else None
+        body = doc['body'] if generated else (doc.get('body') or {})
+        mf = None if generated else doc['model_file']
         profile = RobotProfile(
             name=str(doc['name']), mjcf=str(doc['mjcf']), ik=str(doc['ik']),
             root_body=str(doc['root_body']), root_joint=str(doc['root_joint']),
@@ -228,24 +270,36 @@ def profile_from_dict(doc: dict, where: str = 'profile') -> RobotProfile:
             head_joints=tuple(j['head']), coupled=dict(j.get('coupled') or {}),
             limits={k: _floats(f'{where}: joints.limits.{k}', v, 4)
                     for k, v in j['limits'].items()},
-            legs=LegKinematics(
+            legs=None if legs is None else LegKinematics(
                 float(legs['hip_offset_y']), float(legs['hip_offset_z']),
                 _floats(f'{where}: legs.hip_yaw_pitch_axis_left',
                         legs['hip_yaw_pitch_axis_left'], 3),
                 float(legs['thigh_length']), float(legs['tibia_length']),
                 float(legs['foot_height'])),
-            neck_offset_z=float(body['neck_offset_z']),
-            shoulder_offset=_floats(f'{where}: body.shoulder_offset', body['shoulder_offset'], 3),
-            masses={k: float(v) for k, v in body['masses'].items()},
-            paired=tuple(body['paired']),
+            neck_offset_z=float(body.get('neck_offset_z', 0.0)) if not generated else
+            float(body['neck_offset_z']),
+            shoulder_offset=_floats(f'{where}: body.shoulder_offset',
+                                    body.get('shoulder_offset', (0.0, 0.0, 0.0)), 3),
+            masses={k: float(v) for k, v in (body['masses'] if generated else
+                                             body.get('masses', {})).items()},
+            paired=tuple(body.get('paired', ())),
             cameras={k: _camera(f'{where}: cameras.{k}', v) for k, v in doc['cameras'].items()},
             foot_outline_left=_floats(f'{where}: feet.outline_left', feet['outline_left'], 4),
-            foot_geoms=dict(feet['geoms']), foot_bodies=dict(feet['bodies']),
+            foot_geoms={k: (v,) if isinstance(v, str) else tuple(v)
+                        for k, v in feet['geoms'].items()},
+            foot_bodies=dict(feet['bodies']),
             sole_sites=dict(feet['sole_sites']),
             fsr_left={k: _floats(f'{where}: feet.fsr_left.{k}', v, 2)
                       for k, v in (feet.get('fsr_left') or {}).items()},
             pattern_mount=_floats(f'{where}: pattern_mount', doc['pattern_mount'], 3),
-            walking={k: float(doc['walking'][k]) for k in WALKING_KEYS})
+            walking={k: float(doc['walking'][k]) for k in WALKING_KEYS},
+            held={k: float(v) for k, v in (j.get('held') or {}).items()},
+            actuator_suffix=str(j.get('actuator_suffix', '')),
+            model_file=None if mf is None else ModelFile(
+                package=str(mf['package']), path=str(mf['path']), install=str(mf['install']),
+                sole_in_foot=_floats(f'{where}: model_file.sole_in_foot', mf['sole_in_foot'], 3),
+                head_body=str(mf['head_body'])),
+            static_feedforward=bool(doc.get('static_feedforward', False)))
     except KeyError as e:
         raise InvalidParameterError(f'{where}: missing entry {e.args[0]!r}') from None
     except (TypeError, AttributeError) as e:

@@ -29,6 +29,8 @@ import cv2
 from humanoid_vs_ros.config import config_dirs
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.robot import model as robot_model
+from humanoid_vs_ros.robot import model_file
+from humanoid_vs_ros.robot.profiles import load_profile, RobotProfile
 from humanoid_vs_ros.sim import texture
 import mujoco
 import numpy as np
@@ -419,8 +421,14 @@ def _quat_from_matrix(R: np.ndarray) -> np.ndarray:
     return q
 
 
-def build_mjcf(scene: SceneConfig, robot: robot_model.RobotParams) -> tuple:
-    """Return (MJCF string, assets dict name -> bytes) of the scene with the robot."""
+def build_mjcf(scene: SceneConfig, robot: robot_model.RobotParams | None,
+               model_name: str = 'nao') -> tuple:
+    """
+    Return (MJCF string, assets dict name -> bytes) of the scene with the generated robot.
+
+    ``robot`` None: the scene without a robot (a robot from a file is attached to it by
+    :func:`build_model`).
+    """
     v = robot_model._v
     assets = {}
     asset_xml = ['<texture name="grid" type="2d" builtin="checker" rgb1="0.55 0.55 0.5" '
@@ -476,9 +484,14 @@ def build_mjcf(scene: SceneConfig, robot: robot_model.RobotParams) -> tuple:
     world.append(f'<camera name="{FIXED_CAMERA}" pos="{v((fc.x, fc.y, fc.z))}" '
                  f'xyaxes="{v((sy, -cy, 0, cy, sy, 0))}" fovy="{fc.fovy}" '
                  f'resolution="{int(fc.width)} {int(fc.height)}"/>')
-    body = robot_model.robot_body(robot, pattern_mat, pattern_half)
+    if robot is None:
+        body = defaults = actuators = ''
+    else:
+        body = robot_model.robot_body(robot, pattern_mat, pattern_half)
+        defaults = robot_model.robot_defaults()
+        actuators = robot_model.robot_actuators(robot)
     floor_mat = 'material="floor"' if scene.floor_texture else 'rgba="0.5 0.5 0.48 1"'
-    xml = f"""<mujoco model="nao_{scene.name}">
+    xml = f"""<mujoco model="{model_name}_{scene.name}">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="0.002" integrator="implicitfast" cone="pyramidal"/>
   <statistic extent="2" center="1 0 0.3"/>
@@ -487,7 +500,7 @@ def build_mjcf(scene: SceneConfig, robot: robot_model.RobotParams) -> tuple:
     <map znear="0.005" zfar="25"/>
     <headlight ambient="0.5 0.5 0.5" diffuse="0.4 0.4 0.4" specular="0 0 0"/>
   </visual>
-  {robot_model.robot_defaults()}
+  {defaults}
   <asset>
     {chr(10).join(asset_xml)}
   </asset>
@@ -499,23 +512,44 @@ def build_mjcf(scene: SceneConfig, robot: robot_model.RobotParams) -> tuple:
     {chr(10).join(world)}
     {body}
   </worldbody>
-  {robot_model.robot_actuators(robot)}
+  {actuators}
 </mujoco>"""
     return xml, assets
 
 
-def build_model(scene: SceneConfig, robot: robot_model.RobotParams = None) -> mujoco.MjModel:
+def build_model(scene: SceneConfig, robot: robot_model.RobotParams = None,
+                profile: RobotProfile | None = None) -> mujoco.MjModel:
     """
-    Compile the scene into an :class:`mujoco.MjModel`.
+    Compile the scene with the robot of ``profile`` (None: the default) into an MjModel.
+
+    ``mjcf: generated``: the robot's MJCF is generated with the scene (``robot`` its actuation).
+    ``mjcf: file``: the scene is compiled without a robot and the file's robot attached
+    (:mod:`humanoid_vs_ros.robot.model_file`); ``robot`` must then be None (the file's gains
+    are kept). Decision: the eye-to-hand dot plate is mounted on generated robots only so far;
+    a scene with a pattern and a file robot is refused, naming both.
 
     Decision: the offscreen framebuffer (``vis.global_.offwidth/offheight``) is the size of the
     model's largest camera image: every camera fits, and a larger buffer costs render time on
     every frame, whatever the viewport (a 640 x 480 frame in a 1280 x 960 buffer: about 1 ms
     more on Mesa's CPU renderer, docs/decisions.md).
     """
-    robot = robot or robot_model.RobotParams()
-    xml, assets = build_mjcf(scene, robot)
-    model = mujoco.MjModel.from_xml_string(xml, assets)
+    profile = profile or load_profile()
+    if profile.mjcf == 'generated':
+        robot = robot or robot_model.RobotParams()
+        xml, assets = build_mjcf(scene, robot)
+        model = mujoco.MjModel.from_xml_string(xml, assets)
+    else:
+        if robot is not None:
+            raise InvalidParameterError(f'robot {profile.name!r} (mjcf: file) keeps its '
+                                        'own actuators: RobotParams do not apply')
+        if scene.pattern is not None:
+            raise InvalidParameterError(f'scene {scene.name!r} mounts a dot pattern, which is '
+                                        f'built for generated robots only, not {profile.name!r}')
+        xml, assets = build_mjcf(scene, None, model_name=profile.name)
+        spec = mujoco.MjSpec.from_string(xml)
+        spec.assets = assets
+        model_file.attach(spec, profile)
+        model = model_file.compile_spec(spec)
     if model.ncam:
         model.vis.global_.offwidth = int(model.cam_resolution[:, 0].max())
         model.vis.global_.offheight = int(model.cam_resolution[:, 1].max())

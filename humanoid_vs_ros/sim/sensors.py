@@ -122,11 +122,14 @@ class ContactReader:
 
     def __init__(self, model: mujoco.MjModel, foot_geoms: dict, sole_sites: dict,
                  fsr_left: dict):
-        """``foot_geoms``/``sole_sites``: side -> geom / site name; ``fsr_left``: fsr_matrix's."""
+        """
+        ``foot_geoms``: side -> sole geom names (a tuple: a foot may have several boxes);
+        ``sole_sites``: side -> site name; ``fsr_left``: fsr_matrix's.
+        """
         self._fsr = {s: fsr_matrix(fsr_left, s) for s in foot_geoms}
         self.model = model
-        self.geom = {s: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, n)
-                     for s, n in foot_geoms.items()}
+        self.geom = {s: np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, n)
+                                  for n in names]) for s, names in foot_geoms.items()}
         self.site = {s: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, n)
                      for s, n in sole_sites.items()}
         self._f = np.zeros(6)
@@ -139,7 +142,7 @@ class ContactReader:
         g1, g2 = con.geom1[:n], con.geom2[:n]
         for side, g in self.geom.items():
             a = acc[side]
-            for i in np.nonzero((g1 == g) | (g2 == g))[0]:
+            for i in np.nonzero(np.isin(g1, g) | np.isin(g2, g))[0]:
                 i = int(i)
                 mujoco.mj_contactForce(self.model, data, i, self._f)
                 fz = abs(float((con.frame[i].reshape(3, 3).T @ self._f[:3])[2]))

@@ -10,6 +10,7 @@ import math
 from humanoid_vs_ros.errors import InvalidInputError
 from humanoid_vs_ros.robot import ik as wbik
 from humanoid_vs_ros.robot import model as robot_model
+from humanoid_vs_ros.robot.feedforward import StaticFeedforward
 from humanoid_vs_ros.robot.profiles import load_profile, RobotProfile
 from humanoid_vs_ros.sim import scene as scene_mod
 from humanoid_vs_ros.sim import sensors
@@ -25,7 +26,10 @@ class RobotSim:
     ``scene`` is a scene name (``config/scenes/<name>.yaml``), a YAML path or a
     :class:`~humanoid_vs_ros.sim.scene.SceneConfig`; unknown names raise listing valid names.
     ``profile``: the robot (None: the default profile); the scene builds it from the generated
-    model of :mod:`humanoid_vs_ros.robot.model`, the only model builder so far.
+    model (:mod:`humanoid_vs_ros.robot.model`) or attaches its file
+    (:mod:`humanoid_vs_ros.robot.model_file`). Servo targets of a ``static_feedforward`` profile
+    include the static torque over kp (:mod:`humanoid_vs_ros.robot.feedforward`) at reset; the
+    walking generator adds it to the targets it sends.
     """
 
     def __init__(self, scene='empty', robot: robot_model.RobotParams = None,
@@ -45,8 +49,14 @@ class RobotSim:
             raise InvalidInputError(f'depth_range must satisfy 0 < min < max, got {depth_range}')
         self.scene = scene if isinstance(scene, scene_mod.SceneConfig) else \
             scene_mod.load_scene(scene)
-        self.robot = robot or robot_model.RobotParams()
-        self.model = scene_mod.build_model(self.scene, self.robot)
+        if profile.mjcf == 'generated':
+            self.robot = robot or robot_model.RobotParams()
+        elif robot is not None:
+            raise InvalidInputError(f'robot {profile.name!r} keeps its file actuators: '
+                                    'no RobotParams')
+        else:
+            self.robot = None
+        self.model = scene_mod.build_model(self.scene, self.robot, profile)
         self.data = mujoco.MjData(self.model)
         self.depth_range = (float(depth_range[0]), float(depth_range[1]))
         m = self.model
@@ -60,15 +70,31 @@ class RobotSim:
         self.joint_vadr = np.array([m.jnt_dofadr[mujoco.mj_name2id(
             m, mujoco.mjtObj.mjOBJ_JOINT, n)] for n in joints])
         self.act_index = np.array([joints.index(n) for n in profile.actuated_joints])
+        self.act_ids = np.array([self._actuator(profile.actuator(n))
+                                 for n in profile.actuated_joints])
+        held = list(profile.held)
+        self._held_qadr = np.array([m.jnt_qposadr[mujoco.mj_name2id(
+            m, mujoco.mjtObj.mjOBJ_JOINT, n)] for n in held], dtype=int)
+        self._held_act = np.array([self._actuator(profile.actuator(n)) for n in held],
+                                  dtype=int)
+        self._held_q = np.array([profile.held[n] for n in held])
         self._coupled = [joints.index(n) for n in profile.coupled]
         self.contacts = sensors.ContactReader(m, profile.foot_geoms, profile.sole_sites,
                                               profile.fsr_left)
         self.ik = wbik.whole_body_ik(profile, m)
+        self.feedforward = StaticFeedforward(profile, m) if profile.static_feedforward else None
         self._renderer = None
         self._robot_bodies = self.ik._bodies
         for name in cameras:
             sensors.camera_id(m, name)
         self.reset()
+
+    def _actuator(self, name: str) -> int:
+        """Return an actuator id, or raise naming the actuator the profile expects."""
+        a = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
+        if a < 0:
+            raise InvalidInputError(f'robot {self.profile.name!r}: no actuator {name!r}')
+        return a
 
     # ------------------------------------------------------------------ state
     @property
@@ -116,8 +142,15 @@ class RobotSim:
                 raise InvalidInputError('reset sample must be finite')
         self.ik.reset()
         sol = self.ik.solve(com, left, right, yaw)
+        self.data.qpos[self._held_qadr] = self._held_q
+        self.data.ctrl[self._held_act] = self._held_q
         self.set_kinematic(sol.p_world_torso, sol.yaw, sol.q)
-        self.set_joint_targets(sol.q)
+        q = sol.q
+        if self.feedforward is not None:
+            zmp = com[:2] if sample is None else np.asarray(sample.zmp, dtype=float)
+            support = 'double' if sample is None else sample.support.value
+            q = q + self.feedforward.offsets(sol, zmp, left, right, support)
+        self.set_joint_targets(q)
 
     def set_kinematic(self, p_world_torso: np.ndarray, yaw: float, q: np.ndarray) -> None:
         """Set the base pose and joints directly (zero velocities) and recompute the state."""
@@ -135,7 +168,7 @@ class RobotSim:
         n = len(self.profile.all_joints)
         if q.shape != (n,) or not np.all(np.isfinite(q)):
             raise InvalidInputError(f'joint targets must be finite, shape ({n},), got {q!r}')
-        self.data.ctrl[:] = q[self.act_index]
+        self.data.ctrl[self.act_ids] = q[self.act_index]
 
     def joint_positions(self) -> np.ndarray:
         """Return the measured joint angles (n,) in ``all_joints`` order (rad)."""
@@ -148,7 +181,7 @@ class RobotSim:
     def joint_efforts(self) -> np.ndarray:
         """Return the servo torques (n,) in ``all_joints`` order (N m; coupled: constraint)."""
         tau = np.zeros(len(self.profile.all_joints))
-        tau[self.act_index] = self.data.actuator_force
+        tau[self.act_index] = self.data.actuator_force[self.act_ids]
         for i in self._coupled:
             tau[i] = self.data.qfrc_constraint[self.joint_vadr[i]]
         return tau

@@ -69,7 +69,7 @@ def test_feet_sensors_and_pattern_mount_fit_the_compiled_body(robot):
     """Sole boxes span the outline; FSRs lie on the soles; the plate is above the head."""
     m, d = robot
     for side in ('left', 'right'):
-        g = m.geom(NAO.foot_geoms[side]).id
+        g = m.geom(NAO.foot_geoms[side][0]).id
         site = m.site(NAO.sole_sites[side]).id
         R = d.site_xmat[site].reshape(3, 3)
         centre = R.T @ (d.geom_xpos[g] - d.site_xpos[site])
