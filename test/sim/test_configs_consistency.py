@@ -10,12 +10,14 @@ the head camera 2.2 cm too low; the depth camera 3 cm ahead, 4.6 cm low and pitc
 14.3 deg, which put the tube 2.5 cm nearer at 0.87 m). Here they are measured in the simulator
 itself: the robot standing at each experiment's goal, the poster plane from its corners in the
 head camera's frame, and the cameras' poses relative to the base frame (torso ground point,
-trunk yaw).
+trunk yaw), each with the experiment's robot (``geometry.robot``).
 """
 
 from humanoid_vs_ros.config import defaults, validate_params
 from humanoid_vs_ros.core import servo_task as sc
 from humanoid_vs_ros.core.spatial import pose_matrix, rotation_to_theta_u
+from humanoid_vs_ros.robot import model_file
+from humanoid_vs_ros.robot.profiles import DEFAULT_ROBOT, load_profile
 from humanoid_vs_ros.sim.simulator import RobotSim
 from humanoid_vs_ros.sim.standing import stand_sample
 from humanoid_vs_ros.tools.experiment import spec as hx
@@ -62,16 +64,20 @@ def _same_pose(T_cfg, T_true, what):
 @pytest.mark.parametrize('servo, bridge, detector', EXPERIMENTS)
 def test_servo_and_depth_geometry_match_the_scene_at_the_goal(servo, bridge, detector):
     cfg = _servo_config(servo)
-    s = RobotSim(bridge['scene'], cameras=('CameraTop', 'CameraDepth'))
+    profile = load_profile(bridge.get('robot', DEFAULT_ROBOT))
+    if profile.mjcf == 'file' and not model_file.available(profile):
+        pytest.skip(f'robot {profile.name!r}: {profile.model_file.install} is not installed')
+    head, depth = profile.camera('head').name, profile.camera('depth').name
+    s = RobotSim(bridge['scene'], cameras=(head, depth), profile=profile)
     try:
-        s.reset(stand_sample(*bridge['goal_pose']))
-        T_w_cam = s.camera_pose('CameraTop')
+        s.reset(stand_sample(*bridge['goal_pose'], profile))
+        T_w_cam = s.camera_pose(head)
         x, y, yaw = s.base_pose2d()
         c, sn = np.cos(yaw), np.sin(yaw)
         T_w_base = pose_matrix(np.array([[c, -sn, 0.0], [sn, c, 0.0], [0.0, 0.0, 1.0]]),
                                np.array([x, y, 0.0]))
         X = (s.poster_corners_world() - T_w_cam[:3, 3]) @ T_w_cam[:3, :3]  # camera frame
-        T_base_depth = np.linalg.inv(T_w_base) @ s.camera_pose('CameraDepth')
+        T_base_depth = np.linalg.inv(T_w_base) @ s.camera_pose(depth)
     finally:
         s.close()
     n = np.cross(X[1] - X[0], X[3] - X[0])
