@@ -13,6 +13,7 @@ import subprocess
 import sys
 import tokenize
 
+from humanoid_vs_ros.robot.profiles import available_profiles
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -94,11 +95,12 @@ def test_nodes_never_import_nodes_and_the_core_never_imports_ros():
 
 #: Sub-packages that know no robot: they take a robot profile (``robot/profiles.py``).
 ROBOT_FREE = ('core', 'nodes', 'walking')
-_ROBOT_NAME = re.compile('nao', re.IGNORECASE)
+#: Every robot there is a profile of (``config/robots``), by name.
+_ROBOT_NAME = re.compile('|'.join(available_profiles()), re.IGNORECASE)
 
 
 def _robot_names(source: str) -> list[tuple[int, str]]:
-    """Return (line, token) of every identifier, string or comment of ``source`` naming NAO."""
+    """Return (line, token) of every identifier, string or comment of ``source`` naming a robot."""
     kinds = {tokenize.NAME, tokenize.STRING, tokenize.COMMENT}
     kinds |= {getattr(tokenize, 'FSTRING_MIDDLE', tokenize.STRING)}
     return [(t.start[0], t.string)
@@ -107,13 +109,15 @@ def _robot_names(source: str) -> list[tuple[int, str]]:
 
 
 def test_the_scan_finds_a_robot_name_wherever_it_hides():
-    hits = _robot_names('from x import nao\ny = "the NAO"  # Nao\nclass NaoSim:\n    pass\n')
-    assert [line for line, _ in hits] == [1, 2, 2, 3]
+    hits = _robot_names('from x import nao\ny = "the NAO"  # Nao\nclass NaoSim:\n    pass\n'
+                        'z = load("op3")  # the OP3\n')
+    assert [line for line, _ in hits] == [1, 2, 2, 3, 5, 5]
+    assert {'nao', 'op3'} <= set(available_profiles())
     assert _robot_names('robot = "a walking humanoid"  # its profile\n') == []
 
 
 def test_core_nodes_and_walking_name_no_robot():
-    """The core, the nodes and the walking generator read a profile; none of them names NAO."""
+    """The core, the nodes and the walking generator read a profile; none names a robot."""
     found = []
     for entry in ROBOT_FREE:
         for path in sorted((PACKAGE / entry).rglob('*.py')):

@@ -3,9 +3,10 @@
 
 For each experiment (default: every experiment of :data:`PAPER`, i.e. §5.1 from three starts,
 §5.2.1 switching / smooth, §5.2.2 switching / smooth / with obstacle memory, and the
-beyond-the-paper runs) it runs ``hvs-experiment NAME --out DIR/NAME`` (the graph of nodes; by
-default every node in one process and one executor, ``--processes single``: the lockstep makes
-the bag the same as one process per node, ``--processes per_node``, for about half the CPU),
+beyond-the-paper runs, the OP3's two among them) it runs ``hvs-experiment NAME --out DIR/NAME``
+(the graph of nodes; by default every node in one process and one executor, ``--processes
+single``: the lockstep makes the bag the same as one process per node, ``--processes
+per_node``, for about half the CPU),
 draws the per-run figures into ``DIR/NAME/figures``
 (:func:`humanoid_vs_ros.analysis.figures.run_figures`) and its video ``DIR/NAME/run.mp4``
 (:func:`humanoid_vs_ros.tools.video.make_video`), the side-by-side comparisons of
@@ -79,6 +80,11 @@ PAPER = (
     PaperRow('beyond_ibvs_eye_to_hand', 'beyond: IBVS eye-to-hand', '-'),
     PaperRow('beyond_exponential_eye_in_hand', 'beyond: exponential law (7)',
              '(not in the paper; no finite-time convergence)'),
+    PaperRow('op3_s51_ibvs_eye_in_hand', 'beyond: OP3, §5.1 analogue',
+             '(not in the paper: a second humanoid; target: converges at tf = 39 s, final '
+             '<= 0.02 m)'),
+    PaperRow('op3_s522_smooth_memory', 'beyond: OP3, §5.2.2 smooth + memory',
+             '(not in the paper; target: never inside d_s, final <= 0.02 m)'),
 )
 
 #: Side-by-side comparisons: (file prefix, [(label, experiment name)]).
