@@ -57,7 +57,7 @@ cameras:
     pitch: 0.0
     width: 640                   # the file gives no resolution
     height: 480
-    hfov_deg: 55.7912            # 2 atan(320 / f), f = 240 / tan(43.3 deg / 2) = 604.63 px
+    hfov_deg: 55.7801            # 2 atan(320 / f), f = 240 / tan(43.3 deg / 2) = 604.63 px
     vfov_deg: 43.3               # the file's fovy
   depth:                         # added: an RGB-D on top of the head, as the paper's NAO carries
     name: CameraDepth

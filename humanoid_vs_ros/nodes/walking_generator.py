@@ -7,12 +7,13 @@ reference of eq. (4), ``(v_x, v_y, w_z)`` = ``/cmd_vel`` (``linear.x``, ``linear
 ``angular.z``), turns each WalkingSample into joint angles with the whole-body IK the robot
 profile names (``robot`` parameter, :func:`~humanoid_vs_ros.robot.ik.whole_body_ik`, on the robot
 alone: the robot of every scene), plus the static feed-forward of a ``static_feedforward``
-profile (:mod:`humanoid_vs_ros.robot.feedforward`), and publishes them stamped with their tick. The WPG uses the reference only when it re-plans (every
-``sampling_period``), so with ``trajectory_chunk`` (lockstep, the default) the node runs only at
-its re-plan instants and publishes the targets of every control tick up to the next re-plan as
-one ``/joint_trajectory`` (trajectory_msgs/JointTrajectory, the ros2_control convention; the
-same targets as tick by tick), and the plan signals as batches; without it (and with a wall
-timer) it runs every control tick and publishes ``/joint_targets``.
+profile (:mod:`humanoid_vs_ros.robot.feedforward`), and publishes them stamped with their tick.
+The WPG uses the reference only when it re-plans (every ``sampling_period``), so with
+``trajectory_chunk`` (lockstep, the default) the node runs only at its re-plan instants and
+publishes the targets of every control tick up to the next re-plan as one ``/joint_trajectory``
+(trajectory_msgs/JointTrajectory, the ros2_control convention; the same targets as tick by tick),
+and the plan signals as batches; without it (and with a wall timer) it runs every control tick and
+publishes ``/joint_targets``.
 
 Topics (standard types only):
 

@@ -1,5 +1,9 @@
 """
-Whole-body IK of the NAO model: analytic leg IK, coupled HipYawPitch, CoM correction.
+Whole-body IKs by name (``IK_KINDS``): closed-form legs, a CoM loop on the trunk position.
+
+``nao_analytic`` (:class:`WholeBodyIK`): NAO's legs with the coupled HipYawPitch, described
+below. ``closed_form_from_model`` (:class:`ClosedFormFromModel`, the OP3): yaw-roll-pitch-pitch-
+pitch-roll legs whose offsets are read from the compiled model (:func:`leg_geometry`).
 
 Why analytic rather than a QP IK (``mink``): each NAO leg has exactly six joints whose three
 hip axes intersect at one point, so for a given torso pose each foot pose has a closed-form
@@ -284,10 +288,11 @@ def leg_geometry(model: mujoco.MjModel, joints: tuple, sole_site: str) -> LegGeo
     """
     Read one leg's geometry from ``model`` (6 joint names, hip to ankle); raise if it differs.
 
-    The closed form needs: axes along :data:`CANONICAL_LEG_AXES` (either sign), unrotated link
-    frames, the hip pitch joint on the hip roll axis, straight thigh and shank along z, the ankle
-    roll axis through the ankle pitch axis, the two lateral pitch offsets cancelling, and the sole
-    site under the ankle point. InvalidParameterError names the assumptions that fail.
+    The closed form needs: a serial chain, axes along :data:`CANONICAL_LEG_AXES` (either sign),
+    unrotated link frames, the hip pitch joint on the hip roll axis, straight thigh and shank along
+    z, the ankle roll axis through the ankle pitch axis, the two lateral pitch offsets cancelling,
+    and the sole site under the ankle point, parallel to the foot. InvalidParameterError names the
+    assumptions that fail.
     """
     jid = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in joints]
     if min(jid) < 0:
@@ -309,7 +314,11 @@ def leg_geometry(model: mujoco.MjModel, joints: tuple, sole_site: str) -> LegGeo
     roll, pitch, knee, ankle, aroll = pos[1], pos[2], pos[3], pos[4], pos[5]
     site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, sole_site)
     sole = np.array(model.site_pos[site])
+    parents = [int(model.body_parentid[b]) for b in bodies]
     checks = {
+        'a serial chain (each joint in the child of the previous one)':
+            all(parents[i] == bodies[i - 1] for i in range(1, 6)),
+        'sole frame parallel to the foot': np.allclose(model.site_quat[site], (1, 0, 0, 0)),
         'pitch joint on the roll axis': abs(pitch[2]) < 1e-12,
         'straight thigh': abs(knee[0]) + abs(knee[1]) < 1e-12,
         'straight shank': abs(ankle[0]) + abs(ankle[1]) < 1e-12,
@@ -374,13 +383,13 @@ def leg_ik_from_geometry(geo: LegGeometry, R_trunk_sole: np.ndarray, p_trunk_sol
 
 class ClosedFormFromModel:
     """
-    Whole-body IK for a robot whose legs :func:`leg_geometry` accepts (``ik:
-    closed_form_from_model``): every offset is read from the compiled model.
+    Whole-body IK of legs that :func:`leg_geometry` accepts, every offset read from the model.
 
-    Same interface as :class:`WholeBodyIK`. The hip yaws are independent (no coupling), so the
-    trunk has the requested yaw; the trunk is upright. The trunk position is iterated so that the
-    model CoM (MuJoCo kinematics, ``held`` joints at their posture, head at :attr:`head`) equals
-    the reference, warm-started from the previous call's trunk-to-CoM offset (trunk frame).
+    The profile's ``ik: closed_form_from_model``. Same interface as :class:`WholeBodyIK`. The hip
+    yaws are independent (no coupling), so the trunk has the requested yaw; the trunk is upright.
+    The trunk position is iterated so that the model CoM (MuJoCo kinematics, ``held`` joints at
+    their posture, head at :attr:`head`) equals the reference, warm-started from the previous
+    call's trunk-to-CoM offset (trunk frame).
     """
 
     def __init__(self, model: mujoco.MjModel, profile, head=(0.0, 0.0), com_iters: int = 4,

@@ -123,6 +123,8 @@ class ContactReader:
     def __init__(self, model: mujoco.MjModel, foot_geoms: dict, sole_sites: dict,
                  fsr_left: dict):
         """
+        Bind to ``model``; find each foot's geoms and sole site.
+
         ``foot_geoms``: side -> sole geom names (a tuple: a foot may have several boxes);
         ``sole_sites``: side -> site name; ``fsr_left``: fsr_matrix's.
         """

@@ -213,10 +213,7 @@ def _rotate_sole(spec):
 EDITS['sole site rotated'] = (_rotate_sole, 'sole')
 
 
-@pytest.mark.parametrize('what', [
-    pytest.param(w, marks=pytest.mark.xfail(
-        strict=True, reason='leg_geometry does not check site_quat: the IK then misses the '
-        'sole yaw by the rotation')) if w == 'sole site rotated' else w for w in sorted(EDITS)])
+@pytest.mark.parametrize('what', sorted(EDITS))
 def test_leg_structure_that_breaks_the_closed_form_is_refused(what):
     """An edited left leg (robot_spec, compiled) is refused naming the failed assumption."""
     edit, words = EDITS[what]
@@ -361,8 +358,6 @@ def test_head_camera_intrinsics_match_rendered_markers():
         sim.close()
 
 
-@pytest.mark.xfail(strict=True, reason='config/robots/op3.yaml: hfov_deg 55.7912 is not the '
-                   '2 atan(320 / f) = 55.7801 deg of its comment (f = 604.63 px)')
 def test_head_camera_hfov_is_the_one_its_profile_comment_derives():
     """The head camera's hfov_deg is 2 atan(W / 2 / f) of the vfov pinhole, as its comment says."""
     cam = OP3.camera('head')
