@@ -101,6 +101,8 @@ class RobotProfile:
     (None / empty for ``mjcf: file``, whose numbers are the file's); ``model_file`` is the file
     of an ``mjcf: file`` profile. ``static_feedforward``: servo targets get the static torque
     over the servo stiffness (:mod:`humanoid_vs_ros.robot.feedforward`).
+    ``own_camera_hidden_groups``: MJCF geom groups the robot's own cameras render without (its
+    visual meshes, out of their view; other cameras show them).
     """
 
     name: str
@@ -130,6 +132,7 @@ class RobotProfile:
     actuator_suffix: str = ''
     model_file: ModelFile | None = None
     static_feedforward: bool = False
+    own_camera_hidden_groups: tuple = ()
 
     def actuator(self, joint: str) -> str:
         """Return the name of ``joint``'s actuator."""
@@ -299,7 +302,9 @@ def profile_from_dict(doc: dict, where: str = 'profile') -> RobotProfile:
                 package=str(mf['package']), path=str(mf['path']), install=str(mf['install']),
                 sole_in_foot=_floats(f'{where}: model_file.sole_in_foot', mf['sole_in_foot'], 3),
                 head_body=str(mf['head_body'])),
-            static_feedforward=bool(doc.get('static_feedforward', False)))
+            static_feedforward=bool(doc.get('static_feedforward', False)),
+            own_camera_hidden_groups=tuple(int(g) for g in
+                                           doc.get('own_camera_hidden_groups') or ()))
     except KeyError as e:
         raise InvalidParameterError(f'{where}: missing entry {e.args[0]!r}') from None
     except (TypeError, AttributeError) as e:
@@ -311,6 +316,9 @@ def profile_from_dict(doc: dict, where: str = 'profile') -> RobotProfile:
         if follower not in profile.all_joints or leader not in profile.actuated_joints:
             raise InvalidParameterError(
                 f'{where}: joints.coupled {follower}: {leader} names an unknown joint')
+    if not all(0 <= g < 6 for g in profile.own_camera_hidden_groups):
+        raise InvalidParameterError(f'{where}: own_camera_hidden_groups '
+                                    f'{profile.own_camera_hidden_groups}: MJCF groups are 0-5')
     if 'head' not in profile.cameras:
         raise InvalidParameterError(f'{where}: cameras lacks the head camera')
     x0, x1, y0, y1 = profile.foot_outline_left

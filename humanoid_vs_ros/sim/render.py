@@ -69,16 +69,22 @@ class CameraRenderer:
         self._c = float(np.float32(-0.5) * c - np.float32(0.5))
         self._d = float(np.float32(-0.5) * d)
 
-    def _prepare(self, data: mujoco.MjData, cam_id: int, depth: bool) -> mujoco.MjrRect:
-        """Update the scene for camera ``cam_id``, render it, return the viewport."""
+    def _prepare(self, data: mujoco.MjData, cam_id: int, depth: bool,
+                 hidden_groups: tuple = ()) -> mujoco.MjrRect:
+        """Update the scene for camera ``cam_id`` (``hidden_groups``: geom groups left out)."""
         w, h = (int(v) for v in self.model.cam_resolution[cam_id])
         if w > self._size[0] or h > self._size[1]:
             raise InvalidInputError(f'camera resolution {w}x{h} exceeds the offscreen buffer '
                                     f'{self._size[0]}x{self._size[1]}')
         self._gl.make_current()
         self._cam.fixedcamid = cam_id
+        shown = [int(self._opt.geomgroup[g]) for g in hidden_groups]
+        for g in hidden_groups:
+            self._opt.geomgroup[g] = 0
         mujoco.mjv_updateScene(self.model, data, self._opt, None, self._cam,
                                mujoco.mjtCatBit.mjCAT_ALL.value, self._scene)
+        for g, v in zip(hidden_groups, shown):
+            self._opt.geomgroup[g] = v
         self._scene.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = depth
         self._scene.flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = depth
         rect = mujoco.MjrRect(0, 0, w, h)
@@ -92,17 +98,17 @@ class CameraRenderer:
             buf = self._buffers[key] = np.empty(shape, dtype)
         return buf
 
-    def rgb(self, data: mujoco.MjData, cam_id: int) -> np.ndarray:
+    def rgb(self, data: mujoco.MjData, cam_id: int, hidden_groups: tuple = ()) -> np.ndarray:
         """Return the RGB image (H, W, 3) uint8 of camera ``cam_id``, row 0 at the top."""
-        rect = self._prepare(data, cam_id, False)
+        rect = self._prepare(data, cam_id, False, hidden_groups)
         buf = self._buffer(('rgb', rect.width, rect.height), (rect.height, rect.width, 3),
                            np.uint8)
         mujoco.mjr_readPixels(buf, None, rect, self._ctx)
         return buf[::-1].copy()
 
-    def depth(self, data: mujoco.MjData, cam_id: int) -> np.ndarray:
+    def depth(self, data: mujoco.MjData, cam_id: int, hidden_groups: tuple = ()) -> np.ndarray:
         """Return the depth image (H, W) float32 in metres along the optical axis."""
-        rect = self._prepare(data, cam_id, True)
+        rect = self._prepare(data, cam_id, True, hidden_groups)
         buf = self._buffer(('depth', rect.width, rect.height), (rect.height, rect.width),
                            np.float32)
         mujoco.mjr_readPixels(None, buf, rect, self._ctx)

@@ -83,6 +83,7 @@ class RobotSim:
                                               profile.fsr_left)
         self.ik = wbik.whole_body_ik(profile, m)
         self.feedforward = StaticFeedforward(profile, m) if profile.static_feedforward else None
+        self._own_cameras = {c.name for c in profile.cameras.values()}
         self._renderer = None
         self._robot_bodies = self.ik._bodies
         for name in cameras:
@@ -301,15 +302,21 @@ class RobotSim:
         self.render_rgb()
         self.render_depth()
 
+    def _hidden(self, name: str) -> tuple:
+        """Return the geom groups camera ``name`` renders without (the robot's own cameras)."""
+        return self.profile.own_camera_hidden_groups if name in self._own_cameras else ()
+
     def render_rgb(self, name: str | None = None) -> np.ndarray:
         """Render camera ``name`` (None: head): RGB uint8, shape (H, W, 3), row 0 at the top."""
         name = name or self.profile.camera('head').name
-        return self._render_context().rgb(self.data, sensors.camera_id(self.model, name))
+        return self._render_context().rgb(self.data, sensors.camera_id(self.model, name),
+                                          self._hidden(name))
 
     def render_depth(self, name: str | None = None) -> np.ndarray:
         """Render depth of camera ``name`` (None: depth): float32 m along the axis, NaN = none."""
         name = name or self.profile.camera('depth').name
-        z = self._render_context().depth(self.data, sensors.camera_id(self.model, name))
+        z = self._render_context().depth(self.data, sensors.camera_id(self.model, name),
+                                         self._hidden(name))
         return sensors.depth_to_metres(z, *self.depth_range)
 
     def close(self) -> None:

@@ -486,3 +486,42 @@ def test_one_foot_stance_holds_and_the_servos_deliver_the_virtual_work_torque(si
     # the servos carry it all, to 0.01 N m of the 1.6 N m at the stance knee
     err = np.abs(sim.joint_efforts() - tau_vw)[legs]
     assert err.max() <= 0.01, err
+
+
+def test_the_robots_own_cameras_see_none_of_its_hidden_meshes():
+    """Head and depth images without the visual meshes (own_camera_hidden_groups) are the same
+    bytes as with them, kinematically along a walk with long steps and turns (CoM, soles, IK)."""
+    assert OP3.own_camera_hidden_groups == (2,)
+    prm = load_wpg_params(None, profile=OP3)
+    s = RobotSim(sc.SceneConfig(), profile=OP3)
+    try:
+        gen = WalkingPatternGenerator(prm)
+        st = s.stand_pose()
+        gen.reset(st[1], st[2])
+        renderer = s._render_context()
+        hidden_triangles = sum(int(s.model.mesh_facenum[s.model.geom_dataid[g]])
+                               for g in range(s.model.ngeom) if s.model.geom_group[g] == 2
+                               and s.model.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH)
+        assert hidden_triangles > 100_000   # what the hiding saves: the meshes are there
+        compared = 0
+        for k in range(400):
+            smp = gen.step((0.0, 0.0, 0.0) if k < 50 else (0.1, 0.03, 0.25))
+            if k % 25:
+                continue
+            sol = s.ik.solve(smp.com_pos, smp.left_foot, smp.right_foot, smp.trunk_yaw)
+            s.set_kinematic(sol.p_world_torso, sol.yaw, sol.q)
+            for role, render in (('head', renderer.rgb), ('depth', renderer.depth)):
+                cid = sensors.camera_id(s.model, OP3.camera(role).name)
+                full = render(s.data, cid)
+                used = render(s.data, cid, OP3.own_camera_hidden_groups)
+                assert np.array_equal(full, used), (k, role)
+                compared += 1
+        assert compared == 32
+        assert s._hidden(OP3.camera('head').name) == s._hidden(OP3.camera('depth').name) == (2,)
+        assert s._hidden(sc.FIXED_CAMERA) == ()
+        # the fixed camera still shows the robot: hiding its meshes there changes the image
+        fixed = sensors.camera_id(s.model, sc.FIXED_CAMERA)
+        assert not np.array_equal(renderer.rgb(s.data, fixed),
+                                  renderer.rgb(s.data, fixed, OP3.own_camera_hidden_groups))
+    finally:
+        s.close()
