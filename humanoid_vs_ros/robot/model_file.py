@@ -15,7 +15,8 @@ are. Additions (decisions):
     camera the file lacks (the RGB-D ``depth`` camera) is added in ``model_file.head_body`` at
     ``in_head``, looking along the body's +x and pitched down ``pitch``;
   * mesh paths are made absolute, so that the robot can be attached to a scene spec;
-  * the file's own lights and world geoms are not used (the scene brings its own).
+  * the file's own lights and world geoms are not used (the scene brings its own);
+  * in a scene with the eye-to-hand dot pattern, the plate on the root body (:func:`mount_pattern`).
 """
 
 from contextlib import contextmanager
@@ -141,6 +142,34 @@ def attach(scene_spec: mujoco.MjSpec, profile) -> None:
     frame = scene_spec.worldbody.add_frame()
     with _without_prefix_warning():
         frame.attach_body(robot.body(profile.root_body), '', '')
+
+
+def mount_pattern(scene_spec: mujoco.MjSpec, profile, material: str,
+                  half_size: tuple) -> None:
+    """
+    Mount the eye-to-hand dot plate on the attached robot's root body, as the generated NAO.
+
+    A massless, non-colliding box ``pattern`` of ``half_size`` (x, y) m and 2 mm half thickness,
+    textured face up (local +z), centred at the profile's ``pattern_mount`` in the root body,
+    on a thin pole from 0.15 m below it (visual only, MJCF group 1).
+    """
+    root = scene_spec.body(profile.root_body)
+    x, y, z = profile.pattern_mount
+    plate = root.add_geom()
+    plate.name = 'pattern'
+    plate.type = mujoco.mjtGeom.mjGEOM_BOX
+    plate.size = [float(half_size[0]), float(half_size[1]), 0.002]
+    plate.pos = [x, y, z]
+    plate.material = material
+    pole = root.add_geom()
+    pole.type = mujoco.mjtGeom.mjGEOM_CAPSULE
+    pole.size = [0.006, 0.0, 0.0]
+    pole.fromto = [x, y, z - 0.15, x, y, z - 0.003]
+    pole.rgba = [0.5, 0.5, 0.5, 1.0]
+    for g in (plate, pole):
+        g.contype = g.conaffinity = 0
+        g.mass = 0.0
+        g.group = 1
 
 
 def compile_spec(spec: mujoco.MjSpec) -> mujoco.MjModel:

@@ -525,8 +525,9 @@ def build_model(scene: SceneConfig, robot: robot_model.RobotParams = None,
     ``mjcf: generated``: the robot's MJCF is generated with the scene (``robot`` its actuation).
     ``mjcf: file``: the scene is compiled without a robot and the file's robot attached
     (:mod:`humanoid_vs_ros.robot.model_file`); ``robot`` must then be None (the file's gains
-    are kept). Decision: the eye-to-hand dot plate is mounted on generated robots only so far;
-    a scene with a pattern and a file robot is refused, naming both.
+    are kept); the eye-to-hand dot plate of a scene with a pattern is added to the attached
+    robot's root body (:func:`humanoid_vs_ros.robot.model_file.mount_pattern`), as the generated
+    robot carries it.
 
     Decision: the offscreen framebuffer (``vis.global_.offwidth/offheight``) is the size of the
     model's largest camera image: every camera fits, and a larger buffer costs render time on
@@ -542,13 +543,12 @@ def build_model(scene: SceneConfig, robot: robot_model.RobotParams = None,
         if robot is not None:
             raise InvalidParameterError(f'robot {profile.name!r} (mjcf: file) keeps its '
                                         'own actuators: RobotParams do not apply')
-        if scene.pattern is not None:
-            raise InvalidParameterError(f'scene {scene.name!r} mounts a dot pattern, which is '
-                                        f'built for generated robots only, not {profile.name!r}')
         xml, assets = build_mjcf(scene, None, model_name=profile.name)
         spec = mujoco.MjSpec.from_string(xml)
         spec.assets = assets
         model_file.attach(spec, profile)
+        if scene.pattern is not None:
+            model_file.mount_pattern(spec, profile, 'pattern', scene.pattern.half_size())
         model = model_file.compile_spec(spec)
     if model.ncam:
         model.vis.global_.offwidth = int(model.cam_resolution[:, 0].max())

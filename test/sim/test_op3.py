@@ -525,3 +525,25 @@ def test_the_robots_own_cameras_see_none_of_its_hidden_meshes():
                                   renderer.rgb(s.data, fixed, OP3.own_camera_hidden_groups))
     finally:
         s.close()
+
+
+def test_the_dot_plate_rides_on_the_op3_where_its_profile_mounts_it():
+    """Eye-to-hand scene: the fixed camera's dark dots land on K [R|t] of pattern_points_world."""
+    s = RobotSim('eye_to_hand', profile=OP3)
+    try:
+        assert s.model.body_subtreemass[s.torso_id] == pytest.approx(
+            model_file.build_robot_model(OP3).body_subtreemass[1])   # the plate is massless
+        img = s.render_rgb(sc.FIXED_CAMERA)
+        expected = sensors.project(s.intrinsics(sc.FIXED_CAMERA),
+                                   s.camera_pose(sc.FIXED_CAMERA), s.pattern_points_world())
+        lo = np.floor(expected.min(axis=0)).astype(int) - 3
+        hi = np.ceil(expected.max(axis=0)).astype(int) + 4
+        crop = cv2.cvtColor(img[lo[1]:hi[1], lo[0]:hi[0]], cv2.COLOR_RGB2GRAY)
+        n, _, stats, cents = cv2.connectedComponentsWithStats((crop < 100).astype(np.uint8))
+        blobs = cents[1:][stats[1:, cv2.CC_STAT_AREA] >= 3] + lo
+        assert len(blobs) == len(expected) == 12
+        nearest = np.array([blobs[np.argmin(np.linalg.norm(blobs - e, axis=1))]
+                            for e in expected])
+        assert np.linalg.norm(nearest - expected, axis=1).max() <= 0.5
+    finally:
+        s.close()
