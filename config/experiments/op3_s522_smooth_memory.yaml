@@ -9,7 +9,7 @@ experiment:
   description: '§5.2.2 analogue on the OP3: IBVS eye-in-hand + TBG (tf = 46 s), tube, smooth + memory'
   mode: lockstep
   tick_period: 0.01          # = WPG control period [s]
-  duration: 70.0             # tf + 24 s: the detour delays the OP3 (sideways 0.029 m/s, NAO 0.046) and the arbiter re-times tf (to 61.6 s for the published tube); the run ends after it [s]
+  duration: 80.0             # tf + 34 s: the detour delays the OP3 (it steps sideways at 0.029 m/s, NAO 0.046) and the arbiter re-times tf, to 61.6 s for this tube and up to 71.4 s in the tube sweep; the run ends after it [s]
   wall_timeout: 3600.0       # [s]
   ack_timeout: 2.0           # a 640 x 480 render + tracker re-init can take > 0.1 s on 2 busy cores [s]
   convergence_ratio: 0.02    # [-]
