@@ -32,7 +32,7 @@ arbiter:
     task_filter_window: 0.0                  # moving average of e before the law (gait sway), 0 = off [s], [0, 10]
     task_filter_walk: false                  # compensate the lag of the average with the commanded walk and predict e with it between frames (needs task_filter_window > 0; false: the plain average) [-]
     walking_limits: walking_generator        # limits of the commands besides max_linear / max_angular: walking_generator (the step limits of the robot profile and wpg_config, as the walking generator saturates its reference) | isotropic (none: another walk engine) [-], one of ['walking_generator', 'isotropic']
-    robot: nao                               # robot profile name (config/robots/<name>.yaml) [-], one of ['nao']
+    robot: nao                               # robot profile name (config/robots/<name>.yaml) [-], one of ['nao', 'op3']
     wpg_config: ''                           # walking generator parameter file (empty: config/wpg.yaml) [-]
     task_topic: /vs/task                     # input task topic [-]
     obstacle_topic: /obstacle                # input obstacle topic [-]

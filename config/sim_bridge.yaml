@@ -10,7 +10,7 @@ sim_bridge:
     ack_timeout: 1.0                           # lockstep: wall time between two log lines (and /clock re-sends) while an instant waits for its acks; never skipped [s], (0, 60]
     start_timeout: 60.0                        # wall time between two log lines while the first tick waits for the participants [s], (0, 600]
     t_end: 0.0                                 # last tick time; 0 = run until stopped [s], [0, 1e+06]
-    robot: nao                                 # robot profile name (config/robots/<name>.yaml) [-], one of ['nao']
+    robot: nao                                 # robot profile name (config/robots/<name>.yaml) [-], one of ['nao', 'op3']
     scene: eye_in_hand                         # scene name in config/scenes (or a YAML path) [-]
     start_pose: []                             # initial base pose x, y, yaw in the world (empty: the scene's robot pose) [m, m, rad], [-100, 100]
     goal_pose: [1.0, 0.0, 0.0]                 # desired base pose x, y, yaw in the world (ground truth, reference view) [m, m, rad], 3 values each in [-100, 100]

@@ -5,7 +5,7 @@ walking_generator:
     use_sim_time: true                         # follow /clock [-]
     scene: eye_in_hand                         # scene whose robot pose is the start pose (config/scenes or a YAML path) [-]
     start_pose: []                             # initial base pose x, y, yaw in the world (empty: the scene's robot pose) [m, m, rad], [-100, 100]
-    robot: nao                                 # robot profile name (config/robots/<name>.yaml) [-], one of ['nao']
+    robot: nao                                 # robot profile name (config/robots/<name>.yaml) [-], one of ['nao', 'op3']
     wpg_config: ''                             # walking generator parameter file (empty: config/wpg.yaml) [-]
     cmd_vel_topic: /cmd_vel                    # velocity reference input [-]
     joint_targets_topic: /joint_targets        # joint target output [-]
