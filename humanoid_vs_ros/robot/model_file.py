@@ -16,7 +16,8 @@ are. Additions (decisions):
     ``in_head``, looking along the body's +x and pitched down ``pitch``;
   * mesh paths are made absolute, so that the robot can be attached to a scene spec;
   * the file's own lights and world geoms are not used (the scene brings its own);
-  * in a scene with the eye-to-hand dot pattern, the plate on the root body (:func:`mount_pattern`).
+  * in a scene with the eye-to-hand dot pattern, the plate on the root body
+    (:func:`mount_pattern`).
 """
 
 from contextlib import contextmanager

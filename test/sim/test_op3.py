@@ -489,8 +489,11 @@ def test_one_foot_stance_holds_and_the_servos_deliver_the_virtual_work_torque(si
 
 
 def test_the_robots_own_cameras_see_none_of_its_hidden_meshes():
-    """Head and depth images without the visual meshes (own_camera_hidden_groups) are the same
-    bytes as with them, kinematically along a walk with long steps and turns (CoM, soles, IK)."""
+    """
+    Head and depth images without the visual meshes (own_camera_hidden_groups) are the same.
+
+    The same bytes as with them, kinematically along a walk with long steps and turns.
+    """
     assert OP3.own_camera_hidden_groups == (2,)
     prm = load_wpg_params(None, profile=OP3)
     s = RobotSim(sc.SceneConfig(), profile=OP3)
