@@ -117,6 +117,18 @@ def leg_ik(side: str, R_torso_sole: np.ndarray, p_torso_sole: np.ndarray) -> tup
     return q, clipped
 
 
+def subtree_bodies(model: mujoco.MjModel, root: int) -> np.ndarray:
+    """Return the ids (k,) of body ``root`` and its descendants (the robot in a scene)."""
+    def inside(b: int) -> bool:
+        while b > 0:
+            if b == root:
+                return True
+            b = model.body_parentid[b]
+        return False
+
+    return np.array([b for b in range(model.nbody) if inside(b)])
+
+
 def sole_pose_world(pose4: np.ndarray) -> tuple:
     """Return (R_world_sole, p_world_sole) of a ``[x, y, z, yaw]`` sole pose (flat foot)."""
     return rot_z(float(pose4[3])), np.asarray(pose4[:3], dtype=float)
@@ -167,8 +179,7 @@ class WholeBodyIK:
             model, mujoco.mjtObj.mjOBJ_JOINT, n)] for n in robot_model.ALL_JOINTS])
         lim = np.array([robot_model.joint_limits(n)[:2] for n in robot_model.ALL_JOINTS])
         self.lower, self.upper = lim[:, 0], lim[:, 1]
-        bodies = [b for b in range(model.nbody) if self._is_robot(b)]
-        self._bodies = np.array(bodies)
+        self._bodies = subtree_bodies(model, self._torso)
         self._mass = model.body_mass[self._bodies]
         self._mass_total = float(self._mass.sum())
         self._offset = None  # torso position minus CoM, world frame
@@ -179,14 +190,6 @@ class WholeBodyIK:
         """Forget the warm starts (torso-to-CoM offset, trunk-yaw correction)."""
         self._offset = None
         self._yaw_offset = 0.0
-
-    def _is_robot(self, b: int) -> bool:
-        """Return True if body ``b`` belongs to the robot subtree."""
-        while b > 0:
-            if b == self._torso:
-                return True
-            b = self.model.body_parentid[b]
-        return False
 
     def legs(self, yaw: float, p_world_torso: np.ndarray, left: tuple, right: tuple) -> tuple:
         """Solve both legs for a torso pose; return (qL, qR, reach_clipped list)."""
@@ -414,7 +417,7 @@ class ClosedFormFromModel:
         self._root_q = qadr(profile.root_joint)
         lim = np.array([profile.limits[n][:2] for n in profile.all_joints])
         self.lower, self.upper = lim[:, 0], lim[:, 1]
-        self._bodies = np.array([b for b in range(model.nbody) if self._is_robot(b)])
+        self._bodies = subtree_bodies(model, self._torso)
         self._mass = model.body_mass[self._bodies]
         self._mass_total = float(self._mass.sum())
         self._offset = None
@@ -424,14 +427,6 @@ class ClosedFormFromModel:
         """Forget the warm starts."""
         self._offset = None
         self._yaw_guess = {'left': 0.0, 'right': 0.0}
-
-    def _is_robot(self, b: int) -> bool:
-        """Return True if body ``b`` belongs to the robot subtree."""
-        while b > 0:
-            if b == self._torso:
-                return True
-            b = self.model.body_parentid[b]
-        return False
 
     def legs(self, yaw: float, p_world_torso: np.ndarray, left4, right4) -> tuple:
         """Solve both legs for a trunk pose; return (qL (6,), qR (6,), reach-clipped sides)."""
