@@ -9,7 +9,9 @@ from humanoid_vs_ros.config import find_config
 from humanoid_vs_ros.errors import InvalidParameterError
 from humanoid_vs_ros.robot import ik
 from humanoid_vs_ros.robot import model as rm
+from humanoid_vs_ros.robot import model_file
 from humanoid_vs_ros.robot.profiles import load_profile, profile_from_dict, ROBOT_SPEC
+from humanoid_vs_ros.sim.simulator import RobotSim
 from humanoid_vs_ros.walking.params import params_from_dict
 import mujoco
 import numpy as np
@@ -144,6 +146,25 @@ def test_a_second_profile_is_data_and_unknown_names_are_rejected():
     del broken['joints']['limits']['HeadYaw']
     with pytest.raises(InvalidParameterError, match='HeadYaw'):
         profile_from_dict(broken)
+
+
+def test_a_file_robot_whose_package_is_missing_fails_naming_what_to_install():
+    """mjcf: file with an absent package: the model, the IK and the simulator name the pip line."""
+    doc = yaml.safe_load(find_config('robots/op3.yaml').read_text(encoding='utf-8'))
+    doc['model_file'].update(package='no_such_robot_assets', install='no-such-robot-assets==1.0')
+    absent = profile_from_dict(doc)
+    assert not model_file.available(absent)
+    for build in (model_file.build_robot_model, ik.whole_body_ik,
+                  lambda p: RobotSim('empty', profile=p)):
+        with pytest.raises(InvalidParameterError, match='no-such-robot-assets==1.0'):
+            build(absent)
+    doc['mjcf'] = 'downloaded'
+    with pytest.raises(InvalidParameterError, match="mjcf 'downloaded'.*generated.*file"):
+        profile_from_dict(doc)
+    doc['mjcf'] = 'file'
+    doc['own_camera_hidden_groups'] = [7]
+    with pytest.raises(InvalidParameterError, match='own_camera_hidden_groups'):
+        profile_from_dict(doc)
 
 
 #: The project's NAO reference sheet, ``shared/reference/nao.md`` in a folder above the checkout.
