@@ -16,7 +16,7 @@ Frames (used across the package):
     sole frames.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 import math
 
@@ -128,7 +128,7 @@ class RobotProfile:
     fsr_left: dict
     pattern_mount: tuple
     walking: dict
-    held: dict = None
+    held: dict = field(default_factory=dict)
     actuator_suffix: str = ''
     model_file: ModelFile | None = None
     static_feedforward: bool = False
@@ -264,10 +264,13 @@ def profile_from_dict(doc: dict, where: str = 'profile') -> RobotProfile:
             raise InvalidParameterError(f'{where}: mjcf {mjcf!r}; valid: {list(MJCF_KINDS)}')
         generated = mjcf == 'generated'
         legs = doc['legs'] if generated else None
-        body = doc['body'] if generated else (doc.get('body') or {})
+        # the generated model needs its body numbers; a file has its own (defaults: none)
+        body = doc['body'] if generated else {'neck_offset_z': 0.0, 'masses': {}, 'paired': (),
+                                              'shoulder_offset': (0.0, 0.0, 0.0),
+                                              **(doc.get('body') or {})}
         mf = None if generated else doc['model_file']
         profile = RobotProfile(
-            name=str(doc['name']), mjcf=str(doc['mjcf']), ik=str(doc['ik']),
+            name=str(doc['name']), mjcf=mjcf, ik=str(doc['ik']),
             root_body=str(doc['root_body']), root_joint=str(doc['root_joint']),
             left_leg=tuple(j['left_leg']), right_leg=tuple(j['right_leg']),
             head_joints=tuple(j['head']), coupled=dict(j.get('coupled') or {}),
@@ -279,13 +282,10 @@ def profile_from_dict(doc: dict, where: str = 'profile') -> RobotProfile:
                         legs['hip_yaw_pitch_axis_left'], 3),
                 float(legs['thigh_length']), float(legs['tibia_length']),
                 float(legs['foot_height'])),
-            neck_offset_z=float(body.get('neck_offset_z', 0.0)) if not generated else
-            float(body['neck_offset_z']),
-            shoulder_offset=_floats(f'{where}: body.shoulder_offset',
-                                    body.get('shoulder_offset', (0.0, 0.0, 0.0)), 3),
-            masses={k: float(v) for k, v in (body['masses'] if generated else
-                                             body.get('masses', {})).items()},
-            paired=tuple(body.get('paired', ())),
+            neck_offset_z=float(body['neck_offset_z']),
+            shoulder_offset=_floats(f'{where}: body.shoulder_offset', body['shoulder_offset'], 3),
+            masses={k: float(v) for k, v in body['masses'].items()},
+            paired=tuple(body['paired']),
             cameras={k: _camera(f'{where}: cameras.{k}', v) for k, v in doc['cameras'].items()},
             foot_outline_left=_floats(f'{where}: feet.outline_left', feet['outline_left'], 4),
             foot_geoms={k: (v,) if isinstance(v, str) else tuple(v)

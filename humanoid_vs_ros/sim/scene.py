@@ -537,7 +537,7 @@ def build_model(scene: SceneConfig, robot: robot_model.RobotParams = None,
     profile = profile or load_profile()
     if profile.mjcf == 'generated':
         robot = robot or robot_model.RobotParams()
-        xml, assets = build_mjcf(scene, robot)
+        xml, assets = build_mjcf(scene, robot, model_name=profile.name)
         model = mujoco.MjModel.from_xml_string(xml, assets)
     else:
         if robot is not None:
