@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import math
 
 from humanoid_vs_ros.errors import InvalidParameterError
-from humanoid_vs_ros.robot.profiles import load_profile
+from humanoid_vs_ros.robot.profiles import camera_xyaxes, load_profile
 import mujoco
 
 #: The profile this generator builds (``mjcf: generated``).
@@ -111,8 +111,7 @@ def _v(values) -> str:
 
 def _camera_xyaxes(pitch_down: float) -> str:
     """Return MJCF ``xyaxes`` of a camera looking along the parent's +x, pitched down."""
-    s, c = math.sin(pitch_down), math.cos(pitch_down)
-    return _v((0, -1, 0, s, 0, c))
+    return _v(camera_xyaxes(pitch_down))
 
 
 def _leg(side: str, params: RobotParams) -> str:

@@ -28,6 +28,7 @@ import sys
 import warnings
 
 from humanoid_vs_ros.errors import InvalidParameterError
+from humanoid_vs_ros.robot.profiles import camera_xyaxes
 import mujoco
 
 
@@ -56,12 +57,6 @@ def available(profile) -> bool:
     except InvalidParameterError:
         return False
     return True
-
-
-def camera_xyaxes(pitch: float) -> list:
-    """Return MJCF ``xyaxes`` (6,) of a camera looking along its body's +x, pitched down."""
-    s, c = math.sin(pitch), math.cos(pitch)
-    return [0.0, -1.0, 0.0, s, 0.0, c]
 
 
 def robot_spec(profile) -> mujoco.MjSpec:
@@ -104,7 +99,7 @@ def robot_spec(profile) -> mujoco.MjSpec:
             existing.name = cam.name
             existing.pos = list(cam.in_head)
             existing.alt.type = mujoco.mjtOrientation.mjORIENTATION_XYAXES
-            existing.alt.xyaxes = camera_xyaxes(cam.pitch)
+            existing.alt.xyaxes = list(camera_xyaxes(cam.pitch))
             existing.fovy = math.degrees(cam.vfov)
         existing.resolution = [int(cam.width), int(cam.height)]
     return spec

@@ -55,6 +55,12 @@ class CameraSpec:
     depth_range: tuple | None = None
 
 
+def camera_xyaxes(pitch_down: float) -> tuple:
+    """Return MJCF ``xyaxes`` (6,) of a camera looking along its body's +x, pitched down (rad)."""
+    s, c = math.sin(pitch_down), math.cos(pitch_down)
+    return (0.0, -1.0, 0.0, s, 0.0, c)
+
+
 @dataclass(frozen=True)
 class LegKinematics:
     """Leg dimensions in the torso frame (m): hip offset, the left hip-yaw axis (3,), lengths."""
