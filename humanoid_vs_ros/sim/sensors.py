@@ -108,7 +108,7 @@ def fsr_matrix(fsr_left: dict, side: str) -> np.ndarray:
 
 def fsr_distribution(force: float, cop_sole: np.ndarray, P: np.ndarray) -> np.ndarray:
     """Return the FSR readings (N) of a foot from its normal force, sole CoP (2,), P of a side."""
-    if force <= 0.0 or not np.all(np.isfinite(cop_sole)):
+    if force <= 0.0 or not all(math.isfinite(v) for v in cop_sole):
         return np.zeros(P.shape[0])
     f = P @ (force * np.array([1.0, cop_sole[0], cop_sole[1]]))
     if np.any(f < 0.0):
@@ -135,22 +135,31 @@ class ContactReader:
         self.site = {s: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, n)
                      for s, n in sole_sites.items()}
         self._f = np.zeros(6)
+        # (sides, ngeom) membership table: a contact's feet by two lookups (np.isin sorts)
+        self._member = np.zeros((len(self.geom), model.ngeom), bool)
+        for k, g in enumerate(self.geom.values()):
+            self._member[k, g] = True
 
     def read(self, data: mujoco.MjData) -> dict:
-        """Return {'left': FootForces, 'right': FootForces} for the current contacts."""
+        """
+        Return {'left': FootForces, 'right': FootForces} for the current contacts.
+
+        Each foot sums the world-z force of its contacts in contact order (a contact between
+        both feet counts for both).
+        """
         acc = {s: [0.0, np.zeros(2), 0] for s in self.geom}
         n = data.ncon
-        con = data.contact
-        g1, g2 = con.geom1[:n], con.geom2[:n]
-        for side, g in self.geom.items():
-            a = acc[side]
-            for i in np.nonzero(np.isin(g1, g) | np.isin(g2, g))[0]:
-                i = int(i)
-                mujoco.mj_contactForce(self.model, data, i, self._f)
-                fz = abs(float((con.frame[i].reshape(3, 3).T @ self._f[:3])[2]))
-                a[0] += fz
-                a[1] += fz * con.pos[i][:2]
-                a[2] += 1
+        if n:
+            con = data.contact
+            frame, pos = con.frame, con.pos
+            hit = self._member[:, con.geom1[:n]] | self._member[:, con.geom2[:n]]
+            for k, a in enumerate(acc.values()):
+                for i in np.flatnonzero(hit[k]).tolist():
+                    mujoco.mj_contactForce(self.model, data, i, self._f)
+                    fz = abs(float((frame[i].reshape(3, 3).T @ self._f[:3])[2]))
+                    a[0] += fz
+                    a[1] += fz * pos[i][:2]
+                    a[2] += 1
         out = {}
         for side, (fz, m, n) in acc.items():
             cop = m / fz if fz > 1e-9 else np.full(2, np.nan)
