@@ -180,6 +180,10 @@ def _bytes(b: bytes) -> bytes:
     return struct.pack('<I', len(b)) + b
 
 
+#: bytes of a Message record's fields before its data (channel id, sequence, two times)
+_MESSAGE_HEADER = struct.calcsize('<HIQQ')
+
+
 def _record(op: int, body: bytes) -> bytes:
     return struct.pack('<BQ', op, len(body)) + body
 
@@ -301,8 +305,10 @@ class McapFile:
         p = self._pending
         seq = self.counts[channel_id]
         p.index.setdefault(channel_id, []).append((log_time_ns, p.buf.tell()))
-        p.buf.write(_record(OP_MESSAGE, struct.pack('<HIQQ', channel_id, seq & 0xFFFFFFFF,
-                                                    log_time_ns, log_time_ns) + bytes(data)))
+        # the record of _record(OP_MESSAGE, header + data), written without joining the data
+        p.buf.write(struct.pack('<BQHIQQ', OP_MESSAGE, _MESSAGE_HEADER + len(data), channel_id,
+                                seq & 0xFFFFFFFF, log_time_ns, log_time_ns))
+        p.buf.write(data)
         p.start_ns = min(p.start_ns, log_time_ns)
         p.end_ns = max(p.end_ns, log_time_ns)
         self.counts[channel_id] = seq + 1
@@ -733,24 +739,10 @@ def mcap_summary(path) -> tuple[dict[str, int], int, int]:
 
 # --- metadata.yaml ----------------------------------------------------------------------------
 
-def write_metadata(bag_dir, storage: str, files: Iterable[str],
-                   topics: Iterable[tuple[str, str, str, int]], start_ns: int,
-                   duration_ns: int) -> None:
-    """
-    Write ``bag_dir/metadata.yaml`` (rosbag2 v9) atomically; BagWriteError if it cannot.
-
-    A temporary file is written (every write checked), fsynced and renamed over it, then the
-    directory is fsynced so the rename is durable too.
-
-    ``storage`` ``mcap`` or ``sqlite3``; ``files`` the storage file names; ``topics`` rows of
-    (name, type, RIHS01 type hash, message count).
-    """
-    files = list(files)
-    rows = list(topics)
+def _metadata_info(storage: str, files: list, rows: list, start: int, duration: int) -> dict:
+    """Return the rosbag2 v9 ``rosbag2_bagfile_information`` mapping (write_metadata's rows)."""
     count = sum(r[3] for r in rows)
-    start = start_ns if count else 0
-    duration = max(0, duration_ns) if count else 0
-    info = {
+    return {'rosbag2_bagfile_information': {
         'version': BAG_VERSION,
         'storage_identifier': storage,
         'relative_file_paths': files,
@@ -769,11 +761,90 @@ def write_metadata(bag_dir, storage: str, files: Iterable[str],
                   for name in files[:1]],
         'custom_data': None,
         'ros_distro': 'rosbags',
-    }
+    }}
+
+
+def _dump(info: dict) -> str:
+    return yaml.dump(info, Dumper=_YAML_DUMPER, sort_keys=False)
+
+
+#: first of the placeholder integers of a metadata template (one per number that changes)
+_SLOT0 = 7_351_946_023_150_000_000
+_templates: dict = {}
+
+
+def metadata_text(storage: str, files: list, rows: list, start: int, duration: int) -> str:
+    """
+    Return metadata.yaml's text: YAML's own dump of :func:`_metadata_info`, byte for byte.
+
+    Decision: a recorder rewrites metadata.yaml at every flush with new numbers only, so the
+    dump is made once per set of topics and files with placeholder integers in the numbers'
+    places, which are then replaced (YAML writes an int as ``str(int)``); a template whose
+    placeholders do not each occur once is not used (the text is dumped).
+    """
+    key = (storage, tuple(files), tuple(tuple(r[:3]) for r in rows))
+    if key not in _templates:
+        if len(_templates) >= 64:
+            _templates.clear()
+        slots = [_SLOT0 + k for k in range(3 + len(rows))]   # start, duration, count, rows
+        rows_s = [(*r[:3], slots[3 + k]) for k, r in enumerate(rows)]
+        info = _metadata_info(storage, files, rows_s, slots[0], slots[1])
+        info['rosbag2_bagfile_information']['message_count'] = slots[2]
+        for f in info['rosbag2_bagfile_information']['files']:
+            f['message_count'] = slots[2]
+        _templates[key] = _split_template(_dump(info), slots, len(files[:1]))
+    pieces = _templates[key]
+    if pieces is None:
+        return _dump(_metadata_info(storage, files, rows, start, duration))
+    count = sum(r[3] for r in rows)
+    values = [str(int(v)) for v in (start, duration, count, *(r[3] for r in rows))]
+    out = [pieces[0]]
+    for slot, literal in pieces[1:]:
+        out.append(values[slot])
+        out.append(literal)
+    return ''.join(out)
+
+
+def _split_template(text: str, slots: list, nfiles: int):
+    """Return [literal, (slot, literal), ...] of a dumped template (None if ambiguous)."""
+    expected = {0: 1 + nfiles, 1: 1 + nfiles, 2: 1 + nfiles}   # start, duration, count
+    where = []
+    for k, v in enumerate(slots):
+        token = str(v)
+        if text.count(token) != expected.get(k, 1):
+            return None
+        i = text.find(token)
+        while i >= 0:
+            where.append((i, k, len(token)))
+            i = text.find(token, i + 1)
+    where.sort()
+    pieces = [text[:where[0][0]] if where else text]
+    for n, (i, k, length) in enumerate(where):
+        end = where[n + 1][0] if n + 1 < len(where) else len(text)
+        pieces.append((k, text[i + length:end]))
+    return pieces
+
+
+def write_metadata(bag_dir, storage: str, files: Iterable[str],
+                   topics: Iterable[tuple[str, str, str, int]], start_ns: int,
+                   duration_ns: int) -> None:
+    """
+    Write ``bag_dir/metadata.yaml`` (rosbag2 v9) atomically; BagWriteError if it cannot.
+
+    A temporary file is written (every write checked), fsynced and renamed over it, then the
+    directory is fsynced so the rename is durable too.
+
+    ``storage`` ``mcap`` or ``sqlite3``; ``files`` the storage file names; ``topics`` rows of
+    (name, type, RIHS01 type hash, message count).
+    """
+    files = list(files)
+    rows = list(topics)
+    count = sum(r[3] for r in rows)
+    start = start_ns if count else 0
+    duration = max(0, duration_ns) if count else 0
+    text = metadata_text(storage, files, rows, start, duration).encode('utf-8')
     bag_dir = Path(bag_dir)
     tmp = bag_dir / 'metadata.yaml.tmp'
-    text = yaml.dump({'rosbag2_bagfile_information': info}, Dumper=_YAML_DUMPER,
-                     sort_keys=False).encode('utf-8')
     step = 'writing'
     try:
         fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)

@@ -404,3 +404,29 @@ def test_a_300_mb_bag_is_opened_and_repaired_with_bounded_memory(tmp_path):
         ids = [int(TS.deserialize_cdr(m.data, HEADER).frame_id.split(':')[0])
                for _, _, m in reader.iter_messages()]
     assert ids == list(range(kept))
+
+
+def test_metadata_text_is_yamls_own_dump():
+    """The metadata.yaml of each flush (a template with the numbers replaced) equals yaml.dump."""
+    import random
+
+    import yaml
+    rng = random.Random(7)
+    digest = TS.hash_rihs01(HEADER)
+    names = [f'/topic_{k}' for k in range(12)]
+    slot_digits = str(bag_files._SLOT0 + 5)           # a name holding a placeholder: dumped
+    for trial, extra in enumerate(([], [(f'/x{slot_digits}', HEADER, digest)])):
+        for _ in range(40):
+            rows = [(t, HEADER, digest, rng.choice((0, 1, rng.randrange(10 ** 12))))
+                    for t in names] + [(*e, 3) for e in extra]
+            start, duration = rng.randrange(2 ** 63), rng.randrange(10 ** 13)
+            files = ['bag_0.mcap']
+            text = bag_files.metadata_text('mcap', files, rows, start, duration)
+            ref = yaml.dump(bag_files._metadata_info('mcap', files, rows, start, duration),
+                            Dumper=yaml.SafeDumper, sort_keys=False)
+            assert text == ref
+            info = yaml.safe_load(text)['rosbag2_bagfile_information']
+            assert info['message_count'] == sum(r[3] for r in rows)
+            assert [t['message_count'] for t in info['topics_with_message_count']] == \
+                [r[3] for r in rows]
+            assert info['starting_time']['nanoseconds_since_epoch'] == start
