@@ -78,12 +78,17 @@ def draw_overlay(image: np.ndarray, result: FrameResult, status: ServoStatus = S
                 cv2.polylines(out, [np.round(quad).astype(np.int32)], True, BORDER_RGB, 1,
                               cv2.LINE_AA)
     cur, des = overlay_points(result)
-    for (uc, vc), (ud, vd) in zip(np.round(cur).astype(int), np.round(des).astype(int)):
-        cv2.line(out, (uc, vc), (ud, vd), TRACK_RGB, 1, cv2.LINE_AA)
-    for ud, vd in np.round(des).astype(int):
-        cv2.drawMarker(out, (int(ud), int(vd)), DESIRED_RGB, cv2.MARKER_CROSS, 2 * r + 2, 1)
-    for uc, vc in np.round(cur).astype(int):
-        cv2.circle(out, (int(uc), int(vc)), r, CURRENT_RGB, 1, cv2.LINE_AA)
+    cur, des = np.round(cur).astype(np.int32), np.round(des).astype(np.int32)
+    if len(cur):
+        # one polylines call per kind draws what cv2.line and cv2.drawMarker (a cross is its
+        # horizontal then its vertical 8-connected line) draw one by one, in the same order
+        cv2.polylines(out, list(np.stack([cur, des], axis=1)), False, TRACK_RGB, 1,
+                      cv2.LINE_AA)
+        h = r + 1                                    # half of drawMarker's size 2 r + 2
+        arms = np.stack([des - (h, 0), des + (h, 0), des - (0, h), des + (0, h)], axis=1)
+        cv2.polylines(out, list(arms.reshape(-1, 2, 2)), False, DESIRED_RGB, 1, cv2.LINE_8)
+    for uc, vc in cur.tolist():
+        cv2.circle(out, (uc, vc), r, CURRENT_RGB, 1, cv2.LINE_AA)
     bar = out[:22]
     bar[:] = (bar * 0.35).astype(np.uint8)
     state = result.state

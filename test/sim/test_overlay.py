@@ -6,13 +6,14 @@ camera poses and the poster plane maps each tracked current point to the goal vi
 the overlay's desired point; and with the robot at the goal (H = I) current and desired coincide.
 """
 
+import cv2
 from humanoid_vs_ros.sim.simulator import RobotSim
 from humanoid_vs_ros.sim.standing import stand_sample
 from humanoid_vs_ros.sim.target_view import render_target_view
 from humanoid_vs_ros.testing.synthetic import plane_in_camera
 from humanoid_vs_ros.vision.overlay import CURRENT_RGB, DESIRED_RGB, draw_overlay
-from humanoid_vs_ros.vision.overlay import overlay_points, ServoStatus
-from humanoid_vs_ros.vision.results import bad_input
+from humanoid_vs_ros.vision.overlay import overlay_points, ServoStatus, TRACK_RGB
+from humanoid_vs_ros.vision.results import bad_input, FrameResult, Level
 from humanoid_vs_ros.vision.tracker import FeatureTracker, track_frame
 import numpy as np
 import pytest
@@ -79,3 +80,25 @@ def test_a_lost_frame_shows_its_state_and_no_points(scene):
     assert overlay_points(res)[0].shape == (0, 2)
     assert not np.any(np.all(out == DESIRED_RGB, axis=2))
     assert np.any(out[:22] > 0) and np.any(out[-20:] > 0)          # state and reason written
+
+
+@pytest.mark.parametrize('n', [12, 150, 400])
+def test_marks_are_those_drawn_one_by_one(n):
+    """The batched marks equal cv2.line / cv2.drawMarker / cv2.circle called point by point."""
+    rng = np.random.default_rng(n)
+    image = rng.integers(0, 256, (480, 640, 3), np.uint8)
+    cur = rng.uniform(-30.0, 670.0, (n, 2))                  # some points off the image
+    des = cur + rng.normal(0.0, 25.0, (n, 2))
+    res = FrameResult(Level.OK, 'ok', points_target=des, points_current=cur)
+    out = draw_overlay(image, res, ServoStatus())
+    ref = image.copy()
+    c, d = (np.round(a).astype(int) for a in overlay_points(res))
+    r = 6 if res.inliers <= 40 else 3
+    for (uc, vc), (ud, vd) in zip(c.tolist(), d.tolist()):
+        cv2.line(ref, (uc, vc), (ud, vd), TRACK_RGB, 1, cv2.LINE_AA)
+    for ud, vd in d.tolist():
+        cv2.drawMarker(ref, (ud, vd), DESIRED_RGB, cv2.MARKER_CROSS, 2 * r + 2, 1)
+    for uc, vc in c.tolist():
+        cv2.circle(ref, (uc, vc), r, CURRENT_RGB, 1, cv2.LINE_AA)
+    assert np.array_equal(out[22:], ref[22:])               # below the status bar
+    assert not np.array_equal(out[22:], image[22:])
