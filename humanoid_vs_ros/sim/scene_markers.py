@@ -75,7 +75,7 @@ class SceneItem:
 
 def pose(R=None, p=(0.0, 0.0, 0.0)) -> np.ndarray:
     """Return T (4, 4) of rotation R (3, 3) (identity if None) and position p (3,)."""
-    T = np.eye(4)
+    T = _EYE.copy()
     if R is not None:
         T[:3, :3] = R
     T[:3, 3] = p
@@ -226,17 +226,37 @@ class Trails:
     def __init__(self, max_points: int = 2000) -> None:
         """Start empty."""
         self.max_points = int(max_points)
-        self.com: list = []
-        self.zmp: list = []
+        # each trail: its points in a buffer (max_points + 1, 3) and how many there are
+        self._points = {k: np.empty((self.max_points + 1, 3)) for k in ('com', 'zmp')}
+        self._n = {'com': 0, 'zmp': 0}
+
+    @property
+    def com(self) -> np.ndarray:
+        """Return the CoM trail (N, 3) (m)."""
+        return self._points['com'][:self._n['com']]
+
+    @property
+    def zmp(self) -> np.ndarray:
+        """Return the ZMP trail (N, 3) (m), 3 mm above the floor."""
+        return self._points['zmp'][:self._n['zmp']]
 
     def add(self, com: np.ndarray, zmp_xy: np.ndarray | None) -> None:
         """Append the CoM (3,) and, when in contact (finite), the ZMP (2,) on the floor."""
-        for trail, p in ((self.com, com), (self.zmp, None if zmp_xy is None else
-                                           (zmp_xy[0], zmp_xy[1], 0.003))):
-            if p is not None and np.all(np.isfinite(p)):
-                trail.append(tuple(float(v) for v in p))
-                if len(trail) > self.max_points:
-                    del trail[1::2]
+        for key, p in (('com', com), ('zmp', None if zmp_xy is None else
+                                      (zmp_xy[0], zmp_xy[1], 0.003))):
+            if p is None:
+                continue
+            p = [float(v) for v in p]
+            if not all(math.isfinite(v) for v in p):
+                continue
+            buf, n = self._points[key], self._n[key]
+            buf[n] = p
+            n += 1
+            if n > self.max_points:      # keep every other point, the first one included
+                kept = buf[0:n:2].copy()
+                n = len(kept)
+                buf[:n] = kept
+            self._n[key] = n
 
     def items(self) -> list:
         """Return the two trails as line strips (empty trails are left out)."""
@@ -245,7 +265,7 @@ class Trails:
                                 ('zmp_trail', self.zmp, (0.1, 0.4, 1.0, 1.0))):
             if len(trail) >= 2:
                 out.append(SceneItem(ns, 0, 'line_strip', _EYE, (0.006, 0.0, 0.0), rgba,
-                                     np.array(trail)))
+                                     trail.copy()))
         return out
 
 

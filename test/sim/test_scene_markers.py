@@ -141,3 +141,21 @@ def test_perceived_obstacle_seen_remembered_and_gone():
     assert seen[0].pose[:2, 3].tolist() == [0.9, 0.12] and seen[0].scale[0] == 0.1
     assert kept[0].rgba != seen[0].rgba and kept[0].rgba[3] < seen[0].rgba[3]
     assert [it.shape for it in perceived_obstacle_items(None, 0.05, False)] == ['delete'] * 2
+
+
+def test_decimated_trails_are_every_other_point_of_what_was_added():
+    """Against a list kept by hand: append, and past max_points keep items 0, 2, 4, ..."""
+    rng = np.random.default_rng(5)
+    tr, ref = Trails(max_points=7), []
+    for i in range(60):
+        p = rng.normal(size=3)
+        if i % 9 == 4:
+            p[1] = np.nan                                # not finite: not added
+        tr.add(p, None)
+        if np.all(np.isfinite(p)):
+            ref.append(tuple(p))
+            if len(ref) > 7:
+                ref = ref[0::2]
+        (item,) = tr.items() if len(ref) >= 2 else (None,)
+        if item is not None:
+            assert item.points.tolist() == [list(q) for q in ref]
