@@ -28,7 +28,9 @@ def check_intrinsics(K, name: str = 'K') -> np.ndarray:
     if not (K[0, 0] > 0 and K[1, 1] > 0):
         raise InvalidInputError(
             f'{name} focal lengths must be > 0, got fx={K[0, 0]}, fy={K[1, 1]}')
-    if not np.allclose(K[2], [0.0, 0.0, 1.0]) or abs(K[1, 0]) > 1e-12:
+    k20, k21, k22 = K[2].tolist()   # np.allclose(K[2], [0, 0, 1]): atol 1e-8, rtol 1e-5
+    if not (abs(k20) <= 1e-8 and abs(k21) <= 1e-8 and abs(k22 - 1.0) <= 1e-8 + 1e-5) \
+            or abs(K[1, 0]) > 1e-12:
         raise InvalidInputError(
             f'{name} must be upper triangular with last row [0, 0, 1], got {K.tolist()}')
     return K

@@ -74,7 +74,7 @@ def header(t: float, frame_id: str) -> Header:
 
 
 def _finite(a: np.ndarray, what: str) -> np.ndarray:
-    if not np.all(np.isfinite(a)):
+    if not np.isfinite(a).all():
         raise InvalidInputError(f'{what} contains NaN or inf: {np.asarray(a).tolist()}')
     return a
 
@@ -278,16 +278,23 @@ def point_stamped_to_numpy(msg: PointStamped) -> tuple[np.ndarray, float, str]:
     return _finite(p, 'point'), time_to_sec(msg.header.stamp), msg.header.frame_id
 
 
+_I3 = np.eye(3)
+#: np.allclose(R^T R, I, atol=1e-6)'s bound per element: atol + rtol |I| (rtol 1e-5)
+_ORTHO_TOL = 1e-6 + 1e-5 * np.eye(3)
+
+
+def is_rotation(R: np.ndarray) -> bool:
+    """Return whether R (3, 3) is a rotation: R^T R = I within 1e-6 (allclose's test), det > 0."""
+    return bool((np.abs(R.T @ R - _I3) <= _ORTHO_TOL).all()) and np.linalg.det(R) > 0
+
+
 def _quat_from_R(R: np.ndarray) -> np.ndarray:
     """Return the unit quaternion [x, y, z, w] of a rotation matrix (3, 3)."""
-    R = np.asarray(R, dtype=float)
-    w = math.sqrt(max(0.0, 1.0 + R[0, 0] + R[1, 1] + R[2, 2])) / 2.0
-    x = math.copysign(math.sqrt(max(0.0, 1.0 + R[0, 0] - R[1, 1] - R[2, 2])) / 2.0,
-                      R[2, 1] - R[1, 2])
-    y = math.copysign(math.sqrt(max(0.0, 1.0 - R[0, 0] + R[1, 1] - R[2, 2])) / 2.0,
-                      R[0, 2] - R[2, 0])
-    z = math.copysign(math.sqrt(max(0.0, 1.0 - R[0, 0] - R[1, 1] + R[2, 2])) / 2.0,
-                      R[1, 0] - R[0, 1])
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = np.asarray(R, dtype=float).tolist()
+    w = math.sqrt(max(0.0, 1.0 + r00 + r11 + r22)) / 2.0
+    x = math.copysign(math.sqrt(max(0.0, 1.0 + r00 - r11 - r22)) / 2.0, r21 - r12)
+    y = math.copysign(math.sqrt(max(0.0, 1.0 - r00 + r11 - r22)) / 2.0, r02 - r20)
+    z = math.copysign(math.sqrt(max(0.0, 1.0 - r00 - r11 + r22)) / 2.0, r10 - r01)
     q = np.array([x, y, z, w])
     return q / np.linalg.norm(q)
 
@@ -306,7 +313,7 @@ def _pose(R: np.ndarray, p: Sequence[float]) -> Pose:
     p = _finite(np.asarray(p, dtype=float).ravel(), 'position')
     if R.shape != (3, 3) or p.shape != (3,):
         raise InvalidInputError(f'pose needs R (3, 3) and p (3,), got {R.shape}, {p.shape}')
-    if not np.allclose(R.T @ R, np.eye(3), atol=1e-6) or np.linalg.det(R) <= 0:
+    if not is_rotation(R):
         raise InvalidInputError(f'R is not a rotation matrix: {R.tolist()}')
     q = _quat_from_R(R)
     return Pose(position=Point(x=p[0], y=p[1], z=p[2]),
@@ -992,7 +999,7 @@ def _checked_quat(R: np.ndarray) -> np.ndarray:
     R = _finite(np.asarray(R, dtype=float), 'rotation')
     if R.shape != (3, 3):
         raise InvalidInputError(f'pose needs R (3, 3), got {R.shape}')
-    if not np.allclose(R.T @ R, np.eye(3), atol=1e-6) or np.linalg.det(R) <= 0:
+    if not is_rotation(R):
         raise InvalidInputError(f'R is not a rotation matrix: {R.tolist()}')
     return _quat_from_R(R)
 
