@@ -739,9 +739,9 @@ def mcap_summary(path) -> tuple[dict[str, int], int, int]:
 
 # --- metadata.yaml ----------------------------------------------------------------------------
 
-def _metadata_info(storage: str, files: list, rows: list, start: int, duration: int) -> dict:
+def _metadata_info(storage: str, files: list, rows: list, start: int, duration: int,
+                   count: int) -> dict:
     """Return the rosbag2 v9 ``rosbag2_bagfile_information`` mapping (write_metadata's rows)."""
-    count = sum(r[3] for r in rows)
     return {'rosbag2_bagfile_information': {
         'version': BAG_VERSION,
         'storage_identifier': storage,
@@ -788,15 +788,12 @@ def metadata_text(storage: str, files: list, rows: list, start: int, duration: i
             _templates.clear()
         slots = [_SLOT0 + k for k in range(3 + len(rows))]   # start, duration, count, rows
         rows_s = [(*r[:3], slots[3 + k]) for k, r in enumerate(rows)]
-        info = _metadata_info(storage, files, rows_s, slots[0], slots[1])
-        info['rosbag2_bagfile_information']['message_count'] = slots[2]
-        for f in info['rosbag2_bagfile_information']['files']:
-            f['message_count'] = slots[2]
+        info = _metadata_info(storage, files, rows_s, *slots[:3])
         _templates[key] = _split_template(_dump(info), slots, len(files[:1]))
     pieces = _templates[key]
-    if pieces is None:
-        return _dump(_metadata_info(storage, files, rows, start, duration))
     count = sum(r[3] for r in rows)
+    if pieces is None:
+        return _dump(_metadata_info(storage, files, rows, start, duration, count))
     values = [str(int(v)) for v in (start, duration, count, *(r[3] for r in rows))]
     out = [pieces[0]]
     for slot, literal in pieces[1:]:
@@ -807,11 +804,11 @@ def metadata_text(storage: str, files: list, rows: list, start: int, duration: i
 
 def _split_template(text: str, slots: list, nfiles: int):
     """Return [literal, (slot, literal), ...] of a dumped template (None if ambiguous)."""
-    expected = {0: 1 + nfiles, 1: 1 + nfiles, 2: 1 + nfiles}   # start, duration, count
     where = []
     for k, v in enumerate(slots):
         token = str(v)
-        if text.count(token) != expected.get(k, 1):
+        # start, duration and count are also in each file's entry
+        if text.count(token) != (1 + nfiles if k < 3 else 1):
             return None
         i = text.find(token)
         while i >= 0:

@@ -280,7 +280,7 @@ def point_stamped_to_numpy(msg: PointStamped) -> tuple[np.ndarray, float, str]:
 
 _I3 = np.eye(3)
 #: np.allclose(R^T R, I, atol=1e-6)'s bound per element: atol + rtol |I| (rtol 1e-5)
-_ORTHO_TOL = 1e-6 + 1e-5 * np.eye(3)
+_ORTHO_TOL = 1e-6 + 1e-5 * _I3
 
 
 def is_rotation(R: np.ndarray) -> bool:

@@ -422,8 +422,9 @@ def test_metadata_text_is_yamls_own_dump():
             start, duration = rng.randrange(2 ** 63), rng.randrange(10 ** 13)
             files = ['bag_0.mcap']
             text = bag_files.metadata_text('mcap', files, rows, start, duration)
-            ref = yaml.dump(bag_files._metadata_info('mcap', files, rows, start, duration),
-                            Dumper=yaml.SafeDumper, sort_keys=False)
+            expected = bag_files._metadata_info('mcap', files, rows, start, duration,
+                                                sum(r[3] for r in rows))
+            ref = yaml.dump(expected, Dumper=yaml.SafeDumper, sort_keys=False)
             assert text == ref
             info = yaml.safe_load(text)['rosbag2_bagfile_information']
             assert info['message_count'] == sum(r[3] for r in rows)
