@@ -73,7 +73,7 @@ def frame_errors(run_dir, noise_sigma: float = 0.0, seed: int = 0) -> dict:
     from humanoid_vs_ros.vision.config import load_vision_config
     from humanoid_vs_ros.vision.eye_to_hand import detect_dots, DotPatternTracker
     run = Path(run_dir)
-    config = hb.load_bag(run / 'bag', ['/experiment/config']).config
+    config = hb.run_config(run / 'bag')
     scene_file = run / 'scene.yaml'
     scene = load_scene(str(scene_file) if scene_file.exists() else config['scene'])
     goal = config['goal_pose']

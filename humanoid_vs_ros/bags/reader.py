@@ -257,6 +257,19 @@ class RunRecord:
         return topic in self.series and len(self.series[topic].t) > 0
 
 
+def run_config(path) -> dict:
+    """
+    Return the run's configuration: the last ``/experiment/config`` message of the bag, parsed.
+
+    ``{}`` when the bag has none. Reads that topic's chunks only (:func:`load_bag` reads /clock
+    too, i.e. every chunk), the same mapping as ``load_bag(path).config``.
+    """
+    config = {}
+    for m in messages(path, ['/experiment/config']):
+        config = yaml.safe_load(m.msg.data) or {}
+    return config
+
+
 def load_bag(path, topics=None) -> RunRecord:
     """Load a rosbag2 directory into a RunRecord (images skipped unless listed in ``topics``)."""
     raw = {}

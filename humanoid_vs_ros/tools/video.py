@@ -18,7 +18,7 @@ import sys
 import cv2
 from humanoid_vs_ros.analysis.top_view import items_from_markers, scene_bounds, SceneState
 from humanoid_vs_ros.analysis.top_view import TopView
-from humanoid_vs_ros.bags.reader import image_rgb, load_bag, messages, stamp_seconds
+from humanoid_vs_ros.bags.reader import image_rgb, messages, run_config, stamp_seconds
 from humanoid_vs_ros.bags.reader import topic_counts
 import numpy as np
 
@@ -63,7 +63,7 @@ def _bounds(bag) -> tuple:
 
 def _camera_rate(bag, source: str) -> float:
     """Return the run's camera rate (the sim bridge's parameter), else the frames' mean rate."""
-    nodes = load_bag(bag, topics=('/experiment/config',)).config.get('nodes') or {}
+    nodes = run_config(bag).get('nodes') or {}
     bridge = (nodes.get('sim_bridge') or {}).get('params') or {}
     tracker = (nodes.get('tracker') or {}).get('params') or {}
     fixed = source.startswith('/fixed') or tracker.get('configuration') == 'eye_to_hand'
@@ -109,7 +109,7 @@ def make_video(bag, out, size: int = 480, codec: str = 'mp4v', progress: bool = 
                                          (frame.shape[1], frame.shape[0]))
                 if not writer.isOpened():
                     raise ValueError(f'OpenCV cannot write {out} with codec {codec!r}')
-            writer.write(np.ascontiguousarray(frame[..., ::-1]))
+            writer.write(cv2.cvtColor(frame, cv2.COLOR_RGB2BGR))
             frames.append(stamp_seconds(m.msg.header.stamp))
             bar(len(frames))
     finally:

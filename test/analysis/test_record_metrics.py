@@ -5,7 +5,7 @@ import math
 
 from humanoid_vs_ros.analysis.figures import comparison_figures, run_figures
 from humanoid_vs_ros.analysis.metrics import compute_metrics
-from humanoid_vs_ros.bags.reader import load_bag
+from humanoid_vs_ros.bags.reader import load_bag, run_config
 from humanoid_vs_ros.core import tbg
 import numpy as np
 import pytest
@@ -110,6 +110,29 @@ def bag(tmp_path_factory):
     path = tmp_path_factory.mktemp('bags') / 'run'
     ts_sim, e0 = write_bag(path)
     return path, ts_sim, e0
+
+
+def test_run_config_is_the_last_config_message(tmp_path):
+    """The orchestrator publishes its configuration at the start and again at the end."""
+    first, last = {'duration': 45.0, 'status': 'running'}, {**CONFIG, 'status': 'finished'}
+    path = tmp_path / 'two'
+    with Writer(path, version=9) as w:
+        cfg = w.add_connection('/experiment/config', 'std_msgs/msg/String', typestore=TS)
+        clock = w.add_connection('/clock', 'rosgraph_msgs/msg/Clock', typestore=TS)
+        for k, data in enumerate((first, last)):
+            w.write(cfg, 10 ** 9 * (k * 5 + 1), TS.serialize_cdr(
+                T['std_msgs/msg/String'](data=yaml.safe_dump(data)), 'std_msgs/msg/String'))
+        for k in range(10):
+            w.write(clock, 10 ** 9 * k, TS.serialize_cdr(
+                T['rosgraph_msgs/msg/Clock'](clock=_header(float(k)).stamp),
+                'rosgraph_msgs/msg/Clock'))
+    assert run_config(path) == last == load_bag(path).config
+    none = tmp_path / 'none'
+    with Writer(none, version=9) as w:
+        clock = w.add_connection('/clock', 'rosgraph_msgs/msg/Clock', typestore=TS)
+        w.write(clock, 0, TS.serialize_cdr(T['rosgraph_msgs/msg/Clock'](clock=_header(0.0).stamp),
+                                           'rosgraph_msgs/msg/Clock'))
+    assert run_config(none) == {} == load_bag(none).config
 
 
 def test_bag_is_loaded_on_the_simulation_clock(bag):
