@@ -171,44 +171,61 @@ def _stamp(msg):
     return None
 
 
+def _twist(msg):
+    return [msg.linear.x, msg.linear.y, msg.linear.z, msg.angular.x, msg.angular.y,
+            msg.angular.z], None
+
+
+def _pose_stamped(msg):
+    p = msg.pose.position
+    return [p.x, p.y, p.z, _yaw(msg.pose.orientation)], None
+
+
+def _odometry(msg):
+    p = msg.pose.pose.position
+    v = msg.twist.twist
+    q = msg.pose.pose.orientation
+    # tilt: angle between the body z axis and the world z axis
+    tilt = math.acos(max(-1.0, min(1.0, 1 - 2 * (q.x * q.x + q.y * q.y))))
+    return [p.x, p.y, p.z, _yaw(q), v.linear.x, v.linear.y, v.angular.z, tilt], None
+
+
+def _float64_array(msg):
+    vals = np.asarray(msg.data, dtype=float)
+    dims = [d.size for d in msg.layout.dim]
+    item = vals.reshape(dims) if len(dims) > 1 and np.prod(dims) == vals.size else vals
+    return list(vals) if len(dims) <= 1 else [], item
+
+
+def _diagnostic_status(msg):
+    level = msg.level if isinstance(msg.level, int) else int.from_bytes(bytes(msg.level),
+                                                                        'little')
+    return [float(level)], {kv.key: kv.value for kv in msg.values}
+
+
+#: message type name -> (values list, ragged item or None) of a message: the types a RunRecord
+#: keeps; a bag's other types (images, markers, camera infos, acks) are not deserialized
+_FLATTEN = {
+    'Twist': _twist,
+    'TwistStamped': lambda msg: _twist(msg.twist),
+    'PointStamped': lambda msg: ([msg.point.x, msg.point.y, msg.point.z], None),
+    'PoseStamped': _pose_stamped,
+    'Odometry': _odometry,
+    'Float64MultiArray': _float64_array,
+    'Path': lambda msg: ([], np.array([[ps.pose.position.x, ps.pose.position.y,
+                                        _yaw(ps.pose.orientation)]
+                                       for ps in msg.poses]).reshape(-1, 3)),
+    'PoseArray': lambda msg: ([], np.array([[p.position.x, p.position.y, p.position.z]
+                                            for p in msg.poses]).reshape(-1, 3)),
+    'Clock': lambda msg: ([stamp_seconds(msg.clock)], None),
+    'DiagnosticStatus': _diagnostic_status,
+}
+
+
 def _flatten(msg, msgtype: str):
     """Return (values list, ragged item or None) for the message types the package records."""
-    name = msgtype.split('/')[-1]
-    if name == 'Twist':
-        return [msg.linear.x, msg.linear.y, msg.linear.z, msg.angular.x, msg.angular.y,
-                msg.angular.z], None
-    if name == 'TwistStamped':
-        return _flatten(msg.twist, 'Twist')
-    if name == 'PointStamped':
-        return [msg.point.x, msg.point.y, msg.point.z], None
-    if name == 'PoseStamped':
-        p = msg.pose.position
-        return [p.x, p.y, p.z, _yaw(msg.pose.orientation)], None
-    if name == 'Odometry':
-        p = msg.pose.pose.position
-        v = msg.twist.twist
-        q = msg.pose.pose.orientation
-        # tilt: angle between the body z axis and the world z axis
-        tilt = math.acos(max(-1.0, min(1.0, 1 - 2 * (q.x * q.x + q.y * q.y))))
-        return [p.x, p.y, p.z, _yaw(q), v.linear.x, v.linear.y, v.angular.z, tilt], None
-    if name == 'Float64MultiArray':
-        vals = np.asarray(msg.data, dtype=float)
-        dims = [d.size for d in msg.layout.dim]
-        item = vals.reshape(dims) if len(dims) > 1 and np.prod(dims) == vals.size else vals
-        return list(vals) if len(dims) <= 1 else [], item
-    if name == 'Path':
-        return [], np.array([[ps.pose.position.x, ps.pose.position.y, _yaw(ps.pose.orientation)]
-                             for ps in msg.poses]).reshape(-1, 3)
-    if name == 'PoseArray':
-        return [], np.array([[p.position.x, p.position.y, p.position.z] for p in msg.poses]
-                            ).reshape(-1, 3)
-    if name == 'Clock':
-        return [stamp_seconds(msg.clock)], None
-    if name == 'DiagnosticStatus':
-        level = msg.level if isinstance(msg.level, int) else int.from_bytes(bytes(msg.level),
-                                                                            'little')
-        return [float(level)], {kv.key: kv.value for kv in msg.values}
-    return None, None
+    f = _FLATTEN.get(msgtype.split('/')[-1])
+    return (None, None) if f is None else f(msg)
 
 
 BATCH_SUFFIX = '/batch'
@@ -271,13 +288,21 @@ def run_config(path) -> dict:
 
 
 def load_bag(path, topics=None) -> RunRecord:
-    """Load a rosbag2 directory into a RunRecord (images skipped unless listed in ``topics``)."""
+    """
+    Load a rosbag2 directory into a RunRecord: every topic of a type it keeps, or ``topics``.
+
+    The kept types are those of ``_FLATTEN``, the batches and the run's configuration; the
+    others (images, markers, camera infos, acks) are neither kept nor deserialized.
+    """
     raw = {}
     config = {}
     clock_bag, clock_sim = [], []
-    wanted = None if topics is None else (set(topics) | {t + BATCH_SUFFIX for t in topics}
-                                          | {'/clock', '/experiment/config'})
-    for m in messages(path, wanted, images=set(topics or ())):
+    kept = {t for t, ty in topic_types(path).items()
+            if t == '/experiment/config' or t.endswith(BATCH_SUFFIX)
+            or ty.split('/')[-1] in _FLATTEN}
+    wanted = kept if topics is None else kept & (
+        set(topics) | {t + BATCH_SUFFIX for t in topics} | {'/clock', '/experiment/config'})
+    for m in messages(path, wanted):
         msg = m.msg
         if m.topic == '/experiment/config':
             config = yaml.safe_load(msg.data) or {}

@@ -135,6 +135,34 @@ def test_run_config_is_the_last_config_message(tmp_path):
     assert run_config(none) == {} == load_bag(none).config
 
 
+def test_a_type_the_record_does_not_keep_is_not_even_decoded(tmp_path):
+    """Markers, camera infos and acks are skipped unread: bytes no decoder accepts pass."""
+    path = tmp_path / 'skip'
+    with Writer(path, version=9) as w:
+        scene = w.add_connection('/vs/scene', 'visualization_msgs/msg/MarkerArray',
+                                 typestore=TS)
+        info = w.add_connection('/camera/front/camera_info', 'sensor_msgs/msg/CameraInfo',
+                                typestore=TS)
+        cmd = w.add_connection('/cmd_vel', 'geometry_msgs/msg/Twist', typestore=TS)
+        clock = w.add_connection('/clock', 'rosgraph_msgs/msg/Clock', typestore=TS)
+        for k in range(5):
+            t = 10 ** 8 * k
+            w.write(clock, t, TS.serialize_cdr(T['rosgraph_msgs/msg/Clock'](
+                clock=_header(0.1 * k).stamp), 'rosgraph_msgs/msg/Clock'))
+            w.write(scene, t, b'\x00\x01\x00\x00\xff\xff\xff\x7f')   # a 2 GB array, then nothing
+            w.write(info, t, b'\x00\x01\x00\x00')
+            w.write(cmd, t, TS.serialize_cdr(T['geometry_msgs/msg/Twist'](
+                linear=_vec(0.1 * k, 0.0, 0.0), angular=_vec(0.0, 0.0, 0.0)),
+                'geometry_msgs/msg/Twist'))
+    with pytest.raises(Exception):
+        TS.deserialize_cdr(b'\x00\x01\x00\x00\xff\xff\xff\x7f',
+                           'visualization_msgs/msg/MarkerArray')
+    rec = load_bag(path)
+    assert sorted(rec.series) == ['/clock', '/cmd_vel']
+    assert rec.get('/cmd_vel').data[:, 0] == pytest.approx([0.0, 0.1, 0.2, 0.3, 0.4])
+    assert load_bag(path, ['/vs/scene']).series.keys() == {'/clock'}
+
+
 def test_bag_is_loaded_on_the_simulation_clock(bag):
     path, ts_sim, _ = bag
     rec = load_bag(path)
