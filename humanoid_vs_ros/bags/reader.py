@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import math
 from pathlib import Path
 import sys
-from typing import Iterable, Iterator, NamedTuple
+from typing import Callable, Iterable, Iterator, NamedTuple
 
 from humanoid_vs_ros.bags.files import recover_bag, recover_mcap
 import numpy as np
@@ -74,17 +74,20 @@ class BagMessage(NamedTuple):
 
 
 def messages(path, topics: Iterable[str] | None = None, deserialize: bool = True,
-             images: bool | Iterable[str] = True) -> Iterator[BagMessage]:
+             images: bool | Iterable[str] = True,
+             keep: Callable[[str, str], bool] | None = None) -> Iterator[BagMessage]:
     """
     Yield the messages of the bag at ``path`` in bag order (all topics, or ``topics``).
 
     ``deserialize`` False leaves ``msg`` None (the raw CDR bytes only). ``images``: True yields
     every image, False none, or the image topics to yield (an image is ~95 % of a bag's bytes).
+    ``keep(topic, msgtype)``, if given, also has to accept a topic for it to be read.
     """
     wanted = None if topics is None else set(topics)
     image_topics = None if isinstance(images, bool) else set(images)
     with open_bag(path) as reader:
-        conns = [c for c in reader.connections if wanted is None or c.topic in wanted]
+        conns = [c for c in reader.connections if (wanted is None or c.topic in wanted)
+                 and (keep is None or keep(c.topic, c.msgtype))]
         if not conns:       # rosbags reads every connection when given none
             return
         for conn, t_bag, raw in reader.messages(connections=conns):
@@ -297,12 +300,14 @@ def load_bag(path, topics=None) -> RunRecord:
     raw = {}
     config = {}
     clock_bag, clock_sim = [], []
-    kept = {t for t, ty in topic_types(path).items()
-            if t == '/experiment/config' or t.endswith(BATCH_SUFFIX)
-            or ty.split('/')[-1] in _FLATTEN}
-    wanted = kept if topics is None else kept & (
-        set(topics) | {t + BATCH_SUFFIX for t in topics} | {'/clock', '/experiment/config'})
-    for m in messages(path, wanted):
+    wanted = None if topics is None else (set(topics) | {t + BATCH_SUFFIX for t in topics}
+                                          | {'/clock', '/experiment/config'})
+
+    def kept(topic: str, msgtype: str) -> bool:
+        return (topic == '/experiment/config' or topic.endswith(BATCH_SUFFIX)
+                or msgtype.split('/')[-1] in _FLATTEN)
+
+    for m in messages(path, wanted, keep=kept):
         msg = m.msg
         if m.topic == '/experiment/config':
             config = yaml.safe_load(msg.data) or {}
